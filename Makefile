@@ -1,0 +1,37 @@
+# cdpr_workspace: set-up, tests, main job.  Everything lives in .venv/ at the top.
+VENV    := $(CURDIR)/.venv
+PY      := $(VENV)/bin/python
+BUILD   := $(CURDIR)/build/msg_defs
+STAMP   := $(VENV)/.cdpr_setup_stamp
+ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+
+.PHONY: setup test run bench clean
+
+setup: $(STAMP)
+
+# Re-run only when the pins, the package metadata or the interfaces change.
+$(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_defs/CMakeLists.txt msg_defs/package.xml
+	mkdir -p $(CURDIR)/build
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt
+	AMENT_PREFIX_PATH=$(VENV) PATH=$(VENV)/bin:$$PATH \
+	  cmake -S msg_defs -B $(BUILD) -DCMAKE_PREFIX_PATH=$(VENV) \
+	    -DCMAKE_INSTALL_PREFIX=$(VENV) -DPython3_EXECUTABLE=$(PY) \
+	    -DBUILD_TESTING=OFF > $(CURDIR)/build/msg_defs.cmake.log
+	AMENT_PREFIX_PATH=$(VENV) PATH=$(VENV)/bin:$$PATH \
+	  $(MAKE) -s -C $(BUILD) -j2 install > $(CURDIR)/build/msg_defs.make.log
+	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
+	$(PY) -c "import cdpr_workspace, cdpr_workspace_msgs.msg"
+	touch $(STAMP)
+
+test: setup
+	$(ROS_ENV) $(PY) -m pytest -q test
+
+run: setup
+	$(ROS_ENV) ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(VENV)/bin/cdpr-workspace ik --position 3 8 2
+
+bench: setup
+	$(PY) bench/bench_ik.py
+
+clean:
+	rm -rf build $(VENV) *.egg-info

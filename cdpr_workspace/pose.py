@@ -1,0 +1,87 @@
+"""Platform orientation: conversions to rotation matrices, validated."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+
+class PoseError(ValueError):
+    """A pose that cannot be used; the message names the field."""
+
+
+def _finite(values: Sequence[float], field: str, count: int, unit: str) -> np.ndarray:
+    array = np.asarray(values, dtype=float)
+    if array.shape != (count,):
+        raise PoseError(f"{field}: got {list(np.ravel(array))!r}, expected {count} numbers ({unit})")
+    if not np.all(np.isfinite(array)):
+        raise PoseError(f"{field}: got {array.tolist()!r}, expected finite numbers ({unit})")
+    return array
+
+
+def rpy_to_matrix(rpy: Sequence[float]) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll), the ROS convention (REP 103), radians."""
+    roll, pitch, yaw = _finite(rpy, "rpy", 3, "rad")
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def quaternion_to_matrix(q: Sequence[float]) -> np.ndarray:
+    """Rotation of a quaternion (x, y, z, w), the order of geometry_msgs; normalised."""
+    x, y, z, w = _finite(q, "orientation", 4, "quaternion x, y, z, w")
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if norm < 1e-9:
+        raise PoseError(f"orientation: quaternion norm is {norm:g}, expected a non-zero quaternion")
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_rpy(rotation: np.ndarray) -> tuple[float, float, float]:
+    """Inverse of :func:`rpy_to_matrix` (pitch in [-pi/2, pi/2])."""
+    r = np.asarray(rotation, dtype=float)
+    pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
+    roll = math.atan2(r[2, 1], r[2, 2])
+    yaw = math.atan2(r[1, 0], r[0, 0])
+    return roll, pitch, yaw
+
+
+def as_rotation(orientation) -> np.ndarray:
+    """Accept None (identity), a 3x3 rotation matrix, a quaternion (x, y, z, w) or rpy."""
+    if orientation is None:
+        return np.eye(3)
+    array = np.asarray(orientation, dtype=float)
+    if array.shape == (3, 3):
+        if not np.all(np.isfinite(array)) or not np.allclose(array @ array.T, np.eye(3), atol=1e-6):
+            raise PoseError("orientation: expected a finite orthonormal 3x3 rotation matrix")
+        if np.linalg.det(array) < 0:
+            raise PoseError("orientation: matrix has determinant -1, expected a rotation")
+        return array
+    if array.shape == (4,):
+        return quaternion_to_matrix(array)
+    if array.shape == (3,):
+        return rpy_to_matrix(array)
+    raise PoseError(
+        f"orientation: got shape {array.shape}, expected a 3x3 matrix, a quaternion (x, y, z, w)"
+        " or roll, pitch, yaw in rad"
+    )
+
+
+def as_position(position, field: str = "position") -> np.ndarray:
+    """A finite (3,) position of G [m]."""
+    return _finite(position, field, 3, "m")

@@ -1,0 +1,216 @@
+"""Robot model and its configuration file.
+
+A robot is immutable and in SI units once loaded; :func:`load_robot` is the only
+place where a file's declared length unit is converted and where every field is
+validated.  Each problem raises :class:`ConfigError` naming the field, the value
+and what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+N_CABLES = 6
+GRAVITY = 9.81  # m/s^2
+
+LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+class ConfigError(ValueError):
+    """A robot configuration that cannot be used; the message names the field."""
+
+
+def default_robot_path() -> Path:
+    """Path of the built-in robot file (MARIONET-CRANE)."""
+    candidates = [
+        _PACKAGE_DIR.parent / "config" / "marionet_crane.yaml",  # source tree / editable
+        Path(sys.prefix) / "share" / "cdpr_workspace" / "config" / "marionet_crane.yaml",
+    ]
+    for path in candidates:
+        if path.is_file():
+            return path
+    return candidates[0]
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A 6-cable robot with sagging cables, SI units.
+
+    ``winches``: (6, 3) winch points A_i, world frame [m].
+    ``attachments``: (6, 3) attachment points b_i, platform frame [m].
+    """
+
+    name: str
+    winches: np.ndarray
+    attachments: np.ndarray
+    young_modulus: float  # Pa
+    diameter: float  # m
+    linear_density: float  # kg/m
+    max_tension: float  # N
+    platform_mass: float  # kg
+    ground_altitude: float  # m
+    section_altitude: float  # m
+    section_rpy: tuple[float, float, float]  # rad
+    start_xy: tuple[float, float]  # m
+    gravity: float = GRAVITY  # m/s^2
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        for name in ("winches", "attachments"):
+            array = np.array(getattr(self, name), dtype=float)
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
+
+    @property
+    def cable_area(self) -> float:
+        """Cross-section area A0 of a cable [m^2]."""
+        return math.pi * self.diameter**2 / 4.0
+
+    @property
+    def stiffness(self) -> float:
+        """Axial stiffness EA = E A0 [N]."""
+        return self.young_modulus * self.cable_area
+
+    @property
+    def cable_weight(self) -> float:
+        """Weight per unit unstrained length w = mu g [N/m]."""
+        return self.linear_density * self.gravity
+
+    @property
+    def platform_weight(self) -> float:
+        """m g [N]."""
+        return self.platform_mass * self.gravity
+
+    @property
+    def platform_size(self) -> float:
+        """Largest distance from G to an attachment point [m] (moment scale)."""
+        return float(max(np.linalg.norm(self.attachments, axis=1).max(), 1e-3))
+
+
+def _fail(field: str, value: Any, expected: str) -> None:
+    raise ConfigError(f"{field}: got {value!r}, expected {expected}")
+
+
+def _number(data: dict, key: str, field: str, *, positive: bool = False, default=None) -> float:
+    if key not in data:
+        if default is not None:
+            return float(default)
+        _fail(field, None, "a number (field is missing)")
+    value = data[key]
+    if isinstance(value, str):
+        # YAML 1.1 reads 100.0e9 (no sign in the exponent) as a string.
+        try:
+            value = float(value)
+        except ValueError:
+            _fail(field, value, "a number")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(field, value, "a number")
+    value = float(value)
+    if not math.isfinite(value):
+        _fail(field, value, "a finite number")
+    if positive and value <= 0.0:
+        _fail(field, value, "a positive number")
+    return value
+
+
+def _points(data: dict, key: str, field: str, count: int) -> np.ndarray:
+    value = data.get(key)
+    if not isinstance(value, list):
+        _fail(field, value, f"a list of {count} points [x, y, z]")
+    if len(value) != count:
+        _fail(field, f"{len(value)} points", f"exactly {count} points (one per cable)")
+    rows = []
+    for i, point in enumerate(value):
+        if not isinstance(point, list) or len(point) != 3:
+            _fail(f"{field}[{i}]", point, "a point [x, y, z]")
+        rows.append([_number({"v": c}, "v", f"{field}[{i}]") for c in point])
+    return np.array(rows, dtype=float)
+
+
+def _section(data: dict, unit: float) -> tuple[float, tuple, tuple]:
+    section = data.get("cross_section", {})
+    if not isinstance(section, dict):
+        _fail("cross_section", section, "a mapping with altitude, rpy, start")
+    altitude = _number(section, "altitude", "cross_section.altitude", default=0.0) * unit
+    rpy = section.get("rpy", [0.0, 0.0, 0.0])
+    if not isinstance(rpy, list) or len(rpy) != 3:
+        _fail("cross_section.rpy", rpy, "[roll, pitch, yaw] in radians")
+    rpy = tuple(_number({"v": v}, "v", "cross_section.rpy") for v in rpy)
+    start = section.get("start", [0.0, 0.0])
+    if not isinstance(start, list) or len(start) != 2:
+        _fail("cross_section.start", start, "[x, y] in the file's length unit")
+    start = tuple(_number({"v": v}, "v", "cross_section.start") * unit for v in start)
+    return altitude, rpy, start
+
+
+def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
+    """Validate a parsed configuration and build the SI robot."""
+    if not isinstance(data, dict):
+        _fail("robot file", type(data).__name__, "a YAML mapping")
+    unit_name = data.get("length_unit", "m")
+    if unit_name not in LENGTH_UNITS:
+        _fail("length_unit", unit_name, "one of " + ", ".join(LENGTH_UNITS))
+    unit = LENGTH_UNITS[unit_name]
+
+    winches = _points(data, "winches", "winches", N_CABLES) * unit
+    attachments = _points(data, "attachments", "attachments", N_CABLES) * unit
+    for i in range(N_CABLES):
+        for j in range(i + 1, N_CABLES):
+            if np.allclose(winches[i], winches[j], rtol=0.0, atol=1e-9):
+                _fail(f"winches[{j}]", winches[j].tolist(), f"a point distinct from winches[{i}]")
+
+    cable = data.get("cable")
+    if not isinstance(cable, dict):
+        _fail("cable", cable, "a mapping with young_modulus, diameter, linear_density, max_tension")
+    platform = data.get("platform")
+    if not isinstance(platform, dict):
+        _fail("platform", platform, "a mapping with mass")
+    altitude, rpy, start = _section(data, unit)
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str) or not name:
+        _fail("name", name, "a non-empty string")
+
+    return Robot(
+        name=name,
+        winches=winches,
+        attachments=attachments,
+        young_modulus=_number(cable, "young_modulus", "cable.young_modulus (Pa)", positive=True),
+        diameter=_number(cable, "diameter", f"cable.diameter ({unit_name})", positive=True) * unit,
+        linear_density=_number(cable, "linear_density", "cable.linear_density (kg/m)", positive=True),
+        max_tension=_number(cable, "max_tension", "cable.max_tension (N)", positive=True),
+        platform_mass=_number(platform, "mass", "platform.mass (kg)", positive=True),
+        ground_altitude=_number(data, "ground_altitude", f"ground_altitude ({unit_name})", default=0.0)
+        * unit,
+        section_altitude=altitude,
+        section_rpy=rpy,
+        start_xy=start,
+        gravity=_number(data, "gravity", "gravity (m/s^2)", positive=True, default=GRAVITY),
+        source=source,
+    )
+
+
+def load_robot(path: str | Path | None = None) -> Robot:
+    """Load and validate a robot file; ``None`` loads the built-in MARIONET-CRANE."""
+    path = Path(path) if path is not None else default_robot_path()
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"robot file: {str(path)!r} does not exist") from None
+    except OSError as error:
+        raise ConfigError(f"robot file: cannot read {str(path)!r} ({error.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"robot file: {str(path)!r} is not valid YAML{where}") from None
+    return robot_from_dict(data, source=str(path))

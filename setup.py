@@ -1,0 +1,29 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "cdpr_workspace"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    package_data={package_name: ["data/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+    ],
+    install_requires=["numpy", "scipy", "PyYAML"],
+    zip_safe=False,
+    maintainer="cdpr_workspace maintainers",
+    maintainer_email="maintainers@cdpr-workspace.org",
+    description="Workspace of cable-driven parallel robots with sagging cables",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "cdpr-workspace = cdpr_workspace.cli:main",
+        ],
+    },
+)
