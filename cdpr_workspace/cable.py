@@ -48,19 +48,20 @@ class Closure(NamedTuple):
         return np.stack([self.x_fz, self.z_fz, self.z_l], axis=-1)
 
 
-def _asinh_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _asinh_difference(a: np.ndarray, b: np.ndarray, a_minus_b: np.ndarray) -> np.ndarray:
     """asinh(a) - asinh(b) for a >= b, without cancellation when a is close to b.
 
     Uses asinh(a) - asinh(b) = asinh(a sqrt(1+b^2) - b sqrt(1+a^2)); when a and b
-    have the same sign the argument is rewritten as (a^2 - b^2) / (a sqrt(1+b^2) +
-    b sqrt(1+a^2)), whose terms then add instead of cancelling.
+    have the same sign the argument is rewritten as (a - b)(a + b) / (a sqrt(1+b^2)
+    + b sqrt(1+a^2)), whose terms then add instead of cancelling.  ``a_minus_b`` is
+    passed in, computed from the data (w L0 / fx), not as a difference of roundings.
     """
     sa = np.sqrt(1.0 + a * a)
     sb = np.sqrt(1.0 + b * b)
     same_sign = a * b > 0.0
     direct = a * sb - b * sa
     with np.errstate(divide="ignore", invalid="ignore"):
-        rewritten = (a - b) * (a + b) / (a * sb + b * sa)
+        rewritten = a_minus_b * (a + b) / (a * sb + b * sa)
     return np.arcsinh(np.where(same_sign, rewritten, direct))
 
 
@@ -94,7 +95,7 @@ def closure(fx, fz, rest_length, w, ea) -> Closure:
     sum_t = ta + tb
     two_fz_minus_wl = 2.0 * fz - wl
 
-    d_asinh = _asinh_difference(fz / fx, va / fx)
+    d_asinh = _asinh_difference(fz / fx, va / fx, wl / fx)
     x = fx * rest_length / ea + fx / w * d_asinh
     # sqrt(fx^2+fz^2) - sqrt(fx^2+va^2) = wL0 (2 fz - wL0) / (tb + ta): no 1/w left.
     z = fz * rest_length / ea - wl * rest_length / (2.0 * ea) + rest_length * two_fz_minus_wl / sum_t
@@ -122,7 +123,7 @@ def profile(fx, fz, rest_length, w, ea, s):
     """
     v = fz + w * (s - rest_length)
     v0 = fz - w * rest_length
-    x = fx * s / ea + fx / w * _asinh_difference(v / fx, np.full_like(v, v0 / fx))
+    x = fx * s / ea + fx / w * _asinh_difference(v / fx, np.full_like(v, v0 / fx), w * s / fx)
     t = np.hypot(fx, v)
     t0 = np.hypot(fx, v0)
     # (T(s) - T(0)) / w = (V^2 - V0^2) / (w (T + T0)) with V - V0 = w s.

@@ -1,0 +1,195 @@
+"""IK of the 18 equations: Jacobian, Newton step, solutions re-checked by an
+independent evaluation of closure and platform equilibrium."""
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from cdpr_workspace import cable, ik
+from cdpr_workspace.pose import PoseError, rpy_to_matrix
+from cdpr_workspace.robot import robot_from_dict
+
+from .conftest import robot_dict
+
+
+def independent_check(robot, position, rotation, solution):
+    """Closure by integrating the profile, equilibrium by explicit 3-D vector sums.
+
+    Returns (largest closure error [m], largest force error [N], largest moment
+    error [N m]).
+    """
+    w, ea = robot.cable_weight, robot.stiffness
+    total_force = np.array([0.0, 0.0, -robot.platform_weight])
+    total_moment = np.zeros(3)
+    closure_error = 0.0
+    for i in range(6):
+        b_world = position + rotation @ robot.attachments[i]
+        fx, fz, l0 = solution.fx[i], solution.fz[i], solution.rest_length[i]
+
+        def t(s):
+            return np.hypot(fx, fz + w * (s - l0))
+
+        x, _ = quad(lambda s: fx * (1 / ea + 1 / t(s)), 0, l0, epsabs=1e-12)
+        z, _ = quad(lambda s: (fz + w * (s - l0)) * (1 / ea + 1 / t(s)), 0, l0, epsabs=1e-12)
+        horizontal = (b_world - robot.winches[i])[:2]
+        u = horizontal / np.linalg.norm(horizontal)
+        end = robot.winches[i] + np.array([x * u[0], x * u[1], z])
+        closure_error = max(closure_error, np.abs(end - b_world).max())
+        force_on_platform = -np.array([fx * u[0], fx * u[1], fz])
+        total_force += force_on_platform
+        total_moment += np.cross(b_world - position, force_on_platform)
+    return closure_error, np.abs(total_force).max(), np.abs(total_moment).max()
+
+
+def test_start_pose_converges_and_balances(robot, start_position):
+    solutions = ik.solve_ik(robot, start_position)
+    assert len(solutions) == 1
+    sol = solutions[0]
+    assert sol.residual < 1e-9 and np.all(sol.fx > 0) and np.all(sol.rest_length > 0)
+    closure_error, force_error, moment_error = independent_check(robot, start_position, np.eye(3), sol)
+    assert closure_error < 1e-8
+    assert force_error < 1e-6 and moment_error < 1e-6
+    # Short, nearly straight cables: rest length close to the chord.
+    chord = np.linalg.norm(start_position + robot.attachments - robot.winches, axis=1)
+    assert np.all(np.abs(sol.rest_length - chord) < 0.01 * chord)
+
+
+def test_non_identity_orientation_balances(robot):
+    position = np.array([3.2, 7.5, 2.5])
+    rotation = rpy_to_matrix([0.1, -0.05, 0.3])
+    solutions = ik.solve_ik(robot, position, rotation)
+    assert solutions, "no IK solution at a tilted pose inside the workspace"
+    errors = independent_check(robot, position, rotation, solutions[0])
+    assert errors[0] < 1e-8 and errors[1] < 1e-6 and errors[2] < 1e-6
+    # The same orientation given as a quaternion (x, y, z, w) gives the same answer.
+    from scipy.spatial.transform import Rotation
+
+    quaternion = Rotation.from_matrix(rotation).as_quat()
+    again = ik.solve_ik(robot, position, quaternion)
+    np.testing.assert_allclose(again[0].rest_length, solutions[0].rest_length, rtol=1e-9)
+
+
+def test_full_jacobian_matches_central_differences(robot, start_position):
+    geometry = ik.pose_geometry(robot, start_position[None])
+    y = ik.solve_ik(robot, start_position)[0].unknowns[None] * 1.01  # off the solution
+    jac = ik.jacobian(robot, geometry, y)[0]
+
+    def flat_residual(v):
+        r_c, eq = ik.residual(robot, geometry, v.reshape(1, 6, 3))
+        return np.concatenate([r_c[0].ravel(), eq[0]])
+
+    v = y.ravel()
+    for k in range(18):
+        h = 1e-6 * max(1.0, abs(v[k]))
+        up, down = v.copy(), v.copy()
+        up[k] += h
+        down[k] -= h
+        numeric = (flat_residual(up) - flat_residual(down)) / (2 * h)
+        np.testing.assert_allclose(jac[:, k], numeric, rtol=1e-5, atol=1e-9)
+
+
+def test_reduced_newton_step_equals_full_newton_step(robot, start_position):
+    geometry = ik.pose_geometry(robot, start_position[None])
+    y = ik.solve_ik(robot, start_position)[0].unknowns[None] * np.array([1.05, 0.97, 1.002])
+    r_c, eq = ik.residual(robot, geometry, y)
+    full = np.linalg.solve(ik.jacobian(robot, geometry, y)[0], -np.concatenate([r_c[0].ravel(), eq[0]]))
+    one_step = ik.newton(robot, geometry, y, max_iterations=1)
+    np.testing.assert_allclose((one_step.y - y).ravel(), full, rtol=1e-8, atol=1e-10)
+
+
+def test_batched_newton_equals_pose_by_pose(robot, start_position):
+    rng = np.random.default_rng(3)
+    positions = start_position + np.c_[rng.uniform(-0.05, 0.05, (20, 2)), np.zeros(20)]
+    seed = np.repeat(ik.solve_ik(robot, start_position)[0].unknowns[None], 20, axis=0)
+    batch = ik.newton(robot, ik.pose_geometry(robot, positions), seed)
+    assert batch.converged.all()
+    for j in range(20):
+        one = ik.newton(robot, ik.pose_geometry(robot, positions[j : j + 1]), seed[j : j + 1])
+        np.testing.assert_allclose(batch.y[j], one.y[0], rtol=1e-12)
+        assert batch.iterations[j] == one.iterations[0]
+
+
+def test_newton_from_a_far_guess_fails_cleanly(robot, start_position):
+    geometry = ik.pose_geometry(robot, start_position[None])
+    bad = np.tile([1e-3, 1e4, 1e3], (1, 6, 1))
+    result = ik.newton(robot, geometry, bad, max_iterations=5)
+    assert not result.converged[0] and result.iterations[0] <= 5
+
+
+def test_symmetric_robot_gives_symmetric_solution():
+    # Mirror pairs about the plane x = 0: cables (0, 1), (2, 3), (4, 5).
+    winches = [[-6, -4, 9], [6, -4, 9], [-7, 3, 10], [7, 3, 10], [-3, 9, 8.5], [3, 9, 8.5]]
+    attachments = [[-0.3, -0.5, 0], [0.3, -0.5, 0], [-0.4, 0.2, -0.1], [0.4, 0.2, -0.1],
+                   [-0.2, 0.6, 0.05], [0.2, 0.6, 0.05]]
+    robot = robot_from_dict(robot_dict(winches=winches, attachments=attachments))
+    sol = ik.solve_ik(robot, [0.0, 2.0, 3.0])[0]
+    for i, j in [(0, 1), (2, 3), (4, 5)]:
+        assert sol.rest_length[i] == pytest.approx(sol.rest_length[j], rel=1e-9)
+        assert sol.fx[i] == pytest.approx(sol.fx[j], rel=1e-9)
+        assert sol.fz[i] == pytest.approx(sol.fz[j], rel=1e-9)
+
+
+def test_slack_cable_pose_found_through_search(robot):
+    # Straight massless cables would need a negative tension in cable 6 here.
+    position = np.array([3.0, 8.0, 5.0])
+    tensions, feasible = ik.rigid_statics(robot, ik.pose_geometry(robot, position[None]))
+    assert not feasible[0]
+    sol = ik.solve_ik(robot, position)[0]
+    errors = independent_check(robot, position, np.eye(3), sol)
+    assert errors[0] < 1e-7 and errors[1] < 1e-6 and errors[2] < 1e-6
+
+
+def test_continuation_reaches_the_direct_solution(robot, start_position):
+    geometry = ik.pose_geometry(robot, start_position[None])
+    tensions, _ = ik.rigid_statics(robot, geometry)
+    result, spent = ik.continuation(robot, geometry, ik.straight_guess(geometry, tensions))
+    assert result.converged[0] and spent > result.iterations[0]
+    direct = ik.solve_ik(robot, start_position)[0]
+    np.testing.assert_allclose(result.y[0, :, 2], direct.rest_length, rtol=1e-9)
+
+
+def test_all_solutions_are_distinct_valid_and_include_the_first(robot, start_position):
+    solutions = ik.solve_ik(robot, start_position, all_solutions=True)
+    first = ik.solve_ik(robot, start_position)[0]
+    assert len(solutions) >= 2  # kilometre-long slack branches exist besides the short one
+    np.testing.assert_allclose(solutions[0].rest_length, first.rest_length, rtol=1e-9)
+    for a in range(len(solutions)):
+        errors = independent_check(robot, start_position, np.eye(3), solutions[a])
+        assert errors[0] < 1e-6 and errors[1] < 1e-5 and errors[2] < 1e-5
+        for b in range(a):
+            assert np.abs(solutions[a].rest_length - solutions[b].rest_length).max() > 1e-4
+    long_ones = [s for s in solutions if s.rest_length.max() > 50]
+    assert long_ones and all("below_ground" in s.flags for s in long_ones)
+
+
+def test_reported_quantities_are_consistent(robot, start_position):
+    sol = ik.solve_ik(robot, start_position)[0]
+    w = robot.cable_weight
+    np.testing.assert_allclose(sol.tension_at_platform, np.hypot(sol.fx, sol.fz))
+    np.testing.assert_allclose(sol.tension_at_winch, np.hypot(sol.fx, sol.fz - w * sol.rest_length))
+    # Hanging below the winches, taut: the lowest point of each cable is B.
+    b_z = start_position[2] + robot.attachments[:, 2]
+    np.testing.assert_allclose(sol.lowest_point_z, b_z, atol=1e-9)
+    assert 1 <= sol.condition_number < ik.SINGULAR_CONDITION
+
+
+def test_condition_number_grows_towards_a_singularity(robot):
+    # A tiny platform whose attachment points all coincide cannot resist moments:
+    # the reduced Jacobian loses rank as the attachments shrink.
+    conds = []
+    for size in (0.5, 0.05, 0.005):
+        shrunk = robot_from_dict(robot_dict(attachments=(np.array(robot_dict()["attachments"]) * size / 0.5).tolist()))
+        geometry = ik.pose_geometry(shrunk, [[3.0, 8.0, 2.0]])
+        sol = ik.solve_ik(shrunk, [3.0, 8.0, 2.0])[0]
+        conds.append(ik.condition_number(shrunk, geometry, sol.unknowns[None])[0][0])
+    assert conds[0] < conds[1] < conds[2]
+
+
+def test_degenerate_pose_is_refused(robot):
+    below = robot.winches[0] - robot.attachments[0] - np.array([0, 0, 5.0])
+    with pytest.raises(PoseError, match="straight below"):
+        ik.solve_ik(robot, below)
+
+
+def test_no_solution_far_outside(robot):
+    assert ik.solve_ik(robot, [40.0, 40.0, 2.0]) == []

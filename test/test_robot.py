@@ -1,0 +1,99 @@
+"""Robot configuration: the reference file in SI units, and one test per rule."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cdpr_workspace.robot import ConfigError, load_robot, robot_from_dict
+
+from .conftest import robot_dict
+
+
+def test_reference_robot_in_si_units(robot):
+    assert robot.name == "MARIONET-CRANE"
+    np.testing.assert_allclose(robot.winches[1], [9.421, -3.482, 11.555])
+    np.testing.assert_allclose(robot.attachments[0], [-0.10, -0.93, -0.03])
+    assert robot.diameter == pytest.approx(0.004)
+    assert robot.stiffness == pytest.approx(1e11 * math.pi * 0.002**2)
+    assert robot.cable_weight == pytest.approx(0.079 * 9.81)
+    assert robot.section_altitude == pytest.approx(2.0)
+    assert robot.start_xy == pytest.approx((3.0, 8.0))
+    assert robot.max_tension == 13734.0 and robot.platform_mass == 100.0
+
+
+def test_robot_is_immutable(robot):
+    with pytest.raises(Exception):
+        robot.platform_mass = 3.0
+    with pytest.raises(ValueError):
+        robot.winches[0, 0] = 1.0
+
+
+def test_dict_and_file_agree(robot):
+    from_dict = robot_from_dict(robot_dict())
+    np.testing.assert_allclose(from_dict.winches, robot.winches)
+    assert from_dict.stiffness == pytest.approx(robot.stiffness)
+
+
+def _cable(**changes):
+    data = robot_dict()["cable"]
+    data.update(changes)
+    return data
+
+
+BAD = {
+    "five winches": (dict(winches=robot_dict()["winches"][:5]), "winches: got '5 points'"),
+    "seven attachments": (dict(attachments=robot_dict()["attachments"] + [[0, 0, 0]]), "attachments"),
+    "point with two coordinates": (dict(winches=[[0, 0]] + robot_dict()["winches"][1:]), r"winches\[0\]"),
+    "coincident winches": (dict(winches=[robot_dict()["winches"][0]] * 2 + robot_dict()["winches"][2:]),
+                           r"winches\[1\].*distinct from winches\[0\]"),
+    "unknown unit": (dict(length_unit="inch"), "length_unit: got 'inch'"),
+    "zero mass": (dict(platform={"mass": 0.0}), r"platform.mass \(kg\): got 0.0, expected a positive"),
+    "negative mass": (dict(platform={"mass": -5}), r"platform.mass"),
+    "missing mass": (dict(platform={}), r"platform.mass.*missing"),
+    "zero diameter": (dict(cable=_cable(diameter=0)), r"cable.diameter \(m\)"),
+    "negative modulus": (dict(cable=_cable(young_modulus=-1e9)), r"cable.young_modulus \(Pa\)"),
+    "zero linear density": (dict(cable=_cable(linear_density=0.0)), r"cable.linear_density"),
+    "zero tension limit": (dict(cable=_cable(max_tension=0.0)), r"cable.max_tension \(N\)"),
+    "NaN coordinate": (dict(winches=[[float("nan"), 0, 9]] + robot_dict()["winches"][1:]), "finite"),
+    "infinite modulus": (dict(cable=_cable(young_modulus=float("inf"))), "finite"),
+    "text for a number": (dict(cable=_cable(diameter="thick")), r"cable.diameter.*'thick'"),
+    "boolean for a number": (dict(platform={"mass": True}), r"platform.mass"),
+    "cable section missing": (dict(cable=None), "cable: got None"),
+    "bad rpy": (dict(cross_section={"altitude": 2, "rpy": [0, 0], "start": [3, 8]}), "cross_section.rpy"),
+    "bad start": (dict(cross_section={"altitude": 2, "start": [3]}), "cross_section.start"),
+    "empty name": (dict(name=""), "name"),
+}
+
+
+@pytest.mark.parametrize("changes,message", BAD.values(), ids=BAD.keys())
+def test_each_validation_rule(changes, message):
+    with pytest.raises(ConfigError, match=message):
+        robot_from_dict(robot_dict(**changes))
+
+
+def test_not_a_mapping():
+    with pytest.raises(ConfigError, match="a YAML mapping"):
+        robot_from_dict([1, 2, 3])
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_robot(tmp_path / "nope.yaml")
+
+
+def test_bad_yaml(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: [unclosed\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_robot(path)
+
+
+def test_length_unit_is_applied(tmp_path):
+    data = robot_dict(length_unit="mm")
+    data["winches"] = (np.array(data["winches"]) * 1000).tolist()
+    data["attachments"] = (np.array(data["attachments"]) * 1000).tolist()
+    data["cable"]["diameter"] = 4.0
+    robot = robot_from_dict(data)
+    np.testing.assert_allclose(robot.winches[0], [-3.259, -0.475, 8.826])
+    assert robot.diameter == pytest.approx(0.004)
