@@ -36,6 +36,10 @@ SINGULAR_CONDITION = 1e8
 DEGENERATE_DISTANCE = 1e-9
 
 FX, FZ, L0 = 0, 1, 2
+# Largest change of log(fx) or log(L0) in one Newton step.
+MAX_LOG_STEP = 3.0
+# Step halvings of Newton from a far seed (first solution, search).
+FAR_BACKTRACKS = 12
 
 
 @dataclass(frozen=True)
@@ -255,15 +259,25 @@ def newton(
     tolerance: float = TOLERANCE,
     w: float | None = None,
     ea: float | None = None,
+    stall_after: int | None = None,
+    backtracks: int = 0,
 ) -> NewtonResult:
     """Batched Newton-Raphson on the 18 IK equations of ``len(geometry)`` poses.
 
     ``y0``: (n, 6, 3) starting unknowns (fx [N], fz [N], rest length [m]), usually
     the solution of a neighbouring pose.  Converged when the largest scaled
-    residual is below ``tolerance``.  Steps are shortened so that fx and L0 stay
-    positive (a cable cannot push; a rest length is positive).  Poses converge
-    independently; converged ones leave the active set.  ``w``, ``ea`` override the
-    robot's cable weight per metre [N/m] and stiffness [N] (continuation).
+    residual is below ``tolerance``.  Newton runs in (log fx, fz, log L0): fx and
+    L0 stay positive (a cable cannot push; a rest length is positive) and a slack
+    cable whose rest length doubles is followed in a few steps.  With
+    ``backtracks`` > 0 (for seeds far from a solution), a step that does not lower
+    the largest scaled residual is halved, up to that many times; seeded by a
+    close neighbour, full steps are what follows a slack cable onto its long
+    branch, so the default is 0.
+    Poses converge independently; converged ones leave the active set.
+    ``w``, ``ea`` override the robot's cable weight per metre [N/m] and stiffness
+    [N] (continuation).  ``stall_after``: from that iteration on, a pose whose
+    residual did not at least halve in the last iteration is given up (Newton
+    seeded by a close neighbour converges quadratically or not at all).
     """
     scales = Scales.of(robot)
     w = robot.cable_weight if w is None else w
@@ -278,17 +292,26 @@ def newton(
     sign = np.zeros(n)
     m_fx_all, m_fz_all = wrench_columns(geometry)
 
+    def evaluate(a_fx, a_fz, a_l, x_b, z_b, m_fx, m_fz):
+        # Far iterates overflow to inf/nan: those poses fail through the masks.
+        with np.errstate(all="ignore"):
+            return _evaluate(a_fx, a_fz, a_l, x_b, z_b, m_fx, m_fz)
+
+    def _evaluate(a_fx, a_fz, a_l, x_b, z_b, m_fx, m_fz):
+        c = cable.closure(a_fx, a_fz, a_l, w, ea)
+        r_x, r_z = c.x - x_b, c.z - z_b
+        eq = _equilibrium(robot, m_fx, m_fz, a_fx, a_fz)
+        return c, r_x, r_z, eq, _scaled(scales, r_x, r_z, eq)
+
     active = np.flatnonzero(~geometry.degenerate & np.all(fx > 0, axis=1) & np.all(l0 > 0, axis=1))
     x_b, z_b = geometry.x_b[active], geometry.z_b[active]
     m_fx, m_fz = m_fx_all[active], m_fz_all[active]
     a_fx, a_fz, a_l = fx[active], fz[active], l0[active]
+    c, r_x, r_z, eq, r = evaluate(a_fx, a_fz, a_l, x_b, z_b, m_fx, m_fz)
+    previous = np.full(active.size, np.inf)
     for it in range(max_iterations + 1):
         if active.size == 0:
             break
-        c = cable.closure(a_fx, a_fz, a_l, w, ea)
-        r_x, r_z = c.x - x_b, c.z - z_b
-        eq = _equilibrium(robot, m_fx, m_fz, a_fx, a_fz)
-        r = _scaled(scales, r_x, r_z, eq)
         res[active] = r
         null = _null_vectors(c)
         done = r <= tolerance
@@ -296,40 +319,65 @@ def newton(
             idx = active[done]
             converged[idx] = True
             fx[idx], fz[idx], l0[idx] = a_fx[done], a_fz[done], a_l[done]
-            condition[idx], sign[idx] = _condition(
-                scales, tuple(v[done] for v in null), m_fx[done], m_fz[done]
-            )
+            with np.errstate(all="ignore"):
+                condition[idx], sign[idx] = _condition(
+                    scales, tuple(v[done] for v in null), m_fx[done], m_fz[done]
+                )
         keep = ~done & np.isfinite(r) & (it < max_iterations)
+        if stall_after is not None and it >= stall_after:
+            keep &= r <= 0.5 * previous
         if not np.all(keep):
-            lost = active[~keep & ~done]
-            fx[lost], fz[lost], l0[lost] = a_fx[~keep & ~done], a_fz[~keep & ~done], a_l[~keep & ~done]
+            lost = ~keep & ~done
+            fx[active[lost]], fz[active[lost]], l0[active[lost]] = a_fx[lost], a_fz[lost], a_l[lost]
             active, x_b, z_b, m_fx, m_fz = active[keep], x_b[keep], z_b[keep], m_fx[keep], m_fz[keep]
-            a_fx, a_fz, a_l = a_fx[keep], a_fz[keep], a_l[keep]
+            a_fx, a_fz, a_l, r = a_fx[keep], a_fz[keep], a_l[keep], r[keep]
             c = cable.Closure(*(v[keep] for v in c))
             null = tuple(v[keep] for v in null)
             r_x, r_z, eq = r_x[keep], r_z[keep], eq[keep]
             if active.size == 0:
                 break
-        s_fx, s_fz, s_l, ok = _newton_step(c, null, m_fx, m_fz, r_x, r_z, eq)
-        # Fraction to the boundary: fx and L0 stay above 10 % of their current value.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lim = np.minimum(
-                np.where(s_fx < 0, -0.9 * a_fx / s_fx, np.inf).min(axis=1),
-                np.where(s_l < 0, -0.9 * a_l / s_l, np.inf).min(axis=1),
-            )
-        frac = np.minimum(1.0, lim)[:, None]
-        a_fx, a_fz, a_l = a_fx + frac * s_fx, a_fz + frac * s_fz, a_l + frac * s_l
+        with np.errstate(all="ignore"):
+            s_fx, s_fz, s_l, ok = _newton_step(c, null, m_fx, m_fz, r_x, r_z, eq)
+        s_fx, s_fz, s_l = (np.where(ok[:, None], v, 0.0) for v in (s_fx, s_fz, s_l))
+        step = np.ones(active.size)
+        t_fx, t_fz, t_l = _apply(a_fx, a_fz, a_l, s_fx, s_fz, s_l, step)
+        t = evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz)
+        for _ in range(backtracks):
+            worse = np.flatnonzero(ok & ~(t[4] < r) & ~(t[4] <= tolerance))
+            if worse.size == 0:
+                break
+            step[worse] *= 0.5
+            b_fx, b_fz, b_l = _apply(a_fx[worse], a_fz[worse], a_l[worse], s_fx[worse], s_fz[worse],
+                                     s_l[worse], step[worse])
+            b = evaluate(b_fx, b_fz, b_l, x_b[worse], z_b[worse], m_fx[worse], m_fz[worse])
+            t_fx[worse], t_fz[worse], t_l[worse] = b_fx, b_fz, b_l
+            for full, part in zip(t[0], b[0]):
+                full[worse] = part
+            for full, part in zip(t[1:], b[1:]):
+                full[worse] = part
         iterations[active] += 1
-        if not np.all(ok):
-            # A singular step: the pose stops here, not converged.
-            bad = active[~ok]
-            fx[bad], fz[bad], l0[bad] = a_fx[~ok], a_fz[~ok], a_l[~ok]
-            active, x_b, z_b, m_fx, m_fz = active[ok], x_b[ok], z_b[ok], m_fx[ok], m_fz[ok]
-            a_fx, a_fz, a_l = a_fx[ok], a_fz[ok], a_l[ok]
+        previous = r
+        a_fx, a_fz, a_l = t_fx, t_fz, t_l
+        c, r_x, r_z, eq, r = t
+        # A singular step: the pose stops here, not converged.
+        r = np.where(ok, r, np.nan)
     if active.size:
         fx[active], fz[active], l0[active] = a_fx, a_fz, a_l
     y = np.stack([fx, fz, l0], axis=-1)
     return NewtonResult(y, converged, iterations, res, condition, sign)
+
+
+def _apply(fx, fz, l0, s_fx, s_fz, s_l, step):
+    """Take a fraction ``step`` (n,) of a Newton step in (log fx, fz, log L0).
+
+    The linear solve is that of J with columns scaled by fx and L0, so the step in
+    log fx is s_fx / fx; the update is multiplicative for fx and L0.
+    """
+    k = step[:, None]
+    with np.errstate(invalid="ignore", over="ignore"):
+        fx = fx * np.exp(np.clip(k * s_fx / fx, -MAX_LOG_STEP, MAX_LOG_STEP))
+        l0 = l0 * np.exp(np.clip(k * s_l / l0, -MAX_LOG_STEP, MAX_LOG_STEP))
+    return fx, fz + k * s_fz, l0
 
 
 def _newton_step(c: cable.Closure, null, m_fx, m_fz, r_x, r_z, eq):
@@ -421,7 +469,7 @@ def continuation(
     lam, factor = start, 10.0
     y = y_start.copy()
     total = 0
-    result = newton(robot, geometry, y, w=lam * w, ea=ea / lam)
+    result = newton(robot, geometry, y, w=lam * w, ea=ea / lam, backtracks=FAR_BACKTRACKS)
     total += int(result.iterations.sum())
     if not result.converged[0]:
         return result, total
@@ -430,7 +478,7 @@ def continuation(
         if lam >= 1.0:
             break
         trial = min(1.0, lam * factor)
-        result = newton(robot, geometry, y, w=trial * w, ea=ea / trial)
+        result = newton(robot, geometry, y, w=trial * w, ea=ea / trial, backtracks=FAR_BACKTRACKS)
         total += int(result.iterations.sum())
         if result.converged[0]:
             lam, y = trial, result.y
@@ -442,7 +490,7 @@ def continuation(
     if lam < 1.0:
         result.converged[:] = False
         return result, total
-    final = newton(robot, geometry, y)
+    final = newton(robot, geometry, y, backtracks=FAR_BACKTRACKS)
     return final, total + int(final.iterations.sum())
 
 
@@ -455,7 +503,7 @@ def first_solution(robot: Robot, geometry: Geometry) -> tuple[NewtonResult, int]
     floor = 0.1 * robot.platform_weight
     tensions = np.where(np.isfinite(tensions), np.maximum(tensions, floor), floor)
     guess = straight_guess(geometry, tensions)
-    direct = newton(robot, geometry, guess)
+    direct = newton(robot, geometry, guess, backtracks=FAR_BACKTRACKS)
     if direct.converged[0]:
         return direct, int(direct.iterations.sum())
     result, spent = continuation(robot, geometry, guess)
@@ -494,7 +542,7 @@ def search_solutions(
     seeds[..., FZ] *= np.exp(rng.uniform(np.log(0.05), np.log(3.0), (n_seeds, N_CABLES)))
     seeds[0] = base[0]
     geo = geometry.take(np.zeros(n_seeds, dtype=int))
-    result = newton(robot, geo, seeds, max_iterations=max_iterations)
+    result = newton(robot, geo, seeds, max_iterations=max_iterations, backtracks=FAR_BACKTRACKS)
     spent = int(result.iterations.sum())
     distinct: list[int] = []
     for j in np.flatnonzero(result.converged):

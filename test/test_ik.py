@@ -55,7 +55,7 @@ def test_start_pose_converges_and_balances(robot, start_position):
 
 
 def test_non_identity_orientation_balances(robot):
-    position = np.array([3.2, 7.5, 2.5])
+    position = np.array([3.0, 8.0, 2.0])
     rotation = rpy_to_matrix([0.1, -0.05, 0.3])
     solutions = ik.solve_ik(robot, position, rotation)
     assert solutions, "no IK solution at a tilted pose inside the workspace"
@@ -93,8 +93,12 @@ def test_reduced_newton_step_equals_full_newton_step(robot, start_position):
     y = ik.solve_ik(robot, start_position)[0].unknowns[None] * np.array([1.05, 0.97, 1.002])
     r_c, eq = ik.residual(robot, geometry, y)
     full = np.linalg.solve(ik.jacobian(robot, geometry, y)[0], -np.concatenate([r_c[0].ravel(), eq[0]]))
-    one_step = ik.newton(robot, geometry, y, max_iterations=1)
-    np.testing.assert_allclose((one_step.y - y).ravel(), full, rtol=1e-8, atol=1e-10)
+    one_step = ik.newton(robot, geometry, y, max_iterations=1).y[0]
+    full = full.reshape(6, 3)
+    # fz is updated additively, fx and L0 multiplicatively: Newton in log fx, log L0.
+    np.testing.assert_allclose(one_step[:, 1] - y[0, :, 1], full[:, 1], rtol=1e-8)
+    np.testing.assert_allclose(np.log(one_step[:, 0] / y[0, :, 0]), full[:, 0] / y[0, :, 0], rtol=1e-8)
+    np.testing.assert_allclose(np.log(one_step[:, 2] / y[0, :, 2]), full[:, 2] / y[0, :, 2], rtol=1e-8)
 
 
 def test_batched_newton_equals_pose_by_pose(robot, start_position):
