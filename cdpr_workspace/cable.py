@@ -5,8 +5,10 @@ from A towards the platform point B.  Unknowns: ``fx`` > 0 and ``fz``, the force
 applied *on the cable* at B [N], and ``rest_length`` L0 > 0 [m].  Cable data:
 ``w`` = weight per unit unstrained length [N/m], ``ea`` = axial stiffness E*A0 [N].
 
-Every function is vectorised: arguments broadcast against each other, so a call can
-cover one cable, the 6 cables of one pose ``(6,)`` or many poses ``(n_poses, 6)``.
+The formulas are written once, as scalar functions compiled by numba
+(``closure_scalar``, ``lowest_point_scalar``); the IK kernel calls them directly,
+and the array functions below (``closure``, ``lowest_point``, ...) broadcast them
+over any shapes: one cable, ``(6,)`` cables of a pose, ``(n_poses, 6)``.
 
 The textbook closure formulas are differences of two nearly equal terms when the
 cable is light compared with its tension (w*L0 << fx); they are evaluated here in
@@ -16,9 +18,13 @@ algebraically equivalent forms without that cancellation, so the weightless limi
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
+
+_JIT = dict(cache=True, nogil=True, fastmath=False)
 
 
 class Closure(NamedTuple):
@@ -48,7 +54,8 @@ class Closure(NamedTuple):
         return np.stack([self.x_fz, self.z_fz, self.z_l], axis=-1)
 
 
-def _asinh_difference(a: np.ndarray, b: np.ndarray, a_minus_b: np.ndarray) -> np.ndarray:
+@njit(**_JIT)
+def asinh_difference(a, b, a_minus_b):
     """asinh(a) - asinh(b) for a >= b, without cancellation when a is close to b.
 
     Uses asinh(a) - asinh(b) = asinh(a sqrt(1+b^2) - b sqrt(1+a^2)); when a and b
@@ -56,18 +63,111 @@ def _asinh_difference(a: np.ndarray, b: np.ndarray, a_minus_b: np.ndarray) -> np
     + b sqrt(1+a^2)), whose terms then add instead of cancelling.  ``a_minus_b`` is
     passed in, computed from the data (w L0 / fx), not as a difference of roundings.
     """
-    sa = np.sqrt(1.0 + a * a)
-    sb = np.sqrt(1.0 + b * b)
-    same_sign = a * b > 0.0
-    direct = a * sb - b * sa
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rewritten = a_minus_b * (a + b) / (a * sb + b * sa)
-    return np.arcsinh(np.where(same_sign, rewritten, direct))
+    sa = math.sqrt(1.0 + a * a)
+    sb = math.sqrt(1.0 + b * b)
+    if a * b > 0.0:
+        return math.asinh(a_minus_b * (a + b) / (a * sb + b * sa))
+    return math.asinh(a * sb - b * sa)
+
+
+@njit(**_JIT)
+def closure_scalar(fx, fz, l0, w, ea):
+    """Closure equations of SPEC section 2 at s = L0 and their derivatives.
+
+    Returns (x, z, dx/dfx, dx/dfz = dz/dfx, dx/dL0, dz/dfz, dz/dL0).
+    """
+    wl = w * l0
+    va = fz - wl  # vertical force component at the winch
+    ta = math.hypot(fx, va)
+    tb = math.hypot(fx, fz)
+    sum_t = ta + tb
+    two_fz_minus_wl = 2.0 * fz - wl
+
+    d_asinh = asinh_difference(fz / fx, va / fx, wl / fx)
+    x = fx * l0 / ea + fx / w * d_asinh
+    # sqrt(fx^2+fz^2) - sqrt(fx^2+va^2) = wL0 (2 fz - wL0) / (tb + ta): no 1/w left.
+    z = fz * l0 / ea - wl * l0 / (2.0 * ea) + l0 * two_fz_minus_wl / sum_t
+
+    # dx/dfz = dz/dfx = (fx/w)(1/tb - 1/ta), rewritten without 1/w.
+    mixed = -fx * l0 * two_fz_minus_wl / (sum_t * ta * tb)
+    x_fx = l0 / ea + (d_asinh - fz / tb + va / ta) / w
+    x_l = fx / ea + fx / ta
+    # dz/dfz = L0/EA + (fz/tb - va/ta)/w; when fz and va have the same sign the
+    # bracket is fx^2 wL0 (2fz - wL0) / (tb ta (fz ta + va tb)), without 1/w.
+    if fz * va > 0.0:
+        z_fz = l0 / ea + fx * fx * l0 * two_fz_minus_wl / (ta * tb * (fz * ta + va * tb))
+    else:
+        z_fz = l0 / ea + (fz / tb - va / ta) / w
+    z_l = va * (1.0 / ea + 1.0 / ta)
+    return x, z, x_fx, mixed, x_l, z_fz, z_l
+
+
+@njit(**_JIT)
+def lowest_point_scalar(fx, fz, l0, w, ea, z_b):
+    """Altitude of the lowest point of the cable relative to A [m].
+
+    The slope dz/ds = V(s) (1/EA + 1/T(s)) vanishes at s* = L0 - fz/w; when
+    0 <= fz <= w L0 the cable sags below both ends and the lowest point is z(s*),
+    otherwise it is the lower end point (A at 0, or B at ``z_b``).
+    """
+    wl = w * l0
+    if 0.0 <= fz <= wl:
+        va = fz - wl
+        ta = math.hypot(fx, va)
+        s = l0 - fz / w
+        # z(s*) with V(s*) = 0 and T(s*) = fx: (fx - ta)/w = -va^2 / (w (fx + ta)).
+        return (fz * s + w * (s * s / 2.0 - l0 * s)) / ea - va * va / (w * (fx + ta))
+    return min(0.0, z_b)
+
+
+@njit(**_JIT)
+def _closure_many(fx, fz, l0, w, ea, out):
+    for k in range(fx.size):
+        r = closure_scalar(fx[k], fz[k], l0[k], w[k], ea[k])
+        for j in range(7):
+            out[j, k] = r[j]
+
+
+@njit(**_JIT)
+def _lowest_many(fx, fz, l0, w, ea, z_b, out):
+    for k in range(fx.size):
+        out[k] = lowest_point_scalar(fx[k], fz[k], l0[k], w[k], ea[k], z_b[k])
+
+
+def _flat(*values):
+    arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values))
+    return arrays[0].shape, [np.ascontiguousarray(a).ravel() for a in arrays]
+
+
+def closure(fx, fz, rest_length, w, ea) -> Closure:
+    """Closure equations of SPEC section 2 at s = L0, with analytic derivatives.
+
+    Shapes: arrays broadcastable against each other; results have their shape.
+    """
+    shape, flat = _flat(fx, fz, rest_length, w, ea)
+    out = np.empty((7, flat[0].size))
+    with np.errstate(all="ignore"):
+        _closure_many(*flat, out)
+    return Closure(*(row.reshape(shape) for row in out))
+
+
+def lowest_point(fx, fz, rest_length, w, ea, z_b=None):
+    """Altitude of the lowest point of the cable relative to A [m], any shapes.
+
+    ``z_b`` is the altitude of B relative to A when the caller knows it already
+    (the IK does: it is the pose's geometry); otherwise it is computed.
+    """
+    if z_b is None:
+        z_b = closure(fx, fz, rest_length, w, ea).z
+    shape, flat = _flat(fx, fz, rest_length, w, ea, z_b)
+    out = np.empty(flat[0].size)
+    _lowest_many(*flat, out)
+    return out.reshape(shape)
 
 
 def tension_at_winch(fx, fz, rest_length, w):
     """Tension at A, sqrt(fx^2 + (fz - w L0)^2) [N]."""
-    return np.hypot(fx, fz - w * rest_length)
+    return np.hypot(fx, np.subtract(fz, np.multiply(w, rest_length)))
 
 
 def tension_at_platform(fx, fz):
@@ -80,80 +180,22 @@ def max_tension(fx, fz, rest_length, w):
     return np.maximum(tension_at_winch(fx, fz, rest_length, w), tension_at_platform(fx, fz))
 
 
-def closure(fx, fz, rest_length, w, ea) -> Closure:
-    """Closure equations of SPEC section 2 at s = L0, with analytic derivatives.
-
-    Shapes: arrays broadcastable against each other; results have their shape.
-    """
-    fx, fz, rest_length = np.broadcast_arrays(
-        *(np.asarray(v, dtype=float) for v in (fx, fz, rest_length))
-    )
-    wl = w * rest_length
-    va = fz - wl  # vertical force component at the winch
-    ta = np.hypot(fx, va)
-    tb = np.hypot(fx, fz)
-    sum_t = ta + tb
-    two_fz_minus_wl = 2.0 * fz - wl
-
-    d_asinh = _asinh_difference(fz / fx, va / fx, wl / fx)
-    x = fx * rest_length / ea + fx / w * d_asinh
-    # sqrt(fx^2+fz^2) - sqrt(fx^2+va^2) = wL0 (2 fz - wL0) / (tb + ta): no 1/w left.
-    z = fz * rest_length / ea - wl * rest_length / (2.0 * ea) + rest_length * two_fz_minus_wl / sum_t
-
-    # Mixed derivative dx/dfz = dz/dfx = (fx/w)(1/tb - 1/ta), rewritten without 1/w.
-    mixed = fx * rest_length * (-two_fz_minus_wl) / (sum_t * ta * tb)
-    dx_dfx = rest_length / ea + (d_asinh - fz / tb + va / ta) / w
-    dx_dl = fx / ea + fx / ta
-    # dz/dfz = L0/EA + (fz/tb - va/ta)/w; the bracket is rewritten like the asinh
-    # difference: fz/tb - va/ta = fx^2 wL0 (2fz - wL0) / (tb ta (fz ta + va tb)).
-    same_sign = fz * va > 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rewritten = fx * fx * rest_length * two_fz_minus_wl / (ta * tb * (fz * ta + va * tb))
-    direct = (fz / tb - va / ta) / w
-    dz_dfz = rest_length / ea + np.where(same_sign, rewritten, direct)
-    dz_dl = va * (1.0 / ea + 1.0 / ta)
-
-    return Closure(x, z, dx_dfx, mixed, dx_dl, dz_dfz, dz_dl)
+def min_tension(fx, fz, rest_length, w):
+    """Smallest tension along the cable [N]: fx where V(s) = 0 lies on the cable
+    (0 <= fz <= w L0), else the smaller end tension."""
+    sags = (np.asarray(fz) >= 0.0) & (np.asarray(fz) <= np.multiply(w, rest_length))
+    ends = np.minimum(tension_at_winch(fx, fz, rest_length, w), tension_at_platform(fx, fz))
+    return np.where(sags, fx, ends)
 
 
 def profile(fx, fz, rest_length, w, ea, s):
     """Points (x(s), z(s)) of the cable at unstrained arc coordinates ``s`` [m].
 
-    Scalars for the cable, any shape for ``s``; used for plots and tests.
+    Scalars for the cable, any shape for ``s``; used for plots and tests.  At
+    s = L0 it is :func:`closure`: the arc from A to s is a cable of rest length s
+    with the same fx and vertical force V(s) at its end.
     """
+    s = np.asarray(s, dtype=float)
     v = fz + w * (s - rest_length)
-    v0 = fz - w * rest_length
-    x = fx * s / ea + fx / w * _asinh_difference(v / fx, np.full_like(v, v0 / fx), w * s / fx)
-    t = np.hypot(fx, v)
-    t0 = np.hypot(fx, v0)
-    # (T(s) - T(0)) / w = (V^2 - V0^2) / (w (T + T0)) with V - V0 = w s.
-    z = (fz * s + w * (s * s / 2.0 - rest_length * s)) / ea + s * (v + v0) / (t + t0)
-    return x, z
-
-
-def lowest_point(fx, fz, rest_length, w, ea, z_b=None):
-    """Altitude of the lowest point of the cable relative to A [m].
-
-    ``z_b`` is the altitude of B relative to A when the caller knows it already
-    (the IK does: it is the pose's geometry); otherwise it is computed.
-
-    The slope dz/ds = V(s) (1/EA + 1/T(s)) vanishes at s* = L0 - fz/w; when
-    0 <= fz <= w L0 the cable sags below both ends and the lowest point is z(s*),
-    otherwise it is the lower end point (A at 0, or B at z_b).
-    """
-    fx, fz, rest_length, w, ea = np.broadcast_arrays(
-        *(np.asarray(v, dtype=float) for v in (fx, fz, rest_length, w, ea))
-    )
-    wl = w * rest_length
-    va = fz - wl
-    ta = np.hypot(fx, va)
-    s_star = rest_length - fz / w
-    # z(s*) with V(s*) = 0 and T(s*) = fx: (fx - ta)/w = -va^2 / (w (fx + ta)).
-    z_star = (fz * s_star + w * (s_star * s_star / 2.0 - rest_length * s_star)) / ea - va * va / (
-        w * (fx + ta)
-    )
-    if z_b is None:
-        z_b = closure(fx, fz, rest_length, w, ea).z
-    z_end = np.minimum(0.0, z_b)
-    sags = (fz >= 0.0) & (fz <= wl)
-    return np.where(sags, z_star, z_end)
+    c = closure(fx, v, s, w, ea)
+    return c.x, c.z

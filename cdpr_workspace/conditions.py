@@ -65,13 +65,14 @@ class Solutions:
     def of(cls, robot: Robot, positions: np.ndarray, y: np.ndarray, z_b: np.ndarray) -> "Solutions":
         w, ea = robot.cable_weight, robot.stiffness
         fx, fz, l0 = y[..., 0], y[..., 1], y[..., 2]
-        t_a = cable.tension_at_winch(fx, fz, l0, w)
-        t_b = cable.tension_at_platform(fx, fz)
-        # The tension is smallest where V(s) = 0 (= fx) when that point is on the cable.
-        sags = (fz >= 0.0) & (fz <= w * l0)
-        t_min = np.where(sags, fx, np.minimum(t_a, t_b))
-        lowest = robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, ea, z_b)
-        return cls(positions, y, t_a, t_b, t_min, lowest)
+        return cls(
+            positions,
+            y,
+            cable.tension_at_winch(fx, fz, l0, w),
+            cable.tension_at_platform(fx, fz),
+            cable.min_tension(fx, fz, l0, w),
+            robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, ea, z_b),
+        )
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import cable
+from . import ik_kernel as _kernel
 from .pose import as_position, as_rotation
 from .robot import N_CABLES, Robot
 
@@ -95,7 +96,7 @@ def wrench_columns(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
     rx, ry, rz = geometry.lever[..., 0], geometry.lever[..., 1], geometry.lever[..., 2]
     n = ux.shape[0]
     m_fx = np.empty((n, 6, N_CABLES))
-    m_fz = np.zeros((n, 6, N_CABLES))
+    m_fz = np.zeros((n, 6, N_CABLES))  # contiguous: the kernel reads them
     # -(u, r x u) with u = (ux, uy, 0);  -(e_z, r x e_z)
     m_fx[:, 0], m_fx[:, 1], m_fx[:, 2] = -ux, -uy, 0.0
     m_fx[:, 3], m_fx[:, 4], m_fx[:, 5] = rz * uy, -rz * ux, ry * ux - rx * uy
@@ -135,17 +136,14 @@ def residual(robot: Robot, geometry: Geometry, y: np.ndarray, w=None, ea=None):
     return closure_residual, _equilibrium(robot, m_fx, m_fz, y[..., FX], y[..., FZ])
 
 
-def _scaled(scales: "Scales", r_x, r_z, eq) -> np.ndarray:
-    r_c = np.maximum(np.abs(r_x).max(axis=1), np.abs(r_z).max(axis=1)) / scales.length
-    r_f = np.abs(eq[:, :3]).max(axis=1) / scales.force
-    r_m = np.abs(eq[:, 3:]).max(axis=1) / scales.moment
-    return np.maximum(r_c, np.maximum(r_f, r_m))
-
-
 def scaled_residual(robot: Robot, closure_residual, equilibrium) -> np.ndarray:
     """Largest dimensionless residual of each pose, shape (n,): closure in metres,
     forces in platform weights, moments in weight x platform size."""
-    return _scaled(Scales.of(robot), closure_residual[..., 0], closure_residual[..., 1], equilibrium)
+    scales = Scales.of(robot)
+    r_c = np.abs(closure_residual).reshape(len(closure_residual), -1).max(axis=1) / scales.length
+    r_f = np.abs(equilibrium[:, :3]).max(axis=1) / scales.force
+    r_m = np.abs(equilibrium[:, 3:]).max(axis=1) / scales.moment
+    return np.maximum(r_c, np.maximum(r_f, r_m))
 
 
 def jacobian(robot: Robot, geometry: Geometry, y: np.ndarray, w=None, ea=None) -> np.ndarray:
@@ -165,56 +163,23 @@ def jacobian(robot: Robot, geometry: Geometry, y: np.ndarray, w=None, ea=None) -
     return jac
 
 
-def _null_vectors(c: cable.Closure):
-    """n_i = grad x_i  x  grad z_i, as three (n, 6) components (fx, fz, L0)."""
-    a1, b, a3, c2, c3 = c.x_fx, c.x_fz, c.x_l, c.z_fz, c.z_l
-    return b * c3 - a3 * c2, a3 * b - a1 * c3, a1 * c2 - b * b
-
-
-def _condition(scales: Scales, null, m_fx, m_fz):
-    """Condition number (Frobenius norm) and sign of det of the scaled reduced
-    Jacobian K, shapes (n,).
+def condition_number(robot: Robot, geometry: Geometry, y: np.ndarray):
+    """(condition number, sign of det) of the scaled reduced IK Jacobian at y (n, 6, 3).
 
     Rows of K are scaled to dimensionless forces and moments, the null vectors to
     unit length in (fx/force, fz/force, L0/length).  kappa_F = |K|_F |K^-1|_F lies
-    between kappa_2 and 6 kappa_2 and costs one 6x6 inversion instead of an SVD.
-    The sign of det K is constant along a solution branch between singularities:
-    a change of sign between neighbouring poses means the branch was left through
-    a singularity.
+    between kappa_2 and 6 kappa_2 and needs one 6x6 LU instead of an SVD.  The
+    sign of det K is constant along a solution branch between singularities: a
+    change of sign between neighbouring poses means the branch was left through
+    a singularity.  Infinite condition (and sign 0) where K is singular.
     """
-    n_fx, n_fz, n_l = null
-    norm = np.sqrt((n_fx**2 + n_fz**2) / scales.force**2 + (n_l / scales.length) ** 2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k = (m_fx * (n_fx / norm)[:, None, :] + m_fz * (n_fz / norm)[:, None, :]) / scales.force
-    k[:, 3:] *= scales.force / scales.moment
-    cond = np.full(k.shape[0], np.inf)
-    sign = np.zeros(k.shape[0])
-    ok = np.all(np.isfinite(k), axis=(1, 2))
-    if not np.any(ok):
-        return cond, sign
-    sign[ok] = np.sign(np.linalg.det(k[ok]))
-    good = np.flatnonzero(ok)[sign[ok] != 0]
-    if good.size:
-        try:
-            inv = np.linalg.inv(k[good])
-        except np.linalg.LinAlgError:
-            inv = np.stack([_safe_inv(m) for m in k[good]])
-        cond[good] = np.sqrt((k[good] ** 2).sum(axis=(1, 2)) * (inv**2).sum(axis=(1, 2)))
-    cond[~np.isfinite(cond)] = np.inf
+    scales = Scales.of(robot)
+    m_fx, m_fz = wrench_columns(geometry)
+    y = np.ascontiguousarray(y, dtype=float).reshape(-1, N_CABLES, 3)
+    cond, sign = np.empty(len(y)), np.empty(len(y))
+    _kernel.condition_batch(m_fx, m_fz, y, robot.cable_weight, robot.stiffness,
+                            scales.force, scales.moment, scales.length, cond, sign)
     return cond, sign
-
-
-def _safe_inv(matrix: np.ndarray) -> np.ndarray:
-    try:
-        return np.linalg.inv(matrix)
-    except np.linalg.LinAlgError:
-        return np.full_like(matrix, np.inf)
-
-
-def condition_number(robot: Robot, geometry: Geometry, y: np.ndarray):
-    """(condition number, sign of det) of the scaled reduced IK Jacobian at y (n, 6, 3)."""
-    c = cable.closure(y[..., FX], y[..., FZ], y[..., L0], robot.cable_weight, robot.stiffness)
-    return _condition(Scales.of(robot), _null_vectors(c), *wrench_columns(geometry))
 
 
 @dataclass
@@ -272,149 +237,29 @@ def newton(
     ``backtracks`` > 0 (for seeds far from a solution), a step that does not lower
     the largest scaled residual is halved, up to that many times; seeded by a
     close neighbour, full steps are what follows a slack cable onto its long
-    branch, so the default is 0.
-    Poses converge independently; converged ones leave the active set.
-    ``w``, ``ea`` override the robot's cable weight per metre [N/m] and stiffness
-    [N] (continuation).  ``stall_after``: from that iteration on, a pose whose
-    residual did not at least halve in the last iteration is given up (Newton
-    seeded by a close neighbour converges quadratically or not at all).
+    branch, so the default is 0.  ``w``, ``ea`` override the robot's cable weight
+    per metre [N/m] and stiffness [N] (continuation).  ``stall_after``: from that
+    iteration on, a pose whose residual did not at least halve in the last
+    iteration is given up (Newton seeded by a close neighbour converges
+    quadratically or not at all).
     """
     scales = Scales.of(robot)
-    w = robot.cable_weight if w is None else w
-    ea = robot.stiffness if ea is None else ea
-    y0 = np.asarray(y0, dtype=float).reshape(-1, N_CABLES, 3)
-    n = y0.shape[0]
-    fx, fz, l0 = (np.array(y0[..., k]) for k in (FX, FZ, L0))
-    converged = np.zeros(n, dtype=bool)
+    w = robot.cable_weight if w is None else float(w)
+    ea = robot.stiffness if ea is None else float(ea)
+    y = np.array(y0, dtype=float).reshape(-1, N_CABLES, 3)
+    n = y.shape[0]
+    m_fx, m_fz = wrench_columns(geometry)
+    active = ~geometry.degenerate & np.all(y[..., FX] > 0, axis=1) & np.all(y[..., L0] > 0, axis=1)
+    converged = np.zeros(n, dtype=np.bool_)
     iterations = np.zeros(n, dtype=np.int64)
-    res = np.full(n, np.inf)
-    condition = np.full(n, np.inf)
-    sign = np.zeros(n)
-    m_fx_all, m_fz_all = wrench_columns(geometry)
-
-    def evaluate(a_fx, a_fz, a_l, x_b, z_b, m_fx, m_fz):
-        # Far iterates overflow to inf/nan: those poses fail through the masks.
-        with np.errstate(all="ignore"):
-            return _evaluate(a_fx, a_fz, a_l, x_b, z_b, m_fx, m_fz)
-
-    def _evaluate(a_fx, a_fz, a_l, x_b, z_b, m_fx, m_fz):
-        c = cable.closure(a_fx, a_fz, a_l, w, ea)
-        r_x, r_z = c.x - x_b, c.z - z_b
-        eq = _equilibrium(robot, m_fx, m_fz, a_fx, a_fz)
-        return c, r_x, r_z, eq, _scaled(scales, r_x, r_z, eq)
-
-    active = np.flatnonzero(~geometry.degenerate & np.all(fx > 0, axis=1) & np.all(l0 > 0, axis=1))
-    x_b, z_b = geometry.x_b[active], geometry.z_b[active]
-    m_fx, m_fz = m_fx_all[active], m_fz_all[active]
-    a_fx, a_fz, a_l = fx[active], fz[active], l0[active]
-    c, r_x, r_z, eq, r = evaluate(a_fx, a_fz, a_l, x_b, z_b, m_fx, m_fz)
-    previous = np.full(active.size, np.inf)
-    for it in range(max_iterations + 1):
-        if active.size == 0:
-            break
-        res[active] = r
-        null = _null_vectors(c)
-        done = r <= tolerance
-        if np.any(done):
-            idx = active[done]
-            converged[idx] = True
-            fx[idx], fz[idx], l0[idx] = a_fx[done], a_fz[done], a_l[done]
-            with np.errstate(all="ignore"):
-                condition[idx], sign[idx] = _condition(
-                    scales, tuple(v[done] for v in null), m_fx[done], m_fz[done]
-                )
-        keep = ~done & np.isfinite(r) & (it < max_iterations)
-        if stall_after is not None and it >= stall_after:
-            keep &= r <= 0.5 * previous
-        if not np.all(keep):
-            lost = ~keep & ~done
-            fx[active[lost]], fz[active[lost]], l0[active[lost]] = a_fx[lost], a_fz[lost], a_l[lost]
-            active, x_b, z_b, m_fx, m_fz = active[keep], x_b[keep], z_b[keep], m_fx[keep], m_fz[keep]
-            a_fx, a_fz, a_l, r = a_fx[keep], a_fz[keep], a_l[keep], r[keep]
-            c = cable.Closure(*(v[keep] for v in c))
-            null = tuple(v[keep] for v in null)
-            r_x, r_z, eq = r_x[keep], r_z[keep], eq[keep]
-            if active.size == 0:
-                break
-        with np.errstate(all="ignore"):
-            s_fx, s_fz, s_l, ok = _newton_step(c, null, m_fx, m_fz, r_x, r_z, eq)
-        s_fx, s_fz, s_l = (np.where(ok[:, None], v, 0.0) for v in (s_fx, s_fz, s_l))
-        step = np.ones(active.size)
-        t_fx, t_fz, t_l = _apply(a_fx, a_fz, a_l, s_fx, s_fz, s_l, step)
-        t = evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz)
-        for _ in range(backtracks):
-            worse = np.flatnonzero(ok & ~(t[4] < r) & ~(t[4] <= tolerance))
-            if worse.size == 0:
-                break
-            step[worse] *= 0.5
-            b_fx, b_fz, b_l = _apply(a_fx[worse], a_fz[worse], a_l[worse], s_fx[worse], s_fz[worse],
-                                     s_l[worse], step[worse])
-            b = evaluate(b_fx, b_fz, b_l, x_b[worse], z_b[worse], m_fx[worse], m_fz[worse])
-            t_fx[worse], t_fz[worse], t_l[worse] = b_fx, b_fz, b_l
-            for full, part in zip(t[0], b[0]):
-                full[worse] = part
-            for full, part in zip(t[1:], b[1:]):
-                full[worse] = part
-        iterations[active] += 1
-        previous = r
-        a_fx, a_fz, a_l = t_fx, t_fz, t_l
-        c, r_x, r_z, eq, r = t
-        # A singular step: the pose stops here, not converged.
-        r = np.where(ok, r, np.nan)
-    if active.size:
-        fx[active], fz[active], l0[active] = a_fx, a_fz, a_l
-    y = np.stack([fx, fz, l0], axis=-1)
+    res, condition, sign = np.full(n, np.inf), np.full(n, np.inf), np.zeros(n)
+    _kernel.newton_batch(
+        np.ascontiguousarray(geometry.x_b), np.ascontiguousarray(geometry.z_b), m_fx, m_fz,
+        robot.platform_weight, y, active, w, ea, tolerance, int(max_iterations),
+        -1 if stall_after is None else int(stall_after), int(backtracks), MAX_LOG_STEP,
+        scales.force, scales.moment, scales.length, converged, iterations, res, condition, sign,
+    )
     return NewtonResult(y, converged, iterations, res, condition, sign)
-
-
-def _apply(fx, fz, l0, s_fx, s_fz, s_l, step):
-    """Take a fraction ``step`` (n,) of a Newton step in (log fx, fz, log L0).
-
-    The linear solve is that of J with columns scaled by fx and L0, so the step in
-    log fx is s_fx / fx; the update is multiplicative for fx and L0.
-    """
-    k = step[:, None]
-    with np.errstate(invalid="ignore", over="ignore"):
-        fx = fx * np.exp(np.clip(k * s_fx / fx, -MAX_LOG_STEP, MAX_LOG_STEP))
-        l0 = l0 * np.exp(np.clip(k * s_l / l0, -MAX_LOG_STEP, MAX_LOG_STEP))
-    return fx, fz + k * s_fz, l0
-
-
-def _newton_step(c: cable.Closure, null, m_fx, m_fz, r_x, r_z, eq):
-    """Exact Newton step through the reduced 6x6 system.
-
-    Returns the step components (fx, fz, L0), each (n, 6), and ok (n,): False
-    where the reduced matrix is singular or the step is not finite.
-    """
-    a1, b, a3, c2, c3 = c.x_fx, c.x_fz, c.x_l, c.z_fz, c.z_l
-    n_fx, n_fz, n_l = null
-    g11 = a1 * a1 + b * b + a3 * a3
-    g12 = a1 * b + b * c2 + a3 * c3
-    g22 = b * b + c2 * c2 + c3 * c3
-    with np.errstate(divide="ignore", invalid="ignore"):
-        det = n_fx * n_fx + n_fz * n_fz + n_l * n_l  # = g11 g22 - g12^2 (Lagrange)
-        lam1 = (g22 * r_x - g12 * r_z) / det
-        lam2 = (g11 * r_z - g12 * r_x) / det
-        p_fx = -(lam1 * a1 + lam2 * b)
-        p_fz = -(lam1 * b + lam2 * c2)
-        p_l = -(lam1 * a3 + lam2 * c3)
-        k = m_fx * n_fx[:, None, :] + m_fz * n_fz[:, None, :]
-        rhs = -eq - (m_fx * p_fx[:, None, :]).sum(axis=2) - (m_fz * p_fz[:, None, :]).sum(axis=2)
-    ok = np.all(np.isfinite(k), axis=(1, 2)) & np.all(np.isfinite(rhs), axis=1)
-    t = np.zeros_like(rhs)
-    if np.any(ok):
-        try:
-            t[ok] = np.linalg.solve(k[ok], rhs[ok][..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            # Some matrix is exactly singular: solve one by one to isolate it.
-            for j in np.flatnonzero(ok):
-                try:
-                    t[j] = np.linalg.solve(k[j], rhs[j])
-                except np.linalg.LinAlgError:
-                    ok[j] = False
-    s_fx, s_fz, s_l = p_fx + t * n_fx, p_fz + t * n_fz, p_l + t * n_l
-    ok &= np.all(np.isfinite(s_fx) & np.isfinite(s_fz) & np.isfinite(s_l), axis=1)
-    return s_fx, s_fz, s_l, ok
 
 
 # --------------------------------------------------------------------------------
