@@ -97,6 +97,7 @@ class CrossSection:
     violated: list[tuple[str, ...]]
     solutions: np.ndarray
     own_solution: np.ndarray
+    solution_xy: np.ndarray
     stats: dict
     max_tension_at_winch: np.ndarray
     max_rest_length: np.ndarray
@@ -210,7 +211,8 @@ class _Grid:
     def xy(self, cells: np.ndarray) -> np.ndarray:
         i = cells // self.ny + self.i_lo
         j = cells % self.ny + self.j_lo
-        return np.stack([self.sx + i * self.alpha, self.sy + j * self.alpha], axis=-1)
+        # Rounded to a nanometre so that grid coordinates print as they are meant.
+        return np.round(np.stack([self.sx + i * self.alpha, self.sy + j * self.alpha], axis=-1), 9)
 
     def neighbours(self, cells: np.ndarray) -> np.ndarray:
         """(n, 8) alpha sets; never called on padding cells, so always in range."""
@@ -440,6 +442,12 @@ class _Propagation:
             is_border = inside.any(axis=1) & ~inside.all(axis=1)
             border.append(wave[is_border])
             fresh = nb[is_border].ravel()
+            # Padding cells next to the border: where the bounding region cuts it.
+            # They are reported (condition "region") but never solved.
+            cut = np.unique(fresh[g.padding[fresh] & ~g.examined[fresh]])
+            if cut.size:
+                g.examined[cut] = True
+                border.append(cut)
             fresh = fresh[~g.examined[fresh] & ~g.padding[fresh]]
             work = np.unique(fresh)
         return np.concatenate(border) if border else np.empty(0, dtype=np.int64)
@@ -457,7 +465,11 @@ class _Propagation:
         names = np.array(("none",) + self.names, dtype=object)
         condition = names[g.primary[border].astype(int) + 1]
         violated = [tuple(n for k, n in enumerate(self.names) if m >> k & 1) for m in g.mask[border]]
-        solutions = store.y[g.solution[border]] if border.size else np.empty((0, N_CABLES, 3))
+        has = g.solution[border] >= 0  # region cells have none
+        solutions = np.full((border.size, N_CABLES, 3), np.nan)
+        solutions[has] = store.y[g.solution[border][has]]
+        solution_xy = np.full((border.size, 2), np.nan)
+        solution_xy[has] = store.xy[g.solution[border][has]]
         max_t = np.zeros(N_CABLES)
         max_l = np.zeros(N_CABLES)
         if np.any(inside):
@@ -493,6 +505,7 @@ class _Propagation:
             violated=violated,
             solutions=solutions,
             own_solution=g.own[border],
+            solution_xy=solution_xy,
             stats=stats,
             max_tension_at_winch=max_t,
             max_rest_length=max_l,

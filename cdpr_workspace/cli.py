@@ -12,6 +12,8 @@ import math
 import sys
 from collections.abc import Sequence
 
+from . import conditions as cond
+from .border import SectionError
 from .pose import PoseError, rpy_to_matrix
 from .robot import ConfigError, load_robot
 
@@ -52,7 +54,68 @@ def build_parser() -> argparse.ArgumentParser:
                     help="platform orientation [rad], R = Rz(yaw) Ry(pitch) Rx(roll)")
     ik.add_argument("--all", action="store_true", help="search for every IK solution")
     _add_robot(ik)
+
+    sec = sub.add_parser("section", help="border of a horizontal cross-section of the workspace")
+    add_section_arguments(sec)
+    _add_robot(sec)
+    sec.add_argument("--json", metavar="FILE", help="write the JSON result here instead of stdout")
+    sec.add_argument("--csv", metavar="FILE", help="also write the border poses and their IK solutions as CSV")
+    sec.add_argument("--plot", metavar="FILE.png", help="also write a figure of the border")
     return parser
+
+
+def add_section_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of a cross-section request, shared by ``section`` and ``call section``."""
+    parser.add_argument("--z", type=float, help="altitude of G [m] (default: the robot file's)")
+    parser.add_argument("--alpha", type=float, default=0.05, help="grid step [m] (default 0.05)")
+    parser.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
+                        help="start pose inside the workspace [m] (default: the robot file's)")
+    parser.add_argument("--rpy", nargs=3, type=float, metavar=("ROLL", "PITCH", "YAW"),
+                        help="platform orientation [rad] (default: the robot file's)")
+    parser.add_argument("--conditions", default="",
+                        help="optional outside conditions, comma-separated: " + ", ".join(cond.OPTIONAL)
+                        + " (singular and no_solution are always on)")
+    parser.add_argument("--max-tension", type=float, help="tension limit [N] (default: the robot's)")
+    parser.add_argument("--min-tension", type=float, help="minimal tension [N] for min_tension")
+    parser.add_argument("--min-rest-length", type=float, help="lower rest-length bound [m] for rest_length")
+    parser.add_argument("--max-rest-length", type=float, help="upper rest-length bound [m] for rest_length")
+    parser.add_argument("--max-poses", type=int, default=500_000, help="pose budget (default 500000)")
+    parser.add_argument("--time-budget", type=float, help="compute budget [s] (default: none)")
+    parser.add_argument("--region", nargs=4, type=float, metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
+                        help="bounding region [m] (default: the winches' bounding box)")
+
+
+def section_request(args, robot):
+    """Build a validated request from parsed options (SI units)."""
+    from .border import SectionRequest
+    from .conditions import Limits
+
+    z = robot.section_altitude if args.z is None else args.z
+    start = robot.start_xy if args.start is None else tuple(args.start)
+    rpy = robot.section_rpy if args.rpy is None else tuple(args.rpy)
+    _finite([z], "--z")
+    _finite(start, "--start")
+    _finite(rpy, "--rpy")
+    limits = {}
+    for option in ("max_tension", "min_tension", "min_rest_length", "max_rest_length"):
+        value = getattr(args, option)
+        if value is not None:
+            flag = "--" + option.replace("_", "-")
+            _finite([value], flag)
+            if value < 0:
+                raise UsageError(f"{flag}: got {value!r}, expected a non-negative number")
+            limits[option] = value
+    return SectionRequest(
+        altitude=float(z),
+        alpha=float(args.alpha),
+        start=(float(start[0]), float(start[1])),
+        rotation=rpy_to_matrix(rpy),
+        conditions=tuple(cond.parse_names(args.conditions)),
+        limits=Limits(**limits),
+        max_poses=args.max_poses,
+        region=tuple(args.region) if args.region else None,
+        time_budget=args.time_budget,
+    )
 
 
 def ik_payload(robot, position, rpy, solutions) -> dict:
@@ -77,14 +140,60 @@ def _run_ik(args) -> int:
     return 0
 
 
-COMMANDS = {"ik": _run_ik}
+def _run_section(args) -> int:
+    from .border import cross_section
+
+    robot = load_robot(args.robot)
+    result = cross_section(robot, section_request(args, robot))
+    payload = json.dumps(result.to_dict(), separators=(",", ":"))
+    if args.json:
+        _write(args.json, payload + "\n", "--json")
+    else:
+        sys.stdout.write(payload + "\n")
+    if args.csv:
+        from .plotting import write_csv
+
+        _checked_path(args.csv, "--csv")
+        write_csv(result, robot, args.csv)
+    if args.plot:
+        from .plotting import plot_section
+
+        _checked_path(args.plot, "--plot")
+        plot_section(result, robot, args.plot)
+    stats = result.stats
+    print(
+        f"cdpr-workspace: {stats['border_poses']} border poses, {stats['poses_solved']} poses solved, "
+        f"{stats['seconds']:.2f} s" + (f"; truncated: {stats['truncated_reason']}" if stats["truncated"] else ""),
+        file=sys.stderr,
+    )
+    return 0
+
+
+def _checked_path(path: str, option: str) -> None:
+    from pathlib import Path
+
+    parent = Path(path).resolve().parent
+    if not parent.is_dir():
+        raise UsageError(f"{option}: directory {str(parent)!r} does not exist")
+
+
+def _write(path: str, text: str, option: str) -> None:
+    _checked_path(path, option)
+    try:
+        with open(path, "w") as f:
+            f.write(text)
+    except OSError as error:
+        raise UsageError(f"{option}: cannot write {path!r} ({error.strerror})") from None
+
+
+COMMANDS = {"ik": _run_ik, "section": _run_section}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return COMMANDS[args.command](args)
-    except (UsageError, ConfigError, PoseError) as error:
+    except (UsageError, ConfigError, PoseError, SectionError) as error:
         print(f"cdpr-workspace: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -1,0 +1,84 @@
+"""Figures of cross-sections, like the paper's: border poses coloured by the
+condition that makes them out, winch points marked, axes in metres."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from . import conditions as cond
+from .border import CrossSection
+from .robot import Robot
+
+IN_COLOUR = "tab:green"
+
+
+def case_title(section: CrossSection) -> str:
+    optional = [c for c in section.conditions if c not in ("singular", "no_solution")]
+    case = "singularity / no IK" + "".join(f" + {c}" for c in optional)
+    return (
+        f"{section.robot}: z = {section.altitude:.2f} m, alpha = {section.alpha * 100:g} cm\n"
+        f"outside conditions: {case}"
+    )
+
+
+def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: int = 90) -> Path:
+    """Write a PNG of the border of ``section``; returns the path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 7.2))
+    marker = max(0.5, min(6.0, 3000.0 / max(1, len(section.x))))
+    inside = section.inside
+    if np.any(inside):
+        ax.scatter(section.x[inside], section.y[inside], s=marker, c=IN_COLOUR, label=f"in ({inside.sum()})",
+                   linewidths=0)
+    for c in cond.TABLE + tuple(
+        cond.Condition(n, n) for n in sorted(set(section.condition)) if n not in cond.BY_NAME and n != "none"
+    ):
+        picked = section.condition == c.name
+        if np.any(picked):
+            ax.scatter(section.x[picked], section.y[picked], s=marker, c=c.colour,
+                       label=f"out: {c.name} ({picked.sum()})", linewidths=0)
+    ax.scatter(robot.winches[:, 0], robot.winches[:, 1], marker="^", s=60, c="tab:olive", edgecolors="k",
+               label="winch points A_i", zorder=3)
+    for i, (x, y) in enumerate(robot.winches[:, :2]):
+        ax.annotate(f"A{i + 1}", (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
+    ax.plot(*section.start, marker="*", ms=10, c="gold", mec="k", ls="none", label="start pose", zorder=3)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.3)
+    ax.set_title(case_title(section), fontsize=9)
+    legend = ax.legend(fontsize=7, loc="best")
+    for handle in legend.legend_handles:
+        if hasattr(handle, "set_sizes"):
+            handle.set_sizes([25.0])
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:
+    """One row per border pose: x, y [m], status, condition, violated, then the IK
+    solution it keeps: fx, fz [N], rest length [m], tension at the winch [N]."""
+    w = robot.cable_weight
+    header = ["x_m", "y_m", "status", "condition", "violated"]
+    for name, unit in (("fx", "N"), ("fz", "N"), ("rest_length", "m"), ("tension_at_winch", "N")):
+        header += [f"{name}_{i + 1}_{unit}" for i in range(6)]
+    s = section.solutions
+    tension = np.hypot(s[..., 0], s[..., 1] - w * s[..., 2]) if len(s) else np.empty((0, 6))
+    lines = [",".join(header)]
+    for k in range(len(section.x)):
+        row = [f"{section.x[k]:.6f}", f"{section.y[k]:.6f}", "in" if section.inside[k] else "out",
+               str(section.condition[k]), "|".join(section.violated[k])]
+        row += [f"{v:.9g}" for v in np.concatenate([s[k, :, 0], s[k, :, 1], s[k, :, 2], tension[k]])]
+        lines.append(",".join(row))
+    path = Path(path)
+    path.write_text("\n".join(lines) + "\n")
+    return path

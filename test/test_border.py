@@ -1,0 +1,224 @@
+"""Cross-section propagation: bracketing of conditions, convergence in alpha,
+inner components, bounded work, determinism."""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from cdpr_workspace import ik
+from cdpr_workspace.border import SectionError, SectionRequest, cross_section
+from cdpr_workspace.conditions import Condition, Limits, Solutions
+
+Z, START = 2.0, (3.0, 8.0)
+
+
+def request(alpha, conditions=("tension", "ground"), **kw):
+    return SectionRequest(altitude=Z, alpha=alpha, start=START, conditions=conditions, **kw)
+
+
+@pytest.fixture(scope="module")
+def case3(robot):
+    return cross_section(robot, request(0.05))
+
+
+@pytest.fixture(scope="module")
+def case3_coarse(robot):
+    return cross_section(robot, request(0.1))
+
+
+def quantities(robot, x, y, solution):
+    positions = np.array([[x, y, Z]])
+    geometry = ik.pose_geometry(robot, positions)
+    return Solutions.of(robot, positions, solution[None], geometry.z_b), geometry
+
+
+def neighbour_pairs(section):
+    """(in index, out index) of border poses that are grid neighbours."""
+    points = np.c_[section.x, section.y]
+    tree = cKDTree(points)
+    pairs = []
+    for i in np.flatnonzero(section.inside):
+        for j in tree.query_ball_point(points[i], section.alpha * 1.5):
+            if not section.inside[j]:
+                pairs.append((i, j))
+    return pairs
+
+
+def test_every_in_out_pair_brackets_its_condition(robot, case3):
+    pairs = neighbour_pairs(case3)
+    assert len(pairs) > 500
+    checked = set()
+    for i, j in pairs:
+        if i not in checked:
+            checked.add(i)
+            s, geometry = quantities(robot, case3.x[i], case3.y[i], case3.solutions[i])
+            r_c, eq = ik.residual(robot, geometry, case3.solutions[i][None])
+            assert ik.scaled_residual(robot, r_c, eq)[0] < 1e-8
+            assert s.max_tension.max() <= robot.max_tension
+            assert s.lowest_point_z.min() >= robot.ground_altitude
+        name = case3.condition[j]
+        s, geometry = quantities(robot, case3.x[j], case3.y[j], case3.solutions[j])
+        if name == "ground":
+            assert case3.own_solution[j]
+            assert s.lowest_point_z.min() < robot.ground_altitude
+        elif name == "tension":
+            assert s.max_tension.max() > robot.max_tension
+        else:
+            assert name in ("singular", "no_solution")
+            # Plain Newton from the solution the pose keeps (its seed's) does not
+            # reach a regular solution on the same branch.
+            again = ik.newton(robot, geometry, case3.solutions[j][None], max_iterations=12, stall_after=4)
+            seed_sign = ik.condition_number(robot, *_seed_geometry(robot, case3, j))[1][0]
+            regular = again.converged[0] and again.determinant_sign[0] == seed_sign and (
+                again.condition[0] < ik.SINGULAR_CONDITION
+            )
+            assert not regular
+
+
+def _seed_geometry(robot, section, j):
+    """Geometry of the pose whose solution out pose j keeps, and that solution."""
+    x, y = section.solution_xy[j]
+    # Usually a neighbour's; a pose with no neighbour holding a solution of its own
+    # is seeded through one that failed, and keeps the solution that one kept.
+    geometry = ik.pose_geometry(robot, [[x, y, Z]])
+    r_c, eq = ik.residual(robot, geometry, section.solutions[j][None])
+    assert ik.scaled_residual(robot, r_c, eq)[0] < 1e-8  # it is a solution there
+    return geometry, section.solutions[j][None]
+
+
+def test_labels_of_case_3(case3):
+    counts = case3.count_by_condition()
+    assert counts["ground"] > counts.get("no_solution", 0)
+    assert set(counts) <= {"none", "singular", "no_solution", "tension", "ground"}
+    assert not case3.truncated
+
+
+def test_halving_alpha_moves_the_border_by_about_alpha(case3, case3_coarse):
+    fine = np.c_[case3.x, case3.y][case3.inside]
+    coarse = np.c_[case3_coarse.x, case3_coarse.y][case3_coarse.inside]
+    d_fine_to_coarse = cKDTree(coarse).query(fine)[0]
+    d_coarse_to_fine = cKDTree(fine).query(coarse)[0]
+    assert np.percentile(d_fine_to_coarse, 99) <= 0.1 + 1e-9
+    assert np.percentile(d_coarse_to_fine, 99) <= 0.1 + 1e-9
+    assert max(d_fine_to_coarse.max(), d_coarse_to_fine.max()) <= 0.25
+    # The border is a curve: about twice as many border poses at half the step.
+    assert 1.6 < len(case3.x) / len(case3_coarse.x) < 2.4
+
+
+def test_per_cable_maxima_over_the_in_border_poses(robot, case3):
+    s = case3.solutions[case3.inside]
+    w = robot.cable_weight
+    np.testing.assert_allclose(case3.max_tension_at_winch, np.hypot(s[..., 0], s[..., 1] - w * s[..., 2]).max(0))
+    np.testing.assert_allclose(case3.max_rest_length, s[..., 2].max(0))
+    assert np.all(case3.max_tension_at_winch < robot.max_tension)
+
+
+def components(section, mask):
+    points = np.c_[section.x, section.y][mask]
+    tree = cKDTree(points)
+    label = -np.ones(len(points), dtype=int)
+    n = 0
+    for start in range(len(points)):
+        if label[start] >= 0:
+            continue
+        stack = [start]
+        label[start] = n
+        while stack:
+            k = stack.pop()
+            for j in tree.query_ball_point(points[k], section.alpha * 1.5):
+                if label[j] < 0:
+                    label[j] = n
+                    stack.append(j)
+        n += 1
+    return points, label, n
+
+
+def test_a_removed_disc_gives_an_inner_border_component(robot):
+    centre, radius = np.array([2.0, 8.0]), 0.3
+
+    def in_disc(robot, limits, solutions):
+        return np.hypot(*(solutions.positions[:, :2] - centre).T) < radius
+
+    disc = Condition("disc", "synthetic hole (test)", in_disc)
+    section = cross_section(robot, request(0.02, conditions=("ground", disc)))
+    assert "disc" in section.conditions
+    points, label, n = components(section, np.ones(len(section.x), dtype=bool))
+    assert n >= 2
+    distance = np.hypot(*(points - centre).T)
+    ring = [c for c in range(n) if np.all(np.abs(distance[label == c] - radius) < 0.05)]
+    assert len(ring) == 1
+    ring_points = points[label == ring[0]]
+    # A closed ring all around the disc.
+    angles = np.arctan2(*(ring_points - centre).T[::-1])
+    assert np.histogram(angles, bins=36, range=(-np.pi, np.pi))[0].min() > 0
+    assert np.all(section.condition[np.abs(np.hypot(section.x - 2, section.y - 8) - radius) < 0.05][
+        ~section.inside[np.abs(np.hypot(section.x - 2, section.y - 8) - radius) < 0.05]] == "disc")
+
+
+def test_pose_budget_truncates(robot):
+    section = cross_section(robot, request(0.02, max_poses=300))
+    assert section.truncated and "pose budget" in section.stats["truncated_reason"]
+    assert section.stats["poses_solved"] <= 300
+
+
+def test_time_budget_truncates(robot):
+    section = cross_section(robot, request(0.01, conditions=(), time_budget=0.05))
+    assert section.truncated and "time budget" in section.stats["truncated_reason"]
+
+
+def test_bounding_region_is_respected(robot):
+    region = (2.0, 3.3, 6.5, 9.0)
+    section = cross_section(robot, request(0.05, region=region))
+    assert section.truncated and "region" in section.stats["truncated_reason"]
+    assert "region" in set(section.condition)
+    assert section.x.min() >= region[0] - 0.05 - 1e-9 and section.x.max() <= region[1] + 0.05 + 1e-9
+    assert section.y.min() >= region[2] - 0.05 - 1e-9 and section.y.max() <= region[3] + 0.05 + 1e-9
+
+
+def test_same_request_same_result(robot, case3):
+    again = cross_section(robot, request(0.05))
+    np.testing.assert_array_equal(again.x, case3.x)
+    np.testing.assert_array_equal(again.y, case3.y)
+    np.testing.assert_array_equal(again.condition, case3.condition)
+    np.testing.assert_array_equal(again.solutions, case3.solutions)
+
+
+def test_rest_length_and_min_tension_conditions(robot):
+    limits = Limits(max_rest_length=16.5, min_tension=5.0)
+    section = cross_section(robot, request(0.05, conditions=("rest_length", "min_tension"), limits=limits))
+    counts = section.count_by_condition()
+    assert counts.get("rest_length", 0) > 0 and counts.get("min_tension", 0) > 0
+    for j in np.flatnonzero(section.condition == "rest_length"):
+        assert section.solutions[j][:, 2].max() > 16.5
+    for i in np.flatnonzero(section.inside):
+        assert section.solutions[i][:, 2].max() <= 16.5
+
+
+def test_orientation_other_than_identity(robot):
+    from cdpr_workspace.pose import rpy_to_matrix
+
+    section = cross_section(robot, request(0.05, rotation=rpy_to_matrix([0.0, 0.0, 0.2])))
+    assert len(section.x) > 100 and section.inside.any()
+    assert section.rpy[2] == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize(
+    "changes,needle",
+    [
+        (dict(alpha=0.0), "alpha: got 0.0"),
+        (dict(alpha=float("nan")), "alpha"),
+        (dict(alpha=1e-5), "alpha: 1e-05 m over the region"),
+        (dict(start=(40.0, 40.0)), "start: (40.0, 40.0) lies outside the region"),
+        (dict(start=(0.0, 19.0)), "start: "),
+        (dict(conditions=("tension", "wind")), "unknown condition 'wind'"),
+        (dict(altitude=float("inf")), "altitude"),
+        (dict(max_poses=0), "max_poses"),
+        (dict(region=(3, 2, 0, 10)), "region"),
+    ],
+)
+def test_bad_requests_name_the_field(robot, changes, needle):
+    data = dict(altitude=Z, alpha=0.05, start=START, conditions=("ground",))
+    data.update(changes)
+    with pytest.raises(SectionError) as error:
+        cross_section(robot, SectionRequest(**data))
+    assert needle in str(error.value)
