@@ -28,7 +28,8 @@ test: setup
 	$(ROS_ENV) $(PY) -m pytest -q test
 
 run: setup
-	$(ROS_ENV) ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(VENV)/bin/cdpr-workspace ik --position 3 8 2
+	$(ROS_ENV) ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(VENV)/bin/cdpr-workspace serve \
+	  --params config/cdpr_workspace.yaml --record bags
 
 bench: setup
 	$(PY) bench/bench_ik.py

@@ -61,6 +61,33 @@ def build_parser() -> argparse.ArgumentParser:
     sec.add_argument("--json", metavar="FILE", help="write the JSON result here instead of stdout")
     sec.add_argument("--csv", metavar="FILE", help="also write the border poses and their IK solutions as CSV")
     sec.add_argument("--plot", metavar="FILE.png", help="also write a figure of the border")
+
+    serve = sub.add_parser("serve", help="run the ROS 2 node until SIGINT/SIGTERM")
+    serve.add_argument("--params", metavar="FILE", help="ROS parameter file (node: ros__parameters: layout)")
+    serve.add_argument("--record", metavar="DIR", help="record every published border to a bag under DIR")
+
+    call = sub.add_parser("call", help="call a running node's service, JSON on stdout")
+    kinds = call.add_subparsers(dest="kind", required=True, parser_class=_Parser)
+    for kind, text in (("ik", "inverse kinematics"), ("section", "cross-section"), ("check", "reachability")):
+        k = kinds.add_parser(kind, help=text)
+        if kind == "section":
+            add_section_arguments(k)
+        else:
+            k.add_argument("--position", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"), help="G [m]")
+            k.add_argument("--rpy", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("ROLL", "PITCH", "YAW"),
+                           help="platform orientation [rad]")
+        if kind == "ik":
+            k.add_argument("--all", action="store_true", help="search for every IK solution")
+        if kind == "check":
+            k.add_argument("--conditions", default="", help="optional outside conditions, comma-separated "
+                           "(default: the node's default_conditions)")
+        k.add_argument("--node", default="/cdpr_workspace", help="node name (default /cdpr_workspace)")
+        k.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the answer")
+
+    rec = sub.add_parser("record", help="record topics to a bag (rosbag2 layout, MCAP), until SIGINT/SIGTERM")
+    rec.add_argument("--output", "-o", required=True, metavar="DIR", help="bag directory to create")
+    rec.add_argument("--duration", type=float, help="stop after this many seconds")
+    rec.add_argument("topics", nargs="+", metavar="TOPIC")
     return parser
 
 
@@ -186,18 +213,75 @@ def _write(path: str, text: str, option: str) -> None:
         raise UsageError(f"{option}: cannot write {path!r} ({error.strerror})") from None
 
 
-COMMANDS = {"ik": _run_ik, "section": _run_section}
+def _run_serve(args) -> int:
+    from .ros.node import serve
+
+    return serve(args.params, args.record)
+
+
+def _run_call(args) -> int:
+    from .ros.client import run
+
+    if args.kind in ("ik", "check"):
+        _finite(args.position, "--position")
+        _finite(args.rpy, "--rpy")
+    else:
+        for option, values in (("--z", [args.z] if args.z is not None else []), ("--start", args.start or []),
+                               ("--rpy", args.rpy or []), ("--alpha", [args.alpha])):
+            _finite(values, option)
+        if args.max_poses < 0:
+            raise UsageError(f"--max-poses: got {args.max_poses}, expected a positive integer")
+        if args.max_poses > 2**32 - 1:
+            raise UsageError(f"--max-poses: got {args.max_poses}, expected at most {2**32 - 1}")
+    return run(args.kind, args)
+
+
+def _run_record(args) -> int:
+    from .ros.recorder import record
+
+    if args.duration is not None and not args.duration > 0:
+        raise UsageError(f"--duration: got {args.duration!r}, expected a positive number of seconds")
+    return record(args.output, args.topics, args.duration)
+
+
+COMMANDS = {"ik": _run_ik, "section": _run_section, "serve": _run_serve, "call": _run_call,
+            "record": _run_record}
+
+
+def _ros_errors() -> tuple[type[Exception], ...]:
+    """Error types of the ROS layer, when it is importable (it is not in a core-only install)."""
+    try:
+        from .ros.bag import BagError
+        from .ros.client import CallError
+        from .ros.node import NodeSetupError
+    except ImportError:
+        return ()
+    return (BagError, CallError, NodeSetupError)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        return COMMANDS[args.command](args)
+        if args.command in ("serve", "call", "record"):
+            errors = (UsageError, ConfigError, PoseError, SectionError) + _ros_errors()
+        else:
+            errors = (UsageError, ConfigError, PoseError, SectionError)
+        try:
+            return COMMANDS[args.command](args)
+        except errors as error:
+            print(f"cdpr-workspace: error: {error}", file=sys.stderr)
+            return EXIT_USAGE
     except (UsageError, ConfigError, PoseError, SectionError) as error:
         print(f"cdpr-workspace: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # Output piped into a reader that stopped (| head): not an error of ours.
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -58,7 +58,7 @@ def matrix_to_rpy(rotation: np.ndarray) -> tuple[float, float, float]:
     pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
     roll = math.atan2(r[2, 1], r[2, 2])
     yaw = math.atan2(r[1, 0], r[0, 0])
-    return roll, pitch, yaw
+    return roll + 0.0, pitch + 0.0, yaw + 0.0  # + 0.0: no -0.0 in outputs
 
 
 def as_rotation(orientation) -> np.ndarray:

@@ -8,6 +8,10 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter Development NumPy)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/IKSolution.msg"
+  "msg/BorderPoint.msg"
+  "srv/SolveIK.srv"
+  "srv/CheckPose.srv"
+  "srv/ComputeCrossSection.srv"
   DEPENDENCIES geometry_msgs
 )
 

@@ -67,3 +67,59 @@ def test_installed_console_script():
     assert done.returncode == 0, done.stderr
     sol = json.loads(done.stdout)["solutions"][0]
     assert np.all(np.array(sol["fx"]) > 0)
+
+
+def _cli(*argv, timeout=120):
+    return subprocess.run([sys.executable, "-m", "cdpr_workspace.cli", *argv], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_serve_with_a_missing_params_file_exits_2():
+    done = _cli("serve", "--params", "/no/such/params.yaml")
+    assert done.returncode == 2 and "--params: '/no/such/params.yaml' does not exist" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_serve_with_a_bad_robot_file_exits_2(tmp_path):
+    params = tmp_path / "p.yaml"
+    params.write_text("cdpr_workspace:\n  ros__parameters:\n    robot_file: /no/robot.yaml\n")
+    done = _cli("serve", "--params", str(params))
+    assert done.returncode == 2 and "parameter robot_file: robot file: '/no/robot.yaml' does not exist" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_call_without_a_node_exits_2():
+    done = _cli("call", "ik", "--position", "3", "8", "2", "--node", "/nobody_here", "--timeout", "2")
+    assert done.returncode == 2 and "service '/nobody_here/solve_ik' is not available" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_section_writes_json_csv_and_plot(tmp_path, capsys):
+    code, out, err = run(capsys, "section", "--alpha", "0.1", "--conditions", "tension,ground",
+                         "--json", str(tmp_path / "s.json"), "--csv", str(tmp_path / "s.csv"),
+                         "--plot", str(tmp_path / "s.png"))
+    assert code == 0 and out == "" and "border poses" in err
+    data = json.loads((tmp_path / "s.json").read_text())
+    assert data["conditions"] == ["singular", "no_solution", "tension", "ground"]
+    assert {p["condition"] for p in data["points"]} >= {"none", "ground"}
+    assert len(data["max_tension_at_winch"]) == 6 and not data["stats"]["truncated"]
+    rows = (tmp_path / "s.csv").read_text().splitlines()
+    assert len(rows) == len(data["points"]) + 1 and rows[0].startswith("x_m,y_m,status,condition")
+    assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["section", "--alpha", "0"], "alpha: got 0.0"),
+        (["section", "--conditions", "tension,wind"], "unknown condition 'wind'"),
+        (["section", "--start", "40", "40"], "start: (40.0, 40.0) lies outside"),
+        (["section", "--z", "nan"], "--z"),
+        (["section", "--max-tension", "-1"], "--max-tension"),
+        (["section", "--plot", "/no/such/dir/x.png"], "--plot: directory"),
+        (["record", "--output", "/tmp/x", "--duration", "-1", "/t"], "--duration"),
+    ],
+)
+def test_bad_section_arguments_exit_2(capsys, argv, needle):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and needle in err and "Traceback" not in err

@@ -1,0 +1,132 @@
+"""``cdpr-workspace call ik|section|check``: call a running node's services and
+print the same JSON as the offline commands.
+
+Without ros2cli this is how a user talks to the node from a terminal.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import rclpy
+from geometry_msgs.msg import Pose, Quaternion
+from rclpy.node import Node
+
+from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK
+
+from ..pose import rpy_to_matrix
+
+SERVICES = {"ik": ("solve_ik", SolveIK), "section": ("compute_cross_section", ComputeCrossSection),
+            "check": ("check_pose", CheckPose)}
+
+
+class CallError(RuntimeError):
+    """The node is not there, did not answer, or refused the request."""
+
+
+def quaternion(rpy) -> Quaternion:
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(rpy_to_matrix(rpy)).as_quat()
+    return Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
+
+
+def pose_msg(position, rpy) -> Pose:
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
+    pose.orientation = quaternion(rpy)
+    return pose
+
+
+def solution_dict(msg, flags: str = "") -> dict:
+    return {
+        "fx": list(msg.fx), "fz": list(msg.fz), "rest_length": list(msg.rest_length),
+        "tension_at_winch": list(msg.tension_at_winch), "tension_at_platform": list(msg.tension_at_platform),
+        "lowest_point_z": list(msg.lowest_point_z), "residual": msg.residual,
+        "condition_number": msg.condition_number, "iterations": msg.iterations,
+        "flags": [f for f in flags.split(",") if f],
+    }
+
+
+def build_request(kind: str, args):
+    """Request message of ``call KIND`` from the parsed options (see cli.py)."""
+    if kind == "ik":
+        return SolveIK.Request(pose=pose_msg(args.position, args.rpy), all_solutions=args.all)
+    if kind == "check":
+        from .. import conditions as cond
+
+        return CheckPose.Request(pose=pose_msg(args.position, args.rpy),
+                                 conditions=cond.parse_names(args.conditions))
+    from .. import conditions as cond
+
+    request = ComputeCrossSection.Request()
+    given = args.z is not None or args.start is not None
+    request.use_robot_section = not given
+    request.altitude = math.nan if args.z is None else args.z
+    request.start_x, request.start_y = (math.nan, math.nan) if args.start is None else args.start
+    request.orientation = quaternion(args.rpy if args.rpy is not None else (0.0, 0.0, 0.0))
+    request.alpha = args.alpha
+    request.conditions = cond.parse_names(args.conditions)
+    for name in ("max_tension", "min_tension", "min_rest_length", "max_rest_length"):
+        value = getattr(args, name)
+        setattr(request, name, 0.0 if value is None else float(value))
+    request.max_poses = args.max_poses
+    request.time_budget = 0.0 if args.time_budget is None else args.time_budget
+    return request
+
+
+def payload(kind: str, args, response) -> dict:
+    """The offline commands' JSON shape of a response."""
+    if kind == "ik":
+        return {"robot": response.robot, "position": list(args.position), "rpy": list(args.rpy),
+                "solutions": [solution_dict(s, f) for s, f in zip(response.solutions, response.flags)]}
+    if kind == "check":
+        return {"position": list(args.position), "rpy": list(args.rpy), "reachable": response.reachable,
+                "condition": response.condition, "message": response.message,
+                "solution": solution_dict(response.solution) if response.condition != "no_solution" else None}
+    return {
+        "robot": response.robot, "z": response.altitude, "alpha": response.alpha, "rpy": list(response.rpy),
+        "start": [response.start_x, response.start_y], "conditions": list(response.applied_conditions),
+        "points": [{"x": p.x, "y": p.y, "status": "in" if p.inside else "out", "condition": p.condition}
+                   for p in response.points],
+        "stats": {"poses_solved": response.poses_solved, "newton_iterations": response.newton_iterations,
+                  "seconds": response.seconds, "truncated": response.truncated,
+                  "truncated_reason": response.truncated_reason, "border_poses": len(response.points)},
+        "max_tension_at_winch": list(response.max_tension_at_winch),
+        "max_rest_length": list(response.max_rest_length),
+    }
+
+
+def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: float = 60.0):
+    """Call one service of the node; returns the response or raises CallError."""
+    service, srv_type = SERVICES[kind]
+    name = f"{node_name.rstrip('/')}/{service}"
+    rclpy.init()
+    node = Node("cdpr_workspace_client")
+    client = node.create_client(srv_type, name)
+    try:
+        if not client.wait_for_service(timeout_sec=min(10.0, timeout)):
+            raise CallError(f"service {name!r} is not available (is `cdpr-workspace serve` running, "
+                            "with the same ROS_DOMAIN_ID?)")
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+        if not future.done():
+            raise CallError(f"service {name!r} did not answer within {timeout} s")
+        return future.result()
+    finally:
+        node.destroy_client(client)
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def run(kind: str, args) -> int:
+    response = call(kind, build_request(kind, args), node_name=args.node, timeout=args.timeout)
+    refused = (kind != "check" and not response.success) or (kind == "check" and response.condition == "invalid_request")
+    if refused:
+        raise CallError(f"the node refused the request: {response.message}")
+    json.dump(payload(kind, args, response), sys.stdout, separators=(",", ":") if kind == "section" else None,
+              indent=None if kind == "section" else 2)
+    sys.stdout.write("\n")
+    return 0

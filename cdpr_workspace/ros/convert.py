@@ -1,0 +1,234 @@
+"""Conversions between ROS messages and the core's types, at the edge of the node.
+
+Requests are validated here into the core's inputs (SI units); every problem
+raises :class:`RequestError` naming the field of the request.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from cdpr_workspace_msgs.msg import BorderPoint, IKSolution
+
+from .. import conditions as cond
+from ..border import CrossSection, SectionRequest
+from ..conditions import Limits
+from ..pose import PoseError, quaternion_to_matrix
+
+#: Condition codes of the ``condition`` field of the border PointCloud2.
+CONDITION_CODES = {
+    "none": 0, "singular": 1, "no_solution": 2, "tension": 3, "ground": 4,
+    "min_tension": 5, "rest_length": 6, "region": 7,
+}
+CUSTOM_CODE = 255
+
+#: RGBA of each condition in the marker array (paper's colours where it has them).
+COLOURS = {
+    "none": (0.1, 0.7, 0.1, 1.0), "singular": (0.12, 0.47, 0.71, 1.0), "no_solution": (0.58, 0.4, 0.74, 1.0),
+    "tension": (0.0, 0.0, 0.0, 1.0), "ground": (0.84, 0.15, 0.16, 1.0), "min_tension": (1.0, 0.5, 0.05, 1.0),
+    "rest_length": (0.55, 0.34, 0.29, 1.0), "region": (0.5, 0.5, 0.5, 1.0),
+}
+
+#: Layout of one point of the border cloud: float32 x, y, z [m], uint8 status
+#: (1 in, 0 out), uint8 condition (CONDITION_CODES), padded to 16 bytes.
+CLOUD_DTYPE = np.dtype(
+    {"names": ["x", "y", "z", "status", "condition"], "formats": ["<f4", "<f4", "<f4", "u1", "u1"],
+     "offsets": [0, 4, 8, 12, 13], "itemsize": 16}
+)
+
+
+class RequestError(ValueError):
+    """A service request that cannot be served; the message names the field."""
+
+
+def _finite(value: float, field: str, unit: str) -> float:
+    if not math.isfinite(value):
+        raise RequestError(f"{field}: got {value!r}, expected a finite number ({unit})")
+    return float(value)
+
+
+def pose_from_msg(pose, field: str = "pose") -> tuple[np.ndarray, np.ndarray]:
+    """(position (3,) [m], rotation (3, 3)) of a geometry_msgs/Pose."""
+    p, q = pose.position, pose.orientation
+    position = np.array([_finite(v, f"{field}.position.{k}", "m") for k, v in zip("xyz", (p.x, p.y, p.z))])
+    return position, rotation_from_msg(q, f"{field}.orientation")
+
+
+def rotation_from_msg(q, field: str = "orientation") -> np.ndarray:
+    try:
+        return quaternion_to_matrix([q.x, q.y, q.z, q.w])
+    except PoseError as error:
+        raise RequestError(str(error).replace("orientation", field, 1)) from None
+
+
+def ik_solution_msg(solution) -> IKSolution:
+    msg = IKSolution()
+    if solution is None:
+        return msg
+    msg.fx = solution.fx.tolist()
+    msg.fz = solution.fz.tolist()
+    msg.rest_length = solution.rest_length.tolist()
+    msg.tension_at_winch = solution.tension_at_winch.tolist()
+    msg.tension_at_platform = solution.tension_at_platform.tolist()
+    msg.lowest_point_z = solution.lowest_point_z.tolist()
+    msg.residual = float(solution.residual)
+    msg.condition_number = float(solution.condition_number) if math.isfinite(solution.condition_number) else 1e300
+    msg.iterations = int(solution.iterations)
+    return msg
+
+
+def condition_names(names, default) -> tuple[str, ...]:
+    """Request's condition names, or the node's default when empty; validated."""
+    names = [str(n).strip() for n in names if str(n).strip()] or list(default)
+    try:
+        cond.resolve(names)
+    except cond.ConditionError as error:
+        raise RequestError(str(error)) from None
+    return tuple(names)
+
+
+def limits_from_msg(req) -> Limits:
+    values = {}
+    for name, unit in (("max_tension", "N"), ("min_tension", "N"), ("min_rest_length", "m"),
+                       ("max_rest_length", "m")):
+        value = _finite(getattr(req, name), name, unit)
+        if value < 0:
+            raise RequestError(f"{name}: got {value!r}, expected >= 0 ({unit}; 0 means the default)")
+        values[name] = value if value > 0 else None
+    return Limits(**values)
+
+
+def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses: int,
+                             time_budget: float | None) -> SectionRequest:
+    """A core request from a ComputeCrossSection request and the node's defaults."""
+    if req.use_robot_section:
+        altitude, start = robot.section_altitude, robot.start_xy
+    else:
+        altitude = robot.section_altitude if math.isnan(req.altitude) else _finite(req.altitude, "altitude", "m")
+        sx = robot.start_xy[0] if math.isnan(req.start_x) else _finite(req.start_x, "start_x", "m")
+        sy = robot.start_xy[1] if math.isnan(req.start_y) else _finite(req.start_y, "start_y", "m")
+        start = (sx, sy)
+    step = _finite(req.alpha, "alpha", "m")
+    if step < 0:
+        raise RequestError(f"alpha: got {step!r}, expected a positive grid step (m; 0 means the default)")
+    budget = _finite(req.time_budget, "time_budget", "s")
+    if budget < 0:
+        raise RequestError(f"time_budget: got {budget!r}, expected >= 0 (s; 0 means the default)")
+    return SectionRequest(
+        altitude=float(altitude),
+        alpha=step if step > 0 else alpha,
+        start=(float(start[0]), float(start[1])),
+        rotation=rotation_from_msg(req.orientation, "orientation"),
+        conditions=condition_names(req.conditions, conditions),
+        limits=limits_from_msg(req),
+        max_poses=int(req.max_poses) if req.max_poses > 0 else max_poses,
+        time_budget=budget if budget > 0 else time_budget,
+    )
+
+
+def border_points(section: CrossSection) -> list[BorderPoint]:
+    return [
+        BorderPoint(x=float(x), y=float(y), inside=bool(i), condition=str(c), violated=list(v))
+        for x, y, i, c, v in zip(section.x, section.y, section.inside, section.condition, section.violated)
+    ]
+
+
+def fill_section_response(response, section: CrossSection):
+    response.success = True
+    response.points = border_points(section)
+    stats = section.stats
+    response.poses_solved = int(stats["poses_solved"])
+    response.newton_iterations = int(stats["newton_iterations"])
+    response.seconds = float(stats["seconds"])
+    response.truncated = bool(stats["truncated"])
+    response.truncated_reason = stats["truncated_reason"]
+    response.max_tension_at_winch = section.max_tension_at_winch.tolist()
+    response.max_rest_length = section.max_rest_length.tolist()
+    response.message = summary(section)
+    return response
+
+
+def summary(section: CrossSection) -> str:
+    counts = section.count_by_condition()
+    out = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()) if k != "none")
+    s = section.stats
+    text = (
+        f"{section.robot} z={section.altitude:g} m alpha={section.alpha:g} m: {s['border_poses']} border poses "
+        f"({counts.get('none', 0)} in; out: {out or 'none'}), {s['poses_solved']} poses solved in "
+        f"{s['seconds']:.2f} s"
+    )
+    if s["truncated"]:
+        text += f"; truncated: {s['truncated_reason']}"
+    return text
+
+
+def cloud_array(section: CrossSection) -> np.ndarray:
+    points = np.zeros(len(section.x), dtype=CLOUD_DTYPE)
+    points["x"] = section.x
+    points["y"] = section.y
+    points["z"] = section.altitude
+    points["status"] = section.inside.astype(np.uint8)
+    points["condition"] = [CONDITION_CODES.get(str(c), CUSTOM_CODE) for c in section.condition]
+    return points
+
+
+def point_cloud(section: CrossSection, frame_id: str, stamp) -> PointCloud2:
+    """The border as a PointCloud2 (REP 103: metres, z up), height 1."""
+    points = cloud_array(section)
+    msg = PointCloud2()
+    msg.header = Header(frame_id=frame_id, stamp=stamp)
+    msg.height = 1
+    msg.width = len(points)
+    msg.fields = [
+        PointField(name="x", offset=0, datatype=PointField.FLOAT32, count=1),
+        PointField(name="y", offset=4, datatype=PointField.FLOAT32, count=1),
+        PointField(name="z", offset=8, datatype=PointField.FLOAT32, count=1),
+        PointField(name="status", offset=12, datatype=PointField.UINT8, count=1),
+        PointField(name="condition", offset=13, datatype=PointField.UINT8, count=1),
+    ]
+    msg.is_bigendian = False
+    msg.point_step = CLOUD_DTYPE.itemsize
+    msg.row_step = msg.point_step * msg.width
+    msg.data = points.tobytes()  # bytes: assigning an array is ~100x slower
+    msg.is_dense = True
+    return msg
+
+
+def cloud_to_array(msg: PointCloud2) -> np.ndarray:
+    """Inverse of :func:`point_cloud` (for clients and tests)."""
+    return np.frombuffer(bytes(msg.data), dtype=CLOUD_DTYPE, count=msg.width)
+
+
+def markers(section: CrossSection, frame_id: str, stamp) -> MarkerArray:
+    """One POINTS marker per condition (namespace = condition name), after a
+    DELETEALL that clears the previous section's."""
+    array = MarkerArray()
+    clear = Marker()
+    clear.header = Header(frame_id=frame_id, stamp=stamp)
+    clear.action = Marker.DELETEALL
+    array.markers.append(clear)
+    size = float(max(section.alpha, 0.01))
+    for k, name in enumerate(sorted(set(section.condition))):
+        picked = section.condition == name
+        m = Marker()
+        m.header = Header(frame_id=frame_id, stamp=stamp)
+        m.ns = "in" if name == "none" else str(name)
+        m.id = k
+        m.type = Marker.POINTS
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = size
+        r, g, b, a = COLOURS.get(str(name), (0.8, 0.8, 0.0, 1.0))
+        m.color = ColorRGBA(r=r, g=g, b=b, a=a)
+        m.lifetime = Duration()
+        m.points = [Point(x=float(x), y=float(y), z=float(section.altitude))
+                    for x, y in zip(section.x[picked], section.y[picked])]
+        array.markers.append(m)
+    return array

@@ -1,0 +1,90 @@
+"""``cdpr-workspace record --output DIR TOPIC...``: what ``ros2 bag record`` does.
+
+Subscribes to the topics as raw serialised messages (no deserialisation), with a
+QoS compatible with what their publishers offer (transient-local publishers
+are subscribed transient-local, so latched messages are recorded), and writes
+the bag in the rosbag2 layout (see :mod:`.bag`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import signal
+import threading
+import time
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from .bag import BagWriter, qos_dict
+
+
+def message_class(type_name: str):
+    """'sensor_msgs/msg/PointCloud2' -> the Python class."""
+    package, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+class Recorder(Node):
+    def __init__(self, bag: BagWriter, topics: list[str], **kwargs):
+        super().__init__("cdpr_workspace_recorder", **kwargs)
+        self.bag = bag
+        self.wanted = [t if t.startswith("/") else "/" + t for t in topics]
+        self.subscribed: dict[str, object] = {}
+        self.lock = threading.Lock()
+        self.timer = self.create_timer(0.2, self.discover)
+        self.discover()
+
+    def discover(self) -> None:
+        """Subscribe to each wanted topic once its publisher and type are known."""
+        types = dict(self.get_topic_names_and_types())
+        for topic in self.wanted:
+            if topic in self.subscribed or topic not in types:
+                continue
+            type_name = types[topic][0]
+            publishers = self.get_publishers_info_by_topic(topic)
+            offered = [info.qos_profile for info in publishers]
+            latched = any(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+            reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered) and offered
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=100,
+                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+            )
+            self.bag.add_topic(topic, type_name, [qos_dict(q) for q in offered])
+            self.subscribed[topic] = self.create_subscription(
+                message_class(type_name), topic, lambda data, info, t=topic: self.store(t, data, info), qos,
+                raw=True,
+            )
+            self.get_logger().info(f"recording {topic} ({type_name})")
+
+    def store(self, topic: str, data: bytes, info) -> None:
+        received = time.time_ns()
+        sent = info.get("source_timestamp", received) if isinstance(info, dict) else received
+        with self.lock:
+            if not self.bag.closed:
+                self.bag.write(topic, data, received, sent or received)
+
+
+def record(output: str, topics: list[str], duration: float | None = None) -> int:
+    """Record until SIGINT/SIGTERM (or ``duration`` seconds); the bag is closed."""
+    bag = BagWriter(output)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    node = Recorder(bag, topics)
+    deadline = None if duration is None else time.monotonic() + duration
+    try:
+        while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
+            rclpy.spin_once(node, timeout_sec=0.1)
+    finally:
+        with node.lock:
+            bag.close()
+        node.get_logger().info(f"bag {bag.directory} closed, {bag.message_count} messages")
+        node.destroy_node()
+        rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    return 0

@@ -1,0 +1,73 @@
+"""In-process ROS fixtures: the node under test spun by a multi-threaded executor
+in a daemon thread, a client node in its own context (ROS_ON_PYPI.md pattern)."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from cdpr_workspace.ros.node import WorkspaceNode  # noqa: E402
+
+
+class Running:
+    """A WorkspaceNode spinning in a thread, and a client node to call it."""
+
+    def __init__(self, parameters: dict | None = None, record_directory=None):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        overrides = [Parameter(k, value=v) for k, v in (parameters or {}).items()]
+        self.node = WorkspaceNode(context=self.context, parameter_overrides=overrides,
+                                  record_directory=record_directory)
+        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+        self.client_context = Context()
+        rclpy.init(context=self.client_context)
+        self.client_node = Node("test_client", context=self.client_context)
+        self.client_executor = SingleThreadedExecutor(context=self.client_context)
+        self.client_executor.add_node(self.client_node)
+        self.clients = []
+
+    def call(self, srv_type, name, request, timeout=60.0):
+        client = self.client(srv_type, name)
+        future = client.call_async(request)
+        self.client_executor.spin_until_future_complete(future, timeout_sec=timeout)
+        assert future.done(), f"{name} did not answer within {timeout} s"
+        return future.result()
+
+    def client(self, srv_type, name):
+        client = self.client_node.create_client(srv_type, f"/cdpr_workspace/{name}")
+        assert client.wait_for_service(timeout_sec=10.0), f"service {name} not available"
+        self.clients.append(client)
+        return client
+
+    def wait_for(self, predicate, timeout=10.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.client_executor.spin_once(timeout_sec=0.05)
+            if predicate():
+                return True
+        return False
+
+    def stop(self):
+        # Order matters, or the process aborts (ROS_ON_PYPI.md).
+        for client in self.clients:
+            self.client_node.destroy_client(client)
+        self.client_executor.shutdown()
+        self.client_node.destroy_node()
+        rclpy.shutdown(context=self.client_context)
+        self.node.close()
+        self.executor.shutdown(timeout_sec=5.0)
+        self.thread.join(timeout=5.0)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)

@@ -1,0 +1,169 @@
+"""The ROS node in-process: services, latched border, markers, bags, concurrency.
+
+ROS traffic stays on loopback in this run's own domain (conftest.py).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from .ros_fixtures import Running
+
+from geometry_msgs.msg import Pose  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import PointCloud2  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
+
+from cdpr_workspace import solve_ik  # noqa: E402
+from cdpr_workspace.border import SectionRequest, cross_section  # noqa: E402
+from cdpr_workspace.ros.convert import CONDITION_CODES, cloud_to_array  # noqa: E402
+from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK  # noqa: E402
+
+
+def pose(x, y, z, q=(0.0, 0.0, 0.0, 1.0)):
+    p = Pose()
+    p.position.x, p.position.y, p.position.z = x, y, z
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
+    return p
+
+
+@pytest.fixture(scope="module")
+def running(tmp_path_factory):
+    bags = tmp_path_factory.mktemp("bags")
+    r = Running({"default_alpha": 0.05}, record_directory=str(bags))
+    yield r
+    r.stop()
+
+
+def section_request(alpha=0.05, conditions=("tension", "ground")):
+    req = ComputeCrossSection.Request()
+    req.alpha = alpha
+    req.conditions = list(conditions)
+    return req
+
+
+def test_solve_ik_matches_the_core(running, robot):
+    response = running.call(SolveIK, "solve_ik", SolveIK.Request(pose=pose(3.0, 8.0, 2.0)))
+    assert response.success and response.robot == "MARIONET-CRANE" and len(response.solutions) == 1
+    core = solve_ik(robot, [3.0, 8.0, 2.0])[0]
+    np.testing.assert_allclose(response.solutions[0].rest_length, core.rest_length, rtol=1e-12)
+    np.testing.assert_allclose(response.solutions[0].tension_at_winch, core.tension_at_winch, rtol=1e-12)
+
+
+def test_solve_ik_all_solutions_flags_long_branches(running):
+    response = running.call(SolveIK, "solve_ik", SolveIK.Request(pose=pose(3.0, 8.0, 2.0), all_solutions=True))
+    assert len(response.solutions) >= 2 and len(response.flags) == len(response.solutions)
+    assert any("below_ground" in f for f in response.flags)
+
+
+@pytest.mark.parametrize(
+    "request_pose,needle",
+    [
+        (pose(3.0, 8.0, math.nan), "pose.position.z"),
+        (pose(3.0, 8.0, 2.0, (0.0, 0.0, 0.0, 0.0)), "pose.orientation: quaternion norm"),
+        (pose(3.0, 8.0, math.inf), "pose.position.z"),
+    ],
+)
+def test_solve_ik_refuses_bad_poses(running, request_pose, needle):
+    response = running.call(SolveIK, "solve_ik", SolveIK.Request(pose=request_pose))
+    assert not response.success and needle in response.message
+
+
+def test_check_pose(running):
+    inside = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(3.0, 8.0, 2.0)))
+    assert inside.reachable and inside.condition == "none" and min(inside.solution.fx) > 0
+    ground = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(1.0, 7.9, 2.0)))
+    assert not ground.reachable and ground.condition == "ground" and min(ground.solution.lowest_point_z) < 0
+    # Without the ground condition the same pose is reachable.
+    free = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(1.0, 7.9, 2.0), conditions=["tension"]))
+    assert free.reachable
+    far = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(40.0, 40.0, 2.0)))
+    assert not far.reachable and far.condition == "no_solution"
+    bad = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(3.0, 8.0, 2.0), conditions=["wind"]))
+    assert bad.condition == "invalid_request" and "unknown condition 'wind'" in bad.message
+
+
+def test_cross_section_matches_the_core_and_is_latched(running, robot):
+    response = running.call(ComputeCrossSection, "compute_cross_section", section_request(0.05))
+    assert response.success, response.message
+    assert response.applied_conditions == ["singular", "no_solution", "tension", "ground"]
+    core = cross_section(robot, SectionRequest(altitude=2.0, alpha=0.05, start=(3.0, 8.0),
+                                               conditions=("tension", "ground")))
+    assert len(response.points) == len(core.x)
+    np.testing.assert_allclose([p.x for p in response.points], core.x)
+    assert [p.condition for p in response.points] == list(core.condition)
+    np.testing.assert_allclose(response.max_rest_length, core.max_rest_length)
+
+    # A subscriber that arrives after the publication still gets the cloud.
+    received = []
+    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    sub = running.client_node.create_subscription(PointCloud2, "/cdpr_workspace/border", received.append, qos)
+    markers = []
+    sub_m = running.client_node.create_subscription(MarkerArray, "/cdpr_workspace/border_markers", markers.append, qos)
+    try:
+        assert running.wait_for(lambda: received and markers, timeout=10.0), "no latched cloud received"
+    finally:
+        running.client_node.destroy_subscription(sub)
+        running.client_node.destroy_subscription(sub_m)
+    cloud = received[-1]
+    assert cloud.header.frame_id == "world" and cloud.width == len(response.points)
+    points = cloud_to_array(cloud)
+    np.testing.assert_allclose(points["x"], core.x, atol=1e-6)  # float32
+    np.testing.assert_allclose(points["z"], 2.0)
+    assert list(points["status"]) == [int(i) for i in core.inside]
+    assert list(points["condition"]) == [CONDITION_CODES[c] for c in core.condition]
+    namespaces = {m.ns for m in markers[-1].markers[1:]}
+    assert {"in", "ground"} <= namespaces
+
+
+@pytest.mark.parametrize(
+    "changes,needle",
+    [
+        (dict(alpha=-0.1), "alpha: got -0.1"),
+        (dict(conditions=["wind"]), "unknown condition 'wind'"),
+        (dict(use_robot_section=False, start_x=40.0, start_y=40.0), "start: (40.0, 40.0) lies outside"),
+        (dict(use_robot_section=False, altitude=math.inf), "altitude"),
+        (dict(alpha=1e-5), "alpha: 1e-05 m over the region"),
+        (dict(max_tension=-3.0), "max_tension"),
+    ],
+)
+def test_cross_section_refusals_name_the_field(running, changes, needle):
+    req = section_request()
+    for k, v in changes.items():
+        setattr(req, k, v)
+    response = running.call(ComputeCrossSection, "compute_cross_section", req)
+    assert not response.success and needle in response.message
+    # The node is still answering.
+    assert running.call(SolveIK, "solve_ik", SolveIK.Request(pose=pose(3.0, 8.0, 2.0))).success
+
+
+def test_ik_is_answered_while_a_section_computes(running):
+    slow = section_request(alpha=0.01, conditions=())  # case 1 at 1 cm: about a second
+    section_client = running.client(ComputeCrossSection, "compute_cross_section")
+    section_future = section_client.call_async(slow)
+    time.sleep(0.05)
+    ik_client = running.client(SolveIK, "solve_ik")
+    latencies = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        future = ik_client.call_async(SolveIK.Request(pose=pose(3.0, 8.0, 2.0)))
+        running.client_executor.spin_until_future_complete(future, timeout_sec=30)
+        latencies.append(time.perf_counter() - t0)
+        assert future.done() and future.result().success
+    section_was_running = not section_future.done()
+    running.client_executor.spin_until_future_complete(section_future, timeout_sec=60)
+    assert section_future.result().success
+    assert section_was_running, "the section finished before the IK calls: nothing was tested"
+    assert max(latencies) < 0.5 * section_future.result().seconds
+
+
+def test_bag_holds_every_published_cloud(running, robot):
+    before = running.node.bag.message_count
+    for alpha in (0.1, 0.05):
+        assert running.call(ComputeCrossSection, "compute_cross_section", section_request(alpha)).success
+    assert running.node.bag.message_count == before + 4  # cloud + markers each
