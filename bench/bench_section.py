@@ -1,6 +1,7 @@
 """Cross-section benchmark: the paper's case 3 (singularity + ground) on
 MARIONET-CRANE at z = 2 m, alpha = 5, 2, 1 cm.  Compute time only (the kernels are
-compiled and cached before timing); best of 3 runs.
+compiled and cached before timing); best of 3 runs.  The border propagation
+alone: polygons off (bench_polygons.py measures their extra cost).
 Run: .venv/bin/python bench/bench_section.py
 """
 
@@ -20,7 +21,7 @@ def main() -> None:
     print(f"{'alpha_cm':>8} {'seconds':>8} {'border':>7} {'solved':>7} {'newton_it':>9} {'us/pose':>8} {'retries':>7}")
     for alpha in (0.05, 0.02, 0.01):
         request = SectionRequest(altitude=robot.section_altitude, alpha=alpha, start=robot.start_xy,
-                                 conditions=("ground",))
+                                 conditions=("ground",), polygon_tolerance=None)
         cross_section(robot, request)  # warm-up
         best, result = float("inf"), None
         for _ in range(3):

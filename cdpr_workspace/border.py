@@ -71,6 +71,9 @@ class SectionRequest:
     region: tuple[float, float, float, float] | None = None
     time_budget: float | None = None
     start_solution: np.ndarray | None = None  # (6, 3), else computed
+    #: Tolerance [m] of the polygonal border's vertices, at most alpha / 2 in
+    #: effect; None: no polygons.
+    polygon_tolerance: float | None = 1e-3
 
 
 @dataclass
@@ -101,6 +104,8 @@ class CrossSection:
     stats: dict
     max_tension_at_winch: np.ndarray
     max_rest_length: np.ndarray
+    #: Polygonal border (SPEC section 6), when the request asked for it.
+    polygons: "PolygonalBorder | None" = None
 
     @property
     def truncated(self) -> bool:
@@ -126,6 +131,7 @@ class CrossSection:
             "stats": dict(self.stats),
             "max_tension_at_winch": self.max_tension_at_winch.tolist(),
             "max_rest_length": self.max_rest_length.tolist(),
+            **(self.polygons.as_dict() if self.polygons is not None else {}),
         }
 
 
@@ -155,6 +161,9 @@ def _check_request(robot: Robot, request: SectionRequest) -> tuple[float, float,
         raise SectionError(f"max_poses: got {request.max_poses!r}, expected a positive integer")
     if request.time_budget is not None and not (request.time_budget > 0):
         raise SectionError(f"time_budget: got {request.time_budget!r}, expected a positive duration (s)")
+    tol = request.polygon_tolerance
+    if tol is not None and not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise SectionError(f"polygon_tolerance: got {tol!r}, expected a positive length (m)")
     region = default_region(robot) if request.region is None else tuple(float(v) for v in request.region)
     if len(region) != 4 or not all(math.isfinite(v) for v in region):
         raise SectionError(f"region: got {request.region!r}, expected finite (x_min, x_max, y_min, y_max) in m")
@@ -275,20 +284,47 @@ class _Propagation:
         self.iterations += int(result.iterations.sum())
         return result
 
-    def _evaluate(self, cells, xy, y, ids):
-        """Status of converged, non-singular poses from the optional conditions."""
-        g = self.grid
+    def _condition_mask(self, xy: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, Solutions]:
+        """Bit mask of the optional conditions violated by solutions y at xy."""
         positions = self._positions(xy)
         geometry = pose_geometry(self.robot, positions, self.rotation)
         sols = Solutions.of(self.robot, positions, y, geometry.z_b)
-        mask = np.zeros(len(cells), dtype=np.int64)
+        mask = np.zeros(len(xy), dtype=np.int64)
         for k, c in self.optional:
             mask |= np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool).astype(np.int64) << k
+        return mask, sols
+
+    def _evaluate(self, cells, xy, y, ids):
+        """Status of converged, non-singular poses from the optional conditions."""
+        g = self.grid
+        mask, _ = self._condition_mask(xy, y)
         g.mask[cells] = mask
         g.status[cells] = np.where(mask == 0, IN, OUT)
         g.primary[cells] = np.where(mask == 0, -1, _lowest_bit(mask))
         g.solution[cells] = ids
         g.own[cells] = True
+
+    def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray):
+        """Newton at poses ``xy`` (n, 2) from stored solutions ``seed_ids``, retried by
+        continuation; returns (fine, y, sign, condition, failed_label) over the poses:
+        ``fine`` where a regular solution on the seed's branch was reached, else the
+        label (index in ``names``) of the failure."""
+        store = self.store
+        self.solved += len(xy)
+        result = self._newton(xy, store.y[seed_ids])
+        good = result.converged & (result.determinant_sign == store.sign[seed_ids])
+        y, sign, condition = result.y, result.determinant_sign, result.condition
+        failed_label = np.full(len(xy), -1)
+        retry = np.flatnonzero(~good)
+        if retry.size:
+            self.retries += retry.size
+            ok, y_r, sign_r, cond_r, label = self._continue(xy[retry], seed_ids[retry])
+            good[retry] = ok
+            y[retry[ok]], sign[retry[ok]], condition[retry[ok]] = y_r[ok], sign_r[ok], cond_r[ok]
+            failed_label[retry] = label
+        singular = good & ~(condition < SINGULAR_CONDITION)
+        failed_label[singular] = self.i_singular
+        return good & ~singular, y, sign, condition, failed_label
 
     def solve(self, cells: np.ndarray) -> None:
         """Solve unknown, non-padding ``cells``, each from an adjacent pose's solution."""
@@ -303,22 +339,7 @@ class _Propagation:
         seed_ids = g.solution[seed_cells]
         assert np.all(seed_ids >= 0), "a pose to solve has no solved neighbour"
         xy = g.xy(cells)
-        self.solved += len(cells)
-
-        result = self._newton(xy, store.y[seed_ids])
-        good = result.converged & (result.determinant_sign == store.sign[seed_ids])
-        y, sign, condition = result.y, result.determinant_sign, result.condition
-        failed_label = np.full(len(cells), -1)
-        retry = np.flatnonzero(~good)
-        if retry.size:
-            self.retries += retry.size
-            ok, y_r, sign_r, cond_r, label = self._continue(xy[retry], seed_ids[retry])
-            good[retry] = ok
-            y[retry[ok]], sign[retry[ok]], condition[retry[ok]] = y_r[ok], sign_r[ok], cond_r[ok]
-            failed_label[retry] = label
-        singular = good & ~(condition < SINGULAR_CONDITION)
-        failed_label[singular] = self.i_singular
-        fine = good & ~singular
+        fine, y, sign, condition, failed_label = self.solve_from(xy, seed_ids)
         if np.any(fine):
             idx = np.flatnonzero(fine)
             ids = store.add(y[idx], xy[idx], sign[idx], condition[idx])
@@ -456,7 +477,17 @@ class _Propagation:
         c0 = self.start()
         work = self.march(c0)
         border = self.propagate(work) if not self.truncated_reason else np.empty(0, dtype=np.int64)
-        return self._result(border)
+        result = self._result(border)
+        if self.request.polygon_tolerance is not None:
+            from .polygons import polygonal_border
+
+            t0 = time.perf_counter()
+            tolerance = min(self.request.polygon_tolerance, self.request.alpha / 2)
+            result.polygons = polygonal_border(self, border, tolerance)
+            result.stats["polygon_seconds"] = time.perf_counter() - t0
+            result.stats["polygon_poses_solved"] = result.polygons.stats["poses_solved"]
+            result.stats["polygon_vertices"] = result.polygons.stats["vertices"]
+        return result
 
     def _result(self, border: np.ndarray) -> CrossSection:
         g, store = self.grid, self.store

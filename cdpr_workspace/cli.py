@@ -110,6 +110,8 @@ def add_section_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--time-budget", type=float, help="compute budget [s] (default: none)")
     parser.add_argument("--region", nargs=4, type=float, metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
                         help="bounding region [m] (default: the winches' bounding box)")
+    parser.add_argument("--polygon-tolerance", type=float, default=1e-3,
+                        help="tolerance [m] of the polygonal border's vertices (default 0.001); 0: no polygons")
 
 
 def section_request(args, robot):
@@ -142,7 +144,15 @@ def section_request(args, robot):
         max_poses=args.max_poses,
         region=tuple(args.region) if args.region else None,
         time_budget=args.time_budget,
+        polygon_tolerance=_polygon_tolerance(args.polygon_tolerance),
     )
+
+
+def _polygon_tolerance(value: float) -> float | None:
+    _finite([value], "--polygon-tolerance")
+    if value < 0:
+        raise UsageError(f"--polygon-tolerance: got {value!r}, expected a positive length (m) or 0 for none")
+    return value if value > 0 else None
 
 
 def ik_payload(robot, position, rpy, solutions) -> dict:

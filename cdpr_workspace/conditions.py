@@ -80,51 +80,70 @@ class Condition:
     """One outside condition: ``violated(robot, limits, solutions)`` -> (n,) bool.
 
     ``solver`` conditions (singular, no_solution) are decided by Newton itself and
-    have no ``violated`` function.
+    have no ``violated`` function.  ``margin(robot, limits, solutions)`` -> (n,),
+    when given, is continuous in the pose, positive exactly where the condition
+    is violated, in metres or as a fraction of the limit; the polygonal border
+    uses it to put a vertex on the crossing (regula falsi) rather than bisect.
     """
 
     name: str
     description: str
     violated: Callable[[Robot, Limits, Solutions], np.ndarray] | None = field(default=None, compare=False)
     colour: str = "grey"
+    margin: Callable[[Robot, Limits, Solutions], np.ndarray] | None = field(default=None, compare=False)
 
     @property
     def solver(self) -> bool:
         return self.violated is None
 
 
-def _tension(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
+# Margins: positive where violated.  Each condition is "margin > 0", so the
+# violated function and the margin cannot disagree.
+
+
+def _tension_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
+    """Largest tension over the limit, as a fraction of the limit."""
     limit = robot.max_tension if limits.max_tension is None else limits.max_tension
-    return np.any(s.max_tension > limit, axis=1)
+    return s.max_tension.max(axis=1) / limit - 1.0
 
 
-def _ground(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
+def _ground_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
+    """Depth of the lowest cable point below the ground [m]."""
     ground = robot.ground_altitude if limits.ground_altitude is None else limits.ground_altitude
-    return np.any(s.lowest_point_z < ground, axis=1)
+    return ground - s.lowest_point_z.min(axis=1)
 
 
-def _min_tension(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
-    if limits.min_tension is None:
-        return np.zeros(s.y.shape[0], dtype=bool)
-    return np.any(s.min_tension < limits.min_tension, axis=1)
+def _min_tension_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
+    """Smallest tension under the minimum, as a fraction of the minimum."""
+    if limits.min_tension is None or limits.min_tension <= 0:
+        return np.full(s.y.shape[0], -np.inf)
+    return 1.0 - s.min_tension.min(axis=1) / limits.min_tension
 
 
-def _rest_length(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
-    out = np.zeros(s.y.shape[0], dtype=bool)
+def _rest_length_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
+    """Largest excursion of a rest length out of its bounds [m]."""
+    margin = np.full(s.y.shape[0], -np.inf)
     if limits.min_rest_length is not None:
-        out |= np.any(s.rest_length < limits.min_rest_length, axis=1)
+        margin = np.maximum(margin, (limits.min_rest_length - s.rest_length).max(axis=1))
     if limits.max_rest_length is not None:
-        out |= np.any(s.rest_length > limits.max_rest_length, axis=1)
-    return out
+        margin = np.maximum(margin, (s.rest_length - limits.max_rest_length).max(axis=1))
+    return margin
+
+
+def _positive(margin):
+    return lambda robot, limits, s: margin(robot, limits, s) > 0.0
 
 
 SINGULAR = Condition("singular", "IK Jacobian singular, or the solution branch folds", colour="tab:blue")
 NO_SOLUTION = Condition("no_solution", "Newton reached no IK solution from the neighbour", colour="tab:purple")
-TENSION = Condition("tension", "a cable tension above the limit (N)", _tension, colour="black")
-GROUND = Condition("ground", "the lowest point of a cable below the ground (m)", _ground, colour="tab:red")
-MIN_TENSION = Condition("min_tension", "a cable tension below the minimal tension (N)", _min_tension,
-                        colour="tab:orange")
-REST_LENGTH = Condition("rest_length", "a rest length outside its bounds (m)", _rest_length, colour="tab:brown")
+TENSION = Condition("tension", "a cable tension above the limit (N)", _positive(_tension_margin),
+                    colour="black", margin=_tension_margin)
+GROUND = Condition("ground", "the lowest point of a cable below the ground (m)", _positive(_ground_margin),
+                   colour="tab:red", margin=_ground_margin)
+MIN_TENSION = Condition("min_tension", "a cable tension below the minimal tension (N)",
+                        _positive(_min_tension_margin), colour="tab:orange", margin=_min_tension_margin)
+REST_LENGTH = Condition("rest_length", "a rest length outside its bounds (m)", _positive(_rest_length_margin),
+                        colour="tab:brown", margin=_rest_length_margin)
 REGION = Condition("region", "outside the bounding region of the request (not solved)", colour="tab:gray")
 
 #: Every built-in condition, in primary-condition order.

@@ -43,6 +43,15 @@ def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: 
         if np.any(picked):
             ax.scatter(section.x[picked], section.y[picked], s=marker, c=c.colour,
                        label=f"out: {c.name} ({picked.sum()})", linewidths=0)
+    if section.polygons is not None:
+        colours = {c.name: c.colour for c in cond.TABLE}
+        drawn = set()
+        for line in section.polygons.polylines:
+            v = np.vstack([line.vertices, line.vertices[:1]]) if line.closed else line.vertices
+            label = None if line.condition in drawn else f"polygon: {line.condition}"
+            drawn.add(line.condition)
+            ax.plot(v[:, 0], v[:, 1], lw=1.0, color=colours.get(line.condition, "tab:olive"), label=label)
+        ax.plot([], [], " ", label=f"area {section.polygons.area:.3f} m²")
     ax.scatter(robot.winches[:, 0], robot.winches[:, 1], marker="^", s=60, c="tab:olive", edgecolors="k",
                label="winch points A_i", zorder=3)
     for i, (x, y) in enumerate(robot.winches[:, :2]):

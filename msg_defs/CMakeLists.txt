@@ -9,6 +9,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter Development NumPy)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/IKSolution.msg"
   "msg/BorderPoint.msg"
+  "msg/Polyline.msg"
   "srv/SolveIK.srv"
   "srv/CheckPose.srv"
   "srv/ComputeCrossSection.srv"

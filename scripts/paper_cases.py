@@ -48,15 +48,18 @@ def tables(results) -> str:
     out = []
     for case, (title, conditions) in CASES.items():
         out.append(f"## Case {case}: {title}\n")
-        out.append("| alpha | border poses | in | out by condition | poses solved | Newton it. | seconds |")
-        out.append("|---|---|---|---|---|---|---|")
+        out.append("| alpha | border poses | in | out by condition | poses solved | Newton it. | seconds "
+                   "| polygonal area [m²] |")
+        out.append("|---|---|---|---|---|---|---|---|")
         for a in ALPHAS_CM:
             r = results[case, a]
             counts = r.count_by_condition()
             by = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()) if k != "none")
             s = r.stats
+            closed = sum(c.closed for c in r.polygons.chains)
             out.append(f"| {a} cm | {s['border_poses']} | {counts.get('none', 0)} | {by} | {s['poses_solved']} "
-                       f"| {s['newton_iterations']} | {s['seconds']:.2f} |")
+                       f"| {s['newton_iterations']} | {s['seconds']:.2f} | {r.polygons.area:.4f} "
+                       f"({closed} closed chains) |")
         out.append("")
         out.append("Per cable, over the in poses of the border: maximal tension at the winch [N] / maximal rest "
                    "length [m].\n")
@@ -81,7 +84,9 @@ def main() -> None:
     summary = {f"case{c}_alpha{a}cm": {"border_poses": r.stats["border_poses"], "seconds": r.stats["seconds"],
                                        "counts": r.count_by_condition(),
                                        "max_tension_at_winch": np.round(r.max_tension_at_winch, 1).tolist(),
-                                       "max_rest_length": np.round(r.max_rest_length, 3).tolist()}
+                                       "max_rest_length": np.round(r.max_rest_length, 3).tolist(),
+                                       "polygon_area": r.polygons.area,
+                                       "perimeter": r.polygons.perimeter}
                for (c, a), r in results.items()}
     (DOCS / "paper_cases.json").write_text(json.dumps(summary, indent=1) + "\n")
     template = (DOCS / "paper_cases.template.md").read_text()

@@ -167,3 +167,16 @@ def test_bag_holds_every_published_cloud(running, robot):
     for alpha in (0.1, 0.05):
         assert running.call(ComputeCrossSection, "compute_cross_section", section_request(alpha)).success
     assert running.node.bag.message_count == before + 4  # cloud + markers each
+
+
+def test_cross_section_polygons_in_response_and_markers(running, robot):
+    response = running.call(ComputeCrossSection, "compute_cross_section", section_request(0.05))
+    core = cross_section(robot, SectionRequest(altitude=2.0, alpha=0.05, start=(3.0, 8.0),
+                                               conditions=("tension", "ground")))
+    assert response.area == pytest.approx(core.polygons.area, rel=1e-12)
+    assert [p.condition for p in response.polylines] == [p.condition for p in core.polygons.polylines]
+    np.testing.assert_allclose(response.polylines[0].x, core.polygons.polylines[0].vertices[:, 0])
+    assert response.polygon_tolerance_used == 1e-3
+    none = section_request(0.1)
+    none.polygons = False
+    assert running.call(ComputeCrossSection, "compute_cross_section", none).polylines == []

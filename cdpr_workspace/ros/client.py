@@ -74,6 +74,8 @@ def build_request(kind: str, args):
         setattr(request, name, 0.0 if value is None else float(value))
     request.max_poses = args.max_poses
     request.time_budget = 0.0 if args.time_budget is None else args.time_budget
+    request.polygons = args.polygon_tolerance > 0
+    request.polygon_tolerance = max(0.0, args.polygon_tolerance)
     return request
 
 
@@ -96,6 +98,10 @@ def payload(kind: str, args, response) -> dict:
                   "truncated_reason": response.truncated_reason, "border_poses": len(response.points)},
         "max_tension_at_winch": list(response.max_tension_at_winch),
         "max_rest_length": list(response.max_rest_length),
+        **({"polygons": [{"condition": p.condition, "closed": p.closed, "vertices": [list(v) for v in zip(p.x, p.y)]}
+                         for p in response.polylines],
+            "area": response.area, "tolerance": response.polygon_tolerance_used}
+           if args.polygon_tolerance > 0 else {}),
     }
 
 

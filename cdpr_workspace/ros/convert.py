@@ -15,11 +15,12 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from cdpr_workspace_msgs.msg import BorderPoint, IKSolution
+from cdpr_workspace_msgs.msg import BorderPoint, IKSolution, Polyline
 
 from .. import conditions as cond
 from ..border import CrossSection, SectionRequest
 from ..conditions import Limits
+from ..polygons import TOLERANCE as POLYGON_TOLERANCE
 from ..pose import PoseError, quaternion_to_matrix
 
 #: Condition codes of the ``condition`` field of the border PointCloud2.
@@ -121,6 +122,9 @@ def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses:
     budget = _finite(req.time_budget, "time_budget", "s")
     if budget < 0:
         raise RequestError(f"time_budget: got {budget!r}, expected >= 0 (s; 0 means the default)")
+    tolerance = _finite(req.polygon_tolerance, "polygon_tolerance", "m")
+    if tolerance < 0:
+        raise RequestError(f"polygon_tolerance: got {tolerance!r}, expected >= 0 (m; 0 means 0.001 m)")
     return SectionRequest(
         altitude=float(altitude),
         alpha=step if step > 0 else alpha,
@@ -130,6 +134,7 @@ def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses:
         limits=limits_from_msg(req),
         max_poses=int(req.max_poses) if req.max_poses > 0 else max_poses,
         time_budget=budget if budget > 0 else time_budget,
+        polygon_tolerance=(tolerance or POLYGON_TOLERANCE) if req.polygons else None,
     )
 
 
@@ -151,6 +156,13 @@ def fill_section_response(response, section: CrossSection):
     response.truncated_reason = stats["truncated_reason"]
     response.max_tension_at_winch = section.max_tension_at_winch.tolist()
     response.max_rest_length = section.max_rest_length.tolist()
+    if section.polygons is not None:
+        response.polylines = [
+            Polyline(condition=p.condition, closed=p.closed, x=p.vertices[:, 0].tolist(), y=p.vertices[:, 1].tolist())
+            for p in section.polygons.polylines
+        ]
+        response.area = section.polygons.area
+        response.polygon_tolerance_used = section.polygons.tolerance
     response.message = summary(section)
     return response
 
@@ -164,6 +176,8 @@ def summary(section: CrossSection) -> str:
         f"({counts.get('none', 0)} in; out: {out or 'none'}), {s['poses_solved']} poses solved in "
         f"{s['seconds']:.2f} s"
     )
+    if section.polygons is not None:
+        text += f"; polygonal border area {section.polygons.area:.4f} m^2"
     if s["truncated"]:
         text += f"; truncated: {s['truncated_reason']}"
     return text
@@ -231,4 +245,19 @@ def markers(section: CrossSection, frame_id: str, stamp) -> MarkerArray:
         m.points = [Point(x=float(x), y=float(y), z=float(section.altitude))
                     for x, y in zip(section.x[picked], section.y[picked])]
         array.markers.append(m)
+    if section.polygons is not None:
+        for k, line in enumerate(section.polygons.polylines):
+            m = Marker()
+            m.header = Header(frame_id=frame_id, stamp=stamp)
+            m.ns = f"polygon/{line.condition}"
+            m.id = k
+            m.type = Marker.LINE_STRIP
+            m.action = Marker.ADD
+            m.pose.orientation.w = 1.0
+            m.scale.x = size / 2
+            r, g, b, a = COLOURS.get(line.condition, (0.8, 0.8, 0.0, 1.0))
+            m.color = ColorRGBA(r=r, g=g, b=b, a=a)
+            v = np.vstack([line.vertices, line.vertices[:1]]) if line.closed else line.vertices
+            m.points = [Point(x=float(x), y=float(y), z=float(section.altitude)) for x, y in v]
+            array.markers.append(m)
     return array

@@ -1,0 +1,351 @@
+"""Polygonal border of a cross-section, located far more precisely than alpha
+(SPEC section 6).
+
+1. Crossing edges: every grid edge between an in pose and an out pose of the
+   border carries one vertex.
+2. Marching squares over the border poses orders the vertices: in each grid
+   square with in and out corners, segments join the crossing edges so that the
+   workspace lies on their left (saddles keep in corners apart: the centre of an
+   ambiguous square counts as out).  Segments chain into closed polylines, open
+   where the border was cut (bounding region, budgets).  Outer borders then run
+   counter-clockwise and holes clockwise, so the signed shoelace area of the
+   closed chains is the in area, holes subtracted.
+3. Each vertex is moved onto the true crossing along its edge: the bracket
+   [in end, out end] shrinks until it is shorter than the tolerance, by regula
+   falsi (Illinois) on the out end's condition margin where it has one (tension,
+   ground, min_tension, rest_length, custom conditions with a margin), else by
+   bisection; every trial pose is solved by Newton seeded from the in end's
+   solution, with the same continuation retry as the propagation.  The vertex is
+   the final in end: an in pose, with its IK solution, within the tolerance of
+   the crossing.
+
+A segment is labelled by the condition of the vertex it starts from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .robot import N_CABLES
+
+IN, OUT = 1, 2
+#: Default tolerance on a vertex's position along its edge [m].
+TOLERANCE = 1e-3
+#: Margins (metres, or fractions of a limit) at the vertex below this are "on" the limit.
+MARGIN_TOLERANCE = 1e-7
+MAX_ITERATIONS = 60
+
+
+@dataclass(frozen=True)
+class BorderChain:
+    """One ordered component of the border: ``vertices`` (n, 2) [m], ``labels``
+    (condition of each segment, n - 1 of them, or n when closed), ``closed``."""
+
+    vertices: np.ndarray
+    labels: tuple[str, ...]
+    closed: bool
+
+    @property
+    def signed_area(self) -> float:
+        """Shoelace area [m^2], positive counter-clockwise; 0 for an open chain."""
+        if not self.closed or len(self.vertices) < 3:
+            return 0.0
+        x, y = self.vertices[:, 0], self.vertices[:, 1]
+        return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+    def segments(self):
+        """(start, end, label) of each segment."""
+        v = self.vertices
+        n = len(v) if self.closed else len(v) - 1
+        for k in range(n):
+            yield v[k], v[(k + 1) % len(v)], self.labels[k]
+
+
+@dataclass(frozen=True)
+class Polyline:
+    """The part of a chain bounded by one condition."""
+
+    condition: str
+    closed: bool
+    vertices: np.ndarray
+
+    def as_dict(self) -> dict:
+        return {"condition": self.condition, "closed": self.closed, "vertices": self.vertices.tolist()}
+
+
+@dataclass(frozen=True)
+class PolygonalBorder:
+    """Chains, per-condition polylines, area and perimeters of a cross-section.
+
+    ``vertex_solutions`` (n, 6, 3): the IK solution at each vertex, in the order
+    of ``np.concatenate([c.vertices for c in chains])``; ``vertex_margin`` the
+    margin of its condition there (nan where it has none).
+    """
+
+    chains: tuple[BorderChain, ...]
+    polylines: tuple[Polyline, ...]
+    area: float  # m^2, over closed chains, holes subtracted
+    perimeter: dict  # condition -> m
+    tolerance: float  # m
+    vertex_solutions: np.ndarray
+    vertex_margin: np.ndarray
+    stats: dict
+
+    def as_dict(self) -> dict:
+        return {
+            "polygons": [p.as_dict() for p in self.polylines],
+            "area": self.area,
+            "perimeter": dict(self.perimeter),
+            "tolerance": self.tolerance,
+            "closed_chains": sum(c.closed for c in self.chains),
+            "open_chains": sum(not c.closed for c in self.chains),
+        }
+
+
+def _squares(grid, border: np.ndarray):
+    """Lower-left corners of the grid squares touching a border pose whose four
+    corners are solved (or padding) and mixed; with their corner statuses."""
+    ny = grid.ny
+    lower_left = np.unique(np.concatenate([border, border - 1, border - ny, border - ny - 1]))
+    i, j = lower_left // ny, lower_left % ny
+    lower_left = lower_left[(i >= 0) & (j >= 0) & (i < grid.nx - 1) & (j < ny - 1)]
+    corners = lower_left[:, None] + np.array([0, ny, ny + 1, 1])[None, :]  # CCW: 00, 10, 11, 01
+    status = grid.status[corners]
+    known = np.all(status != 0, axis=1)
+    inside = status == IN
+    mixed = known & inside.any(axis=1) & ~inside.all(axis=1)
+    return lower_left[mixed], corners[mixed], inside[mixed]
+
+
+def _edge_id(corners: np.ndarray, k: np.ndarray, ny: int) -> np.ndarray:
+    """Global id of edge k of squares: 2*cell for the +x edge from cell, 2*cell+1
+    for the +y edge from cell (edges 0 bottom, 1 right, 2 top, 3 left)."""
+    ll = corners[:, 0]
+    base = np.choose(k, [ll, ll + ny, ll + 1, ll])
+    return 2 * base + np.choose(k, [0, 1, 0, 1])
+
+
+def marching_segments(grid, border: np.ndarray) -> dict[int, int]:
+    """Oriented segments as a map: start edge id -> end edge id (in on the left)."""
+    _, corners, inside = _squares(grid, border)
+    links: dict[int, int] = {}
+    ny = grid.ny
+    for q in range(len(corners)):
+        b = inside[q]
+        for k in range(4):
+            if b[k] and not b[(k + 1) % 4]:  # edge k goes in -> out (CCW): a segment starts
+                start = k
+                m = k
+                while b[(m - 1) % 4]:  # walk back over the run of in corners
+                    m = (m - 1) % 4
+                end = (m - 1) % 4  # the out -> in edge entering that run
+                s_id = _edge_id(corners[q : q + 1], np.array([start]), ny)[0]
+                e_id = _edge_id(corners[q : q + 1], np.array([end]), ny)[0]
+                links[int(s_id)] = int(e_id)
+    return links
+
+
+def chains_of(links: dict[int, int]) -> list[tuple[list[int], bool]]:
+    """Follow the links into chains of edge ids; (ids, closed)."""
+    has_predecessor = set(links.values())
+    done: set[int] = set()
+    out: list[tuple[list[int], bool]] = []
+    # Open chains first: they start at an edge nothing leads to.
+    for start in sorted(links):
+        if start in has_predecessor or start in done:
+            continue
+        ids = [start]
+        done.add(start)
+        while ids[-1] in links:
+            nxt = links[ids[-1]]
+            ids.append(nxt)
+            done.add(nxt)
+        out.append((ids, False))
+    for start in sorted(links):
+        if start in done:
+            continue
+        ids = [start]
+        done.add(start)
+        nxt = links[start]
+        while nxt != start:
+            ids.append(nxt)
+            done.add(nxt)
+            nxt = links[nxt]
+        out.append((ids, True))
+    return out
+
+
+def edge_cells(grid, edge_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two cells of each edge."""
+    base = edge_ids // 2
+    other = np.where(edge_ids % 2 == 0, base + grid.ny, base + 1)
+    return base, other
+
+
+def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
+    """Move the vertex of each (in cell, out cell) edge onto the crossing.
+
+    Returns (xy (n, 2), label index (n,), y (n, 6, 3), margin (n,), solved count).
+    """
+    g, store = prop.grid, prop.store
+    n = len(in_cells)
+    a = g.xy(in_cells)
+    b = g.xy(out_cells)
+    t_in, t_out = np.zeros(n), np.ones(n)
+    seed_ids = g.solution[in_cells].copy()
+    label = g.primary[out_cells].astype(int)
+    margin_fns = {k: c.margin for k, c in prop.optional if c.margin is not None}
+    m_in = _margins(prop, margin_fns, label, a, store.y[seed_ids])
+    m_out = np.full(n, np.nan)
+    own_out = g.own[out_cells]
+    if np.any(own_out):
+        idx = np.flatnonzero(own_out)
+        m_out[idx] = _margins(prop, margin_fns, label[idx], b[idx], store.y[g.solution[out_cells[idx]]])
+    moved = np.zeros(n, dtype=np.int8)  # Illinois: which end moved last (1 in, 2 out)
+    length = np.linalg.norm(b - a, axis=1)
+    region = label == len(prop.conditions)  # padding: not solved, vertex stays at the in end
+    active = ~region
+    solved = 0
+    for _ in range(MAX_ITERATIONS):
+        width = (t_out - t_in) * length
+        on_limit = np.isfinite(m_in) & (np.abs(m_in) <= MARGIN_TOLERANCE)
+        active &= ~((width <= tolerance) & (on_limit | ~np.isfinite(m_out) | (width <= 1e-3 * tolerance)))
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        lo, hi = t_in[idx], t_out[idx]
+        falsi = np.isfinite(m_in[idx]) & np.isfinite(m_out[idx]) & (m_out[idx] > m_in[idx])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_f = lo - m_in[idx] * (hi - lo) / (m_out[idx] - m_in[idx])
+        guard = 0.01 * (hi - lo)
+        t_new = np.where(falsi, np.clip(t_f, lo + guard, hi - guard), 0.5 * (lo + hi))
+        xy = a[idx] + t_new[:, None] * (b[idx] - a[idx])
+        fine, y, sign, condition, failed = prop.solve_from(xy, seed_ids[idx])
+        solved += idx.size
+        mask = np.zeros(idx.size, dtype=np.int64)
+        if np.any(fine):
+            f = np.flatnonzero(fine)
+            mask[f], _ = prop._condition_mask(xy[f], y[f])
+        inside = fine & (mask == 0)
+        # In: the in end moves, with its solution.
+        go_in = idx[inside]
+        if go_in.size:
+            ids = store.add(y[inside], xy[inside], sign[inside], condition[inside])
+            t_in[go_in] = t_new[inside]
+            seed_ids[go_in] = ids
+            m_in[go_in] = _margins(prop, margin_fns, label[go_in], xy[inside], y[inside])
+            stay = go_in[moved[go_in] == 1]  # out end kept twice: halve its margin
+            m_out[stay] *= 0.5
+            moved[go_in] = 1
+        # Out: the out end moves; its condition may change near the crossing.
+        out = ~inside
+        go_out = idx[out]
+        if go_out.size:
+            t_out[go_out] = t_new[out]
+            new_label = np.where(fine[out], _lowest(mask[out]), failed[out])
+            label[go_out] = new_label
+            m_out[go_out] = np.nan
+            f = np.flatnonzero(fine[out])
+            if f.size:
+                m_out[go_out[f]] = _margins(prop, margin_fns, new_label[f], xy[out][f], y[out][f])
+            m_in[go_out] = _margins(prop, margin_fns, label[go_out], a[go_out] + t_in[go_out, None]
+                                    * (b[go_out] - a[go_out]), store.y[seed_ids[go_out]])
+            stay = go_out[moved[go_out] == 2]  # in end kept twice: halve its margin
+            m_in[stay] *= 0.5
+            moved[go_out] = 2
+    xy = a + t_in[:, None] * (b - a)
+    final_margin = _margins(prop, margin_fns, label, xy, store.y[seed_ids])
+    return xy, label, store.y[seed_ids], final_margin, solved
+
+
+def _lowest(mask: np.ndarray) -> np.ndarray:
+    from .border import _lowest_bit
+
+    return _lowest_bit(mask).astype(int)
+
+
+def _margins(prop, margin_fns, label, xy, y) -> np.ndarray:
+    """Margin of each pose's labelled condition at solution y (nan where none)."""
+    out = np.full(len(label), np.nan)
+    if len(label) == 0:
+        return out
+    from .conditions import Solutions
+    from .ik import pose_geometry
+
+    positions = prop._positions(xy)
+    sols = None
+    for k, fn in margin_fns.items():
+        pick = np.flatnonzero(label == k)
+        if pick.size == 0:
+            continue
+        if sols is None:
+            geometry = pose_geometry(prop.robot, positions, prop.rotation)
+            sols = Solutions.of(prop.robot, positions, y, geometry.z_b)
+        out[pick] = np.asarray(fn(prop.robot, prop.request.limits, sols))[pick]
+    return out
+
+
+def polygonal_border(prop, border: np.ndarray, tolerance: float = TOLERANCE) -> PolygonalBorder:
+    """Polygonal border of a finished propagation (``border``: its border cells)."""
+    g = prop.grid
+    links = marching_segments(g, border)
+    edges = np.array(sorted(set(links) | set(links.values())), dtype=np.int64)
+    c1, c2 = edge_cells(g, edges)
+    in_first = g.status[c1] == IN
+    in_cells = np.where(in_first, c1, c2)
+    out_cells = np.where(in_first, c2, c1)
+    solved_before = prop.solved
+    xy, label, y, margin, _ = locate(prop, in_cells, out_cells, tolerance)
+    names = prop.names
+    where = {int(e): k for k, e in enumerate(edges)}
+    chains, polylines = [], []
+    order = []
+    perimeter: dict[str, float] = {}
+    for ids, closed in chains_of(links):
+        k = np.array([where[e] for e in ids])
+        order.append(k)
+        labels = tuple(names[label[m]] for m in (k if closed else k[:-1]))
+        chain = BorderChain(xy[k], labels, closed)
+        chains.append(chain)
+        for p, q, name in chain.segments():
+            perimeter[name] = perimeter.get(name, 0.0) + float(np.linalg.norm(q - p))
+        polylines.extend(_runs(chain))
+    order_all = np.concatenate(order) if order else np.empty(0, dtype=int)
+    stats = {"vertices": int(len(edges)), "poses_solved": prop.solved - solved_before}
+    return PolygonalBorder(
+        chains=tuple(chains),
+        polylines=tuple(polylines),
+        area=float(sum(c.signed_area for c in chains)),
+        perimeter=perimeter,
+        tolerance=tolerance,
+        vertex_solutions=y[order_all] if len(order_all) else np.empty((0, N_CABLES, 3)),
+        vertex_margin=margin[order_all] if len(order_all) else np.empty(0),
+        stats=stats,
+    )
+
+
+def _runs(chain: BorderChain) -> list[Polyline]:
+    """Split a chain into maximal runs of segments with the same condition."""
+    labels, v = chain.labels, chain.vertices
+    n = len(labels)
+    if n == 0:
+        return []
+    if chain.closed and all(lab == labels[0] for lab in labels):
+        return [Polyline(labels[0], True, v.copy())]
+    start = 0
+    if chain.closed:
+        # Start at a change of condition so that no run is split at the seam.
+        start = next(k for k in range(n) if labels[k] != labels[k - 1])
+    runs, k = [], 0
+    while k < n:
+        first = (start + k) % n
+        name = labels[first]
+        m = k
+        while m + 1 < n and labels[(start + m + 1) % n] == name:
+            m += 1
+        idx = [(start + q) % len(v) for q in range(k, m + 2)]
+        runs.append(Polyline(name, False, v[idx]))
+        k = m + 1
+    return runs

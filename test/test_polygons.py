@@ -1,0 +1,132 @@
+"""Polygonal border: vertices on their condition's limit, area convergence, an
+exact circle, holes, open chains where the border is cut."""
+
+import numpy as np
+import pytest
+
+from cdpr_workspace import cable, ik
+from cdpr_workspace.border import SectionRequest, cross_section
+from cdpr_workspace.conditions import Condition, Limits
+
+Z = 2.0
+
+
+def section(robot, alpha, conditions=("tension", "ground"), start=(3.0, 8.0), **kw):
+    return cross_section(robot, SectionRequest(altitude=Z, alpha=alpha, start=start, conditions=conditions, **kw))
+
+
+def disc(name, centre, radius, inside_is_out):
+    """Synthetic condition with an exact circular boundary and a continuous margin."""
+    sign = -1.0 if inside_is_out else 1.0
+
+    def margin(robot, limits, s):
+        return sign * (np.hypot(*(s.positions[:, :2] - centre).T) - radius)
+
+    return Condition(name, "synthetic disc (test)", lambda r, l, s: margin(r, l, s) > 0, margin=margin)
+
+
+def vertices_and_labels(poly):
+    vertices, labels = [], []
+    for chain in poly.chains:
+        vertices.append(chain.vertices)
+        labels += list(chain.labels) if chain.closed else list(chain.labels) + [chain.labels[-1]]
+    return np.concatenate(vertices), labels
+
+
+def test_vertices_sit_on_their_limit(robot):
+    limit = 600.0  # low enough that the tension limit bounds part of the border
+    s = section(robot, 0.05, limits=Limits(max_tension=limit))
+    poly = s.polygons
+    assert {"tension", "ground"} <= set(poly.perimeter)
+    vertices, _ = vertices_and_labels(poly)
+    labels = []
+    for chain in poly.chains:
+        # The label of each vertex is the condition of the crossing it sits on:
+        # the label of the segment that starts there.
+        labels += list(chain.labels) if chain.closed else list(chain.labels) + [chain.labels[-1]]
+    w = robot.cable_weight
+    checked = {"tension": 0, "ground": 0}
+    for xy, y, label, margin in zip(vertices, poly.vertex_solutions, labels, poly.vertex_margin):
+        geometry = ik.pose_geometry(robot, [[*xy, Z]])
+        r_c, eq = ik.residual(robot, geometry, y[None])
+        assert ik.scaled_residual(robot, r_c, eq)[0] < 1e-8  # an IK solution at the vertex
+        fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
+        tension = np.maximum(cable.tension_at_winch(fx, fz, l0, w), cable.tension_at_platform(fx, fz)).max()
+        lowest = (robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, robot.stiffness, geometry.z_b[0])).min()
+        # The vertex is an in pose...
+        assert tension <= limit * (1 + 1e-9) and lowest >= robot.ground_altitude - 1e-9
+        # ... on the limit of its condition.
+        if label == "tension" and np.isfinite(margin):
+            assert tension == pytest.approx(limit, rel=1e-6)
+            checked["tension"] += 1
+        if label == "ground" and np.isfinite(margin):
+            assert lowest == pytest.approx(robot.ground_altitude, abs=1e-3)
+            checked["ground"] += 1
+    assert checked["tension"] > 10 and checked["ground"] > 10
+
+
+def test_area_converges_as_alpha_shrinks(robot):
+    areas = [section(robot, a).polygons.area for a in (0.1, 0.05, 0.02)]
+    assert abs(areas[2] - areas[1]) <= abs(areas[1] - areas[0]) + 1e-9
+    assert abs(areas[2] - areas[1]) / areas[2] < 1e-3
+    assert 10.0 < areas[2] < 11.2  # the case-3 quadrilateral
+
+
+def test_circle_area_within_0_1_percent(robot):
+    centre, radius = np.array([2.0, 7.5]), 0.5
+    s = section(robot, 0.02, conditions=(disc("outside_disc", centre, radius, inside_is_out=False),),
+                start=tuple(centre))
+    poly = s.polygons
+    assert len(poly.chains) == 1 and poly.chains[0].closed
+    assert set(poly.perimeter) == {"outside_disc"}
+    assert poly.area == pytest.approx(np.pi * radius**2, rel=1e-3)
+    distance = np.hypot(*(poly.chains[0].vertices - centre).T)
+    np.testing.assert_allclose(distance, radius, atol=1e-6)
+    assert poly.perimeter["outside_disc"] == pytest.approx(2 * np.pi * radius, rel=2e-3)
+
+
+def test_hole_is_subtracted_and_runs_clockwise(robot):
+    centre, radius = np.array([2.0, 8.0]), 0.3
+    hole = disc("hole", centre, radius, inside_is_out=True)
+    plain = section(robot, 0.02, conditions=("ground",)).polygons
+    holed = section(robot, 0.02, conditions=("ground", hole)).polygons
+    ring = [c for c in holed.chains if set(c.labels) == {"hole"}]
+    assert len(ring) == 1 and ring[0].closed and ring[0].signed_area < 0
+    outer = max(holed.chains, key=lambda c: c.signed_area)
+    assert outer.signed_area > 0
+    assert plain.area - holed.area == pytest.approx(np.pi * radius**2, rel=2e-3)
+
+
+def test_region_cut_closes_along_region_segments(robot):
+    box = (2.0, 3.3, 6.5, 9.0)
+    poly = section(robot, 0.05, region=box).polygons
+    cut = [p for p in poly.polylines if p.condition == "region"]
+    assert cut
+    for line in cut:  # along the box, within a grid step
+        v = line.vertices
+        near = np.minimum.reduce([abs(v[:, 0] - box[0]), abs(v[:, 0] - box[1]),
+                                  abs(v[:, 1] - box[2]), abs(v[:, 1] - box[3])])
+        assert near.max() <= 0.05 + 1e-9
+    assert 0 < poly.area < (box[1] - box[0]) * (box[3] - box[2])
+
+
+def test_budget_cut_gives_open_chains(robot):
+    s = section(robot, 0.02, max_poses=1500)
+    assert s.truncated
+    poly = s.polygons
+    assert poly.as_dict()["open_chains"] >= 1 and not any(c.closed for c in poly.chains)
+    assert poly.area == 0.0  # no closed chain, no area claimed
+
+
+def test_polylines_per_condition_join_up(robot):
+    poly = section(robot, 0.05).polygons
+    (chain,) = poly.chains
+    total = sum(np.linalg.norm(np.diff(p.vertices, axis=0), axis=1).sum() for p in poly.polylines)
+    assert total == pytest.approx(sum(poly.perimeter.values()), rel=1e-12)
+    for line in poly.polylines:
+        assert line.condition in poly.perimeter and len(line.vertices) >= 2
+
+
+def test_no_polygons_when_not_asked(robot):
+    s = section(robot, 0.1, polygon_tolerance=None)
+    assert s.polygons is None and "polygons" not in s.to_dict()
