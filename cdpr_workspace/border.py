@@ -28,13 +28,14 @@ import numpy as np
 
 from . import conditions as cond
 from .conditions import Condition, Limits, Solutions
-from .ik import SINGULAR_CONDITION, first_solution, newton, pose_geometry
-from .pose import matrix_to_rpy
+from .ik import SINGULAR_CONDITION, condition_number, newton, pose_geometry, solve_ik
+from .pose import PoseError, matrix_to_rpy
 from .robot import N_CABLES, Robot
 
 UNKNOWN, IN, OUT = 0, 1, 2
-#: Largest grid (cells over the bounding region) a request may allocate.
-MAX_CELLS = 40_000_000
+#: Largest grid (cells over the bounding region) a request may allocate:
+#: 14 bytes a cell, 280 MB at most.
+MAX_CELLS = 20_000_000
 #: Sub-steps of the continuation retry from the seed's pose to a pose where plain
 #: Newton failed.
 RETRY_SUBSTEPS = 4
@@ -150,6 +151,11 @@ def _check_request(robot: Robot, request: SectionRequest) -> tuple[float, float,
             raise SectionError(f"{name}: got {value!r}, expected a finite number ({unit})")
 
     finite(request.altitude, "altitude", "m")
+    if request.altitude < robot.ground_altitude:
+        raise SectionError(
+            f"altitude: got {request.altitude!r} m, expected at or above the ground altitude "
+            f"{robot.ground_altitude!r} m (the platform cannot be underground)"
+        )
     finite(request.alpha, "alpha", "m")
     if request.alpha <= 0:
         raise SectionError(f"alpha: got {request.alpha!r}, expected a positive grid step (m)")
@@ -199,8 +205,8 @@ class _Grid:
         self.alpha, self.sx, self.sy = alpha, sx, sy
         self.status = np.zeros(size, dtype=np.int8)
         self.primary = np.full(size, -1, dtype=np.int16)
-        self.mask = np.zeros(size, dtype=np.int64)
-        self.solution = np.full(size, -1, dtype=np.int64)
+        self.mask = np.zeros(size, dtype=np.int32)  # bit k: names[k] holds (< 32 conditions)
+        self.solution = np.full(size, -1, dtype=np.int32)
         self.own = np.zeros(size, dtype=bool)
         self.examined = np.zeros(size, dtype=bool)
         pad = np.zeros((self.nx, self.ny), dtype=bool)
@@ -349,7 +355,7 @@ class _Propagation:
             c = cells[bad]
             g.status[c] = OUT
             g.primary[c] = failed_label[bad]
-            g.mask[c] = np.int64(1) << failed_label[bad].astype(np.int64)
+            g.mask[c] = np.int32(1) << failed_label[bad].astype(np.int32)
             g.solution[c] = seed_ids[bad]
             g.own[c] = False
 
@@ -397,30 +403,30 @@ class _Propagation:
         return True
 
     def start(self) -> int:
+        """Solve the start pose the way solve_ik does (statics, continuation, then
+        the multi-start search), or from the request's start solution."""
         g = self.grid
         c0 = g.cell(0, 0)
         xy = g.xy(np.array([c0]))
-        if self.request.start_solution is not None:
-            y0 = np.asarray(self.request.start_solution, dtype=float).reshape(1, N_CABLES, 3)
-            result = self._newton(xy, y0)
-        else:
-            geometry = pose_geometry(self.robot, self._positions(xy), self.rotation)
-            result, spent = first_solution(self.robot, geometry)
-            self.iterations += spent
+        position = self._positions(xy)[0]
+        where = f"({xy[0, 0]}, {xy[0, 1]}, {self.request.altitude}) m"
+        try:
+            solutions = solve_ik(self.robot, position, self.rotation, initial_guess=self.request.start_solution)
+        except PoseError as error:
+            raise SectionError(f"start: {error}") from None
         self.solved += 1
-        if not result.converged[0]:
-            raise SectionError(
-                f"start: no IK solution reached at ({xy[0, 0]}, {xy[0, 1]}, {self.request.altitude}) m"
-            )
-        if not result.condition[0] < SINGULAR_CONDITION:
-            raise SectionError(f"start: the pose ({xy[0, 0]}, {xy[0, 1]}) m is singular")
-        ids = self.store.add(result.y, xy, result.determinant_sign, result.condition)
-        self._evaluate(np.array([c0]), xy, result.y, ids)
+        if not solutions:
+            raise SectionError(f"start: no IK solution reached at {where}")
+        y = solutions[0].unknowns[None]
+        self.iterations += solutions[0].iterations
+        condition, sign = condition_number(self.robot, pose_geometry(self.robot, position[None], self.rotation), y)
+        if not condition[0] < SINGULAR_CONDITION:
+            raise SectionError(f"start: the pose {where} is singular")
+        ids = self.store.add(y, xy, sign, condition)
+        self._evaluate(np.array([c0]), xy, y, ids)
         if g.status[c0] != IN:
             names = [n for k, n in enumerate(self.names) if g.mask[c0] >> k & 1]
-            raise SectionError(
-                f"start: the pose ({xy[0, 0]}, {xy[0, 1]}) m is out of the workspace ({', '.join(names)})"
-            )
+            raise SectionError(f"start: the pose {where} is out of the workspace ({', '.join(names)})")
         return c0
 
     def march(self, c0: int) -> np.ndarray:

@@ -177,6 +177,8 @@ def resolve(names: Iterable[str | Condition]) -> tuple[Condition, ...]:
         if BY_NAME[name] not in chosen:
             chosen.append(BY_NAME[name])
     ordered = [c for c in TABLE if c in chosen]
+    if len(ordered) + len(custom) > 30:
+        raise ConditionError(f"conditions: {len(ordered) + len(custom)} conditions, expected at most 30")
     return tuple(ordered + custom)
 
 

@@ -1,0 +1,181 @@
+"""The matrix of bad inputs: robot files and requests, each with where it enters
+(command line, service) and the words its one-line error must contain.
+
+Used by test_bad_inputs.py and by scripts/reliability_report.py, which writes
+the table of docs/reliability.md from it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import yaml
+
+from .conftest import robot_dict
+
+
+@dataclass(frozen=True)
+class BadInput:
+    name: str
+    needle: str  # must appear in the error message
+    cli: list[str] | None = None  # argv; "{robot}" is replaced by a robot file path
+    robot: dict | str | None = None  # robot file content (dict as YAML, str as text)
+    service: str | None = None  # "ik", "check", "section"
+    request: dict = field(default_factory=dict)  # fields of the service request
+    truncates: bool = False  # not an error: a result flagged truncated
+
+
+def _robot(**changes) -> dict:
+    return robot_dict(**changes)
+
+
+def _cable(**changes) -> dict:
+    data = robot_dict()["cable"]
+    data.update(changes)
+    return data
+
+
+_W = robot_dict()["winches"]
+IK = ["ik", "--position", "3", "8", "2", "--robot", "{robot}"]
+
+ROBOT_FILES = [
+    BadInput("missing robot file", "does not exist", cli=["ik", "--position", "3", "8", "2", "--robot",
+                                                          "/no/such/robot.yaml"]),
+    BadInput("robot file is not YAML", "not valid YAML at line", cli=IK, robot="name: [unclosed\n"),
+    BadInput("robot file is empty", "expected a YAML mapping", cli=IK, robot=""),
+    BadInput("robot file is a list", "expected a YAML mapping", cli=IK, robot="- 1\n- 2\n"),
+    BadInput("five cables", "expected exactly 6 points", cli=IK, robot=_robot(winches=_W[:5])),
+    BadInput("seven attachment points", "attachments", cli=IK,
+             robot=_robot(attachments=robot_dict()["attachments"] + [[0, 0, 0]])),
+    BadInput("zero platform mass", "platform.mass (kg): got 0.0, expected a positive", cli=IK,
+             robot=_robot(platform={"mass": 0})),
+    BadInput("negative platform mass", "platform.mass (kg): got -100.0", cli=IK, robot=_robot(platform={"mass": -100})),
+    BadInput("zero cable diameter", "cable.diameter (m): got 0.0", cli=IK, robot=_robot(cable=_cable(diameter=0))),
+    BadInput("negative Young modulus", "cable.young_modulus (Pa): got -1000000000.0", cli=IK,
+             robot=_robot(cable=_cable(young_modulus=-1e9))),
+    BadInput("zero linear density", "cable.linear_density (kg/m): got 0.0", cli=IK,
+             robot=_robot(cable=_cable(linear_density=0))),
+    BadInput("unknown length unit", "length_unit: got 'furlong', expected one of m, cm, mm", cli=IK,
+             robot=_robot(length_unit="furlong")),
+    BadInput("NaN coordinate", "winches[0]: got nan, expected a finite number", cli=IK,
+             robot=_robot(winches=[[math.nan, 0, 9]] + _W[1:])),
+    BadInput("infinite Young modulus", "cable.young_modulus (Pa): got inf, expected a finite number", cli=IK,
+             robot=_robot(cable=_cable(young_modulus=math.inf))),
+    BadInput("coincident winch points", "winches[1]", cli=IK, robot=_robot(winches=[_W[0], _W[0]] + _W[2:])),
+    BadInput("text for a number", "cable.diameter (m): got 'thick'", cli=IK, robot=_robot(cable=_cable(diameter="thick"))),
+    BadInput("missing cable section", "cable: got None", cli=IK, robot=_robot(cable=None)),
+    BadInput("missing platform mass", "platform.mass (kg): got None, expected a number (field is missing)",
+             cli=IK, robot=_robot(platform={})),
+]
+
+REQUESTS = [
+    BadInput("NaN position", "--position: got nan", cli=["ik", "--position", "3", "nan", "2"]),
+    BadInput("NaN position (service)", "pose.position.y: got nan", service="ik", request=dict(position=(3, math.nan, 2))),
+    BadInput("infinite position (service)", "pose.position.z: got inf", service="check",
+             request=dict(position=(3, 8, math.inf))),
+    BadInput("infinite orientation angle", "--rpy: got inf", cli=["ik", "--position", "3", "8", "2", "--rpy", "inf", "0", "0"]),
+    BadInput("zero-norm quaternion", "pose.orientation: quaternion norm is 0", service="ik",
+             request=dict(quaternion=(0.0, 0.0, 0.0, 0.0))),
+    BadInput("zero-norm quaternion (section)", "orientation: quaternion norm is 0", service="section",
+             request=dict(orientation=(0.0, 0.0, 0.0, 0.0))),
+    BadInput("NaN quaternion", "pose.orientation: got [nan", service="check",
+             request=dict(quaternion=(math.nan, 0.0, 0.0, 1.0))),
+    BadInput("degenerate pose: a platform point below its winch", "straight below its winch",
+             cli=["ik", "--position", "-3.159", "0.455", "2"], service="ik", request=dict(position=(-3.159, 0.455, 2))),
+    BadInput("alpha = 0", "alpha: got 0.0, expected a positive grid step", cli=["section", "--alpha", "0"]),
+    BadInput("alpha < 0", "alpha: got -0.05", cli=["section", "--alpha", "-0.05"], service="section",
+             request=dict(alpha=-0.05)),
+    BadInput("alpha NaN", "alpha", cli=["section", "--alpha", "nan"], service="section", request=dict(alpha=math.nan)),
+    BadInput("alpha so small the grid would not fit", "more than 2e+07", cli=["section", "--alpha", "1e-4"],
+             service="section", request=dict(alpha=1e-4)),
+    BadInput("alpha so small the pose budget is exceeded", "pose budget of 2000 poses reached",
+             cli=["section", "--alpha", "0.005", "--max-poses", "2000"], service="section",
+             request=dict(alpha=0.005, max_poses=2000), truncates=True),
+    BadInput("unknown condition name", "unknown condition 'wind', expected some of",
+             cli=["section", "--conditions", "tension,wind"], service="section", request=dict(conditions=["wind"])),
+    BadInput("unknown condition name (check_pose)", "unknown condition 'gravity'", service="check",
+             request=dict(conditions=["gravity"])),
+    BadInput("start pose outside the bounding region", "start: (40.0, 40.0) lies outside the region",
+             cli=["section", "--start", "40", "40"], service="section", request=dict(start=(40.0, 40.0))),
+    BadInput("start pose with no IK solution", "start: no IK solution reached at (0.0, 19.0, 2.0) m",
+             cli=["section", "--start", "0", "19"], service="section", request=dict(start=(0.0, 19.0))),
+    BadInput("start pose out of the workspace", "m is out of the workspace (ground)",
+             cli=["section", "--start", "1", "7.9", "--conditions", "ground"], service="section",
+             request=dict(start=(1.0, 7.9), conditions=["ground"])),
+    BadInput("absurd altitude (1000 km)", "start: no IK solution reached", cli=["section", "--z", "1e6"],
+             service="section", request=dict(altitude=1e6)),
+    BadInput("altitude below the ground", "altitude: got -50.0 m, expected at or above the ground",
+             cli=["section", "--z", "-50"], service="section", request=dict(altitude=-50.0)),
+    BadInput("altitude NaN", "--z: got nan", cli=["section", "--z", "nan"]),
+    BadInput("altitude infinite (service)", "altitude: got inf", service="section", request=dict(altitude=math.inf)),
+    BadInput("negative tension limit", "tension: got -10.0", cli=["section", "--max-tension", "-10"],
+             service="section", request=dict(max_tension=-10.0)),
+    BadInput("negative time budget", "time_budget: got -1.0", service="section", request=dict(time_budget=-1.0)),
+    BadInput("zero pose budget", "max_poses: got 0", cli=["section", "--max-poses", "0"]),
+    BadInput("inverted bounding region", "region: got", cli=["section", "--region", "5", "1", "0", "10"]),
+    BadInput("non-numeric position", "--position", cli=["ik", "--position", "three", "8", "2"]),
+    BadInput("missing position", "--position", cli=["ik"]),
+    BadInput("negative polygon tolerance", "--polygon-tolerance: got -1.0", cli=["section", "--polygon-tolerance", "-1"]),
+    BadInput("unwritable output directory", "--json: directory", cli=["section", "--json", "/no/such/dir/out.json"]),
+]
+
+ALL = ROBOT_FILES + REQUESTS
+
+
+def write_robot(entry: BadInput, directory) -> str | None:
+    if entry.robot is None:
+        return None
+    path = directory / f"{abs(hash(entry.name))}.yaml"
+    path.write_text(entry.robot if isinstance(entry.robot, str) else yaml.safe_dump(entry.robot))
+    return str(path)
+
+
+def cli_argv(entry: BadInput, directory) -> list[str]:
+    robot = write_robot(entry, directory)
+    return [robot if a == "{robot}" else a for a in entry.cli]
+
+
+def service_request(entry: BadInput) -> tuple[type, object]:
+    """(service type, request) of a service entry."""
+    from geometry_msgs.msg import Pose
+
+    from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK
+
+    r = entry.request
+    if entry.service in ("ik", "check"):
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = r.get("position", (3.0, 8.0, 2.0))
+        q = r.get("quaternion", (0.0, 0.0, 0.0, 1.0))
+        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = q
+        if entry.service == "ik":
+            return SolveIK, SolveIK.Request(pose=pose)
+        return CheckPose, CheckPose.Request(pose=pose, conditions=list(r.get("conditions", [])))
+    req = ComputeCrossSection.Request()
+    req.alpha = float(r.get("alpha", 0.05))
+    req.conditions = list(r.get("conditions", []))
+    if "start" in r or "altitude" in r:
+        req.use_robot_section = False
+        req.start_x, req.start_y = r.get("start", (math.nan, math.nan))
+        req.altitude = r.get("altitude", math.nan)
+    if "orientation" in r:
+        req.orientation.x, req.orientation.y, req.orientation.z, req.orientation.w = r["orientation"]
+    for name in ("max_tension", "time_budget"):
+        if name in r:
+            setattr(req, name, r[name])
+    req.max_poses = int(r.get("max_poses", 0))
+    return ComputeCrossSection, req
+
+
+SERVICE_NAMES = {"ik": "solve_ik", "check": "check_pose", "section": "compute_cross_section"}
+Refusal = Callable[[object], tuple[bool, str]]
+
+
+def refusal(entry: BadInput, response) -> tuple[bool, str]:
+    """(refused or truncated as expected, message) of a service response."""
+    if entry.service == "check":
+        return response.condition == "invalid_request", response.message
+    if entry.truncates:
+        return response.success and response.truncated, response.truncated_reason
+    return not response.success, response.message
