@@ -39,7 +39,7 @@ def rpy_to_matrix(rpy: Sequence[float]) -> np.ndarray:
 def quaternion_to_matrix(q: Sequence[float]) -> np.ndarray:
     """Rotation of a quaternion (x, y, z, w), the order of geometry_msgs; normalised."""
     x, y, z, w = _finite(q, "orientation", 4, "quaternion x, y, z, w")
-    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    norm = math.hypot(x, y, z, w)  # no overflow for huge components
     if norm < 1e-9:
         raise PoseError(f"orientation: quaternion norm is {norm:g}, expected a non-zero quaternion")
     x, y, z, w = x / norm, y / norm, z / norm, w / norm

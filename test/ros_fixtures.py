@@ -71,3 +71,43 @@ class Running:
         self.thread.join(timeout=5.0)
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
+
+
+class ClientThread(threading.Thread):
+    """A client with its own context, calling ``requests()`` (an iterator of
+    (srv_type, service name, request)) until it ends or ``stop`` is set;
+    records (service, latency [s], response)."""
+
+    def __init__(self, name: str, requests, stop: threading.Event | None = None):
+        super().__init__(daemon=True)
+        self.node_name, self.requests, self.stop = name, requests, stop or threading.Event()
+        self.results: list[tuple[str, float, object]] = []
+        self.error: BaseException | None = None
+
+    def run(self):
+        context = Context()
+        rclpy.init(context=context)
+        node = Node(self.node_name, context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        clients = {}
+        try:
+            for srv_type, service, request in self.requests:
+                if self.stop.is_set():
+                    break
+                if service not in clients:
+                    clients[service] = node.create_client(srv_type, f"/cdpr_workspace/{service}")
+                    assert clients[service].wait_for_service(timeout_sec=10.0)
+                t0 = time.perf_counter()
+                future = clients[service].call_async(request)
+                executor.spin_until_future_complete(future, timeout_sec=60.0)
+                assert future.done(), f"{service} did not answer within 60 s"
+                self.results.append((service, time.perf_counter() - t0, future.result()))
+        except BaseException as error:  # reported by the test
+            self.error = error
+        finally:
+            for client in clients.values():
+                node.destroy_client(client)
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.shutdown(context=context)

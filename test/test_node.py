@@ -180,3 +180,70 @@ def test_cross_section_polygons_in_response_and_markers(running, robot):
     none = section_request(0.1)
     none.polygons = False
     assert running.call(ComputeCrossSection, "compute_cross_section", none).polylines == []
+
+
+def test_eight_clients_answered_while_a_section_runs(running):
+    from .ros_fixtures import ClientThread
+
+    def requests(k):
+        for j in range(6):
+            x = 2.5 + 0.05 * ((k + j) % 5)
+            if j % 2:
+                yield SolveIK, "solve_ik", SolveIK.Request(pose=pose(x, 8.0, 2.0))
+            else:
+                yield CheckPose, "check_pose", CheckPose.Request(pose=pose(x, 8.0, 2.0))
+
+    section_client = running.client(ComputeCrossSection, "compute_cross_section")
+    section_future = section_client.call_async(section_request(alpha=0.01, conditions=()))
+    time.sleep(0.05)
+    threads = [ClientThread(f"load_client_{k}", requests(k)) for k in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    during = not section_future.done()
+    running.client_executor.spin_until_future_complete(section_future, timeout_sec=120)
+    assert section_future.result().success
+    for t in threads:
+        assert t.error is None, t.error
+        assert len(t.results) == 6
+        for service, _, response in t.results:
+            assert response.success if service == "solve_ik" else response.reachable
+    assert during or max(lat for t in threads for _, lat, _ in t.results) < section_future.result().seconds
+
+
+def _cli(*argv):
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "cdpr_workspace.cli", *argv], capture_output=True, text=True,
+                          timeout=120)
+    return done.returncode, (json.loads(done.stdout) if done.stdout.strip() else None), done.stderr
+
+
+def test_call_prints_the_offline_json(running):
+    code, online, err = _cli("call", "ik", "--position", "3", "8", "2")
+    assert code == 0, err
+    _, offline, _ = _cli("ik", "--position", "3", "8", "2")
+    assert online.keys() == offline.keys() and online["robot"] == offline["robot"]
+    assert online["solutions"][0].keys() == offline["solutions"][0].keys()
+    np.testing.assert_allclose(online["solutions"][0]["rest_length"], offline["solutions"][0]["rest_length"])
+
+    args = ["--alpha", "0.1", "--conditions", "ground"]
+    code, online, err = _cli("call", "section", *args)
+    assert code == 0, err
+    _, offline, _ = _cli("section", *args)
+    for key in ("robot", "z", "alpha", "rpy", "start", "conditions", "points", "max_rest_length", "area"):
+        assert online[key] == pytest.approx(offline[key]) if key in ("area", "max_rest_length") else \
+            online[key] == offline[key], key
+    assert online["polygons"] == offline["polygons"]
+
+    code, online, err = _cli("call", "check", "--position", "1.0", "7.9", "2", "--conditions", "ground")
+    assert code == 0 and online["reachable"] is False and online["condition"] == "ground"
+
+
+def test_call_refused_request_exits_2(running):
+    code, out, err = _cli("call", "section", "--alpha", "-1")
+    assert code == 2 and out is None
+    assert "the node refused the request: alpha: got -1.0" in err and "Traceback" not in err

@@ -1,0 +1,115 @@
+"""Latency of check_pose and solve_ik under load: 8 clients, each a process of
+its own as controllers would be, calling them while cross-sections run back to
+back, against the same 8 clients without the sections.  The node is
+`cdpr-workspace serve` in its own process (4-thread executor).
+Run: .venv/bin/python bench/bench_concurrency.py [SECONDS]   (default 20 per phase)
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 50))
+
+import numpy as np  # noqa: E402
+
+from bench_ik import machine  # noqa: E402
+from test.ros_fixtures import ClientThread  # noqa: E402
+from test.test_node import pose  # noqa: E402
+
+from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK  # noqa: E402
+
+CLIENTS = 8
+
+
+def load(k: int, rng: np.random.Generator):
+    while True:
+        x, y = 2.6 + rng.uniform(-0.3, 0.3), 8.0 + rng.uniform(-0.5, 0.5)
+        yield CheckPose, "check_pose", CheckPose.Request(pose=pose(x, y, 2.0))
+        yield SolveIK, "solve_ik", SolveIK.Request(pose=pose(x, y, 2.0))
+
+
+def client_process(k: int, seconds: float, queue) -> None:
+    """One client: calls for ``seconds``, then sends (service, latency, ok) rows."""
+    stop = threading.Event()
+    thread = ClientThread(f"bench_client_{k}", load(k, np.random.default_rng(k)), stop)
+    thread.start()
+    time.sleep(seconds)
+    stop.set()
+    thread.join(timeout=120)
+    rows = [(s, lat, bool(r.reachable if s == "check_pose" else r.success)) for s, lat, r in thread.results]
+    queue.put((rows, repr(thread.error) if thread.error else None))
+
+
+class _Rows:
+    def __init__(self, rows):
+        self.results = [(s, lat, ok) for s, lat, ok in rows]
+
+
+def phase(seconds: float, with_sections: bool):
+    stop = threading.Event()
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    procs = [ctx.Process(target=client_process, args=(k, seconds, queue)) for k in range(CLIENTS)]
+    sections = []
+    section_thread = None
+    if with_sections:
+        def sections_forever():
+            request = ComputeCrossSection.Request(alpha=0.01, conditions=[])  # case 1 at 1 cm, ~1 s
+            client = ClientThread("bench_sections", iter(lambda: (ComputeCrossSection, "compute_cross_section",
+                                                                   request), None), stop)
+            client.run()
+            sections.extend(client.results)
+
+        section_thread = threading.Thread(target=sections_forever, daemon=True)
+        section_thread.start()
+    for p in procs:
+        p.start()
+    results = [queue.get(timeout=seconds + 180) for _ in procs]
+    for p in procs:
+        p.join(timeout=60)
+    stop.set()
+    if section_thread is not None:
+        section_thread.join(timeout=120)
+    threads = [_Rows(rows) for rows, _ in results]
+    errors = [e for _, e in results if e]
+    return threads, sections, errors
+
+
+def report(title: str, threads, sections, errors, seconds: float) -> None:
+    print(f"\n{title}: {CLIENTS} clients for {seconds:g} s" + (f", {len(sections)} cross-sections "
+          f"({np.mean([r.seconds for _, _, r in sections]):.2f} s each) ran meanwhile" if sections else ""))
+    print(f"{'service':>12} {'calls':>6} {'not_ok':>6} {'p50_ms':>7} {'p90_ms':>7} {'p99_ms':>7} {'max_ms':>7} {'calls/s':>8}")
+    for service in ("check_pose", "solve_ik"):
+        rows = [(lat, ok) for t in threads for s, lat, ok in t.results if s == service]
+        lat = np.array([r[0] for r in rows]) * 1e3
+        failed = sum(1 for _, ok in rows if not ok)
+        print(f"{service:>12} {len(lat):>6} {failed:>6} {np.percentile(lat, 50):>7.2f} {np.percentile(lat, 90):>7.2f} "
+              f"{np.percentile(lat, 99):>7.2f} {lat.max():>7.1f} {len(lat) / seconds:>8.0f}")
+    if errors:
+        print(f"client errors: {errors}")
+
+
+def main(seconds: float) -> None:
+    node = subprocess.Popen([sys.executable, "-m", "cdpr_workspace.cli", "serve"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        print(f"machine: {machine()}")
+        print("not_ok: check_pose answered unreachable (random poses near the border), solve_ik refused")
+        report("without load", *phase(seconds, False), seconds)
+        report("while cross-sections run", *phase(seconds, True), seconds)
+    finally:
+        node.terminate()
+        node.wait(timeout=30)
+
+
+if __name__ == "__main__":
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else 20.0)
