@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 
 from bench_ik import machine  # noqa: E402
 from test.fuzz_strategies import SERVICES, check_answer  # noqa: E402
-from test.ros_fixtures import Running  # noqa: E402
+from test.ros_fixtures import Running, spin_until_done  # noqa: E402
 from test.test_fuzz import FUZZ_PARAMETERS  # noqa: E402
 from test.test_node import pose  # noqa: E402
 
@@ -39,7 +39,7 @@ def main(total: int) -> None:
 
     def call(client, request):
         future = client.call_async(request)
-        running.client_executor.spin_until_future_complete(future, timeout_sec=120)
+        spin_until_done(running.client_executor, future, 120)
         if not future.done():
             raise AssertionError("no answer within 120 s")
         return future.result()
@@ -65,6 +65,8 @@ def main(total: int) -> None:
 
         for service, share in shares.items():
             campaign(service, int(total * share))
+            print(f"{service}: {len(latency[service])} requests, {time.perf_counter() - t_start:.0f} s",
+                  file=sys.stderr, flush=True)
     finally:
         running.stop()
     elapsed = time.perf_counter() - t_start

@@ -32,8 +32,10 @@ def test_fuzz_service(running, service):
     valid = running.client(SolveIK, "solve_ik")
 
     def call(c, request):
+        from .ros_fixtures import spin_until_done
+
         future = c.call_async(request)
-        running.client_executor.spin_until_future_complete(future, timeout_sec=60)
+        spin_until_done(running.client_executor, future, 60)
         assert future.done(), "no answer within 60 s"
         return future.result()
 
