@@ -29,7 +29,7 @@ import numpy as np
 from . import conditions as cond
 from .conditions import Condition, Limits, Solutions
 from .ik import SINGULAR_CONDITION, condition_number, newton, pose_geometry, solve_ik
-from .pose import PoseError, matrix_to_rpy
+from .pose import MAX_COORDINATE, PoseError, matrix_to_rpy
 from .robot import N_CABLES, Robot
 
 UNKNOWN, IN, OUT = 0, 1, 2
@@ -163,6 +163,9 @@ def _check_request(robot: Robot, request: SectionRequest) -> tuple[float, float,
         raise SectionError(f"start: got {request.start!r}, expected (x, y) in m")
     for v in request.start:
         finite(v, "start", "m")
+    for name, value in (("altitude", request.altitude), ("start", max(map(abs, request.start)))):
+        if abs(value) > MAX_COORDINATE:
+            raise SectionError(f"{name}: got {value!r} m, expected within {MAX_COORDINATE:g} m")
     if not isinstance(request.max_poses, (int, np.integer)) or request.max_poses < 1:
         raise SectionError(f"max_poses: got {request.max_poses!r}, expected a positive integer")
     if request.time_budget is not None and not (request.time_budget > 0):

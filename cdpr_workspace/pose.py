@@ -12,6 +12,10 @@ class PoseError(ValueError):
     """A pose that cannot be used; the message names the field."""
 
 
+#: Largest coordinate of a pose [m]: beyond it the geometry overflows.
+MAX_COORDINATE = 1e6
+
+
 def _finite(values: Sequence[float], field: str, count: int, unit: str) -> np.ndarray:
     array = np.asarray(values, dtype=float)
     if array.shape != (count,):
@@ -83,5 +87,8 @@ def as_rotation(orientation) -> np.ndarray:
 
 
 def as_position(position, field: str = "position") -> np.ndarray:
-    """A finite (3,) position of G [m]."""
-    return _finite(position, field, 3, "m")
+    """A finite (3,) position of G [m], within MAX_COORDINATE of the origin."""
+    array = _finite(position, field, 3, "m")
+    if np.abs(array).max() > MAX_COORDINATE:
+        raise PoseError(f"{field}: got {array.tolist()!r}, expected coordinates within {MAX_COORDINATE:g} m")
+    return array

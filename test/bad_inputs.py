@@ -104,8 +104,12 @@ REQUESTS = [
     BadInput("start pose out of the workspace", "m is out of the workspace (ground)",
              cli=["section", "--start", "1", "7.9", "--conditions", "ground"], service="section",
              request=dict(start=(1.0, 7.9), conditions=["ground"])),
-    BadInput("absurd altitude (1000 km)", "start: no IK solution reached", cli=["section", "--z", "1e6"],
-             service="section", request=dict(altitude=1e6)),
+    BadInput("absurd altitude (100 km)", "start: no IK solution reached", cli=["section", "--z", "1e5"],
+             service="section", request=dict(altitude=1e5)),
+    BadInput("absurd altitude (1e300 m)", "altitude: got 1e+300 m, expected within 1e+06 m",
+             cli=["section", "--z", "1e300"], service="section", request=dict(altitude=1e300)),
+    BadInput("absurd position (1e300 m)", "position: got [3.0, 8.0, 1e+300], expected coordinates within 1e+06 m",
+             cli=["ik", "--position", "3", "8", "1e300"], service="ik", request=dict(position=(3, 8, 1e300))),
     BadInput("altitude below the ground", "altitude: got -50.0 m, expected at or above the ground",
              cli=["section", "--z", "-50"], service="section", request=dict(altitude=-50.0)),
     BadInput("altitude NaN", "--z: got nan", cli=["section", "--z", "nan"]),
@@ -146,9 +150,10 @@ def service_request(entry: BadInput) -> tuple[type, object]:
     r = entry.request
     if entry.service in ("ik", "check"):
         pose = Pose()
-        pose.position.x, pose.position.y, pose.position.z = r.get("position", (3.0, 8.0, 2.0))
+        # float(): rclpy does not convert ints assigned to float64 fields.
+        pose.position.x, pose.position.y, pose.position.z = map(float, r.get("position", (3.0, 8.0, 2.0)))
         q = r.get("quaternion", (0.0, 0.0, 0.0, 1.0))
-        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = q
+        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = map(float, q)
         if entry.service == "ik":
             return SolveIK, SolveIK.Request(pose=pose)
         return CheckPose, CheckPose.Request(pose=pose, conditions=list(r.get("conditions", [])))
@@ -157,13 +162,13 @@ def service_request(entry: BadInput) -> tuple[type, object]:
     req.conditions = list(r.get("conditions", []))
     if "start" in r or "altitude" in r:
         req.use_robot_section = False
-        req.start_x, req.start_y = r.get("start", (math.nan, math.nan))
-        req.altitude = r.get("altitude", math.nan)
+        req.start_x, req.start_y = map(float, r.get("start", (math.nan, math.nan)))
+        req.altitude = float(r.get("altitude", math.nan))
     if "orientation" in r:
-        req.orientation.x, req.orientation.y, req.orientation.z, req.orientation.w = r["orientation"]
+        req.orientation.x, req.orientation.y, req.orientation.z, req.orientation.w = map(float, r["orientation"])
     for name in ("max_tension", "time_budget"):
         if name in r:
-            setattr(req, name, r[name])
+            setattr(req, name, float(r[name]))
     req.max_poses = int(r.get("max_poses", 0))
     return ComputeCrossSection, req
 
