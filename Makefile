@@ -5,7 +5,7 @@ BUILD   := $(CURDIR)/build/msg_defs
 STAMP   := $(VENV)/.cdpr_setup_stamp
 ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-.PHONY: setup test run bench clean
+.PHONY: setup test run bench fuzz load docs clean
 
 setup: $(STAMP)
 
@@ -31,8 +31,22 @@ run: setup
 	$(ROS_ENV) ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(VENV)/bin/cdpr-workspace serve \
 	  --params config/cdpr_workspace.yaml --record bags
 
+# Quick benchmarks (a minute); fuzz and load take longer (about 20 and 2 minutes).
 bench: setup
 	$(PY) bench/bench_ik.py
+	$(PY) bench/bench_section.py
+	$(PY) bench/bench_polygons.py
+
+fuzz: setup
+	$(ROS_ENV) $(PY) bench/fuzz_services.py 10000
+
+load: setup
+	$(ROS_ENV) $(PY) bench/bench_concurrency.py 20
+
+# Regenerate docs/paper_cases.md and the bad-input table of docs/reliability.md.
+docs: setup
+	$(PY) scripts/paper_cases.py
+	$(ROS_ENV) $(PY) scripts/reliability_report.py
 
 clean:
 	rm -rf build $(VENV) *.egg-info

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import conditions as cond
+from .cable import tension_at_winch
 from .conditions import Condition, Limits, Solutions
 from .ik import SINGULAR_CONDITION, condition_number, newton, pose_geometry, solve_ik
 from .pose import MAX_COORDINATE, PoseError, matrix_to_rpy
@@ -515,7 +516,7 @@ class _Propagation:
         if np.any(inside):
             s = solutions[inside]
             w = self.robot.cable_weight
-            max_t = np.hypot(s[..., 0], s[..., 1] - w * s[..., 2]).max(axis=0)
+            max_t = tension_at_winch(s[..., 0], s[..., 1], s[..., 2], w).max(axis=0)
             max_l = s[..., 2].max(axis=0)
         # Poses at the bounding region mean the border was cut there.
         hit_region = bool(np.any(condition == cond.REGION.name))

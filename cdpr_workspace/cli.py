@@ -12,8 +12,12 @@ import math
 import sys
 from collections.abc import Sequence
 
+from pathlib import Path
+
 from . import conditions as cond
-from .border import SectionError
+from .border import SectionError, SectionRequest, cross_section
+from .conditions import Limits
+from .ik import solve_ik
 from .pose import PoseError, rpy_to_matrix
 from .robot import ConfigError, load_robot
 
@@ -116,9 +120,6 @@ def add_section_arguments(parser: argparse.ArgumentParser) -> None:
 
 def section_request(args, robot):
     """Build a validated request from parsed options (SI units)."""
-    from .border import SectionRequest
-    from .conditions import Limits
-
     z = robot.section_altitude if args.z is None else args.z
     start = robot.start_xy if args.start is None else tuple(args.start)
     rpy = robot.section_rpy if args.rpy is None else tuple(args.rpy)
@@ -166,8 +167,6 @@ def ik_payload(robot, position, rpy, solutions) -> dict:
 
 
 def _run_ik(args) -> int:
-    from .ik import solve_ik
-
     position = _finite(args.position, "--position")
     rpy = _finite(args.rpy, "--rpy")
     robot = load_robot(args.robot)
@@ -178,8 +177,6 @@ def _run_ik(args) -> int:
 
 
 def _run_section(args) -> int:
-    from .border import cross_section
-
     robot = load_robot(args.robot)
     result = cross_section(robot, section_request(args, robot))
     payload = json.dumps(result.to_dict(), separators=(",", ":"))
@@ -207,8 +204,6 @@ def _run_section(args) -> int:
 
 
 def _checked_path(path: str, option: str) -> None:
-    from pathlib import Path
-
     parent = Path(path).resolve().parent
     if not parent.is_dir():
         raise UsageError(f"{option}: directory {str(parent)!r} does not exist")

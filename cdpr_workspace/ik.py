@@ -24,7 +24,7 @@ import numpy as np
 
 from . import cable
 from . import ik_kernel as _kernel
-from .pose import as_position, as_rotation
+from .pose import PoseError, as_position, as_rotation
 from .robot import N_CABLES, Robot
 
 # Convergence: largest scaled residual (closure in metres, forces in units of the
@@ -497,8 +497,6 @@ def solve_ik(
     means no solution was reached; a degenerate pose (a platform point straight
     below its winch) raises :class:`PoseError`.
     """
-    from .pose import PoseError
-
     position = as_position(position)
     rotation = as_rotation(orientation)
     geometry = pose_geometry(robot, position[None, :], rotation)

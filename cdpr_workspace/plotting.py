@@ -9,6 +9,7 @@ import numpy as np
 
 from . import conditions as cond
 from .border import CrossSection
+from .cable import tension_at_winch
 from .robot import Robot
 
 IN_COLOUR = "tab:green"
@@ -81,7 +82,7 @@ def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:
     for name, unit in (("fx", "N"), ("fz", "N"), ("rest_length", "m"), ("tension_at_winch", "N")):
         header += [f"{name}_{i + 1}_{unit}" for i in range(6)]
     s = section.solutions
-    tension = np.hypot(s[..., 0], s[..., 1] - w * s[..., 2]) if len(s) else np.empty((0, 6))
+    tension = tension_at_winch(s[..., 0], s[..., 1], s[..., 2], w) if len(s) else np.empty((0, 6))
     lines = [",".join(header)]
     for k in range(len(section.x)):
         row = [f"{section.x[k]:.6f}", f"{section.y[k]:.6f}", "in" if section.inside[k] else "out",

@@ -28,6 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .border import _lowest_bit
+from .conditions import Solutions
+from .ik import pose_geometry
 from .robot import N_CABLES
 
 IN, OUT = 1, 2
@@ -261,8 +264,6 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
 
 
 def _lowest(mask: np.ndarray) -> np.ndarray:
-    from .border import _lowest_bit
-
     return _lowest_bit(mask).astype(int)
 
 
@@ -271,9 +272,6 @@ def _margins(prop, margin_fns, label, xy, y) -> np.ndarray:
     out = np.full(len(label), np.nan)
     if len(label) == 0:
         return out
-    from .conditions import Solutions
-    from .ik import pose_geometry
-
     positions = prop._positions(xy)
     sols = None
     for k, fn in margin_fns.items():
