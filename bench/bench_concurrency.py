@@ -46,7 +46,7 @@ def client_process(k: int, seconds: float, queue) -> None:
     stop.set()
     thread.join(timeout=120)
     rows = [(s, lat, bool(r.reachable if s == "check_pose" else r.success)) for s, lat, r in thread.results]
-    queue.put((rows, repr(thread.error) if thread.error else None))
+    queue.put((rows, repr(thread.error) if thread.error else None, thread.resent))
 
 
 class _Rows:
@@ -79,8 +79,11 @@ def phase(seconds: float, with_sections: bool):
     stop.set()
     if section_thread is not None:
         section_thread.join(timeout=120)
-    threads = [_Rows(rows) for rows, _ in results]
-    errors = [e for _, e in results if e]
+    threads = [_Rows(rows) for rows, _, _ in results]
+    errors = [e for _, e, _ in results if e]
+    resent = sum(r for _, _, r in results)
+    if resent:
+        errors.append(f"{resent} call(s) had no answer within 10 s and were sent again")
     return threads, sections, errors
 
 
@@ -99,8 +102,8 @@ def report(title: str, threads, sections, errors, seconds: float) -> None:
 
 
 def main(seconds: float) -> None:
-    node = subprocess.Popen([sys.executable, "-m", "cdpr_workspace.cli", "serve"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    log = open(os.environ.get("NODE_LOG", os.devnull), "w")
+    node = subprocess.Popen([sys.executable, "-m", "cdpr_workspace.cli", "serve"], stdout=log, stderr=log)
     try:
         print(f"machine: {machine()}")
         print("not_ok: check_pose answered unreachable (random poses near the border), solve_ik refused")

@@ -487,14 +487,16 @@ def solve_ik(
     orientation=None,
     all_solutions: bool = False,
     initial_guess=None,
+    search_seeds: int = 600,
 ) -> list[IKSolution]:
     """IK of one pose: G at ``position`` [m], ``orientation`` None (identity), a 3x3
     matrix, a quaternion (x, y, z, w) or (roll, pitch, yaw) [rad].
 
     Without ``initial_guess`` ((6, 3) fx, fz, rest length) the first solution comes
     from rigid statics and continuation.  ``all_solutions`` adds a multi-start search
-    and returns every distinct solution found, shortest cables first.  An empty list
-    means no solution was reached; a degenerate pose (a platform point straight
+    and returns every distinct solution found, shortest cables first; the search
+    also runs, with ``search_seeds`` seeds, when the straight-cable start fails
+    (a slack cable).  An empty list means no solution was reached; a degenerate pose (a platform point straight
     below its winch) raises :class:`PoseError`.
     """
     position = as_position(position)
@@ -515,7 +517,7 @@ def solve_ik(
     # negative: that cable is slack and hangs on a long branch) or all solutions
     # asked for: multi-start search.
     known = result.y[0] if result.converged[0] else None
-    found, _ = search_solutions(robot, geometry, known)
+    found, _ = search_solutions(robot, geometry, known, n_seeds=search_seeds)
     if not all_solutions:
         return _solutions_of(robot, geometry, found)[:1]
     merged = list(_solutions_of(robot, geometry, result))

@@ -18,6 +18,12 @@ from .pose import PoseError, as_position, as_rotation
 from .robot import Robot
 
 
+#: Seeds of the multi-start search when neither the seed nor the straight-cable
+#: start reaches a solution: about 60 ms instead of 200 ms for solve_ik's 600,
+#: and it still finds the slack-cable solutions of the tests.
+SEARCH_SEEDS = 200
+
+
 @dataclass(frozen=True)
 class PoseCheck:
     """``reachable``; ``condition``: primary outside condition ("none" when
@@ -47,7 +53,7 @@ def check_pose(
     chosen = cond.resolve(conditions)
     position = as_position(position)
     rotation = as_rotation(orientation)
-    solutions = solve_ik(robot, position, rotation, initial_guess=seed)
+    solutions = solve_ik(robot, position, rotation, initial_guess=seed, search_seeds=SEARCH_SEEDS)
     if not solutions:
         return PoseCheck(False, "no_solution", ("no_solution",), None)
     solution = solutions[0]

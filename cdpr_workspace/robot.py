@@ -154,6 +154,8 @@ def _section(data: dict, unit: float) -> tuple[float, tuple, tuple]:
 
 def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
     """Validate a parsed configuration and build the SI robot."""
+    if data is None:
+        raise ConfigError(f"robot file: {source!r} is empty, expected a YAML mapping")
     if not isinstance(data, dict):
         _fail("robot file", type(data).__name__, "a YAML mapping")
     unit_name = data.get("length_unit", "m")

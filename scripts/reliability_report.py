@@ -27,6 +27,7 @@ def run_cli(entry, directory) -> str:
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         code = cli_main(cli_argv(entry, directory))
     line = err.getvalue().strip().splitlines()[-1] if err.getvalue().strip() else ""
+    line = line.replace(str(directory), "<tmp>")
     ok = (code == 0 and entry.needle in line) if entry.truncates else (code == 2 and entry.needle in line)
     return f"{'✓' if ok else '✗'} exit {code}: `{line.replace('cdpr-workspace: ', '')}`"
 

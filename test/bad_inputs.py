@@ -8,6 +8,7 @@ the table of docs/reliability.md from it.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -44,7 +45,7 @@ ROBOT_FILES = [
     BadInput("missing robot file", "does not exist", cli=["ik", "--position", "3", "8", "2", "--robot",
                                                           "/no/such/robot.yaml"]),
     BadInput("robot file is not YAML", "not valid YAML at line", cli=IK, robot="name: [unclosed\n"),
-    BadInput("robot file is empty", "expected a YAML mapping", cli=IK, robot=""),
+    BadInput("robot file is empty", "is empty, expected a YAML mapping", cli=IK, robot=""),
     BadInput("robot file is a list", "expected a YAML mapping", cli=IK, robot="- 1\n- 2\n"),
     BadInput("five cables", "expected exactly 6 points", cli=IK, robot=_robot(winches=_W[:5])),
     BadInput("seven attachment points", "attachments", cli=IK,
@@ -131,7 +132,7 @@ ALL = ROBOT_FILES + REQUESTS
 def write_robot(entry: BadInput, directory) -> str | None:
     if entry.robot is None:
         return None
-    path = directory / f"{abs(hash(entry.name))}.yaml"
+    path = directory / (re.sub(r"[^a-z0-9]+", "_", entry.name.lower()) + ".yaml")
     path.write_text(entry.robot if isinstance(entry.robot, str) else yaml.safe_dump(entry.robot))
     return str(path)
 

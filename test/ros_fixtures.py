@@ -86,15 +86,25 @@ class Running:
         rclpy.shutdown(context=self.context)
 
 
+#: A new client waits this long after wait_for_service before its first call:
+#: with Fast DDS the server's response writer can match the client's response
+#: reader later than wait_for_service sees the request path, and a response sent
+#: before that is lost (seen under full CPU load: 2 of 2800 calls).
+SETTLE = 0.2
+#: A call with no answer after this long is sent again (counted in ``resent``).
+RESEND_AFTER = 10.0
+
+
 class ClientThread(threading.Thread):
     """A client with its own context, calling ``requests()`` (an iterator of
     (srv_type, service name, request)) until it ends or ``stop`` is set;
-    records (service, latency [s], response)."""
+    records (service, latency [s], response) and how many calls were resent."""
 
     def __init__(self, name: str, requests, stop: threading.Event | None = None):
         super().__init__(daemon=True)
         self.node_name, self.requests, self.stop = name, requests, stop or threading.Event()
         self.results: list[tuple[str, float, object]] = []
+        self.resent = 0
         self.error: BaseException | None = None
 
     def run(self):
@@ -111,10 +121,16 @@ class ClientThread(threading.Thread):
                 if service not in clients:
                     clients[service] = node.create_client(srv_type, f"/cdpr_workspace/{service}")
                     assert clients[service].wait_for_service(timeout_sec=10.0)
+                    time.sleep(SETTLE)
                 t0 = time.perf_counter()
-                future = clients[service].call_async(request)
-                spin_until_done(executor, future, 60.0)
-                assert future.done(), f"{service} did not answer within 60 s"
+                for attempt in range(3):
+                    future = clients[service].call_async(request)
+                    spin_until_done(executor, future, RESEND_AFTER if attempt < 2 else 60.0)
+                    if future.done():
+                        break
+                    clients[service].remove_pending_request(future)
+                    self.resent += 1
+                assert future.done(), f"{service} did not answer, sent 3 times"
                 self.results.append((service, time.perf_counter() - t0, future.result()))
         except BaseException as error:  # reported by the test
             self.error = error

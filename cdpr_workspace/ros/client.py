@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 
 import rclpy
 from geometry_msgs.msg import Pose, Quaternion
@@ -116,6 +117,9 @@ def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: flo
         if not client.wait_for_service(timeout_sec=min(10.0, timeout)):
             raise CallError(f"service {name!r} is not available (is `cdpr-workspace serve` running, "
                             "with the same ROS_DOMAIN_ID?)")
+        # Fast DDS may match the response path after the request path that
+        # wait_for_service saw; a response sent before that match is lost.
+        time.sleep(0.2)
         future = client.call_async(request)
         rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
         if not future.done():
