@@ -253,32 +253,26 @@ COMMANDS = {"ik": _run_ik, "section": _run_section, "serve": _run_serve, "call":
             "record": _run_record}
 
 
-def _ros_errors() -> tuple[type[Exception], ...]:
-    """Error types of the ROS layer, when it is importable (it is not in a core-only install)."""
-    try:
-        from .ros.bag import BagError
-        from .ros.client import CallError
-        from .ros.node import NodeSetupError
-    except ImportError:
-        return ()
-    return (BagError, CallError, NodeSetupError)
+def _is_input_error(error: Exception) -> bool:
+    """Errors that are the user's input, reported in one line with exit code 2.
+
+    The ROS layer's error types exist only once a command has imported it.
+    """
+    if isinstance(error, (UsageError, ConfigError, PoseError, SectionError)):
+        return True
+    if "cdpr_workspace.ros" not in sys.modules:
+        return False
+    from .ros.bag import BagError
+    from .ros.client import CallError
+    from .ros.node import NodeSetupError
+
+    return isinstance(error, (BagError, CallError, NodeSetupError))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        if args.command in ("serve", "call", "record"):
-            errors = (UsageError, ConfigError, PoseError, SectionError) + _ros_errors()
-        else:
-            errors = (UsageError, ConfigError, PoseError, SectionError)
-        try:
-            return COMMANDS[args.command](args)
-        except errors as error:
-            print(f"cdpr-workspace: error: {error}", file=sys.stderr)
-            return EXIT_USAGE
-    except (UsageError, ConfigError, PoseError, SectionError) as error:
-        print(f"cdpr-workspace: error: {error}", file=sys.stderr)
-        return EXIT_USAGE
+        return COMMANDS[args.command](args)
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
@@ -287,6 +281,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except Exception as error:
+        if not _is_input_error(error):
+            raise
+        print(f"cdpr-workspace: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":
