@@ -61,6 +61,11 @@ class Solutions:
         """Largest tension along each cable (at one of its ends) [N]."""
         return np.maximum(self.tension_at_winch, self.tension_at_platform)
 
+    def take(self, index) -> "Solutions":
+        """The same quantities for a subset of the poses."""
+        return Solutions(self.positions[index], self.y[index], self.tension_at_winch[index],
+                         self.tension_at_platform[index], self.min_tension[index], self.lowest_point_z[index])
+
     @classmethod
     def of(cls, robot: Robot, positions: np.ndarray, y: np.ndarray, z_b: np.ndarray) -> "Solutions":
         w, ea = robot.cable_weight, robot.stiffness

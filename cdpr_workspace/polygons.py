@@ -190,7 +190,7 @@ def edge_cells(grid, edge_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
     """Move the vertex of each (in cell, out cell) edge onto the crossing.
 
-    Returns (xy (n, 2), label index (n,), y (n, 6, 3), margin (n,), solved count).
+    Returns (xy (n, 2), label index (n,), y (n, 6, 3), margin (n,)).
     """
     g, store = prop.grid, prop.store
     n = len(in_cells)
@@ -210,7 +210,6 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
     length = np.linalg.norm(b - a, axis=1)
     region = label == len(prop.conditions)  # padding: not solved, vertex stays at the in end
     active = ~region
-    solved = 0
     for _ in range(MAX_ITERATIONS):
         width = (t_out - t_in) * length
         on_limit = np.isfinite(m_in) & (np.abs(m_in) <= MARGIN_TOLERANCE)
@@ -226,19 +225,20 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
         t_new = np.where(falsi, np.clip(t_f, lo + guard, hi - guard), 0.5 * (lo + hi))
         xy = a[idx] + t_new[:, None] * (b[idx] - a[idx])
         fine, y, sign, condition, failed = prop.solve_from(xy, seed_ids[idx])
-        solved += idx.size
         mask = np.zeros(idx.size, dtype=np.int64)
-        if np.any(fine):
-            f = np.flatnonzero(fine)
-            mask[f], _ = prop._condition_mask(xy[f], y[f])
+        f = np.flatnonzero(fine)
+        sols = None  # cable quantities of the fine poses, reused by the margins
+        if f.size:
+            mask[f], sols = prop._condition_mask(xy[f], y[f])
         inside = fine & (mask == 0)
+        in_f = mask[f] == 0  # the inside poses, among the fine ones
         # In: the in end moves, with its solution.
         go_in = idx[inside]
         if go_in.size:
             ids = store.add(y[inside], xy[inside], sign[inside], condition[inside])
             t_in[go_in] = t_new[inside]
             seed_ids[go_in] = ids
-            m_in[go_in] = _margins(prop, margin_fns, label[go_in], xy[inside], y[inside])
+            m_in[go_in] = _margins(prop, margin_fns, label[go_in], xy[inside], y[inside], sols.take(in_f))
             stay = go_in[moved[go_in] == 1]  # out end kept twice: halve its margin
             m_out[stay] *= 0.5
             moved[go_in] = 1
@@ -250,9 +250,10 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
             new_label = np.where(fine[out], _lowest(mask[out]), failed[out])
             label[go_out] = new_label
             m_out[go_out] = np.nan
-            f = np.flatnonzero(fine[out])
-            if f.size:
-                m_out[go_out[f]] = _margins(prop, margin_fns, new_label[f], xy[out][f], y[out][f])
+            fo = np.flatnonzero(fine[out])
+            if fo.size:
+                m_out[go_out[fo]] = _margins(prop, margin_fns, new_label[fo], xy[out][fo], y[out][fo],
+                                             sols.take(~in_f))
             m_in[go_out] = _margins(prop, margin_fns, label[go_out], a[go_out] + t_in[go_out, None]
                                     * (b[go_out] - a[go_out]), store.y[seed_ids[go_out]])
             stay = go_out[moved[go_out] == 2]  # in end kept twice: halve its margin
@@ -260,25 +261,27 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
             moved[go_out] = 2
     xy = a + t_in[:, None] * (b - a)
     final_margin = _margins(prop, margin_fns, label, xy, store.y[seed_ids])
-    return xy, label, store.y[seed_ids], final_margin, solved
+    return xy, label, store.y[seed_ids], final_margin
 
 
 def _lowest(mask: np.ndarray) -> np.ndarray:
     return _lowest_bit(mask).astype(int)
 
 
-def _margins(prop, margin_fns, label, xy, y) -> np.ndarray:
-    """Margin of each pose's labelled condition at solution y (nan where none)."""
+def _margins(prop, margin_fns, label, xy, y, sols: Solutions | None = None) -> np.ndarray:
+    """Margin of each pose's labelled condition at solution y (nan where none).
+
+    ``sols``: the poses' cable quantities when the caller has them already.
+    """
     out = np.full(len(label), np.nan)
     if len(label) == 0:
         return out
-    positions = prop._positions(xy)
-    sols = None
     for k, fn in margin_fns.items():
         pick = np.flatnonzero(label == k)
         if pick.size == 0:
             continue
         if sols is None:
+            positions = prop._positions(xy)
             geometry = pose_geometry(prop.robot, positions, prop.rotation)
             sols = Solutions.of(prop.robot, positions, y, geometry.z_b)
         out[pick] = np.asarray(fn(prop.robot, prop.request.limits, sols))[pick]
@@ -295,7 +298,7 @@ def polygonal_border(prop, border: np.ndarray, tolerance: float = TOLERANCE) -> 
     in_cells = np.where(in_first, c1, c2)
     out_cells = np.where(in_first, c2, c1)
     solved_before = prop.solved
-    xy, label, y, margin, _ = locate(prop, in_cells, out_cells, tolerance)
+    xy, label, y, margin = locate(prop, in_cells, out_cells, tolerance)
     names = prop.names
     where = {int(e): k for k, e in enumerate(edges)}
     chains, polylines = [], []
