@@ -17,6 +17,7 @@ from rclpy.node import Node
 
 from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK
 
+from .. import conditions as cond
 from ..pose import rpy_to_matrix
 
 SERVICES = {"ik": ("solve_ik", SolveIK), "section": ("compute_cross_section", ComputeCrossSection),
@@ -56,12 +57,8 @@ def build_request(kind: str, args):
     if kind == "ik":
         return SolveIK.Request(pose=pose_msg(args.position, args.rpy), all_solutions=args.all)
     if kind == "check":
-        from .. import conditions as cond
-
         return CheckPose.Request(pose=pose_msg(args.position, args.rpy),
                                  conditions=cond.parse_names(args.conditions))
-    from .. import conditions as cond
-
     request = ComputeCrossSection.Request()
     given = args.z is not None or args.start is not None
     request.use_robot_section = not given

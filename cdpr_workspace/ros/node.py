@@ -150,10 +150,14 @@ class WorkspaceNode(Node):
         self.get_logger().warning(f"request refused: {error}")
         return response
 
-    def _internal(self, response, error: Exception):
+    def _internal_message(self, error: Exception) -> str:
+        """Log an unexpected exception with its traceback; the one-line answer."""
         self.get_logger().error("internal error: " + "".join(traceback.format_exception(error)))
+        return f"internal error: {type(error).__name__}: {error}"
+
+    def _internal(self, response, error: Exception):
         response.success = False
-        response.message = f"internal error: {type(error).__name__}: {error}"
+        response.message = self._internal_message(error)
         return response
 
     def _solve_ik(self, request, response):
@@ -183,9 +187,8 @@ class WorkspaceNode(Node):
             response.message = str(error)
             return response
         except Exception as error:
-            self.get_logger().error("internal error: " + "".join(traceback.format_exception(error)))
             response.reachable, response.condition = False, "invalid_request"
-            response.message = f"internal error: {type(error).__name__}: {error}"
+            response.message = self._internal_message(error)
             return response
         if result.solution is not None:
             with self._seed_lock:
