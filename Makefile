@@ -21,6 +21,9 @@ $(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_def
 	AMENT_PREFIX_PATH=$(VENV) PATH=$(VENV)/bin:$$PATH \
 	  $(MAKE) -s -C $(BUILD) -j2 install > $(CURDIR)/build/msg_defs.make.log
 	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
+	# setup.cfg puts the executables in lib/cdpr_workspace/ (where ros2 run looks);
+	# the venv's bin/ gets links to them.
+	for exe in cdpr-workspace workspace_node; do ln -sf ../lib/cdpr_workspace/$$exe $(VENV)/bin/$$exe; done
 	$(PY) -c "import cdpr_workspace, cdpr_workspace_msgs.msg"
 	touch $(STAMP)
 

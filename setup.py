@@ -13,8 +13,11 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
-    install_requires=["numpy", "scipy", "PyYAML"],
+    # What the node and the command line import; the ROS packages (rclpy, the
+    # message packages) come from ROS itself and are declared in package.xml.
+    install_requires=["numpy", "scipy", "numba", "PyYAML", "mcap", "matplotlib"],
     zip_safe=False,
     maintainer="cdpr_workspace maintainers",
     maintainer_email="maintainers@cdpr-workspace.org",
@@ -24,6 +27,7 @@ setup(
     entry_points={
         "console_scripts": [
             "cdpr-workspace = cdpr_workspace.cli:main",
+            "workspace_node = cdpr_workspace.cli:workspace_node",
         ],
     },
 )

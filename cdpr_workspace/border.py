@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,6 +49,14 @@ STALL_AFTER = 4
 #: when the condition number at its last converged sub-step grew by this factor
 #: over the seed's, or the determinant of the reduced Jacobian changed sign.
 FOLD_GROWTH = 3.0
+#: A progress callback is called at most this often [s] (and once per phase).
+PROGRESS_INTERVAL = 0.25
+#: ``truncated_reason`` of a propagation stopped by its ``cancel`` callable.
+CANCELED = "canceled"
+
+#: Progress report: {"phase": "start" | "march" | "propagation" | "polygons" | "done",
+#: "poses_solved", "border_poses", "newton_iterations", "seconds"}.
+Progress = Callable[[dict], None]
 
 
 class SectionError(ValueError):
@@ -261,9 +270,14 @@ class _Solutions:
 
 
 class _Propagation:
-    def __init__(self, robot: Robot, request: SectionRequest):
+    def __init__(self, robot: Robot, request: SectionRequest, *, progress: Progress | None = None,
+                 cancel: Callable[[], bool] | None = None):
         self.robot = robot
         self.request = request
+        self._progress = progress
+        self._cancel = cancel
+        self._last_report = -math.inf
+        self.border_poses = 0
         region = _check_request(robot, request)
         self.rotation = np.asarray(request.rotation, dtype=float)
         try:
@@ -396,7 +410,27 @@ class _Propagation:
 
     # -- the algorithm ---------------------------------------------------------
 
+    def canceled(self) -> bool:
+        """True once the caller's cancel callable said so (it is then not asked again)."""
+        if self.truncated_reason == CANCELED:
+            return True
+        if self._cancel is not None and self._cancel():
+            self.truncated_reason = CANCELED
+            return True
+        return False
+
+    def report(self, phase: str, force: bool = False) -> None:
+        """Call the progress callback, at most every PROGRESS_INTERVAL seconds."""
+        now = time.perf_counter()
+        if self._progress is None or not (force or now - self._last_report >= PROGRESS_INTERVAL):
+            return
+        self._last_report = now
+        self._progress({"phase": phase, "poses_solved": self.solved, "border_poses": self.border_poses,
+                        "newton_iterations": self.iterations, "seconds": now - self.t0})
+
     def _budget_left(self, n_next: int) -> bool:
+        if self.canceled():
+            return False
         if self.solved + n_next > self.request.max_poses:
             self.truncated_reason = f"pose budget of {self.request.max_poses} poses reached"
             return False
@@ -448,6 +482,7 @@ class _Propagation:
                 if not self._budget_left(unknown.size):
                     break
                 self.solve(np.unique(nxt[unknown]))
+                self.report("march")
             flips = active & (g.status[nxt] != g.status[current])
             for d in np.flatnonzero(flips):
                 found += [int(current[d]), int(nxt[d])]
@@ -472,6 +507,8 @@ class _Propagation:
             inside = g.status[np.c_[wave, nb]] == IN
             is_border = inside.any(axis=1) & ~inside.all(axis=1)
             border.append(wave[is_border])
+            self.border_poses += int(is_border.sum())
+            self.report("propagation")
             fresh = nb[is_border].ravel()
             # Padding cells next to the border: where the bounding region cuts it.
             # They are reported (condition "region") but never solved.
@@ -484,19 +521,24 @@ class _Propagation:
         return np.concatenate(border) if border else np.empty(0, dtype=np.int64)
 
     def run(self) -> CrossSection:
+        self.report("start", force=True)
         c0 = self.start()
         work = self.march(c0)
         border = self.propagate(work) if not self.truncated_reason else np.empty(0, dtype=np.int64)
         result = self._result(border)
-        if self.request.polygon_tolerance is not None:
+        if self.request.polygon_tolerance is not None and not self.canceled():
             from .polygons import polygonal_border
 
+            self.report("polygons", force=True)
             t0 = time.perf_counter()
             tolerance = min(self.request.polygon_tolerance, self.request.alpha / 2)
             result.polygons = polygonal_border(self, border, tolerance)
             result.stats["polygon_seconds"] = time.perf_counter() - t0
             result.stats["polygon_poses_solved"] = result.polygons.stats["poses_solved"]
             result.stats["polygon_vertices"] = result.polygons.stats["vertices"]
+            if self.truncated_reason == CANCELED:  # canceled while locating the vertices
+                result.stats.update(truncated=True, truncated_reason=CANCELED)
+        self.report("done", force=True)
         return result
 
     def _result(self, border: np.ndarray) -> CrossSection:
@@ -561,6 +603,13 @@ def _lowest_bit(mask: np.ndarray) -> np.ndarray:
     return np.where(mask > 0, bit, -1).astype(np.int16)
 
 
-def cross_section(robot: Robot, request: SectionRequest) -> CrossSection:
-    """Border of one horizontal cross-section of the workspace (SPEC section 5)."""
-    return _Propagation(robot, request).run()
+def cross_section(robot: Robot, request: SectionRequest, *, progress: Progress | None = None,
+                  cancel: Callable[[], bool] | None = None) -> CrossSection:
+    """Border of one horizontal cross-section of the workspace (docs/method.md, section 5).
+
+    ``progress`` is called with a report dict (see :data:`Progress`) at most every
+    PROGRESS_INTERVAL seconds.  ``cancel`` is polled between waves; once it returns
+    True the propagation stops and the result holds what was computed so far,
+    ``truncated`` with reason ``"canceled"`` (no polygons are located then).
+    """
+    return _Propagation(robot, request, progress=progress, cancel=cancel).run()

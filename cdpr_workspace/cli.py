@@ -19,9 +19,13 @@ from .border import SectionError, SectionRequest, cross_section
 from .conditions import Limits
 from .ik import solve_ik
 from .pose import PoseError, rpy_to_matrix
+from .polygons import TOLERANCE as POLYGON_TOLERANCE
 from .robot import ConfigError, load_robot
 
 EXIT_USAGE = 2
+#: Defaults of the offline ``section`` (``call section`` leaves them to the node).
+DEFAULT_ALPHA = 0.05  # m
+DEFAULT_MAX_POSES = 500_000
 
 
 class UsageError(ValueError):
@@ -66,7 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     sec.add_argument("--csv", metavar="FILE", help="also write the border poses and their IK solutions as CSV")
     sec.add_argument("--plot", metavar="FILE.png", help="also write a figure of the border")
 
-    serve = sub.add_parser("serve", help="run the ROS 2 node until SIGINT/SIGTERM")
+    serve = sub.add_parser("serve", help="run the ROS 2 node until SIGINT/SIGTERM; ROS arguments "
+                           "(namespace, remaps, -p, --params-file, --log-level) after --ros-args")
     serve.add_argument("--params", metavar="FILE", help="ROS parameter file (node: ros__parameters: layout)")
     serve.add_argument("--record", metavar="DIR", help="record every published border to a bag under DIR")
 
@@ -85,7 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
         if kind == "check":
             k.add_argument("--conditions", default="", help="optional outside conditions, comma-separated "
                            "(default: the node's default_conditions)")
-        k.add_argument("--node", default="/cdpr_workspace", help="node name (default /cdpr_workspace)")
+        k.add_argument("--node", default="/cdpr_workspace",
+                       help="node's full name, namespace included (default /cdpr_workspace)")
+        if kind == "section":
+            k.add_argument("--quiet", action="store_true", help="no progress on stderr")
         k.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the answer")
 
     rec = sub.add_parser("record", help="record topics to a bag (rosbag2 layout, MCAP), until SIGINT/SIGTERM")
@@ -98,7 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
 def add_section_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of a cross-section request, shared by ``section`` and ``call section``."""
     parser.add_argument("--z", type=float, help="altitude of G [m] (default: the robot file's)")
-    parser.add_argument("--alpha", type=float, default=0.05, help="grid step [m] (default 0.05)")
+    parser.add_argument("--alpha", type=float, help=f"grid step [m] (default {DEFAULT_ALPHA}; call: the node's "
+                        "default_alpha)")
     parser.add_argument("--start", nargs=2, type=float, metavar=("X", "Y"),
                         help="start pose inside the workspace [m] (default: the robot file's)")
     parser.add_argument("--rpy", nargs=3, type=float, metavar=("ROLL", "PITCH", "YAW"),
@@ -110,11 +119,13 @@ def add_section_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--min-tension", type=float, help="minimal tension [N] for min_tension")
     parser.add_argument("--min-rest-length", type=float, help="lower rest-length bound [m] for rest_length")
     parser.add_argument("--max-rest-length", type=float, help="upper rest-length bound [m] for rest_length")
-    parser.add_argument("--max-poses", type=int, default=500_000, help="pose budget (default 500000)")
-    parser.add_argument("--time-budget", type=float, help="compute budget [s] (default: none)")
+    parser.add_argument("--max-poses", type=int, help=f"pose budget (default {DEFAULT_MAX_POSES}; call: the "
+                        "node's max_poses)")
+    parser.add_argument("--time-budget", type=float, help="compute budget [s] (default: none; call: the node's "
+                        "time_budget)")
     parser.add_argument("--region", nargs=4, type=float, metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
                         help="bounding region [m] (default: the winches' bounding box)")
-    parser.add_argument("--polygon-tolerance", type=float, default=1e-3,
+    parser.add_argument("--polygon-tolerance", type=float,
                         help="tolerance [m] of the polygonal border's vertices (default 0.001); 0: no polygons")
 
 
@@ -137,15 +148,16 @@ def section_request(args, robot):
             limits[option] = value
     return SectionRequest(
         altitude=float(z),
-        alpha=float(args.alpha),
+        alpha=float(DEFAULT_ALPHA if args.alpha is None else args.alpha),
         start=(float(start[0]), float(start[1])),
         rotation=rpy_to_matrix(rpy),
         conditions=tuple(cond.parse_names(args.conditions)),
         limits=Limits(**limits),
-        max_poses=args.max_poses,
+        max_poses=DEFAULT_MAX_POSES if args.max_poses is None else args.max_poses,
         region=tuple(args.region) if args.region else None,
         time_budget=args.time_budget,
-        polygon_tolerance=_polygon_tolerance(args.polygon_tolerance),
+        polygon_tolerance=_polygon_tolerance(POLYGON_TOLERANCE if args.polygon_tolerance is None
+                                             else args.polygon_tolerance),
     )
 
 
@@ -221,7 +233,7 @@ def _write(path: str, text: str, option: str) -> None:
 def _run_serve(args) -> int:
     from .ros.node import serve
 
-    return serve(args.params, args.record)
+    return serve(args.params, args.record, args.ros_args)
 
 
 def _run_call(args) -> int:
@@ -232,12 +244,10 @@ def _run_call(args) -> int:
         _finite(args.rpy, "--rpy")
     else:
         for option, values in (("--z", [args.z] if args.z is not None else []), ("--start", args.start or []),
-                               ("--rpy", args.rpy or []), ("--alpha", [args.alpha])):
+                               ("--rpy", args.rpy or []), ("--alpha", [args.alpha] if args.alpha is not None else [])):
             _finite(values, option)
-        if args.max_poses < 0:
-            raise UsageError(f"--max-poses: got {args.max_poses}, expected a positive integer")
-        if args.max_poses > 2**32 - 1:
-            raise UsageError(f"--max-poses: got {args.max_poses}, expected at most {2**32 - 1}")
+        if args.max_poses is not None and not 0 < args.max_poses <= 2**32 - 1:
+            raise UsageError(f"--max-poses: got {args.max_poses}, expected a positive integer at most {2**32 - 1}")
     return run(args.kind, args)
 
 
@@ -271,7 +281,15 @@ def _is_input_error(error: Exception) -> bool:
 
 def main(argv: Sequence[str] | None = None) -> int:
     try:
+        argv = list(sys.argv[1:] if argv is None else argv)
+        ros_args: list[str] = []
+        if "--ros-args" in argv:  # as launch and ros2 run pass them: for serve only
+            k = argv.index("--ros-args")
+            argv, ros_args = argv[:k], argv[k:]
         args = build_parser().parse_args(argv)
+        if ros_args and args.command != "serve":
+            raise UsageError(f"--ros-args: only the serve command takes ROS arguments, not {args.command}")
+        args.ros_args = ros_args
         return COMMANDS[args.command](args)
     except KeyboardInterrupt:
         return 130
@@ -286,6 +304,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"cdpr-workspace: error: {error}", file=sys.stderr)
         return EXIT_USAGE
+
+
+def workspace_node() -> int:
+    """The node executable ``lib/cdpr_workspace/workspace_node`` that ``ros2 run`` and
+    launch start: ``cdpr-workspace serve`` with the same arguments
+    (``[--params F] [--record DIR] [--ros-args ...]``)."""
+    return main(["serve", *sys.argv[1:]])
 
 
 if __name__ == "__main__":

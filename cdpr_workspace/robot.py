@@ -29,16 +29,32 @@ class ConfigError(ValueError):
     """A robot configuration that cannot be used; the message names the field."""
 
 
+def share_file(*parts: str) -> Path:
+    """A data file of this package (``config/...``, ``launch/...``).
+
+    From a source checkout (also an editable install) the checkout's own file, so
+    that an edited robot file is what runs; installed (colcon, wheels) the copy in
+    the package's share directory, found through the ament index when
+    ament_index_python is there, else under ``sys.prefix/share``.
+    """
+    checkout = _PACKAGE_DIR.parent
+    if (checkout / "package.xml").is_file() and (checkout / parts[0]).is_dir():
+        return checkout.joinpath(*parts)
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    except ImportError:  # the core runs without any ROS package
+        pass
+    else:
+        try:
+            return Path(get_package_share_directory("cdpr_workspace")).joinpath(*parts)
+        except PackageNotFoundError:
+            pass
+    return Path(sys.prefix, "share", "cdpr_workspace").joinpath(*parts)
+
+
 def default_robot_path() -> Path:
     """Path of the built-in robot file (MARIONET-CRANE)."""
-    candidates = [
-        _PACKAGE_DIR.parent / "config" / "marionet_crane.yaml",  # source tree / editable
-        Path(sys.prefix) / "share" / "cdpr_workspace" / "config" / "marionet_crane.yaml",
-    ]
-    for path in candidates:
-        if path.is_file():
-            return path
-    return candidates[0]
+    return share_file("config", "marionet_crane.yaml")
 
 
 @dataclass(frozen=True)

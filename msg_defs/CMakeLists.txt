@@ -4,6 +4,7 @@ project(cdpr_workspace_msgs)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 find_package(Python3 REQUIRED COMPONENTS Interpreter Development NumPy)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
@@ -13,7 +14,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SolveIK.srv"
   "srv/CheckPose.srv"
   "srv/ComputeCrossSection.srv"
-  DEPENDENCIES geometry_msgs
+  "action/ComputeCrossSection.action"
+  DEPENDENCIES geometry_msgs action_msgs
 )
 
 # The ros-jazzy-* wheels export *__rosidl_generator_py targets whose include

@@ -3,7 +3,7 @@
 <package format="3">
   <name>cdpr_workspace_msgs</name>
   <version>0.1.0</version>
-  <description>Messages and services of cdpr_workspace: inverse kinematics and workspace
+  <description>Messages, services and actions of cdpr_workspace: inverse kinematics and workspace
     cross-sections of cable-driven parallel robots with sagging cables (SI units).</description>
   <maintainer email="maintainers@cdpr-workspace.org">cdpr_workspace maintainers</maintainer>
   <license>Apache-2.0</license>
@@ -11,6 +11,7 @@
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
   <depend>geometry_msgs</depend>
+  <depend>action_msgs</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
 

@@ -161,10 +161,12 @@ def service_request(entry: BadInput) -> tuple[type, object]:
     req = ComputeCrossSection.Request()
     req.alpha = float(r.get("alpha", 0.05))
     req.conditions = list(r.get("conditions", []))
-    if "start" in r or "altitude" in r:
-        req.use_robot_section = False
-        req.start_x, req.start_y = map(float, r.get("start", (math.nan, math.nan)))
-        req.altitude = float(r.get("altitude", math.nan))
+    if "start" in r:
+        req.use_robot_start = False
+        req.start_x, req.start_y = map(float, r["start"])
+    if "altitude" in r:
+        req.use_robot_altitude = False
+        req.altitude = float(r["altitude"])
     if "orientation" in r:
         req.orientation.x, req.orientation.y, req.orientation.z, req.orientation.w = map(float, r["orientation"])
     for name in ("max_tension", "time_budget"):

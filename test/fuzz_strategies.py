@@ -54,7 +54,8 @@ def check_request(draw):
 @st.composite
 def section_request(draw):
     req = ComputeCrossSection.Request()
-    req.use_robot_section = draw(st.sampled_from([True, True, False]))
+    req.use_robot_altitude = draw(st.sampled_from([True, True, False]))
+    req.use_robot_start = draw(st.sampled_from([True, True, False]))
     req.altitude = draw(st.one_of(st.floats(-5.0, 8.0), st.floats(1.0, 4.0), nasty))
     req.start_x, req.start_y = draw(st.tuples(st.one_of(st.floats(0.0, 4.0), nasty),
                                               st.one_of(st.floats(4.0, 12.0), nasty)))

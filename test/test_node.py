@@ -126,8 +126,11 @@ def test_cross_section_matches_the_core_and_is_latched(running, robot):
     [
         (dict(alpha=-0.1), "alpha: got -0.1"),
         (dict(conditions=["wind"]), "unknown condition 'wind'"),
-        (dict(use_robot_section=False, start_x=40.0, start_y=40.0), "start: (40.0, 40.0) lies outside"),
-        (dict(use_robot_section=False, altitude=math.inf), "altitude"),
+        (dict(use_robot_start=False, start_x=40.0, start_y=40.0), "start: (40.0, 40.0) lies outside"),
+        (dict(use_robot_altitude=False, altitude=math.inf), "altitude"),
+        # A value the robot-section flags would override is refused, never ignored.
+        (dict(altitude=3.0), "altitude: got 3.0 m while use_robot_altitude is true"),
+        (dict(start_x=1.0), "start_x: got 1.0 m while use_robot_start is true"),
         (dict(alpha=1e-5), "alpha: 1e-05 m over the region"),
         (dict(max_tension=-3.0), "max_tension"),
     ],

@@ -210,6 +210,13 @@ class BagWriter:
     def message_count(self) -> int:
         return sum(t.count for t in self._topics.values())
 
+    def size_bytes(self) -> int:
+        """Bytes of the bag's files on disk now."""
+        try:
+            return sum(f.stat().st_size for f in self.directory.iterdir() if f.is_file())
+        except OSError:  # the directory was removed under us: nothing readable there
+            return 0
+
     def metadata(self) -> dict:
         start = self._first or 0
         duration = (self._last or 0) - start

@@ -1,5 +1,6 @@
-"""``cdpr-workspace call ik|section|check``: call a running node's services and
-print the same JSON as the offline commands.
+"""``cdpr-workspace call ik|section|check``: call a running node's services (the
+cross-section through its action, progress on stderr) and print the same JSON
+as the offline commands.
 
 Without ros2cli this is how a user talks to the node from a terminal.
 """
@@ -13,8 +14,10 @@ import time
 
 import rclpy
 from geometry_msgs.msg import Pose, Quaternion
+from rclpy.action import ActionClient
 from rclpy.node import Node
 
+from cdpr_workspace_msgs.action import ComputeCrossSection as ComputeCrossSection_Action
 from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK
 
 from .. import conditions as cond
@@ -60,20 +63,22 @@ def build_request(kind: str, args):
         return CheckPose.Request(pose=pose_msg(args.position, args.rpy),
                                  conditions=cond.parse_names(args.conditions))
     request = ComputeCrossSection.Request()
-    given = args.z is not None or args.start is not None
-    request.use_robot_section = not given
-    request.altitude = math.nan if args.z is None else args.z
-    request.start_x, request.start_y = (math.nan, math.nan) if args.start is None else args.start
+    # Every option not given is sent as "use the node's default" (0, or the
+    # use_robot_* flags), so the node's parameters apply.
+    request.use_robot_altitude = args.z is None
+    request.altitude = 0.0 if args.z is None else float(args.z)
+    request.use_robot_start = args.start is None
+    request.start_x, request.start_y = (0.0, 0.0) if args.start is None else map(float, args.start)
     request.orientation = quaternion(args.rpy if args.rpy is not None else (0.0, 0.0, 0.0))
-    request.alpha = args.alpha
+    request.alpha = 0.0 if args.alpha is None else float(args.alpha)
     request.conditions = cond.parse_names(args.conditions)
     for name in ("max_tension", "min_tension", "min_rest_length", "max_rest_length"):
         value = getattr(args, name)
         setattr(request, name, 0.0 if value is None else float(value))
-    request.max_poses = args.max_poses
+    request.max_poses = 0 if args.max_poses is None else args.max_poses
     request.time_budget = 0.0 if args.time_budget is None else args.time_budget
-    request.polygons = args.polygon_tolerance > 0
-    request.polygon_tolerance = max(0.0, args.polygon_tolerance)
+    request.polygons = args.polygon_tolerance is None or args.polygon_tolerance > 0
+    request.polygon_tolerance = 0.0 if args.polygon_tolerance is None else max(0.0, args.polygon_tolerance)
     return request
 
 
@@ -99,16 +104,63 @@ def payload(kind: str, args, response) -> dict:
         **({"polygons": [{"condition": p.condition, "closed": p.closed, "vertices": [list(v) for v in zip(p.x, p.y)]}
                          for p in response.polylines],
             "area": response.area, "tolerance": response.polygon_tolerance_used}
-           if args.polygon_tolerance > 0 else {}),
+           if args.polygon_tolerance is None or args.polygon_tolerance > 0 else {}),
     }
 
 
-def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: float = 60.0):
-    """Call one service of the node; returns the response or raises CallError."""
+def _wait(node, future, timeout: float, what: str) -> None:
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    if not future.done():
+        raise CallError(f"{what} did not answer within {timeout} s")
+
+
+def _section_by_action(node, name: str, goal, timeout: float, progress):
+    """Run the cross-section action; feedback to ``progress``; Ctrl-C cancels the
+    goal and returns the partial result (truncated, reason "canceled")."""
+    client = ActionClient(node, ComputeCrossSection_Action, name)
+    try:
+        if not client.wait_for_server(timeout_sec=min(10.0, timeout)):
+            raise CallError(f"action {name!r} is not available (is `cdpr-workspace serve` running, "
+                            "with the same ROS_DOMAIN_ID?)")
+        time.sleep(0.2)  # the response paths may match after wait_for_server (see call)
+        sent = client.send_goal_async(goal, feedback_callback=lambda msg: progress(msg.feedback))
+        _wait(node, sent, min(10.0, timeout), f"action {name!r}")
+        handle = sent.result()
+        if not handle.accepted:
+            raise CallError(f"action {name!r} refused the goal")
+        result = handle.get_result_async()
+        try:
+            _wait(node, result, timeout, f"action {name!r}")
+        except KeyboardInterrupt:
+            print("cdpr-workspace: canceling the cross-section ...", file=sys.stderr)
+            handle.cancel_goal_async()
+            _wait(node, result, 10.0, f"action {name!r}")
+        return result.result().result
+    finally:
+        client.destroy()
+
+
+def print_progress(feedback) -> None:
+    print(f"cdpr-workspace: {feedback.phase}: {feedback.poses_solved} poses solved, "
+          f"{feedback.border_poses} border poses, {feedback.seconds:.1f} s", file=sys.stderr)
+
+
+def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: float = 60.0, progress=None):
+    """Call one service of the node (the cross-section: its action, with
+    ``progress`` called on each feedback); returns the response or raises CallError."""
     service, srv_type = SERVICES[kind]
     name = f"{node_name.rstrip('/')}/{service}"
     rclpy.init()
     node = Node("cdpr_workspace_client")
+    if kind == "section" and progress is not None:
+        try:
+            goal = ComputeCrossSection_Action.Goal()
+            for field in goal.get_fields_and_field_types():
+                setattr(goal, field, getattr(request, field))
+            return _section_by_action(node, name, goal, timeout, progress)
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown()
     client = node.create_client(srv_type, name)
     try:
         if not client.wait_for_service(timeout_sec=min(10.0, timeout)):
@@ -118,9 +170,7 @@ def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: flo
         # wait_for_service saw; a response sent before that match is lost.
         time.sleep(0.2)
         future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-        if not future.done():
-            raise CallError(f"service {name!r} did not answer within {timeout} s")
+        _wait(node, future, timeout, f"service {name!r}")
         return future.result()
     finally:
         node.destroy_client(client)
@@ -129,7 +179,8 @@ def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: flo
 
 
 def run(kind: str, args) -> int:
-    response = call(kind, build_request(kind, args), node_name=args.node, timeout=args.timeout)
+    progress = None if getattr(args, "quiet", False) else print_progress
+    response = call(kind, build_request(kind, args), node_name=args.node, timeout=args.timeout, progress=progress)
     refused = (kind != "check" and not response.success) or (kind == "check" and response.condition == "invalid_request")
     if refused:
         raise CallError(f"the node refused the request: {response.message}")

@@ -108,14 +108,25 @@ def limits_from_msg(req) -> Limits:
 
 def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses: int,
                              time_budget: float | None) -> SectionRequest:
-    """A core request from a ComputeCrossSection request and the node's defaults."""
-    if req.use_robot_section:
-        altitude, start = robot.section_altitude, robot.start_xy
+    """A core request from a ComputeCrossSection request (service or action goal:
+    the same fields) and the node's defaults."""
+    if req.use_robot_altitude:
+        if req.altitude != 0:
+            raise RequestError(f"altitude: got {req.altitude!r} m while use_robot_altitude is true (the robot "
+                               f"file's {robot.section_altitude:g} m would be used); set use_robot_altitude "
+                               "to false to use it")
+        altitude = robot.section_altitude
     else:
-        altitude = robot.section_altitude if math.isnan(req.altitude) else _finite(req.altitude, "altitude", "m")
-        sx = robot.start_xy[0] if math.isnan(req.start_x) else _finite(req.start_x, "start_x", "m")
-        sy = robot.start_xy[1] if math.isnan(req.start_y) else _finite(req.start_y, "start_y", "m")
-        start = (sx, sy)
+        altitude = _finite(req.altitude, "altitude", "m")
+    if req.use_robot_start:
+        for name in ("start_x", "start_y"):
+            if getattr(req, name) != 0:
+                raise RequestError(f"{name}: got {getattr(req, name)!r} m while use_robot_start is true (the "
+                                   f"robot file's start {robot.start_xy} m would be used); set use_robot_start "
+                                   "to false to use it")
+        start = robot.start_xy
+    else:
+        start = (_finite(req.start_x, "start_x", "m"), _finite(req.start_y, "start_y", "m"))
     step = _finite(req.alpha, "alpha", "m")
     if step < 0:
         raise RequestError(f"alpha: got {step!r}, expected a positive grid step (m; 0 means the default)")

@@ -1,0 +1,48 @@
+"""Action ``~/compute_cross_section``: the cross-section with progress and cancel.
+
+Feedback (phase, poses solved, border poses, Newton iterations, seconds) comes
+from the core's progress callback, every 0.25 s at most and at each phase; a
+cancel request is polled by the propagation between waves, which then stops and
+returns what it computed, ``truncated`` with reason ``canceled``.  Goals run
+concurrently, each in an executor thread (the kernels release the GIL).
+"""
+
+from __future__ import annotations
+
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+
+from cdpr_workspace_msgs.action import ComputeCrossSection
+
+from ..border import CANCELED
+
+
+class SectionAction:
+    def __init__(self, node, callback_group):
+        self.node = node
+        self.server = ActionServer(
+            node, ComputeCrossSection, "~/compute_cross_section", execute_callback=self.execute,
+            goal_callback=lambda goal: GoalResponse.ACCEPT, cancel_callback=lambda goal: CancelResponse.ACCEPT,
+            callback_group=callback_group,
+        )
+
+    def execute(self, goal_handle):
+        def progress(report: dict) -> None:
+            feedback = ComputeCrossSection.Feedback(
+                phase=report["phase"], poses_solved=int(report["poses_solved"]),
+                border_poses=int(report["border_poses"]), newton_iterations=int(report["newton_iterations"]),
+                seconds=float(report["seconds"]))
+            goal_handle.publish_feedback(feedback)
+
+        result = ComputeCrossSection.Result()
+        self.node.compute_section(goal_handle.request, result, progress=progress,
+                                  cancel=lambda: goal_handle.is_cancel_requested)
+        if goal_handle.is_cancel_requested and result.truncated_reason == CANCELED:
+            goal_handle.canceled()
+        elif result.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
+
+    def destroy(self) -> None:
+        self.server.destroy()

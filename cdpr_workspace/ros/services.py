@@ -1,0 +1,90 @@
+"""Service callbacks: ``~/solve_ik``, ``~/check_pose``, ``~/compute_cross_section``.
+
+Each converts its request, calls the core with the node's settings snapshot
+taken at the start of the call, and converts the answer; nothing is computed
+here.  A refused request answers ``success: false`` (``invalid_request`` for
+check_pose) with a message naming the field.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK
+
+from ..ik import solve_ik
+from ..pose import PoseError
+from ..reach import check_pose
+from . import convert
+
+# A check_pose seed from the previous answer is used only this close to it [m, rad].
+SEED_DISTANCE = 0.25
+
+
+class Services:
+    """The node's services; ``node`` is the WorkspaceNode they serve."""
+
+    def __init__(self, node, callback_group):
+        self.node = node
+        self._seed_lock = threading.Lock()
+        self._seed: tuple | None = None  # (robot, position, rotation, unknowns) of the last answer
+        node.create_service(SolveIK, "~/solve_ik", self.solve_ik, callback_group=callback_group)
+        node.create_service(CheckPose, "~/check_pose", self.check_pose, callback_group=callback_group)
+        node.create_service(ComputeCrossSection, "~/compute_cross_section", self.compute_cross_section,
+                            callback_group=callback_group)
+
+    def solve_ik(self, request, response):
+        robot = self.node.settings.robot
+        response.robot = robot.name
+        try:
+            position, rotation = convert.pose_from_msg(request.pose)
+            solutions = solve_ik(robot, position, rotation, all_solutions=request.all_solutions)
+        except (convert.RequestError, PoseError) as error:
+            return self.node.refuse(response, error)
+        except Exception as error:  # never let a request take the node down
+            return self.node.internal(response, error)
+        self.node.count("served")
+        response.success = True
+        response.solutions = [convert.ik_solution_msg(s) for s in solutions]
+        response.flags = [",".join(s.flags) for s in solutions]
+        response.message = f"{len(solutions)} solution(s)" if solutions else "no IK solution reached"
+        return response
+
+    def check_pose(self, request, response):
+        settings = self.node.settings
+        try:
+            position, rotation = convert.pose_from_msg(request.pose)
+            names = convert.condition_names(request.conditions, settings.default_conditions)
+            seed = self._nearby_seed(settings.robot, position, rotation)
+            result = check_pose(settings.robot, position, rotation, names, seed=seed)
+        except (convert.RequestError, PoseError) as error:
+            self.node.count("refused")
+            response.reachable, response.condition, response.message = False, "invalid_request", str(error)
+            return response
+        except Exception as error:
+            response.reachable, response.condition = False, "invalid_request"
+            response.message = self.node.internal_message(error)
+            return response
+        self.node.count("served")
+        if result.solution is not None:
+            with self._seed_lock:
+                self._seed = (settings.robot, position, rotation, result.solution.unknowns)
+        response.reachable = result.reachable
+        response.condition = result.condition
+        response.message = "reachable" if result.reachable else "out: " + ", ".join(result.violated)
+        response.solution = convert.ik_solution_msg(result.solution)
+        return response
+
+    def _nearby_seed(self, robot, position, rotation):
+        with self._seed_lock:
+            if self._seed is None:
+                return None
+            seed_robot, p, r, y = self._seed
+        near = np.linalg.norm(p - position) < SEED_DISTANCE and np.abs(r - rotation).max() < SEED_DISTANCE
+        return y if near and seed_robot is robot else None
+
+    def compute_cross_section(self, request, response):
+        self.node.compute_section(request, response)
+        return response

@@ -1,0 +1,91 @@
+"""The node's parameters: one table, validated once into an immutable snapshot.
+
+A request reads the node's :class:`Settings` once, at its start, and keeps that
+snapshot to the end: a live parameter change (``set_parameters``) builds and
+validates a new snapshot (loading the new robot file, if it changed) and swaps it
+in only when everything is valid, so a section in flight finishes on the robot
+and defaults it started with, and a bad value leaves the old ones serving.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .. import conditions as cond
+from ..robot import ConfigError, Robot, load_robot
+from .convert import RequestError, condition_names
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    default: object
+    description: str
+    #: Settable at run time; the others are read once at start-up.
+    live: bool
+
+
+PARAMETERS = (
+    Parameter("robot_file", "", "robot YAML file; empty: the built-in MARIONET-CRANE", True),
+    Parameter("frame_id", "world", "frame of the published border (REP 103: metres, z up)", True),
+    Parameter("default_alpha", 0.05, "grid step [m] of requests that give alpha = 0", True),
+    Parameter("default_conditions", ["tension", "ground"],
+              "optional outside conditions of requests that name none: " + ", ".join(cond.OPTIONAL), True),
+    Parameter("max_poses", 500_000, "pose budget of requests that give max_poses = 0", True),
+    Parameter("time_budget", 0.0, "compute budget [s] of requests that give 0; 0: none", True),
+    Parameter("record", False, "record every published border to a bag", False),
+    Parameter("bag_directory", "bags", "directory under which each run's bag is created", False),
+    Parameter("compute_on_start", False, "compute and publish the robot file's cross-section on start", False),
+)
+LIVE = tuple(p.name for p in PARAMETERS if p.live)
+
+
+class SettingsError(ValueError):
+    """A parameter value the node cannot use; the message names the parameter."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What a request needs from the node's parameters, validated (SI units)."""
+
+    robot: Robot
+    robot_file: str
+    frame_id: str
+    default_alpha: float  # m
+    default_conditions: tuple[str, ...]
+    max_poses: int
+    time_budget: float | None  # s; None: no budget
+
+
+def settings_from(values: dict, current: Settings | None = None) -> Settings:
+    """Validate parameter ``values`` (name -> value, the live ones) into Settings.
+
+    The robot file is loaded only when it differs from ``current``'s.
+    """
+    robot_file = str(values["robot_file"])
+    if current is not None and robot_file == current.robot_file:
+        robot = current.robot
+    else:
+        try:
+            robot = load_robot(robot_file or None)
+        except ConfigError as error:
+            raise SettingsError(f"parameter robot_file: {error}") from None
+    frame_id = str(values["frame_id"]).strip()
+    if not frame_id:
+        raise SettingsError("parameter frame_id: got '', expected a frame name such as 'world'")
+    alpha = float(values["default_alpha"])
+    if not (alpha > 0 and math.isfinite(alpha)):
+        raise SettingsError(f"parameter default_alpha: got {alpha!r}, expected a positive step (m)")
+    max_poses = int(values["max_poses"])
+    if max_poses < 1:
+        raise SettingsError(f"parameter max_poses: got {max_poses!r}, expected a positive integer")
+    budget = float(values["time_budget"])
+    if not (budget >= 0 and math.isfinite(budget)):
+        raise SettingsError(f"parameter time_budget: got {budget!r}, expected >= 0 (s; 0: no budget)")
+    try:
+        conditions = condition_names(values["default_conditions"], ())
+    except RequestError as error:
+        raise SettingsError(f"parameter default_conditions: {error}") from None
+    return Settings(robot=robot, robot_file=robot_file, frame_id=frame_id, default_alpha=alpha,
+                    default_conditions=conditions, max_poses=max_poses, time_budget=budget or None)
