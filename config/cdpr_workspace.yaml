@@ -1,6 +1,6 @@
 # Parameters of the cdpr_workspace node (`cdpr-workspace serve --params FILE`).
 # SI units: metres, newtons, seconds.
-cdpr_workspace:
+/**/cdpr_workspace:                        # any namespace (launch namespace:=crane1)
   ros__parameters:
     robot_file: ""                        # empty: the built-in MARIONET-CRANE
     frame_id: world                       # frame of ~/border (REP 103)

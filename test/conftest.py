@@ -5,9 +5,26 @@ import os
 import numpy as np
 import pytest
 
-# ROS traffic of any test stays on this machine, in a domain of this run's own.
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+# ROS traffic of any test stays on this machine, in a domain of this run's own:
+# never the one in the environment (a user's running node, `make run`'s 42),
+# reserved for the session with domain_coordinator (ROS's own test helper, a
+# port lock per domain) so that parallel runs do not meet either.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+_AVOID = {os.environ.get("ROS_DOMAIN_ID", ""), "42"}
+
+
+def _reserve_domain():
+    try:
+        from domain_coordinator import domain_id
+    except ImportError:  # the core's tests run without ROS
+        return None
+    candidates = iter([d for d in range(1, 101) if str(d) not in _AVOID] * 2)
+    reservation = domain_id(selector=lambda: next(candidates))
+    os.environ["ROS_DOMAIN_ID"] = str(reservation.__enter__())
+    return reservation
+
+
+_DOMAIN_RESERVATION = _reserve_domain()
 
 from cdpr_workspace.robot import load_robot, robot_from_dict  # noqa: E402
 

@@ -32,18 +32,24 @@ def spin_until_done(executor, future, timeout: float) -> None:
 
 
 class Running:
-    """A WorkspaceNode spinning in a thread, and a client node to call it."""
+    """A WorkspaceNode spinning in a thread, and a client node to call it
+    (``client_only()``: the client node alone, for a node in another process)."""
 
-    def __init__(self, parameters: dict | None = None, record_directory=None):
-        self.context = Context()
-        rclpy.init(context=self.context)
-        overrides = [Parameter(k, value=v) for k, v in (parameters or {}).items()]
-        self.node = WorkspaceNode(context=self.context, parameter_overrides=overrides,
-                                  record_directory=record_directory)
-        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
+    def __init__(self, parameters: dict | None = None, record_directory=None, *, serve: bool = True,
+                 name: str = "cdpr_workspace"):
+        self.node = None
+        self.name = name  # remapped node name: tests that change the node's state get their own
+        if serve:
+            self.context = Context()
+            rclpy.init(context=self.context)
+            overrides = [Parameter(k, value=v) for k, v in (parameters or {}).items()]
+            self.node = WorkspaceNode(context=self.context, parameter_overrides=overrides,
+                                      record_directory=record_directory,
+                                      cli_args=["--ros-args", "-r", f"__node:={name}"])
+            self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+            self.executor.add_node(self.node)
+            self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+            self.thread.start()
         self.client_context = Context()
         rclpy.init(context=self.client_context)
         self.client_node = Node("test_client", context=self.client_context)
@@ -51,15 +57,26 @@ class Running:
         self.client_executor.add_node(self.client_node)
         self.clients = []
 
+    @classmethod
+    def client_only(cls) -> "Running":
+        return cls(serve=False)
+
     def call(self, srv_type, name, request, timeout=60.0):
-        client = self.client(srv_type, name)
+        return self.call_raw(srv_type, f"/{self.name}/{name}", request, timeout)
+
+    def call_raw(self, srv_type, full_name, request, timeout=60.0):
+        """Call the service ``full_name`` (waiting up to ``timeout`` for it to appear)."""
+        client = self.client_node.create_client(srv_type, full_name)
+        self.clients.append(client)
+        assert client.wait_for_service(timeout_sec=timeout), f"service {full_name} not available"
+        time.sleep(SETTLE)
         future = client.call_async(request)
         spin_until_done(self.client_executor, future, timeout)
-        assert future.done(), f"{name} did not answer within {timeout} s"
+        assert future.done(), f"{full_name} did not answer within {timeout} s"
         return future.result()
 
     def client(self, srv_type, name):
-        client = self.client_node.create_client(srv_type, f"/cdpr_workspace/{name}")
+        client = self.client_node.create_client(srv_type, f"/{self.name}/{name}")
         assert client.wait_for_service(timeout_sec=10.0), f"service {name} not available"
         self.clients.append(client)
         return client
@@ -79,6 +96,8 @@ class Running:
         self.client_executor.shutdown()
         self.client_node.destroy_node()
         rclpy.shutdown(context=self.client_context)
+        if self.node is None:
+            return
         self.node.close()
         self.executor.shutdown(timeout_sec=5.0)
         self.thread.join(timeout=5.0)

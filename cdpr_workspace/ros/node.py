@@ -261,8 +261,10 @@ def serve(params_file: str | None = None, record_directory: str | None = None,
     context = rclpy.Context()
     try:
         rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as error:  # rcl's own message names the bad argument
-        raise NodeSetupError(f"--ros-args: {str(error).splitlines()[0]}") from None
+    except Exception:  # rcl logs its own error line just before
+        raise NodeSetupError(
+            f"--ros-args: cannot parse {' '.join(args[1:])!r}; expected -r FROM:=TO, -p NAME:=VALUE, "
+            "--params-file FILE, --log-level LEVEL") from None
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     node = None

@@ -1,0 +1,287 @@
+"""The node as a ROS 2 package: the cross-section action (feedback, cancel,
+concurrent goals), live parameters, /diagnostics, and the node executable
+started with the arguments a launch file passes.
+
+ROS traffic stays on loopback in this run's own domain (conftest.py).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from .conftest import robot_dict
+from .ros_fixtures import Running, spin_until_done
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import Pose  # noqa: E402
+from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.action import ActionClient  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import PointCloud2  # noqa: E402
+
+from cdpr_workspace.border import CANCELED  # noqa: E402
+from cdpr_workspace_msgs.action import ComputeCrossSection  # noqa: E402
+from cdpr_workspace_msgs.srv import SolveIK  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+NODE_EXE = Path(sys.executable).parent.parent / "lib" / "cdpr_workspace" / "workspace_node"
+
+
+@pytest.fixture(scope="module")
+def running():
+    r = Running({"default_alpha": 0.05})
+    yield r
+    r.stop()
+
+
+def goal(alpha: float, conditions=("tension", "ground")) -> ComputeCrossSection.Goal:
+    g = ComputeCrossSection.Goal()
+    g.alpha = alpha
+    g.conditions = list(conditions)
+    return g
+
+
+class ActionCall:
+    """One goal sent through an ActionClient of the running fixture's client node."""
+
+    def __init__(self, running: Running, g):
+        self.running = running
+        self.client = ActionClient(running.client_node, ComputeCrossSection, f"/{running.name}/compute_cross_section")
+        assert self.client.wait_for_server(timeout_sec=10.0)
+        self.feedback: list[tuple[float, object]] = []
+        sent = self.client.send_goal_async(g, feedback_callback=lambda m: self.feedback.append(
+            (time.monotonic(), m.feedback)))
+        spin_until_done(running.client_executor, sent, 10.0)
+        self.handle = sent.result()
+        assert self.handle.accepted
+        self.result_future = self.handle.get_result_async()
+
+    def wait(self, timeout=120.0):
+        spin_until_done(self.running.client_executor, self.result_future, timeout)
+        assert self.result_future.done(), "no result"
+        return self.result_future.result()
+
+    def spin_until(self, predicate, timeout=30.0) -> bool:
+        return self.running.wait_for(predicate, timeout)
+
+    def destroy(self):
+        self.client.destroy()
+
+
+def test_action_gives_feedback_during_a_1cm_section(running, robot):
+    call = ActionCall(running, goal(0.01))
+    try:
+        answer = call.wait()
+    finally:
+        call.destroy()
+    result = answer.result
+    assert answer.status == 4 and result.success and not result.truncated  # STATUS_SUCCEEDED
+    phases = [f.phase for _, f in call.feedback]
+    assert phases[0] == "start" and phases[-1] == "done" and "propagation" in phases
+    solved = [f.poses_solved for _, f in call.feedback]
+    assert solved == sorted(solved)
+    # Feedback counts all the work; the result's poses_solved is the propagation's,
+    # which is done when the polygon phase starts.
+    [at_polygons] = [f.poses_solved for _, f in call.feedback if f.phase == "polygons"]
+    assert at_polygons == result.poses_solved
+    # The propagation reports every 0.25 s: no silence of more than 0.5 s between
+    # feedback messages during the computation (0.5 s margin for a loaded machine).
+    times = [t for t, _ in call.feedback]
+    assert max(b - a for a, b in zip(times, times[1:])) < 1.0
+    assert len(result.points) == call.feedback[-1][1].border_poses
+
+
+def test_cancel_stops_the_section_and_returns_what_was_computed(running):
+    full = 0.005  # m: about 2 s of work, canceled at the first propagation feedback
+    call = ActionCall(running, goal(full))
+    try:
+        assert call.spin_until(lambda: any(f.phase == "propagation" for _, f in call.feedback))
+        t_cancel = time.monotonic()
+        cancel = call.handle.cancel_goal_async()
+        spin_until_done(running.client_executor, cancel, 10.0)
+        answer = call.wait(30.0)
+        latency = time.monotonic() - t_cancel
+    finally:
+        call.destroy()
+    result = answer.result
+    assert answer.status == 5  # STATUS_CANCELED
+    assert result.success and result.truncated and result.truncated_reason == CANCELED
+    assert len(result.points) > 0 and result.poses_solved > 0
+    assert result.seconds < 5.0, "the propagation ran on after the cancel"
+    # The requirement is 0.2 s (bench/bench_actions.py measures it); the test
+    # allows a loaded CI machine more.
+    assert latency < 1.0, latency
+
+
+def test_a_second_goal_is_served_while_one_runs(running):
+    long = ActionCall(running, goal(0.005))
+    try:
+        assert long.spin_until(lambda: len(long.feedback) > 0)
+        short = ActionCall(running, goal(0.1))
+        try:
+            quick = short.wait(60.0)
+        finally:
+            short.destroy()
+        assert quick.status == 4 and quick.result.success and not long.result_future.done()
+        spin_until_done(running.client_executor, long.handle.cancel_goal_async(), 10.0)
+        assert long.wait(30.0).result.truncated_reason == CANCELED
+    finally:
+        long.destroy()
+
+
+def test_service_and_action_give_the_same_border(running):
+    from cdpr_workspace_msgs.srv import ComputeCrossSection as Srv
+
+    req = Srv.Request(alpha=0.05, conditions=["tension", "ground"])
+    by_service = running.call(Srv, "compute_cross_section", req)
+    call = ActionCall(running, goal(0.05))
+    try:
+        by_action = call.wait().result
+    finally:
+        call.destroy()
+    assert [(p.x, p.y, p.condition) for p in by_service.points] == [(p.x, p.y, p.condition) for p in by_action.points]
+    assert by_service.area == pytest.approx(by_action.area, rel=1e-12)
+
+
+# -- live parameters ---------------------------------------------------------------
+
+
+def set_parameters(running, **values):
+    msgs = [ParameterMsg(name=k, value=Parameter(k, value=v).get_parameter_value()) for k, v in values.items()]
+    response = running.call(SetParameters, "set_parameters", SetParameters.Request(parameters=msgs))
+    return response.results
+
+
+def ik(running, x=3.0, y=8.0, z=2.0):
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = x, y, z
+    pose.orientation.w = 1.0
+    return running.call(SolveIK, "solve_ik", SolveIK.Request(pose=pose))
+
+
+@pytest.fixture
+def live(tmp_path):
+    r = Running(name="live_workspace")  # its own name: the module's node must not answer
+    yield r, tmp_path
+    r.stop()
+
+
+def test_live_robot_change_and_refused_bad_robot_file(live):
+    running, tmp = live
+    assert ik(running).robot == "MARIONET-CRANE"
+    other = tmp / "other.yaml"
+    other.write_text(yaml.safe_dump(robot_dict(name="OTHER-CRANE", platform={"mass": 150.0})))
+    [result] = set_parameters(running, robot_file=str(other))
+    assert result.successful, result.reason
+    heavier = ik(running)
+    assert heavier.robot == "OTHER-CRANE" and heavier.success
+    # Vertical equilibrium of the 150 kg platform (fz: force on the cable at B, z up).
+    assert sum(heavier.solutions[0].fz) == pytest.approx(-150.0 * 9.81, rel=1e-9)
+
+    bad = tmp / "bad.yaml"
+    bad.write_text(yaml.safe_dump(robot_dict(cable={"young_modulus": -1.0, "diameter": 0.004,
+                                                    "linear_density": 0.079, "max_tension": 13734.0})))
+    [result] = set_parameters(running, robot_file=str(bad))
+    assert not result.successful and "robot_file" in result.reason and "young_modulus" in result.reason
+    [result] = set_parameters(running, robot_file=str(tmp / "missing.yaml"))
+    assert not result.successful and "does not exist" in result.reason
+    still = ik(running)
+    assert still.robot == "OTHER-CRANE" and still.success  # the old robot keeps serving
+    assert running.node.get_parameter("robot_file").value == str(other)
+
+
+def test_live_defaults_apply_and_bad_values_are_refused(live):
+    running, _ = live
+    results = set_parameters(running, default_alpha=0.1, frame_id="map")
+    assert [r.successful for r in results] == [True, True]
+    call = ActionCall(running, goal(0.0))  # alpha 0: the node's default_alpha
+    try:
+        assert call.wait().result.alpha == pytest.approx(0.1)
+    finally:
+        call.destroy()
+    [bad] = set_parameters(running, default_alpha=-1.0)
+    assert not bad.successful and "default_alpha" in bad.reason
+    [bad] = set_parameters(running, default_conditions=["wind"])
+    assert not bad.successful and "wind" in bad.reason
+    [read_only] = set_parameters(running, record=True)
+    assert not read_only.successful
+    assert running.node.settings.default_alpha == pytest.approx(0.1)
+
+
+def test_diagnostics_report_robot_and_requests(running):
+    received: list[DiagnosticArray] = []
+    sub = running.client_node.create_subscription(DiagnosticArray, "/diagnostics", received.append, 10)
+    try:
+        ik(running)
+        assert running.wait_for(lambda: any(int(_values(m)["requests_served"]) > 0 for m in received), 5.0)
+    finally:
+        running.client_node.destroy_subscription(sub)
+    values = _values(received[-1])
+    assert values["robot"] == "MARIONET-CRANE" and values["recording"] == "false"
+    assert received[-1].status[0].name == "cdpr_workspace: /cdpr_workspace"
+
+
+def _values(msg: DiagnosticArray) -> dict:
+    return {kv.key: kv.value for kv in msg.status[0].values}
+
+
+# -- the executable, with the arguments of launch/workspace.launch.py --------------
+
+
+def test_node_executable_takes_what_launch_passes(tmp_path):
+    """launch_ros's Node(namespace=, name=, parameters=[file, dict], arguments=[...])
+    runs: exe <arguments> --ros-args -r __node:=NAME -r __ns:=NS --params-file FILE
+    --params-file <dict written to a temporary file>."""
+    assert NODE_EXE.is_file(), NODE_EXE
+    overrides = tmp_path / "launch_params.yaml"
+    overrides.write_text(yaml.safe_dump({"/**": {"ros__parameters": {
+        "robot_file": "", "record": True, "bag_directory": str(tmp_path / "bags"), "default_alpha": 0.05}}}))
+    command = [str(NODE_EXE), "--ros-args", "--log-level", "debug", "--ros-args", "-r", "__node:=cdpr_workspace",
+               "-r", "__ns:=/crane1", "--params-file", str(ROOT / "config" / "cdpr_workspace.yaml"),
+               "--params-file", str(overrides), "-p", "frame_id:=map"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    running = Running.client_only()
+    try:
+        received: list[PointCloud2] = []
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        running.client_node.create_subscription(PointCloud2, "/crane1/cdpr_workspace/border", received.append,
+                                                latched)
+        response = running.call_raw(SolveIK, "/crane1/cdpr_workspace/solve_ik",
+                                    SolveIK.Request(pose=ik_pose()), timeout=60.0)
+        assert response.success and response.robot == "MARIONET-CRANE"
+        # config/cdpr_workspace.yaml computes the start-up section; -p set the frame.
+        assert running.wait_for(lambda: received, 60.0)
+        assert received[0].header.frame_id == "map"
+    finally:
+        running.stop()
+        process.terminate()
+        out, _ = process.communicate(timeout=30)
+    assert process.returncode == 0, out
+    assert "[DEBUG]" in out  # --log-level debug reached the node's logger
+    bags = list((tmp_path / "bags").glob("rosbag2_*/metadata.yaml"))
+    assert len(bags) == 1 and "/crane1/cdpr_workspace/border" in bags[0].read_text()
+
+
+def test_bad_ros_arguments_are_one_line_and_exit_2():
+    done = subprocess.run([str(NODE_EXE), "--ros-args", "-r", "not a rule"], capture_output=True, text=True,
+                          timeout=60, env=dict(os.environ))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    # rcl logs one [ERROR] line of its own; ours names the arguments.
+    assert done.stderr.strip().splitlines()[-1].startswith("cdpr-workspace: error: --ros-args: cannot parse")
+
+
+def ik_pose() -> Pose:
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = 3.0, 8.0, 2.0
+    pose.orientation.w = 1.0
+    return pose
