@@ -1,0 +1,108 @@
+"""The repository as a ROS 2 user gets it: cloned into a workspace's src/,
+built by colcon, run from install/ with nothing but install/setup.bash sourced.
+
+colcon (colcon-common-extensions, in requirements.txt) builds with the
+project's venv as the ROS underlay (the ros-jazzy-* wheels); the interface
+package is nested in msg_defs/, where colcon does not look by itself (it stops
+at a package), hence the two base paths the README gives.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from .ros_fixtures import Running
+
+from geometry_msgs.msg import Pose  # noqa: E402
+
+from cdpr_workspace_msgs.srv import SolveIK  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV_BIN = Path(sys.executable).parent
+BASE_PATHS = ["src", "src/cdpr_workspace/msg_defs"]
+
+
+def _clean_env(**extra) -> dict:
+    """No ROS variable but discovery: install/setup.bash must bring the rest."""
+    env = {"HOME": os.environ.get("HOME", "/tmp"), "PATH": "/usr/bin:/bin",
+           "ROS_DOMAIN_ID": os.environ["ROS_DOMAIN_ID"], "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env.update(extra)
+    return env
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory):
+    colcon = VENV_BIN / "colcon"
+    assert colcon.is_file(), "colcon is missing: `make setup` installs colcon-common-extensions"
+    ws = tmp_path_factory.mktemp("ws")
+    src = ws / "src" / "cdpr_workspace"
+    files = subprocess.run(["git", "-C", str(ROOT), "ls-files", "-z"], capture_output=True, check=True).stdout
+    for name in files.decode().split("\0"):
+        if name and (ROOT / name).is_file():
+            (src / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, src / name)
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(VENV_BIN.parent), PATH=f"{VENV_BIN}:{os.environ['PATH']}")
+    listed = subprocess.run([str(colcon), "list", "--names-only", "--base-paths", *BASE_PATHS], cwd=ws, env=env,
+                            capture_output=True, text=True, timeout=120)
+    assert listed.stdout.split() == ["cdpr_workspace", "cdpr_workspace_msgs"], listed.stdout + listed.stderr
+    built = subprocess.run(
+        [str(colcon), "build", "--base-paths", *BASE_PATHS, "--cmake-args",
+         f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF"],
+        cwd=ws, env=env, capture_output=True, text=True, timeout=900)
+    assert built.returncode == 0, built.stdout[-3000:] + built.stderr[-3000:]
+    return ws
+
+
+def _sourced(ws: Path, command: str, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run(["bash", "-c", f"source {ws}/install/setup.bash && {command}"], env=_clean_env(),
+                          capture_output=True, text=True, cwd="/", **kwargs)
+
+
+def test_installed_layout(workspace):
+    install = workspace / "install"
+    for path in ("cdpr_workspace/lib/cdpr_workspace/workspace_node", "cdpr_workspace/lib/cdpr_workspace/cdpr-workspace",
+                 "cdpr_workspace/share/cdpr_workspace/config/marionet_crane.yaml",
+                 "cdpr_workspace/share/cdpr_workspace/launch/workspace.launch.py",
+                 "cdpr_workspace/share/ament_index/resource_index/packages/cdpr_workspace",
+                 "cdpr_workspace_msgs/share/cdpr_workspace_msgs/action/ComputeCrossSection.action"):
+        assert (install / path).is_file(), path
+
+
+def test_installed_code_and_data_come_from_install(workspace):
+    done = _sourced(workspace, f"{sys.executable} -c 'import cdpr_workspace, cdpr_workspace_msgs.action; "
+                    "from cdpr_workspace.robot import default_robot_path; "
+                    "print(cdpr_workspace.__file__, cdpr_workspace_msgs.__file__, default_robot_path())'",
+                    timeout=120)
+    assert done.returncode == 0, done.stderr
+    paths = done.stdout.split()
+    assert len(paths) == 3 and all(p.startswith(str(workspace / "install")) for p in paths), paths
+    ik = _sourced(workspace, f"{workspace}/install/cdpr_workspace/lib/cdpr_workspace/cdpr-workspace ik "
+                  "--position 3 8 2", timeout=120)
+    assert ik.returncode == 0 and '"MARIONET-CRANE"' in ik.stdout, ik.stderr
+
+
+def test_installed_node_serves_in_its_namespace(workspace):
+    share = workspace / "install/cdpr_workspace/share/cdpr_workspace/config/marionet_crane.yaml"
+    exe = workspace / "install/cdpr_workspace/lib/cdpr_workspace/workspace_node"
+    node = subprocess.Popen(
+        ["bash", "-c", f"source {workspace}/install/setup.bash && exec {exe} --ros-args -r __ns:=/crane1 "
+         f"-p robot_file:={share}"], env=_clean_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    client = Running.client_only()
+    try:
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = 3.0, 8.0, 2.0
+        pose.orientation.w = 1.0
+        response = client.call_raw(SolveIK, "/crane1/cdpr_workspace/solve_ik", SolveIK.Request(pose=pose), 60.0)
+        assert response.success and response.robot == "MARIONET-CRANE" and len(response.solutions) == 1
+    finally:
+        client.stop()
+        node.terminate()
+        out, _ = node.communicate(timeout=30)
+    assert node.returncode == 0, out
+    assert str(share) in out  # the robot named by -p, from the installed share directory
