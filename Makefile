@@ -39,6 +39,7 @@ bench: setup
 	$(PY) bench/bench_ik.py
 	$(PY) bench/bench_section.py
 	$(PY) bench/bench_polygons.py
+	$(ROS_ENV) $(PY) bench/bench_actions.py
 
 fuzz: setup
 	$(ROS_ENV) $(PY) bench/fuzz_services.py 10000

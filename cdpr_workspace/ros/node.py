@@ -32,7 +32,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import MarkerArray
 
-from ..border import SectionError, cross_section
+from ..border import CANCELED, SectionError, cross_section
 from ..pose import PoseError
 from . import convert
 from .actions import SectionAction
@@ -183,6 +183,11 @@ class WorkspaceNode(Node):
         response.rpy = list(section.rpy)
         response.start_x, response.start_y = section.start
         response.applied_conditions = list(section.conditions)
+        if section.stats["truncated_reason"] == CANCELED:
+            # A canceled section goes to its client only: the latched ~/border keeps
+            # the last complete one, and the answer is not held up by publishing.
+            self.get_logger().info(f"canceled: {response.message}")
+            return section
         try:
             self.publish(section, settings.frame_id)
         except Exception as error:  # the answer is computed: return it all the same
