@@ -52,7 +52,8 @@ def main(runs: int) -> None:
             assert answer.result.truncated_reason == CANCELED, answer.result.truncated_reason
             call.destroy()
         print(f"cancel, 0.5 cm section: cancel sent -> truncated result received in "
-              f"{np.median(latencies) * 1e3:.0f} ms median, {max(latencies) * 1e3:.0f} ms max over {runs} runs; phases at the cancel: "
+              f"{np.median(latencies) * 1e3:.0f} ms median, {max(latencies) * 1e3:.0f} ms max over {runs} runs; "
+              "phases at the cancel: "
               + ", ".join(f"{p} {phases.count(p)}" for p in sorted(set(phases))))
     finally:
         running.stop()

@@ -1,4 +1,4 @@
-"""Approximate border of a horizontal cross-section of the workspace (SPEC section 5).
+"""Approximate border of a horizontal cross-section of the workspace (docs/method.md, section 5).
 
 The cross-section fixes the altitude of G and the platform orientation; (x, y) is
 free, on a grid of step ``alpha`` through the start pose.  The *alpha set* (heart)
@@ -115,7 +115,7 @@ class CrossSection:
     stats: dict
     max_tension_at_winch: np.ndarray
     max_rest_length: np.ndarray
-    #: Polygonal border (SPEC section 6), when the request asked for it.
+    #: Polygonal border (docs/method.md, section 6), when the request asked for it.
     polygons: "PolygonalBorder | None" = None
 
     @property

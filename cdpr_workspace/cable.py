@@ -1,6 +1,6 @@
 """Irvine elastic catenary: the one module where the cable formulas live.
 
-Frame of one cable (SPEC section 2): origin at the winch point A, z up, x horizontal
+Frame of one cable (docs/method.md, section 2): origin at the winch point A, z up, x horizontal
 from A towards the platform point B.  Unknowns: ``fx`` > 0 and ``fz``, the force
 applied *on the cable* at B [N], and ``rest_length`` L0 > 0 [m].  Cable data:
 ``w`` = weight per unit unstrained length [N/m], ``ea`` = axial stiffness E*A0 [N].
@@ -72,7 +72,7 @@ def asinh_difference(a, b, a_minus_b):
 
 @njit(**_JIT)
 def closure_scalar(fx, fz, l0, w, ea):
-    """Closure equations of SPEC section 2 at s = L0 and their derivatives.
+    """Closure equations of docs/method.md, section 2 at s = L0 and their derivatives.
 
     Returns (x, z, dx/dfx, dx/dfz = dz/dfx, dx/dL0, dz/dfz, dz/dL0).
     """
@@ -140,7 +140,7 @@ def _flat(*values):
 
 
 def closure(fx, fz, rest_length, w, ea) -> Closure:
-    """Closure equations of SPEC section 2 at s = L0, with analytic derivatives.
+    """Closure equations of docs/method.md, section 2 at s = L0, with analytic derivatives.
 
     Shapes: arrays broadcastable against each other; results have their shape.
     """

@@ -1,4 +1,4 @@
-"""Outside conditions of the workspace (SPEC section 4): one object per condition,
+"""Outside conditions of the workspace (docs/method.md, section 4): one object per condition,
 all in one table.
 
 A pose is *out* when at least one outside condition holds.  ``singular`` and

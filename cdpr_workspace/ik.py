@@ -1,4 +1,4 @@
-"""Inverse kinematics of a 6-cable robot with sagging cables (SPEC section 3).
+"""Inverse kinematics of a 6-cable robot with sagging cables (docs/method.md, section 3).
 
 Unknowns of a pose: per cable (fx, fz, rest_length), stored as an array of shape
 ``(n_poses, 6, 3)``.  Equations: 12 closure equations (:func:`cable.closure` equals

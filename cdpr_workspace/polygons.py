@@ -1,5 +1,5 @@
 """Polygonal border of a cross-section, located far more precisely than alpha
-(SPEC section 6).
+(docs/method.md, section 6).
 
 1. Crossing edges: every grid edge between an in pose and an out pose of the
    border carries one vertex.

@@ -1,4 +1,4 @@
-"""Run the paper's three cases (Merlet, CK 2017; SPEC section 8) on MARIONET-CRANE
+"""Run the paper's three cases (Merlet, CK 2017; docs/method.md, section 8) on MARIONET-CRANE
 at alpha = 10, 5, 2, 1 cm and write docs/paper_cases.md with its figures.
 
 Run: .venv/bin/python scripts/paper_cases.py   (about a minute)
