@@ -285,3 +285,22 @@ def ik_pose() -> Pose:
     pose.position.x, pose.position.y, pose.position.z = 3.0, 8.0, 2.0
     pose.orientation.w = 1.0
     return pose
+
+
+def test_call_section_leaves_unset_options_to_the_node_and_shows_progress():
+    from .test_node import _cli
+
+    running = Running({"default_alpha": 0.1, "max_poses": 400, "default_conditions": ["ground"]},
+                      name="defaults_workspace")
+    try:
+        code, out, err = _cli("call", "section", "--node", "/defaults_workspace", "--polygon-tolerance", "0")
+        assert code == 0, err
+        assert out["alpha"] == pytest.approx(0.1) and out["conditions"] == ["singular", "no_solution", "ground"]
+        assert out["stats"]["truncated"] and "pose budget of 400" in out["stats"]["truncated_reason"]
+        assert "cdpr-workspace: start: 0 poses solved" in err  # the action's feedback
+        code, out, err = _cli("call", "section", "--node", "/defaults_workspace", "--alpha", "0.2", "--quiet",
+                              "--max-poses", "100000")
+        assert code == 0 and out["alpha"] == pytest.approx(0.2) and not out["stats"]["truncated"]
+        assert "poses solved," not in err
+    finally:
+        running.stop()
