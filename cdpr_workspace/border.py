@@ -30,14 +30,20 @@ import numpy as np
 from . import conditions as cond
 from .cable import tension_at_winch
 from .conditions import Condition, Limits, Solutions
-from .ik import SINGULAR_CONDITION, condition_number, newton, pose_geometry, solve_ik
+from . import propagation_kernel as K
+from .ik import (DEGENERATE_DISTANCE, MAX_LOG_STEP, SINGULAR_CONDITION, TOLERANCE, Scales, condition_number,
+                 pose_geometry, solve_ik)
 from .pose import MAX_COORDINATE, PoseError, matrix_to_rpy
 from .robot import N_CABLES, Robot
 
-UNKNOWN, IN, OUT = 0, 1, 2
-#: Largest grid (cells over the bounding region) a request may allocate:
-#: 14 bytes a cell, 280 MB at most.
-MAX_CELLS = 20_000_000
+UNKNOWN, IN, OUT = K.UNKNOWN, K.IN, K.OUT
+#: Largest grid (cells over the bounding region, stored or not) of a request:
+#: cell ids and grid coordinates stay exact far below it.  Only the cells the
+#: propagation touches are stored.
+MAX_CELLS = 1e12
+#: Poses the compiled propagation solves between two looks at the time budget,
+#: the cancel and the progress callback (about 3 ms of work).
+CHUNK_POSES = 500
 #: Sub-steps of the continuation retry from the seed's pose to a pose where plain
 #: Newton failed.
 RETRY_SUBSTEPS = 4
@@ -201,8 +207,30 @@ def _check_request(robot: Robot, request: SectionRequest) -> tuple[float, float,
     return region
 
 
-class _Grid:
-    """Flat arrays over the padded grid of a request."""
+class _Field:
+    """Read-only view of one per-cell array of the sparse grid, indexed by cell ids
+    (cells never touched read as ``default``)."""
+
+    def __init__(self, grid: "_SparseGrid", name: str, default):
+        self.grid, self.name, self.default = grid, name, default
+
+    def __getitem__(self, cells) -> np.ndarray:
+        cells = np.asarray(cells, dtype=np.int64)
+        slots = self.grid.slots_of(cells)
+        values = getattr(self.grid, "_" + self.name)
+        out = np.full(cells.shape, self.default, dtype=values.dtype)
+        found = slots >= 0
+        out[found] = values[slots[found]]
+        return out
+
+
+class _SparseGrid:
+    """The cells a propagation touched, over the padded grid of a request.
+
+    A cell's id is (i - i_lo) * ny + (j - j_lo) for the pose start + alpha (i, j);
+    only touched cells are stored (propagation_kernel.py), the views ``status``,
+    ``primary``, ``mask``, ``solution``, ``own`` look cells up by id.
+    """
 
     def __init__(self, request: SectionRequest, region, n_conditions: int):
         alpha = request.alpha
@@ -214,62 +242,127 @@ class _Grid:
         self.j_lo = math.ceil((y_min - sy) / alpha - 1e-9) - 1
         j_hi = math.floor((y_max - sy) / alpha + 1e-9) + 1
         self.nx, self.ny = i_hi - self.i_lo + 1, j_hi - self.j_lo + 1
-        size = self.nx * self.ny
         self.alpha, self.sx, self.sy = alpha, sx, sy
-        self.status = np.zeros(size, dtype=np.int8)
-        self.primary = np.full(size, -1, dtype=np.int16)
-        self.mask = np.zeros(size, dtype=np.int32)  # bit k: names[k] holds (< 32 conditions)
-        self.solution = np.full(size, -1, dtype=np.int32)
-        self.own = np.zeros(size, dtype=bool)
-        self.examined = np.zeros(size, dtype=bool)
-        pad = np.zeros((self.nx, self.ny), dtype=bool)
-        pad[0, :] = pad[-1, :] = pad[:, 0] = pad[:, -1] = True
-        self.padding = pad.ravel()
-        region_bit = n_conditions  # the REGION condition comes after the request's
-        self.status[self.padding] = OUT
-        self.primary[self.padding] = region_bit
-        self.mask[self.padding] = 1 << region_bit
-        ny = self.ny
-        # Alpha set: orthogonal neighbours first (preferred seeds), then diagonal.
-        self.offsets = np.array([ny, -ny, 1, -1, ny + 1, ny - 1, -ny + 1, -ny - 1])
+        self.frame = np.array([sx, sy, alpha, self.i_lo, self.j_lo, self.ny], dtype=float)
+        self.shape = np.array([self.nx, self.ny, n_conditions], dtype=np.int64)  # region bit after the request's
+        self.counters = np.zeros(K.N_COUNTERS, dtype=np.int64)
+        self._allocate(1024)
+        self.table_keys = np.full(2048, K.EMPTY, dtype=np.int64)
+        self.table_slots = np.full(2048, K.EMPTY, dtype=np.int64)
+        self.status = _Field(self, "status", UNKNOWN)
+        self.primary = _Field(self, "primary", -1)
+        self.mask = _Field(self, "mask", 0)
+        self.solution = _Field(self, "kept", -1)
+        self.own = _Field(self, "own", False)
+
+    def _allocate(self, capacity: int, old: "dict | None" = None) -> None:
+        fields = {"status": np.int8, "primary": np.int16, "mask": np.int64, "kept": np.int64, "own": np.bool_,
+                  "examined": np.bool_, "padding": np.bool_, "mark": np.int64, "slot_cell": np.int64}
+        for name, dtype in fields.items():
+            array = np.zeros(capacity, dtype=dtype)
+            if old is not None:
+                array[: len(old[name])] = old[name]
+            setattr(self, "_" + name, array)
+
+    def ensure(self, extra: int) -> None:
+        """Room for ``extra`` more slots (arrays doubled, hash table kept half empty)."""
+        need = int(self.counters[K.N_SLOTS]) + extra
+        if need > len(self._status):
+            capacity = len(self._status)
+            while capacity < need:
+                capacity *= 2
+            self._allocate(capacity, {n: getattr(self, "_" + n) for n in (
+                "status", "primary", "mask", "kept", "own", "examined", "padding", "mark", "slot_cell")})
+        if 2 * need > len(self.table_keys):
+            size = len(self.table_keys)
+            while size < 2 * need:
+                size *= 2
+            keys, slots = np.full(size, K.EMPTY, dtype=np.int64), np.full(size, K.EMPTY, dtype=np.int64)
+            K.rehash(self.table_keys, self.table_slots, keys, slots)
+            self.table_keys, self.table_slots = keys, slots
+
+    @property
+    def cells(self) -> tuple:
+        return (self._status, self._primary, self._mask, self._kept, self._own, self._examined, self._padding,
+                self._mark)
+
+    @property
+    def table(self) -> tuple:
+        return (self.table_keys, self.table_slots, self._slot_cell)
+
+    def slots_of(self, cells: np.ndarray) -> np.ndarray:
+        flat = np.ascontiguousarray(cells, dtype=np.int64).ravel()
+        out = np.empty(flat.size, dtype=np.int64)
+        K.lookup_many(self.table_keys, self.table_slots, flat, out)
+        return out.reshape(np.shape(cells))
+
+    def slot(self, cell: int) -> int:
+        """Slot of ``cell``, created when new."""
+        self.ensure(1)
+        return int(K.cell_slot(self.shape, self.cells, self.table, self.counters, np.int64(cell)))
 
     def cell(self, i: int, j: int) -> int:
         return (i - self.i_lo) * self.ny + (j - self.j_lo)
 
     def xy(self, cells: np.ndarray) -> np.ndarray:
+        cells = np.asarray(cells, dtype=np.int64)
         i = cells // self.ny + self.i_lo
         j = cells % self.ny + self.j_lo
         # Rounded to a nanometre so that grid coordinates print as they are meant.
         return np.round(np.stack([self.sx + i * self.alpha, self.sy + j * self.alpha], axis=-1), 9)
 
-    def neighbours(self, cells: np.ndarray) -> np.ndarray:
-        """(n, 8) alpha sets; never called on padding cells, so always in range."""
-        return cells[:, None] + self.offsets[None, :]
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in self.cells) + self._slot_cell.nbytes + self.table_keys.nbytes * 2
 
 
 class _Solutions:
-    """Growable store of the IK solutions poses keep."""
+    """Growable store of the IK solutions poses keep; its count is shared with the
+    kernels (``counters[N_SOLUTIONS]``)."""
 
-    def __init__(self):
+    def __init__(self, counters: np.ndarray):
+        self.counters = counters
         self.y = np.empty((1024, N_CABLES, 3))
         self.xy = np.empty((1024, 2))
         self.sign = np.empty(1024)
         self.condition = np.empty(1024)
-        self.n = 0
+
+    @property
+    def n(self) -> int:
+        return int(self.counters[K.N_SOLUTIONS])
+
+    def ensure(self, extra: int) -> None:
+        need = self.n + extra
+        if need <= len(self.sign):
+            return
+        capacity = len(self.sign)
+        while capacity < need:
+            capacity *= 2
+        for name in ("y", "xy", "sign", "condition"):
+            old = getattr(self, name)
+            new = np.empty((capacity,) + old.shape[1:])
+            new[: len(old)] = old
+            setattr(self, name, new)
+
+    @property
+    def arrays(self) -> tuple:
+        return (self.y, self.xy, self.sign, self.condition)
 
     def add(self, y, xy, sign, condition) -> np.ndarray:
         k = len(y)
-        while self.n + k > len(self.sign):
-            for name in ("y", "xy", "sign", "condition"):
-                old = getattr(self, name)
-                setattr(self, name, np.concatenate([old, np.empty_like(old)]))
-        ids = np.arange(self.n, self.n + k)
-        self.y[ids], self.xy[ids], self.sign[ids], self.condition[ids] = y, xy, sign, condition
-        self.n += k
-        return ids
+        self.ensure(k)
+        n = self.n
+        self.y[n : n + k], self.xy[n : n + k] = y, xy
+        self.sign[n : n + k], self.condition[n : n + k] = sign, condition
+        self.counters[K.N_SOLUTIONS] += k
+        return np.arange(n, n + k)
 
 
 class _Propagation:
+    """One cross-section: the start pose in Python (solve_ik), the march and the
+    waves in compiled code (propagation_kernel.py), between whose chunks the time
+    budget, the cancel and the progress callback are looked after."""
+
     def __init__(self, robot: Robot, request: SectionRequest, *, progress: Progress | None = None,
                  cancel: Callable[[], bool] | None = None):
         self.robot = robot
@@ -277,7 +370,6 @@ class _Propagation:
         self._progress = progress
         self._cancel = cancel
         self._last_report = -math.inf
-        self.border_poses = 0
         region = _check_request(robot, request)
         self.rotation = np.asarray(request.rotation, dtype=float)
         try:
@@ -288,25 +380,39 @@ class _Propagation:
         self.i_singular = self.names.index("singular")
         self.i_no_solution = self.names.index("no_solution")
         self.optional = [(k, c) for k, c in enumerate(self.conditions) if not c.solver]
-        self.grid = _Grid(request, region, len(self.conditions))
-        self.store = _Solutions()
-        self.solved = 0
-        self.iterations = 0
-        self.retries = 0
-        self.waves = 0
+        self.grid = _SparseGrid(request, region, len(self.conditions))
+        self.store = _Solutions(self.grid.counters)
+        self.counters = self.grid.counters
+        builtin = {c.name for c in cond.TABLE}
+        self.codes = np.array([cond.MARGIN_CODES.get(c.name, 0) if c.name in builtin else 0
+                               for c in self.conditions], dtype=np.int64)
+        self.custom = [(k, c) for k, c in self.optional if c.name not in builtin]
+        self.limits = cond.limits_vector(robot, request.limits)
+        scales = Scales.of(robot)
+        lever = np.ascontiguousarray(np.einsum("jk,ik->ij", self.rotation, robot.attachments))
+        self.model = (float(request.altitude), lever, np.ascontiguousarray(robot.winches), robot.platform_weight,
+                      robot.cable_weight, robot.stiffness, TOLERANCE, MAX_ITERATIONS, STALL_AFTER, MAX_LOG_STEP,
+                      scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE)
+        self.labels = np.array([self.i_singular, self.i_no_solution, RETRY_SUBSTEPS, FOLD_GROWTH,
+                                SINGULAR_CONDITION], dtype=float)
+        self._solved_in_python = 0
+        self._iterations_in_python = 0
+        self.border_poses = 0
         self.truncated_reason = ""
         self.t0 = time.perf_counter()
 
-    # -- solving ---------------------------------------------------------------
+    @property
+    def solved(self) -> int:
+        return self._solved_in_python + int(self.counters[K.SOLVED])
+
+    @property
+    def iterations(self) -> int:
+        return self._iterations_in_python + int(self.counters[K.ITERATIONS])
+
+    # -- solving (for the start pose and the polygonal border) -----------------
 
     def _positions(self, xy: np.ndarray) -> np.ndarray:
         return np.c_[xy, np.full(len(xy), self.request.altitude)]
-
-    def _newton(self, xy: np.ndarray, y0: np.ndarray):
-        geometry = pose_geometry(self.robot, self._positions(xy), self.rotation)
-        result = newton(self.robot, geometry, y0, max_iterations=MAX_ITERATIONS, stall_after=STALL_AFTER)
-        self.iterations += int(result.iterations.sum())
-        return result
 
     def _condition_mask(self, xy: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, Solutions]:
         """Bit mask of the optional conditions violated by solutions y at xy."""
@@ -318,97 +424,20 @@ class _Propagation:
             mask |= np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool).astype(np.int64) << k
         return mask, sols
 
-    def _evaluate(self, cells, xy, y, ids):
-        """Status of converged, non-singular poses from the optional conditions."""
-        g = self.grid
-        mask, _ = self._condition_mask(xy, y)
-        g.mask[cells] = mask
-        g.status[cells] = np.where(mask == 0, IN, OUT)
-        g.primary[cells] = np.where(mask == 0, -1, _lowest_bit(mask))
-        g.solution[cells] = ids
-        g.own[cells] = True
-
     def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray):
-        """Newton at poses ``xy`` (n, 2) from stored solutions ``seed_ids``, retried by
-        continuation; returns (fine, y, sign, condition, failed_label) over the poses:
-        ``fine`` where a regular solution on the seed's branch was reached, else the
-        label (index in ``names``) of the failure."""
-        store = self.store
-        self.solved += len(xy)
-        result = self._newton(xy, store.y[seed_ids])
-        good = result.converged & (result.determinant_sign == store.sign[seed_ids])
-        y, sign, condition = result.y, result.determinant_sign, result.condition
-        failed_label = np.full(len(xy), -1)
-        retry = np.flatnonzero(~good)
-        if retry.size:
-            self.retries += retry.size
-            ok, y_r, sign_r, cond_r, label = self._continue(xy[retry], seed_ids[retry])
-            good[retry] = ok
-            y[retry[ok]], sign[retry[ok]], condition[retry[ok]] = y_r[ok], sign_r[ok], cond_r[ok]
-            failed_label[retry] = label
-        singular = good & ~(condition < SINGULAR_CONDITION)
-        failed_label[singular] = self.i_singular
-        return good & ~singular, y, sign, condition, failed_label
+        """Solve poses ``xy`` (n, 2) from stored solutions ``seed_ids`` as the
+        propagation does (propagation_kernel.solve_pose); returns (fine, y, sign,
+        condition, failed_label) over the poses."""
+        n = len(xy)
+        y = np.empty((n, N_CABLES, 3))
+        fine, sign, condition = np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n)
+        label = np.full(n, -1, dtype=np.int64)
+        K.solve_points(self.model, self.labels, np.ascontiguousarray(xy, dtype=float),
+                       np.ascontiguousarray(seed_ids, dtype=np.int64), self.store.arrays, y, fine, sign, condition,
+                       label, self.counters)
+        return fine, y, sign, condition, label
 
-    def solve(self, cells: np.ndarray) -> None:
-        """Solve unknown, non-padding ``cells``, each from an adjacent pose's solution."""
-        if cells.size == 0:
-            return
-        g, store = self.grid, self.store
-        nb = g.neighbours(cells)
-        # Seed preference: own solution, orthogonal first; then any kept solution.
-        score = np.where(g.own[nb], 2, np.where(g.solution[nb] >= 0, 1, 0))
-        choice = np.argmax(score * 16 - np.arange(8)[None, :], axis=1)
-        seed_cells = nb[np.arange(len(cells)), choice]
-        seed_ids = g.solution[seed_cells]
-        assert np.all(seed_ids >= 0), "a pose to solve has no solved neighbour"
-        xy = g.xy(cells)
-        fine, y, sign, condition, failed_label = self.solve_from(xy, seed_ids)
-        if np.any(fine):
-            idx = np.flatnonzero(fine)
-            ids = store.add(y[idx], xy[idx], sign[idx], condition[idx])
-            self._evaluate(cells[idx], xy[idx], y[idx], ids)
-        bad = np.flatnonzero(~fine)
-        if bad.size:
-            c = cells[bad]
-            g.status[c] = OUT
-            g.primary[c] = failed_label[bad]
-            g.mask[c] = np.int32(1) << failed_label[bad].astype(np.int32)
-            g.solution[c] = seed_ids[bad]
-            g.own[c] = False
-
-    def _continue(self, xy_target: np.ndarray, seed_ids: np.ndarray):
-        """Retry by continuation: sub-steps from the seed's pose to the target.
-
-        Returns (ok, y, sign, condition, label for failures) over the targets.
-        """
-        store = self.store
-        start = store.xy[seed_ids]
-        y = store.y[seed_ids].copy()
-        sign = store.sign[seed_ids].copy()
-        seed_condition = store.condition[seed_ids]
-        last_condition = seed_condition.copy()
-        alive = np.ones(len(seed_ids), dtype=bool)
-        flipped = np.zeros(len(seed_ids), dtype=bool)
-        condition = np.full(len(seed_ids), np.inf)
-        for k in range(1, RETRY_SUBSTEPS + 1):
-            idx = np.flatnonzero(alive)
-            if idx.size == 0:
-                break
-            xy = start[idx] + (k / RETRY_SUBSTEPS) * (xy_target[idx] - start[idx])
-            result = self._newton(xy, y[idx])
-            same = result.determinant_sign == sign[idx]
-            ok = result.converged & same
-            flipped[idx[result.converged & ~same]] = True
-            y[idx[ok]] = result.y[ok]
-            last_condition[idx[ok]] = result.condition[ok]
-            condition[idx[ok]] = result.condition[ok]
-            alive[idx[~ok]] = False
-        grew = last_condition >= FOLD_GROWTH * seed_condition
-        label = np.where(flipped | grew, self.i_singular, self.i_no_solution)
-        return alive, y, sign, condition, label
-
-    # -- the algorithm ---------------------------------------------------------
+    # -- budgets, cancel, progress -----------------------------------------------
 
     def canceled(self) -> bool:
         """True once the caller's cancel callable said so (it is then not asked again)."""
@@ -428,17 +457,31 @@ class _Propagation:
         self._progress({"phase": phase, "poses_solved": self.solved, "border_poses": self.border_poses,
                         "newton_iterations": self.iterations, "seconds": now - self.t0})
 
-    def _budget_left(self, n_next: int) -> bool:
+    def _time_left(self) -> bool:
         if self.canceled():
-            return False
-        if self.solved + n_next > self.request.max_poses:
-            self.truncated_reason = f"pose budget of {self.request.max_poses} poses reached"
             return False
         budget = self.request.time_budget
         if budget is not None and time.perf_counter() - self.t0 > budget:
             self.truncated_reason = f"time budget of {budget} s reached"
             return False
         return True
+
+    def _budget_reached(self) -> None:
+        self.truncated_reason = f"pose budget of {self.request.max_poses} poses reached"
+
+    def _complete_pending(self) -> None:
+        """Add the custom conditions' bits to the masks of the poses just solved."""
+        g = self.grid
+        slots = g._pending[: int(self.counters[K.N_PENDING])]
+        xy = g.xy(g._slot_cell[slots])
+        y = self.store.y[g._kept[slots]]
+        positions = self._positions(xy)
+        sols = Solutions.of(self.robot, positions, y, pose_geometry(self.robot, positions, self.rotation).z_b)
+        for k, c in self.custom:
+            hit = np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool)
+            g._mask[slots[hit]] |= np.int64(1) << k
+
+    # -- the algorithm ---------------------------------------------------------
 
     def start(self) -> int:
         """Solve the start pose the way solve_ik does (statics, continuation, then
@@ -452,79 +495,97 @@ class _Propagation:
             solutions = solve_ik(self.robot, position, self.rotation, initial_guess=self.request.start_solution)
         except PoseError as error:
             raise SectionError(f"start: {error}") from None
-        self.solved += 1
+        self._solved_in_python += 1
         if not solutions:
             raise SectionError(f"start: no IK solution reached at {where}")
         y = solutions[0].unknowns[None]
-        self.iterations += solutions[0].iterations
+        self._iterations_in_python += solutions[0].iterations
         condition, sign = condition_number(self.robot, pose_geometry(self.robot, position[None], self.rotation), y)
         if not condition[0] < SINGULAR_CONDITION:
             raise SectionError(f"start: the pose {where} is singular")
         ids = self.store.add(y, xy, sign, condition)
-        self._evaluate(np.array([c0]), xy, y, ids)
-        if g.status[c0] != IN:
-            names = [n for k, n in enumerate(self.names) if g.mask[c0] >> k & 1]
+        mask, _ = self._condition_mask(xy, y)
+        slot = g.slot(c0)
+        g._mask[slot] = mask[0]
+        g._status[slot] = IN if mask[0] == 0 else OUT
+        g._primary[slot] = -1 if mask[0] == 0 else _lowest_bit(mask)[0]
+        g._kept[slot], g._own[slot] = ids[0], True
+        if g._status[slot] != IN:
+            names = [n for k, n in enumerate(self.names) if mask[0] >> k & 1]
             raise SectionError(f"start: the pose {where} is out of the workspace ({', '.join(names)})")
         return c0
 
-    def march(self, c0: int) -> np.ndarray:
-        """March along +x, -x, +y, -y (all four in one batch per step) until the
-        status flips; returns the flip pairs for L."""
+    def _kernel_arrays(self, extra: int) -> None:
         g = self.grid
-        steps = g.offsets[:4]
-        current = np.full(4, c0)
-        active = np.ones(4, dtype=bool)
-        found: list[int] = []
-        while np.any(active):
-            nxt = current + steps
-            unknown = np.flatnonzero(active & (g.status[nxt] == UNKNOWN))
-            if unknown.size:
-                if not self._budget_left(unknown.size):
-                    break
-                self.solve(np.unique(nxt[unknown]))
+        g.ensure(extra)
+        self.store.ensure(extra)
+        for name, length in (("_pending", 9 * extra), ("_work", extra), ("_next", extra), ("_border", extra)):
+            array = getattr(g, name, None)
+            if array is None or len(array) < length:
+                bigger = np.zeros(max(length, 2 * (0 if array is None else len(array))), dtype=np.int64)
+                if array is not None:
+                    bigger[: len(array)] = array
+                setattr(g, name, bigger)
+        if getattr(g, "_wave_nb", None) is None or len(g._wave_nb) < extra:
+            old = getattr(g, "_wave_nb", None)
+            g._wave_nb = np.zeros((max(extra, 2 * (0 if old is None else len(old))), 8), dtype=np.int64)
+            if old is not None:
+                g._wave_nb[: len(old)] = old
+
+    def march(self, c0: int) -> np.ndarray:
+        """March along +x, -x, +y, -y until the status flips; the flip pairs (slots)."""
+        g = self.grid
+        state = np.zeros(9, dtype=np.int64)
+        self._kernel_arrays(64)
+        while True:
+            code = K.march(self.model, self.labels, self.codes, self.limits, g.frame, g.shape, g.cells, g.table,
+                           self.store.arrays, self.counters, np.int64(c0), self.request.max_poses, g._work,
+                           g._pending, bool(self.custom), state)
+            if code == K.GROW:
+                self._kernel_arrays(2 * len(g._work))
+            elif code == K.PENDING:
+                self._complete_pending()
+            elif code == K.BUDGET:
+                self._budget_reached()
+                return np.empty(0, dtype=np.int64)
+            else:
                 self.report("march")
-            flips = active & (g.status[nxt] != g.status[current])
-            for d in np.flatnonzero(flips):
-                found += [int(current[d]), int(nxt[d])]
-            active &= ~flips
-            current = np.where(active, nxt, current)
-        return np.array(sorted(set(c for c in found if not g.padding[c])), dtype=np.int64)
+                return g._work[: int(self.counters[K.N_WORK])].copy()
 
     def propagate(self, work: np.ndarray) -> np.ndarray:
+        """The waves, from the march's flip pairs; returns the border slots."""
         g = self.grid
-        border: list[np.ndarray] = []
-        while work.size:
-            wave = work[~g.examined[work]]
-            if wave.size == 0:
+        self._kernel_arrays(max(1024, 9 * len(work)))
+        g._work[: len(work)] = work
+        self.counters[K.N_WORK] = len(work)
+        while True:
+            code = K.run_waves(self.model, self.labels, self.codes, self.limits, g.frame, g.shape, g.cells, g.table,
+                               self.store.arrays, self.counters, g._work, g._next, g._border,
+                               self.request.max_poses - self._solved_in_python, CHUNK_POSES, g._pending,
+                               bool(self.custom), g._wave_nb)
+            self.border_poses = int(self.counters[K.N_BORDER])
+            if code == K.DONE:
                 break
-            nb = g.neighbours(wave)
-            need = np.unique(nb[g.status[nb] == UNKNOWN])
-            if not self._budget_left(need.size):
+            if code == K.GROW:
+                self._kernel_arrays(2 * max(len(g._next), 9 * int(self.counters[K.N_WORK])))
+            elif code == K.PENDING:
+                self._complete_pending()
+            elif code == K.BUDGET:
+                self._budget_reached()
                 break
-            g.examined[wave] = True
-            self.waves += 1
-            self.solve(need)
-            inside = g.status[np.c_[wave, nb]] == IN
-            is_border = inside.any(axis=1) & ~inside.all(axis=1)
-            border.append(wave[is_border])
-            self.border_poses += int(is_border.sum())
             self.report("propagation")
-            fresh = nb[is_border].ravel()
-            # Padding cells next to the border: where the bounding region cuts it.
-            # They are reported (condition "region") but never solved.
-            cut = np.unique(fresh[g.padding[fresh] & ~g.examined[fresh]])
-            if cut.size:
-                g.examined[cut] = True
-                border.append(cut)
-            fresh = fresh[~g.examined[fresh] & ~g.padding[fresh]]
-            work = np.unique(fresh)
-        return np.concatenate(border) if border else np.empty(0, dtype=np.int64)
+            if not self._time_left():
+                break
+        return g._border[: int(self.counters[K.N_BORDER])].copy()
 
     def run(self) -> CrossSection:
         self.report("start", force=True)
         c0 = self.start()
         work = self.march(c0)
-        border = self.propagate(work) if not self.truncated_reason else np.empty(0, dtype=np.int64)
+        if self.truncated_reason or not self._time_left():
+            border = np.empty(0, dtype=np.int64)
+        else:
+            border = self.propagate(work)
         result = self._result(border)
         if self.request.polygon_tolerance is not None and not self.canceled():
             from .polygons import polygonal_border
@@ -532,7 +593,7 @@ class _Propagation:
             self.report("polygons", force=True)
             t0 = time.perf_counter()
             tolerance = min(self.request.polygon_tolerance, self.request.alpha / 2)
-            result.polygons = polygonal_border(self, border, tolerance)
+            result.polygons = polygonal_border(self, self.grid._slot_cell[border], tolerance)
             result.stats["polygon_seconds"] = time.perf_counter() - t0
             result.stats["polygon_poses_solved"] = result.polygons.stats["poses_solved"]
             result.stats["polygon_vertices"] = result.polygons.stats["vertices"]
@@ -542,17 +603,19 @@ class _Propagation:
         return result
 
     def _result(self, border: np.ndarray) -> CrossSection:
+        """The result over the border slots."""
         g, store = self.grid, self.store
-        xy = g.xy(border)
-        inside = g.status[border] == IN
+        xy = g.xy(g._slot_cell[border])
+        inside = g._status[border] == IN
         names = np.array(("none",) + self.names, dtype=object)
-        condition = names[g.primary[border].astype(int) + 1]
-        violated = [tuple(n for k, n in enumerate(self.names) if m >> k & 1) for m in g.mask[border]]
-        has = g.solution[border] >= 0  # region cells have none
+        condition = names[g._primary[border].astype(int) + 1]
+        violated = [tuple(n for k, n in enumerate(self.names) if m >> k & 1) for m in g._mask[border]]
+        kept = g._kept[border]
+        has = kept >= 0  # region cells have none
         solutions = np.full((border.size, N_CABLES, 3), np.nan)
-        solutions[has] = store.y[g.solution[border][has]]
+        solutions[has] = store.y[kept[has]]
         solution_xy = np.full((border.size, 2), np.nan)
-        solution_xy[has] = store.xy[g.solution[border][has]]
+        solution_xy[has] = store.xy[kept[has]]
         max_t = np.zeros(N_CABLES)
         max_l = np.zeros(N_CABLES)
         if np.any(inside):
@@ -571,8 +634,9 @@ class _Propagation:
             "truncated": bool(self.truncated_reason),
             "truncated_reason": self.truncated_reason,
             "border_poses": int(border.size),
-            "waves": self.waves,
-            "continuation_retries": self.retries,
+            "waves": int(self.counters[K.WAVES]),
+            "continuation_retries": int(self.counters[K.RETRIES]),
+            "cells_stored": int(self.counters[K.N_SLOTS]),
         }
         return CrossSection(
             robot=self.robot.name,
@@ -587,7 +651,7 @@ class _Propagation:
             condition=condition.astype(str),
             violated=violated,
             solutions=solutions,
-            own_solution=g.own[border],
+            own_solution=g._own[border],
             solution_xy=solution_xy,
             stats=stats,
             max_tension_at_winch=max_t,

@@ -121,6 +121,21 @@ def lowest_point_scalar(fx, fz, l0, w, ea, z_b):
 
 
 @njit(**_JIT)
+def max_tension_scalar(fx, fz, l0, w):
+    """Largest tension along the cable [N]: at A or at B, since V(s) is monotonic."""
+    return max(math.hypot(fx, fz - w * l0), math.hypot(fx, fz))
+
+
+@njit(**_JIT)
+def min_tension_scalar(fx, fz, l0, w):
+    """Smallest tension along the cable [N]: fx where V(s) = 0 lies on the cable
+    (0 <= fz <= w L0), else the smaller end tension."""
+    if 0.0 <= fz <= w * l0:
+        return fx
+    return min(math.hypot(fx, fz - w * l0), math.hypot(fx, fz))
+
+
+@njit(**_JIT)
 def _closure_many(fx, fz, l0, w, ea, out):
     for k in range(fx.size):
         r = closure_scalar(fx[k], fz[k], l0[k], w[k], ea[k])

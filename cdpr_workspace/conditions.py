@@ -11,12 +11,15 @@ tension, rest length, then custom conditions in the order given).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from . import cable
+from .cable import max_tension_scalar, min_tension_scalar
 from .robot import Robot
 
 
@@ -103,36 +106,84 @@ class Condition:
 
 
 # Margins: positive where violated.  Each condition is "margin > 0", so the
-# violated function and the margin cannot disagree.
+# violated function and the margin cannot disagree.  The formulas are written
+# once, compiled (margin_of), for one pose: the compiled propagation calls them
+# directly and the functions below batch them over poses.
+
+#: Codes of the built-in optional conditions in the compiled kernels.
+MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4}
 
 
-def _tension_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
-    """Largest tension over the limit, as a fraction of the limit."""
-    limit = robot.max_tension if limits.max_tension is None else limits.max_tension
-    return s.max_tension.max(axis=1) / limit - 1.0
+@njit(cache=True, nogil=True)
+def margin_of(code, y, lowest_z, w, limits):
+    """Margin of built-in condition ``code`` at one pose: ``y`` (6, 3) unknowns,
+    ``lowest_z`` (6,) world altitude of each cable's lowest point [m], ``w`` [N/m],
+    ``limits`` (5,) = (max tension [N], ground altitude [m], min tension [N] or nan,
+    min rest length [m] or nan, max rest length [m] or nan)."""
+    if code == 1:  # largest tension over the limit, as a fraction of the limit
+        worst = 0.0
+        for i in range(6):
+            worst = max(worst, max_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w))
+        return worst / limits[0] - 1.0
+    if code == 2:  # depth of the lowest cable point below the ground [m]
+        lowest = math.inf
+        for i in range(6):
+            lowest = min(lowest, lowest_z[i])
+        return limits[1] - lowest
+    if code == 3:  # smallest tension under the minimum, as a fraction of it
+        if not limits[2] > 0.0:
+            return -math.inf
+        least = math.inf
+        for i in range(6):
+            least = min(least, min_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w))
+        return 1.0 - least / limits[2]
+    if code == 4:  # largest excursion of a rest length out of its bounds [m]
+        margin = -math.inf
+        for i in range(6):
+            if not math.isnan(limits[3]):
+                margin = max(margin, limits[3] - y[i, 2])
+            if not math.isnan(limits[4]):
+                margin = max(margin, y[i, 2] - limits[4])
+        return margin
+    return math.nan
 
 
-def _ground_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
-    """Depth of the lowest cable point below the ground [m]."""
-    ground = robot.ground_altitude if limits.ground_altitude is None else limits.ground_altitude
-    return ground - s.lowest_point_z.min(axis=1)
+@njit(cache=True, nogil=True)
+def _margins_many(code, y, lowest_z, w, limits, out):
+    for p in range(y.shape[0]):
+        out[p] = margin_of(code, y[p], lowest_z[p], w, limits)
 
 
-def _min_tension_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
-    """Smallest tension under the minimum, as a fraction of the minimum."""
-    if limits.min_tension is None or limits.min_tension <= 0:
-        return np.full(s.y.shape[0], -np.inf)
-    return 1.0 - s.min_tension.min(axis=1) / limits.min_tension
+def limits_vector(robot: Robot, limits: Limits) -> np.ndarray:
+    """The (5,) limits of :func:`margin_of`, the robot's values filled in."""
+    nan = math.nan
+    return np.array([
+        robot.max_tension if limits.max_tension is None else limits.max_tension,
+        robot.ground_altitude if limits.ground_altitude is None else limits.ground_altitude,
+        nan if limits.min_tension is None else limits.min_tension,
+        nan if limits.min_rest_length is None else limits.min_rest_length,
+        nan if limits.max_rest_length is None else limits.max_rest_length,
+    ])
 
 
-def _rest_length_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
-    """Largest excursion of a rest length out of its bounds [m]."""
-    margin = np.full(s.y.shape[0], -np.inf)
-    if limits.min_rest_length is not None:
-        margin = np.maximum(margin, (limits.min_rest_length - s.rest_length).max(axis=1))
-    if limits.max_rest_length is not None:
-        margin = np.maximum(margin, (s.rest_length - limits.max_rest_length).max(axis=1))
+def _margin(name: str):
+    code = MARGIN_CODES[name]
+
+    def margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
+        y = np.ascontiguousarray(s.y, dtype=float).reshape(-1, 6, 3)
+        out = np.empty(len(y))
+        _margins_many(code, y, np.ascontiguousarray(s.lowest_point_z, dtype=float).reshape(-1, 6),
+                      robot.cable_weight, limits_vector(robot, limits), out)
+        return out
+
+    margin.__name__ = f"_{name}_margin"
     return margin
+
+
+_tension_margin = _margin("tension")
+_ground_margin = _margin("ground")
+_min_tension_margin = _margin("min_tension")
+_rest_length_margin = _margin("rest_length")
 
 
 def _positive(margin):

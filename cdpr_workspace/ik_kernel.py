@@ -174,72 +174,107 @@ def _condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col):
 
 
 @njit(**_JIT)
+def workspace():
+    """Scratch arrays of :func:`newton_pose`, allocated once per batch."""
+    return (np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6),
+            np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6),
+            np.empty((7, 6)), np.empty((7, 6)), np.empty(6), np.empty(6),
+            np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6, dtype=np.int64))
+
+
+@njit(**_JIT)
+def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, backtracks, max_log,
+                f_s, m_s, l_s, ws):
+    """Newton on one pose; ``y`` (6, 3) is updated in place, ``ws`` from :func:`workspace`.
+
+    Returns (converged, iterations, residual, condition, sign of det) with the
+    condition number and sign of the scaled reduced Jacobian at converged poses
+    (inf and 0 otherwise).  ``stall_after`` < 0 disables stall detection.
+    """
+    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv = ws
+    for i in range(6):
+        fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
+    r = _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
+    previous = math.inf
+    it = 0
+    converged = False
+    condition, sign = math.inf, 0.0
+    while True:
+        if r <= tol:
+            converged = True
+            condition, sign = _condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col)
+            break
+        if not math.isfinite(r) or it >= max_it:
+            break
+        if stall_after >= 0 and it >= stall_after and r > 0.5 * previous:
+            break
+        if not _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
+            break
+        # Newton in (log fx, fz, log L0): the linear solve is that of J with its
+        # fx and L0 columns scaled by fx and L0, so the step in log fx is s_fx/fx.
+        lam = 1.0
+        r_t = math.nan
+        for b in range(backtracks + 1):
+            for i in range(6):
+                t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
+                t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
+                t_fz[i] = fz[i] + lam * s_fz[i]
+            r_t = _evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
+            if r_t < r or r_t <= tol:
+                break
+            lam *= 0.5
+        for i in range(6):
+            fx[i], fz[i], l0[i] = t_fx[i], t_fz[i], t_l[i]
+            eq[i] = t_eq[i]
+            for j in range(7):
+                cl[j, i] = t_cl[j, i]
+        previous = r
+        r = r_t
+        it += 1
+    for i in range(6):
+        y[i, 0], y[i, 1], y[i, 2] = fx[i], fz[i], l0[i]
+    return converged, it, r, condition, sign
+
+
+@njit(**_JIT)
 def newton_batch(
     x_b, z_b, m_fx, m_fz, weight, y, active, w, ea, tol, max_it, stall_after, backtracks,
     max_log, f_s, m_s, l_s, converged, iterations, residual, condition, sign,
 ):
-    """Newton on each active pose of the batch; ``y`` (n, 6, 3) is updated in place.
-
-    Outputs (n,): converged, iterations, residual (largest scaled), condition and
-    sign of det of the scaled reduced Jacobian (at converged poses).
-    ``stall_after`` < 0 disables stall detection.
-    """
-    n = y.shape[0]
-    fx, fz, l0 = np.empty(6), np.empty(6), np.empty(6)
-    t_fx, t_fz, t_l = np.empty(6), np.empty(6), np.empty(6)
-    s_fx, s_fz, s_l = np.empty(6), np.empty(6), np.empty(6)
-    n_fx, n_fz, n_l = np.empty(6), np.empty(6), np.empty(6)
-    cl, t_cl = np.empty((7, 6)), np.empty((7, 6))
-    eq, t_eq = np.empty(6), np.empty(6)
-    k, rhs, col = np.empty((6, 6)), np.empty(6), np.empty(6)
-    piv = np.empty(6, dtype=np.int64)
-    for p in range(n):
+    """:func:`newton_pose` on each active pose of the batch; ``y`` (n, 6, 3) is
+    updated in place; outputs (n,) as newton_pose returns them."""
+    ws = workspace()
+    for p in range(y.shape[0]):
         if not active[p]:
             continue
-        for i in range(6):
-            fx[i], fz[i], l0[i] = y[p, i, 0], y[p, i, 1], y[p, i, 2]
-        r = _evaluate(fx, fz, l0, x_b[p], z_b[p], m_fx[p], m_fz[p], weight, w, ea, f_s, m_s, l_s, cl, eq)
-        previous = math.inf
-        it = 0
-        while True:
-            residual[p] = r
-            if r <= tol:
-                converged[p] = True
-                condition[p], sign[p] = _condition(
-                    cl, m_fx[p], m_fz[p], f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col
-                )
-                break
-            if not math.isfinite(r) or it >= max_it:
-                break
-            if stall_after >= 0 and it >= stall_after and r > 0.5 * previous:
-                break
-            if not _step(cl, eq, x_b[p], z_b[p], m_fx[p], m_fz[p], k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
-                break
-            # Newton in (log fx, fz, log L0): the linear solve is that of J with its
-            # fx and L0 columns scaled by fx and L0, so the step in log fx is s_fx/fx.
-            lam = 1.0
-            r_t = math.nan
-            for b in range(backtracks + 1):
-                for i in range(6):
-                    t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
-                    t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
-                    t_fz[i] = fz[i] + lam * s_fz[i]
-                r_t = _evaluate(t_fx, t_fz, t_l, x_b[p], z_b[p], m_fx[p], m_fz[p], weight, w, ea,
-                                f_s, m_s, l_s, t_cl, t_eq)
-                if r_t < r or r_t <= tol:
-                    break
-                lam *= 0.5
-            for i in range(6):
-                fx[i], fz[i], l0[i] = t_fx[i], t_fz[i], t_l[i]
-                eq[i] = t_eq[i]
-                for j in range(7):
-                    cl[j, i] = t_cl[j, i]
-            previous = r
-            r = r_t
-            it += 1
-        iterations[p] = it
-        for i in range(6):
-            y[p, i, 0], y[p, i, 1], y[p, i, 2] = fx[i], fz[i], l0[i]
+        converged[p], iterations[p], residual[p], condition[p], sign[p] = newton_pose(
+            x_b[p], z_b[p], m_fx[p], m_fz[p], weight, y[p], w, ea, tol, max_it, stall_after, backtracks,
+            max_log, f_s, m_s, l_s, ws)
+
+
+@njit(**_JIT)
+def pose_geometry_scalar(px, py, pz, lever, winches, degenerate_distance, x_b, z_b, m_fx, m_fz):
+    """Geometry of one pose with G at (px, py, pz) and levers R b_i (6, 3): x_b, z_b
+    (6,) and the wrench columns m_fx, m_fz (6, 6) filled in; returns True when some
+    B_i is straight below its A_i.  The compiled twin of ik.pose_geometry and
+    ik.wrench_columns (test_ik checks they agree)."""
+    degenerate = False
+    for i in range(6):
+        rx, ry, rz = lever[i, 0], lever[i, 1], lever[i, 2]
+        dx = (px + rx) - winches[i, 0]
+        dy = (py + ry) - winches[i, 1]
+        x_b[i] = math.hypot(dx, dy)
+        z_b[i] = (pz + rz) - winches[i, 2]
+        if x_b[i] < degenerate_distance:
+            degenerate = True
+            ux, uy = dx, dy
+        else:
+            ux, uy = dx / x_b[i], dy / x_b[i]
+        m_fx[0, i], m_fx[1, i], m_fx[2, i] = -ux, -uy, 0.0
+        m_fx[3, i], m_fx[4, i], m_fx[5, i] = rz * uy, -rz * ux, ry * ux - rx * uy
+        m_fz[0, i], m_fz[1, i], m_fz[2, i] = 0.0, 0.0, -1.0
+        m_fz[3, i], m_fz[4, i], m_fz[5, i] = -ry, rx, 0.0
+    return degenerate
 
 
 @njit(**_JIT)

@@ -86,7 +86,7 @@ def test_action_gives_feedback_during_a_1cm_section(running, robot):
     result = answer.result
     assert answer.status == 4 and result.success and not result.truncated  # STATUS_SUCCEEDED
     phases = [f.phase for _, f in call.feedback]
-    assert phases[0] == "start" and phases[-1] == "done" and "propagation" in phases
+    assert phases[0] == "start" and phases[-1] == "done" and {"march", "polygons"} <= set(phases)
     solved = [f.poses_solved for _, f in call.feedback]
     assert solved == sorted(solved)
     # Feedback counts all the work; the result's poses_solved is the propagation's,
@@ -101,7 +101,7 @@ def test_action_gives_feedback_during_a_1cm_section(running, robot):
 
 
 def test_cancel_stops_the_section_and_returns_what_was_computed(running):
-    full = 0.005  # m: about 2 s of work, canceled at the first propagation feedback
+    full = 0.002  # m: about a second of work, canceled at the first propagation feedback
     call = ActionCall(running, goal(full))
     try:
         assert call.spin_until(lambda: any(f.phase == "propagation" for _, f in call.feedback))
@@ -123,7 +123,7 @@ def test_cancel_stops_the_section_and_returns_what_was_computed(running):
 
 
 def test_a_second_goal_is_served_while_one_runs(running):
-    long = ActionCall(running, goal(0.005))
+    long = ActionCall(running, goal(0.002))
     try:
         assert long.spin_until(lambda: len(long.feedback) > 0)
         short = ActionCall(running, goal(0.1))

@@ -1,0 +1,529 @@
+"""Compiled border propagation (docs/method.md, section 5), on a sparse grid.
+
+The algorithm, in the paper's words, as the functions below implement it:
+
+1. Grid: the poses (x, y) = start + alpha (i, j) of the bounding region, padded
+   by one ring of cells that count as out with condition ``region``.  A cell is
+   stored only once the propagation touches it: an open-addressing hash table
+   maps its id (i - i_lo) * ny + (j - j_lo) to a slot of flat arrays (status,
+   primary condition, condition mask, kept solution, own-solution and examined
+   flags), so memory follows the border's length, not the section's area.
+2. Solving a pose (:func:`solve_pose`): Newton from the kept solution of an
+   adjacent pose; it must converge on the seed's branch (same sign of the
+   determinant of the reduced Jacobian).  Otherwise a continuation retry in
+   RETRY_SUBSTEPS sub-steps from the seed's pose; a retry that fails is labelled
+   ``singular`` when the branch folded on the way (a sign change, or the
+   condition number grew FOLD_GROWTH times), else ``no_solution``.  A converged
+   pose with a condition number above SINGULAR_CONDITION is ``singular``.
+3. A solved pose is *in* when no optional condition holds (built-in margins from
+   :func:`conditions.margin_of`; custom conditions are evaluated by the caller
+   between the two halves of a wave).
+4. Initialisation (:func:`march`): from the start pose, step along +x, -x, +y,
+   -y (one batch per step) until the status flips; both poses of every flip go
+   to the work list L.
+5. Propagation, in waves (:func:`run_waves`): the unexamined poses of L form a
+   wave; every unknown pose of their alpha sets (8 neighbours) is solved, each
+   seeded by a neighbour's solution chosen before the wave starts (own
+   solutions first, orthogonal neighbours first), so a wave's result does not
+   depend on the order of its poses.  The wave's *alpha parts of the border*
+   (poses whose alpha set holds both in and out poses) are stored, and their
+   unexamined alpha sets make the next wave.  Padding cells met there are
+   reported (condition ``region``), never solved.
+
+The kernels return to Python between chunks of work (CHUNK_POSES solved poses),
+when the arrays need to grow, and when the pose budget is reached; Python checks
+the time budget, the caller's cancel and reports progress there.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .cable import lowest_point_scalar
+from .conditions import margin_of
+from .ik_kernel import newton_pose, pose_geometry_scalar, workspace
+
+_JIT = dict(cache=True, nogil=True)
+
+UNKNOWN, IN, OUT = 0, 1, 2
+EMPTY = -1
+#: Outcomes of the kernels.
+DONE, CHUNK, GROW, BUDGET, PENDING = 0, 1, 2, 3, 4
+#: Counters shared with Python (an int64 array).
+N_SLOTS, N_SOLUTIONS, SOLVED, ITERATIONS, RETRIES, WAVES, N_WORK, N_BORDER, N_PENDING, WAVE_STAGE = range(10)
+N_COUNTERS = 10
+
+
+# -- the sparse grid: hash table and slots ------------------------------------------
+
+
+@njit(**_JIT)
+def _hash(key, mask):
+    x = np.uint64(key)
+    x ^= x >> np.uint64(33)
+    x *= np.uint64(0xFF51AFD7ED558CCD)
+    x ^= x >> np.uint64(33)
+    return np.int64(x & np.uint64(mask))
+
+
+@njit(**_JIT)
+def lookup(table_keys, table_slots, key):
+    """Slot of cell ``key``, or EMPTY."""
+    mask = table_keys.size - 1
+    h = _hash(key, mask)
+    while True:
+        k = table_keys[h]
+        if k == key:
+            return table_slots[h]
+        if k == EMPTY:
+            return EMPTY
+        h = (h + 1) & mask
+
+
+@njit(**_JIT)
+def lookup_many(table_keys, table_slots, keys, out):
+    for n in range(keys.size):
+        out[n] = lookup(table_keys, table_slots, keys[n])
+
+
+@njit(**_JIT)
+def rehash(old_keys, old_slots, table_keys, table_slots):
+    """Insert every entry of the old table into a larger, empty one."""
+    mask = table_keys.size - 1
+    for n in range(old_keys.size):
+        key = old_keys[n]
+        if key == EMPTY:
+            continue
+        h = _hash(key, mask)
+        while table_keys[h] != EMPTY:
+            h = (h + 1) & mask
+        table_keys[h] = key
+        table_slots[h] = old_slots[n]
+
+
+@njit(**_JIT)
+def cell_slot(grid, cells, table, counters, key):
+    """Slot of cell ``key``, created (unknown, or out with condition region for a
+    padding cell) when it is new.  ``grid`` = (nx, ny, region bit)."""
+    table_keys, table_slots, slot_cell = table
+    mask = table_keys.size - 1
+    h = _hash(key, mask)
+    while True:
+        k = table_keys[h]
+        if k == key:
+            return table_slots[h]
+        if k == EMPTY:
+            break
+        h = (h + 1) & mask
+    slot = counters[N_SLOTS]
+    counters[N_SLOTS] += 1
+    table_keys[h] = key
+    table_slots[h] = slot
+    slot_cell[slot] = key
+    nx, ny, region_bit = grid[0], grid[1], grid[2]
+    i, j = key // ny, key % ny
+    status, primary, condition_mask, kept, own, examined, padding, mark = cells
+    mark[slot] = 0
+    status[slot] = UNKNOWN
+    primary[slot] = -1
+    condition_mask[slot] = 0
+    kept[slot] = -1
+    own[slot] = False
+    examined[slot] = False
+    padding[slot] = i == 0 or j == 0 or i == nx - 1 or j == ny - 1
+    if padding[slot]:
+        status[slot] = OUT
+        primary[slot] = region_bit
+        condition_mask[slot] = np.int64(1) << region_bit
+    return slot
+
+
+# -- solving one pose ---------------------------------------------------------------
+
+
+@njit(**_JIT)
+def _round9(v):
+    """As numpy's round(v, 9): grid coordinates print as they are meant."""
+    return np.rint(v * 1e9) / 1e9
+
+
+@njit(**_JIT)
+def cell_xy(frame, key):
+    """(x, y) of cell ``key``; ``frame`` = (sx, sy, alpha, i_lo, j_lo, ny)."""
+    ny = np.int64(frame[5])
+    i = key // ny + np.int64(frame[3])
+    j = key % ny + np.int64(frame[4])
+    return _round9(frame[0] + i * frame[2]), _round9(frame[1] + j * frame[2])
+
+
+@njit(**_JIT)
+def _newton_at(model, px, py, y, geo, ws, counters):
+    """Newton at (px, py) from ``y`` (6, 3), in place; (converged, condition, sign)."""
+    (altitude, lever, winches, weight, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s,
+     degenerate_distance) = model
+    x_b, z_b, m_fx, m_fz = geo
+    if pose_geometry_scalar(px, py, altitude, lever, winches, degenerate_distance, x_b, z_b, m_fx, m_fz):
+        return False, math.inf, 0.0
+    for i in range(6):
+        if not (y[i, 0] > 0.0 and y[i, 2] > 0.0):
+            return False, math.inf, 0.0
+    converged, it, _, condition, sign = newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
+                                                    stall_after, 0, max_log, f_s, m_s, l_s, ws)
+    counters[ITERATIONS] += it
+    return converged, condition, sign
+
+
+@njit(**_JIT)
+def solve_pose(model, labels, px, py, seed_y, seed_xy, seed_sign, seed_condition, y, geo, ws, counters):
+    """Solve the pose (px, py) from a seed solution; the solution goes to ``y`` (6, 3).
+
+    Returns (fine, sign, condition, label): ``fine`` when a regular solution on
+    the seed's branch was reached, else ``label`` is the failure's condition bit
+    (labels = (singular bit, no_solution bit, substeps, fold growth, singular
+    condition)).
+    """
+    i_singular, i_no_solution = np.int64(labels[0]), np.int64(labels[1])
+    substeps, fold_growth, singular_condition = np.int64(labels[2]), labels[3], labels[4]
+    counters[SOLVED] += 1
+    y[:, :] = seed_y
+    converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
+    good = converged and sign == seed_sign
+    label = np.int64(-1)
+    if not good:
+        counters[RETRIES] += 1
+        y[:, :] = seed_y
+        last_condition = seed_condition
+        flipped = False
+        alive = True
+        trial = np.empty((6, 3))
+        for k in range(1, substeps + 1):
+            t = k / substeps
+            trial[:, :] = y
+            c_ok, c_condition, c_sign = _newton_at(model, seed_xy[0] + t * (px - seed_xy[0]),
+                                                   seed_xy[1] + t * (py - seed_xy[1]), trial, geo, ws, counters)
+            if c_ok and c_sign == seed_sign:
+                y[:, :] = trial
+                last_condition = c_condition
+                condition = c_condition
+            else:
+                flipped = flipped or c_ok
+                alive = False
+                break
+        good = alive
+        sign = seed_sign
+        if not alive:
+            label = i_singular if (flipped or last_condition >= fold_growth * seed_condition) else i_no_solution
+    if good and not condition < singular_condition:
+        return False, sign, condition, i_singular
+    return good, sign, condition, label
+
+
+@njit(**_JIT)
+def condition_mask(model, codes, limits, px, py, y, geo):
+    """Bit mask of the built-in optional conditions violated by solution ``y`` at
+    (px, py); ``codes[k]`` is the margin code of bit k (0: not a built-in)."""
+    altitude, lever, winches, w, ea, degenerate_distance = model[0], model[1], model[2], model[4], model[5], model[13]
+    x_b, z_b, m_fx, m_fz = geo
+    pose_geometry_scalar(px, py, altitude, lever, winches, degenerate_distance, x_b, z_b, m_fx, m_fz)
+    lowest = np.empty(6)
+    for i in range(6):
+        lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
+    mask = np.int64(0)
+    for k in range(codes.size):
+        if codes[k] > 0 and margin_of(codes[k], y, lowest, w, limits) > 0.0:
+            mask |= np.int64(1) << k
+    return mask
+
+
+@njit(**_JIT)
+def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, condition, label, counters):
+    """:func:`solve_pose` at each (x, y) of ``xy`` (n, 2) from stored solutions
+    ``seed_ids``; ``store`` = (y, xy, sign, condition) of the kept solutions."""
+    store_y, store_xy, store_sign, store_condition = store
+    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
+    ws = workspace()
+    for n in range(xy.shape[0]):
+        s = seed_ids[n]
+        fine[n], sign[n], condition[n], label[n] = solve_pose(
+            model, labels, xy[n, 0], xy[n, 1], store_y[s], store_xy[s], store_sign[s], store_condition[s],
+            out_y[n], geo, ws, counters)
+
+
+@njit(**_JIT)
+def condition_masks(model, codes, limits, xy, y, out):
+    """:func:`condition_mask` at each pose of ``xy`` (n, 2) with solutions ``y`` (n, 6, 3)."""
+    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
+    for n in range(xy.shape[0]):
+        out[n] = condition_mask(model, codes, limits, xy[n, 0], xy[n, 1], y[n], geo)
+
+
+# -- solving the unknown cells of a batch -------------------------------------------
+
+
+@njit(**_JIT)
+def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store, counters, todo, n_todo,
+                 pending, check_custom):
+    """Solve the ``n_todo`` unknown slots in ``todo``, each from an adjacent solved
+    pose's solution, seeds chosen before any is solved.  With ``check_custom``, a
+    fine pose is left out of the status decision and listed in ``pending`` (the
+    caller adds the custom conditions' bits to its mask, then calls
+    :func:`decide_pending`)."""
+    status, primary, condition_mask_, kept, own, examined, padding, mark = cells
+    table_keys, table_slots, slot_cell = table
+    store_y, store_xy, store_sign, store_condition = store
+    ny = np.int64(frame[5])
+    offsets = np.array([ny, -ny, 1, -1, ny + 1, ny - 1, -ny + 1, -ny - 1], dtype=np.int64)
+    seeds = np.empty(n_todo, dtype=np.int64)
+    for n in range(n_todo):
+        key = slot_cell[todo[n]]
+        best, best_score = EMPTY, -1
+        for k in range(8):
+            nb = lookup(table_keys, table_slots, key + offsets[k])
+            if nb == EMPTY:
+                continue
+            score = 2 if own[nb] else (1 if kept[nb] >= 0 else 0)
+            if score > best_score:
+                best, best_score = nb, score
+        seeds[n] = kept[best]
+    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
+    ws = workspace()
+    y = np.empty((6, 3))
+    n_pending = 0
+    for n in range(n_todo):
+        slot = todo[n]
+        s = seeds[n]
+        px, py = cell_xy(frame, slot_cell[slot])
+        fine, sign, condition, label = solve_pose(model, labels, px, py, store_y[s], store_xy[s], store_sign[s],
+                                                  store_condition[s], y, geo, ws, counters)
+        if fine:
+            sid = counters[N_SOLUTIONS]
+            counters[N_SOLUTIONS] += 1
+            store_y[sid] = y
+            store_xy[sid, 0], store_xy[sid, 1] = px, py
+            store_sign[sid], store_condition[sid] = sign, condition
+            kept[slot] = sid
+            own[slot] = True
+            condition_mask_[slot] = condition_mask(model, codes, limits, px, py, y, geo)
+            if check_custom:
+                pending[n_pending] = slot
+                n_pending += 1
+            else:
+                _decide(cells, slot)
+        else:
+            status[slot] = OUT
+            primary[slot] = label
+            condition_mask_[slot] = np.int64(1) << label
+            kept[slot] = s
+            own[slot] = False
+    counters[N_PENDING] = n_pending
+
+
+@njit(**_JIT)
+def _decide(cells, slot):
+    status, primary, condition_mask_ = cells[0], cells[1], cells[2]
+    m = condition_mask_[slot]
+    if m == 0:
+        status[slot] = IN
+        primary[slot] = -1
+    else:
+        status[slot] = OUT
+        b = 0
+        while not (m >> b) & 1:
+            b += 1
+        primary[slot] = b
+
+
+@njit(**_JIT)
+def decide_pending(cells, pending, n_pending):
+    """Status and primary condition of the pending slots from their (completed) masks."""
+    for n in range(n_pending):
+        _decide(cells, pending[n])
+
+
+# -- initialisation: the march ------------------------------------------------------
+
+
+@njit(**_JIT)
+def march(model, labels, codes, limits, frame, grid, cells, table, store, counters, c0, max_poses,
+          found, pending, check_custom, state):
+    """March along +x, -x, +y, -y from cell ``c0`` until the status flips.
+
+    ``state`` (int64, 9): the four current cells, the four active flags and a
+    started flag, so that the march resumes after a PENDING return.  Flip pairs
+    go to ``found`` (slots; their number is returned in counters[N_WORK]).
+    Returns DONE, GROW, BUDGET or PENDING.
+    """
+    status, padding = cells[0], cells[6]
+    table_keys, table_slots, slot_cell = table
+    ny = np.int64(frame[5])
+    steps = np.array([ny, -ny, 1, -1], dtype=np.int64)
+    if state[8] == 0:
+        for d in range(4):
+            state[d] = c0
+            state[4 + d] = 1
+        state[8] = 1
+    elif state[8] == 2:  # resuming after the caller completed the pending masks
+        decide_pending(cells, pending, counters[N_PENDING])
+        counters[N_PENDING] = 0
+        state[8] = 1
+        _march_flips(cells, table, counters, state, steps, found)
+    todo = np.empty(4, dtype=np.int64)
+    while state[4] or state[5] or state[6] or state[7]:
+        if counters[N_SLOTS] + 4 > table_keys.size // 2 or counters[N_SLOTS] + 4 > slot_cell.size \
+                or counters[N_SOLUTIONS] + 4 > store[0].shape[0]:
+            return GROW
+        n_todo = 0
+        for d in range(4):
+            if not state[4 + d]:
+                continue
+            nxt = cell_slot(grid, cells, table, counters, state[d] + steps[d])
+            if status[nxt] == UNKNOWN:
+                seen = False
+                for m in range(n_todo):
+                    seen = seen or todo[m] == nxt
+                if not seen:
+                    todo[n_todo] = nxt
+                    n_todo += 1
+        if n_todo:
+            if counters[SOLVED] + n_todo > max_poses:
+                return BUDGET
+            _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store, counters, todo, n_todo,
+                         pending, check_custom)
+            if check_custom and counters[N_PENDING] > 0:
+                state[8] = 2
+                return PENDING
+        _march_flips(cells, table, counters, state, steps, found)
+    # Flip pairs, without padding cells and repeats.
+    n = counters[N_WORK]
+    kept = 0
+    for a in range(n):
+        s = found[a]
+        if padding[s]:
+            continue
+        repeat = False
+        for b in range(kept):
+            repeat = repeat or found[b] == s
+        if not repeat:
+            found[kept] = s
+            kept += 1
+    counters[N_WORK] = kept
+    return DONE
+
+
+@njit(**_JIT)
+def _march_flips(cells, table, counters, state, steps, found):
+    status = cells[0]
+    table_keys, table_slots = table[0], table[1]
+    for d in range(4):
+        if not state[4 + d]:
+            continue
+        cur = lookup(table_keys, table_slots, state[d])
+        nxt = lookup(table_keys, table_slots, state[d] + steps[d])
+        if status[nxt] != status[cur]:
+            found[counters[N_WORK]] = cur
+            found[counters[N_WORK] + 1] = nxt
+            counters[N_WORK] += 2
+            state[4 + d] = 0
+        else:
+            state[d] = state[d] + steps[d]
+
+
+# -- the propagation ----------------------------------------------------------------
+
+
+@njit(**_JIT)
+def run_waves(model, labels, codes, limits, frame, grid, cells, table, store, counters, work, next_work, border,
+              max_poses, chunk_poses, pending, check_custom, wave_nb):
+    """Process waves of the work list until it is empty (DONE), ``chunk_poses``
+    poses were solved (CHUNK), an array must grow (GROW), the pose budget would
+    be exceeded (BUDGET) or custom conditions must be evaluated (PENDING).
+
+    ``work`` holds counters[N_WORK] slots; border slots are appended to ``border``.
+    A wave interrupted by PENDING resumes where it stopped (counters[WAVE_STAGE]).
+    """
+    status, primary, condition_mask_, kept, own, examined, padding, mark = cells
+    table_keys, slot_cell = table[0], table[2]
+    ny = np.int64(frame[5])
+    offsets = np.array([ny, -ny, 1, -1, ny + 1, ny - 1, -ny + 1, -ny - 1], dtype=np.int64)
+    solved_at_start = counters[SOLVED]
+    while True:
+        n_wave = counters[N_WORK]
+        if counters[WAVE_STAGE] == 0:
+            # Keep the unexamined poses of L; stop when none is left.
+            m = 0
+            for n in range(n_wave):
+                if not examined[work[n]]:
+                    work[m] = work[n]
+                    m += 1
+            n_wave = m
+            counters[N_WORK] = m
+            if n_wave == 0:
+                return DONE
+            if counters[SOLVED] - solved_at_start >= chunk_poses:
+                return CHUNK
+            worst = 9 * n_wave
+            if counters[N_SLOTS] + worst > table_keys.size // 2 or counters[N_SLOTS] + worst > slot_cell.size \
+                    or counters[N_SOLUTIONS] + worst > store[0].shape[0] \
+                    or counters[N_BORDER] + worst > border.size or worst > next_work.size \
+                    or n_wave > wave_nb.shape[0]:
+                return GROW
+            # Alpha sets of the wave, and the unknown poses they hold (each once).
+            stamp = 2 * counters[WAVES] + 1
+            n_todo = 0
+            todo = next_work  # scratch until the next work list is built
+            for n in range(n_wave):
+                key = slot_cell[work[n]]
+                for k in range(8):
+                    nb = cell_slot(grid, cells, table, counters, key + offsets[k])
+                    wave_nb[n, k] = nb
+                    if status[nb] == UNKNOWN and mark[nb] != stamp:
+                        mark[nb] = stamp
+                        todo[n_todo] = nb
+                        n_todo += 1
+            if counters[SOLVED] + n_todo > max_poses:
+                return BUDGET
+            for n in range(n_wave):
+                examined[work[n]] = True
+            counters[WAVES] += 1
+            _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store, counters, todo, n_todo,
+                         pending, check_custom)
+            if check_custom and counters[N_PENDING] > 0:
+                counters[WAVE_STAGE] = 1
+                return PENDING
+        else:
+            decide_pending(cells, pending, counters[N_PENDING])
+            counters[N_PENDING] = 0
+            counters[WAVE_STAGE] = 0
+        # Alpha parts of the border; their unexamined alpha sets make the next wave.
+        stamp = 2 * counters[WAVES]
+        n_next = 0
+        for n in range(n_wave):
+            c = work[n]
+            any_in = status[c] == IN
+            all_in = any_in
+            for k in range(8):
+                inside = status[wave_nb[n, k]] == IN
+                any_in = any_in or inside
+                all_in = all_in and inside
+            if not (any_in and not all_in):
+                continue
+            border[counters[N_BORDER]] = c
+            counters[N_BORDER] += 1
+            for k in range(8):
+                nb = wave_nb[n, k]
+                if examined[nb]:
+                    continue
+                if padding[nb]:  # where the bounding region cuts the border: reported, never solved
+                    examined[nb] = True
+                    border[counters[N_BORDER]] = nb
+                    counters[N_BORDER] += 1
+                elif mark[nb] != stamp:
+                    mark[nb] = stamp
+                    next_work[n_next] = nb
+                    n_next += 1
+        for n in range(n_next):
+            work[n] = next_work[n]
+        counters[N_WORK] = n_next
