@@ -8,6 +8,7 @@ from scipy.spatial import cKDTree
 from cdpr_workspace import ik
 from cdpr_workspace.border import SectionError, SectionRequest, cross_section
 from cdpr_workspace.conditions import Condition, Limits, Solutions
+from cdpr_workspace.pose import rpy_to_matrix
 
 Z, START = 2.0, (3.0, 8.0)
 
@@ -222,3 +223,64 @@ def test_bad_requests_name_the_field(robot, changes, needle):
     with pytest.raises(SectionError) as error:
         cross_section(robot, SectionRequest(**data))
     assert needle in str(error.value)
+
+
+# -- the compiled propagation against the Python one it replaced --------------------
+
+PAPER_CASES = {1: (), 2: ("tension",), 3: ("tension", "ground")}
+
+
+def _same_border(a, b):
+    """Same border poses with the same status, labels, kept solutions and work."""
+    order_a, order_b = np.lexsort((a.y, a.x)), np.lexsort((b.y, b.x))
+    np.testing.assert_array_equal(a.x[order_a], b.x[order_b])
+    np.testing.assert_array_equal(a.y[order_a], b.y[order_b])
+    np.testing.assert_array_equal(a.inside[order_a], b.inside[order_b])
+    np.testing.assert_array_equal(a.condition[order_a], b.condition[order_b])
+    assert [a.violated[k] for k in order_a] == [b.violated[k] for k in order_b]
+    np.testing.assert_allclose(a.solutions[order_a], b.solutions[order_b], rtol=1e-12, atol=1e-12)
+    for key in ("poses_solved", "newton_iterations", "truncated", "truncated_reason", "border_poses", "waves",
+                "continuation_retries"):
+        assert a.stats[key] == b.stats[key], key
+    np.testing.assert_allclose(a.max_tension_at_winch, b.max_tension_at_winch, rtol=1e-12)
+
+
+@pytest.mark.parametrize("alpha", [0.02, 0.01])
+@pytest.mark.parametrize("case", sorted(PAPER_CASES))
+def test_compiled_propagation_equals_the_python_reference(robot, case, alpha):
+    from .reference_border import reference_cross_section
+
+    req = request(alpha, conditions=PAPER_CASES[case], polygon_tolerance=None)
+    _same_border(cross_section(robot, req), reference_cross_section(robot, req))
+
+
+@pytest.mark.parametrize("changes", [
+    dict(max_poses=3000),  # cut by the pose budget in the middle of the propagation
+    dict(max_poses=40),  # cut during the march
+    dict(region=(2.0, 3.3, 6.5, 9.0)),  # cut by the bounding region
+    dict(rotation=rpy_to_matrix([0.05, -0.03, 0.2])),  # a tilted, turned platform
+    dict(limits=Limits(max_tension=650.0, ground_altitude=-0.2)),
+])
+def test_compiled_propagation_equals_the_reference_when_cut_or_changed(robot, changes):
+    from .reference_border import reference_cross_section
+
+    req = request(0.05, polygon_tolerance=None, **changes)
+    _same_border(cross_section(robot, req), reference_cross_section(robot, req))
+
+
+def test_custom_conditions_are_evaluated_between_the_halves_of_a_wave(robot):
+    from .reference_border import reference_cross_section
+
+    def in_disc(robot, limits, solutions):
+        return np.hypot(*(solutions.positions[:, :2] - np.array([2.0, 8.0])).T) < 0.3
+
+    req = request(0.02, conditions=("ground", Condition("disc", "synthetic hole (test)", in_disc)),
+                  polygon_tolerance=None)
+    _same_border(cross_section(robot, req), reference_cross_section(robot, req))
+
+
+def test_memory_follows_the_border_not_the_area(robot):
+    """Cells stored grow like 1/alpha (the border's length), not 1/alpha^2."""
+    stored = {a: cross_section(robot, request(a, polygon_tolerance=None)).stats["cells_stored"]
+              for a in (0.04, 0.02, 0.01)}
+    assert 1.6 < stored[0.02] / stored[0.04] < 2.4 and 1.6 < stored[0.01] / stored[0.02] < 2.4
