@@ -24,7 +24,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-_JIT = dict(cache=True, nogil=True, fastmath=False)
+# error_model="numpy": a division by zero gives inf or nan (checked for where it
+# matters) instead of a Python exception, which spares a branch per division.
+_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 
 class Closure(NamedTuple):

@@ -114,7 +114,7 @@ class Condition:
 MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4}
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def margin_of(code, y, lowest_z, w, limits):
     """Margin of built-in condition ``code`` at one pose: ``y`` (6, 3) unknowns,
     ``lowest_z`` (6,) world altitude of each cable's lowest point [m], ``w`` [N/m],
@@ -148,7 +148,7 @@ def margin_of(code, y, lowest_z, w, limits):
     return math.nan
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _margins_many(code, y, lowest_z, w, limits, out):
     for p in range(y.shape[0]):
         out[p] = margin_of(code, y[p], lowest_z[p], w, limits)

@@ -17,7 +17,7 @@ from numba import njit
 
 from .cable import closure_scalar
 
-_JIT = dict(cache=True, nogil=True)
+_JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
 
 
 @njit(**_JIT)

@@ -122,32 +122,44 @@ def _squares(grid, border: np.ndarray):
     return lower_left[mixed], corners[mixed], inside[mixed]
 
 
-def _edge_id(corners: np.ndarray, k: np.ndarray, ny: int) -> np.ndarray:
+def _edge_id(lower_left: np.ndarray, k: int, ny: int) -> np.ndarray:
     """Global id of edge k of squares: 2*cell for the +x edge from cell, 2*cell+1
     for the +y edge from cell (edges 0 bottom, 1 right, 2 top, 3 left)."""
-    ll = corners[:, 0]
-    base = np.choose(k, [ll, ll + ny, ll + 1, ll])
-    return 2 * base + np.choose(k, [0, 1, 0, 1])
+    base = (lower_left, lower_left + ny, lower_left + 1, lower_left)[k]
+    return 2 * base + (0, 1, 0, 1)[k]
+
+
+def _square_segments(inside: tuple[bool, bool, bool, bool]) -> list[tuple[int, int]]:
+    """(start edge, end edge) of the segments of a square with these corner
+    statuses (CCW from the lower left): a segment starts on each in -> out edge
+    and ends on the out -> in edge entering the run of in corners behind it."""
+    segments = []
+    for k in range(4):
+        if inside[k] and not inside[(k + 1) % 4]:
+            m = k
+            while inside[(m - 1) % 4]:  # walk back over the run of in corners
+                m = (m - 1) % 4
+            segments.append((k, (m - 1) % 4))
+    return segments
+
+
+#: Segments of each of the 14 mixed corner patterns (bit c: corner c is in).
+_SEGMENTS = {p: _square_segments(tuple(bool(p >> c & 1) for c in range(4))) for p in range(1, 15)}
 
 
 def marching_segments(grid, border: np.ndarray) -> dict[int, int]:
     """Oriented segments as a map: start edge id -> end edge id (in on the left)."""
-    _, corners, inside = _squares(grid, border)
-    links: dict[int, int] = {}
-    ny = grid.ny
-    for q in range(len(corners)):
-        b = inside[q]
-        for k in range(4):
-            if b[k] and not b[(k + 1) % 4]:  # edge k goes in -> out (CCW): a segment starts
-                start = k
-                m = k
-                while b[(m - 1) % 4]:  # walk back over the run of in corners
-                    m = (m - 1) % 4
-                end = (m - 1) % 4  # the out -> in edge entering that run
-                s_id = _edge_id(corners[q : q + 1], np.array([start]), ny)[0]
-                e_id = _edge_id(corners[q : q + 1], np.array([end]), ny)[0]
-                links[int(s_id)] = int(e_id)
-    return links
+    lower_left, _, inside = _squares(grid, border)
+    pattern = inside.astype(np.int64) @ np.array([1, 2, 4, 8])
+    starts, ends = [], []
+    for p, segments in _SEGMENTS.items():
+        corners = lower_left[pattern == p]
+        for k_start, k_end in segments:
+            starts.append(_edge_id(corners, k_start, grid.ny))
+            ends.append(_edge_id(corners, k_end, grid.ny))
+    if not starts:
+        return {}
+    return dict(zip(np.concatenate(starts).tolist(), np.concatenate(ends).tolist()))
 
 
 def chains_of(links: dict[int, int]) -> list[tuple[list[int], bool]]:

@@ -46,7 +46,7 @@ from .cable import lowest_point_scalar
 from .conditions import margin_of
 from .ik_kernel import newton_pose, pose_geometry_scalar, workspace
 
-_JIT = dict(cache=True, nogil=True)
+_JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
 
 UNKNOWN, IN, OUT = 0, 1, 2
 EMPTY = -1

@@ -1,0 +1,89 @@
+"""Cross-section speed and memory, this tree against a baseline commit, in one run.
+
+The paper's case 3 (tension + ground) on MARIONET-CRANE at z = 2 m from (3, 8):
+compute time (kernels compiled and cached before timing, best of REPEATS runs)
+with polygons off and at 1 mm, poses solved, and peak resident memory of the
+process, at alpha = 4, 2, 1, 0.5 cm (and 1 mm for this tree: the baseline's
+dense grid refuses it).  Every measurement runs in a fresh process with the
+tree's package first on sys.path.  The baseline is checked out with
+`git worktree` (default: 64be970, the last commit before the compiled
+propagation) under /tmp.
+Run: .venv/bin/python bench/bench_speed.py [BASELINE_COMMIT] [REPEATS]
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ALPHAS = (0.04, 0.02, 0.01, 0.005)
+
+
+def worker(tree: str, alpha: float, polygons: bool, repeats: int) -> None:
+    sys.path.insert(0, tree)
+    import resource
+    import time
+
+    from cdpr_workspace import load_robot
+    from cdpr_workspace.border import SectionRequest, cross_section
+
+    robot = load_robot()
+    request = SectionRequest(altitude=2.0, alpha=alpha, start=(3.0, 8.0), conditions=("tension", "ground"),
+                             polygon_tolerance=1e-3 if polygons else None)
+    cross_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0)))  # kernels loaded
+    best, result = float("inf"), None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result = cross_section(robot, request)
+        best = min(best, time.perf_counter() - t0)
+    import cdpr_workspace
+
+    assert str(Path(cdpr_workspace.__file__).resolve()).startswith(str(Path(tree).resolve())), "wrong tree"
+    print(json.dumps({"seconds": best, "solved": result.stats["poses_solved"] + result.stats.get(
+        "polygon_poses_solved", 0), "border": result.stats["border_poses"],
+        "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+
+
+def measure(tree: Path, alpha: float, polygons: bool, repeats: int) -> dict | None:
+    done = subprocess.run([sys.executable, __file__, "--worker", str(tree), str(alpha), str(int(polygons)),
+                           str(repeats)], capture_output=True, text=True, cwd="/tmp")
+    if done.returncode != 0:
+        return None
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def baseline_tree(commit: str) -> Path:
+    tree = Path(f"/tmp/cdpr_workspace_baseline_{commit}")
+    if not tree.exists():
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), commit], check=True,
+                       capture_output=True)
+    return tree
+
+
+def main(commit: str, repeats: int) -> None:
+    sys.path.insert(0, str(ROOT / "bench"))
+    from bench_ik import machine
+
+    print(f"machine: {machine()}; baseline {commit}; best of {repeats}")
+    trees = {"baseline": baseline_tree(commit), "this tree": ROOT}
+    print(f"{'alpha':>6} {'polygons':>8} | {'baseline s':>10} {'solved':>7} {'MB':>5} | {'this s':>8} {'solved':>7} "
+          f"{'MB':>5} | {'speed-up':>8}")
+    for polygons in (False, True):
+        for alpha in ALPHAS + ((0.001,) if not polygons else ()):
+            rows = {name: measure(tree, alpha, polygons, repeats if alpha >= 0.005 else 1)
+                    for name, tree in trees.items() if not (alpha < 0.005 and name == "baseline")}
+            b, t = rows.get("baseline"), rows["this tree"]
+            base = f"{b['seconds']:>10.3f} {b['solved']:>7} {b['rss_mb']:>5.0f}" if b else f"{'refused':>10} {'':>7} {'':>5}"
+            speed = f"{b['seconds'] / t['seconds']:>7.1f}x" if b else ""
+            print(f"{alpha * 100:>5g}cm {'1 mm' if polygons else 'off':>8} | {base} | {t['seconds']:>8.3f} "
+                  f"{t['solved']:>7} {t['rss_mb']:>5.0f} | {speed:>8}", flush=True)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] == "--worker":
+        worker(sys.argv[2], float(sys.argv[3]), bool(int(sys.argv[4])), int(sys.argv[5]))
+    else:
+        main(sys.argv[1] if len(sys.argv) > 1 else "64be970", int(sys.argv[2]) if len(sys.argv) > 2 else 5)
