@@ -96,6 +96,12 @@ def build_parser() -> argparse.ArgumentParser:
             k.add_argument("--quiet", action="store_true", help="no progress on stderr")
         k.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the answer")
 
+    bag = sub.add_parser("bag", help="bag tools")
+    bag_tools = bag.add_subparsers(dest="tool", required=True, parser_class=_Parser)
+    rec_tool = bag_tools.add_parser("recover", help="rebuild a finished, readable bag from what a killed "
+                                    "recording left (the old file is kept as .orig)")
+    rec_tool.add_argument("directory", metavar="DIR", help="bag directory")
+
     rec = sub.add_parser("record", help="record topics to a bag (rosbag2 layout, MCAP), until SIGINT/SIGTERM")
     rec.add_argument("--output", "-o", required=True, metavar="DIR", help="bag directory to create")
     rec.add_argument("--duration", type=float, help="stop after this many seconds")
@@ -259,7 +265,16 @@ def _run_record(args) -> int:
     return record(args.output, args.topics, args.duration)
 
 
-COMMANDS = {"ik": _run_ik, "section": _run_section, "serve": _run_serve, "call": _run_call,
+def _run_bag(args) -> int:
+    from .ros.bag import recover
+
+    done = recover(args.directory)
+    print(json.dumps({"directory": str(done.directory), "messages": done.messages, "topics": done.topics,
+                      "dropped_bytes": done.dropped_bytes, "backup": str(done.backup)}))
+    return 0
+
+
+COMMANDS = {"bag": _run_bag, "ik": _run_ik, "section": _run_section, "serve": _run_serve, "call": _run_call,
             "record": _run_record}
 
 

@@ -6,6 +6,18 @@ and ``<bag>_0.mcap``: MCAP profile ``ros2``, one ``ros2msg`` schema per type (th
 metadata ``offered_qos_profiles`` and ``topic_type_hash``, and a ``rosbag2``
 metadata record holding the same YAML as metadata.yaml.  Serialisation of
 messages is the caller's (bytes in); this module does file I/O only.
+
+Crash safety: the MCAP file is written without chunks, and each message (with
+the records before it) goes to the file in one ``pwrite`` together with an
+empty-summary footer that the next write overwrites, so the file on disk is a
+complete MCAP after every message: a killed process (SIGKILL included) leaves
+a bag that rosbags, mcap and ros2 bag read, every message in it.  The OS has
+the bytes once ``write`` returns; ``fsync`` runs at most every FSYNC_PERIOD
+seconds and at close (a power cut loses at most that much).  ``metadata.yaml``
+is written at open, at each new topic, at most every METADATA_PERIOD seconds
+and at close.  A write that fails (disk full) is rolled back to the last
+complete message and raises :class:`BagError`; what was written stays
+readable.  :func:`recover` rebuilds a finished bag from any leftover file.
 """
 
 from __future__ import annotations
@@ -13,8 +25,10 @@ from __future__ import annotations
 import json
 import os
 import re
+import struct
 import sys
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +41,12 @@ PRIMITIVES = {
     "int32", "uint32", "int64", "uint64", "string", "wstring",
 }
 SEPARATOR = "=" * 80
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: Footer record (opcode 0x02, length 20) with no summary, then the magic: what
+#: makes the file a complete MCAP between two messages.
+OPEN_FOOTER = b"\x02" + struct.pack("<QQQI", 20, 0, 0, 0) + MCAP_MAGIC
+FSYNC_PERIOD = 1.0  # s
+METADATA_PERIOD = 1.0  # s
 
 
 class BagError(RuntimeError):
@@ -144,25 +164,95 @@ class _Topic:
     count: int = 0
 
 
-class BagWriter:
-    """Write one bag directory; thread-safe.  ``close()`` finalises it."""
+class _DurableFile:
+    """The stream the MCAP writer writes to: bytes collect in memory and
+    :meth:`commit` puts them on disk in one pwrite, followed by OPEN_FOOTER."""
 
-    def __init__(self, directory: str | Path):
+    def __init__(self, path: Path):
+        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self.committed = 0  # bytes of complete records on disk
+        self.pending = bytearray()
+        self.last_sync = time.monotonic()
+
+    def write(self, data) -> int:
+        self.pending += data
+        return len(data)
+
+    def tell(self) -> int:
+        return self.committed + len(self.pending)
+
+    def flush(self) -> None:
+        pass
+
+    def commit(self, final: bool = False) -> None:
+        data = bytes(self.pending) + (b"" if final else OPEN_FOOTER)
+        try:
+            done = 0
+            while done < len(data):
+                done += os.pwrite(self.fd, data[done:], self.committed + done)
+        except OSError:
+            # Back to the last complete state: the records before, and the footer.
+            self.pending.clear()
+            try:
+                os.ftruncate(self.fd, self.committed)
+                os.pwrite(self.fd, OPEN_FOOTER, self.committed)
+            except OSError:
+                pass
+            raise
+        self.committed += len(self.pending)
+        self.pending.clear()
+        if final:
+            os.ftruncate(self.fd, self.committed)
+        if final or time.monotonic() - self.last_sync >= FSYNC_PERIOD:
+            os.fsync(self.fd)
+            self.last_sync = time.monotonic()
+
+    def close(self) -> None:
+        os.close(self.fd)
+
+
+class BagWriter:
+    """Write one bag directory; thread-safe.  ``close()`` finalises it.
+
+    ``schemas``: type name -> (schema text, type hash) for types this machine
+    does not have (recovering a bag); otherwise they are read from the installed
+    .msg files.
+    """
+
+    def __init__(self, directory: str | Path, schemas: dict | None = None, file_name: str | None = None,
+                 *, fresh: bool = True):
         self.directory = Path(directory)
-        if self.directory.exists() and any(self.directory.iterdir()):
+        if fresh and self.directory.exists() and any(self.directory.iterdir()):
             raise BagError(f"bag: directory {str(self.directory)!r} exists and is not empty")
         self.directory.mkdir(parents=True, exist_ok=True)
-        self.file_name = f"{self.directory.name}_0.mcap"
-        self._stream = open(self.directory / self.file_name, "wb")
-        # No chunk compression: every reader opens it without extra codecs.
-        self._writer = Writer(self._stream, compression=CompressionType.NONE)
+        self.file_name = file_name or f"{self.directory.name}_0.mcap"
+        self._stream = _DurableFile(self.directory / self.file_name)
+        # No chunks (each message is on disk when write returns) and no
+        # compression: every reader opens it without extra codecs.
+        self._writer = Writer(self._stream, compression=CompressionType.NONE, use_chunking=False)
         self._writer.start(profile="ros2", library="cdpr_workspace")
+        # add_metadata flushes the writer's buffer (the header) first: the file is
+        # a complete, empty MCAP from the start.
+        self._writer.add_metadata("cdpr_workspace", {"writer": "unchunked, a complete file after every message"})
+        self._stream.commit()
+        self._known_schemas = dict(schemas or {})
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
         self._lock = threading.Lock()
         self._first: int | None = None
         self._last: int | None = None
+        self._metadata_written = 0.0
         self.closed = False
+        self.error: str | None = None  # why recording stopped, when a write failed
+        self._write_metadata()
+
+    def _write_metadata(self) -> None:
+        """metadata.yaml as it stands now, replaced atomically."""
+        text = yaml.safe_dump({"rosbag2_bagfile_information": self.metadata()}, sort_keys=False)
+        tmp = self.directory / ".metadata.yaml.tmp"
+        tmp.write_text(text)
+        os.replace(tmp, self.directory / "metadata.yaml")
+        self._metadata_written = time.monotonic()
 
     def add_topic(self, topic: str, type_name: str, qos_profiles: list[dict]) -> None:
         """Declare a topic before its first message (idempotent)."""
@@ -170,11 +260,13 @@ class BagWriter:
             self._check_open()
             if topic in self._topics:
                 return
+            known = self._known_schemas.get(type_name)
             if type_name not in self._schemas:
                 self._schemas[type_name] = self._writer.register_schema(
-                    name=type_name, encoding="ros2msg", data=schema_text(type_name).encode()
+                    name=type_name, encoding="ros2msg",
+                    data=(known[0] if known else schema_text(type_name)).encode()
                 )
-            digest = type_hash(type_name)
+            digest = known[1] if known else type_hash(type_name)
             channel = self._writer.register_channel(
                 topic=topic,
                 message_encoding="cdr",
@@ -185,6 +277,7 @@ class BagWriter:
                 },
             )
             self._topics[topic] = _Topic(topic, type_name, qos_profiles, digest, channel)
+            self._write_metadata()
 
     def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None) -> None:
         """One serialised (CDR) message; times in nanoseconds since the epoch."""
@@ -200,11 +293,17 @@ class BagWriter:
                 publish_time=int(log_time if publish_time is None else publish_time),
                 sequence=entry.count,
             )
+            try:
+                self._stream.commit()
+            except OSError as error:
+                self.error = f"bag: writing {str(self.directory)!r} failed ({error.strerror}); recording stopped"
+                self._abandon()
+                raise BagError(self.error) from None
             entry.count += 1
             self._first = log_time if self._first is None else min(self._first, log_time)
             self._last = log_time if self._last is None else max(self._last, log_time)
-            # Keep what is written on disk: a crash loses at most the summary.
-            self._stream.flush()
+            if time.monotonic() - self._metadata_written >= METADATA_PERIOD:
+                self._try_metadata()
 
     @property
     def message_count(self) -> int:
@@ -255,18 +354,42 @@ class BagWriter:
             "ros_distro": "jazzy",
         }
 
+    def _try_metadata(self) -> None:
+        try:
+            self._write_metadata()
+        except OSError:  # a full disk: the MCAP file stays the reference
+            pass
+
+    def _abandon(self) -> None:
+        """Stop after a failed write: the file keeps its last complete state."""
+        self.closed = True
+        self._try_metadata()
+        try:
+            self._stream.close()
+        except OSError:
+            pass
+
     def close(self) -> None:
-        """Write the rosbag2 record, the MCAP summary and metadata.yaml (idempotent)."""
+        """Write the rosbag2 record, the MCAP summary and metadata.yaml (idempotent).
+
+        On a full disk the summary may not fit: the bag then stays as it was after
+        its last message (readable, without summary) and BagError says so."""
         with self._lock:
             if self.closed:
                 return
             self.closed = True
             info = self.metadata()
-            self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
-            self._writer.finish()
-            self._stream.close()
-            text = yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
-            (self.directory / "metadata.yaml").write_text(text)
+            try:
+                self._writer.add_metadata("rosbag2",
+                                          {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
+                self._writer.finish()
+                self._stream.commit(final=True)
+                self._stream.close()
+                self._write_metadata()
+            except OSError as error:
+                self.error = f"bag: finishing {str(self.directory)!r} failed ({error.strerror})"
+                self._abandon()
+                raise BagError(self.error + "; every message written so far stays readable") from None
 
     def _check_open(self) -> None:
         if self.closed:
@@ -277,3 +400,80 @@ class BagWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def new_bag_directory(parent: Path, name: str) -> Path:
+    """Create ``parent/name`` (or ``name_1``, ``name_2``, ... when taken) atomically:
+    two processes never share a bag directory."""
+    parent.mkdir(parents=True, exist_ok=True)
+    for k in range(10_000):
+        directory = parent / (name if k == 0 else f"{name}_{k}")
+        try:
+            directory.mkdir()
+            return directory
+        except FileExistsError:
+            continue
+    raise BagError(f"bag: no free directory name {name}_* left in {str(parent)!r}")
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """What :func:`recover` found: messages kept, and bytes of a cut-off record dropped."""
+
+    directory: Path
+    messages: int
+    topics: int
+    dropped_bytes: int
+    backup: Path
+
+
+def recover(directory: str | Path) -> Recovery:
+    """Rebuild a finished bag (summary, rosbag2 record, metadata.yaml) from the MCAP
+    file a killed process left in ``directory``: every complete record is kept,
+    a cut-off last record dropped.  The old file is kept as ``<file>.orig``."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise BagError(f"bag: {str(directory)!r} is not a bag directory")
+    files = sorted(p for p in directory.glob("*.mcap"))
+    if len(files) != 1:
+        raise BagError(f"bag: expected one .mcap file in {str(directory)!r}, found {len(files)}")
+    source = files[0]
+    schemas, channels, messages = {}, {}, []
+    end, cut = 0, False
+    with open(source, "rb") as stream:
+        try:
+            for record in StreamReader(stream, skip_magic=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    messages.append(record)
+                end = stream.tell()
+        except (McapError, EOFError, struct.error, ValueError):
+            cut = True  # the record being written when the process died
+    size = source.stat().st_size
+    backup = source.with_name(source.name + ".orig")
+    os.replace(source, backup)
+    (directory / "metadata.yaml").unlink(missing_ok=True)
+    known = {s.name: (s.data.decode(), channels_hash(channels, s.id)) for s in schemas.values()}
+    bag = BagWriter(directory, schemas=known, file_name=source.name, fresh=False)
+    for channel in channels.values():
+        qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "[]")) or []
+        bag.add_topic(channel.topic, schemas[channel.schema_id].name, qos)
+    for m in messages:
+        bag.write(channels[m.channel_id].topic, m.data, m.log_time, m.publish_time)
+    bag.close()
+    return Recovery(directory, len(messages), len(channels), size - end if cut else 0, backup)
+
+
+def channels_hash(channels: dict, schema_id: int) -> str:
+    """The type hash the channels of a schema recorded (rosbag2's topic_type_hash)."""
+    for channel in channels.values():
+        if channel.schema_id == schema_id:
+            return channel.metadata.get("topic_type_hash", "")
+    return ""

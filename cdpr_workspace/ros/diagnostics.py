@@ -29,8 +29,10 @@ def status_of(node) -> DiagnosticStatus:
         "sections_running": str(counts["running"]),
         "last_section_seconds": f"{counts['last_section_seconds']:.3f}",
     }
+    if bag is not None and bag.error:
+        values["bag_error"] = bag.error
     if node.record_asked and not recording:
-        level, message = DiagnosticStatus.WARN, "recording stopped"
+        level, message = DiagnosticStatus.WARN, (bag.error if bag is not None and bag.error else "recording stopped")
     elif counts["internal"]:
         level, message = DiagnosticStatus.WARN, f"{counts['internal']} internal error(s), see the log"
     else:

@@ -36,7 +36,7 @@ from ..border import CANCELED, SectionError, cross_section
 from ..pose import PoseError
 from . import convert
 from .actions import SectionAction
-from .bag import BagError, BagWriter, qos_dict
+from .bag import BagError, BagWriter, new_bag_directory, qos_dict
 from .diagnostics import Diagnostics
 from .services import Services
 from .settings import LIVE, PARAMETERS, Settings, SettingsError, settings_from
@@ -214,11 +214,8 @@ class WorkspaceNode(Node):
 
     def _open_bag(self, parent: Path) -> BagWriter:
         name = datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
-        directory, k = parent / name, 1
-        while directory.exists():
-            directory, k = parent / f"{name}_{k}", k + 1
         try:
-            bag = BagWriter(directory)
+            bag = BagWriter(new_bag_directory(parent, name))
         except (OSError, BagError) as error:
             raise NodeSetupError(f"parameter bag_directory: cannot create a bag in {str(parent)!r} ({error})") from None
         for pub, type_name in ((self.border_pub, "sensor_msgs/msg/PointCloud2"),
@@ -237,13 +234,20 @@ class WorkspaceNode(Node):
             self.marker_pub.publish(marks)
             if self.bag is not None and not self.bag.closed:
                 now = time.time_ns()
-                self.bag.write(self.border_pub.topic_name, serialize_message(cloud), now)
-                self.bag.write(self.marker_pub.topic_name, serialize_message(marks), now)
+                try:
+                    self.bag.write(self.border_pub.topic_name, serialize_message(cloud), now)
+                    self.bag.write(self.marker_pub.topic_name, serialize_message(marks), now)
+                except BagError as error:  # once: the bag is closed from here on
+                    self.get_logger().error(f"{error}; every message before stays readable")
 
     def close(self) -> None:
         """Finalise the bag (idempotent); called on shutdown."""
         if self.bag is not None and not self.bag.closed:
-            self.bag.close()
+            try:
+                self.bag.close()
+            except BagError as error:
+                self.get_logger().error(str(error))
+                return
             self.get_logger().info(f"bag {self.bag.directory} closed, {self.bag.message_count} messages")
 
     def destroy_node(self):
@@ -271,7 +275,8 @@ def serve(params_file: str | None = None, record_directory: str | None = None,
             f"--ros-args: cannot parse {' '.join(args[1:])!r}; expected -r FROM:=TO, -p NAME:=VALUE, "
             "--params-file FILE, --log-level LEVEL") from None
     stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    # SIGHUP (a closed terminal, a dropped ssh session) ends the node like SIGINT.
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     node = None
     executor = MultiThreadedExecutor(num_threads=4, context=context)
     try:

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from .bag import BagWriter, qos_dict
+from .bag import BagError, BagWriter, qos_dict
 
 
 def message_class(type_name: str):
@@ -65,15 +65,18 @@ class Recorder(Node):
         sent = info.get("source_timestamp", received) if isinstance(info, dict) else received
         with self.lock:
             if not self.bag.closed:
-                self.bag.write(topic, data, received, sent or received)
+                try:
+                    self.bag.write(topic, data, received, sent or received)
+                except BagError as error:
+                    self.get_logger().error(f"{error}; every message before stays readable")
 
 
 def record(output: str, topics: list[str], duration: float | None = None) -> int:
-    """Record until SIGINT/SIGTERM (or ``duration`` seconds); the bag is closed."""
+    """Record until SIGINT/SIGTERM/SIGHUP (or ``duration`` seconds); the bag is closed."""
     bag = BagWriter(output)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     node = Recorder(bag, topics)
     deadline = None if duration is None else time.monotonic() + duration
     try:
@@ -81,8 +84,11 @@ def record(output: str, topics: list[str], duration: float | None = None) -> int
             rclpy.spin_once(node, timeout_sec=0.1)
     finally:
         with node.lock:
-            bag.close()
-        node.get_logger().info(f"bag {bag.directory} closed, {bag.message_count} messages")
+            try:
+                bag.close()
+                node.get_logger().info(f"bag {bag.directory} closed, {bag.message_count} messages")
+            except BagError as error:
+                node.get_logger().error(str(error))
         node.destroy_node()
         rclpy.try_shutdown()
         for s, handler in previous.items():

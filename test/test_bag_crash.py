@@ -1,0 +1,200 @@
+"""Bags that survive their writer: SIGKILL of a real recording process, SIGHUP,
+a full disk (a file-size limit), simultaneous opens, and `bag recover`.
+
+Every bag is read back by rosbags (which needs metadata.yaml and a complete
+MCAP file) and by mcap's own readers, without this package's help.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from .ros_fixtures import Running
+
+from mcap.reader import NonSeekingReader, make_reader  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+from rosbags.highlevel import AnyReader  # noqa: E402
+from rosbags.typesys import Stores, get_typestore  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from cdpr_workspace.ros.bag import BagWriter, new_bag_directory, recover  # noqa: E402
+
+CLI = [sys.executable, "-m", "cdpr_workspace.cli"]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def rosbags_strings(bag: Path) -> list[str]:
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        return [reader.deserialize(raw, conn.msgtype).data for conn, _, raw in reader.messages()
+                if conn.msgtype == "std_msgs/msg/String"]
+
+
+def mcap_count(bag: Path) -> tuple[int, int]:
+    (file,) = bag.glob("*.mcap")
+    with open(file, "rb") as f:
+        seeking = sum(1 for _ in make_reader(f).iter_messages())
+    with open(file, "rb") as f:
+        streaming = sum(1 for _ in NonSeekingReader(f).iter_messages())
+    return seeking, streaming
+
+
+def has_summary(bag: Path) -> bool:
+    (file,) = bag.glob("*.mcap")
+    with open(file, "rb") as f:
+        return make_reader(f).get_summary() is not None
+
+
+def test_a_killed_recorder_leaves_every_message_readable(tmp_path):
+    """`cdpr-workspace record` killed with SIGKILL while messages arrive at 200 Hz:
+    rosbags and mcap read the bag as it is, a contiguous run of the published
+    messages; `bag recover` then finishes it with the same messages."""
+    client = Running.client_only()
+    publisher = client.client_node.create_publisher(String, "/crash_test", QoSProfile(
+        depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    bag = tmp_path / "killed"
+    recorder = subprocess.Popen([*CLI, "record", "--output", str(bag), "/crash_test"], stderr=subprocess.PIPE,
+                                text=True)
+    try:
+        k = 0
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end:  # until the recorder has written some messages
+            publisher.publish(String(data=f"m{k}"))
+            k += 1
+            time.sleep(0.005)
+            if k % 100 == 0 and (bag / "metadata.yaml").exists() and len(rosbags_strings(bag)) >= 50:
+                break
+        for _ in range(37):  # and some more, killed at an arbitrary moment
+            publisher.publish(String(data=f"m{k}"))
+            k += 1
+            time.sleep(0.005)
+        recorder.send_signal(signal.SIGKILL)
+        recorder.wait(timeout=30)
+    finally:
+        client.client_node.destroy_publisher(publisher)
+        client.stop()
+    got = rosbags_strings(bag)
+    assert len(got) >= 50
+    first = int(got[0][1:])
+    assert got == [f"m{first + n}" for n in range(len(got))]  # no gap, in order
+    assert mcap_count(bag) == (len(got), len(got))
+    assert not has_summary(bag)
+
+    done = subprocess.run([*CLI, "bag", "recover", str(bag)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert report["messages"] == len(got) and report["dropped_bytes"] == 0
+    assert rosbags_strings(bag) == got and has_summary(bag)
+
+
+def test_a_killed_node_keeps_its_recorded_borders(tmp_path):
+    """The node computes the start-up section, records it (2 messages) and is
+    killed with SIGKILL: both are readable as they are."""
+    bags = tmp_path / "bags"
+    node = subprocess.Popen([*CLI, "serve", "--record", str(bags), "--ros-args", "-r", "__node:=killed_node",
+                             "-p", "compute_on_start:=true"], stderr=subprocess.PIPE, text=True)
+    try:
+        end = time.monotonic() + 90.0
+        bag = None
+        while time.monotonic() < end:
+            found = list(bags.glob("rosbag2_*/metadata.yaml"))
+            # A complete MCAP from the open on: readable while it is being written.
+            if found and sum(mcap_count(found[0].parent)) == 4:
+                bag = found[0].parent
+                break
+            time.sleep(0.2)
+        assert bag is not None, "the start-up section was not recorded"
+    finally:
+        node.send_signal(signal.SIGKILL)
+        node.wait(timeout=30)
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        topics = sorted(conn.topic for conn, _, _ in reader.messages())
+    assert topics == ["/killed_node/border", "/killed_node/border_markers"]
+
+
+def test_sighup_ends_the_node_like_sigint(tmp_path):
+    bags = tmp_path / "bags"
+    node = subprocess.Popen([*CLI, "serve", "--record", str(bags), "--ros-args", "-r", "__node:=hup_node"],
+                            stderr=subprocess.PIPE, text=True)
+    end = time.monotonic() + 60.0
+    while time.monotonic() < end and not list(bags.glob("rosbag2_*/metadata.yaml")):
+        time.sleep(0.1)
+    time.sleep(1.0)  # serving
+    node.send_signal(signal.SIGHUP)
+    _, err = node.communicate(timeout=30)
+    assert node.returncode == 0, err
+    (bag,) = bags.glob("rosbag2_*")
+    assert has_summary(bag) and "closed" in err
+
+
+def test_a_full_disk_stops_recording_with_one_error_and_keeps_the_bag(tmp_path):
+    """A file-size limit of 1 MB stands for a full disk: the write that does not
+    fit raises BagError (ENOSPC and EFBIG take the same path), the file goes back
+    to its last complete message, and every message before stays readable."""
+    script = f"""
+import resource, signal, time
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+resource.setrlimit(resource.RLIMIT_FSIZE, (1_000_000, 1_000_000))
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
+from cdpr_workspace.ros.bag import BagError, BagWriter
+bag = BagWriter({str(tmp_path / 'full')!r})
+bag.add_topic("/big", "std_msgs/msg/String", [])
+errors = 0
+for k in range(40):
+    try:
+        bag.write("/big", serialize_message(String(data=f"m{{k}} " + "x" * 100_000)), time.time_ns())
+    except BagError as error:
+        errors += 1
+        print("ERROR", error)
+        break
+print("WRITTEN", bag.message_count, "ERRORS", errors, "CLOSED", bag.closed)
+bag.close()
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "failed" in done.stdout and "recording stopped" in done.stdout
+    written = int(done.stdout.split("WRITTEN")[1].split()[0])
+    assert 5 <= written < 10 and "ERRORS 1 CLOSED True" in done.stdout
+    got = rosbags_strings(tmp_path / "full")
+    assert [s.split()[0] for s in got] == [f"m{k}" for k in range(written)]
+
+
+def test_simultaneous_opens_never_share_a_directory(tmp_path):
+    made: list[Path] = []
+    barrier = threading.Barrier(20)
+
+    def open_one():
+        barrier.wait()
+        made.append(new_bag_directory(tmp_path, "rosbag2_same_second"))
+
+    threads = [threading.Thread(target=open_one) for _ in range(20)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(set(made)) == 20 and all(p.is_dir() for p in made)
+
+
+def test_recover_drops_a_cut_off_last_record(tmp_path):
+    bag = BagWriter(tmp_path / "cut")
+    bag.add_topic("/t", "std_msgs/msg/String", [])
+    for k in range(5):
+        bag.write("/t", serialize_message(String(data=f"m{k}")), time.time_ns())
+    (file,) = (tmp_path / "cut").glob("*.mcap")
+    data = file.read_bytes()
+    file.write_bytes(data[:-37 - 10])  # the footer and part of the last message gone, as in a crash mid-write
+    report = recover(tmp_path / "cut")
+    assert report.messages == 4 and report.dropped_bytes > 0
+    assert rosbags_strings(tmp_path / "cut") == [f"m{k}" for k in range(4)]
+    assert report.backup.exists()
