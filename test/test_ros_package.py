@@ -8,6 +8,7 @@ ROS traffic stays on loopback in this run's own domain (conftest.py).
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -304,3 +305,38 @@ def test_call_section_leaves_unset_options_to_the_node_and_shows_progress():
         assert "poses solved," not in err
     finally:
         running.stop()
+
+
+def test_shutdown_cancels_running_work_and_answers_its_client(tmp_path):
+    """SIGTERM while a long cross-section computes: the section stops at its next
+    wave, the waiting client is told, the bag closes and the process exits
+    cleanly within a second or two (it used to wait for the section's end)."""
+    cli = [sys.executable, "-m", "cdpr_workspace.cli"]
+    node = subprocess.Popen([*cli, "serve", "--record", str(tmp_path), "--ros-args", "-r", "__node:=stopping"],
+                            stderr=subprocess.PIPE, text=True)
+    client = subprocess.Popen([*cli, "call", "section", "--node", "/stopping", "--alpha", "0.0003", "--max-poses", "3000000", "--quiet",
+                               "--polygon-tolerance", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end and not _node_log_has(node, tmp_path):
+            time.sleep(0.1)
+        time.sleep(3.0)  # the client found the node and the 0.3 mm section (several seconds) runs
+        t0 = time.monotonic()
+        node.send_signal(signal.SIGTERM)
+        _, err = node.communicate(timeout=30)
+        took = time.monotonic() - t0
+        out, client_err = client.communicate(timeout=30)
+    finally:
+        for p in (node, client):
+            if p.poll() is None:
+                p.kill()
+    assert node.returncode == 0, err
+    assert "never retrieved" not in err and "Traceback" not in err
+    assert took < 3.0, took  # requirement 1 s; margin for a loaded machine
+    assert client.returncode == 2 and "shutting down" in client_err, client_err
+    (bag,) = tmp_path.glob("rosbag2_*")
+    assert (bag / "metadata.yaml").exists()
+
+
+def _node_log_has(node, bags) -> bool:
+    return any(bags.glob("rosbag2_*/metadata.yaml"))

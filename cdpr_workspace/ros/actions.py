@@ -36,12 +36,12 @@ class SectionAction:
         result = ComputeCrossSection.Result()
         self.node.compute_section(goal_handle.request, result, progress=progress,
                                   cancel=lambda: goal_handle.is_cancel_requested)
-        if goal_handle.is_cancel_requested and result.truncated_reason == CANCELED:
+        if not result.success:
+            goal_handle.abort()  # refused, or canceled by the node's shutdown
+        elif goal_handle.is_cancel_requested and result.truncated_reason == CANCELED:
             goal_handle.canceled()
-        elif result.success:
-            goal_handle.succeed()
         else:
-            goal_handle.abort()
+            goal_handle.succeed()
         return result
 
     def destroy(self) -> None:

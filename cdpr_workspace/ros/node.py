@@ -54,6 +54,10 @@ _TYPES = {str: ParameterType.PARAMETER_STRING, float: ParameterType.PARAMETER_DO
           list: ParameterType.PARAMETER_STRING_ARRAY}
 
 
+#: Longest wait on shutdown for running sections to stop and answer [s].
+SHUTDOWN_WAIT = 1.0
+
+
 class NodeSetupError(RuntimeError):
     """The node cannot start (bad robot file, parameter, ROS argument or bag directory)."""
 
@@ -77,6 +81,8 @@ class WorkspaceNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._counts = {"served": 0, "refused": 0, "internal": 0, "running": 0, "last_section_seconds": 0.0}
         self._counts_lock = threading.Lock()
+        #: Set on SIGINT/SIGTERM/SIGHUP: running sections stop at their next wave.
+        self.shutting_down = threading.Event()
 
         group = ReentrantCallbackGroup()
         self.border_pub = self.create_publisher(PointCloud2, "~/border", LATCHED, callback_group=group)
@@ -155,24 +161,42 @@ class WorkspaceNode(Node):
     def compute_section(self, request, response, *, progress=None, cancel=None):
         """Fill ``response`` (the service's Response or the action's Result: the same
         fields) from a request or goal; publish the border.  Returns the section,
-        None when refused."""
+        None when refused.  Counted in ``running`` from start to answer, so that
+        shutdown waits for the answer, not only the computation."""
+        self.count("running")
+        try:
+            return self._compute_section(request, response, progress, cancel)
+        finally:
+            self.count("running", -1)
+
+    def _compute_section(self, request, response, progress, cancel):
         settings = self.settings
         robot = settings.robot
+        if self.shutting_down.is_set():
+            self.refuse(response, RuntimeError("the node is shutting down"))
+            return None
+
+        def stop() -> bool:
+            return self.shutting_down.is_set() or (cancel is not None and cancel())
+
         try:
             section_request = convert.section_request_from_msg(
                 request, robot, alpha=settings.default_alpha, conditions=settings.default_conditions,
                 max_poses=settings.max_poses, time_budget=settings.time_budget)
-            self.count("running")
-            try:
-                section = cross_section(robot, section_request, progress=progress, cancel=cancel)
-            finally:
-                self.count("running", -1)
+            section = cross_section(robot, section_request, progress=progress, cancel=stop)
         except (convert.RequestError, SectionError, PoseError) as error:
             self.refuse(response, error)
             return None
         except Exception as error:
             self.internal(response, error)
             return None
+        canceled = section.stats["truncated_reason"] == CANCELED
+        if canceled and self.shutting_down.is_set():
+            # The answer, at once: no border points to convert on the way out.
+            response.success = False
+            response.message = (f"the node is shutting down: the cross-section was canceled after "
+                                f"{section.stats['poses_solved']} poses solved")
+            return section
         self.count("served")
         with self._counts_lock:
             self._counts["last_section_seconds"] = float(section.stats["seconds"])
@@ -183,7 +207,7 @@ class WorkspaceNode(Node):
         response.rpy = list(section.rpy)
         response.start_x, response.start_y = section.start
         response.applied_conditions = list(section.conditions)
-        if section.stats["truncated_reason"] == CANCELED:
+        if canceled:
             # A canceled section goes to its client only: the latched ~/border keeps
             # the last complete one, and the answer is not held up by publishing.
             self.get_logger().info(f"canceled: {response.message}")
@@ -285,6 +309,15 @@ def serve(params_file: str | None = None, record_directory: str | None = None,
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
         node.get_logger().info("shutting down")
+        # Running sections stop at their next wave; their clients get an answer
+        # ("shutting down") before the executor goes.
+        node.shutting_down.set()
+        end = time.monotonic() + SHUTDOWN_WAIT
+        while node.counters()["running"] and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
+        end = time.monotonic() + 0.2  # the answers on their way to the clients
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
     finally:
         if node is not None:
             node.close()
