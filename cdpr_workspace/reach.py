@@ -1,19 +1,23 @@
 """Reachability of one pose: is it in the workspace, and with which IK solution?
 
 What a controller asks at tens of hertz.  The same outside conditions as the
-cross-section (:mod:`.conditions`); a seed (the previous answer's solution) makes
-consecutive nearby poses cost one short Newton solve.
+cross-section (:mod:`.conditions`).  The answer is a function of the robot and
+the request alone: without a seed, the first solution (as solve_ik); a caller
+that follows a path passes its current solution as the seed, explicitly.
 """
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from . import conditions as cond
 from .conditions import Limits, Solutions
-from .ik import SINGULAR_CONDITION, IKSolution, pose_geometry, solve_ik
+from .ik import SINGULAR_CONDITION, IKSolution, newton, pose_geometry, solve_ik
 from .pose import PoseError, as_position, as_rotation
 from .robot import Robot
 
@@ -22,6 +26,67 @@ from .robot import Robot
 #: start reaches a solution: about 60 ms instead of 200 ms for solve_ik's 600,
 #: and it still finds the slack-cable solutions of the tests.
 SEARCH_SEEDS = 200
+
+
+class SeedTable:
+    """IK solutions on a fixed grid of positions (identity orientation), a function
+    of the robot alone, from which a check continues to its pose.
+
+    The solution at node n (position n * spacing) is ``solve_ik`` at that node
+    (first solution, SEARCH_SEEDS-seed search where needed), computed the first
+    time a check needs it and memoized (up to ``capacity`` nodes, least recently
+    used dropped).  A check's seed is then a function of the robot and its pose
+    only, whatever was asked before, while most checks cost one short Newton run
+    instead of the first-solution search (which needs a 200-seed search for about
+    half the poses near MARIONET-CRANE's start pose, ~50 ms).
+    """
+
+    SPACING = 0.25  # m
+    SUBSTEPS = 4
+
+    def __init__(self, robot: Robot, spacing: float = SPACING, capacity: int = 100_000):
+        self.robot, self.spacing, self.capacity = robot, float(spacing), int(capacity)
+        self._nodes: OrderedDict[tuple[int, int, int], np.ndarray | None] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def node_solution(self, key: tuple[int, int, int]) -> np.ndarray | None:
+        with self._lock:
+            if key in self._nodes:
+                self._nodes.move_to_end(key)
+                return self._nodes[key]
+        try:
+            found = solve_ik(self.robot, np.array(key, dtype=float) * self.spacing, search_seeds=SEARCH_SEEDS)
+            y = found[0].unknowns if found else None
+        except PoseError:  # a node straight below a winch
+            y = None
+        with self._lock:  # computed outside the lock: two threads compute the same value
+            self._nodes[key] = y
+            while len(self._nodes) > self.capacity:
+                self._nodes.popitem(last=False)
+        return y
+
+    def guess(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray | None:
+        """(6, 3) unknowns continued from the nearest node to the pose, or None."""
+        key = tuple(int(v) for v in np.round(position / self.spacing))
+        y = self.node_solution(key)
+        if y is None:
+            return None
+        node = np.array(key, dtype=float) * self.spacing
+        turn = Rotation.from_matrix(rotation).as_rotvec()
+        # One step when it converges, else SUBSTEPS sub-steps of position and rotation.
+        for steps in (1, self.SUBSTEPS):
+            current = y
+            for k in range(1, steps + 1):
+                t = k / steps
+                geometry = pose_geometry(self.robot, (node + t * (position - node))[None],
+                                         Rotation.from_rotvec(t * turn).as_matrix())
+                result = newton(self.robot, geometry, current[None])
+                if not result.converged[0]:
+                    break
+                current = result.y[0]
+            else:
+                return current
+        return None
 
 
 @dataclass(frozen=True)
@@ -43,16 +108,21 @@ def check_pose(
     conditions=(),
     limits: Limits = Limits(),
     seed: np.ndarray | None = None,
+    table: SeedTable | None = None,
 ) -> PoseCheck:
     """Check one pose against the always-on and the named outside conditions.
 
-    ``seed``: (6, 3) unknowns of a nearby solution, tried first.  Raises
+    ``seed``: (6, 3) unknowns of a nearby solution (the caller's current state),
+    tried first.  Else ``table``'s guess for this pose; else solve_ik's first
+    solution.  Either way the answer depends on the arguments only.  Raises
     :class:`PoseError` for a malformed pose and :class:`conditions.ConditionError`
     for an unknown condition name.
     """
     chosen = cond.resolve(conditions)
     position = as_position(position)
     rotation = as_rotation(orientation)
+    if seed is None and table is not None:
+        seed = table.guess(position, rotation)
     solutions = solve_ik(robot, position, rotation, initial_guess=seed, search_seeds=SEARCH_SEEDS)
     if not solutions:
         return PoseCheck(False, "no_solution", ("no_solution",), None)
@@ -69,4 +139,4 @@ def check_pose(
     return PoseCheck(True, "none", (), solution)
 
 
-__all__ = ["PoseCheck", "PoseError", "check_pose"]
+__all__ = ["PoseCheck", "PoseError", "SeedTable", "check_pose"]

@@ -250,3 +250,40 @@ def test_call_refused_request_exits_2(running):
     code, out, err = _cli("call", "section", "--alpha", "-1")
     assert code == 2 and out is None
     assert "the node refused the request: alpha: got -1.0" in err and "Traceback" not in err
+
+
+def test_check_pose_does_not_depend_on_other_requests(running):
+    """The same request gets the same answer whatever was asked before, by anyone:
+    (0.99, 11.299, 2) was reachable when asked fresh and 'ground' (a 1104 m slack
+    branch) right after a check at (0.89, 11.473, 2), when answers were seeded by
+    the previous one."""
+    target, before = pose(0.99, 11.299, 2.0), pose(0.89, 11.473, 2.0)
+
+    def check(p):
+        return running.call(CheckPose, "check_pose", CheckPose.Request(pose=p, conditions=["ground"]))
+
+    fresh = check(target)
+    answers = []
+    for _ in range(2):
+        check(before)
+        answers.append(check(target))
+    for a in answers:
+        assert (a.reachable, a.condition) == (fresh.reachable, fresh.condition)
+        np.testing.assert_array_equal(a.solution.rest_length, fresh.solution.rest_length)
+    # The seed grid leads to the solution solve_ik finds (a different Newton path: the same to 1e-8).
+    core = solve_ik(running.node.settings.robot, [0.99, 11.299, 2.0])[0]
+    np.testing.assert_allclose(fresh.solution.rest_length, core.rest_length, rtol=1e-8)
+
+
+def test_check_pose_follows_an_explicit_seed(running, robot):
+    """A controller passes its current solution: Newton starts there."""
+    start = solve_ik(robot, [3.0, 8.0, 2.0])[0]
+    req = CheckPose.Request(pose=pose(3.05, 8.0, 2.0), use_seed=True)
+    req.seed.fx, req.seed.fz, req.seed.rest_length = start.fx.tolist(), start.fz.tolist(), start.rest_length.tolist()
+    seeded = running.call(CheckPose, "check_pose", req)
+    fresh = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(3.05, 8.0, 2.0)))
+    assert seeded.reachable and 0 < seeded.solution.iterations <= 6  # Newton from the seed, 5 cm away
+    np.testing.assert_allclose(seeded.solution.rest_length, fresh.solution.rest_length, rtol=1e-9)
+    req.seed.fx = [-1.0] * 6
+    bad = running.call(CheckPose, "check_pose", req)
+    assert bad.condition == "invalid_request" and "seed: fx and rest_length must be positive" in bad.message

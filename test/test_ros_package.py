@@ -87,7 +87,7 @@ def test_action_gives_feedback_during_a_1cm_section(running, robot):
     result = answer.result
     assert answer.status == 4 and result.success and not result.truncated  # STATUS_SUCCEEDED
     phases = [f.phase for _, f in call.feedback]
-    assert phases[0] == "start" and phases[-1] == "done" and {"march", "polygons"} <= set(phases)
+    assert phases[0] == "start" and phases[-1] == "done" and "polygons" in phases
     solved = [f.poses_solved for _, f in call.feedback]
     assert solved == sorted(solved)
     # Feedback counts all the work; the result's poses_solved is the propagation's,

@@ -85,6 +85,17 @@ def ik_solution_msg(solution) -> IKSolution:
     return msg
 
 
+def seed_from_msg(msg, field: str = "seed") -> np.ndarray:
+    """(6, 3) unknowns (fx, fz, rest length) of an IKSolution given as a seed."""
+    y = np.stack([np.asarray(msg.fx, dtype=float), np.asarray(msg.fz, dtype=float),
+                  np.asarray(msg.rest_length, dtype=float)], axis=-1)
+    if not np.all(np.isfinite(y)):
+        raise RequestError(f"{field}: got non-finite values, expected fx, fz [N] and rest_length [m] of 6 cables")
+    if not (np.all(y[:, 0] > 0) and np.all(y[:, 2] > 0)):
+        raise RequestError(f"{field}: fx and rest_length must be positive (N, m); use_seed false for no seed")
+    return y
+
+
 def condition_names(names, default) -> tuple[str, ...]:
     """Request's condition names, or the node's default when empty; validated."""
     names = [str(n).strip() for n in names if str(n).strip()] or list(default)

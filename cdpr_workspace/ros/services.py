@@ -8,8 +8,6 @@ check_pose) with a message naming the field.
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 
 from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK
@@ -19,17 +17,12 @@ from ..pose import PoseError
 from ..reach import check_pose
 from . import convert
 
-# A check_pose seed from the previous answer is used only this close to it [m, rad].
-SEED_DISTANCE = 0.25
-
 
 class Services:
     """The node's services; ``node`` is the WorkspaceNode they serve."""
 
     def __init__(self, node, callback_group):
         self.node = node
-        self._seed_lock = threading.Lock()
-        self._seed: tuple | None = None  # (robot, position, rotation, unknowns) of the last answer
         node.create_service(SolveIK, "~/solve_ik", self.solve_ik, callback_group=callback_group)
         node.create_service(CheckPose, "~/check_pose", self.check_pose, callback_group=callback_group)
         node.create_service(ComputeCrossSection, "~/compute_cross_section", self.compute_cross_section,
@@ -57,8 +50,8 @@ class Services:
         try:
             position, rotation = convert.pose_from_msg(request.pose)
             names = convert.condition_names(request.conditions, settings.default_conditions)
-            seed = self._nearby_seed(settings.robot, position, rotation)
-            result = check_pose(settings.robot, position, rotation, names, seed=seed)
+            seed = convert.seed_from_msg(request.seed) if request.use_seed else None
+            result = check_pose(settings.robot, position, rotation, names, seed=seed, table=settings.seeds)
         except (convert.RequestError, PoseError) as error:
             self.node.count("refused")
             response.reachable, response.condition, response.message = False, "invalid_request", str(error)
@@ -68,22 +61,11 @@ class Services:
             response.message = self.node.internal_message(error)
             return response
         self.node.count("served")
-        if result.solution is not None:
-            with self._seed_lock:
-                self._seed = (settings.robot, position, rotation, result.solution.unknowns)
         response.reachable = result.reachable
         response.condition = result.condition
         response.message = "reachable" if result.reachable else "out: " + ", ".join(result.violated)
         response.solution = convert.ik_solution_msg(result.solution)
         return response
-
-    def _nearby_seed(self, robot, position, rotation):
-        with self._seed_lock:
-            if self._seed is None:
-                return None
-            seed_robot, p, r, y = self._seed
-        near = np.linalg.norm(p - position) < SEED_DISTANCE and np.abs(r - rotation).max() < SEED_DISTANCE
-        return y if near and seed_robot is robot else None
 
     def compute_cross_section(self, request, response):
         self.node.compute_section(request, response)

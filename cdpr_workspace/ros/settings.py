@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from .. import conditions as cond
+from ..reach import SeedTable
 from ..robot import ConfigError, Robot, load_robot
 from .convert import RequestError, condition_names
 
@@ -56,6 +57,8 @@ class Settings:
     default_conditions: tuple[str, ...]
     max_poses: int
     time_budget: float | None  # s; None: no budget
+    #: check_pose's seeds, a function of the robot alone (reach.SeedTable).
+    seeds: SeedTable
 
 
 def settings_from(values: dict, current: Settings | None = None) -> Settings:
@@ -65,12 +68,13 @@ def settings_from(values: dict, current: Settings | None = None) -> Settings:
     """
     robot_file = str(values["robot_file"])
     if current is not None and robot_file == current.robot_file:
-        robot = current.robot
+        robot, seeds = current.robot, current.seeds
     else:
         try:
             robot = load_robot(robot_file or None)
         except ConfigError as error:
             raise SettingsError(f"parameter robot_file: {error}") from None
+        seeds = SeedTable(robot)
     frame_id = str(values["frame_id"]).strip()
     if not frame_id:
         raise SettingsError("parameter frame_id: got '', expected a frame name such as 'world'")
@@ -88,4 +92,4 @@ def settings_from(values: dict, current: Settings | None = None) -> Settings:
     except RequestError as error:
         raise SettingsError(f"parameter default_conditions: {error}") from None
     return Settings(robot=robot, robot_file=robot_file, frame_id=frame_id, default_alpha=alpha,
-                    default_conditions=conditions, max_poses=max_poses, time_budget=budget or None)
+                    default_conditions=conditions, max_poses=max_poses, time_budget=budget or None, seeds=seeds)
