@@ -186,6 +186,10 @@ def _check_request(robot: Robot, request: SectionRequest) -> tuple[float, float,
         raise SectionError(f"max_poses: got {request.max_poses!r}, expected a positive integer")
     if request.time_budget is not None and not (request.time_budget > 0):
         raise SectionError(f"time_budget: got {request.time_budget!r}, expected a positive duration (s)")
+    try:
+        request.limits.check()
+    except cond.ConditionError as error:
+        raise SectionError(str(error)) from None
     tol = request.polygon_tolerance
     if tol is not None and not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise SectionError(f"polygon_tolerance: got {tol!r}, expected a positive length (m)")

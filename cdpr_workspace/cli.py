@@ -23,6 +23,10 @@ from .polygons import TOLERANCE as POLYGON_TOLERANCE
 from .robot import ConfigError, load_robot
 
 EXIT_USAGE = 2
+#: ``call``: the node is not running (or not on this ROS_DOMAIN_ID).
+EXIT_NO_NODE = 3
+#: Figure formats of ``--plot`` (matplotlib's, by file suffix).
+PLOT_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "ps", "tif", "tiff", "webp")
 #: Defaults of the offline ``section`` (``call section`` leaves them to the node).
 DEFAULT_ALPHA = 0.05  # m
 DEFAULT_MAX_POSES = 500_000
@@ -195,6 +199,13 @@ def _run_ik(args) -> int:
 
 
 def _run_section(args) -> int:
+    # Every output is checked before the work, so nothing is printed and then refused.
+    for option in ("json", "csv", "plot"):
+        if getattr(args, option):
+            _checked_path(getattr(args, option), "--" + option)
+    if args.plot and Path(args.plot).suffix.lower().lstrip(".") not in PLOT_FORMATS:
+        raise UsageError(f"--plot: {args.plot!r} has no figure suffix, expected one of "
+                         + ", ".join("." + f for f in PLOT_FORMATS))
     robot = load_robot(args.robot)
     result = cross_section(robot, section_request(args, robot))
     payload = json.dumps(result.to_dict(), separators=(",", ":"))
@@ -205,13 +216,11 @@ def _run_section(args) -> int:
     if args.csv:
         from .plotting import write_csv
 
-        _checked_path(args.csv, "--csv")
-        write_csv(result, robot, args.csv)
+        _writing(lambda: write_csv(result, robot, args.csv), args.csv, "--csv")
     if args.plot:
         from .plotting import plot_section
 
-        _checked_path(args.plot, "--plot")
-        plot_section(result, robot, args.plot)
+        _writing(lambda: plot_section(result, robot, args.plot), args.plot, "--plot")
     stats = result.stats
     print(
         f"cdpr-workspace: {stats['border_poses']} border poses, {stats['poses_solved']} poses solved, "
@@ -222,18 +231,31 @@ def _run_section(args) -> int:
 
 
 def _checked_path(path: str, option: str) -> None:
-    parent = Path(path).resolve().parent
+    target = Path(path)
+    parent = target.resolve().parent
     if not parent.is_dir():
         raise UsageError(f"{option}: directory {str(parent)!r} does not exist")
+    if target.is_dir():
+        raise UsageError(f"{option}: {path!r} is a directory, expected a file name")
+    if target.exists() and not target.is_file():
+        raise UsageError(f"{option}: {path!r} is not a regular file")
+
+
+def _writing(write, path: str, option: str) -> None:
+    try:
+        write()
+    except OSError as error:
+        raise UsageError(f"{option}: cannot write {path!r} ({error.strerror or error})") from None
 
 
 def _write(path: str, text: str, option: str) -> None:
     _checked_path(path, option)
-    try:
+
+    def write():
         with open(path, "w") as f:
             f.write(text)
-    except OSError as error:
-        raise UsageError(f"{option}: cannot write {path!r} ({error.strerror})") from None
+
+    _writing(write, path, option)
 
 
 def _run_serve(args) -> int:
@@ -245,6 +267,8 @@ def _run_serve(args) -> int:
 def _run_call(args) -> int:
     from .ros.client import run
 
+    if not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise UsageError(f"--timeout: got {args.timeout!r}, expected a positive number of seconds")
     if args.kind in ("ik", "check"):
         _finite(args.position, "--position")
         _finite(args.rpy, "--rpy")
@@ -318,6 +342,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not _is_input_error(error):
             raise
         print(f"cdpr-workspace: error: {error}", file=sys.stderr)
+        if "cdpr_workspace.ros.client" in sys.modules:
+            from .ros.client import NodeNotFound
+
+            if isinstance(error, NodeNotFound):
+                return EXIT_NO_NODE
         return EXIT_USAGE
 
 

@@ -38,6 +38,18 @@ class Limits:
     max_rest_length: float | None = None  # m
     ground_altitude: float | None = None  # m, default: the robot's ground
 
+    def check(self) -> None:
+        """Raise ConditionError for limits no pose can meet (naming the field)."""
+        for name in ("max_tension", "min_tension", "min_rest_length", "max_rest_length", "ground_altitude"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ConditionError(f"{name}: got {value!r}, expected a finite number or none")
+        pairs = (("min_rest_length", "max_rest_length", "m"), ("min_tension", "max_tension", "N"))
+        for lo, hi, unit in pairs:
+            a, b = getattr(self, lo), getattr(self, hi)
+            if a is not None and b is not None and a > b:
+                raise ConditionError(f"{lo}: got {a!r} {unit}, more than {hi} {b!r} {unit}: no pose can meet both")
+
 
 @dataclass(frozen=True)
 class Solutions:

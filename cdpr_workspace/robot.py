@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
+
+from .config_file import ConfigError, check_keys, parse_yaml, read_text, short
 
 N_CABLES = 6
 GRAVITY = 9.81  # m/s^2
@@ -25,8 +26,29 @@ LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
 
-class ConfigError(ValueError):
-    """A robot configuration that cannot be used; the message names the field."""
+#: Keys of a robot file, per mapping.
+KEYS = {
+    "": ("name", "length_unit", "winches", "attachments", "cable", "platform", "ground_altitude", "gravity",
+         "cross_section"),
+    "cable": ("young_modulus", "diameter", "linear_density", "max_tension"),
+    "platform": ("mass",),
+    "cross_section": ("altitude", "rpy", "start"),
+}
+#: Ranges of physical data that can be a cable robot (SI units): outside them a
+#: file is refused rather than computed into "0 solutions".
+RANGES = {
+    "cable.young_modulus (Pa)": (1e6, 1e13),
+    "cable.diameter (m)": (1e-5, 1.0),
+    "cable.linear_density (kg/m)": (1e-6, 1e3),
+    "cable.max_tension (N)": (1e-3, 1e9),
+    "platform.mass (kg)": (1e-3, 1e7),
+    "gravity (m/s^2)": (0.1, 100.0),
+}
+#: Largest coordinate of a winch or attachment point [m].
+MAX_COORDINATE = 1e6
+#: Smallest singular value of the straight-cable wrench matrix, relative to the
+#: largest, for the platform to be held in all six directions.
+MIN_WRENCH_RANK_RATIO = 1e-9
 
 
 def share_file(*parts: str) -> Path:
@@ -113,7 +135,7 @@ class Robot:
 
 
 def _fail(field: str, value: Any, expected: str) -> None:
-    raise ConfigError(f"{field}: got {value!r}, expected {expected}")
+    raise ConfigError(f"{field}: got {short(value)}, expected {expected}")
 
 
 def _number(data: dict, key: str, field: str, *, positive: bool = False, default=None) -> float:
@@ -130,7 +152,10 @@ def _number(data: dict, key: str, field: str, *, positive: bool = False, default
             _fail(field, value, "a number")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         _fail(field, value, "a number")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer too large for a float
+        _fail(field, value, "a finite number")
     if not math.isfinite(value):
         _fail(field, value, "a finite number")
     if positive and value <= 0.0:
@@ -174,13 +199,21 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
         raise ConfigError(f"robot file: {source!r} is empty, expected a YAML mapping")
     if not isinstance(data, dict):
         _fail("robot file", type(data).__name__, "a YAML mapping")
+    check_keys(data, KEYS[""], "", source)
+    for key in ("cable", "platform", "cross_section"):
+        if isinstance(data.get(key), dict):
+            check_keys(data[key], KEYS[key], key, source)
     unit_name = data.get("length_unit", "m")
-    if unit_name not in LENGTH_UNITS:
+    if not isinstance(unit_name, str) or unit_name not in LENGTH_UNITS:
         _fail("length_unit", unit_name, "one of " + ", ".join(LENGTH_UNITS))
     unit = LENGTH_UNITS[unit_name]
 
     winches = _points(data, "winches", "winches", N_CABLES) * unit
     attachments = _points(data, "attachments", "attachments", N_CABLES) * unit
+    for name, points in (("winches", winches), ("attachments", attachments)):
+        k = int(np.argmax(np.abs(points).max(axis=1)))
+        if np.abs(points[k]).max() > MAX_COORDINATE:
+            _fail(f"{name}[{k}]", points[k].tolist(), f"coordinates within {MAX_COORDINATE:g} m")
     for i in range(N_CABLES):
         for j in range(i + 1, N_CABLES):
             if np.allclose(winches[i], winches[j], rtol=0.0, atol=1e-9):
@@ -197,7 +230,7 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
     if not isinstance(name, str) or not name:
         _fail("name", name, "a non-empty string")
 
-    return Robot(
+    robot = Robot(
         name=name,
         winches=winches,
         attachments=attachments,
@@ -214,21 +247,48 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
         gravity=_number(data, "gravity", "gravity (m/s^2)", positive=True, default=GRAVITY),
         source=source,
     )
+    _check_physical(robot)
+    return robot
+
+
+def _check_physical(robot: Robot) -> None:
+    """Refuse what cannot be a suspended cable robot, with the reason."""
+    values = {
+        "cable.young_modulus (Pa)": robot.young_modulus, "cable.diameter (m)": robot.diameter,
+        "cable.linear_density (kg/m)": robot.linear_density, "cable.max_tension (N)": robot.max_tension,
+        "platform.mass (kg)": robot.platform_mass, "gravity (m/s^2)": robot.gravity,
+    }
+    for field, (lo, hi) in RANGES.items():
+        if not lo <= values[field] <= hi:
+            _fail(field, values[field], f"a value between {lo:g} and {hi:g} for a cable robot")
+    if robot.winches[:, 2].max() <= robot.ground_altitude:
+        _fail("winches", "every winch at or below the ground", "a winch above the ground: cables pull towards "
+              "their winches and the weight pulls down, so nothing could hold the platform up")
+    # Straight cables from a platform below the middle of the winches: the 6x6
+    # wrench matrix must have full rank, or some motion of the platform is held
+    # by no cable (collinear or coincident winches, attachment points all at G).
+    centre = robot.winches.mean(axis=0)
+    g = np.array([centre[0], centre[1], 0.5 * (robot.winches[:, 2].min() + max(robot.ground_altitude,
+                                                                                    centre[2] - 50.0))])
+    b = g + robot.attachments
+    u = robot.winches - b
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    size = max(robot.platform_size, 1e-3)
+    wrench = np.vstack([u.T, np.cross(robot.attachments, u).T / size])
+    sigma = np.linalg.svd(wrench, compute_uv=False)
+    if not sigma[-1] > MIN_WRENCH_RANK_RATIO * sigma[0]:
+        rank = int(np.sum(sigma > MIN_WRENCH_RANK_RATIO * sigma[0]))
+        raise ConfigError(
+            f"winches, attachments: the cables' wrench matrix has rank {rank} < 6 at G = "
+            f"({g[0]:.3g}, {g[1]:.3g}, {g[2]:.3g}) m: some motion of the platform is held by no cable "
+            "(collinear or coincident winches, or attachment points all at G?)")
 
 
 def load_robot(path: str | Path | None = None) -> Robot:
-    """Load and validate a robot file; ``None`` loads the built-in MARIONET-CRANE."""
+    """Load and validate a robot file; ``None`` loads the built-in MARIONET-CRANE.
+
+    The file is read strictly (config_file.py): at most 1 MB of UTF-8 YAML,
+    no aliases, no duplicate or unknown keys."""
     path = Path(path) if path is not None else default_robot_path()
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError(f"robot file: {str(path)!r} does not exist") from None
-    except OSError as error:
-        raise ConfigError(f"robot file: cannot read {str(path)!r} ({error.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"robot file: {str(path)!r} is not valid YAML{where}") from None
+    data = parse_yaml(read_text(path, "robot file"), str(path), "robot file")
     return robot_from_dict(data, source=str(path))

@@ -22,7 +22,7 @@ class BadInput:
     name: str
     needle: str  # must appear in the error message
     cli: list[str] | None = None  # argv; "{robot}" is replaced by a robot file path
-    robot: dict | str | None = None  # robot file content (dict as YAML, str as text)
+    robot: dict | str | bytes | None = None  # robot file content (dict as YAML, str as text, bytes as is)
     service: str | None = None  # "ik", "check", "section"
     request: dict = field(default_factory=dict)  # fields of the service request
     truncates: bool = False  # not an error: a result flagged truncated
@@ -126,14 +126,77 @@ REQUESTS = [
     BadInput("unwritable output directory", "--json: directory", cli=["section", "--json", "/no/such/dir/out.json"]),
 ]
 
-ALL = ROBOT_FILES + REQUESTS
+
+def _text(**changes) -> str:
+    return yaml.safe_dump(_robot(**changes), sort_keys=False)
+
+
+def _alias_bomb() -> str:
+    """1 KB of YAML whose `name` holds 10^9 references: cheap to load, ruinous to print."""
+    levels = ["&l0 [x, x, x, x, x, x, x, x, x, x]"] + [
+        f"&l{k} [" + ", ".join([f"*l{k - 1}"] * 10) + "]" for k in range(1, 9)]
+    return _text().replace("name: test-robot", "name: [" + ", ".join(levels) + "]")
+
+
+_COLLINEAR = [[float(2 * k), 0.0, 9.0] for k in range(6)]
+# Typos, degenerate robots, hostile files (reliability II).
+STRICT_FILES = [
+    BadInput("misspelt key lenght_unit", "lenght_unit: unknown key in", cli=IK,
+             robot=_text().replace("length_unit", "lenght_unit")),
+    BadInput("misspelt key groundaltitude", "did you mean 'ground_altitude'?", cli=IK,
+             robot=_text().replace("ground_altitude", "groundaltitude")),
+    BadInput("misspelt key crosssection", "did you mean 'cross_section'?", cli=IK,
+             robot=_text().replace("cross_section", "crosssection")),
+    BadInput("unknown key gravty", "gravty: unknown key in", cli=IK, robot=_text() + "gravty: 9.81\n"),
+    BadInput("misspelt key in cable", "cable.diamter: unknown key", cli=IK,
+             robot=_text().replace("diameter", "diamter")),
+    BadInput("duplicate key", "duplicate key 'ground_altitude' (first at line", cli=IK,
+             robot=_text() + "ground_altitude: 150.0\n"),
+    BadInput("collinear winches", "wrench matrix has rank", cli=IK, robot=_robot(winches=_COLLINEAR)),
+    BadInput("attachment points all at G", "wrench matrix has rank 3 < 6", cli=IK,
+             robot=_robot(attachments=[[0.0, 0.0, 0.0]] * 6)),
+    BadInput("winches on the ground", "a winch above the ground", cli=IK,
+             robot=_robot(winches=[[w[0], w[1], 0.0] for w in _W])),
+    BadInput("coordinates of 1e300", "coordinates within 1e+06 m", cli=IK,
+             robot=_robot(winches=[[1e300, 0.0, 9.0]] + _W[1:])),
+    BadInput("Young modulus of 1e-30 Pa", "between 1e+06 and 1e+13 for a cable robot", cli=IK,
+             robot=_robot(cable=_cable(young_modulus=1e-30))),
+    BadInput("platform of 1e30 kg", "platform.mass (kg): got 1e+30", cli=IK, robot=_robot(platform={"mass": 1e30})),
+    BadInput("diameter of 1e200", "cable.diameter (m): got 1e+200", cli=IK, robot=_robot(cable=_cable(diameter=1e200))),
+    BadInput("length unit as a list", "length_unit: got ['cm']", cli=IK, robot=_robot(length_unit=["cm"])),
+    BadInput("latin-1 robot file", "is not UTF-8 text", cli=IK, robot=_text().replace("test-robot", "café").encode("latin-1")),
+    BadInput("UTF-16 robot file", "is not UTF-8 text", cli=IK, robot=_text().encode("utf-16")),
+    BadInput("binary robot file", "is not UTF-8 text", cli=IK, robot=bytes(range(256)) * 4),
+    BadInput("alias bomb in a rejected field", "name: got [[", cli=IK, robot=_alias_bomb()),
+    BadInput("robot file of 2 MB", "more than the 1000000 a configuration file may have", cli=IK,
+             robot=_text() + "#" * 2_000_000 + "\n"),
+    BadInput("robot file is a directory", "is a directory, expected a YAML file",
+             cli=["ik", "--position", "3", "8", "2", "--robot", "/tmp"]),
+]
+STRICT_REQUESTS = [
+    BadInput("--csv names a directory", "--csv: '/tmp' is a directory", cli=["section", "--alpha", "0.1", "--csv", "/tmp"]),
+    BadInput("--plot with no figure suffix", "--plot: 'x.txt' has no figure suffix",
+             cli=["section", "--alpha", "0.1", "--plot", "x.txt"]),
+    BadInput("call --timeout nan", "--timeout: got nan", cli=["call", "ik", "--position", "3", "8", "2", "--timeout", "nan"]),
+    BadInput("call --timeout 0", "--timeout: got 0.0", cli=["call", "ik", "--position", "3", "8", "2", "--timeout", "0"]),
+    BadInput("call --node with a bad name", "--node: 'bad name!' is not a valid node name",
+             cli=["call", "ik", "--position", "3", "8", "2", "--node", "bad name!"]),
+    BadInput("min rest length above max", "no pose can meet both",
+             cli=["section", "--conditions", "rest_length", "--min-rest-length", "30", "--max-rest-length", "10"],
+             service="section", request=dict(conditions=["rest_length"], min_rest_length=30.0, max_rest_length=10.0)),
+]
+
+ALL = ROBOT_FILES + STRICT_FILES + REQUESTS + STRICT_REQUESTS
 
 
 def write_robot(entry: BadInput, directory) -> str | None:
     if entry.robot is None:
         return None
     path = directory / (re.sub(r"[^a-z0-9]+", "_", entry.name.lower()) + ".yaml")
-    path.write_text(entry.robot if isinstance(entry.robot, str) else yaml.safe_dump(entry.robot))
+    if isinstance(entry.robot, bytes):
+        path.write_bytes(entry.robot)
+    else:
+        path.write_text(entry.robot if isinstance(entry.robot, str) else yaml.safe_dump(entry.robot))
     return str(path)
 
 
@@ -169,7 +232,7 @@ def service_request(entry: BadInput) -> tuple[type, object]:
         req.altitude = float(r["altitude"])
     if "orientation" in r:
         req.orientation.x, req.orientation.y, req.orientation.z, req.orientation.w = map(float, r["orientation"])
-    for name in ("max_tension", "time_budget"):
+    for name in ("max_tension", "time_budget", "min_rest_length", "max_rest_length"):
         if name in r:
             setattr(req, name, float(r[name]))
     req.max_poses = int(r.get("max_poses", 0))

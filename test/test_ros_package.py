@@ -340,3 +340,33 @@ def test_shutdown_cancels_running_work_and_answers_its_client(tmp_path):
 
 def _node_log_has(node, bags) -> bool:
     return any(bags.glob("rosbag2_*/metadata.yaml"))
+
+
+@pytest.mark.parametrize("body,needle", [
+    ("robot_fle: x.yaml", "robot_fle: unknown parameter in"),
+    ("robot_fle: x.yaml", "did you mean 'robot_file'?"),
+    ("default_alpha: 1", "expecting type 'DOUBLE'"),
+    ("max_poses: 1.0e+20", "expecting type 'INTEGER'"),
+    ("default_conditions: []", "got an empty list, which ROS cannot type"),
+    ("time_budget: .nan", "time_budget: got nan, expected >= 0"),
+    ("time_budget: -5.0", "time_budget: got -5.0, expected >= 0"),
+    ("robot_file: /no/such.yaml", "robot_file: robot file: '/no/such.yaml' does not exist"),
+])
+def test_bad_parameter_files_stop_the_node_with_one_line(tmp_path, body, needle):
+    params = tmp_path / "params.yaml"
+    params.write_text(f"/**/cdpr_workspace:\n  ros__parameters:\n    {body}\n")
+    done = subprocess.run([sys.executable, "-m", "cdpr_workspace.cli", "serve", "--params", str(params)],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("cdpr-workspace: error: ") and needle in last, done.stderr
+
+
+def test_parameter_file_problems_name_the_file(tmp_path):
+    for arg, needle in ((str(tmp_path), "is a directory"), ("/dev/null", "not a regular file")):
+        done = subprocess.run([sys.executable, "-m", "cdpr_workspace.cli", "serve", "--params", arg],
+                              capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2 and needle in done.stderr, done.stderr
+    done = subprocess.run([str(NODE_EXE), "--ros-args", "-p", "frame_di:=map"], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2 and "frame_di: unknown parameter in -p; did you mean 'frame_id'?" in done.stderr

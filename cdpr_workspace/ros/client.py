@@ -31,6 +31,31 @@ class CallError(RuntimeError):
     """The node is not there, did not answer, or refused the request."""
 
 
+class NodeNotFound(CallError):
+    """No node serves the service (exit code 3 on the command line)."""
+
+
+#: How long a call looks for the node's service before saying it is not there [s].
+DISCOVERY = 10.0
+
+
+def _service_name(node_name: str, service: str) -> str:
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    name = f"{node_name.rstrip('/')}/{service}"
+    try:
+        validate_full_topic_name(name, is_service=True)
+    except Exception:
+        raise CallError(f"--node: {node_name!r} is not a valid node name, expected e.g. /cdpr_workspace or "
+                        "/crane1/cdpr_workspace") from None
+    return name
+
+
+def _not_found(kind: str, name: str, waited: float) -> NodeNotFound:
+    return NodeNotFound(f"{kind} {name!r} was not found within {waited:g} s (is `cdpr-workspace serve` running, "
+                        "with the same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE?)")
+
+
 def quaternion(rpy) -> Quaternion:
     from scipy.spatial.transform import Rotation
 
@@ -119,12 +144,11 @@ def _section_by_action(node, name: str, goal, timeout: float, progress):
     goal and returns the partial result (truncated, reason "canceled")."""
     client = ActionClient(node, ComputeCrossSection_Action, name)
     try:
-        if not client.wait_for_server(timeout_sec=min(10.0, timeout)):
-            raise CallError(f"action {name!r} is not available (is `cdpr-workspace serve` running, "
-                            "with the same ROS_DOMAIN_ID?)")
+        if not client.wait_for_server(timeout_sec=DISCOVERY):
+            raise _not_found("action", name, DISCOVERY)
         time.sleep(0.2)  # the response paths may match after wait_for_server (see call)
         sent = client.send_goal_async(goal, feedback_callback=lambda msg: progress(msg.feedback))
-        _wait(node, sent, min(10.0, timeout), f"action {name!r}")
+        _wait(node, sent, max(timeout, DISCOVERY), f"action {name!r}")
         handle = sent.result()
         if not handle.accepted:
             raise CallError(f"action {name!r} refused the goal")
@@ -149,7 +173,7 @@ def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: flo
     """Call one service of the node (the cross-section: its action, with
     ``progress`` called on each feedback); returns the response or raises CallError."""
     service, srv_type = SERVICES[kind]
-    name = f"{node_name.rstrip('/')}/{service}"
+    name = _service_name(node_name, service)
     rclpy.init()
     node = Node("cdpr_workspace_client")
     if kind == "section" and progress is not None:
@@ -163,9 +187,8 @@ def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: flo
             rclpy.try_shutdown()
     client = node.create_client(srv_type, name)
     try:
-        if not client.wait_for_service(timeout_sec=min(10.0, timeout)):
-            raise CallError(f"service {name!r} is not available (is `cdpr-workspace serve` running, "
-                            "with the same ROS_DOMAIN_ID?)")
+        if not client.wait_for_service(timeout_sec=DISCOVERY):
+            raise _not_found("service", name, DISCOVERY)
         # Fast DDS may match the response path after the request path that
         # wait_for_service saw; a response sent before that match is lost.
         time.sleep(0.2)

@@ -23,7 +23,7 @@ from pathlib import Path
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -39,7 +39,7 @@ from .actions import SectionAction
 from .bag import BagError, BagWriter, new_bag_directory, qos_dict
 from .diagnostics import Diagnostics
 from .services import Services
-from .settings import LIVE, PARAMETERS, Settings, SettingsError, settings_from
+from .settings import LIVE, PARAMETERS, Settings, SettingsError, check_parameter_files, settings_from
 
 NODE_NAME = "cdpr_workspace"
 
@@ -72,7 +72,13 @@ class WorkspaceNode(Node):
                     description=p.description + ("" if p.live else " (read at start-up only)")))
             except InvalidParameterTypeException as error:
                 raise NodeSetupError(f"parameter {p.name}: {error}") from None
-        values = {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
+        values = {}
+        for p in PARAMETERS:
+            try:
+                values[p.name] = self.get_parameter(p.name).value
+            except ParameterUninitializedException:  # an empty list in a params file has no type
+                raise NodeSetupError(f"parameter {p.name}: got an empty list, which ROS cannot type; give the "
+                                     "names, or [''] for none") from None
         try:
             self.settings: Settings = settings_from(values)
         except SettingsError as error:
@@ -286,8 +292,11 @@ def serve(params_file: str | None = None, record_directory: str | None = None,
     ``ros_arguments``: ``--ros-args ...`` as launch passes them (namespace, remaps,
     ``-p``, ``--params-file``, ``--log-level``); ``params_file`` is appended to them.
     """
-    if params_file is not None and not Path(params_file).is_file():
-        raise NodeSetupError(f"--params: {params_file!r} does not exist")
+    try:
+        check_parameter_files(params_file, list(ros_arguments or []), NODE_NAME)
+    except SettingsError as error:
+        raise NodeSetupError(str(error).replace("--params-file", "--params", 1) if params_file and
+                             params_file in str(error) else str(error)) from None
     args = ["cdpr_workspace"] + list(ros_arguments or [])
     if params_file is not None:
         args += (["--ros-args"] if len(args) == 1 else []) + ["--params-file", params_file]

@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 
 from .. import conditions as cond
+from ..config_file import ConfigError as FileError
+from ..config_file import check_keys, parse_yaml, read_text
 from ..reach import SeedTable
 from ..robot import ConfigError, Robot, load_robot
 from .convert import RequestError, condition_names
@@ -93,3 +95,53 @@ def settings_from(values: dict, current: Settings | None = None) -> Settings:
         raise SettingsError(f"parameter default_conditions: {error}") from None
     return Settings(robot=robot, robot_file=robot_file, frame_id=frame_id, default_alpha=alpha,
                     default_conditions=conditions, max_poses=max_poses, time_budget=budget or None, seeds=seeds)
+
+
+#: Parameters every ROS 2 node has.
+STANDARD = ("use_sim_time", "start_type_description_service")
+
+
+def _node_name(ros_arguments: list[str], default: str) -> str:
+    for k, arg in enumerate(ros_arguments[:-1]):
+        if arg in ("-r", "--remap") and ros_arguments[k + 1].startswith("__node:="):
+            return ros_arguments[k + 1].split(":=", 1)[1]
+        if arg in ("-r", "--remap") and ":__node:=" in ros_arguments[k + 1]:
+            return ros_arguments[k + 1].split(":=", 1)[1]
+    return default
+
+
+def _ours(key: str, node_name: str) -> bool:
+    """Whether a params-file node key applies to this node (rcl's wildcards included)."""
+    last = str(key).rstrip("/").split("/")[-1]
+    return last in ("*", "**", node_name)
+
+
+def check_parameter_files(params_file: str | None, ros_arguments: list[str], default_name: str) -> None:
+    """Refuse, before the node starts, a parameter this node does not have in a
+    params file (its own entries) or a ``-p`` argument: rclpy would ignore it and
+    ``robot_fle:`` would silently serve the built-in robot.  Files are read
+    strictly (size, UTF-8, duplicate keys), with the line and a suggestion."""
+    known = [p.name for p in PARAMETERS] + list(STANDARD)
+    node_name = _node_name(ros_arguments, default_name)
+    files = ([params_file] if params_file else []) + [
+        ros_arguments[k + 1] for k, arg in enumerate(ros_arguments[:-1]) if arg == "--params-file"]
+    for path in files:
+        try:
+            data = parse_yaml(read_text(path, "--params-file"), path, "--params-file")
+            if not isinstance(data, dict):
+                raise SettingsError(f"--params-file: {path!r} is not a YAML mapping of node names")
+            for key, entry in data.items():
+                if not _ours(key, node_name):
+                    continue
+                if not isinstance(entry, dict) or not isinstance(entry.get("ros__parameters"), dict):
+                    raise SettingsError(f"--params-file: {path!r}: {key!r} must hold a ros__parameters mapping")
+                check_keys(entry["ros__parameters"], known, f"{key}.ros__parameters", path, kind="parameter")
+        except FileError as error:
+            raise SettingsError(str(error)) from None
+    for k, arg in enumerate(ros_arguments[:-1]):
+        if arg in ("-p", "--param"):
+            name = ros_arguments[k + 1].split(":=", 1)[0]
+            try:
+                check_keys({name: None}, known, "", "<-p>", kind="parameter")
+            except FileError as error:
+                raise SettingsError(str(error)) from None
