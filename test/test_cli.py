@@ -88,9 +88,10 @@ def test_serve_with_a_bad_robot_file_exits_2(tmp_path):
     assert "Traceback" not in done.stderr
 
 
-def test_call_without_a_node_exits_2():
+def test_call_without_a_node_exits_3():
+    """Its own exit code (3), not a usage error's; the time it looked is said."""
     done = _cli("call", "ik", "--position", "3", "8", "2", "--node", "/nobody_here", "--timeout", "2")
-    assert done.returncode == 2 and "service '/nobody_here/solve_ik' is not available" in done.stderr
+    assert done.returncode == 3 and "service '/nobody_here/solve_ik' was not found within 10 s" in done.stderr
     assert "Traceback" not in done.stderr
 
 
