@@ -129,9 +129,13 @@ def check_keys(mapping: dict, allowed, field: str, source: str, kind: str = "key
             continue
         line = getattr(mapping, "lines", {}).get(key)
         where = (source[1:-1] if source.startswith("<") else repr(source)) + (f" line {line}" if line else "")
+        close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
+        if not close:
+            # A key unlike any of ours is not echoed: a file that is not a robot
+            # (or parameter) file does not have its content shown.
+            raise ConfigError(f"{field or 'robot file'}: an unknown {kind} in {where}; expected one of "
+                              + ", ".join(allowed))
         name = f"{field}.{key}" if field else str(key)
         if len(name) > ECHO_CHARS:
             name = name[: ECHO_CHARS - 3] + "..."
-        close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
-        hint = f"; did you mean {close[0]!r}?" if close else f"; expected one of {', '.join(allowed)}"
-        raise ConfigError(f"{name}: unknown {kind} in {where}{hint}")
+        raise ConfigError(f"{name}: unknown {kind} in {where}; did you mean {close[0]!r}?")

@@ -97,3 +97,18 @@ def test_length_unit_is_applied(tmp_path):
     robot = robot_from_dict(data)
     np.testing.assert_allclose(robot.winches[0], [-3.259, -0.475, 8.826])
     assert robot.diameter == pytest.approx(0.004)
+
+
+def test_a_file_that_is_not_a_robot_file_is_not_echoed(tmp_path):
+    """A robot_file pointed at another file (a live parameter change from any ROS
+    client) must not show that file's content in the refusal."""
+    from cdpr_workspace.robot import ConfigError, load_robot
+
+    secret = tmp_path / "credentials.yaml"
+    secret.write_text("api_token: s3cr3t-value\nuser: operator\n")
+    with pytest.raises(ConfigError) as error:
+        load_robot(secret)
+    assert "s3cr3t" not in str(error.value) and "api_token" not in str(error.value)
+    with pytest.raises(ConfigError) as error:
+        load_robot("/etc/passwd")
+    assert "root" not in str(error.value)
