@@ -370,3 +370,38 @@ def test_parameter_file_problems_name_the_file(tmp_path):
     done = subprocess.run([str(NODE_EXE), "--ros-args", "-p", "frame_di:=map"], capture_output=True, text=True,
                           timeout=60)
     assert done.returncode == 2 and "frame_di: unknown parameter in -p; did you mean 'frame_id'?" in done.stderr
+
+
+def test_sections_past_the_queue_are_refused_and_fast_services_stay_fast():
+    """2 sections compute and 4 wait (long_work.py); the 7th goal is rejected at
+    once and the service answers 'busy'; check_pose is answered meanwhile."""
+    from cdpr_workspace.ros.long_work import QUEUE, WORKERS
+    from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection as Srv
+
+    running = Running(name="busy_workspace")
+    calls = []
+    try:
+        client = ActionClient(running.client_node, ComputeCrossSection, "/busy_workspace/compute_cross_section")
+        assert client.wait_for_server(timeout_sec=10.0)
+        handles = []
+        for _ in range(WORKERS + QUEUE + 1):
+            sent = client.send_goal_async(goal(0.002))
+            spin_until_done(running.client_executor, sent, 10.0)
+            handles.append(sent.result())
+        assert [h.accepted for h in handles] == [True] * (WORKERS + QUEUE) + [False]
+        busy = running.call(Srv, "compute_cross_section", Srv.Request(alpha=0.05))
+        assert not busy.success and busy.message.startswith("busy:")
+        results = [h.get_result_async() for h in handles[:-1]]
+        t0 = time.monotonic()
+        check = running.call(CheckPose, "check_pose", CheckPose.Request(pose=ik_pose()))
+        waited = time.monotonic() - t0
+        assert check.reachable and not all(r.done() for r in results)
+        assert waited < 5.0, waited  # it used to wait for the sections (8.4 s with 6 queued)
+        for h in handles[:-1]:
+            spin_until_done(running.client_executor, h.cancel_goal_async(), 10.0)
+        for r in results:
+            spin_until_done(running.client_executor, r, 60.0)
+            assert r.done()
+        client.destroy()
+    finally:
+        running.stop()

@@ -3,8 +3,8 @@
 Feedback (phase, poses solved, border poses, Newton iterations, seconds) comes
 from the core's progress callback, every 0.25 s at most and at each phase; a
 cancel request is polled by the propagation between waves, which then stops and
-returns what it computed, ``truncated`` with reason ``canceled``.  Goals run
-concurrently, each in an executor thread (the kernels release the GIL).
+returns what it computed, ``truncated`` with reason ``canceled``.  Goals run on
+the long-work pool (long_work.py); a goal past its queue is rejected at once.
 """
 
 from __future__ import annotations
@@ -21,11 +21,19 @@ class SectionAction:
         self.node = node
         self.server = ActionServer(
             node, ComputeCrossSection, "~/compute_cross_section", execute_callback=self.execute,
-            goal_callback=lambda goal: GoalResponse.ACCEPT, cancel_callback=lambda goal: CancelResponse.ACCEPT,
+            goal_callback=self.accept, cancel_callback=lambda goal: CancelResponse.ACCEPT,
             callback_group=callback_group,
         )
 
-    def execute(self, goal_handle):
+    def accept(self, goal) -> GoalResponse:
+        work = self.node.long_work
+        if work.in_flight >= work.workers + work.queue:
+            self.node.get_logger().warning("cross-section goal rejected: busy (the long-work queue is full)")
+            self.node.count("refused")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    async def execute(self, goal_handle):
         def progress(report: dict) -> None:
             feedback = ComputeCrossSection.Feedback(
                 phase=report["phase"], poses_solved=int(report["poses_solved"]),
@@ -34,8 +42,13 @@ class SectionAction:
             goal_handle.publish_feedback(feedback)
 
         result = ComputeCrossSection.Result()
-        self.node.compute_section(goal_handle.request, result, progress=progress,
-                                  cancel=lambda: goal_handle.is_cancel_requested)
+        try:
+            await self.node.long_work.submit(lambda: self.node.compute_section(
+                goal_handle.request, result, progress=progress, cancel=lambda: goal_handle.is_cancel_requested))
+        except Busy as error:
+            self.node.refuse(result, error)
+        except Exception as error:
+            self.node.internal(result, error)
         if not result.success:
             goal_handle.abort()  # refused, or canceled by the node's shutdown
         elif goal_handle.is_cancel_requested and result.truncated_reason == CANCELED:

@@ -38,6 +38,7 @@ from . import convert
 from .actions import SectionAction
 from .bag import BagError, BagWriter, new_bag_directory, qos_dict
 from .diagnostics import Diagnostics
+from .long_work import LongWork
 from .services import Services
 from .settings import LIVE, PARAMETERS, Settings, SettingsError, check_parameter_files, settings_from
 
@@ -90,6 +91,7 @@ class WorkspaceNode(Node):
         #: Set on SIGINT/SIGTERM/SIGHUP: running sections stop at their next wave.
         self.shutting_down = threading.Event()
 
+        self.long_work = LongWork(self)
         group = ReentrantCallbackGroup()
         self.border_pub = self.create_publisher(PointCloud2, "~/border", LATCHED, callback_group=group)
         self.marker_pub = self.create_publisher(MarkerArray, "~/border_markers", LATCHED, callback_group=group)
@@ -281,6 +283,7 @@ class WorkspaceNode(Node):
             self.get_logger().info(f"bag {self.bag.directory} closed, {self.bag.message_count} messages")
 
     def destroy_node(self):
+        self.long_work.shutdown()
         self.section_action.destroy()
         return super().destroy_node()
 
@@ -322,7 +325,7 @@ def serve(params_file: str | None = None, record_directory: str | None = None,
         # ("shutting down") before the executor goes.
         node.shutting_down.set()
         end = time.monotonic() + SHUTDOWN_WAIT
-        while node.counters()["running"] and time.monotonic() < end:
+        while (node.counters()["running"] or node.long_work.in_flight) and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.02)
         end = time.monotonic() + 0.2  # the answers on their way to the clients
         while time.monotonic() < end:

@@ -16,6 +16,7 @@ from ..ik import solve_ik
 from ..pose import PoseError
 from ..reach import check_pose
 from . import convert
+from .long_work import Busy
 
 
 class Services:
@@ -67,6 +68,12 @@ class Services:
         response.solution = convert.ik_solution_msg(result.solution)
         return response
 
-    def compute_cross_section(self, request, response):
-        self.node.compute_section(request, response)
+    async def compute_cross_section(self, request, response):
+        """On the long-work pool (long_work.py); this coroutine only waits for it."""
+        try:
+            await self.node.long_work.submit(lambda: self.node.compute_section(request, response))
+        except Busy as error:
+            return self.node.refuse(response, error)
+        except Exception as error:
+            return self.node.internal(response, error)
         return response
