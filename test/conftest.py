@@ -14,13 +14,15 @@ _AVOID = {os.environ.get("ROS_DOMAIN_ID", ""), "42"}
 
 
 def _reserve_domain():
+    if os.environ.get("CDPR_TEST_DOMAIN") and os.environ.get("CDPR_TEST_DOMAIN") == os.environ.get("ROS_DOMAIN_ID"):
+        return None  # a child process of a run that reserved it (multiprocessing spawn)
     try:
         from domain_coordinator import domain_id
     except ImportError:  # the core's tests run without ROS
         return None
     candidates = iter([d for d in range(1, 101) if str(d) not in _AVOID] * 2)
     reservation = domain_id(selector=lambda: next(candidates))
-    os.environ["ROS_DOMAIN_ID"] = str(reservation.__enter__())
+    os.environ["ROS_DOMAIN_ID"] = os.environ["CDPR_TEST_DOMAIN"] = str(reservation.__enter__())
     return reservation
 
 

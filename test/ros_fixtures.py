@@ -98,6 +98,11 @@ class Running:
         rclpy.shutdown(context=self.client_context)
         if self.node is None:
             return
+        # As serve does on SIGTERM: running sections stop, queued ones are refused.
+        self.node.shutting_down.set()
+        end = time.monotonic() + 10.0
+        while self.node.long_work.in_flight and time.monotonic() < end:
+            time.sleep(0.02)
         self.node.close()
         self.executor.shutdown(timeout_sec=5.0)
         self.thread.join(timeout=5.0)
@@ -124,6 +129,7 @@ class ClientThread(threading.Thread):
         self.node_name, self.requests, self.stop = name, requests, stop or threading.Event()
         self.results: list[tuple[str, float, object]] = []
         self.resent = 0
+        self.resent_first = 0  # of which a client's first call to a service (discovery not settled)
         self.error: BaseException | None = None
 
     def run(self):
@@ -137,7 +143,8 @@ class ClientThread(threading.Thread):
             for srv_type, service, request in self.requests:
                 if self.stop.is_set():
                     break
-                if service not in clients:
+                first = service not in clients
+                if first:
                     clients[service] = node.create_client(srv_type, f"/cdpr_workspace/{service}")
                     assert clients[service].wait_for_service(timeout_sec=10.0)
                     time.sleep(SETTLE)
@@ -149,6 +156,7 @@ class ClientThread(threading.Thread):
                         break
                     clients[service].remove_pending_request(future)
                     self.resent += 1
+                    self.resent_first += first and attempt == 0
                 assert future.done(), f"{service} did not answer, sent 3 times"
                 self.results.append((service, time.perf_counter() - t0, future.result()))
         except BaseException as error:  # reported by the test

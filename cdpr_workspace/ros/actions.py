@@ -14,6 +14,7 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from cdpr_workspace_msgs.action import ComputeCrossSection
 
 from ..border import CANCELED
+from .long_work import Busy
 
 
 class SectionAction:

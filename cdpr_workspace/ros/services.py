@@ -8,7 +8,7 @@ check_pose) with a message naming the field.
 
 from __future__ import annotations
 
-import numpy as np
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK
 
@@ -19,15 +19,22 @@ from . import convert
 from .long_work import Busy
 
 
+#: Requests are kept until taken (KEEP_ALL, reliable): with the default depth of
+#: 10, a burst from many clients overwrote requests the executor had not taken
+#: yet, and they were never answered.
+SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+
+
 class Services:
     """The node's services; ``node`` is the WorkspaceNode they serve."""
 
     def __init__(self, node, callback_group):
         self.node = node
-        node.create_service(SolveIK, "~/solve_ik", self.solve_ik, callback_group=callback_group)
-        node.create_service(CheckPose, "~/check_pose", self.check_pose, callback_group=callback_group)
-        node.create_service(ComputeCrossSection, "~/compute_cross_section", self.compute_cross_section,
-                            callback_group=callback_group)
+        for srv_type, name, callback in ((SolveIK, "~/solve_ik", self.solve_ik),
+                                         (CheckPose, "~/check_pose", self.check_pose),
+                                         (ComputeCrossSection, "~/compute_cross_section", self.compute_cross_section)):
+            node.create_service(srv_type, name, callback, qos_profile=SERVICE_QOS, callback_group=callback_group)
 
     def solve_ik(self, request, response):
         robot = self.node.settings.robot

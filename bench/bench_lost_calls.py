@@ -1,0 +1,82 @@
+"""Calls lost with 50 clients: 5 client processes x 10 threads, each thread a
+client node of its own calling check_pose and solve_ik back to back, against
+`cdpr-workspace serve` in its own process.  A call with no answer after 10 s
+counts as lost (it is then sent again, so the run goes on); the bench prints
+calls made, answered, lost.
+Run: .venv/bin/python bench/bench_lost_calls.py [SECONDS]   (default 45)
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import test.conftest  # noqa: E402,F401  (reserves this run's ROS domain)
+
+import numpy as np  # noqa: E402
+
+from bench_ik import machine  # noqa: E402
+from test.ros_fixtures import ClientThread  # noqa: E402
+from test.test_node import pose  # noqa: E402
+
+from cdpr_workspace_msgs.srv import CheckPose, SolveIK  # noqa: E402
+
+PROCESSES, THREADS = 5, 10
+
+
+def requests(k: int):
+    rng = np.random.default_rng(k)
+    while True:
+        x, y = 3.0 + rng.uniform(-0.3, 0.3), 8.0 + rng.uniform(-0.3, 0.3)
+        yield CheckPose, "check_pose", CheckPose.Request(pose=pose(x, y, 2.0))
+        yield SolveIK, "solve_ik", SolveIK.Request(pose=pose(x, y, 2.0))
+
+
+def client_process(k: int, seconds: float, queue) -> None:
+    stop = threading.Event()
+    threads = [ClientThread(f"lost_calls_{k}_{t}", requests(100 * k + t), stop) for t in range(THREADS)]
+    for t in threads:
+        t.start()
+    time.sleep(seconds)
+    stop.set()
+    for t in threads:
+        t.join(timeout=120)
+    queue.put((sum(len(t.results) for t in threads), sum(t.resent for t in threads),
+               [repr(t.error) for t in threads if t.error], sum(t.resent_first for t in threads)))
+
+
+def main(seconds: float) -> None:
+    print(f"machine: {machine()}; {PROCESSES} processes x {THREADS} client threads for {seconds:g} s")
+    node = subprocess.Popen([sys.executable, "-m", "cdpr_workspace.cli", "serve", "--ros-args", "-r",
+                             "__node:=cdpr_workspace"], stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(3.0)
+        ctx = multiprocessing.get_context("spawn")
+        queue = ctx.Queue()
+        procs = [ctx.Process(target=client_process, args=(k, seconds, queue)) for k in range(PROCESSES)]
+        for p in procs:
+            p.start()
+        results = [queue.get(timeout=seconds + 300) for _ in procs]
+        for p in procs:
+            p.join(timeout=60)
+        answered = sum(r[0] for r in results)
+        lost = sum(r[1] for r in results)
+        errors = [e for r in results for e in r[2]]
+        first = sum(r[3] for r in results)
+        print(f"calls answered {answered}, lost (no answer within 10 s, sent again) {lost}, of which a "
+              f"client's first call to a service {first}, "
+              f"calls/s {answered / seconds:.0f}" + (f"; client errors: {errors}" if errors else ""))
+    finally:
+        node.terminate()
+        node.wait(timeout=30)
+
+
+if __name__ == "__main__":
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else 45.0)
