@@ -5,7 +5,7 @@ BUILD   := $(CURDIR)/build/msg_defs
 STAMP   := $(VENV)/.cdpr_setup_stamp
 ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-.PHONY: setup test run bench fuzz load docs clean
+.PHONY: setup test run bench fuzz load speed docs clean
 
 setup: $(STAMP)
 
@@ -46,6 +46,12 @@ fuzz: setup
 
 load: setup
 	$(ROS_ENV) $(PY) bench/bench_concurrency.py 20
+	$(ROS_ENV) $(PY) bench/bench_latency.py 1000
+	$(ROS_ENV) $(PY) bench/bench_lost_calls.py 45
+	$(ROS_ENV) $(PY) bench/bench_starvation.py
+
+speed: setup
+	$(PY) bench/bench_speed.py 64be970 5
 
 # Regenerate docs/paper_cases.md and the bad-input table of docs/reliability.md.
 docs: setup
