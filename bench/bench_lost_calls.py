@@ -22,21 +22,16 @@ import test.conftest  # noqa: E402,F401  (reserves this run's ROS domain)
 
 import numpy as np  # noqa: E402
 
+from bench_concurrency import load  # noqa: E402
 from bench_ik import machine  # noqa: E402
 from test.ros_fixtures import ClientThread  # noqa: E402
-from test.test_node import pose  # noqa: E402
-
-from cdpr_workspace_msgs.srv import CheckPose, SolveIK  # noqa: E402
 
 PROCESSES, THREADS = 5, 10
 
 
 def requests(k: int):
-    rng = np.random.default_rng(k)
-    while True:
-        x, y = 3.0 + rng.uniform(-0.3, 0.3), 8.0 + rng.uniform(-0.3, 0.3)
-        yield CheckPose, "check_pose", CheckPose.Request(pose=pose(x, y, 2.0))
-        yield SolveIK, "solve_ik", SolveIK.Request(pose=pose(x, y, 2.0))
+    """check_pose and solve_ik in turn at random poses near the start pose (bench_concurrency's)."""
+    return load(k, np.random.default_rng(k))
 
 
 def client_process(k: int, seconds: float, queue) -> None:

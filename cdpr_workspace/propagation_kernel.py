@@ -70,17 +70,20 @@ def _hash(key, mask):
 
 
 @njit(**_JIT)
-def lookup(table_keys, table_slots, key):
-    """Slot of cell ``key``, or EMPTY."""
+def _probe(table_keys, key):
+    """Index of ``key`` in the table, or of the empty entry where it would go."""
     mask = table_keys.size - 1
     h = _hash(key, mask)
-    while True:
-        k = table_keys[h]
-        if k == key:
-            return table_slots[h]
-        if k == EMPTY:
-            return EMPTY
+    while table_keys[h] != key and table_keys[h] != EMPTY:
         h = (h + 1) & mask
+    return h
+
+
+@njit(**_JIT)
+def lookup(table_keys, table_slots, key):
+    """Slot of cell ``key``, or EMPTY."""
+    h = _probe(table_keys, key)
+    return table_slots[h] if table_keys[h] == key else EMPTY
 
 
 @njit(**_JIT)
@@ -92,14 +95,11 @@ def lookup_many(table_keys, table_slots, keys, out):
 @njit(**_JIT)
 def rehash(old_keys, old_slots, table_keys, table_slots):
     """Insert every entry of the old table into a larger, empty one."""
-    mask = table_keys.size - 1
     for n in range(old_keys.size):
         key = old_keys[n]
         if key == EMPTY:
             continue
-        h = _hash(key, mask)
-        while table_keys[h] != EMPTY:
-            h = (h + 1) & mask
+        h = _probe(table_keys, key)
         table_keys[h] = key
         table_slots[h] = old_slots[n]
 
@@ -109,15 +109,9 @@ def cell_slot(grid, cells, table, counters, key):
     """Slot of cell ``key``, created (unknown, or out with condition region for a
     padding cell) when it is new.  ``grid`` = (nx, ny, region bit)."""
     table_keys, table_slots, slot_cell = table
-    mask = table_keys.size - 1
-    h = _hash(key, mask)
-    while True:
-        k = table_keys[h]
-        if k == key:
-            return table_slots[h]
-        if k == EMPTY:
-            break
-        h = (h + 1) & mask
+    h = _probe(table_keys, key)
+    if table_keys[h] == key:
+        return table_slots[h]
     slot = counters[N_SLOTS]
     counters[N_SLOTS] += 1
     table_keys[h] = key
@@ -381,12 +375,7 @@ def march(model, labels, codes, limits, frame, grid, cells, table, store, counte
                 continue
             nxt = cell_slot(grid, cells, table, counters, state[d] + steps[d])
             if status[nxt] == UNKNOWN:
-                seen = False
-                for m in range(n_todo):
-                    seen = seen or todo[m] == nxt
-                if not seen:
-                    todo[n_todo] = nxt
-                    n_todo += 1
+                n_todo = _append_once(todo, n_todo, nxt)
         if n_todo:
             if counters[SOLVED] + n_todo > max_poses:
                 return BUDGET
@@ -400,17 +389,20 @@ def march(model, labels, codes, limits, frame, grid, cells, table, store, counte
     n = counters[N_WORK]
     kept = 0
     for a in range(n):
-        s = found[a]
-        if padding[s]:
-            continue
-        repeat = False
-        for b in range(kept):
-            repeat = repeat or found[b] == s
-        if not repeat:
-            found[kept] = s
-            kept += 1
+        if not padding[found[a]]:
+            kept = _append_once(found, kept, found[a])
     counters[N_WORK] = kept
     return DONE
+
+
+@njit(**_JIT)
+def _append_once(array, n, value):
+    """Put ``value`` at array[n] unless it is among array[:n]; the new length."""
+    for m in range(n):
+        if array[m] == value:
+            return n
+    array[n] = value
+    return n + 1
 
 
 @njit(**_JIT)
