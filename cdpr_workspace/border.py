@@ -41,6 +41,8 @@ UNKNOWN, IN, OUT = K.UNKNOWN, K.IN, K.OUT
 #: cell ids and grid coordinates stay exact far below it.  Only the cells the
 #: propagation touches are stored.
 MAX_CELLS = 1e12
+#: ``truncated_reason`` when the border runs into the bounding region.
+REGION_REASON = "the border reaches the bounding region"
 #: Poses the compiled propagation solves between two looks at the time budget,
 #: the cancel and the progress callback (about 3 ms of work).
 CHUNK_POSES = 500
@@ -470,8 +472,18 @@ class _Propagation:
             return False
         return True
 
-    def _budget_reached(self) -> None:
-        self.truncated_reason = f"pose budget of {self.request.max_poses} poses reached"
+    def _budget_reached(self, where: str = "") -> None:
+        self.truncated_reason = f"pose budget of {self.request.max_poses} poses reached" + (f" {where}" if where else "")
+
+    def work_left(self, n_next: int, where: str) -> bool:
+        """Whether ``n_next`` more poses fit the pose and time budgets (and no cancel);
+        for the polygon phase, which counts against the same budgets."""
+        if self.truncated_reason and self.truncated_reason != REGION_REASON:
+            return False
+        if self.solved + n_next > self.request.max_poses:
+            self._budget_reached(where)
+            return False
+        return self._time_left()
 
     def _complete_pending(self) -> None:
         """Add the custom conditions' bits to the masks of the poses just solved."""
@@ -591,6 +603,8 @@ class _Propagation:
         else:
             border = self.propagate(work)
         result = self._result(border)
+        # A border cut by a budget still gets its chains; its vertices are then
+        # not moved onto the crossing (the budget is spent: work_left).
         if self.request.polygon_tolerance is not None and not self.canceled():
             from .polygons import polygonal_border
 
@@ -601,8 +615,9 @@ class _Propagation:
             result.stats["polygon_seconds"] = time.perf_counter() - t0
             result.stats["polygon_poses_solved"] = result.polygons.stats["poses_solved"]
             result.stats["polygon_vertices"] = result.polygons.stats["vertices"]
-            if self.truncated_reason == CANCELED:  # canceled while locating the vertices
-                result.stats.update(truncated=True, truncated_reason=CANCELED)
+            if self.truncated_reason and not result.stats["truncated"]:  # cut while locating the vertices
+                result.stats.update(truncated=True, truncated_reason=self.truncated_reason)
+        result.stats["seconds"] = time.perf_counter() - self.t0  # the whole request, polygons included
         self.report("done", force=True)
         return result
 
@@ -630,11 +645,12 @@ class _Propagation:
         # Poses at the bounding region mean the border was cut there.
         hit_region = bool(np.any(condition == cond.REGION.name))
         if hit_region and not self.truncated_reason:
-            self.truncated_reason = "the border reaches the bounding region"
+            self.truncated_reason = REGION_REASON
         stats = {
             "poses_solved": self.solved,
             "newton_iterations": self.iterations,
             "seconds": time.perf_counter() - self.t0,
+            "propagation_seconds": time.perf_counter() - self.t0,
             "truncated": bool(self.truncated_reason),
             "truncated_reason": self.truncated_reason,
             "border_poses": int(border.size),

@@ -227,8 +227,10 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
         on_limit = np.isfinite(m_in) & (np.abs(m_in) <= MARGIN_TOLERANCE)
         active &= ~((width <= tolerance) & (on_limit | ~np.isfinite(m_out) | (width <= 1e-3 * tolerance)))
         idx = np.flatnonzero(active)
-        if idx.size == 0 or prop.canceled():  # canceled: vertices stay on their bracket's in end
+        # Canceled or out of budget: the vertices stay on their bracket's in end.
+        if idx.size == 0 or not prop.work_left(idx.size, "while locating the polygon vertices"):
             break
+        prop.report("polygons")
         lo, hi = t_in[idx], t_out[idx]
         falsi = np.isfinite(m_in[idx]) & np.isfinite(m_out[idx]) & (m_out[idx] > m_in[idx])
         with np.errstate(divide="ignore", invalid="ignore"):
