@@ -124,7 +124,7 @@ def test_cancel_stops_the_section_and_returns_what_was_computed(running):
 
 
 def test_a_second_goal_is_served_while_one_runs(running):
-    long = ActionCall(running, goal(0.002))
+    long = ActionCall(running, goal(0.0005))  # several seconds: still running when canceled
     try:
         assert long.spin_until(lambda: len(long.feedback) > 0)
         short = ActionCall(running, goal(0.1))
@@ -405,3 +405,29 @@ def test_sections_past_the_queue_are_refused_and_fast_services_stay_fast():
         client.destroy()
     finally:
         running.stop()
+
+
+def test_a_robot_file_changed_on_disk_and_a_second_node_of_the_same_name_are_reported(tmp_path):
+    robot_file = tmp_path / "crane.yaml"
+    robot_file.write_text(yaml.safe_dump(robot_dict(name="WATCHED")))
+    first = Running({"robot_file": str(robot_file)}, name="watched_workspace")
+    second = None
+    try:
+        first.node.watch()
+        assert first.node.watch_warnings == []
+        robot_file.write_text(yaml.safe_dump(robot_dict(name="EDITED")))
+        os.utime(robot_file, ns=(time.time_ns() + 10**9, time.time_ns() + 10**9))
+        first.node.watch()
+        assert any("changed on disk" in w for w in first.node.watch_warnings)
+        assert ik(first).robot == "WATCHED"  # still the robot it loaded
+        [result] = set_parameters(first, robot_file=str(robot_file))  # set again: loaded again
+        assert result.successful and ik(first).robot == "EDITED"
+        first.node.watch()
+        assert not any("changed on disk" in w for w in first.node.watch_warnings)
+        second = Running(name="watched_workspace")
+        assert first.wait_for(lambda: (first.node.watch() or True) and any(
+            "2 nodes named /watched_workspace" in w for w in first.node.watch_warnings), 10.0)
+    finally:
+        if second is not None:
+            second.stop()
+        first.stop()

@@ -1,6 +1,8 @@
 """``/diagnostics`` at 1 Hz (diagnostic_msgs/DiagnosticArray), as ROS drivers do:
 robot loaded, recording state and bag size, requests served and refused, the
-last cross-section's time, sections running.
+last cross-section's time, sections running; and two watches, each logged once
+when it starts to hold: the robot file changed or deleted on disk (the node
+keeps the robot it loaded), another node of the same name on the domain.
 """
 
 from __future__ import annotations
@@ -31,8 +33,13 @@ def status_of(node) -> DiagnosticStatus:
     }
     if bag is not None and bag.error:
         values["bag_error"] = bag.error
+    warnings = list(node.watch_warnings)
+    if warnings:
+        values["warnings"] = "; ".join(warnings)
     if node.record_asked and not recording:
         level, message = DiagnosticStatus.WARN, (bag.error if bag is not None and bag.error else "recording stopped")
+    elif warnings:
+        level, message = DiagnosticStatus.WARN, warnings[0]
     elif counts["internal"]:
         level, message = DiagnosticStatus.WARN, f"{counts['internal']} internal error(s), see the log"
     else:
@@ -49,6 +56,7 @@ class Diagnostics:
         self.timer = node.create_timer(PERIOD, self.publish, callback_group=callback_group)
 
     def publish(self) -> None:
+        self.node.watch()
         msg = DiagnosticArray(status=[status_of(self.node)])
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.publisher.publish(msg)

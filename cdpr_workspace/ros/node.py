@@ -13,6 +13,7 @@ Executables: ``workspace_node`` (``ros2 run cdpr_workspace workspace_node
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 import time
@@ -90,6 +91,8 @@ class WorkspaceNode(Node):
         self._counts_lock = threading.Lock()
         #: Set on SIGINT/SIGTERM/SIGHUP: running sections stop at their next wave.
         self.shutting_down = threading.Event()
+        self.watch_warnings: list[str] = []
+        self._robot_file_state = None
 
         self.long_work = LongWork(self)
         group = ReentrantCallbackGroup()
@@ -126,15 +129,43 @@ class WorkspaceNode(Node):
                 if p.name in LIVE:
                     values[p.name] = p.value
             try:
-                new = settings_from(values, current)
+                new = settings_from(values, current, reload_robot=any(p.name == "robot_file" for p in parameters))
             except SettingsError as error:
                 self.get_logger().warning(f"parameter change refused: {error}")
                 return SetParametersResult(successful=False, reason=str(error))
             self.settings = new
         if new.robot is not current.robot:
+            self._robot_file_state = None  # watched afresh from the file just loaded
             self.get_logger().info(f"robot changed: now serving {new.robot.name} ({new.robot.source}); "
                                    "sections already running finish on the previous robot")
         return SetParametersResult(successful=True)
+
+    # -- watches (run by the diagnostics timer) --------------------------------
+
+    def watch(self) -> None:
+        """Robot file changed or deleted on disk; another node of our name."""
+        warnings = []
+        robot = self.settings.robot
+        try:
+            info = os.stat(robot.source)
+            state = (robot.source, info.st_mtime_ns, info.st_size)
+        except OSError:
+            state = (robot.source, None, None)
+        if self._robot_file_state is None or self._robot_file_state[0] != robot.source:
+            self._robot_file_state = state
+        elif state != self._robot_file_state:
+            what = "was deleted" if state[1] is None else "changed on disk"
+            warnings.append(f"robot file {robot.source} {what}; still serving the robot loaded from it (set "
+                            "robot_file again to load the new one)")
+        name, namespace = self.get_name(), self.get_namespace()
+        same = sum(1 for n, ns in self.get_node_names_and_namespaces() if n == name and ns == namespace)
+        if same > 1:
+            warnings.append(f"{same} nodes named {self.get_fully_qualified_name()} on this ROS domain: calls "
+                            "may reach any of them")
+        for text in warnings:
+            if text not in self.watch_warnings:
+                self.get_logger().warning(text)
+        self.watch_warnings = warnings
 
     # -- bookkeeping -----------------------------------------------------------
 

@@ -63,13 +63,14 @@ class Settings:
     seeds: SeedTable
 
 
-def settings_from(values: dict, current: Settings | None = None) -> Settings:
+def settings_from(values: dict, current: Settings | None = None, reload_robot: bool = False) -> Settings:
     """Validate parameter ``values`` (name -> value, the live ones) into Settings.
 
-    The robot file is loaded only when it differs from ``current``'s.
+    The robot file is loaded when it differs from ``current``'s, or when
+    ``reload_robot`` (robot_file set again, e.g. after the file was edited).
     """
     robot_file = str(values["robot_file"])
-    if current is not None and robot_file == current.robot_file:
+    if current is not None and robot_file == current.robot_file and not reload_robot:
         robot, seeds = current.robot, current.seeds
     else:
         try:
