@@ -314,8 +314,9 @@ def _is_input_error(error: Exception) -> bool:
     from .ros.bag import BagError
     from .ros.client import CallError
     from .ros.node import NodeSetupError
+    from .ros.recorder import RecordError
 
-    return isinstance(error, (BagError, CallError, NodeSetupError))
+    return isinstance(error, (BagError, CallError, NodeSetupError, RecordError))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -198,3 +198,13 @@ def test_recover_drops_a_cut_off_last_record(tmp_path):
     assert report.messages == 4 and report.dropped_bytes > 0
     assert rosbags_strings(tmp_path / "cut") == [f"m{k}" for k in range(4)]
     assert report.backup.exists()
+
+
+def test_record_refuses_a_bad_topic_and_says_when_nothing_was_recorded(tmp_path):
+    bad = subprocess.run([*CLI, "record", "--output", str(tmp_path / "a"), "bad topic!"], capture_output=True,
+                         text=True, timeout=60)
+    assert bad.returncode == 2 and "topic: 'bad topic!' is not a valid topic name" in bad.stderr
+    assert not (tmp_path / "a").exists()
+    none = subprocess.run([*CLI, "record", "--output", str(tmp_path / "b"), "/nobody_publishes_this",
+                           "--duration", "1"], capture_output=True, text=True, timeout=60)
+    assert none.returncode == 3 and "no publisher found for /nobody_publishes_this" in none.stderr

@@ -71,8 +71,30 @@ class Recorder(Node):
                     self.get_logger().error(f"{error}; every message before stays readable")
 
 
+#: Exit code when none of the topics had a publisher: the bag is empty.
+EXIT_NOTHING_RECORDED = 3
+
+
+class RecordError(ValueError):
+    """A topic name that cannot be recorded; the message names it."""
+
+
+def check_topics(topics: list[str]) -> None:
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    for topic in topics:
+        name = topic if topic.startswith("/") else "/" + topic
+        try:
+            validate_full_topic_name(name)
+        except Exception:
+            raise RecordError(f"topic: {topic!r} is not a valid topic name") from None
+
+
 def record(output: str, topics: list[str], duration: float | None = None) -> int:
-    """Record until SIGINT/SIGTERM/SIGHUP (or ``duration`` seconds); the bag is closed."""
+    """Record until SIGINT/SIGTERM/SIGHUP (or ``duration`` seconds); the bag is closed.
+    Returns 0, or EXIT_NOTHING_RECORDED when no topic was found (topics never
+    found are named in the log either way)."""
+    check_topics(topics)
     bag = BagWriter(output)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
@@ -89,8 +111,12 @@ def record(output: str, topics: list[str], duration: float | None = None) -> int
                 node.get_logger().info(f"bag {bag.directory} closed, {bag.message_count} messages")
             except BagError as error:
                 node.get_logger().error(str(error))
+        missing = [t for t in node.wanted if t not in node.subscribed]
+        if missing:
+            node.get_logger().warning("no publisher found for " + ", ".join(missing) + ": not recorded")
+        found_any = bool(node.subscribed)
         node.destroy_node()
         rclpy.try_shutdown()
         for s, handler in previous.items():
             signal.signal(s, handler)
-    return 0
+    return 0 if found_any else EXIT_NOTHING_RECORDED
