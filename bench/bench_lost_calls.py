@@ -1,8 +1,9 @@
 """Calls lost with 50 clients: 5 client processes x 10 threads, each thread a
 client node of its own calling check_pose and solve_ik back to back, against
 `cdpr-workspace serve` in its own process.  A call with no answer after 10 s
-counts as lost (it is then sent again, so the run goes on); the bench prints
-calls made, answered, lost.
+counts as lost (by default; it is then sent again, so the run goes on); the bench prints
+calls made, answered, lost.  LOST_AFTER=60 (environment) waits 60 s instead of
+10 before counting a call lost, to tell a slow answer from a lost one.
 Run: .venv/bin/python bench/bench_lost_calls.py [SECONDS]   (default 45)
 """
 
@@ -27,6 +28,8 @@ from bench_ik import machine  # noqa: E402
 from test.ros_fixtures import ClientThread  # noqa: E402
 
 PROCESSES, THREADS = 5, 10
+#: A call is counted lost when it has no answer after this long [s] (then sent again).
+WAIT = float(os.environ.get("LOST_AFTER", "10"))
 
 
 def requests(k: int):
@@ -36,15 +39,17 @@ def requests(k: int):
 
 def client_process(k: int, seconds: float, queue) -> None:
     stop = threading.Event()
-    threads = [ClientThread(f"lost_calls_{k}_{t}", requests(100 * k + t), stop) for t in range(THREADS)]
+    threads = [ClientThread(f"lost_calls_{k}_{t}", requests(100 * k + t), stop, resend_after=WAIT)
+               for t in range(THREADS)]
     for t in threads:
         t.start()
     time.sleep(seconds)
     stop.set()
     for t in threads:
         t.join(timeout=120)
+    latencies = [lat for t in threads for _, lat, _ in t.results]
     queue.put((sum(len(t.results) for t in threads), sum(t.resent for t in threads),
-               [repr(t.error) for t in threads if t.error], sum(t.resent_first for t in threads)))
+               [repr(t.error) for t in threads if t.error], sum(t.resent_first for t in threads), latencies))
 
 
 def main(seconds: float) -> None:
@@ -65,6 +70,9 @@ def main(seconds: float) -> None:
         lost = sum(r[1] for r in results)
         errors = [e for r in results for e in r[2]]
         first = sum(r[3] for r in results)
+        lat = np.array([x for r in results for x in r[4]])
+        print(f"latency of answered calls: p50 {np.median(lat):.2f} s, p99 {np.percentile(lat, 99):.2f} s, "
+              f"max {lat.max():.2f} s")
         print(f"calls answered {answered}, lost (no answer within 10 s, sent again) {lost}, of which a "
               f"client's first call to a service {first}, "
               f"calls/s {answered / seconds:.0f}" + (f"; client errors: {errors}" if errors else ""))

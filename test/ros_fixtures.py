@@ -124,9 +124,10 @@ class ClientThread(threading.Thread):
     (srv_type, service name, request)) until it ends or ``stop`` is set;
     records (service, latency [s], response) and how many calls were resent."""
 
-    def __init__(self, name: str, requests, stop: threading.Event | None = None):
+    def __init__(self, name: str, requests, stop: threading.Event | None = None, resend_after: float = RESEND_AFTER):
         super().__init__(daemon=True)
         self.node_name, self.requests, self.stop = name, requests, stop or threading.Event()
+        self.resend_after = resend_after
         self.results: list[tuple[str, float, object]] = []
         self.resent = 0
         self.resent_first = 0  # of which a client's first call to a service (discovery not settled)
@@ -151,7 +152,7 @@ class ClientThread(threading.Thread):
                 t0 = time.perf_counter()
                 for attempt in range(3):
                     future = clients[service].call_async(request)
-                    spin_until_done(executor, future, RESEND_AFTER if attempt < 2 else 60.0)
+                    spin_until_done(executor, future, self.resend_after if attempt < 2 else 60.0)
                     if future.done():
                         break
                     clients[service].remove_pending_request(future)

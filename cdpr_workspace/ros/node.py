@@ -25,7 +25,7 @@ import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -319,6 +319,27 @@ class WorkspaceNode(Node):
         return super().destroy_node()
 
 
+#: Executors ``serve`` can spin the node with (environment CDPR_EXECUTOR).
+EXECUTORS = ("single", "multi", "events")
+
+
+def make_executor(context):
+    """The node's executor.  Default ``single``: cross-sections run on their own
+    pool (long_work.py), so one thread serves the fast requests, at half the
+    latency of the 4-thread executor (check_pose p50 0.68 ms against 1.39 ms,
+    bench/bench_latency.py) and more calls per second under 50 clients."""
+    kind = os.environ.get("CDPR_EXECUTOR", "single")
+    if kind not in EXECUTORS:
+        raise NodeSetupError(f"CDPR_EXECUTOR: got {kind!r}, expected one of {', '.join(EXECUTORS)}")
+    if kind == "multi":
+        return MultiThreadedExecutor(num_threads=4, context=context)
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
 def serve(params_file: str | None = None, record_directory: str | None = None,
           ros_arguments: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; the bag is closed on the way out.
@@ -345,7 +366,7 @@ def serve(params_file: str | None = None, record_directory: str | None = None,
     # SIGHUP (a closed terminal, a dropped ssh session) ends the node like SIGINT.
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     node = None
-    executor = MultiThreadedExecutor(num_threads=4, context=context)
+    executor = make_executor(context)
     try:
         node = WorkspaceNode(record_directory=record_directory, context=context)
         executor.add_node(node)
