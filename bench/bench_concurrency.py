@@ -17,7 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 50))
+import test.conftest  # noqa: E402,F401  (a ROS domain of this run's own, never the environment's)
 
 import numpy as np  # noqa: E402
 

@@ -15,7 +15,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(190 + os.getpid() % 9))
+import test.conftest  # noqa: E402,F401  (a ROS domain of this run's own, never the environment's)
 
 from cdpr_workspace.cli import main as cli_main  # noqa: E402
 from test.bad_inputs import ALL, SERVICE_NAMES, cli_argv, refusal, service_request  # noqa: E402
