@@ -2,9 +2,9 @@
 the live parameters, the diagnostics, the latched border and its bag.
 
 Nothing is computed here: callbacks (``services.py``, ``actions.py``) convert
-messages and call the core.  Every callback shares a reentrant callback group
-on a multi-threaded executor, so a long cross-section does not hold up IK and
-reachability calls (the compiled kernels release the GIL).
+messages and call the core.  Cross-sections compute on their own bounded pool
+(``long_work.py``), so the executor (single-threaded by default, see
+:func:`make_executor`) is free for IK, reachability and parameter requests.
 
 Executables: ``workspace_node`` (``ros2 run cdpr_workspace workspace_node
 --ros-args ...``) and ``cdpr-workspace serve [--params F] [--record DIR]
