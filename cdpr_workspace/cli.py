@@ -67,6 +67,13 @@ def build_parser() -> argparse.ArgumentParser:
     ik.add_argument("--all", action="store_true", help="search for every IK solution")
     _add_robot(ik)
 
+    fk = sub.add_parser("fk", help="forward kinematics: the pose from the 6 rest lengths, JSON on stdout")
+    fk.add_argument("--rest-length", nargs=6, type=float, required=True, metavar="L", help="rest lengths [m]")
+    fk.add_argument("--guess", nargs=6, type=float, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
+                    help="a pose near the answer [m, rad] (default: the robot file's section start)")
+    fk.add_argument("--all", action="store_true", help="search for every pose (slower)")
+    _add_robot(fk)
+
     sec = sub.add_parser("section", help="border of a horizontal cross-section of the workspace")
     add_section_arguments(sec)
     _add_robot(sec)
@@ -198,6 +205,20 @@ def _run_ik(args) -> int:
     return 0
 
 
+def _run_fk(args) -> int:
+    from .fk import solve_fk
+
+    rest = _finite(args.rest_length, "--rest-length")
+    guess = _finite(args.guess, "--guess") if args.guess else None
+    robot = load_robot(args.robot)
+    found = solve_fk(robot, rest, None if guess is None else guess[:3],
+                     None if guess is None else rpy_to_matrix(guess[3:]), all_solutions=args.all)
+    json.dump({"robot": robot.name, "rest_length": rest, "solutions": [f.as_dict() for f in found]}, sys.stdout,
+              indent=2)
+    sys.stdout.write("\n")
+    return 0
+
+
 def _run_section(args) -> int:
     # Every output is checked before the work, so nothing is printed and then refused.
     for option in ("json", "csv", "plot"):
@@ -298,7 +319,7 @@ def _run_bag(args) -> int:
     return 0
 
 
-COMMANDS = {"bag": _run_bag, "ik": _run_ik, "section": _run_section, "serve": _run_serve, "call": _run_call,
+COMMANDS = {"bag": _run_bag, "fk": _run_fk, "ik": _run_ik, "section": _run_section, "serve": _run_serve, "call": _run_call,
             "record": _run_record}
 
 
@@ -309,6 +330,11 @@ def _is_input_error(error: Exception) -> bool:
     """
     if isinstance(error, (UsageError, ConfigError, PoseError, SectionError)):
         return True
+    if "cdpr_workspace.fk" in sys.modules:
+        from .fk import FKError
+
+        if isinstance(error, FKError):
+            return True
     if "cdpr_workspace.ros" not in sys.modules:
         return False
     from .ros.bag import BagError

@@ -124,3 +124,17 @@ def test_section_writes_json_csv_and_plot(tmp_path, capsys):
 def test_bad_section_arguments_exit_2(capsys, argv, needle):
     code, out, err = run(capsys, *argv)
     assert code == 2 and needle in err and "Traceback" not in err
+
+
+def test_fk_command_gives_back_the_ik_pose():
+    from cdpr_workspace import load_robot, solve_ik
+
+    ik = solve_ik(load_robot(), [3.1, 8.2, 2.3])[0]
+    done = _cli("fk", "--rest-length", *map(repr, ik.rest_length.tolist()), "--guess", "3", "8", "2", "0", "0", "0")
+    assert done.returncode == 0, done.stderr
+    import json
+
+    (solution,) = json.loads(done.stdout)["solutions"]
+    assert np.allclose(solution["position"], [3.1, 8.2, 2.3], atol=1e-9) and solution["flags"] == list(ik.flags)
+    bad = _cli("fk", "--rest-length", "1", "2", "3", "4", "5", "nan")
+    assert bad.returncode == 2 and "--rest-length: got nan" in bad.stderr

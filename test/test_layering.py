@@ -6,7 +6,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "cdpr_workspace"
 CORE = ["cdpr_workspace", "cdpr_workspace.robot", "cdpr_workspace.config_file", "cdpr_workspace.cable",
-        "cdpr_workspace.ik", "cdpr_workspace.ik_kernel", "cdpr_workspace.propagation_kernel",
+        "cdpr_workspace.ik", "cdpr_workspace.ik_kernel", "cdpr_workspace.propagation_kernel", "cdpr_workspace.fk",
         "cdpr_workspace.conditions", "cdpr_workspace.border", "cdpr_workspace.polygons", "cdpr_workspace.reach",
         "cdpr_workspace.plotting", "cdpr_workspace.cli"]
 
