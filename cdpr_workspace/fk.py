@@ -27,8 +27,9 @@ from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
 from . import cable
-from .ik import (SINGULAR_CONDITION, Scales, condition_number, pose_geometry, rigid_statics, scaled_residual, solve_ik,
-                 straight_guess, wrench_columns)
+from .ik import (SINGULAR_CONDITION, Scales, cable_quantities, condition_number, pose_geometry, rigid_statics,
+                 scaled_residual, solution_flags, solve_ik, straight_guess, wrench_columns)
+from .ik import residual as ik_residual
 from .pose import PoseError, as_position, as_rotation, matrix_to_rpy
 from .robot import N_CABLES, Robot
 
@@ -114,8 +115,6 @@ def _solve(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.ndar
     geometry = pose_geometry(robot, z[:3][None], new_rotation)
     if geometry.degenerate[0]:
         return None
-    from .ik import residual as ik_residual
-
     closure, equilibrium = ik_residual(robot, geometry, y[None])
     if not scaled_residual(robot, closure, equilibrium)[0] <= TOLERANCE:
         return None
@@ -209,19 +208,10 @@ def solve_fk(robot: Robot, rest_lengths, guess_position=None, guess_orientation=
 
 def _solution(robot: Robot, position, rotation, y) -> FKSolution:
     geometry = pose_geometry(robot, position[None], rotation)
-    from .ik import cable_quantities
-    from .ik import residual as ik_residual
-
     closure, equilibrium = ik_residual(robot, geometry, y[None])
     condition, _ = condition_number(robot, geometry, y[None])
-    q = cable_quantities(robot, geometry, y[None])
-    flags = []
-    if np.max(np.maximum(q["tension_at_winch"], q["tension_at_platform"])) > robot.max_tension:
-        flags.append("tension_above_limit")
-    if np.min(q["lowest_point_z"]) < robot.ground_altitude:
-        flags.append("below_ground")
-    if not condition[0] < SINGULAR_CONDITION:
-        flags.append("near_singular")
+    q = {k: v[0] for k, v in cable_quantities(robot, geometry, y[None]).items()}
+    flags = solution_flags(robot, q, condition[0])
     return FKSolution(
         position=position, rotation=rotation, fx=y[:, 0].copy(), fz=y[:, 1].copy(), rest_length=y[:, 2].copy(),
         tension_at_winch=cable.tension_at_winch(y[:, 0], y[:, 1], y[:, 2], robot.cable_weight),

@@ -454,18 +454,25 @@ def cable_quantities(robot: Robot, geometry: Geometry, y: np.ndarray) -> dict[st
     }
 
 
+def solution_flags(robot: Robot, quantities: dict, condition: float) -> list[str]:
+    """Workspace conditions a solution violates, from its cable_quantities (one pose)
+    and condition number: tension_above_limit, below_ground, near_singular."""
+    flags = []
+    if np.max(np.maximum(quantities["tension_at_winch"], quantities["tension_at_platform"])) > robot.max_tension:
+        flags.append("tension_above_limit")
+    if np.min(quantities["lowest_point_z"]) < robot.ground_altitude:
+        flags.append("below_ground")
+    if not condition < SINGULAR_CONDITION:
+        flags.append("near_singular")
+    return flags
+
+
 def _solutions_of(robot: Robot, geometry: Geometry, result: NewtonResult) -> list[IKSolution]:
     solutions = []
     for j in np.flatnonzero(result.converged):
         q = cable_quantities(robot, geometry.take([0]), result.y[j : j + 1])
         q = {k: v[0] for k, v in q.items()}
-        flags = []
-        if np.max(np.maximum(q["tension_at_winch"], q["tension_at_platform"])) > robot.max_tension:
-            flags.append("tension_above_limit")
-        if np.min(q["lowest_point_z"]) < robot.ground_altitude:
-            flags.append("below_ground")
-        if not result.condition[j] < SINGULAR_CONDITION:
-            flags.append("near_singular")
+        flags = solution_flags(robot, q, result.condition[j])
         solutions.append(
             IKSolution(
                 fx=result.y[j, :, FX].copy(),
