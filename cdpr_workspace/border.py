@@ -213,6 +213,15 @@ def _check_request(robot: Robot, request: SectionRequest) -> tuple[float, float,
     return region
 
 
+def _grown(array: np.ndarray, length: int) -> np.ndarray:
+    """``array`` with room for ``length`` rows (at least doubled when it grows), content kept."""
+    if len(array) >= length:
+        return array
+    bigger = np.zeros((max(length, 2 * len(array)),) + array.shape[1:], dtype=array.dtype)
+    bigger[: len(array)] = array
+    return bigger
+
+
 class _Field:
     """Read-only view of one per-cell array of the sparse grid, indexed by cell ids
     (cells never touched read as ``default``)."""
@@ -253,6 +262,9 @@ class _SparseGrid:
         self.shape = np.array([self.nx, self.ny, n_conditions], dtype=np.int64)  # region bit after the request's
         self.counters = np.zeros(K.N_COUNTERS, dtype=np.int64)
         self._allocate(1024)
+        # The kernels' work lists and scratch (grown by _Propagation._kernel_arrays).
+        self._pending, self._work, self._next, self._border = (np.zeros(0, dtype=np.int64) for _ in range(4))
+        self._wave_nb = np.zeros((0, 8), dtype=np.int64)
         self.table_keys = np.full(2048, K.EMPTY, dtype=np.int64)
         self.table_slots = np.full(2048, K.EMPTY, dtype=np.int64)
         self.status = _Field(self, "status", UNKNOWN)
@@ -261,14 +273,13 @@ class _SparseGrid:
         self.solution = _Field(self, "kept", -1)
         self.own = _Field(self, "own", False)
 
-    def _allocate(self, capacity: int, old: "dict | None" = None) -> None:
-        fields = {"status": np.int8, "primary": np.int16, "mask": np.int64, "kept": np.int64, "own": np.bool_,
-                  "examined": np.bool_, "padding": np.bool_, "mark": np.int64, "slot_cell": np.int64}
-        for name, dtype in fields.items():
-            array = np.zeros(capacity, dtype=dtype)
-            if old is not None:
-                array[: len(old[name])] = old[name]
-            setattr(self, "_" + name, array)
+    #: Per-slot arrays (``_<name>``), in the kernels' order of ``cells``, then the slot's cell id.
+    FIELDS = {"status": np.int8, "primary": np.int16, "mask": np.int64, "kept": np.int64, "own": np.bool_,
+              "examined": np.bool_, "padding": np.bool_, "mark": np.int64, "slot_cell": np.int64}
+
+    def _allocate(self, capacity: int) -> None:
+        for name, dtype in self.FIELDS.items():
+            setattr(self, "_" + name, _grown(getattr(self, "_" + name, np.zeros(0, dtype=dtype)), capacity))
 
     def ensure(self, extra: int) -> None:
         """Room for ``extra`` more slots (arrays doubled, hash table kept half empty)."""
@@ -277,8 +288,7 @@ class _SparseGrid:
             capacity = len(self._status)
             while capacity < need:
                 capacity *= 2
-            self._allocate(capacity, {n: getattr(self, "_" + n) for n in (
-                "status", "primary", "mask", "kept", "own", "examined", "padding", "mark", "slot_cell")})
+            self._allocate(capacity)
         if 2 * need > len(self.table_keys):
             size = len(self.table_keys)
             while size < 2 * need:
@@ -289,8 +299,7 @@ class _SparseGrid:
 
     @property
     def cells(self) -> tuple:
-        return (self._status, self._primary, self._mask, self._kept, self._own, self._examined, self._padding,
-                self._mark)
+        return tuple(getattr(self, "_" + name) for name in self.FIELDS if name != "slot_cell")
 
     @property
     def table(self) -> tuple:
@@ -316,10 +325,6 @@ class _SparseGrid:
         j = cells % self.ny + self.j_lo
         # Rounded to a nanometre so that grid coordinates print as they are meant.
         return np.round(np.stack([self.sx + i * self.alpha, self.sy + j * self.alpha], axis=-1), 9)
-
-    @property
-    def nbytes(self) -> int:
-        return sum(a.nbytes for a in self.cells) + self._slot_cell.nbytes + self.table_keys.nbytes * 2
 
 
 class _Solutions:
@@ -522,10 +527,8 @@ class _Propagation:
         ids = self.store.add(y, xy, sign, condition)
         mask, _ = self._condition_mask(xy, y)
         slot = g.slot(c0)
-        g._mask[slot] = mask[0]
-        g._status[slot] = IN if mask[0] == 0 else OUT
-        g._primary[slot] = -1 if mask[0] == 0 else _lowest_bit(mask)[0]
-        g._kept[slot], g._own[slot] = ids[0], True
+        g._mask[slot], g._kept[slot], g._own[slot] = mask[0], ids[0], True
+        K.decide_pending(g.cells, np.array([slot], dtype=np.int64), 1)  # status, primary from the mask
         if g._status[slot] != IN:
             names = [n for k, n in enumerate(self.names) if mask[0] >> k & 1]
             raise SectionError(f"start: the pose {where} is out of the workspace ({', '.join(names)})")
@@ -535,18 +538,9 @@ class _Propagation:
         g = self.grid
         g.ensure(extra)
         self.store.ensure(extra)
-        for name, length in (("_pending", 9 * extra), ("_work", extra), ("_next", extra), ("_border", extra)):
-            array = getattr(g, name, None)
-            if array is None or len(array) < length:
-                bigger = np.zeros(max(length, 2 * (0 if array is None else len(array))), dtype=np.int64)
-                if array is not None:
-                    bigger[: len(array)] = array
-                setattr(g, name, bigger)
-        if getattr(g, "_wave_nb", None) is None or len(g._wave_nb) < extra:
-            old = getattr(g, "_wave_nb", None)
-            g._wave_nb = np.zeros((max(extra, 2 * (0 if old is None else len(old))), 8), dtype=np.int64)
-            if old is not None:
-                g._wave_nb[: len(old)] = old
+        for name, length in (("_pending", 9 * extra), ("_work", extra), ("_next", extra), ("_border", extra),
+                             ("_wave_nb", extra)):
+            setattr(g, name, _grown(getattr(g, name), length))
 
     def march(self, c0: int) -> np.ndarray:
         """March along +x, -x, +y, -y until the status flips; the flip pairs (slots)."""

@@ -246,14 +246,6 @@ def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, conditio
             out_y[n], geo, ws, counters)
 
 
-@njit(**_JIT)
-def condition_masks(model, codes, limits, xy, y, out):
-    """:func:`condition_mask` at each pose of ``xy`` (n, 2) with solutions ``y`` (n, 6, 3)."""
-    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
-    for n in range(xy.shape[0]):
-        out[n] = condition_mask(model, codes, limits, xy[n, 0], xy[n, 1], y[n], geo)
-
-
 # -- solving the unknown cells of a batch -------------------------------------------
 
 

@@ -104,10 +104,10 @@ STANDARD = ("use_sim_time", "start_type_description_service")
 
 def _node_name(ros_arguments: list[str], default: str) -> str:
     for k, arg in enumerate(ros_arguments[:-1]):
-        if arg in ("-r", "--remap") and ros_arguments[k + 1].startswith("__node:="):
-            return ros_arguments[k + 1].split(":=", 1)[1]
-        if arg in ("-r", "--remap") and ":__node:=" in ros_arguments[k + 1]:
-            return ros_arguments[k + 1].split(":=", 1)[1]
+        source, _, target = ros_arguments[k + 1].partition(":=")
+        # "__node:=name", or "node:__node:=name" (a rule for one node)
+        if arg in ("-r", "--remap") and source.split(":")[-1] == "__node":
+            return target
     return default
 
 
