@@ -1,0 +1,504 @@
+"""Whole-path reachability: can the platform follow this trajectory, on one
+continuous IK branch, and where does it first fail, and why?
+
+What a robot controller asks before it moves (docs/method.md, section 9).  IK
+follows one solution branch from the first waypoint (the robot's current
+solution when given, else the first solution of solve_ik), sub-stepping every
+segment, so that a jump to another branch between waypoints is never reported
+as reachable.  The same conditions, limits and labels as the cross-section
+(:mod:`.conditions`); the compiled following is :mod:`.path_kernel`.
+
+Margins are in physical units, positive inside the workspace:
+
+- ``tension`` [N]: the tension limit minus the largest tension along any cable;
+- ``min_tension`` [N]: the smallest tension minus ``limits.min_tension`` (when set);
+- ``ground_clearance`` [m] (6,): altitude of each cable's lowest point above the ground;
+- ``rest_length`` [m] (6,): distance of each rest length to its nearest bound (when set);
+- ``condition_number`` of the scaled reduced Jacobian (the singular limit is 1e8);
+- ``distance_to_border`` [m]: a first-order estimate along the path direction: each
+  requested condition's margin (and 1/condition number, which vanishes at a fold)
+  divided by its rate of decrease along the path, the smallest; None where no
+  margin decreases.  Exact to first order for a smooth margin (the tension's:
+  within 1 % at 5 cm from the border on MARIONET-CRANE); 1/condition is not
+  linear near a fold (within a factor 2 at 1 cm); the ground clearance follows
+  the cable lowest at the waypoint, and where the lowest points are the platform
+  ends it does not decrease at all until a cable sags below them.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from . import cable
+from . import conditions as cond
+from . import path_kernel as K
+from .conditions import Condition, Limits
+from .ik import (DEGENERATE_DISTANCE, MAX_LOG_STEP, SINGULAR_CONDITION, TOLERANCE, IKSolution, Scales,
+                 cable_quantities, newton, pose_geometry, solution_flags, solve_ik)
+from .pose import PoseError, as_position, as_rotation, matrix_to_rpy
+from .reach import SEARCH_SEEDS, SeedTable
+from .robot import N_CABLES, Robot
+
+#: Default largest sub-step: translation [m] and rotation [rad].
+STEP = 0.01
+ANGLE_STEP = 0.01
+#: Default precision of the first violation's location: [m] and [rad].
+PRECISION = 1e-3
+ANGLE_PRECISION = 1e-3
+#: Arc length of the probe that estimates the margins' rates along the path [m].
+PROBE = 1e-3
+#: Bounds of a request (a path check is answered in bounded time).
+MAX_WAYPOINTS = 100_000
+MAX_SUBSTEPS = 5_000_000
+STEP_RANGE = (1e-4, 10.0)  # m
+ANGLE_STEP_RANGE = (1e-4, 1.0)  # rad
+#: Newton of the following: as the propagation's.
+MAX_ITERATIONS = 12
+STALL_AFTER = 4
+#: Condition of the waypoints after the end of the branch.
+UNREACHED = "unreached"
+
+
+class PathError(ValueError):
+    """A path, a step or a start solution that cannot be used; the message names the field."""
+
+
+@dataclass(frozen=True)
+class PathRequest:
+    """A path check, SI units.  ``positions`` (n, 3) [m]; ``orientations``: None
+    (identity at every waypoint), one orientation for all, or n of them (3x3
+    matrices, quaternions (x, y, z, w) or roll, pitch, yaw [rad])."""
+
+    positions: np.ndarray
+    orientations: object = None
+    conditions: tuple = ()
+    limits: Limits = field(default_factory=Limits)
+    step: float = STEP  # m
+    angle_step: float = ANGLE_STEP  # rad
+    start_solution: np.ndarray | None = None  # (6, 3) fx [N], fz [N], rest length [m] at waypoint 0
+
+
+@dataclass(frozen=True)
+class Violation:
+    """The first place the path leaves the workspace: on segment ``index`` (from
+    waypoint index to index + 1; index -1: at waypoint 0 itself), at arc length
+    ``arc_length`` [m] from waypoint 0, the last inside pose (within the location
+    precision of the crossing) with its solution."""
+
+    index: int
+    position: np.ndarray
+    rotation: np.ndarray
+    condition: str
+    arc_length: float
+    solution: np.ndarray | None
+
+    def as_dict(self) -> dict:
+        return {"index": self.index, "position": self.position.tolist(), "rpy": list(matrix_to_rpy(self.rotation)),
+                "condition": self.condition, "arc_length": self.arc_length}
+
+
+@dataclass(frozen=True)
+class PathResult:
+    """Per waypoint (n,): ``reached`` (on the followed branch), ``reachable``
+    (reached and no condition holds), ``condition`` (primary one, "none",
+    "unreached" after the end of the branch), ``violated`` (all), the solution
+    ``y`` (n, 6, 3) (nan where not reached) and the margins; ``first_violation``
+    or None; ``stats``."""
+
+    positions: np.ndarray
+    rotations: np.ndarray
+    reached: np.ndarray
+    reachable: np.ndarray
+    condition: tuple[str, ...]
+    violated: tuple[tuple[str, ...], ...]
+    y: np.ndarray
+    margins: dict[str, np.ndarray]
+    solutions: tuple[IKSolution | None, ...]
+    first_violation: Violation | None
+    branch_end: Violation | None  # where the followed branch ends (its last waypoint's solution)
+    stats: dict
+
+    @property
+    def ok(self) -> bool:
+        """The whole path is executable on the followed branch."""
+        return self.first_violation is None
+
+    def waypoint_dict(self, k: int) -> dict:
+        def value(name):
+            v = self.margins[name][k]
+            if np.ndim(v):
+                return None if not np.all(np.isfinite(v)) else np.asarray(v).tolist()
+            return float(v) if math.isfinite(v) else None
+
+        solution = self.solutions[k]
+        return {
+            "position": self.positions[k].tolist(), "rpy": list(matrix_to_rpy(self.rotations[k])),
+            "reachable": bool(self.reachable[k]), "condition": self.condition[k],
+            "violated": list(self.violated[k]),
+            "margins": {name: value(name) for name in self.margins} if self.reached[k] else None,
+            "solution": solution.as_dict() if solution is not None else None,
+        }
+
+    def to_dict(self) -> dict:
+        return {
+            "reachable": self.ok,
+            "waypoints": [self.waypoint_dict(k) for k in range(len(self.positions))],
+            "first_violation": self.first_violation.as_dict() if self.first_violation else None,
+            "stats": self.stats,
+        }
+
+
+def _number(value, name: str, unit: str, bounds: tuple[float, float]) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise PathError(f"{name}: got {value!r}, expected a number in {unit}") from None
+    if not (math.isfinite(v) and bounds[0] <= v <= bounds[1]):
+        raise PathError(f"{name}: got {v!r} {unit}, expected {bounds[0]:g} to {bounds[1]:g} {unit}")
+    return v
+
+
+def _rotations(orientations, n: int) -> np.ndarray:
+    if orientations is None:
+        return np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    array = np.asarray(orientations, dtype=float) if not isinstance(orientations, (list, tuple)) else None
+    single = array is not None and array.ndim in (1, 2) and array.shape in ((3,), (4,), (3, 3))
+    if single:
+        try:
+            return np.broadcast_to(as_rotation(array), (n, 3, 3)).copy()
+        except PoseError as error:
+            raise PathError(str(error).replace("orientation:", "orientations:", 1)) from None
+    items = list(orientations)
+    if len(items) != n:
+        raise PathError(f"orientations: got {len(items)}, expected one or one per waypoint ({n})")
+    out = np.empty((n, 3, 3))
+    for k, item in enumerate(items):
+        try:
+            out[k] = as_rotation(item)
+        except PoseError as error:
+            raise PathError(f"orientations[{k}]: {str(error).split(': ', 1)[-1]}") from None
+    return out
+
+
+def _positions(positions) -> np.ndarray:
+    try:
+        array = np.asarray(positions, dtype=float)
+    except (TypeError, ValueError):
+        raise PathError("positions: expected a list of (x, y, z) in m") from None
+    if array.ndim != 2 or array.shape[1] != 3 or len(array) == 0:
+        raise PathError(f"positions: got shape {array.shape}, expected (n, 3) with n >= 1, in m")
+    if len(array) > MAX_WAYPOINTS:
+        raise PathError(f"positions: got {len(array)} waypoints, expected at most {MAX_WAYPOINTS}")
+    for k, p in enumerate(array):
+        try:
+            as_position(p, f"positions[{k}]")
+        except PoseError as error:
+            raise PathError(str(error)) from None
+    return np.ascontiguousarray(array)
+
+
+def _builtin(conditions) -> tuple[tuple[Condition, ...], np.ndarray]:
+    try:
+        chosen = cond.resolve(conditions)
+    except cond.ConditionError as error:
+        raise PathError(str(error)) from None
+    optional = [c for c in chosen if not c.solver]
+    for c in optional:
+        if c.name not in cond.MARGIN_CODES:
+            raise PathError(f"conditions: {c.name!r} is not built in; a path check takes "
+                            f"{', '.join(cond.MARGIN_CODES)}")
+    return tuple(optional), np.array([cond.MARGIN_CODES[c.name] for c in optional], dtype=np.int64)
+
+
+def _model(robot: Robot) -> tuple:
+    scales = Scales.of(robot)
+    return (np.ascontiguousarray(robot.winches), robot.platform_weight, robot.cable_weight, robot.stiffness,
+            TOLERANCE, MAX_ITERATIONS, STALL_AFTER, MAX_LOG_STEP, scales.force, scales.moment, scales.length,
+            DEGENERATE_DISTANCE)
+
+
+def _start(robot: Robot, request: PathRequest, position, rotation, table: SeedTable | None):
+    """(6, 3) regular solution at waypoint 0 and its Newton result, or None and the label."""
+    geometry = pose_geometry(robot, position[None], rotation)
+    if geometry.degenerate[0]:
+        raise PathError("positions[0]: a platform point is straight below its winch (degenerate pose)")
+    if request.start_solution is not None:
+        seed = np.asarray(request.start_solution, dtype=float)
+        if seed.shape != (N_CABLES, 3) or not np.all(np.isfinite(seed)):
+            raise PathError(f"start_solution: got shape {seed.shape}, expected (6, 3) finite fx [N], fz [N], "
+                            "rest length [m]")
+        if np.any(seed[:, 0] <= 0) or np.any(seed[:, 2] <= 0):
+            raise PathError("start_solution: fx and rest lengths must be positive (N, m)")
+        result = newton(robot, geometry, seed[None])
+        if not result.converged[0] or np.max(np.abs(result.y[0] - seed) / (np.abs(seed) + 1.0)) > 1e-3:
+            raise PathError("start_solution: it is not an IK solution of the first waypoint (Newton from it "
+                            "converged elsewhere or not at all)")
+    else:
+        seed = table.guess(position, rotation) if table is not None else None
+        found = solve_ik(robot, position, rotation, initial_guess=seed, search_seeds=SEARCH_SEEDS)
+        if not found:
+            return None, None, "no_solution"
+        result = newton(robot, geometry, found[0].unknowns[None])
+    if not result.condition[0] < SINGULAR_CONDITION:
+        return None, None, "singular"
+    return result.y[0].copy(), result, None
+
+
+def _margins(robot: Robot, optional, limits: Limits, positions, rotations, y, condition) -> dict[str, np.ndarray]:
+    """Physical margins of solutions y (n, 6, 3) (nan rows stay nan)."""
+    geometry = pose_geometry(robot, positions, rotations)
+    q = cable_quantities(robot, geometry, y)
+    w = robot.cable_weight
+    fx, fz, l0 = y[..., 0], y[..., 1], y[..., 2]
+    max_t = np.maximum(q["tension_at_winch"], q["tension_at_platform"])
+    lim = cond.limits_vector(robot, limits)
+    out = {
+        "tension": lim[0] - max_t.max(axis=1),
+        "ground_clearance": q["lowest_point_z"] - lim[1],
+        "condition_number": np.asarray(condition, dtype=float),
+    }
+    if limits.min_tension is not None:
+        out["min_tension"] = cable.min_tension(fx, fz, l0, w).min(axis=1) - limits.min_tension
+    if limits.min_rest_length is not None or limits.max_rest_length is not None:
+        lo = -np.inf if limits.min_rest_length is None else limits.min_rest_length
+        hi = np.inf if limits.max_rest_length is None else limits.max_rest_length
+        out["rest_length"] = np.minimum(l0 - lo, hi - l0)
+    return out
+
+
+def _scalar_margins(m: dict[str, np.ndarray], optional) -> dict[str, np.ndarray]:
+    """The scalar margin of each requested condition, and 1/condition (fold)."""
+    names = {c.name for c in optional}
+    out = {"singular": 1.0 / m["condition_number"]}
+    if "tension" in names:
+        out["tension"] = m["tension"]
+    if "ground" in names:
+        out["ground"] = m["ground_clearance"].min(axis=1)
+    if "min_tension" in names and "min_tension" in m:
+        out["min_tension"] = m["min_tension"]
+    if "rest_length" in names and "rest_length" in m:
+        out["rest_length"] = m["rest_length"].min(axis=1)
+    return out
+
+
+def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = None) -> PathResult:
+    """Follow one IK branch along the path; see the module docstring.
+
+    Raises :class:`PathError` for a malformed request (naming the field).
+    """
+    t0 = time.perf_counter()
+    positions = _positions(request.positions)
+    n = len(positions)
+    rotations = _rotations(request.orientations, n)
+    optional, codes = _builtin(request.conditions)
+    try:
+        request.limits.check()
+    except cond.ConditionError as error:
+        raise PathError(str(error)) from None
+    step = _number(request.step, "step", "m", STEP_RANGE)
+    angle_step = _number(request.angle_step, "angle_step", "rad", ANGLE_STEP_RANGE)
+    lengths = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+    turns = np.zeros((max(n - 1, 0), 3))
+    if n > 1:
+        relative = Rotation.from_matrix(rotations[:-1]).inv() * Rotation.from_matrix(rotations[1:])
+        turns = np.ascontiguousarray(relative.as_rotvec().reshape(n - 1, 3))
+    angles = np.linalg.norm(turns, axis=1)
+    substeps = np.maximum(1, np.ceil(np.maximum(lengths / step, angles / angle_step))).astype(np.int64)
+    if substeps.sum() > MAX_SUBSTEPS:
+        raise PathError(f"step: the path needs {int(substeps.sum())} sub-steps, expected at most {MAX_SUBSTEPS}: "
+                        "a larger step or a shorter path")
+    h_min = np.minimum(1.0, 1.0 / np.maximum.reduce([lengths / PRECISION, angles / ANGLE_PRECISION,
+                                                      np.ones_like(lengths)]))
+    probe_t = np.zeros(n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        seg = np.r_[lengths, lengths[-1:]] if n > 1 else np.zeros(1)
+        probe_t[:] = np.where(seg > 0, np.minimum(PROBE / np.where(seg > 0, seg, 1.0), 0.5), 0.0)
+    names = tuple(c.name for c in optional)
+
+    y = np.full((n, N_CABLES, 3), np.nan)
+    reached = np.zeros(n, dtype=np.bool_)
+    condition = np.full(n, np.nan)
+    mask = np.zeros(n, dtype=np.int64)
+    probe_y = np.full((n, N_CABLES, 3), np.nan)
+    probe_ok = np.zeros(n, dtype=np.bool_)
+    probe_condition = np.full(n, np.inf)
+    event = np.zeros(7)
+    event_y = np.full((N_CABLES, 3), np.nan)
+    counters = np.zeros(2, dtype=np.int64)
+    y0, start, start_label = _start(robot, request, positions[0], rotations[0], table)
+    if y0 is None:
+        code = K.SINGULAR if start_label == "singular" else K.NO_SOLUTION
+        event[:] = (K.BRANCH_END, -1, 0.0, code, -1, 0.0, code)
+        last = -1
+    else:
+        last = K.follow(_model(robot), SINGULAR_CONDITION, np.ascontiguousarray(robot.attachments), positions,
+                        np.ascontiguousarray(rotations), turns, substeps, h_min, probe_t, codes,
+                        cond.limits_vector(robot, request.limits), y0, float(start.determinant_sign[0]),
+                        float(start.condition[0]), y, reached, condition, mask, probe_y, probe_ok,
+                        probe_condition, event, event_y, counters)
+
+    def label_name(code: int) -> str:
+        return "singular" if code == K.SINGULAR else "no_solution" if code == K.NO_SOLUTION else names[code]
+
+    def violation(k: int, t: float, label: str, solution) -> Violation:
+        if k < 0:
+            return Violation(k, positions[0], rotations[0], label, 0.0, solution)
+        p = positions[k] + t * (positions[k + 1] - positions[k])
+        r = rotations[k] @ Rotation.from_rotvec(t * turns[k]).as_matrix()
+        return Violation(k, p, r, label, float(lengths[:k].sum() + t * lengths[k]), solution)
+
+    kind = int(event[0])
+    first = None
+    if kind != K.NO_EVENT:
+        solution = None if y0 is None else event_y.copy()
+        first = violation(int(event[1]), float(event[2]), label_name(int(event[3])), solution)
+    branch_end = None
+    if event[4] > -2:
+        k_end = int(event[4])
+        branch_end = violation(k_end, float(event[5]), label_name(int(event[6])),
+                               None if y0 is None else y[k_end].copy())
+    margins = _margins(robot, optional, request.limits, positions, rotations, y, condition)
+    _distance(robot, optional, request.limits, margins, positions, rotations, turns, probe_t, probe_y,
+              probe_ok, probe_condition, lengths, reached)
+
+    violated, primary, solutions = [], [], []
+    geometry = pose_geometry(robot, positions, rotations)
+    q = cable_quantities(robot, geometry, y)
+    for m in range(n):
+        if not reached[m]:
+            violated.append(())
+            primary.append(UNREACHED)
+            solutions.append(None)
+            continue
+        v = tuple(names[b] for b in range(len(names)) if mask[m] >> b & 1)
+        violated.append(v)
+        primary.append(v[0] if v else "none")
+        qm = {key: value[m] for key, value in q.items()}
+        solutions.append(IKSolution(fx=y[m, :, 0].copy(), fz=y[m, :, 1].copy(), rest_length=y[m, :, 2].copy(),
+                                    residual=math.nan, condition_number=float(condition[m]), iterations=0,
+                                    flags=tuple(solution_flags(robot, qm, condition[m])), **qm))
+    reachable = reached & (mask == 0)
+    stats = {"waypoints": n, "substeps": int(counters[K.N_TRIED]), "newton_iterations": int(counters[K.N_ITERATIONS]),
+             "arc_length": float(lengths.sum()), "seconds": time.perf_counter() - t0,
+             "branch_end": branch_end.as_dict() if branch_end else None}
+    return PathResult(positions, rotations, reached, reachable, tuple(primary), tuple(violated), y, margins,
+                      tuple(solutions), first, branch_end, stats)
+
+
+def _distance(robot, optional, limits, margins, positions, rotations, turns, probe_t, probe_y, probe_ok,
+              probe_condition, lengths, reached) -> None:
+    """margins["distance_to_border"] (n,) [m] from the probes (see the module docstring)."""
+    n = len(positions)
+    distance = np.full(n, np.nan)
+    margins["distance_to_border"] = distance
+    if n < 2:
+        return
+    # Probe poses: on segment m at probe_t[m], the last one backwards on segment n - 2.
+    seg = np.minimum(np.arange(n), n - 2)
+    t = np.where(np.arange(n) < n - 1, probe_t, 1.0 - probe_t)
+    p = positions[seg] + t[:, None] * (positions[seg + 1] - positions[seg])
+    r = np.einsum("nij,njk->nik", rotations[seg], Rotation.from_rotvec(t[:, None] * turns[seg]).as_matrix())
+    ds = probe_t * lengths[seg]  # arc length from the waypoint along the path direction
+    probe = _margins(robot, optional, limits, p, r, probe_y, probe_condition)
+    now, then = _scalar_margins(margins, optional), _scalar_margins(probe, optional)
+    ok = reached & probe_ok & (ds > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        best = np.full(n, np.inf)
+        for name in now:
+            rate = (then[name] - now[name]) / ds
+            rate[-1] = -rate[-1]  # the last probe looked backwards
+            d = np.where((rate < 0) & (now[name] >= 0), now[name] / -rate, np.inf)
+            best = np.minimum(best, d)
+    distance[ok & np.isfinite(best)] = best[ok & np.isfinite(best)]
+
+
+# -- path files -----------------------------------------------------------------------
+
+
+def read_path_file(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """Waypoints of a CSV file (columns x, y, z[, roll, pitch, yaw], a header row
+    naming them optional) or a YAML file (``waypoints: [{position: [x, y, z],
+    rpy: [r, p, y]}, ...]`` or a list of [x, y, z(, r, p, y)]); metres and radians.
+
+    Returns (positions (n, 3), rpy (n, 3) or None).  Raises PathError naming the
+    file, the line and the reason.
+    """
+    from .config_file import ConfigError, read_text
+
+    try:
+        text = read_text(path, what="path file")
+    except ConfigError as error:
+        raise PathError(str(error)) from None
+    name = str(path)
+    if name.endswith((".yaml", ".yml")):
+        return _yaml_path(text, name)
+    rows = []
+    for line_no, row in enumerate(csv.reader(io.StringIO(text)), start=1):
+        cells = [c.strip() for c in row if c.strip()]
+        if not cells or cells[0].startswith("#"):
+            continue
+        try:
+            values = [float(c) for c in cells]
+        except ValueError:
+            if not rows and all(c.lower() in ("x", "y", "z", "roll", "pitch", "yaw") for c in cells):
+                continue  # header
+            raise PathError(f"{name}, line {line_no}: expected numbers x, y, z[, roll, pitch, yaw] "
+                            f"(m, rad), got {','.join(cells)[:80]!r}") from None
+        if len(values) not in (3, 6):
+            raise PathError(f"{name}, line {line_no}: got {len(values)} columns, expected 3 (x, y, z in m) "
+                            "or 6 (and roll, pitch, yaw in rad)")
+        if rows and len(values) != len(rows[0]):
+            raise PathError(f"{name}, line {line_no}: got {len(values)} columns, the first row has "
+                            f"{len(rows[0])}")
+        rows.append(values)
+    return _split(rows, name)
+
+
+def _yaml_path(text: str, name: str):
+    import yaml
+
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise PathError(f"{name}: not valid YAML ({str(error).splitlines()[0]})") from None
+    if isinstance(data, dict):
+        data = data.get("waypoints")
+    if not isinstance(data, list):
+        raise PathError(f"{name}: expected 'waypoints:' with a list of waypoints")
+    rows = []
+    for k, item in enumerate(data):
+        if isinstance(item, dict):
+            unknown = set(item) - {"position", "rpy"}
+            if unknown:
+                raise PathError(f"{name}: waypoints[{k}]: unknown key {sorted(unknown)[0]!r}, expected position, rpy")
+            item = list(item.get("position") or []) + list(item.get("rpy") or [])
+        if not isinstance(item, list) or len(item) not in (3, 6):
+            raise PathError(f"{name}: waypoints[{k}]: expected [x, y, z] in m and optionally rpy in rad")
+        try:
+            values = [float(v) for v in item]
+        except (TypeError, ValueError):
+            raise PathError(f"{name}: waypoints[{k}]: expected numbers, got {item!r:.80}") from None
+        if rows and len(values) != len(rows[0]):
+            raise PathError(f"{name}: waypoints[{k}]: every waypoint needs the same fields as the first")
+        rows.append(values)
+    return _split(rows, name)
+
+
+def _split(rows, name):
+    if not rows:
+        raise PathError(f"{name}: no waypoints")
+    array = np.array(rows, dtype=float)
+    if not np.all(np.isfinite(array)):
+        raise PathError(f"{name}: waypoints must be finite numbers")
+    return array[:, :3], (array[:, 3:] if array.shape[1] == 6 else None)
+
+
+__all__ = ["PathError", "PathRequest", "PathResult", "Violation", "check_path", "read_path_file"]

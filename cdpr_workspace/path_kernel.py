@@ -1,0 +1,264 @@
+"""Compiled branch following along a path of poses (docs/method.md, section 9).
+
+The algorithm, as :func:`follow` implements it:
+
+1. The path is a list of waypoints (position, rotation).  Segment k runs from
+   waypoint k to k + 1: the position moves on the straight line, the rotation
+   turns about the fixed body axis ``turns[k]`` (R(t) = R_k exp(t [w_k])), for t
+   in [0, 1].
+2. The IK solution of waypoint 0 (given) is followed by continuation: Newton
+   from the last accepted solution at t + h, the nominal step h making at most
+   ``step`` metres and ``angle_step`` radians.  A trial is accepted when Newton
+   converges on the same branch (same sign of the determinant of the reduced
+   Jacobian) to a regular solution (condition number below the singular limit).
+   A rejected trial halves h; when h is below the segment's ``h_min`` (1 mm and
+   1 mrad by default) the branch ends there.  An accepted trial doubles h, up to
+   the nominal step.
+3. The end of the branch is labelled ``singular`` (a fold: the reduced
+   Jacobian's determinant vanishes) when the trial converged to the other sign
+   of the determinant or to a singular solution, or when 1/condition², which
+   vanishes linearly at a fold, extrapolated from the last two accepted
+   solutions, reaches zero within FOLD_REACH times the failing step; otherwise
+   ``no_solution``.
+4. At every accepted solution the built-in optional conditions are evaluated
+   (:func:`conditions.margin_of`, one formula per condition).  The first time
+   one turns on, the crossing is located by bisection on its sub-step, to h_min,
+   each trial continued from the inside end; the first *event* (a crossing or
+   the end of the branch) is reported with its inside solution.  A crossing does
+   not stop the following: the solution still exists, and the margins of every
+   later waypoint are wanted.
+5. At each reached waypoint a probe solution at ``probe`` metres further along
+   the path (backwards for the last waypoint) gives the margins' directional
+   derivatives, from which Python estimates the distance to the border.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .cable import lowest_point_scalar
+from .conditions import margin_of
+from .ik_kernel import newton_pose, pose_geometry_scalar, workspace
+
+_JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
+
+#: Labels of the end of a branch (condition bits >= 0 are optional conditions).
+SINGULAR, NO_SOLUTION = -1, -2
+#: Event kinds.
+NO_EVENT, BRANCH_END, CROSSING = 0, 1, 2
+#: A fold is predicted when the extrapolated zero of 1/condition² lies within
+#: this many failing steps beyond the last accepted solution.
+FOLD_REACH = 4.0
+#: Counters: sub-steps tried, Newton iterations.
+N_TRIED, N_ITERATIONS = 0, 1
+
+
+@njit(**_JIT)
+def rotation_at(r0, turn, t, out):
+    """out = r0 exp(t [turn]x) (Rodrigues); ``turn`` is a rotation vector [rad]."""
+    theta = t * math.sqrt(turn[0] ** 2 + turn[1] ** 2 + turn[2] ** 2)
+    if theta == 0.0:
+        out[:, :] = r0
+        return
+    kx, ky, kz = turn[0] * t / theta, turn[1] * t / theta, turn[2] * t / theta
+    s, c = math.sin(theta), 1.0 - math.cos(theta)
+    e = np.empty((3, 3))
+    e[0, 0], e[0, 1], e[0, 2] = 1.0 - c * (ky * ky + kz * kz), -s * kz + c * kx * ky, s * ky + c * kx * kz
+    e[1, 0], e[1, 1], e[1, 2] = s * kz + c * kx * ky, 1.0 - c * (kx * kx + kz * kz), -s * kx + c * ky * kz
+    e[2, 0], e[2, 1], e[2, 2] = -s * ky + c * kx * kz, s * kx + c * ky * kz, 1.0 - c * (kx * kx + ky * ky)
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = r0[a, 0] * e[0, b] + r0[a, 1] * e[1, b] + r0[a, 2] * e[2, b]
+
+
+@njit(**_JIT)
+def geometry_at(model, attachments, position, rotation, geo, lever):
+    """Fill ``geo`` = (x_b, z_b, m_fx, m_fz) and ``lever`` (6, 3) = R b_i at the
+    pose; True when a platform point is straight below its winch."""
+    for i in range(6):
+        for a in range(3):
+            lever[i, a] = (rotation[a, 0] * attachments[i, 0] + rotation[a, 1] * attachments[i, 1]
+                           + rotation[a, 2] * attachments[i, 2])
+    x_b, z_b, m_fx, m_fz = geo
+    return pose_geometry_scalar(position[0], position[1], position[2], lever, model[0], model[11],
+                                x_b, z_b, m_fx, m_fz)
+
+
+@njit(**_JIT)
+def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters):
+    """Newton at the pose (position, rotation) from ``y`` (6, 3), in place;
+    (converged, condition, sign of det).  ``model`` = (winches, platform weight,
+    w, EA, tolerance, max iterations, stall after, max log step, force, moment
+    and length scales, degenerate distance)."""
+    winches, weight, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s, degenerate_distance = model
+    x_b, z_b, m_fx, m_fz = geo
+    counters[N_TRIED] += 1
+    if geometry_at(model, attachments, position, rotation, geo, lever):
+        return False, math.inf, 0.0
+    for i in range(6):
+        if not (y[i, 0] > 0.0 and y[i, 2] > 0.0):
+            return False, math.inf, 0.0
+    converged, it, _, condition, sign = newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
+                                                    stall_after, 0, max_log, f_s, m_s, l_s, ws)
+    counters[N_ITERATIONS] += it
+    return converged, condition, sign
+
+
+@njit(**_JIT)
+def condition_bits(model, codes, limits, y, z_b):
+    """Bit mask of the built-in optional conditions violated by ``y`` (bit k:
+    margin code ``codes[k]``), with the pose's z_b (6,) from :func:`solve_at`."""
+    winches, w, ea = model[0], model[2], model[3]
+    lowest = np.empty(6)
+    for i in range(6):
+        lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
+    mask = np.int64(0)
+    for k in range(codes.size):
+        if codes[k] > 0 and margin_of(codes[k], y, lowest, w, limits) > 0.0:
+            mask |= np.int64(1) << k
+    return mask
+
+
+@njit(**_JIT)
+def _lowest_bit(mask):
+    for k in range(63):
+        if mask & (np.int64(1) << k):
+            return k
+    return -1
+
+
+@njit(**_JIT)
+def _pose(positions, rotations, turns, k, t, position, rotation):
+    for a in range(3):
+        position[a] = positions[k, a] + t * (positions[k + 1, a] - positions[k, a])
+    rotation_at(rotations[k], turns[k], t, rotation)
+
+
+@njit(**_JIT)
+def follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h_min, probe_t,
+           codes, limits, y0, sign0, condition0, wp_y, wp_reached, wp_condition, wp_mask, probe_y, probe_ok,
+           probe_condition, event, event_y, counters):
+    """Follow the branch of ``y0`` (solution at waypoint 0, regular, det sign
+    ``sign0``) along the path; fill the per-waypoint outputs.
+
+    ``substeps[k]``: nominal sub-steps of segment k; ``h_min[k]``: smallest step
+    (in t); ``probe_t[k]``: t of the probe of waypoint k on its segment (segment
+    k, or segment k - 1 for the last waypoint, there at 1 - probe_t).
+    ``event`` (7,) = (kind, segment, t, label) of the first event, segment -1 for
+    waypoint 0, its inside solution in ``event_y``; then (segment, t, label) of
+    the end of the branch (segment -2 when the branch reaches the last
+    waypoint).  Returns the index of the last waypoint reached.
+    """
+    n = positions.shape[0]
+    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
+    ws = workspace()
+    lever = np.empty((6, 3))
+    position, rotation = np.empty(3), np.empty((3, 3))
+    current = y0.copy()
+    trial = np.empty((6, 3))
+    sign, condition = sign0, condition0
+    event[0] = NO_EVENT
+    event[4] = -2
+    # Waypoint 0.
+    geometry_at(model, attachments, positions[0], rotations[0], geo, lever)
+    mask = condition_bits(model, codes, limits, current, geo[1])
+    wp_y[0] = current
+    wp_reached[0] = True
+    wp_condition[0] = condition
+    wp_mask[0] = mask
+    if mask != 0:
+        event[0], event[1], event[2], event[3] = CROSSING, -1, 0.0, _lowest_bit(mask)
+        event_y[:, :] = current
+    # History for the fold test: the last two accepted (parameter, condition).
+    last = n - 1
+    for k in range(n - 1):
+        nominal = 1.0 / substeps[k]
+        h = nominal
+        t = 0.0
+        t_prev, c_prev = -math.inf, math.nan
+        while t < 1.0:
+            h = min(h, 1.0 - t)
+            t_new = 1.0 if 1.0 - (t + h) < 1e-12 else t + h
+            _pose(positions, rotations, turns, k, t_new, position, rotation)
+            trial[:, :] = current
+            ok, c, s = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
+            if ok and s == sign and c < singular_condition:
+                new_mask = condition_bits(model, codes, limits, trial, geo[1])
+                if new_mask != 0 and mask == 0 and event[0] == NO_EVENT:
+                    _locate(model, singular_condition, attachments, positions, rotations, turns, k, t, t_new,
+                            h_min[k], current, sign, new_mask, codes, limits, event, event_y, geo, lever, ws,
+                            counters, position, rotation)
+                mask = new_mask
+                t_prev, c_prev = t, condition
+                current[:, :] = trial
+                condition = c
+                t = t_new
+                h = min(2.0 * h, nominal)
+                continue
+            if h > h_min[k]:
+                h *= 0.5
+                continue
+            # The branch ends in (t, t + h).
+            label = NO_SOLUTION
+            if ok and (s != sign or not c < singular_condition):
+                label = SINGULAR
+            elif math.isfinite(c_prev) and math.isfinite(condition) and condition > c_prev:
+                # 1/c^2 linear in t near a fold: its zero t* beyond t.
+                g0, g1 = 1.0 / (c_prev * c_prev), 1.0 / (condition * condition)
+                reach = g1 * (t - t_prev) / (g0 - g1)
+                if reach <= FOLD_REACH * h:
+                    label = SINGULAR
+            if event[0] == NO_EVENT:
+                event[0], event[1], event[2], event[3] = BRANCH_END, k, t, label
+                event_y[:, :] = current
+            event[4], event[5], event[6] = k, t, label
+            last = k
+            break
+        if t < 1.0:
+            break
+        wp_y[k + 1] = current
+        wp_reached[k + 1] = True
+        wp_condition[k + 1] = condition
+        wp_mask[k + 1] = mask
+    # Probes for the directional derivatives of the margins.
+    for m in range(last + 1):
+        if n < 2:
+            probe_ok[m] = False
+            continue
+        if m < n - 1:
+            _pose(positions, rotations, turns, m, probe_t[m], position, rotation)
+        else:
+            _pose(positions, rotations, turns, m - 1, 1.0 - probe_t[m], position, rotation)
+        probe_y[m] = wp_y[m]
+        ok, c, s = solve_at(model, attachments, position, rotation, probe_y[m], geo, lever, ws, counters)
+        probe_ok[m] = ok and s == sign0 and c < singular_condition
+        probe_condition[m] = c
+    return last
+
+
+@njit(**_JIT)
+def _locate(model, singular_condition, attachments, positions, rotations, turns, k, lo, hi, h_min, y_lo_in,
+            sign, hi_mask, codes, limits, event, event_y, geo, lever, ws, counters, position, rotation):
+    """Bisect the crossing of an optional condition on segment k between lo
+    (inside, solution ``y_lo_in``) and hi (violated, mask ``hi_mask``)."""
+    y_lo = y_lo_in.copy()
+    trial = np.empty((6, 3))
+    while hi - lo > h_min:
+        mid = 0.5 * (lo + hi)
+        _pose(positions, rotations, turns, k, mid, position, rotation)
+        trial[:, :] = y_lo
+        ok, c, s = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
+        if not (ok and s == sign and c < singular_condition):
+            hi = mid
+            continue
+        m = condition_bits(model, codes, limits, trial, geo[1])
+        if m != 0:
+            hi, hi_mask = mid, m
+        else:
+            lo = mid
+            y_lo[:, :] = trial
+    event[0], event[1], event[2], event[3] = CROSSING, k, lo, _lowest_bit(hi_mask)
+    event_y[:, :] = y_lo

@@ -1,0 +1,236 @@
+"""check_path: the first violation on the cross-section's border, folds instead of
+branch jumps, margins that vanish on the border, sub-steps and rotations, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cdpr_workspace import cable, ik
+from cdpr_workspace.border import SectionRequest, cross_section
+from cdpr_workspace.conditions import Limits
+from cdpr_workspace.path import PathError, PathRequest, check_path, read_path_file
+
+Z = 2.0
+START = np.array([3.0, 8.0, Z])
+CONDITIONS = ("tension", "ground")
+
+
+def heading(deg):
+    return np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg)), 0.0])
+
+
+def segments(section):
+    out = [(p, q, label) for chain in section.polygons.chains for p, q, label in chain.segments()]
+    return np.array([p for p, _, _ in out]), np.array([q for _, q, _ in out]), [label for _, _, label in out]
+
+
+def ray_crossing(border, origin, direction):
+    """Nearest crossing of the ray with the polygonal border: (point, label)."""
+    p, q, labels = border
+    e = q - p
+    den = direction[0] * e[:, 1] - direction[1] * e[:, 0]
+    w = p - origin
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
+        u = (w[:, 0] * direction[1] - w[:, 1] * direction[0]) / den
+    hit = np.flatnonzero((s > 0) & (u >= 0) & (u <= 1))
+    k = hit[np.argmin(s[hit])]
+    return origin + s[k] * direction, labels[k]
+
+
+@pytest.fixture(scope="module")
+def limited(robot):
+    """Case 3 with a 600 N tension limit: tension and ground edges around the start."""
+    return Limits(max_tension=600.0)
+
+
+@pytest.fixture(scope="module")
+def border_3(robot):
+    s = cross_section(robot, SectionRequest(altitude=Z, alpha=0.01, start=(3.0, 8.0), conditions=CONDITIONS))
+    return segments(s)
+
+
+@pytest.fixture(scope="module")
+def border_limited(robot, limited):
+    s = cross_section(robot, SectionRequest(altitude=Z, alpha=0.01, start=(3.0, 8.0), conditions=CONDITIONS,
+                                            limits=limited))
+    return segments(s)
+
+
+@pytest.mark.parametrize("deg", [120, 160, 200, 240, 280])
+def test_first_violation_lies_on_the_cross_section_border(robot, border_3, deg):
+    d = heading(deg)
+    result = check_path(robot, PathRequest(np.array([START, START + 30 * d]), conditions=CONDITIONS))
+    first = result.first_violation
+    point, label = ray_crossing(border_3, START[:2], d[:2])
+    assert np.linalg.norm(first.position[:2] - point) < 2e-3
+    assert first.condition == label == "ground"
+    assert first.arc_length == pytest.approx(np.linalg.norm(first.position - START), abs=1e-12)
+    assert not result.ok and result.reachable[0] and not result.reachable[1]
+
+
+@pytest.mark.parametrize("deg", [0, 60, 140, 320])
+def test_tension_crossings_on_the_border(robot, border_limited, limited, deg):
+    d = heading(deg)
+    result = check_path(robot, PathRequest(np.array([START, START + 30 * d]), conditions=CONDITIONS,
+                                           limits=limited))
+    point, label = ray_crossing(border_limited, START[:2], d[:2])
+    assert np.linalg.norm(result.first_violation.position[:2] - point) < 2e-3
+    assert result.first_violation.condition == label == "tension"
+
+
+def test_a_fold_is_reported_where_fresh_ik_would_jump_to_a_slack_branch(robot):
+    """Along +y from the start the branch folds after about 15 cm; beyond it solve_ik
+    still finds solutions, on another branch with a cable hundreds of metres long."""
+    points = START + np.arange(0.0, 0.5, 0.05)[:, None] * heading(90)
+    result = check_path(robot, PathRequest(points))
+    assert result.first_violation.condition == "singular"
+    assert result.branch_end.condition == "singular"
+    assert 0.1 < result.first_violation.arc_length < 0.15
+    ended = np.flatnonzero(~result.reached)
+    assert ended.size and ended[0] == 3 and not result.reached[3:].any()
+    assert set(result.condition[3:]) == {"unreached"}
+    # Per-waypoint fresh IK jumps: a solution exists, far from the followed branch.
+    fresh = ik.solve_ik(robot, points[3])
+    assert fresh and fresh[0].rest_length.max() > 10 * result.y[2, :, 2].max()
+    # The condition number grows toward the fold.
+    c = result.margins["condition_number"][:3]
+    assert c[0] < c[1] < c[2]
+
+
+def test_margins_vanish_on_border_vertices(robot, limited):
+    s = cross_section(robot, SectionRequest(altitude=Z, alpha=0.02, start=(3.0, 8.0), conditions=CONDITIONS,
+                                            limits=limited))
+    poly = s.polygons
+    vertices = np.concatenate([c.vertices for c in poly.chains])
+    labels = []
+    for chain in poly.chains:
+        labels += list(chain.labels) if chain.closed else list(chain.labels) + [chain.labels[-1]]
+    checked = {"tension": 0, "ground": 0}
+    for xy, y, label, margin in zip(vertices, poly.vertex_solutions, labels, poly.vertex_margin):
+        if label not in checked or not np.isfinite(margin) or abs(margin) > 1e-7 or checked[label] >= 5:
+            continue
+        request = PathRequest(np.array([[*xy, Z]]), conditions=CONDITIONS, limits=limited, start_solution=y)
+        m = check_path(robot, request).margins
+        if label == "tension":
+            # margin_of is the excess as a fraction of the limit; the path's is in newtons.
+            assert m["tension"][0] == pytest.approx(-margin * limited.max_tension, abs=1e-6)
+            assert abs(m["tension"][0]) < 1e-4
+        else:
+            assert m["ground_clearance"][0].min() == pytest.approx(-margin, abs=1e-9)
+            assert abs(m["ground_clearance"][0].min()) < 1e-6
+        checked[label] += 1
+    assert checked == {"tension": 5, "ground": 5}
+
+
+def test_margins_are_physical_and_checked_independently(robot):
+    result = check_path(robot, PathRequest(np.array([START, START + [-0.5, 0.0, 0.0]]), conditions=CONDITIONS,
+                                           limits=Limits(min_tension=10.0, min_rest_length=5.0,
+                                                         max_rest_length=30.0)))
+    assert result.ok
+    w = robot.cable_weight
+    for k in range(2):
+        y = result.y[k]
+        geometry = ik.pose_geometry(robot, result.positions[k][None])
+        r_c, eq = ik.residual(robot, geometry, y[None])
+        assert ik.scaled_residual(robot, r_c, eq)[0] < 1e-8  # an IK solution of the 18 equations
+        fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
+        # Dense sampling of each cable's tension profile T(s) = sqrt(fx^2 + (fz + w (s - L0))^2).
+        s = np.linspace(0.0, 1.0, 2001)[:, None] * l0
+        t = np.hypot(fx, fz + w * (s - l0))
+        m = result.margins
+        assert m["tension"][k] == pytest.approx(robot.max_tension - t.max(), rel=1e-9)
+        assert m["min_tension"][k] == pytest.approx(t.min() - 10.0, abs=1e-3)
+        np.testing.assert_allclose(m["rest_length"][k], np.minimum(l0 - 5.0, 30.0 - l0))
+        assert m["ground_clearance"][k].shape == (6,)
+        assert m["condition_number"][k] > 1
+    # Here no margin decreases along the path (the lowest points are the platform
+    # ends, at a constant altitude; the tension falls): no distance estimate.
+    assert np.isnan(result.margins["distance_to_border"]).all()
+
+
+@pytest.mark.parametrize("deg, limits, gap, rel", [
+    (140, Limits(max_tension=600.0), 0.05, 0.01),  # a smooth margin: first order is exact to 1 %
+    (140, Limits(max_tension=600.0), 0.01, 0.01),
+    (90, Limits(), 0.01, 0.5),  # a fold: 1/condition is not linear there
+])
+def test_distance_estimate_near_the_border(robot, deg, limits, gap, rel):
+    d = heading(deg)
+    crossing = check_path(robot, PathRequest(np.array([START, START + 30 * d]), conditions=CONDITIONS,
+                                             limits=limits))
+    near = START + (crossing.first_violation.arc_length - gap) * d
+    result = check_path(robot, PathRequest(np.array([near, near + 0.5 * d]), conditions=CONDITIONS, limits=limits))
+    assert result.first_violation.arc_length == pytest.approx(gap, abs=2e-3)
+    assert result.first_violation.condition == crossing.first_violation.condition
+    assert result.margins["distance_to_border"][0] == pytest.approx(gap, rel=rel)
+
+
+def test_substeps_and_rotation(robot):
+    """A rotated path: sub-steps by the angle step, the waypoints' solutions are IK
+    solutions of the rotated poses."""
+    rpy = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.05), (0.02, 0.0, 0.05)]
+    points = np.array([START, START + [-0.1, 0, 0], START + [-0.2, 0, 0]])
+    result = check_path(robot, PathRequest(points, orientations=rpy, step=0.01, angle_step=0.005))
+    assert result.ok and result.reached.all()
+    assert result.stats["substeps"] >= 10 + 10 + 4
+    for k, r in enumerate(rpy):
+        found = ik.solve_ik(robot, points[k], r, initial_guess=result.y[k])
+        np.testing.assert_allclose(found[0].unknowns, result.y[k], rtol=1e-8, atol=1e-8)
+
+
+def test_the_start_solution_is_followed(robot):
+    """A given start solution on another branch is followed from there."""
+    fresh = ik.solve_ik(robot, START)[0]
+    result = check_path(robot, PathRequest(np.array([START, START + [-0.2, 0, 0]]), start_solution=fresh.unknowns))
+    np.testing.assert_allclose(result.y[0], fresh.unknowns, rtol=1e-9)
+    with pytest.raises(PathError, match="start_solution"):
+        check_path(robot, PathRequest(np.array([START]), start_solution=fresh.unknowns * [1.3, 1.0, 1.0]))
+
+
+def test_the_start_outside_the_workspace(robot):
+    far = np.array([[30.0, 8.0, Z], [31.0, 8.0, Z]])
+    result = check_path(robot, PathRequest(far, conditions=CONDITIONS))
+    assert not result.ok and result.first_violation.index == -1
+    assert not result.reachable.any()
+
+
+@pytest.mark.parametrize("request_kw, field", [
+    ({"positions": np.zeros((0, 3))}, "positions"),
+    ({"positions": [[1.0, 2.0]]}, "positions"),
+    ({"positions": [[np.nan, 8.0, 2.0]]}, "positions[0]"),
+    ({"positions": [START, START], "step": 0.0}, "step"),
+    ({"positions": [START, START], "step": math.inf}, "step"),
+    ({"positions": [START, START], "angle_step": -1}, "angle_step"),
+    ({"positions": [START, START + [1e5, 0, 0]], "step": 1e-4}, "step"),
+    ({"positions": [START, START], "orientations": [(0, 0, 0)]}, "orientations"),
+    ({"positions": [START, START], "orientations": [(0, 0, 0), (0, 0, 0, 0.0)]}, "orientations[1]"),
+    ({"positions": [START], "conditions": ("tensoin",)}, "conditions"),
+    ({"positions": [START], "start_solution": np.ones((6, 2))}, "start_solution"),
+    ({"positions": [START], "limits": Limits(min_tension=5.0, max_tension=1.0)}, "min_tension"),
+])
+def test_bad_requests_name_the_field(robot, request_kw, field):
+    with pytest.raises(PathError) as error:
+        check_path(robot, PathRequest(**request_kw))
+    assert str(error.value).startswith(field)
+
+
+def test_path_files(tmp_path):
+    csv_file = tmp_path / "p.csv"
+    csv_file.write_text("x,y,z,roll,pitch,yaw\n3,8,2,0,0,0\n2.5, 8, 2, 0, 0, 0.1\n")
+    positions, rpy = read_path_file(csv_file)
+    np.testing.assert_allclose(positions, [[3, 8, 2], [2.5, 8, 2]])
+    np.testing.assert_allclose(rpy[1], [0, 0, 0.1])
+    yaml_file = tmp_path / "p.yaml"
+    yaml_file.write_text("waypoints:\n  - {position: [3, 8, 2]}\n  - {position: [2, 8, 2]}\n")
+    positions, rpy = read_path_file(yaml_file)
+    assert rpy is None and positions.shape == (2, 3)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("3,8,2\n3,8\n")
+    with pytest.raises(PathError, match="line 2: got 2 columns"):
+        read_path_file(bad)
+    bad.write_text("3,8,2\n3,eight,2\n")
+    with pytest.raises(PathError, match="line 2: expected numbers"):
+        read_path_file(bad)
+    with pytest.raises(PathError, match="does not exist"):
+        read_path_file(tmp_path / "none.csv")
