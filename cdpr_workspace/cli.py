@@ -74,6 +74,23 @@ def build_parser() -> argparse.ArgumentParser:
     fk.add_argument("--all", action="store_true", help="search for every pose (slower)")
     _add_robot(fk)
 
+    path = sub.add_parser("path", help="can the platform follow this path on one IK branch? JSON on stdout")
+    path.add_argument("--file", required=True, metavar="PATH.csv|PATH.yaml",
+                      help="waypoints: CSV columns x, y, z[, roll, pitch, yaw] (m, rad; header optional) or "
+                      "YAML 'waypoints: [{position: [x, y, z], rpy: [r, p, y]}]'")
+    path.add_argument("--step", type=float, default=0.01, help="largest sub-step [m] (default 0.01)")
+    path.add_argument("--angle-step", type=float, default=0.01, help="largest sub-step [rad] (default 0.01)")
+    path.add_argument("--conditions", default="",
+                      help="optional outside conditions, comma-separated: " + ", ".join(cond.MARGIN_CODES)
+                      + " (singular and no_solution are always on)")
+    path.add_argument("--max-tension", type=float, help="tension limit [N] (default: the robot's)")
+    path.add_argument("--min-tension", type=float, help="minimal tension [N] for min_tension")
+    path.add_argument("--min-rest-length", type=float, help="lower rest-length bound [m] for rest_length")
+    path.add_argument("--max-rest-length", type=float, help="upper rest-length bound [m] for rest_length")
+    path.add_argument("--json", metavar="FILE", help="write the JSON result here instead of stdout")
+    path.add_argument("--plot", metavar="FILE.png", help="also draw the margins along the arc length")
+    _add_robot(path)
+
     sec = sub.add_parser("section", help="border of a horizontal cross-section of the workspace")
     add_section_arguments(sec)
     _add_robot(sec)
@@ -219,6 +236,39 @@ def _run_fk(args) -> int:
     return 0
 
 
+def _run_path(args) -> int:
+    from .path import PathRequest, check_path, read_path_file
+
+    for option in ("json", "plot"):
+        if getattr(args, option):
+            _checked_path(getattr(args, option), "--" + option)
+    if args.plot and Path(args.plot).suffix.lower().lstrip(".") not in PLOT_FORMATS:
+        raise UsageError(f"--plot: {args.plot!r} has no figure suffix, expected one of "
+                         + ", ".join("." + f for f in PLOT_FORMATS))
+    robot = load_robot(args.robot)
+    positions, rpy = read_path_file(args.file)
+    limits = Limits(max_tension=args.max_tension, min_tension=args.min_tension,
+                    min_rest_length=args.min_rest_length, max_rest_length=args.max_rest_length)
+    result = check_path(robot, PathRequest(positions, None if rpy is None else list(rpy),
+                                           tuple(cond.parse_names(args.conditions)), limits, args.step,
+                                           args.angle_step))
+    payload = json.dumps(result.to_dict(), separators=(",", ":"))
+    if args.json:
+        _write(args.json, payload + "\n", "--json")
+    else:
+        sys.stdout.write(payload + "\n")
+    if args.plot:
+        from .plotting import plot_path
+
+        _writing(lambda: plot_path(result, robot, args.plot), args.plot, "--plot")
+    first = result.first_violation
+    print(f"cdpr-workspace: {len(positions)} waypoints, {result.stats['substeps']} sub-steps, "
+          f"{result.stats['seconds']:.3f} s; " + ("reachable" if first is None else
+          f"first violation: {first.condition} at {first.arc_length:.4f} m of {result.stats['arc_length']:.4f} m"),
+          file=sys.stderr)
+    return 0
+
+
 def _run_section(args) -> int:
     # Every output is checked before the work, so nothing is printed and then refused.
     for option in ("json", "csv", "plot"):
@@ -319,7 +369,7 @@ def _run_bag(args) -> int:
     return 0
 
 
-COMMANDS = {"bag": _run_bag, "fk": _run_fk, "ik": _run_ik, "section": _run_section, "serve": _run_serve, "call": _run_call,
+COMMANDS = {"bag": _run_bag, "fk": _run_fk, "ik": _run_ik, "path": _run_path, "section": _run_section, "serve": _run_serve, "call": _run_call,
             "record": _run_record}
 
 
@@ -334,6 +384,11 @@ def _is_input_error(error: Exception) -> bool:
         from .fk import FKError
 
         if isinstance(error, FKError):
+            return True
+    if "cdpr_workspace.path" in sys.modules:
+        from .path import PathError
+
+        if isinstance(error, PathError):
             return True
     if "cdpr_workspace.ros" not in sys.modules:
         return False

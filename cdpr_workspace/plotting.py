@@ -92,3 +92,43 @@ def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:
     path = Path(path)
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def plot_path(result, robot: Robot, path: str | Path, *, dpi: int = 90) -> Path:
+    """Write a figure of a path check's margins along the arc length [m]: tension
+    margin [N], ground clearance [m] (lowest cable), condition number, distance
+    estimate [m]; the first violation marked.  Returns the path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(result.positions, axis=0), axis=1))]
+    m = result.margins
+    panels = [("tension margin [N]", m["tension"]), ("ground clearance [m]", m["ground_clearance"].min(axis=1)),
+              ("condition number", m["condition_number"]), ("distance to border (estimate) [m]",
+                                                            m["distance_to_border"])]
+    if "min_tension" in m:
+        panels.insert(1, ("min tension margin [N]", m["min_tension"]))
+    if "rest_length" in m:
+        panels.insert(-2, ("rest-length margin [m]", m["rest_length"].min(axis=1)))
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(6.4, 1.8 * len(panels)))
+    for ax, (label, values) in zip(axes, panels):
+        ax.plot(arc, values, ".-", color="tab:green", markersize=3)
+        ax.set_ylabel(label, fontsize=8)
+        if label.startswith("condition"):
+            ax.set_yscale("log")
+        elif not label.startswith("distance"):
+            ax.axhline(0.0, color="black", linewidth=0.8)
+        first = result.first_violation
+        if first is not None:
+            ax.axvline(first.arc_length, color="tab:red", linestyle="--", linewidth=1)
+    axes[-1].set_xlabel("arc length from the first waypoint [m]")
+    first = result.first_violation
+    title = f"{robot.name}: path of {len(arc)} waypoints, " + (
+        "reachable" if first is None else f"first violation: {first.condition} at {first.arc_length:.3f} m")
+    axes[0].set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)

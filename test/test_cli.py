@@ -138,3 +138,25 @@ def test_fk_command_gives_back_the_ik_pose():
     assert np.allclose(solution["position"], [3.1, 8.2, 2.3], atol=1e-9) and solution["flags"] == list(ik.flags)
     bad = _cli("fk", "--rest-length", "1", "2", "3", "4", "5", "nan")
     assert bad.returncode == 2 and "--rest-length: got nan" in bad.stderr
+
+
+def test_path_prints_the_documented_json(capsys, tmp_path):
+    waypoints = tmp_path / "path.csv"
+    waypoints.write_text("x,y,z\n3,8,2\n2,8,2\n0.5,8,2\n")
+    figure = tmp_path / "margins.png"
+    code, out, err = run(capsys, "path", "--file", str(waypoints), "--conditions", "tension,ground",
+                         "--plot", str(figure))
+    assert code == 0 and "first violation: ground" in err
+    data = json.loads(out)
+    assert data["reachable"] is False and len(data["waypoints"]) == 3
+    first = data["first_violation"]
+    assert first["index"] == 1 and first["condition"] == "ground" and 1.0 < first["arc_length"] < 2.5
+    w0 = data["waypoints"][0]
+    assert set(w0) == {"position", "rpy", "reachable", "condition", "violated", "margins", "solution"}
+    assert set(w0["margins"]) >= {"tension", "ground_clearance", "condition_number", "distance_to_border"}
+    assert len(w0["solution"]["rest_length"]) == 6 and w0["reachable"] is True
+    assert figure.stat().st_size > 10_000
+    code, out, err = run(capsys, "path", "--file", str(waypoints), "--step", "nan")
+    assert code == 2 and err.startswith("cdpr-workspace: error: step:")
+    code, out, err = run(capsys, "path", "--file", str(tmp_path / "none.csv"))
+    assert code == 2 and "does not exist" in err and out == ""
