@@ -3,8 +3,9 @@
 The same 18 equations as the IK (docs/method.md, section 3): 12 closure
 equations and 6 equilibrium equations, now with the rest lengths L0_i given and
 the pose (G, and the orientation as a rotation vector theta about the guess's
-orientation) and the 12 forces (fx_i, fz_i) unknown.  They are solved with
-MINPACK's hybrid Powell method (scipy.optimize.root, "hybr"), in scaled
+orientation) and the 12 forces (fx_i, fz_i) unknown.  They are solved by the
+compiled Newton of :mod:`.fk_kernel` from straight-cable forces at the guess;
+where it fails, with MINPACK's hybrid Powell method (scipy.optimize.root, "hybr"), in scaled
 unknowns (metres, radians, platform weights) and scaled residuals (metres,
 platform weights, weight x platform size), Levenberg-Marquardt ("lm") where
 Powell's method stalls, from a guess: the controller's
@@ -26,10 +27,11 @@ import numpy as np
 from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
-from . import cable
+from . import cable, fk_kernel
 from .ik import (SINGULAR_CONDITION, Scales, cable_quantities, condition_number, pose_geometry, rigid_statics,
                  scaled_residual, solution_flags, solve_ik, straight_guess, wrench_columns)
 from .ik import residual as ik_residual
+from .path import _model
 from .pose import PoseError, as_position, as_rotation, matrix_to_rpy
 from .robot import N_CABLES, Robot
 
@@ -37,6 +39,8 @@ from .robot import N_CABLES, Robot
 TOLERANCE = 1e-9
 #: Start poses of the all-solutions search.
 FK_SEEDS = 40
+#: Iterations of the compiled Newton.
+MAX_ITERATIONS = 40
 #: Sub-steps of the rest-length continuation, at most.
 CONTINUATION_STEPS = 32
 
@@ -95,9 +99,35 @@ def _residuals(robot: Robot, scales: Scales, base: np.ndarray, l0: np.ndarray, z
                            eq[3:] / scales.moment])
 
 
+def _compiled(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.ndarray,
+              forces: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The compiled Newton (fk_kernel) from a start; forces None: straight rigid
+    cables at the start pose.  (position, rotation, y (6, 3)) or None."""
+    model = _model(robot)
+    attachments = np.ascontiguousarray(robot.attachments)
+    position = np.array(position, dtype=float)
+    rotation = np.array(rotation, dtype=float)
+    if forces is None:
+        forces = np.zeros((N_CABLES, 2))
+        if not fk_kernel.straight_forces(model, attachments, position, rotation, forces):
+            return None
+    else:
+        forces = np.array(forces, dtype=float)
+    converged, _, _, _, _ = fk_kernel.fk_newton(model, attachments, l0, position, rotation, forces, TOLERANCE,
+                                                MAX_ITERATIONS)
+    if not converged:
+        return None
+    return position, rotation, np.stack([forces[:, 0], forces[:, 1], l0], axis=-1)
+
+
 def _solve(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.ndarray,
            forces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Root of the 18 equations from a start; (position, rotation, y (6, 3)) or None."""
+    """Root of the 18 equations from a start; (position, rotation, y (6, 3)) or None.
+
+    The compiled Newton first, MINPACK where it fails."""
+    fast = _compiled(robot, l0, position, rotation, forces)
+    if fast is not None:
+        return fast
     scales = Scales.of(robot)
     z0 = np.concatenate([position, np.zeros(3), forces[:, 0] / scales.force, forces[:, 1] / scales.force])
     def equations(z):
@@ -133,6 +163,11 @@ def _start_forces(robot: Robot, position: np.ndarray, rotation: np.ndarray) -> t
 
 
 def _from_guess(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.ndarray):
+    # A controller's previous pose is close: straight-cable forces there are
+    # usually enough for the compiled Newton (about 60 us on MARIONET-CRANE).
+    fast = _compiled(robot, l0, position, rotation, None)
+    if fast is not None:
+        return fast
     start = _start_forces(robot, position, rotation)
     if start is None:
         return None

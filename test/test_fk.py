@@ -105,3 +105,26 @@ def test_rest_lengths_no_pose_fits_give_a_clear_empty_answer(robot):
     any pose would stretch them by kilometres. The answer is "none", quickly."""
     found = solve_fk(robot, [0.1] * 6)
     assert found == [] or all("tension_above_limit" in f.flags for f in found)
+
+
+def test_the_compiled_newton_alone(robot, poses):
+    """The compiled Newton reaches most poses by itself from straight-cable forces,
+    and what it returns solves the 18 equations re-evaluated by the numpy IK
+    residual (ik.residual)."""
+    from cdpr_workspace import fk as fk_module
+    from cdpr_workspace import ik
+
+    rng = np.random.default_rng(7)
+    alone = 0
+    for p, rpy, sol in poses:
+        guess = p + rng.normal(0.0, 0.05 / np.sqrt(3), 3)
+        found = fk_module._compiled(robot, sol.rest_length, guess, rpy_to_matrix(rpy + rng.normal(0.0, 0.01, 3)),
+                                    None)
+        if found is None:
+            continue
+        alone += 1
+        np.testing.assert_allclose(found[0], p, atol=1e-9, rtol=0)
+        geometry = ik.pose_geometry(robot, found[0][None], found[1])
+        closure, eq = ik.residual(robot, geometry, found[2][None])
+        assert ik.scaled_residual(robot, closure, eq)[0] < 1e-8
+    assert alone >= 15
