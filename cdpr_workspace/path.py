@@ -37,12 +37,11 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from . import cable
 from . import conditions as cond
 from . import path_kernel as K
 from .conditions import Condition, Limits
 from .ik import (DEGENERATE_DISTANCE, MAX_LOG_STEP, SINGULAR_CONDITION, TOLERANCE, IKSolution, Scales,
-                 cable_quantities, newton, pose_geometry, solution_flags, solve_ik)
+                 pose_geometry, solution_flags, solve_ik)
 from .pose import PoseError, as_position, as_rotation, matrix_to_rpy
 from .reach import SEARCH_SEEDS, SeedTable
 from .robot import N_CABLES, Robot
@@ -225,10 +224,9 @@ def _model(robot: Robot) -> tuple:
             DEGENERATE_DISTANCE)
 
 
-def _start(robot: Robot, request: PathRequest, position, rotation, table: SeedTable | None):
-    """(6, 3) regular solution at waypoint 0 and its Newton result, or None and the label."""
-    geometry = pose_geometry(robot, position[None], rotation)
-    if geometry.degenerate[0]:
+def _start_seed(robot: Robot, request: PathRequest, position, rotation, table: SeedTable | None):
+    """(6, 3) unknowns from which Newton starts at waypoint 0, or None (no solution)."""
+    if pose_geometry(robot, position[None], rotation).degenerate[0]:
         raise PathError("positions[0]: a platform point is straight below its winch (degenerate pose)")
     if request.start_solution is not None:
         seed = np.asarray(request.start_solution, dtype=float)
@@ -237,40 +235,27 @@ def _start(robot: Robot, request: PathRequest, position, rotation, table: SeedTa
                             "rest length [m]")
         if np.any(seed[:, 0] <= 0) or np.any(seed[:, 2] <= 0):
             raise PathError("start_solution: fx and rest lengths must be positive (N, m)")
-        result = newton(robot, geometry, seed[None])
-        if not result.converged[0] or np.max(np.abs(result.y[0] - seed) / (np.abs(seed) + 1.0)) > 1e-3:
-            raise PathError("start_solution: it is not an IK solution of the first waypoint (Newton from it "
-                            "converged elsewhere or not at all)")
-    else:
-        seed = table.guess(position, rotation) if table is not None else None
-        found = solve_ik(robot, position, rotation, initial_guess=seed, search_seeds=SEARCH_SEEDS)
-        if not found:
-            return None, None, "no_solution"
-        result = newton(robot, geometry, found[0].unknowns[None])
-    if not result.condition[0] < SINGULAR_CONDITION:
-        return None, None, "singular"
-    return result.y[0].copy(), result, None
+        return seed.copy()
+    seed = table.guess(position, rotation) if table is not None else None
+    found = solve_ik(robot, position, rotation, initial_guess=seed, search_seeds=SEARCH_SEEDS)
+    return found[0].unknowns.copy() if found else None
 
 
-def _margins(robot: Robot, optional, limits: Limits, positions, rotations, y, condition) -> dict[str, np.ndarray]:
-    """Physical margins of solutions y (n, 6, 3) (nan rows stay nan)."""
-    geometry = pose_geometry(robot, positions, rotations)
-    q = cable_quantities(robot, geometry, y)
-    w = robot.cable_weight
-    fx, fz, l0 = y[..., 0], y[..., 1], y[..., 2]
-    max_t = np.maximum(q["tension_at_winch"], q["tension_at_platform"])
+def _margins(robot: Robot, limits: Limits, y: np.ndarray, terms: np.ndarray,
+             condition: np.ndarray) -> dict[str, np.ndarray]:
+    """Physical margins from the kernel's cable terms (n, 5, 6) (nan rows stay nan)."""
     lim = cond.limits_vector(robot, limits)
     out = {
-        "tension": lim[0] - max_t.max(axis=1),
-        "ground_clearance": q["lowest_point_z"] - lim[1],
+        "tension": lim[0] - np.maximum(terms[:, 0], terms[:, 1]).max(axis=1),
+        "ground_clearance": terms[:, 3] - lim[1],
         "condition_number": np.asarray(condition, dtype=float),
     }
     if limits.min_tension is not None:
-        out["min_tension"] = cable.min_tension(fx, fz, l0, w).min(axis=1) - limits.min_tension
+        out["min_tension"] = terms[:, 2].min(axis=1) - limits.min_tension
     if limits.min_rest_length is not None or limits.max_rest_length is not None:
         lo = -np.inf if limits.min_rest_length is None else limits.min_rest_length
         hi = np.inf if limits.max_rest_length is None else limits.max_rest_length
-        out["rest_length"] = np.minimum(l0 - lo, hi - l0)
+        out["rest_length"] = np.minimum(y[..., 2] - lo, hi - y[..., 2])
     return out
 
 
@@ -286,6 +271,21 @@ def _scalar_margins(m: dict[str, np.ndarray], optional) -> dict[str, np.ndarray]
         out["min_tension"] = m["min_tension"]
     if "rest_length" in names and "rest_length" in m:
         out["rest_length"] = m["rest_length"].min(axis=1)
+    return out
+
+
+def _rotvec_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation vectors w (n, 3) with b = a exp([w]) (body frame)."""
+    m = np.einsum("nji,njk->nik", a, b)
+    cos = np.clip((np.trace(m, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos)
+    skew = np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1]], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = np.where(angle < 1e-6, 0.5 + angle**2 / 12.0, angle / (2.0 * np.sin(angle)))
+    out = skew * factor[:, None]
+    near_pi = angle > math.pi - 1e-3  # the skew part vanishes there: scipy's careful formula
+    if np.any(near_pi):
+        out[near_pi] = Rotation.from_matrix(m[near_pi]).as_rotvec()
     return out
 
 
@@ -308,8 +308,7 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
     lengths = np.linalg.norm(np.diff(positions, axis=0), axis=1)
     turns = np.zeros((max(n - 1, 0), 3))
     if n > 1:
-        relative = Rotation.from_matrix(rotations[:-1]).inv() * Rotation.from_matrix(rotations[1:])
-        turns = np.ascontiguousarray(relative.as_rotvec().reshape(n - 1, 3))
+        turns = np.ascontiguousarray(_rotvec_between(rotations[:-1], rotations[1:]))
     angles = np.linalg.norm(turns, axis=1)
     substeps = np.maximum(1, np.ceil(np.maximum(lengths / step, angles / angle_step))).astype(np.int64)
     if substeps.sum() > MAX_SUBSTEPS:
@@ -327,23 +326,28 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
     reached = np.zeros(n, dtype=np.bool_)
     condition = np.full(n, np.nan)
     mask = np.zeros(n, dtype=np.int64)
-    probe_y = np.full((n, N_CABLES, 3), np.nan)
+    terms = np.full((n, 5, N_CABLES), np.nan)
     probe_ok = np.zeros(n, dtype=np.bool_)
     probe_condition = np.full(n, np.inf)
+    probe_terms = np.full((n, 5, N_CABLES), np.nan)
     event = np.zeros(7)
     event_y = np.full((N_CABLES, 3), np.nan)
     counters = np.zeros(2, dtype=np.int64)
-    y0, start, start_label = _start(robot, request, positions[0], rotations[0], table)
-    if y0 is None:
-        code = K.SINGULAR if start_label == "singular" else K.NO_SOLUTION
-        event[:] = (K.BRANCH_END, -1, 0.0, code, -1, 0.0, code)
-        last = -1
-    else:
+    seed = _start_seed(robot, request, positions[0], rotations[0], table)
+    last = -1
+    if seed is not None:
+        given = seed.copy()
         last = K.follow(_model(robot), SINGULAR_CONDITION, np.ascontiguousarray(robot.attachments), positions,
                         np.ascontiguousarray(rotations), turns, substeps, h_min, probe_t, codes,
-                        cond.limits_vector(robot, request.limits), y0, float(start.determinant_sign[0]),
-                        float(start.condition[0]), y, reached, condition, mask, probe_y, probe_ok,
-                        probe_condition, event, event_y, counters)
+                        cond.limits_vector(robot, request.limits), seed, y, reached, condition, mask, terms,
+                        probe_ok, probe_condition, probe_terms, event, event_y, counters)
+        if request.start_solution is not None and (
+                last == -1 or np.max(np.abs(seed - given) / (np.abs(given) + 1.0)) > 1e-3):
+            raise PathError("start_solution: it is not an IK solution of the first waypoint (Newton from it "
+                            "converged elsewhere or not at all)")
+    if last < 0:  # no regular solution at waypoint 0
+        code = K.SINGULAR if last == -2 else K.NO_SOLUTION
+        event[:] = (K.BRANCH_END, -1, 0.0, code, -1, 0.0, code)
 
     def label_name(code: int) -> str:
         return "singular" if code == K.SINGULAR else "no_solution" if code == K.NO_SOLUTION else names[code]
@@ -358,20 +362,18 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
     kind = int(event[0])
     first = None
     if kind != K.NO_EVENT:
-        solution = None if y0 is None else event_y.copy()
-        first = violation(int(event[1]), float(event[2]), label_name(int(event[3])), solution)
+        first = violation(int(event[1]), float(event[2]), label_name(int(event[3])),
+                          event_y.copy() if last >= 0 else None)
     branch_end = None
     if event[4] > -2:
         k_end = int(event[4])
         branch_end = violation(k_end, float(event[5]), label_name(int(event[6])),
-                               None if y0 is None else y[k_end].copy())
-    margins = _margins(robot, optional, request.limits, positions, rotations, y, condition)
-    _distance(robot, optional, request.limits, margins, positions, rotations, turns, probe_t, probe_y,
-              probe_ok, probe_condition, lengths, reached)
+                               y[k_end].copy() if last >= 0 else None)
+    margins = _margins(robot, request.limits, y, terms, condition)
+    probe = _margins(robot, request.limits, y, probe_terms, probe_condition)
+    margins["distance_to_border"] = _distance(optional, margins, probe, probe_t, probe_ok, lengths, reached)
 
     violated, primary, solutions = [], [], []
-    geometry = pose_geometry(robot, positions, rotations)
-    q = cable_quantities(robot, geometry, y)
     for m in range(n):
         if not reached[m]:
             violated.append(())
@@ -381,10 +383,10 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
         v = tuple(names[b] for b in range(len(names)) if mask[m] >> b & 1)
         violated.append(v)
         primary.append(v[0] if v else "none")
-        qm = {key: value[m] for key, value in q.items()}
-        solutions.append(IKSolution(fx=y[m, :, 0].copy(), fz=y[m, :, 1].copy(), rest_length=y[m, :, 2].copy(),
-                                    residual=math.nan, condition_number=float(condition[m]), iterations=0,
-                                    flags=tuple(solution_flags(robot, qm, condition[m])), **qm))
+        q = {"tension_at_winch": terms[m, 0], "tension_at_platform": terms[m, 1], "lowest_point_z": terms[m, 3]}
+        solutions.append(IKSolution(fx=y[m, :, 0], fz=y[m, :, 1], rest_length=y[m, :, 2],
+                                    residual=float(terms[m, 4, 0]), condition_number=float(condition[m]),
+                                    iterations=0, flags=tuple(solution_flags(robot, q, condition[m])), **q))
     reachable = reached & (mask == 0)
     stats = {"waypoints": n, "substeps": int(counters[K.N_TRIED]), "newton_iterations": int(counters[K.N_ITERATIONS]),
              "arc_length": float(lengths.sum()), "seconds": time.perf_counter() - t0,
@@ -393,31 +395,25 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
                       tuple(solutions), first, branch_end, stats)
 
 
-def _distance(robot, optional, limits, margins, positions, rotations, turns, probe_t, probe_y, probe_ok,
-              probe_condition, lengths, reached) -> None:
-    """margins["distance_to_border"] (n,) [m] from the probes (see the module docstring)."""
-    n = len(positions)
+def _distance(optional, margins, probe, probe_t, probe_ok, lengths, reached) -> np.ndarray:
+    """distance_to_border (n,) [m] from the probes (see the module docstring)."""
+    n = len(reached)
     distance = np.full(n, np.nan)
-    margins["distance_to_border"] = distance
     if n < 2:
-        return
-    # Probe poses: on segment m at probe_t[m], the last one backwards on segment n - 2.
+        return distance
     seg = np.minimum(np.arange(n), n - 2)
-    t = np.where(np.arange(n) < n - 1, probe_t, 1.0 - probe_t)
-    p = positions[seg] + t[:, None] * (positions[seg + 1] - positions[seg])
-    r = np.einsum("nij,njk->nik", rotations[seg], Rotation.from_rotvec(t[:, None] * turns[seg]).as_matrix())
-    ds = probe_t * lengths[seg]  # arc length from the waypoint along the path direction
-    probe = _margins(robot, optional, limits, p, r, probe_y, probe_condition)
+    ds = probe_t * lengths[seg]  # arc length from the waypoint to its probe
     now, then = _scalar_margins(margins, optional), _scalar_margins(probe, optional)
     ok = reached & probe_ok & (ds > 0)
+    best = np.full(n, np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
-        best = np.full(n, np.inf)
         for name in now:
             rate = (then[name] - now[name]) / ds
             rate[-1] = -rate[-1]  # the last probe looked backwards
-            d = np.where((rate < 0) & (now[name] >= 0), now[name] / -rate, np.inf)
-            best = np.minimum(best, d)
-    distance[ok & np.isfinite(best)] = best[ok & np.isfinite(best)]
+            best = np.minimum(best, np.where((rate < 0) & (now[name] >= 0), now[name] / -rate, np.inf))
+    keep = ok & np.isfinite(best)
+    distance[keep] = best[keep]
+    return distance
 
 
 # -- path files -----------------------------------------------------------------------

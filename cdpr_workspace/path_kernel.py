@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .cable import lowest_point_scalar
+from .cable import lowest_point_scalar, min_tension_scalar
 from .conditions import margin_of
 from .ik_kernel import newton_pose, pose_geometry_scalar, workspace
 
@@ -97,14 +97,14 @@ def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters
     x_b, z_b, m_fx, m_fz = geo
     counters[N_TRIED] += 1
     if geometry_at(model, attachments, position, rotation, geo, lever):
-        return False, math.inf, 0.0
+        return False, math.inf, 0.0, math.nan
     for i in range(6):
         if not (y[i, 0] > 0.0 and y[i, 2] > 0.0):
-            return False, math.inf, 0.0
-    converged, it, _, condition, sign = newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
-                                                    stall_after, 0, max_log, f_s, m_s, l_s, ws)
+            return False, math.inf, 0.0, math.nan
+    converged, it, residual, condition, sign = newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
+                                                           stall_after, 0, max_log, f_s, m_s, l_s, ws)
     counters[N_ITERATIONS] += it
-    return converged, condition, sign
+    return converged, condition, sign, residual
 
 
 @njit(**_JIT)
@@ -120,6 +120,21 @@ def condition_bits(model, codes, limits, y, z_b):
         if codes[k] > 0 and margin_of(codes[k], y, lowest, w, limits) > 0.0:
             mask |= np.int64(1) << k
     return mask
+
+
+@njit(**_JIT)
+def cable_terms(model, y, z_b, residual, out):
+    """Per cable into ``out`` (5, 6): tension at the winch, at the platform, the
+    smallest tension along the cable [N], the world altitude of its lowest
+    point [m]; out[4, 0] = the largest scaled residual of the 18 equations."""
+    winches, w, ea = model[0], model[2], model[3]
+    for i in range(6):
+        fx, fz, l0 = y[i, 0], y[i, 1], y[i, 2]
+        out[0, i] = math.hypot(fx, fz - w * l0)
+        out[1, i] = math.hypot(fx, fz)
+        out[2, i] = min_tension_scalar(fx, fz, l0, w)
+        out[3, i] = winches[i, 2] + lowest_point_scalar(fx, fz, l0, w, ea, z_b[i])
+        out[4, i] = residual
 
 
 @njit(**_JIT)
@@ -139,10 +154,11 @@ def _pose(positions, rotations, turns, k, t, position, rotation):
 
 @njit(**_JIT)
 def follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h_min, probe_t,
-           codes, limits, y0, sign0, condition0, wp_y, wp_reached, wp_condition, wp_mask, probe_y, probe_ok,
-           probe_condition, event, event_y, counters):
-    """Follow the branch of ``y0`` (solution at waypoint 0, regular, det sign
-    ``sign0``) along the path; fill the per-waypoint outputs.
+           codes, limits, y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, probe_ok, probe_condition,
+           probe_terms, event, event_y, counters):
+    """Follow the branch of the solution Newton reaches at waypoint 0 from ``y0``
+    along the path; fill the per-waypoint outputs (``*_terms``: (n, 5, 6) from
+    :func:`cable_terms`, at the waypoints and at their probes).
 
     ``substeps[k]``: nominal sub-steps of segment k; ``h_min[k]``: smallest step
     (in t); ``probe_t[k]``: t of the probe of waypoint k on its segment (segment
@@ -150,21 +166,28 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
     ``event`` (7,) = (kind, segment, t, label) of the first event, segment -1 for
     waypoint 0, its inside solution in ``event_y``; then (segment, t, label) of
     the end of the branch (segment -2 when the branch reaches the last
-    waypoint).  Returns the index of the last waypoint reached.
+    waypoint).  Returns the index of the last waypoint reached: -1 when Newton
+    from ``y0`` does not converge at waypoint 0 (``y0`` keeps where it went), -2
+    when it converges to a singular solution.
     """
     n = positions.shape[0]
     geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
     ws = workspace()
     lever = np.empty((6, 3))
     position, rotation = np.empty(3), np.empty((3, 3))
-    current = y0.copy()
     trial = np.empty((6, 3))
-    sign, condition = sign0, condition0
     event[0] = NO_EVENT
     event[4] = -2
     # Waypoint 0.
-    geometry_at(model, attachments, positions[0], rotations[0], geo, lever)
+    ok, condition, sign, residual = solve_at(model, attachments, positions[0], rotations[0], y0, geo, lever, ws, counters)
+    if not ok:
+        return -1
+    if not condition < singular_condition:
+        return -2
+    current = y0.copy()
+    sign0 = sign
     mask = condition_bits(model, codes, limits, current, geo[1])
+    cable_terms(model, current, geo[1], residual, wp_terms[0])
     wp_y[0] = current
     wp_reached[0] = True
     wp_condition[0] = condition
@@ -184,7 +207,7 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
             t_new = 1.0 if 1.0 - (t + h) < 1e-12 else t + h
             _pose(positions, rotations, turns, k, t_new, position, rotation)
             trial[:, :] = current
-            ok, c, s = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
+            ok, c, s, res = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
             if ok and s == sign and c < singular_condition:
                 new_mask = condition_bits(model, codes, limits, trial, geo[1])
                 if new_mask != 0 and mask == 0 and event[0] == NO_EVENT:
@@ -196,6 +219,8 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
                 current[:, :] = trial
                 condition = c
                 t = t_new
+                if t == 1.0:
+                    cable_terms(model, current, geo[1], res, wp_terms[k + 1])
                 h = min(2.0 * h, nominal)
                 continue
             if h > h_min[k]:
@@ -232,10 +257,11 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
             _pose(positions, rotations, turns, m, probe_t[m], position, rotation)
         else:
             _pose(positions, rotations, turns, m - 1, 1.0 - probe_t[m], position, rotation)
-        probe_y[m] = wp_y[m]
-        ok, c, s = solve_at(model, attachments, position, rotation, probe_y[m], geo, lever, ws, counters)
+        trial[:, :] = wp_y[m]
+        ok, c, s, res = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
         probe_ok[m] = ok and s == sign0 and c < singular_condition
         probe_condition[m] = c
+        cable_terms(model, trial, geo[1], res, probe_terms[m])
     return last
 
 
@@ -250,7 +276,7 @@ def _locate(model, singular_condition, attachments, positions, rotations, turns,
         mid = 0.5 * (lo + hi)
         _pose(positions, rotations, turns, k, mid, position, rotation)
         trial[:, :] = y_lo
-        ok, c, s = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
+        ok, c, s, res = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
         if not (ok and s == sign and c < singular_condition):
             hi = mid
             continue

@@ -4,6 +4,8 @@ project(cdpr_workspace_msgs)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(nav_msgs REQUIRED)
+find_package(std_msgs REQUIRED)
 find_package(action_msgs REQUIRED)
 find_package(Python3 REQUIRED COMPONENTS Interpreter Development NumPy)
 
@@ -11,11 +13,17 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/IKSolution.msg"
   "msg/BorderPoint.msg"
   "msg/Polyline.msg"
+  "msg/Margins.msg"
+  "msg/PathViolation.msg"
+  "msg/Reachability.msg"
+  "msg/FKSolution.msg"
   "srv/SolveIK.srv"
   "srv/CheckPose.srv"
   "srv/ComputeCrossSection.srv"
+  "srv/SolveFK.srv"
+  "srv/CheckPath.srv"
   "action/ComputeCrossSection.action"
-  DEPENDENCIES geometry_msgs action_msgs
+  DEPENDENCIES geometry_msgs nav_msgs std_msgs action_msgs
 )
 
 # The ros-jazzy-* wheels export *__rosidl_generator_py targets whose include

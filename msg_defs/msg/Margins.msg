@@ -1,0 +1,18 @@
+# Margins of one IK solution to the workspace conditions, SI units, positive
+# inside the workspace.  NaN where a margin does not apply.
+
+# Tension limit minus the largest tension along any cable [N].
+float64 tension
+# Smallest tension along any cable minus the min_tension limit [N]; NaN when no limit.
+float64 min_tension
+# Altitude of each cable's lowest point above the ground [m].
+float64[6] ground_clearance
+# Distance of each rest length to its nearest bound [m]; NaN when no bound is set.
+float64[6] rest_length
+# Condition number of the scaled reduced IK Jacobian (dimensionless; the
+# singular limit is 1e8).
+float64 condition_number
+# First-order estimate of the distance to the nearest border along the path
+# direction [m]: each requested condition's margin, and 1/condition number,
+# over its rate of decrease; NaN where no margin decreases or no direction is known.
+float64 distance_to_border
