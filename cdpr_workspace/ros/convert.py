@@ -15,7 +15,8 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from cdpr_workspace_msgs.msg import BorderPoint, IKSolution, Polyline
+from geometry_msgs.msg import Pose
+from cdpr_workspace_msgs.msg import BorderPoint, FKSolution, IKSolution, Margins, PathViolation, Polyline
 
 from .. import conditions as cond
 from ..border import CrossSection, SectionRequest
@@ -283,3 +284,90 @@ def markers(section: CrossSection, frame_id: str, stamp) -> MarkerArray:
             m.points = [Point(x=float(x), y=float(y), z=float(section.altitude)) for x, y in v]
             array.markers.append(m)
     return array
+
+
+# -- paths, forward kinematics, streaming ---------------------------------------------
+
+
+def pose_msg(position, rotation) -> Pose:
+    """geometry_msgs/Pose of G [m] and a rotation matrix."""
+    from scipy.spatial.transform import Rotation
+
+    msg = Pose()
+    msg.position.x, msg.position.y, msg.position.z = (float(v) for v in position)
+    x, y, z, w = Rotation.from_matrix(rotation).as_quat()
+    msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = float(x), float(y), float(z), float(w)
+    return msg
+
+
+def path_request_from_msg(req, default_conditions):
+    """PathRequest of a CheckPath request: its poses, or its nav_msgs/Path's."""
+    from ..path import ANGLE_STEP, STEP, PathRequest
+
+    poses = list(req.poses) or [stamped.pose for stamped in req.path.poses]
+    field = "poses" if req.poses else "path.poses"
+    if not poses:
+        raise RequestError("poses: empty, and path.poses too: expected at least one waypoint")
+    positions, rotations = [], []
+    for k, pose in enumerate(poses):
+        position, rotation = pose_from_msg(pose, f"{field}[{k}]")
+        positions.append(position)
+        rotations.append(rotation)
+    step = _finite(req.step, "step", "m")
+    angle_step = _finite(req.angle_step, "angle_step", "rad")
+    start = seed_from_msg(req.start_solution, "start_solution") if req.use_start_solution else None
+    return PathRequest(np.array(positions), rotations, condition_names(req.conditions, default_conditions),
+                       limits_from_msg(req), step if step != 0 else STEP, angle_step if angle_step != 0 else ANGLE_STEP,
+                       start)
+
+
+def margins_msg(result, k: int) -> Margins:
+    """Margins of waypoint k of a PathResult (NaN where they do not apply)."""
+    msg = Margins()
+    if not result.reached[k]:
+        nan = math.nan
+        msg.tension = msg.min_tension = msg.condition_number = msg.distance_to_border = nan
+        msg.ground_clearance = [nan] * 6
+        msg.rest_length = [nan] * 6
+        return msg
+    m = result.margins
+    msg.tension = float(m["tension"][k])
+    msg.min_tension = float(m["min_tension"][k]) if "min_tension" in m else math.nan
+    msg.ground_clearance = m["ground_clearance"][k].tolist()
+    msg.rest_length = m["rest_length"][k].tolist() if "rest_length" in m else [math.nan] * 6
+    msg.condition_number = float(m["condition_number"][k])
+    msg.distance_to_border = float(m["distance_to_border"][k])
+    return msg
+
+
+def fill_path_response(response, result):
+    response.success = True
+    response.reachable = result.ok
+    response.waypoint_reachable = [bool(v) for v in result.reachable]
+    response.waypoint_condition = list(result.condition)
+    response.margins = [margins_msg(result, k) for k in range(len(result.positions))]
+    response.solutions = [ik_solution_msg(s) for s in result.solutions]
+    first = result.first_violation
+    response.has_violation = first is not None
+    if first is not None:
+        response.first_violation = PathViolation(index=first.index, pose=pose_msg(first.position, first.rotation),
+                                                 condition=first.condition, arc_length=first.arc_length)
+    response.substeps = result.stats["substeps"]
+    response.arc_length = result.stats["arc_length"]
+    response.seconds = result.stats["seconds"]
+    response.message = "the whole path is reachable" if first is None else (
+        f"first violation: {first.condition} at {first.arc_length:.4f} m on segment {first.index}")
+    return response
+
+
+def fk_solution_msg(solution) -> FKSolution:
+    msg = FKSolution()
+    msg.pose = pose_msg(solution.position, solution.rotation)
+    msg.rpy = list(solution.rpy)
+    msg.fx = solution.fx.tolist()
+    msg.fz = solution.fz.tolist()
+    msg.tension_at_winch = solution.tension_at_winch.tolist()
+    msg.residual = float(solution.residual)
+    msg.condition_number = float(solution.condition_number) if math.isfinite(solution.condition_number) else 1e300
+    msg.flags = list(solution.flags)
+    return msg

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
@@ -41,6 +41,7 @@ from .bag import BagError, BagWriter, new_bag_directory, qos_dict
 from .diagnostics import Diagnostics
 from .long_work import LongWork
 from .services import Services
+from .stream import Stream
 from .settings import LIVE, PARAMETERS, Settings, SettingsError, check_parameter_files, settings_from
 
 NODE_NAME = "cdpr_workspace"
@@ -99,6 +100,8 @@ class WorkspaceNode(Node):
         self.border_pub = self.create_publisher(PointCloud2, "~/border", LATCHED, callback_group=group)
         self.marker_pub = self.create_publisher(MarkerArray, "~/border_markers", LATCHED, callback_group=group)
         self.service_handlers = Services(self, group)
+        # Queries are answered one at a time, in order, whatever the executor.
+        self.stream = Stream(self, MutuallyExclusiveCallbackGroup())
         self.section_action = SectionAction(self, group)
         self.diagnostics = Diagnostics(self, group)
         self._publish_lock = threading.Lock()
@@ -108,8 +111,9 @@ class WorkspaceNode(Node):
             self.bag = self._open_bag(Path(record_directory or values["bag_directory"]))
         robot = self.settings.robot
         self.get_logger().info(
-            f"serving {robot.name} ({robot.source}); services ~/solve_ik, ~/check_pose, "
-            f"~/compute_cross_section, action ~/compute_cross_section; border on {self.border_pub.topic_name}"
+            f"serving {robot.name} ({robot.source}); services ~/solve_ik, ~/check_pose, ~/check_path, "
+            f"~/solve_fk, ~/compute_cross_section, action ~/compute_cross_section; streaming ~/query -> "
+            f"~/reachability, ~/cable_setpoints; border on {self.border_pub.topic_name}"
             + (f"; recording to {self.bag.directory}" if self.bag else "")
         )
         if values["compute_on_start"]:
@@ -135,6 +139,7 @@ class WorkspaceNode(Node):
                 return SetParametersResult(successful=False, reason=str(error))
             self.settings = new
         if new.robot is not current.robot:
+            self.stream.reset()
             self._robot_file_state = None  # watched afresh from the file just loaded
             self.get_logger().info(f"robot changed: now serving {new.robot.name} ({new.robot.source}); "
                                    "sections already running finish on the previous robot")

@@ -1,4 +1,5 @@
-"""Service callbacks: ``~/solve_ik``, ``~/check_pose``, ``~/compute_cross_section``.
+"""Service callbacks: ``~/solve_ik``, ``~/check_pose``, ``~/check_path``,
+``~/solve_fk``, ``~/compute_cross_section``.
 
 Each converts its request, calls the core with the node's settings snapshot
 taken at the start of the call, and converts the answer; nothing is computed
@@ -10,9 +11,13 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK
+import numpy as np
 
+from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, SolveFK, SolveIK
+
+from ..fk import FKError, solve_fk
 from ..ik import solve_ik
+from ..path import PathError, check_path
 from ..pose import PoseError
 from ..reach import check_pose
 from . import convert
@@ -26,6 +31,11 @@ SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=Reliability
                          durability=DurabilityPolicy.VOLATILE)
 
 
+#: A path check of at most this many sub-steps (about 0.1 s) is answered on the
+#: executor thread; a longer one goes to the long-work pool.
+INLINE_SUBSTEPS = 20_000
+
+
 class Services:
     """The node's services; ``node`` is the WorkspaceNode they serve."""
 
@@ -33,6 +43,8 @@ class Services:
         self.node = node
         for srv_type, name, callback in ((SolveIK, "~/solve_ik", self.solve_ik),
                                          (CheckPose, "~/check_pose", self.check_pose),
+                                         (CheckPath, "~/check_path", self.check_path),
+                                         (SolveFK, "~/solve_fk", self.solve_fk),
                                          (ComputeCrossSection, "~/compute_cross_section", self.compute_cross_section)):
             node.create_service(srv_type, name, callback, qos_profile=SERVICE_QOS, callback_group=callback_group)
 
@@ -74,6 +86,63 @@ class Services:
         response.message = "reachable" if result.reachable else "out: " + ", ".join(result.violated)
         response.solution = convert.ik_solution_msg(result.solution)
         return response
+
+    async def check_path(self, request, response):
+        """Short paths on the executor thread (a few ms); long ones, and the
+        all-solutions FK, on the long-work pool so that fast services keep answering."""
+        settings = self.node.settings
+        try:
+            path_request = convert.path_request_from_msg(request, settings.default_conditions)
+        except (convert.RequestError, PoseError) as error:
+            return self.node.refuse(response, error)
+
+        def work():
+            try:
+                result = check_path(settings.robot, path_request, table=settings.seeds)
+            except (PathError, PoseError) as error:
+                return self.node.refuse(response, error)
+            self.node.count("served")
+            return convert.fill_path_response(response, result)
+
+        try:
+            lengths = np.linalg.norm(np.diff(path_request.positions, axis=0), axis=1)
+            if lengths.sum() / max(path_request.step, 1e-4) + len(lengths) <= INLINE_SUBSTEPS:
+                return work()
+            return await self.node.long_work.submit(work)
+        except Busy as error:
+            return self.node.refuse(response, error)
+        except Exception as error:
+            return self.node.internal(response, error)
+
+    async def solve_fk(self, request, response):
+        settings = self.node.settings
+        try:
+            guess_position = guess_rotation = None
+            if request.use_guess:
+                guess_position, guess_rotation = convert.pose_from_msg(request.guess, "guess")
+            rest = np.asarray(request.rest_length, dtype=float)
+
+            def work():
+                try:
+                    found = solve_fk(settings.robot, rest, guess_position, guess_rotation,
+                                     all_solutions=request.all_solutions)
+                except (FKError, PoseError) as error:
+                    return self.node.refuse(response, error)
+                self.node.count("served")
+                response.success = True
+                response.solutions = [convert.fk_solution_msg(f) for f in found]
+                response.message = f"{len(found)} pose(s)" if found else "no pose reached from the guess"
+                return response
+
+            if request.all_solutions:
+                return await self.node.long_work.submit(work)
+            return work()
+        except (convert.RequestError, PoseError) as error:
+            return self.node.refuse(response, error)
+        except Busy as error:
+            return self.node.refuse(response, error)
+        except Exception as error:
+            return self.node.internal(response, error)
 
     async def compute_cross_section(self, request, response):
         """On the long-work pool (long_work.py); this coroutine only waits for it."""
