@@ -42,7 +42,7 @@ from . import path_kernel as K
 from .conditions import Condition, Limits
 from .ik import (DEGENERATE_DISTANCE, MAX_LOG_STEP, SINGULAR_CONDITION, TOLERANCE, IKSolution, Scales,
                  pose_geometry, solution_flags, solve_ik)
-from .pose import PoseError, as_position, as_rotation, matrix_to_rpy
+from .pose import MAX_COORDINATE, PoseError, as_position, as_rotation, matrix_to_rpy
 from .reach import SEARCH_SEEDS, SeedTable
 from .robot import N_CABLES, Robot
 
@@ -109,9 +109,10 @@ class PathResult:
     """Per waypoint (n,): ``reached`` (on the followed branch), ``reachable``
     (reached and no condition holds), ``condition`` (primary one, "none",
     "unreached" after the end of the branch), ``violated`` (all), the solution
-    ``y`` (n, 6, 3) (nan where not reached) and the margins; ``first_violation``
-    or None; ``stats``."""
+    ``y`` (n, 6, 3) (nan where not reached; :meth:`solution` for the whole IK
+    solution) and the margins; ``first_violation`` or None; ``stats``."""
 
+    robot: Robot
     positions: np.ndarray
     rotations: np.ndarray
     reached: np.ndarray
@@ -120,10 +121,23 @@ class PathResult:
     violated: tuple[tuple[str, ...], ...]
     y: np.ndarray
     margins: dict[str, np.ndarray]
-    solutions: tuple[IKSolution | None, ...]
+    #: (n, 5, 6) per cable: tension at the winch, at the platform, smallest
+    #: tension [N], lowest point altitude [m]; [:, 4, 0] the residual.
+    terms: np.ndarray
     first_violation: Violation | None
     branch_end: Violation | None  # where the followed branch ends (its last waypoint's solution)
     stats: dict
+
+    def solution(self, k: int) -> IKSolution | None:
+        """The IK solution at waypoint k, None where it was not reached."""
+        if not self.reached[k]:
+            return None
+        t = self.terms[k]
+        q = {"tension_at_winch": t[0].copy(), "tension_at_platform": t[1].copy(), "lowest_point_z": t[3].copy()}
+        condition = float(self.margins["condition_number"][k])
+        return IKSolution(fx=self.y[k, :, 0].copy(), fz=self.y[k, :, 1].copy(), rest_length=self.y[k, :, 2].copy(),
+                          residual=float(t[4, 0]), condition_number=condition, iterations=0,
+                          flags=tuple(solution_flags(self.robot, q, condition)), **q)
 
     @property
     def ok(self) -> bool:
@@ -137,7 +151,7 @@ class PathResult:
                 return None if not np.all(np.isfinite(v)) else np.asarray(v).tolist()
             return float(v) if math.isfinite(v) else None
 
-        solution = self.solutions[k]
+        solution = self.solution(k)
         return {
             "position": self.positions[k].tolist(), "rpy": list(matrix_to_rpy(self.rotations[k])),
             "reachable": bool(self.reachable[k]), "condition": self.condition[k],
@@ -178,6 +192,9 @@ def _rotations(orientations, n: int) -> np.ndarray:
     items = list(orientations)
     if len(items) != n:
         raise PathError(f"orientations: got {len(items)}, expected one or one per waypoint ({n})")
+    matrices = _matrices(items)
+    if matrices is not None:
+        return matrices
     out = np.empty((n, 3, 3))
     for k, item in enumerate(items):
         try:
@@ -185,6 +202,21 @@ def _rotations(orientations, n: int) -> np.ndarray:
         except PoseError as error:
             raise PathError(f"orientations[{k}]: {str(error).split(': ', 1)[-1]}") from None
     return out
+
+
+def _matrices(items) -> np.ndarray | None:
+    """(n, 3, 3) when every item is a finite rotation matrix (checked at once), else
+    None (the caller converts and checks them one by one, naming a bad one)."""
+    try:
+        array = np.asarray(items, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if array.ndim != 3 or array.shape[1:] != (3, 3) or not np.all(np.isfinite(array)):
+        return None
+    gram = np.einsum("nij,nkj->nik", array, array)
+    if np.abs(gram - np.eye(3)).max() > 1e-6 or not np.all(np.linalg.det(array) > 0):
+        return None
+    return np.ascontiguousarray(array)
 
 
 def _positions(positions) -> np.ndarray:
@@ -196,15 +228,29 @@ def _positions(positions) -> np.ndarray:
         raise PathError(f"positions: got shape {array.shape}, expected (n, 3) with n >= 1, in m")
     if len(array) > MAX_WAYPOINTS:
         raise PathError(f"positions: got {len(array)} waypoints, expected at most {MAX_WAYPOINTS}")
-    for k, p in enumerate(array):
-        try:
-            as_position(p, f"positions[{k}]")
-        except PoseError as error:
-            raise PathError(str(error)) from None
+    if not (np.all(np.isfinite(array)) and np.abs(array).max() <= MAX_COORDINATE):
+        for k, p in enumerate(array):  # name the first bad one
+            try:
+                as_position(p, f"positions[{k}]")
+            except PoseError as error:
+                raise PathError(str(error)) from None
     return np.ascontiguousarray(array)
 
 
 def _builtin(conditions) -> tuple[tuple[Condition, ...], np.ndarray]:
+    key = tuple(conditions) if all(isinstance(c, str) for c in conditions) else None
+    if key is not None and key in _BUILTIN_CACHE:
+        return _BUILTIN_CACHE[key]
+    found = _resolve_builtin(conditions)
+    if key is not None and len(_BUILTIN_CACHE) < 256:
+        _BUILTIN_CACHE[key] = found
+    return found
+
+
+_BUILTIN_CACHE: dict = {}
+
+
+def _resolve_builtin(conditions) -> tuple[tuple[Condition, ...], np.ndarray]:
     try:
         chosen = cond.resolve(conditions)
     except cond.ConditionError as error:
@@ -276,16 +322,8 @@ def _scalar_margins(m: dict[str, np.ndarray], optional) -> dict[str, np.ndarray]
 
 def _rotvec_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Rotation vectors w (n, 3) with b = a exp([w]) (body frame)."""
-    m = np.einsum("nji,njk->nik", a, b)
-    cos = np.clip((np.trace(m, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-    angle = np.arccos(cos)
-    skew = np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1]], axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        factor = np.where(angle < 1e-6, 0.5 + angle**2 / 12.0, angle / (2.0 * np.sin(angle)))
-    out = skew * factor[:, None]
-    near_pi = angle > math.pi - 1e-3  # the skew part vanishes there: scipy's careful formula
-    if np.any(near_pi):
-        out[near_pi] = Rotation.from_matrix(m[near_pi]).as_rotvec()
+    out = np.empty((len(a), 3))
+    K.rotvec_between(np.ascontiguousarray(a), np.ascontiguousarray(b), out)
     return out
 
 
@@ -373,26 +411,24 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
     probe = _margins(robot, request.limits, y, probe_terms, probe_condition)
     margins["distance_to_border"] = _distance(optional, margins, probe, probe_t, probe_ok, lengths, reached)
 
-    violated, primary, solutions = [], [], []
+    labels = {}  # by mask
+    violated, primary = [], []
     for m in range(n):
         if not reached[m]:
             violated.append(())
             primary.append(UNREACHED)
-            solutions.append(None)
             continue
-        v = tuple(names[b] for b in range(len(names)) if mask[m] >> b & 1)
-        violated.append(v)
-        primary.append(v[0] if v else "none")
-        q = {"tension_at_winch": terms[m, 0], "tension_at_platform": terms[m, 1], "lowest_point_z": terms[m, 3]}
-        solutions.append(IKSolution(fx=y[m, :, 0], fz=y[m, :, 1], rest_length=y[m, :, 2],
-                                    residual=float(terms[m, 4, 0]), condition_number=float(condition[m]),
-                                    iterations=0, flags=tuple(solution_flags(robot, q, condition[m])), **q))
+        key = int(mask[m])
+        if key not in labels:
+            labels[key] = tuple(names[b] for b in range(len(names)) if key >> b & 1)
+        violated.append(labels[key])
+        primary.append(labels[key][0] if labels[key] else "none")
     reachable = reached & (mask == 0)
     stats = {"waypoints": n, "substeps": int(counters[K.N_TRIED]), "newton_iterations": int(counters[K.N_ITERATIONS]),
              "arc_length": float(lengths.sum()), "seconds": time.perf_counter() - t0,
              "branch_end": branch_end.as_dict() if branch_end else None}
-    return PathResult(positions, rotations, reached, reachable, tuple(primary), tuple(violated), y, margins,
-                      tuple(solutions), first, branch_end, stats)
+    return PathResult(robot, positions, rotations, reached, reachable, tuple(primary), tuple(violated), y, margins,
+                      terms, first, branch_end, stats)
 
 
 def _distance(optional, margins, probe, probe_t, probe_ok, lengths, reached) -> np.ndarray:

@@ -288,3 +288,38 @@ def _locate(model, singular_condition, attachments, positions, rotations, turns,
             y_lo[:, :] = trial
     event[0], event[1], event[2], event[3] = CROSSING, k, lo, _lowest_bit(hi_mask)
     event_y[:, :] = y_lo
+
+
+@njit(**_JIT)
+def rotvec_between(a, b, out):
+    """Rotation vectors out[k] (3,) with b[k] = a[k] exp([out[k]]) (body frame)."""
+    for n in range(a.shape[0]):
+        m = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                m[i, j] = a[n, 0, i] * b[n, 0, j] + a[n, 1, i] * b[n, 1, j] + a[n, 2, i] * b[n, 2, j]
+        c = min(1.0, max(-1.0, (m[0, 0] + m[1, 1] + m[2, 2] - 1.0) / 2.0))
+        angle = math.acos(c)
+        sx, sy, sz = m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]
+        if angle < 1e-6:
+            f = 0.5 + angle * angle / 12.0
+            out[n, 0], out[n, 1], out[n, 2] = f * sx, f * sy, f * sz
+        elif angle < math.pi - 1e-3:
+            f = angle / (2.0 * math.sin(angle))
+            out[n, 0], out[n, 1], out[n, 2] = f * sx, f * sy, f * sz
+        else:
+            # Near a half turn the skew part vanishes: the axis from m = c I + (1 - c) k k^T + sin [k].
+            i = 0
+            for d in range(1, 3):
+                if m[d, d] > m[i, i]:
+                    i = d
+            k = np.empty(3)
+            k[i] = math.sqrt(max(0.0, (m[i, i] - c) / (1.0 - c)))
+            for d in range(3):
+                if d != i:
+                    k[d] = (m[i, d] + m[d, i]) / (2.0 * (1.0 - c) * k[i])
+            if k[0] * sx + k[1] * sy + k[2] * sz < 0.0:
+                k = -k
+            norm = math.sqrt(k[0] ** 2 + k[1] ** 2 + k[2] ** 2)
+            for d in range(3):
+                out[n, d] = angle * k[d] / norm

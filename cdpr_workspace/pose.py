@@ -46,14 +46,17 @@ def quaternion_to_matrix(q: Sequence[float]) -> np.ndarray:
     norm = math.hypot(x, y, z, w)  # no overflow for huge components
     if norm < 1e-9:
         raise PoseError(f"orientation: quaternion norm is {norm:g}, expected a non-zero quaternion")
-    x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    return quaternions_to_matrices(np.array([[x, y, z, w]]) / norm)[0]
+
+
+def quaternions_to_matrices(q: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotations of unit quaternions (n, 4) (x, y, z, w)."""
+    x, y, z, w = np.asarray(q, dtype=float).T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=-1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=-1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=1)
 
 
 def matrix_to_rpy(rotation: np.ndarray) -> tuple[float, float, float]:

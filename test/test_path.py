@@ -234,3 +234,20 @@ def test_path_files(tmp_path):
         read_path_file(bad)
     with pytest.raises(PathError, match="does not exist"):
         read_path_file(tmp_path / "none.csv")
+
+
+def test_rotation_vectors_between_orientations():
+    """The compiled relative rotation vector agrees with scipy's, also near a half turn."""
+    from scipy.spatial.transform import Rotation
+
+    from cdpr_workspace.path import _rotvec_between
+
+    rng = np.random.default_rng(5)
+    a = Rotation.random(200, random_state=1)
+    w = rng.normal(size=(200, 3))
+    w *= (rng.uniform(0, math.pi, 200) / np.linalg.norm(w, axis=1))[:, None]
+    w[:20] *= 1e-8  # tiny turns
+    w[20:40] *= (math.pi - 1e-5) / np.linalg.norm(w[20:40], axis=1)[:, None]  # near a half turn
+    b = a * Rotation.from_rotvec(w)
+    got = _rotvec_between(a.as_matrix(), b.as_matrix())
+    np.testing.assert_allclose(got, w, atol=1e-7)

@@ -51,9 +51,12 @@ def test_check_path_matches_the_core(running, robot):
     assert response.first_violation.pose.position.x == pytest.approx(core.first_violation.position[0], abs=1e-12)
     assert list(response.waypoint_condition) == list(core.condition)
     assert list(response.waypoint_reachable) == core.reachable.tolist()
-    np.testing.assert_allclose(response.solutions[0].rest_length, core.y[0, :, 2], rtol=1e-12)
-    assert response.margins[0].tension == pytest.approx(core.margins["tension"][0], rel=1e-12)
-    assert math.isnan(response.margins[0].min_tension)  # no min_tension limit asked
+    np.testing.assert_allclose(np.reshape(response.rest_length, (6, 6)), core.y[..., 2], rtol=1e-12)
+    np.testing.assert_allclose(np.reshape(response.tension_at_winch, (6, 6)), core.terms[:, 0], rtol=1e-12)
+    np.testing.assert_allclose(response.tension_margin, core.margins["tension"], rtol=1e-12)
+    np.testing.assert_allclose(np.reshape(response.ground_clearance, (6, 6)), core.margins["ground_clearance"])
+    assert np.isnan(response.min_tension_margin).all()  # no min_tension limit asked
+    assert max(response.residual[:2]) < 1e-9 and response.condition_number[0] > 1
     assert response.substeps == core.stats["substeps"]
 
 

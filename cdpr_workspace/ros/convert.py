@@ -6,6 +6,7 @@ raises :class:`RequestError` naming the field of the request.
 
 from __future__ import annotations
 
+import array
 import math
 
 import numpy as np
@@ -22,7 +23,7 @@ from .. import conditions as cond
 from ..border import CrossSection, SectionRequest
 from ..conditions import Limits
 from ..polygons import TOLERANCE as POLYGON_TOLERANCE
-from ..pose import PoseError, quaternion_to_matrix
+from ..pose import PoseError, quaternion_to_matrix, quaternions_to_matrices
 
 #: Condition codes of the ``condition`` field of the border PointCloud2.
 CONDITION_CODES = {
@@ -308,17 +309,34 @@ def path_request_from_msg(req, default_conditions):
     field = "poses" if req.poses else "path.poses"
     if not poses:
         raise RequestError("poses: empty, and path.poses too: expected at least one waypoint")
-    positions, rotations = [], []
-    for k, pose in enumerate(poses):
-        position, rotation = pose_from_msg(pose, f"{field}[{k}]")
-        positions.append(position)
-        rotations.append(rotation)
+    values = np.array([(p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y,
+                        p.orientation.z, p.orientation.w) for p in poses], dtype=float)
+    rotations = _rotations_of(values[:, 3:])
+    if rotations is None or not np.all(np.isfinite(values[:, :3])):
+        for k, pose in enumerate(poses):  # name the first bad one
+            pose_from_msg(pose, f"{field}[{k}]")
     step = _finite(req.step, "step", "m")
     angle_step = _finite(req.angle_step, "angle_step", "rad")
     start = seed_from_msg(req.start_solution, "start_solution") if req.use_start_solution else None
-    return PathRequest(np.array(positions), rotations, condition_names(req.conditions, default_conditions),
+    return PathRequest(values[:, :3].copy(), rotations, condition_names(req.conditions, default_conditions),
                        limits_from_msg(req), step if step != 0 else STEP, angle_step if angle_step != 0 else ANGLE_STEP,
                        start)
+
+
+def _rotations_of(q: np.ndarray) -> np.ndarray | None:
+    """(n, 3, 3) of quaternions (n, 4) (x, y, z, w), normalised as
+    quaternion_to_matrix does; None when one is not finite or nearly zero."""
+    norm = np.sqrt((q * q).sum(axis=1))
+    if not (np.all(np.isfinite(q)) and np.all(norm >= 1e-9)):
+        return None
+    return quaternions_to_matrices(q / norm[:, None])
+
+
+def _doubles(values) -> array.array:
+    """A float64[] field's value, copied at C speed."""
+    out = array.array("d")
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return out
 
 
 def margins_msg(result, k: int) -> Margins:
@@ -341,12 +359,23 @@ def margins_msg(result, k: int) -> Margins:
 
 
 def fill_path_response(response, result):
+    n = len(result.positions)
+    nan6 = np.full((n, 6), np.nan)
+    m = result.margins
     response.success = True
     response.reachable = result.ok
-    response.waypoint_reachable = [bool(v) for v in result.reachable]
+    response.waypoint_reachable = result.reachable.tolist()
     response.waypoint_condition = list(result.condition)
-    response.margins = [margins_msg(result, k) for k in range(len(result.positions))]
-    response.solutions = [ik_solution_msg(s) for s in result.solutions]
+    terms = result.terms
+    for name, values in (("fx", result.y[..., 0]), ("fz", result.y[..., 1]), ("rest_length", result.y[..., 2]),
+                         ("tension_at_winch", terms[:, 0]), ("tension_at_platform", terms[:, 1]),
+                         ("lowest_point_z", terms[:, 3]), ("residual", terms[:, 4, 0]),
+                         ("condition_number", m["condition_number"]), ("tension_margin", m["tension"]),
+                         ("min_tension_margin", m.get("min_tension", np.full(n, np.nan))),
+                         ("ground_clearance", m["ground_clearance"]),
+                         ("rest_length_margin", m.get("rest_length", nan6)),
+                         ("distance_to_border", m["distance_to_border"])):
+        setattr(response, name, _doubles(values))
     first = result.first_violation
     response.has_violation = first is not None
     if first is not None:

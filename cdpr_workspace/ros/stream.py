@@ -95,11 +95,11 @@ class Stream:
         answer.reachable = bool(result.reachable[last])
         answer.condition = result.condition[last]
         answer.margins = convert.margins_msg(result, last)
-        answer.solution = convert.ik_solution_msg(result.solutions[last])
+        solution = result.solution(last)
+        answer.solution = convert.ik_solution_msg(solution)
         if result.reached[last]:
             self._state = (position, rotation, result.y[last].copy())
             answer.message = "reachable" if answer.reachable else "out: " + ", ".join(result.violated[last])
-            solution = result.solutions[last]
             self.setpoints_pub.publish(JointState(header=msg.header, name=CABLE_NAMES,
                                                   position=solution.rest_length.tolist(),
                                                   effort=solution.tension_at_winch.tolist()))

@@ -1,0 +1,158 @@
+"""Controllers' interfaces, measured (issue: paths, FK, streaming).
+
+1. check_path offline: sub-steps per second along a 20 m path at z = 2 m inside
+   MARIONET-CRANE's workspace (back and forth between x = 1.2 and 2.9 m at y = 8 m,
+   1 cm sub-steps, conditions tension and ground), kernels warm, best of 5.
+2. solve_fk from a guess about 5 cm and 0.01 rad away: microseconds per solve
+   (median over 200 poses near (3, 8, 2) m), and the share solved by the compiled
+   Newton alone.
+3. ~/check_path with 1 000 waypoints (the 20 m path, every 2 cm): round-trip p50
+   and p99 over 50 calls, node in its own process (`cdpr-workspace serve`).
+4. Streaming: publish ~/query -> receive ~/reachability at 100 Hz, 1 000 queries
+   along a 0.5 m line: p50, p99 and max latency, all answered?
+
+Run: .venv/bin/python bench/bench_path.py
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import test.conftest  # noqa: E402,F401  (reserves this run's ROS domain)
+
+import numpy as np  # noqa: E402
+
+from bench_ik import machine  # noqa: E402
+from cdpr_workspace import solve_ik  # noqa: E402
+from cdpr_workspace.fk import _compiled, solve_fk  # noqa: E402
+from cdpr_workspace.path import PathRequest, check_path  # noqa: E402
+from cdpr_workspace.pose import rpy_to_matrix  # noqa: E402
+from cdpr_workspace.robot import load_robot  # noqa: E402
+
+CONDITIONS = ("tension", "ground")
+
+
+def twenty_metres(spacing: float) -> np.ndarray:
+    """Back and forth between x = 2.9 and 1.2 m at (y, z) = (8, 2) m, inside the
+    workspace of tension and ground (its edges there: x = 0.99 and 3.07 m), 12
+    legs: 20.4 m in all."""
+    leg = np.arange(0.0, 1.7, spacing)
+    xs = np.concatenate([2.9 - leg if k % 2 == 0 else 1.2 + leg for k in range(12)] + [[2.9]])
+    return np.c_[xs, np.full(xs.size, 8.0), np.full(xs.size, 2.0)]
+
+
+def offline(robot) -> None:
+    points = twenty_metres(0.5)
+    request = PathRequest(points, conditions=CONDITIONS, step=0.01)
+    check_path(robot, request)  # warm
+    best, result = np.inf, None
+    for _ in range(5):
+        t0 = time.perf_counter()
+        result = check_path(robot, request)
+        best = min(best, time.perf_counter() - t0)
+    n = result.stats["substeps"]
+    print(f"check_path offline: {result.stats['arc_length']:.1f} m, {len(points)} waypoints, {n} sub-steps "
+          f"({result.stats['newton_iterations']} Newton iterations) in {best * 1e3:.1f} ms: "
+          f"{n / best:,.0f} sub-steps/s; reachable: {result.ok}")
+
+
+def fk(robot) -> None:
+    rng = np.random.default_rng(3)
+    times, alone, reached, n = [], 0, 0, 0
+    while n < 200:
+        p = np.array([3.0, 8.0, 2.0]) + rng.uniform(-0.5, 0.5, 3) * [1, 1, 0.5]
+        rpy = rng.uniform(-0.05, 0.05, 3)
+        found = solve_ik(robot, p, rpy)
+        if not found or found[0].flags:
+            continue
+        n += 1
+        guess, turned = p + rng.normal(0.0, 0.05 / np.sqrt(3), 3), rpy_to_matrix(rpy + rng.normal(0, 0.01, 3))
+        alone += _compiled(robot, found[0].rest_length, guess, turned, None) is not None
+        solve_fk(robot, found[0].rest_length, guess, turned)  # the first call of a pose pays nothing extra
+        t0 = time.perf_counter()
+        got = solve_fk(robot, found[0].rest_length, guess, turned)
+        times.append(time.perf_counter() - t0)
+        reached += bool(got) and np.linalg.norm(got[0].position - p) < 1e-9
+    us = np.array(times) * 1e6
+    print(f"solve_fk from 5 cm: median {np.median(us):.0f} us, p90 {np.percentile(us, 90):.0f} us per solve "
+          f"(whole call); compiled Newton alone reached {alone}/{n}; pose recovered to 1e-9 m: {reached}/{n}")
+
+
+def ros(calls: int = 50, queries: int = 1000) -> None:
+    from geometry_msgs.msg import PoseStamped
+
+    from cdpr_workspace.ros.stream import STREAM_QOS
+    from cdpr_workspace_msgs.msg import Reachability
+    from cdpr_workspace_msgs.srv import CheckPath
+    from test.ros_fixtures import Running, spin_until_done
+    from test.test_node import pose
+
+    node = subprocess.Popen([sys.executable, "-m", "cdpr_workspace.cli", "serve", "--ros-args", "-r",
+                             "__node:=path_bench", "-p", "compute_on_start:=false"], stderr=subprocess.DEVNULL)
+    client = Running.client_only()
+    try:
+        cli = client.client_node.create_client(CheckPath, "/path_bench/check_path")
+        assert cli.wait_for_service(timeout_sec=60.0)
+        time.sleep(0.5)
+        points = twenty_metres(0.02)
+        request = CheckPath.Request(poses=[pose(*p) for p in points[:1000]], conditions=list(CONDITIONS))
+        latencies = []
+        for k in range(calls + 3):
+            t0 = time.perf_counter()
+            future = cli.call_async(request)
+            spin_until_done(client.client_executor, future, 30.0)
+            if k >= 3:
+                latencies.append(time.perf_counter() - t0)
+        response = future.result()
+        ms = np.array(latencies) * 1e3
+        print(f"~/check_path, {len(request.poses)} waypoints ({response.substeps} sub-steps, "
+              f"{response.seconds * 1e3:.1f} ms of compute): round trip p50 {np.percentile(ms, 50):.1f} ms, "
+              f"p99 {np.percentile(ms, 99):.1f} ms over {calls} calls")
+        client.client_node.destroy_client(cli)
+
+        received = {}
+        sub = client.client_node.create_subscription(
+            Reachability, "/path_bench/reachability",
+            lambda m: received.setdefault(m.header.stamp.sec, time.perf_counter()), STREAM_QOS)
+        pub = client.client_node.create_publisher(PoseStamped, "/path_bench/query", STREAM_QOS)
+        assert client.wait_for(lambda: pub.get_subscription_count() > 0 and sub.get_publisher_count() > 0, 30.0)
+        client.wait_for(lambda: False, timeout=0.5)
+        sent = {}
+        xs = np.linspace(3.0, 2.5, queries)
+        period = 0.01
+        t_next = time.perf_counter()
+        for k, x in enumerate(xs):
+            msg = PoseStamped()
+            msg.pose = pose(x, 8.0, 2.0)
+            msg.header.stamp.sec = k + 1
+            while time.perf_counter() < t_next:
+                client.client_executor.spin_once(timeout_sec=max(0.0, t_next - time.perf_counter()))
+            sent[k + 1] = time.perf_counter()
+            pub.publish(msg)
+            t_next += period
+        client.wait_for(lambda: len(received) >= queries, timeout=10.0)
+        lat = np.array([received[k] - sent[k] for k in sent if k in received]) * 1e3
+        print(f"streaming at 100 Hz: {len(received)}/{queries} answered; ~/query -> ~/reachability p50 "
+              f"{np.percentile(lat, 50):.2f} ms, p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.2f} ms")
+    finally:
+        client.stop()
+        node.terminate()
+        node.wait(timeout=30)
+
+
+def main() -> None:
+    print(f"machine: {machine()}; ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}")
+    robot = load_robot()
+    offline(robot)
+    fk(robot)
+    ros()
+
+
+if __name__ == "__main__":
+    main()
