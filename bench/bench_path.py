@@ -93,8 +93,9 @@ def ros(calls: int = 50, queries: int = 1000) -> None:
     from test.ros_fixtures import Running, spin_until_done
     from test.test_node import pose
 
-    node = subprocess.Popen([sys.executable, "-m", "cdpr_workspace.cli", "serve", "--ros-args", "-r",
-                             "__node:=path_bench", "-p", "compute_on_start:=false"], stderr=subprocess.DEVNULL)
+    node = subprocess.Popen([sys.executable, *os.environ.get("BENCH_NODE", "-m cdpr_workspace.cli").split(), "serve",
+                             "--ros-args", "-r", "__node:=path_bench", "-p", "compute_on_start:=false"],
+                            stderr=None if os.environ.get("BENCH_NODE") else subprocess.DEVNULL)
     client = Running.client_only()
     try:
         cli = client.client_node.create_client(CheckPath, "/path_bench/check_path")
@@ -125,7 +126,7 @@ def ros(calls: int = 50, queries: int = 1000) -> None:
         client.wait_for(lambda: False, timeout=0.5)
         sent = {}
         xs = np.linspace(3.0, 2.5, queries)
-        period = 0.01
+        period = 1.0 / float(os.environ.get("BENCH_RATE", "100"))
         t_next = time.perf_counter()
         for k, x in enumerate(xs):
             msg = PoseStamped()
@@ -138,7 +139,7 @@ def ros(calls: int = 50, queries: int = 1000) -> None:
             t_next += period
         client.wait_for(lambda: len(received) >= queries, timeout=10.0)
         lat = np.array([received[k] - sent[k] for k in sent if k in received]) * 1e3
-        print(f"streaming at 100 Hz: {len(received)}/{queries} answered; ~/query -> ~/reachability p50 "
+        print(f"streaming at {1 / period:g} Hz: {len(received)}/{queries} answered; ~/query -> ~/reachability p50 "
               f"{np.percentile(lat, 50):.2f} ms, p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.2f} ms")
     finally:
         client.stop()

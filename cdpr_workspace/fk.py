@@ -104,7 +104,7 @@ def _compiled(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.n
     """The compiled Newton (fk_kernel) from a start; forces None: straight rigid
     cables at the start pose.  (position, rotation, y (6, 3)) or None."""
     model = _model(robot)
-    attachments = np.ascontiguousarray(robot.attachments)
+    attachments = model[-1]
     position = np.array(position, dtype=float)
     rotation = np.array(rotation, dtype=float)
     if forces is None:
@@ -113,11 +113,11 @@ def _compiled(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.n
             return None
     else:
         forces = np.array(forces, dtype=float)
-    converged, _, _, _, _ = fk_kernel.fk_newton(model, attachments, l0, position, rotation, forces, TOLERANCE,
-                                                MAX_ITERATIONS)
+    converged, _, residual, condition, _ = fk_kernel.fk_newton(model, attachments, l0, position, rotation, forces,
+                                                               TOLERANCE, MAX_ITERATIONS)
     if not converged:
         return None
-    return position, rotation, np.stack([forces[:, 0], forces[:, 1], l0], axis=-1)
+    return position, rotation, np.stack([forces[:, 0], forces[:, 1], l0], axis=-1), residual, condition
 
 
 def _solve(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.ndarray,
@@ -127,7 +127,7 @@ def _solve(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.ndar
     The compiled Newton first, MINPACK where it fails."""
     fast = _compiled(robot, l0, position, rotation, forces)
     if fast is not None:
-        return fast
+        return fast[:3]
     scales = Scales.of(robot)
     z0 = np.concatenate([position, np.zeros(3), forces[:, 0] / scales.force, forces[:, 1] / scales.force])
     def equations(z):
@@ -167,7 +167,7 @@ def _from_guess(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np
     # usually enough for the compiled Newton (about 60 us on MARIONET-CRANE).
     fast = _compiled(robot, l0, position, rotation, None)
     if fast is not None:
-        return fast
+        return fast[:3]
     start = _start_forces(robot, position, rotation)
     if start is None:
         return None
@@ -226,6 +226,12 @@ def solve_fk(robot: Robot, rest_lengths, guess_position=None, guess_orientation=
     l0, position, rotation = _check(rest_lengths, guess_position, guess_orientation)
     if position is None:
         position = np.array([*robot.start_xy, robot.section_altitude])
+    if not all_solutions:
+        # The controller's case, in about 70 us: the compiled Newton from the guess
+        # with straight-cable forces, its residual and condition number kept.
+        fast = _compiled(robot, l0, position, rotation, None)
+        if fast is not None:
+            return [_fast_solution(robot, *fast)]
     found = [f for f in [_from_guess(robot, l0, position, rotation)] if f is not None]
     if all_solutions:
         rng = np.random.default_rng(0)
@@ -239,6 +245,18 @@ def solve_fk(robot: Robot, rest_lengths, guess_position=None, guess_orientation=
                 found.append(candidate)
         found.sort(key=lambda f: float(np.linalg.norm(f[0] - position)))
     return [_solution(robot, *f) for f in found]
+
+
+def _fast_solution(robot: Robot, position, rotation, y, residual, condition) -> FKSolution:
+    """An FKSolution from the compiled Newton's own residual and condition number."""
+    fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
+    w = robot.cable_weight
+    z_b = position[2] + (rotation @ robot.attachments.T)[2] - robot.winches[:, 2]
+    q = {"tension_at_winch": cable.tension_at_winch(fx, fz, l0, w), "tension_at_platform": cable.tension_at_platform(fx, fz),
+         "lowest_point_z": robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, robot.stiffness, z_b)}
+    return FKSolution(position=position, rotation=rotation, fx=fx.copy(), fz=fz.copy(), rest_length=l0.copy(),
+                      tension_at_winch=q["tension_at_winch"], residual=float(residual),
+                      condition_number=float(condition), flags=tuple(solution_flags(robot, q, condition)))
 
 
 def _solution(robot: Robot, position, rotation, y) -> FKSolution:

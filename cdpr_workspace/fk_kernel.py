@@ -8,7 +8,7 @@ X(fx, fz, L0) - x_b(pose), Z(fx, fz, L0) - z_b(pose) [m] and the 6 equilibrium
 rows [platform weights, weight x platform size].
 
 The Jacobian's force columns are exact (the closures' derivatives of
-:func:`cable.closure_scalar`, the wrench matrix); its pose columns are central
+:func:`cable.closure_scalar`, the wrench matrix); its pose columns are forward
 differences of the pose terms (x_b, z_b and the wrench of the current forces),
 which involve no cable formula and cost a few hundred nanoseconds each.  The
 18 x 18 system is solved by LU with partial pivoting.  A step that does not
@@ -32,8 +32,8 @@ _JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
 
 N = 18
 BACKTRACKS = 10
-#: Central-difference step of the pose columns [m, rad].
-H = 1e-6
+#: Forward-difference step of the pose columns [m, rad].
+H = 1e-7
 
 
 @njit(**_JIT)
@@ -207,25 +207,24 @@ def fk_newton(model, attachments, l0, position, rotation, forces, tol, max_it):
                 scale = f_s / (f_s if row < 3 else m_s)
                 jac[12 + row, 6 + i] = m_fx[row, i] * scale
                 jac[12 + row, 12 + i] = m_fz[row, i] * scale
-        # Pose columns: central differences of the pose terms.
+        # Pose columns: forward differences of the pose terms (their rounding
+        # error, about 1e-10 relative, only slows Newton's last digits).
+        if not _pose_terms(model, attachments, position, rotation, fx, fz, minus, geo, lever):
+            return False, it, r, math.inf, 0.0
         for j in range(6):
-            for sgn in range(2):
-                h = H if sgn == 0 else -H
-                if j < 3:
-                    p_t[:] = position
-                    p_t[j] += h
-                    ok = _pose_terms(model, attachments, p_t, rotation, fx, fz, plus if sgn == 0 else minus, geo,
-                                     lever)
-                else:
-                    e[:] = 0.0
-                    e[j - 3] = h
-                    _turned(e, rotation, r_t)
-                    ok = _pose_terms(model, attachments, position, r_t, fx, fz, plus if sgn == 0 else minus, geo,
-                                     lever)
-                if not ok:
-                    return False, it, r, math.inf, 0.0
+            if j < 3:
+                p_t[:] = position
+                p_t[j] += H
+                ok = _pose_terms(model, attachments, p_t, rotation, fx, fz, plus, geo, lever)
+            else:
+                e[:] = 0.0
+                e[j - 3] = H
+                _turned(e, rotation, r_t)
+                ok = _pose_terms(model, attachments, position, r_t, fx, fz, plus, geo, lever)
+            if not ok:
+                return False, it, r, math.inf, 0.0
             for row in range(N):
-                jac[row, j] = (plus[row] - minus[row]) / (2.0 * H)
+                jac[row, j] = (plus[row] - minus[row]) / H
         if not _lu(jac, piv):
             break
         for k in range(N):

@@ -263,11 +263,26 @@ def _resolve_builtin(conditions) -> tuple[tuple[Condition, ...], np.ndarray]:
     return tuple(optional), np.array([cond.MARGIN_CODES[c.name] for c in optional], dtype=np.int64)
 
 
+_MODELS: dict[int, tuple[Robot, tuple]] = {}
+
+
 def _model(robot: Robot) -> tuple:
+    """The robot's data as the kernels take it (a tuple), made once per robot."""
+    known = _MODELS.get(id(robot))
+    if known is not None and known[0] is robot:
+        return known[1]
+    model = _make_model(robot)
+    if len(_MODELS) > 64:
+        _MODELS.clear()
+    _MODELS[id(robot)] = (robot, model)
+    return model
+
+
+def _make_model(robot: Robot) -> tuple:
     scales = Scales.of(robot)
     return (np.ascontiguousarray(robot.winches), robot.platform_weight, robot.cable_weight, robot.stiffness,
             TOLERANCE, MAX_ITERATIONS, STALL_AFTER, MAX_LOG_STEP, scales.force, scales.moment, scales.length,
-            DEGENERATE_DISTANCE)
+            DEGENERATE_DISTANCE, np.ascontiguousarray(robot.attachments))
 
 
 def _start_seed(robot: Robot, request: PathRequest, position, rotation, table: SeedTable | None):
@@ -334,8 +349,7 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
     """
     t0 = time.perf_counter()
     positions = _positions(request.positions)
-    n = len(positions)
-    rotations = _rotations(request.orientations, n)
+    rotations = _rotations(request.orientations, len(positions))
     optional, codes = _builtin(request.conditions)
     try:
         request.limits.check()
@@ -343,10 +357,21 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
         raise PathError(str(error)) from None
     step = _number(request.step, "step", "m", STEP_RANGE)
     angle_step = _number(request.angle_step, "angle_step", "rad", ANGLE_STEP_RANGE)
+    seed = _start_seed(robot, request, positions[0], rotations[0], table)
+    return _run(robot, _model(robot), positions, rotations, optional, codes, request.limits,
+                cond.limits_vector(robot, request.limits), step, angle_step, seed,
+                request.start_solution is not None, t0)
+
+
+def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limits: Limits, limits_vector, step,
+         angle_step, seed, seed_is_given: bool, t0: float) -> PathResult:
+    """check_path on validated arguments; ``seed``: the start of Newton at waypoint 0
+    (None: no solution there), given by the caller when ``seed_is_given``."""
+    n = len(positions)
     lengths = np.linalg.norm(np.diff(positions, axis=0), axis=1)
     turns = np.zeros((max(n - 1, 0), 3))
     if n > 1:
-        turns = np.ascontiguousarray(_rotvec_between(rotations[:-1], rotations[1:]))
+        turns = _rotvec_between(rotations[:-1], rotations[1:])
     angles = np.linalg.norm(turns, axis=1)
     substeps = np.maximum(1, np.ceil(np.maximum(lengths / step, angles / angle_step))).astype(np.int64)
     if substeps.sum() > MAX_SUBSTEPS:
@@ -371,15 +396,13 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
     event = np.zeros(7)
     event_y = np.full((N_CABLES, 3), np.nan)
     counters = np.zeros(2, dtype=np.int64)
-    seed = _start_seed(robot, request, positions[0], rotations[0], table)
     last = -1
     if seed is not None:
         given = seed.copy()
-        last = K.follow(_model(robot), SINGULAR_CONDITION, np.ascontiguousarray(robot.attachments), positions,
-                        np.ascontiguousarray(rotations), turns, substeps, h_min, probe_t, codes,
-                        cond.limits_vector(robot, request.limits), seed, y, reached, condition, mask, terms,
+        last = K.follow(model, SINGULAR_CONDITION, model[-1], positions, np.ascontiguousarray(rotations), turns,
+                        substeps, h_min, probe_t, codes, limits_vector, seed, y, reached, condition, mask, terms,
                         probe_ok, probe_condition, probe_terms, event, event_y, counters)
-        if request.start_solution is not None and (
+        if seed_is_given and (
                 last == -1 or np.max(np.abs(seed - given) / (np.abs(given) + 1.0)) > 1e-3):
             raise PathError("start_solution: it is not an IK solution of the first waypoint (Newton from it "
                             "converged elsewhere or not at all)")
@@ -407,8 +430,8 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
         k_end = int(event[4])
         branch_end = violation(k_end, float(event[5]), label_name(int(event[6])),
                                y[k_end].copy() if last >= 0 else None)
-    margins = _margins(robot, request.limits, y, terms, condition)
-    probe = _margins(robot, request.limits, y, probe_terms, probe_condition)
+    margins = _margins(robot, limits, y, terms, condition)
+    probe = _margins(robot, limits, y, probe_terms, probe_condition)
     margins["distance_to_border"] = _distance(optional, margins, probe, probe_t, probe_ok, lengths, reached)
 
     labels = {}  # by mask
@@ -450,6 +473,48 @@ def _distance(optional, margins, probe, probe_t, probe_ok, lengths, reached) -> 
     keep = ok & np.isfinite(best)
     distance[keep] = best[keep]
     return distance
+
+
+class Follower:
+    """Consecutive poses on one branch: what a controller streaming its setpoints
+    asks (the node's ``~/query``).  Each :meth:`query` is :func:`check_path` over
+    the step from the previous reached pose, from its solution; the first query,
+    and the first after the branch was lost, start afresh (``solve_ik``'s first
+    solution, seeded by ``table``).  Conditions, limits and steps are checked once,
+    here; poses must come validated (finite, rotation matrices)."""
+
+    def __init__(self, robot: Robot, conditions=(), limits: Limits = Limits(), step: float = STEP,
+                 angle_step: float = ANGLE_STEP, table: SeedTable | None = None):
+        self.robot, self.limits, self.table = robot, limits, table
+        self.optional, self.codes = _builtin(conditions)
+        try:
+            limits.check()
+        except cond.ConditionError as error:
+            raise PathError(str(error)) from None
+        self.step = _number(step, "step", "m", STEP_RANGE)
+        self.angle_step = _number(angle_step, "angle_step", "rad", ANGLE_STEP_RANGE)
+        self.model = _model(robot)
+        self.limits_vector = cond.limits_vector(robot, limits)
+        self._state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def reset(self) -> None:
+        self._state = None
+
+    def query(self, position: np.ndarray, rotation: np.ndarray) -> tuple[PathResult, bool]:
+        """(result over the step, continued): the queried pose is the result's last
+        waypoint; ``continued`` false after a fresh start."""
+        t0 = time.perf_counter()
+        state = self._state
+        if state is not None:
+            positions, rotations, seed = np.array([state[0], position]), np.array([state[1], rotation]), state[2]
+        else:
+            positions, rotations = np.array([position], dtype=float), np.array([rotation], dtype=float)
+            seed = _start_seed(self.robot, PathRequest(positions), position, rotation, self.table)
+        result = _run(self.robot, self.model, positions, rotations, self.optional, self.codes, self.limits,
+                      self.limits_vector, self.step, self.angle_step, seed, state is not None, t0)
+        last = len(positions) - 1
+        self._state = (positions[last], rotations[last], result.y[last].copy()) if result.reached[last] else None
+        return result, state is not None
 
 
 # -- path files -----------------------------------------------------------------------
@@ -533,4 +598,4 @@ def _split(rows, name):
     return array[:, :3], (array[:, 3:] if array.shape[1] == 6 else None)
 
 
-__all__ = ["PathError", "PathRequest", "PathResult", "Violation", "check_path", "read_path_file"]
+__all__ = ["Follower", "PathError", "PathRequest", "PathResult", "Violation", "check_path", "read_path_file"]

@@ -17,7 +17,7 @@ The algorithm, as :func:`follow` implements it:
 3. The end of the branch is labelled ``singular`` (a fold: the reduced
    Jacobian's determinant vanishes) when the trial converged to the other sign
    of the determinant or to a singular solution, or when 1/condition², which
-   vanishes linearly at a fold, extrapolated from the last two accepted
+   vanishes at a fold, extrapolated linearly from the last two accepted
    solutions, reaches zero within FOLD_REACH times the failing step; otherwise
    ``no_solution``.
 4. At every accepted solution the built-in optional conditions are evaluated
@@ -92,8 +92,8 @@ def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters
     """Newton at the pose (position, rotation) from ``y`` (6, 3), in place;
     (converged, condition, sign of det).  ``model`` = (winches, platform weight,
     w, EA, tolerance, max iterations, stall after, max log step, force, moment
-    and length scales, degenerate distance)."""
-    winches, weight, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s, degenerate_distance = model
+    and length scales, degenerate distance, attachments)."""
+    winches, weight, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s, degenerate_distance = model[:12]
     x_b, z_b, m_fx, m_fz = geo
     counters[N_TRIED] += 1
     if geometry_at(model, attachments, position, rotation, geo, lever):
@@ -231,7 +231,7 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
             if ok and (s != sign or not c < singular_condition):
                 label = SINGULAR
             elif math.isfinite(c_prev) and math.isfinite(condition) and condition > c_prev:
-                # 1/c^2 linear in t near a fold: its zero t* beyond t.
+                # 1/c^2 vanishes at a fold: its zero t* beyond t, extrapolated linearly.
                 g0, g1 = 1.0 / (c_prev * c_prev), 1.0 / (condition * condition)
                 reach = g1 * (t - t_prev) / (g0 - g1)
                 if reach <= FOLD_REACH * h:

@@ -68,13 +68,16 @@ def matrix_to_rpy(rotation: np.ndarray) -> tuple[float, float, float]:
     return roll + 0.0, pitch + 0.0, yaw + 0.0  # + 0.0: no -0.0 in outputs
 
 
+_EYE = np.eye(3)
+
+
 def as_rotation(orientation) -> np.ndarray:
     """Accept None (identity), a 3x3 rotation matrix, a quaternion (x, y, z, w) or rpy."""
     if orientation is None:
         return np.eye(3)
     array = np.asarray(orientation, dtype=float)
     if array.shape == (3, 3):
-        if not np.all(np.isfinite(array)) or not np.allclose(array @ array.T, np.eye(3), atol=1e-6):
+        if not np.all(np.isfinite(array)) or not np.abs(array @ array.T - _EYE).max() <= 1e-6:
             raise PoseError("orientation: expected a finite orthonormal 3x3 rotation matrix")
         if np.linalg.det(array) < 0:
             raise PoseError("orientation: matrix has determinant -1, expected a rotation")

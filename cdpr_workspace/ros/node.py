@@ -23,7 +23,7 @@ from pathlib import Path
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
@@ -100,8 +100,7 @@ class WorkspaceNode(Node):
         self.border_pub = self.create_publisher(PointCloud2, "~/border", LATCHED, callback_group=group)
         self.marker_pub = self.create_publisher(MarkerArray, "~/border_markers", LATCHED, callback_group=group)
         self.service_handlers = Services(self, group)
-        # Queries are answered one at a time, in order, whatever the executor.
-        self.stream = Stream(self, MutuallyExclusiveCallbackGroup())
+        self.stream = Stream(self)  # its own node and executor thread (stream.py)
         self.section_action = SectionAction(self, group)
         self.diagnostics = Diagnostics(self, group)
         self._publish_lock = threading.Lock()
@@ -319,13 +318,17 @@ class WorkspaceNode(Node):
             self.get_logger().info(f"bag {self.bag.directory} closed, {self.bag.message_count} messages")
 
     def destroy_node(self):
+        self.stream.destroy()
         self.long_work.shutdown()
         self.section_action.destroy()
         return super().destroy_node()
 
 
-#: Executors ``serve`` can spin the node with (environment CDPR_EXECUTOR).
-EXECUTORS = ("single", "multi", "events")
+#: Executors ``serve`` can spin the node with (environment CDPR_EXECUTOR).  Not
+#: rclpy.experimental.EventsExecutor: it does not run coroutine callbacks (it
+#: sends the coroutine object as the response, a TypeError), and the services
+#: that wait for the long-work pool are coroutines.
+EXECUTORS = ("single", "multi")
 
 
 def make_executor(context):
@@ -335,13 +338,11 @@ def make_executor(context):
     bench/bench_latency.py) and more calls per second under 50 clients."""
     kind = os.environ.get("CDPR_EXECUTOR", "single")
     if kind not in EXECUTORS:
-        raise NodeSetupError(f"CDPR_EXECUTOR: got {kind!r}, expected one of {', '.join(EXECUTORS)}")
+        why = (" (rclpy's EventsExecutor cannot run the coroutine callbacks of the services that wait for "
+               "long work)") if kind == "events" else ""
+        raise NodeSetupError(f"CDPR_EXECUTOR: got {kind!r}, expected one of {', '.join(EXECUTORS)}{why}")
     if kind == "multi":
         return MultiThreadedExecutor(num_threads=4, context=context)
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor(context=context)
     return SingleThreadedExecutor(context=context)
 
 

@@ -2,11 +2,18 @@
 ``~/cable_setpoints`` out, one answer per query, in order.
 
 Each query (geometry_msgs/PoseStamped) is checked by the core's
-:func:`path.check_path` over the step from the previous query's pose, starting
+:class:`path.Follower` over the step from the previous query's pose, starting
 from the previous answer's IK solution: consecutive queries follow one branch,
 with the same sub-steps and fold detection as ``~/check_path``.  The first
 query, and the first after the branch was lost (a fold or no solution), start
 afresh from the robot's seed table (``continued`` false in the answer).
+
+The topics belong to the workspace node (``~/query`` is
+``<node's full name>/query``), but they are served by a small node of their
+own, ``<name>_stream``, spun by its own single-threaded executor in its own
+thread: its wait set holds one subscription and two publishers, not the main
+node's dozen services, actions and timers, so an answer does not wait behind
+them (nor behind a long request on the main executor).
 
 ``~/cable_setpoints`` (sensor_msgs/JointState, the form ros2_control consumes):
 names cable_1 ... cable_6, position = rest length [m], effort = tension at the
@@ -23,8 +30,10 @@ QoS: reliable, keep last QUEUE_DEPTH, volatile, on both sides.
 from __future__ import annotations
 
 import math
+import threading
 
-import numpy as np
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from geometry_msgs.msg import PoseStamped
@@ -32,7 +41,7 @@ from sensor_msgs.msg import JointState
 
 from cdpr_workspace_msgs.msg import Reachability
 
-from ..path import PathError, PathRequest, check_path
+from ..path import Follower, PathError
 from ..pose import PoseError
 from . import convert
 
@@ -45,20 +54,47 @@ CABLE_NAMES = [f"cable_{i + 1}" for i in range(6)]
 
 
 class Stream:
-    """The node's streaming interface; ``node`` is the WorkspaceNode."""
+    """The workspace node's streaming interface (see the module docstring)."""
 
-    def __init__(self, node, callback_group):
+    def __init__(self, node):
         self.node = node
-        self._state = None  # (position, rotation, y (6, 3)) of the last reached pose
-        self.reachability_pub = node.create_publisher(Reachability, "~/reachability", STREAM_QOS,
-                                                      callback_group=callback_group)
-        self.setpoints_pub = node.create_publisher(JointState, "~/cable_setpoints", STREAM_QOS,
-                                                   callback_group=callback_group)
-        node.create_subscription(PoseStamped, "~/query", self.on_query, STREAM_QOS, callback_group=callback_group)
+        self._follower: Follower | None = None
+        self._follower_of = None  # the settings it was made for
+        base = node.get_fully_qualified_name()
+        self.stream_node = Node(f"{node.get_name()}_stream", namespace=node.get_namespace(), context=node.context,
+                                use_global_arguments=False, start_parameter_services=False)
+        self.reachability_pub = self.stream_node.create_publisher(Reachability, f"{base}/reachability", STREAM_QOS)
+        self.setpoints_pub = self.stream_node.create_publisher(JointState, f"{base}/cable_setpoints", STREAM_QOS)
+        self.subscription = self.stream_node.create_subscription(PoseStamped, f"{base}/query", self.on_query,
+                                                                 STREAM_QOS)
+        self.executor = SingleThreadedExecutor(context=node.context)
+        self.executor.add_node(self.stream_node)
+        self._thread = threading.Thread(target=self._spin, name="stream", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:
+            pass
 
     def reset(self) -> None:
         """Forget the followed branch (the robot changed, say)."""
-        self._state = None
+        self._follower = None
+
+    def destroy(self) -> None:
+        self.executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=2.0)
+        self.stream_node.destroy_node()
+
+    def follower(self) -> Follower:
+        settings = self.node.settings
+        key = (settings.robot, settings.default_conditions, settings.seeds)
+        old = self._follower_of
+        if self._follower is None or old is None or any(a is not b for a, b in zip(old, key)):
+            self._follower = Follower(settings.robot, settings.default_conditions, table=settings.seeds)
+            self._follower_of = key
+        return self._follower
 
     def on_query(self, msg: PoseStamped) -> None:
         answer = Reachability(header=msg.header)
@@ -70,7 +106,6 @@ class Stream:
         self.reachability_pub.publish(answer)
 
     def _answer(self, msg: PoseStamped, answer: Reachability) -> None:
-        settings = self.node.settings
         try:
             q = msg.pose.orientation
             norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
@@ -78,35 +113,30 @@ class Stream:
                 raise convert.RequestError(f"query.pose.orientation: quaternion norm is {norm:g}, expected 1 "
                                            f"(within {QUATERNION_TOLERANCE:g})")
             position, rotation = convert.pose_from_msg(msg.pose, "query.pose")
-            state = self._state
-            if state is not None:
-                request = PathRequest(np.array([state[0], position]), [state[1], rotation],
-                                      settings.default_conditions, start_solution=state[2])
-            else:
-                request = PathRequest(position[None], [rotation], settings.default_conditions)
-            result = check_path(settings.robot, request, table=settings.seeds)
+            result, continued = self.follower().query(position, rotation)
         except (convert.RequestError, PathError, PoseError) as error:
             self.node.count("refused")
-            answer.reachable, answer.condition, answer.message = False, "invalid_query", str(error)
+            answer.reachable, answer.condition = False, "invalid_query"
+            answer.message = str(error).replace("positions[0]", "query.pose.position", 1)
             return
         self.node.count("served")
         last = len(result.positions) - 1
-        answer.continued = state is not None
+        answer.continued = continued
         answer.reachable = bool(result.reachable[last])
         answer.condition = result.condition[last]
         answer.margins = convert.margins_msg(result, last)
         solution = result.solution(last)
         answer.solution = convert.ik_solution_msg(solution)
-        if result.reached[last]:
-            self._state = (position, rotation, result.y[last].copy())
+        if solution is not None:
             answer.message = "reachable" if answer.reachable else "out: " + ", ".join(result.violated[last])
             self.setpoints_pub.publish(JointState(header=msg.header, name=CABLE_NAMES,
                                                   position=solution.rest_length.tolist(),
                                                   effort=solution.tension_at_winch.tolist()))
-        else:
-            self._state = None
-            end = result.branch_end
-            answer.condition = end.condition if end is not None else "no_solution"
+            return
+        end = result.branch_end
+        answer.condition = end.condition if end is not None else "no_solution"
+        if continued and end is not None:
             answer.message = (f"branch lost: {answer.condition} at {end.arc_length:.4f} m of the step from the "
-                              "previous query; the next query starts afresh") if end is not None and \
-                state is not None else f"out: {answer.condition}"
+                              "previous query; the next query starts afresh")
+        else:
+            answer.message = f"out: {answer.condition}"
