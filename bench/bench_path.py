@@ -8,8 +8,10 @@
    Newton alone.
 3. ~/check_path with 1 000 waypoints (the 20 m path, every 2 cm): round-trip p50
    and p99 over 50 calls, node in its own process (`cdpr-workspace serve`).
-4. Streaming: publish ~/query -> receive ~/reachability at 100 Hz, 1 000 queries
-   along a 0.5 m line: p50, p99 and max latency, all answered?
+4. Streaming: publish ~/query -> receive ~/reachability at 100 Hz (BENCH_RATE),
+   1 000 queries along a 0.5 m line: p50, p99 and max latency, all answered?  And
+   the streaming step alone, in a busy loop and with pauses between queries.
+   BENCH_NODE="/path/to/script.py" runs the node through that script (profiling).
 
 Run: .venv/bin/python bench/bench_path.py
 """
@@ -64,7 +66,7 @@ def offline(robot) -> None:
 
 def fk(robot) -> None:
     rng = np.random.default_rng(3)
-    times, alone, reached, n = [], 0, 0, 0
+    times, kernel, alone, reached, n = [], [], 0, 0, 0
     while n < 200:
         p = np.array([3.0, 8.0, 2.0]) + rng.uniform(-0.5, 0.5, 3) * [1, 1, 0.5]
         rpy = rng.uniform(-0.05, 0.05, 3)
@@ -73,15 +75,36 @@ def fk(robot) -> None:
             continue
         n += 1
         guess, turned = p + rng.normal(0.0, 0.05 / np.sqrt(3), 3), rpy_to_matrix(rpy + rng.normal(0, 0.01, 3))
+        t0 = time.perf_counter()
         alone += _compiled(robot, found[0].rest_length, guess, turned, None) is not None
-        solve_fk(robot, found[0].rest_length, guess, turned)  # the first call of a pose pays nothing extra
+        kernel.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         got = solve_fk(robot, found[0].rest_length, guess, turned)
         times.append(time.perf_counter() - t0)
         reached += bool(got) and np.linalg.norm(got[0].position - p) < 1e-9
     us = np.array(times) * 1e6
-    print(f"solve_fk from 5 cm: median {np.median(us):.0f} us, p90 {np.percentile(us, 90):.0f} us per solve "
-          f"(whole call); compiled Newton alone reached {alone}/{n}; pose recovered to 1e-9 m: {reached}/{n}")
+    print(f"solve_fk from 5 cm: the compiled solve median {np.median(kernel) * 1e6:.0f} us; the whole call median "
+          f"{np.median(us):.0f} us, p90 {np.percentile(us, 90):.0f} us; compiled Newton alone reached {alone}/{n}; "
+          f"pose recovered to 1e-9 m: {reached}/{n}")
+
+
+def idle_gaps(robot) -> None:
+    """The same streaming step with and without idle time between queries: on this
+    machine a step after a 10 ms pause costs several times a step in a busy loop."""
+    from cdpr_workspace.path import Follower
+
+    follower = Follower(robot, CONDITIONS)
+    xs = np.linspace(3.0, 2.5, 400)
+    for pause in (0.0, 0.001, 0.01):
+        follower.reset()
+        times = []
+        for x in xs:
+            t0 = time.perf_counter()
+            follower.query(np.array([x, 8.0, 2.0]), np.eye(3))
+            times.append(time.perf_counter() - t0)
+            if pause:
+                time.sleep(pause)
+        print(f"Follower.query with {pause * 1e3:g} ms pauses: median {np.median(times[5:]) * 1e6:.0f} us")
 
 
 def ros(calls: int = 50, queries: int = 1000) -> None:
@@ -152,6 +175,7 @@ def main() -> None:
     robot = load_robot()
     offline(robot)
     fk(robot)
+    idle_gaps(robot)
     ros()
 
 
