@@ -12,6 +12,7 @@
    1 000 queries along a 0.5 m line: p50, p99 and max latency, all answered?  And
    the streaming step alone, in a busy loop and with pauses between queries.
    BENCH_NODE="/path/to/script.py" runs the node through that script (profiling).
+5. The floor: an rclpy node that republishes what it gets, same pacing.
 
 Run: .venv/bin/python bench/bench_path.py
 """
@@ -170,13 +171,73 @@ def ros(calls: int = 50, queries: int = 1000) -> None:
         node.wait(timeout=30)
 
 
+def echo_server() -> None:
+    """A node that republishes every PoseStamped it gets: the floor of any rclpy
+    answer to a topic, with nothing computed."""
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from cdpr_workspace.ros.stream import STREAM_QOS
+
+    rclpy.init()
+    node = Node("echo_bench")
+    publisher = node.create_publisher(PoseStamped, "/echo_bench/out", STREAM_QOS)
+    node.create_subscription(PoseStamped, "/echo_bench/in", publisher.publish, STREAM_QOS)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except KeyboardInterrupt:
+        pass
+
+
+def echo(queries: int = 500) -> None:
+    from geometry_msgs.msg import PoseStamped
+
+    from cdpr_workspace.ros.stream import STREAM_QOS
+    from test.ros_fixtures import Running
+
+    server = subprocess.Popen([sys.executable, __file__, "--echo-server"], stderr=subprocess.DEVNULL)
+    client = Running.client_only()
+    try:
+        received, sent = {}, {}
+        sub = client.client_node.create_subscription(
+            PoseStamped, "/echo_bench/out", lambda m: received.setdefault(m.header.stamp.sec, time.perf_counter()),
+            STREAM_QOS)
+        pub = client.client_node.create_publisher(PoseStamped, "/echo_bench/in", STREAM_QOS)
+        assert client.wait_for(lambda: pub.get_subscription_count() > 0 and sub.get_publisher_count() > 0, 30.0)
+        client.wait_for(lambda: False, timeout=0.5)
+        t_next = time.perf_counter()
+        for k in range(1, queries + 1):
+            while time.perf_counter() < t_next:
+                client.client_executor.spin_once(timeout_sec=max(0.0, t_next - time.perf_counter()))
+            msg = PoseStamped()
+            msg.header.stamp.sec = k
+            sent[k] = time.perf_counter()
+            pub.publish(msg)
+            t_next += 0.01
+        client.wait_for(lambda: len(received) >= queries, timeout=10.0)
+        lat = np.array([received[k] - sent[k] for k in sent if k in received]) * 1e3
+        print(f"rclpy echo (nothing computed) at 100 Hz, two processes: p50 {np.percentile(lat, 50):.2f} ms, "
+              f"p99 {np.percentile(lat, 99):.2f} ms ({len(lat)}/{queries})")
+    finally:
+        client.stop()
+        server.terminate()
+        server.wait(timeout=30)
+
+
 def main() -> None:
+    if "--echo-server" in sys.argv:
+        return echo_server()
     print(f"machine: {machine()}; ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}")
     robot = load_robot()
     offline(robot)
     fk(robot)
     idle_gaps(robot)
     ros()
+    echo()
 
 
 if __name__ == "__main__":
