@@ -25,6 +25,11 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-shapely</exec_depend>
+  <exec_depend>python3-h5py</exec_depend>
+  <exec_depend>python3-skimage</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
   <!-- mcap (the bag writer) has no rosdep key: pip install mcap (README). -->
   <!-- Only the launch file needs these. -->
   <exec_depend>launch</exec_depend>

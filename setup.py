@@ -17,7 +17,8 @@ setup(
     ],
     # What the node and the command line import; the ROS packages (rclpy, the
     # message packages) come from ROS itself and are declared in package.xml.
-    install_requires=["numpy", "scipy", "numba", "PyYAML", "mcap", "matplotlib"],
+    install_requires=["numpy", "scipy", "numba", "PyYAML", "mcap", "matplotlib", "dask", "distributed", "shapely",
+                      "h5py", "scikit-image", "trimesh", "tqdm"],
     zip_safe=False,
     maintainer="cdpr_workspace maintainers",
     maintainer_email="maintainers@cdpr-workspace.org",

@@ -9,10 +9,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 
 from pathlib import Path
+
+import numpy as np
 
 from . import conditions as cond
 from .border import SectionError, SectionRequest, cross_section
@@ -90,6 +93,38 @@ def build_parser() -> argparse.ArgumentParser:
     path.add_argument("--json", metavar="FILE", help="write the JSON result here instead of stdout")
     path.add_argument("--plot", metavar="FILE.png", help="also draw the margins along the arc length")
     _add_robot(path)
+
+    atl = sub.add_parser("atlas", help="the 3D workspace: cross-sections over altitude and orientation, on Dask")
+    atl.add_argument("--z", nargs=3, type=float, required=True, metavar=("Z_MIN", "Z_MAX", "DZ"),
+                     help="altitudes of G [m]: Z_MIN, Z_MIN + DZ, ... up to Z_MAX")
+    atl.add_argument("--alpha", type=float, default=0.02, help="grid step of each level [m] (default 0.02)")
+    atl.add_argument("--rpy", nargs=3, type=float, action="append", metavar=("ROLL", "PITCH", "YAW"),
+                     help="a platform orientation [rad]; repeat for a set (default: identity)")
+    atl.add_argument("--yaw-range", nargs=3, metavar=("YAW_MIN", "YAW_MAX", "COUNT"),
+                     help="COUNT yaws from YAW_MIN to YAW_MAX [rad] (roll = pitch = 0), added to --rpy")
+    atl.add_argument("--conditions", default="", help="optional outside conditions, comma-separated: "
+                     + ", ".join(cond.OPTIONAL))
+    atl.add_argument("--max-tension", type=float, help="tension limit [N] (default: the robot's)")
+    atl.add_argument("--min-tension", type=float, help="minimal tension [N] for min_tension")
+    atl.add_argument("--min-rest-length", type=float, help="lower rest-length bound [m] for rest_length")
+    atl.add_argument("--max-rest-length", type=float, help="upper rest-length bound [m] for rest_length")
+    atl.add_argument("--scan-spacing", type=float, help="spacing of the seed scan [m] (default max(0.25, 5 alpha))")
+    atl.add_argument("--no-refine", action="store_true", help="skip seeding from the neighbouring levels")
+    atl.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                     help="processes of the embedded Dask cluster (default: the cores); 0: serial, in this process")
+    atl.add_argument("--scheduler", metavar="ADDRESS", help="use the Dask cluster at tcp://host:port instead")
+    atl.add_argument("--output", required=True, metavar="ATLAS.h5", help="the atlas file (HDF5, docs/atlas_format.md)")
+    atl.add_argument("--json", metavar="FILE", help="also write the summary JSON here ('-': stdout)")
+    atl.add_argument("--mesh", metavar="FILE.ply|FILE.stl", help="also write the envelope mesh (first orientation)")
+    atl.add_argument("--plot", metavar="FILE.png", help="also write a figure (area against z, stacked levels)")
+    atl.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_robot(atl)
+
+    aq = sub.add_parser("atlas-query", help="is a pose inside an atlas's nearest level? JSON on stdout")
+    aq.add_argument("--file", required=True, metavar="ATLAS.h5")
+    aq.add_argument("--position", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"), help="G [m]")
+    aq.add_argument("--rpy", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("ROLL", "PITCH", "YAW"),
+                    help="platform orientation [rad]")
 
     sec = sub.add_parser("section", help="border of a horizontal cross-section of the workspace")
     add_section_arguments(sec)
@@ -269,6 +304,85 @@ def _run_path(args) -> int:
     return 0
 
 
+def _run_atlas(args) -> int:
+    from .atlas import AtlasRequest, atlas, close_client, envelope_mesh, make_client
+
+    for option in ("output", "json", "plot", "mesh"):
+        value = getattr(args, option)
+        if value and value != "-":
+            _checked_path(value, "--" + option)
+    if args.plot and Path(args.plot).suffix.lower().lstrip(".") not in PLOT_FORMATS:
+        raise UsageError(f"--plot: {args.plot!r} has no figure suffix, expected one of "
+                         + ", ".join("." + f for f in PLOT_FORMATS))
+    if args.mesh and Path(args.mesh).suffix.lower() not in (".ply", ".stl"):
+        raise UsageError(f"--mesh: {args.mesh!r}, expected a .ply or .stl file name")
+    if args.workers < 0:
+        raise UsageError(f"--workers: got {args.workers}, expected 0 (serial) or more")
+    orientations = [tuple(_finite(r, "--rpy")) for r in (args.rpy or [])]
+    if args.yaw_range:
+        try:
+            y0, y1, count = float(args.yaw_range[0]), float(args.yaw_range[1]), int(args.yaw_range[2])
+        except ValueError:
+            raise UsageError(f"--yaw-range: got {args.yaw_range}, expected YAW_MIN YAW_MAX COUNT (rad, rad, "
+                             "an integer)") from None
+        if not (1 <= count <= 1000 and math.isfinite(y0) and math.isfinite(y1)):
+            raise UsageError(f"--yaw-range: got {args.yaw_range}, expected finite yaws and 1 to 1000 of them")
+        orientations += [(0.0, 0.0, float(v)) for v in np.linspace(y0, y1, count)]
+    robot = load_robot(args.robot)
+    limits = Limits(max_tension=args.max_tension, min_tension=args.min_tension,
+                    min_rest_length=args.min_rest_length, max_rest_length=args.max_rest_length)
+    z_min, z_max, dz = _finite(args.z, "--z")
+    request = AtlasRequest(z_min, z_max, dz, alpha=_finite([args.alpha], "--alpha")[0],
+                           orientations=tuple(orientations) or ((0.0, 0.0, 0.0),),
+                           conditions=tuple(cond.parse_names(args.conditions)), limits=limits,
+                           scan_spacing=args.scan_spacing, refine=not args.no_refine)
+    request.check(robot)  # before starting any worker
+    from tqdm import tqdm
+
+    client = make_client(args.workers, args.scheduler)
+    try:
+        with tqdm(total=1, unit="level", file=sys.stderr, disable=args.quiet, desc="atlas") as bar:
+            def progress(done, total):
+                bar.total = total
+                bar.update(done - bar.n)
+
+            result = atlas(robot, request, client=client, progress=progress)
+    finally:
+        close_client(client)
+    from .atlas_file import write_atlas
+
+    _writing(lambda: write_atlas(result, args.output), args.output, "--output")
+    summary = result.summary()
+    if args.json:
+        text = json.dumps(summary, indent=1)
+        if args.json == "-":
+            sys.stdout.write(text + "\n")
+        else:
+            _write(args.json, text + "\n", "--json")
+    if args.mesh:
+        _writing(lambda: envelope_mesh(result).export(args.mesh), args.mesh, "--mesh")
+    if args.plot:
+        from .plotting import plot_atlas
+
+        _writing(lambda: plot_atlas(result, args.plot), args.plot, "--plot")
+    z_range = summary["z_range"][0]
+    print(f"cdpr-workspace: {summary['stats']['levels']} levels, {summary['stats']['sections']} cross-sections, "
+          f"{summary['stats']['seconds']:.1f} s on {summary['stats']['workers'] or 'no'} workers; volume "
+          f"{summary['volume'][0]:.3f} m^3" + (f", z from {z_range[0]:g} to {z_range[1]:g} m" if z_range else
+                                                ", no workspace") + f"; {args.output}", file=sys.stderr)
+    return 0
+
+
+def _run_atlas_query(args) -> int:
+    from .atlas_file import query
+
+    position = _finite(args.position, "--position")
+    answer = query(args.file, position, _finite(args.rpy, "--rpy"))
+    json.dump(answer, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+    return 0
+
+
 def _run_section(args) -> int:
     # Every output is checked before the work, so nothing is printed and then refused.
     for option in ("json", "csv", "plot"):
@@ -369,7 +483,7 @@ def _run_bag(args) -> int:
     return 0
 
 
-COMMANDS = {"bag": _run_bag, "fk": _run_fk, "ik": _run_ik, "path": _run_path, "section": _run_section, "serve": _run_serve, "call": _run_call,
+COMMANDS = {"atlas": _run_atlas, "atlas-query": _run_atlas_query, "bag": _run_bag, "fk": _run_fk, "ik": _run_ik, "path": _run_path, "section": _run_section, "serve": _run_serve, "call": _run_call,
             "record": _run_record}
 
 
@@ -384,6 +498,16 @@ def _is_input_error(error: Exception) -> bool:
         from .fk import FKError
 
         if isinstance(error, FKError):
+            return True
+    if "cdpr_workspace.atlas" in sys.modules:
+        from .atlas import AtlasError
+
+        if isinstance(error, AtlasError):
+            return True
+    if "cdpr_workspace.atlas_file" in sys.modules:
+        from .atlas_file import AtlasFileError
+
+        if isinstance(error, AtlasFileError):
             return True
     if "cdpr_workspace.path" in sys.modules:
         from .path import PathError

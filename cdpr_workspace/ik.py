@@ -278,12 +278,15 @@ def rigid_statics(robot: Robot, geometry: Geometry) -> tuple[np.ndarray, np.ndar
     per_tension = (m_fx * geometry.x_b[:, None, :] + m_fz * geometry.z_b[:, None, :]) / chord[:, None, :]
     rhs = np.zeros((len(geometry), 6))
     rhs[:, 2] = robot.platform_weight
-    tensions = np.full((len(geometry), N_CABLES), np.nan)
-    for j in range(len(geometry)):
-        try:
-            tensions[j] = np.linalg.solve(per_tension[j], rhs[j])
-        except np.linalg.LinAlgError:
-            pass
+    try:  # all at once; one singular matrix makes numpy refuse the batch
+        tensions = np.linalg.solve(per_tension, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        tensions = np.full((len(geometry), N_CABLES), np.nan)
+        for j in range(len(geometry)):
+            try:
+                tensions[j] = np.linalg.solve(per_tension[j], rhs[j])
+            except np.linalg.LinAlgError:
+                pass
     feasible = np.all(np.isfinite(tensions), axis=1) & np.all(tensions > 0, axis=1)
     return tensions, feasible
 

@@ -132,3 +132,44 @@ def plot_path(result, robot: Robot, path: str | Path, *, dpi: int = 90) -> Path:
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return Path(path)
+
+
+def plot_atlas(result, path: str | Path, *, dpi: int = 90) -> Path:
+    """Write a figure of an atlas: area against altitude for each orientation (and
+    the total-orientation intersection and union), and a stacked 3D view of the
+    level polygons of the first orientation, their borders coloured by condition."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    zs = result.altitudes
+    inter, union = result.total_orientation()
+    fig = plt.figure(figsize=(11, 5))
+    ax = fig.add_subplot(1, 2, 1)
+    for k, rpy in enumerate(result.request.orientations):
+        ax.plot(zs, [lv.area for lv in result.levels[k]], ".-", label=f"rpy {tuple(round(v, 3) for v in rpy)}")
+    if len(result.request.orientations) > 1:
+        ax.plot(zs, [s.area for s in inter], "k--", label="every orientation (intersection)")
+        ax.plot(zs, [s.area for s in union], "k:", label="some orientation (union)")
+    ax.set_xlabel("altitude of G [m]")
+    ax.set_ylabel("area of the cross-section [m²]")
+    ax.legend(fontsize=7)
+    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+    colours = {c.name: c.colour for c in cond.TABLE}
+    for lv in result.levels[0]:
+        if lv.border_x.size == 0:
+            continue
+        out = ~lv.border_inside
+        for name in np.unique(lv.border_condition[out]):
+            pick = out & (lv.border_condition == name)
+            ax3.scatter(lv.border_x[pick], lv.border_y[pick], lv.z, s=0.3, c=colours.get(str(name), "grey"))
+    ax3.set_xlabel("x [m]")
+    ax3.set_ylabel("y [m]")
+    ax3.set_zlabel("z [m]")
+    fig.suptitle(f"{result.robot.name}: workspace atlas, {len(zs)} altitudes x "
+                 f"{len(result.request.orientations)} orientations, alpha = {result.request.alpha * 100:g} cm")
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
