@@ -209,23 +209,26 @@ def scan_seeds(robot: Robot, request: AtlasRequest, z: float, rotation: np.ndarr
     xs = x0 + s * np.arange(int(math.floor((x1 - x0) / s)) + 1)
     ys = y0 + s * np.arange(int(math.floor((y1 - y0) / s)) + 1)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    xy = np.c_[gx.ravel(), gy.ravel()]
+    return in_poses(robot, request, np.c_[gx.ravel(), gy.ravel()], z, rotation)
+
+
+def in_poses(robot: Robot, request: AtlasRequest, xy: np.ndarray, z: float, rotation: np.ndarray):
+    """The poses of ``xy`` (n, 2) at altitude z that are in, with their solutions:
+    where rigid massless cables could hold the platform (every straight-cable
+    tension positive), Newton from those tensions reaches a regular sagging
+    solution that meets the request's conditions."""
     positions = np.c_[xy, np.full(len(xy), z)]
     geometry = pose_geometry(robot, positions, rotation)
     tensions, feasible = rigid_statics(robot, geometry)
-    # Seeds are nodes where rigid massless cables could hold the platform (every
-    # tension positive) and Newton reaches the sagging solution from them.
     idx = np.flatnonzero(feasible & ~geometry.degenerate)
     geometry = geometry.take(idx)
     result = newton(robot, geometry, straight_guess(geometry, tensions[idx]), backtracks=FAR_BACKTRACKS)
     xy, positions = xy[idx], positions[idx]
-    ok = result.converged & (result.condition < SINGULAR_CONDITION)
-    chosen = cond.resolve(request.conditions)
-    idx = np.flatnonzero(ok)
+    idx = np.flatnonzero(result.converged & (result.condition < SINGULAR_CONDITION))
     if idx.size:
         sols = Solutions.of(robot, positions[idx], result.y[idx], geometry.z_b[idx])
         inside = np.ones(idx.size, dtype=bool)
-        for c in chosen:
+        for c in cond.resolve(request.conditions):
             if not c.solver:
                 inside &= ~np.asarray(c.violated(robot, request.limits, sols), dtype=bool)
         idx = idx[inside]
@@ -301,7 +304,7 @@ def compute_level(robot: Robot, request: AtlasRequest, z: float, rpy) -> Level:
 
 def refine_level(robot: Robot, request: AtlasRequest, level: Level, neighbours: Sequence) -> Level:
     """Phase 3: a point inside each neighbouring level's component that this
-    level does not cover is tried as a seed (its IK from rigid statics)."""
+    level does not cover is tried as a seed (:func:`in_poses`)."""
     points = []
     for shape in neighbours:
         for part in getattr(shape, "geoms", [shape]):
@@ -316,20 +319,14 @@ def refine_level(robot: Robot, request: AtlasRequest, level: Level, neighbours: 
         return level
     t0 = time.perf_counter()
     rotation = rpy_to_matrix(level.rpy)
-    positions = np.c_[points, np.full(len(points), level.z)]
-    geometry = pose_geometry(robot, positions, rotation)
-    tensions, _ = rigid_statics(robot, geometry)
-    floor = 0.1 * robot.platform_weight
-    tensions = np.where(np.isfinite(tensions), np.maximum(tensions, floor), floor)
-    result = newton(robot, geometry, straight_guess(geometry, tensions), backtracks=FAR_BACKTRACKS)
-    ok = result.converged & (result.condition < SINGULAR_CONDITION)
-    if not ok.any():
+    seeds_xy, seeds_y = in_poses(robot, request, points, level.z, rotation)
+    if len(seeds_xy) == 0:
         return level
     state = {"polygon": level.polygon, "perimeter": dict(level.perimeter), "x": [level.border_x],
              "y": [level.border_y], "inside": [level.border_inside], "condition": [level.border_condition],
              "sections": level.sections, "truncated": level.truncated, "tension": level.max_tension_at_winch.copy(),
              "rest": level.max_rest_length.copy()}
-    _grow(robot, request, level.z, rotation, points[ok], result.y[ok], state)
+    _grow(robot, request, level.z, rotation, seeds_xy, seeds_y, state)
     return _level(level.z, level.rpy, state, level.seeds, level.seconds + time.perf_counter() - t0)
 
 
@@ -457,7 +454,9 @@ def envelope_mesh(result: Atlas, k: int = 0, resolution: float | None = None):
     coarser when the raster would exceed MAX_VOXELS), stacked over the altitudes,
     closed by empty layers below and above, and contoured by marching cubes
     (scikit-image) at 0.5.  Between levels the surface is interpolated linearly,
-    so it is as good as dz is fine."""
+    so it is as good as dz is fine; the end caps lie dz / 2 beyond the first and
+    last levels (the mesh's volume exceeds the trapezoidal one by about
+    dz (A_first + A_last) / 2)."""
     import shapely
     import trimesh
     from skimage.measure import marching_cubes
@@ -480,7 +479,9 @@ def envelope_mesh(result: Atlas, k: int = 0, resolution: float | None = None):
     dz = result.request.dz
     vertices, faces, _, _ = marching_cubes(volume, level=0.5, spacing=(r, r, dz))
     vertices += np.array([xs[0], ys[0], result.altitudes[0] - dz])
-    return trimesh.Trimesh(vertices=vertices, faces=faces, process=True)
+    # scikit-image orients its triangles for (row, column, plane) axes; ours are
+    # (x, y, z), a reflection: reverse each triangle so the normals point out.
+    return trimesh.Trimesh(vertices=vertices, faces=faces[:, ::-1], process=True)
 
 
 def make_client(workers: int, scheduler: str | None = None, timeout: float = 10.0):
