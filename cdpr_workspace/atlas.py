@@ -287,7 +287,8 @@ def _level(z, rpy, state, seeds, seconds) -> Level:
     cat = (lambda parts, dtype=float: np.concatenate(parts) if parts else np.zeros(0, dtype=dtype))
     return Level(z=float(z), rpy=tuple(float(v) for v in rpy), polygon=state["polygon"],
                  perimeter=state["perimeter"], border_x=cat(state["x"]), border_y=cat(state["y"]),
-                 border_inside=cat(state["inside"], bool), border_condition=cat(state["condition"], object),
+                 border_inside=cat(state["inside"], bool),
+                 border_condition=np.asarray(cat(state["condition"], object), dtype=str),
                  max_tension_at_winch=state["tension"], max_rest_length=state["rest"], seeds=seeds,
                  sections=state["sections"], truncated=state["truncated"], seconds=seconds)
 
@@ -302,9 +303,9 @@ def compute_level(robot: Robot, request: AtlasRequest, z: float, rpy) -> Level:
     return _level(z, rpy, state, len(seeds_xy), time.perf_counter() - t0)
 
 
-def refine_level(robot: Robot, request: AtlasRequest, level: Level, neighbours: Sequence) -> Level:
-    """Phase 3: a point inside each neighbouring level's component that this
-    level does not cover is tried as a seed (:func:`in_poses`)."""
+def refine_candidates(level: Level, neighbours: Sequence, margin: float) -> np.ndarray:
+    """Points (k, 2) inside the neighbouring levels' components that ``level`` does
+    not cover (within ``margin``): the seeds phase 3 tries."""
     points = []
     for shape in neighbours:
         for part in getattr(shape, "geoms", [shape]):
@@ -312,9 +313,14 @@ def refine_level(robot: Robot, request: AtlasRequest, level: Level, neighbours: 
                 p = part.representative_point()
                 points.append((p.x, p.y))
     if not points:
-        return level
+        return np.zeros((0, 2))
     points = np.array(points)
-    points = points[~_covered(level.polygon, points, request.alpha)]
+    return points[~_covered(level.polygon, points, margin)]
+
+
+def refine_level(robot: Robot, request: AtlasRequest, level: Level, points: np.ndarray) -> Level:
+    """Phase 3: the candidate points (:func:`refine_candidates`) are tried as seeds
+    (:func:`in_poses`); their components join the level."""
     if len(points) == 0:
         return level
     t0 = time.perf_counter()
@@ -419,11 +425,18 @@ def atlas(robot: Robot, request: AtlasRequest, *, client=None, progress: Progres
     run_map(client, compute_level, [(shared, request, float(zs[a]), request.orientations[k]) for k, a in jobs],
             jobs, finished)
     if request.refine:
-        args = []
+        # Only the levels with a candidate seed go out again (a level's data is
+        # the largest payload a task carries).
+        args, keys = [], []
         for k, a in jobs:
             neighbours = [levels[k][b].polygon for b in (a - 1, a + 1) if 0 <= b < len(zs)]
-            args.append((shared, request, levels[k][a], neighbours))
-        run_map(client, refine_level, args, jobs, finished)
+            points = refine_candidates(levels[k][a], neighbours, request.alpha)
+            if len(points):
+                args.append((shared, request, levels[k][a], points))
+                keys.append((k, a))
+            else:
+                finished(k, a, levels[k][a])
+        run_map(client, refine_level, args, keys, finished)
     del shared
     stats = {"levels": len(jobs), "seconds": time.perf_counter() - t0,
              "sections": sum(lv.sections for row in levels for lv in row),
