@@ -7,7 +7,8 @@
    total-orientation (intersection) and union volumes.
 3. How time grows with 1/dz (alpha 4 cm) and with 1/alpha (dz 20 cm), serial.
 
-Run: .venv/bin/python bench/bench_atlas.py [--quick]   (--quick: part 1 at dz = 20 cm only)
+Run: .venv/bin/python bench/bench_atlas.py [--quick] [--part1]   (--quick: part 1 at dz = 20 cm only;
+--part1: part 1 at dz = 5 cm only)
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ def main(quick: bool) -> None:
               f"sections: serial {serial_s:.1f} s, 2 workers {parallel_s:.1f} s, speed-up "
               f"{serial_s / parallel_s:.2f}x; volume {serial.volume():.3f} m^3, z range {serial.z_range()}; "
               f"identical: {same}")
-        if quick:
+        if quick or "--part1" in sys.argv:
             return
         yaws = AtlasRequest(0.25, TOP, dz, alpha=0.02, conditions=CONDITIONS,
                             orientations=tuple((0.0, 0.0, float(y)) for y in np.linspace(-0.2, 0.2, 5)))
