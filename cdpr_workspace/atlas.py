@@ -59,6 +59,14 @@ class AtlasError(ValueError):
     """A request that cannot be computed; the message names the field."""
 
 
+class AtlasCanceled(Exception):
+    """The caller's cancel stopped the atlas; ``done`` of ``total`` levels were computed."""
+
+    def __init__(self, done: int, total: int):
+        super().__init__(f"canceled after {done} of {total} level computations")
+        self.done, self.total = done, total
+
+
 @dataclass(frozen=True)
 class AtlasRequest:
     """Levels z_min, z_min + dz, ... <= z_max [m] for each orientation (roll, pitch,
@@ -402,9 +410,12 @@ def _trapezoid(areas, dz: float) -> float:
 Progress = Callable[[int, int], None]
 
 
-def atlas(robot: Robot, request: AtlasRequest, *, client=None, progress: Progress | None = None) -> Atlas:
+def atlas(robot: Robot, request: AtlasRequest, *, client=None, progress: Progress | None = None,
+          cancel: Callable[[], bool] | None = None) -> Atlas:
     """Every level of the request: serially when ``client`` is None, else as tasks
-    of that dask.distributed Client.  ``progress(done, total)`` after each level."""
+    of that dask.distributed Client.  ``progress(done, total)`` after each level;
+    ``cancel()`` is polled after each level (and, serially, before each), and when
+    it is true the remaining tasks are cancelled and AtlasCanceled is raised."""
     request.check(robot)
     t0 = time.perf_counter()
     zs = request.altitudes()
@@ -419,7 +430,11 @@ def atlas(robot: Robot, request: AtlasRequest, *, client=None, progress: Progres
         done += 1
         if progress:
             progress(done, total)
+        if cancel is not None and cancel():
+            raise AtlasCanceled(done, total)
 
+    if cancel is not None and cancel():
+        raise AtlasCanceled(0, total)
     # On a cluster the robot is sent to every worker once, for both phases.
     shared = robot if client is None else client.scatter(robot, broadcast=True, hash=False)
     run_map(client, compute_level, [(shared, request, float(zs[a]), request.orientations[k]) for k, a in jobs],
@@ -453,8 +468,12 @@ def run_map(client, function, args, keys, finished) -> None:
     from distributed import as_completed
 
     futures = {client.submit(function, *arg, pure=False): key for key, arg in zip(keys, args)}
-    for future in as_completed(futures):
-        finished(*futures[future], future.result())
+    try:
+        for future in as_completed(futures):
+            finished(*futures[future], future.result())
+    except BaseException:
+        client.cancel(list(futures))  # canceled or failed: nothing keeps computing
+        raise
 
 
 #: Largest raster of the envelope mesh (voxels); the resolution is coarsened to fit.

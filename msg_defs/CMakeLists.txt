@@ -23,6 +23,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SolveFK.srv"
   "srv/CheckPath.srv"
   "action/ComputeCrossSection.action"
+  "action/ComputeAtlas.action"
   DEPENDENCIES geometry_msgs nav_msgs std_msgs action_msgs
 )
 

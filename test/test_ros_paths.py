@@ -168,3 +168,67 @@ def test_stream_reports_a_fold_and_starts_afresh(running):
     assert [a.condition for a in answers[:3]] == ["none"] * 3
     assert answers[3].condition == "singular" and "branch lost" in answers[3].message
     assert answers[4].continued is False
+
+
+def test_atlas_action_feedback_result_cloud_and_mesh(running, robot):
+    """~/compute_atlas: feedback after each level, the result equal to the core's
+    atlas, the latched border cloud with every level's altitude, the mesh marker."""
+    from rclpy.action import ActionClient
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import PointCloud2
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from cdpr_workspace.atlas import AtlasRequest, atlas
+    from cdpr_workspace.ros.convert import cloud_to_array
+    from cdpr_workspace_msgs.action import ComputeAtlas
+
+    client = ActionClient(running.client_node, ComputeAtlas, f"/{running.name}/compute_atlas")
+    assert client.wait_for_server(timeout_sec=10.0)
+    feedback = []
+    goal = ComputeAtlas.Goal(z_min=1.5, z_max=2.5, dz=0.5, alpha=0.05, conditions=list(CONDITIONS))
+    sent = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(f.feedback))
+    assert running.wait_for(sent.done, 10.0) and sent.result().accepted
+    result_future = sent.result().get_result_async()
+    assert running.wait_for(result_future.done, 120.0)
+    result = result_future.result().result
+    assert result.success, result.message
+    core = atlas(robot, AtlasRequest(1.5, 2.5, 0.5, alpha=0.05, conditions=CONDITIONS))
+    np.testing.assert_allclose(result.area, [lv.area for lv in core.levels[0]], rtol=1e-12)
+    assert list(result.altitudes) == [1.5, 2.0, 2.5] and result.volume[0] == pytest.approx(core.volume())
+    assert feedback and feedback[-1].levels_done == feedback[-1].levels_total
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    clouds, marks = [], []
+    sub_c = running.client_node.create_subscription(PointCloud2, f"/{running.name}/atlas_border", clouds.append,
+                                                    latched)
+    sub_m = running.client_node.create_subscription(MarkerArray, f"/{running.name}/atlas_markers", marks.append,
+                                                    latched)
+    assert running.wait_for(lambda: clouds and marks, 10.0)
+    points = cloud_to_array(clouds[-1])
+    assert sorted(set(np.round(points["z"], 3))) == [1.5, 2.0, 2.5]
+    assert len(points) == sum(lv.border_poses for lv in core.levels[0])
+    mesh = [m for m in marks[-1].markers if m.type == Marker.TRIANGLE_LIST]
+    assert len(mesh) == 1 and len(mesh[0].points) > 100 and len(mesh[0].points) % 3 == 0
+    running.client_node.destroy_subscription(sub_c)
+    running.client_node.destroy_subscription(sub_m)
+    # A bad goal is aborted with the field named.
+    bad = client.send_goal_async(ComputeAtlas.Goal(z_min=2.0, z_max=1.0, dz=0.5))
+    assert running.wait_for(bad.done, 10.0)
+    bad_result = bad.result().get_result_async()
+    assert running.wait_for(bad_result.done, 30.0)
+    assert not bad_result.result().result.success and "z: z_max" in bad_result.result().result.message
+    # Cancel: a long atlas stops at its next level.
+    long_goal = ComputeAtlas.Goal(z_min=0.25, z_max=8.0, dz=0.05, alpha=0.01, conditions=list(CONDITIONS))
+    progress = []
+    sent = client.send_goal_async(long_goal, feedback_callback=lambda f: progress.append(f.feedback))
+    assert running.wait_for(sent.done, 10.0)
+    handle = sent.result()
+    assert running.wait_for(lambda: len(progress) >= 1, 60.0)
+    cancel = handle.cancel_goal_async()
+    final = handle.get_result_async()
+    assert running.wait_for(final.done, 30.0)
+    from action_msgs.msg import GoalStatus
+
+    assert final.result().status == GoalStatus.STATUS_CANCELED
+    assert "canceled after" in final.result().result.message
+    assert cancel.done() or running.wait_for(cancel.done, 5.0)
+    client.destroy()

@@ -219,7 +219,11 @@ def cloud_array(section: CrossSection) -> np.ndarray:
 
 def point_cloud(section: CrossSection, frame_id: str, stamp) -> PointCloud2:
     """The border as a PointCloud2 (REP 103: metres, z up), height 1."""
-    points = cloud_array(section)
+    return cloud_msg(cloud_array(section), frame_id, stamp)
+
+
+def cloud_msg(points: np.ndarray, frame_id: str, stamp) -> PointCloud2:
+    """A PointCloud2 of CLOUD_DTYPE points."""
     msg = PointCloud2()
     msg.header = Header(frame_id=frame_id, stamp=stamp)
     msg.height = 1
@@ -400,3 +404,26 @@ def fk_solution_msg(solution) -> FKSolution:
     msg.condition_number = float(solution.condition_number) if math.isfinite(solution.condition_number) else 1e300
     msg.flags = list(solution.flags)
     return msg
+
+
+def mesh_markers(mesh, frame_id: str, stamp) -> MarkerArray:
+    """A DELETEALL, then the mesh (trimesh) as one TRIANGLE_LIST marker [m]."""
+    array = MarkerArray()
+    clear = Marker()
+    clear.header = Header(frame_id=frame_id, stamp=stamp)
+    clear.action = Marker.DELETEALL
+    array.markers.append(clear)
+    m = Marker()
+    m.header = Header(frame_id=frame_id, stamp=stamp)
+    m.ns = "atlas/envelope"
+    m.id = 0
+    m.type = Marker.TRIANGLE_LIST
+    m.action = Marker.ADD
+    m.pose.orientation.w = 1.0
+    m.scale.x = m.scale.y = m.scale.z = 1.0
+    m.color = ColorRGBA(r=0.2, g=0.7, b=0.3, a=0.6)
+    m.lifetime = Duration()
+    corners = np.asarray(mesh.vertices)[np.asarray(mesh.faces).reshape(-1)] if len(mesh.faces) else np.zeros((0, 3))
+    m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in corners]
+    array.markers.append(m)
+    return array

@@ -37,6 +37,7 @@ from ..border import CANCELED, SectionError, cross_section
 from ..pose import PoseError
 from . import convert
 from .actions import SectionAction
+from .atlas_action import AtlasAction
 from .bag import BagError, BagWriter, new_bag_directory, qos_dict
 from .diagnostics import Diagnostics
 from .long_work import LongWork
@@ -102,6 +103,10 @@ class WorkspaceNode(Node):
         self.service_handlers = Services(self, group)
         self.stream = Stream(self)  # its own node and executor thread (stream.py)
         self.section_action = SectionAction(self, group)
+        self.atlas_border_pub = self.create_publisher(PointCloud2, "~/atlas_border", LATCHED, callback_group=group)
+        self.atlas_marker_pub = self.create_publisher(MarkerArray, "~/atlas_markers", LATCHED,
+                                                      callback_group=group)
+        self.atlas_action = AtlasAction(self, group)
         self.diagnostics = Diagnostics(self, group)
         self._publish_lock = threading.Lock()
         self.record_asked = bool(values["record"]) or record_directory is not None
@@ -111,7 +116,7 @@ class WorkspaceNode(Node):
         robot = self.settings.robot
         self.get_logger().info(
             f"serving {robot.name} ({robot.source}); services ~/solve_ik, ~/check_pose, ~/check_path, "
-            f"~/solve_fk, ~/compute_cross_section, action ~/compute_cross_section; streaming ~/query -> "
+            f"~/solve_fk, ~/compute_cross_section, actions ~/compute_cross_section, ~/compute_atlas; streaming ~/query -> "
             f"~/reachability, ~/cable_setpoints; border on {self.border_pub.topic_name}"
             + (f"; recording to {self.bag.directory}" if self.bag else "")
         )
@@ -286,7 +291,9 @@ class WorkspaceNode(Node):
         except (OSError, BagError) as error:
             raise NodeSetupError(f"parameter bag_directory: cannot create a bag in {str(parent)!r} ({error})") from None
         for pub, type_name in ((self.border_pub, "sensor_msgs/msg/PointCloud2"),
-                               (self.marker_pub, "visualization_msgs/msg/MarkerArray")):
+                               (self.marker_pub, "visualization_msgs/msg/MarkerArray"),
+                               (self.atlas_border_pub, "sensor_msgs/msg/PointCloud2"),
+                               (self.atlas_marker_pub, "visualization_msgs/msg/MarkerArray")):
             bag.add_topic(pub.topic_name, type_name, [qos_dict(LATCHED)])
         return bag
 
@@ -296,16 +303,30 @@ class WorkspaceNode(Node):
         stamp = self.get_clock().now().to_msg()
         cloud = convert.point_cloud(section, frame_id, stamp)
         marks = convert.markers(section, frame_id, stamp)
+        self._publish_and_record(((self.border_pub, cloud), (self.marker_pub, marks)))
+
+    def _publish_and_record(self, messages) -> None:
         with self._publish_lock:
-            self.border_pub.publish(cloud)
-            self.marker_pub.publish(marks)
+            for publisher, msg in messages:
+                publisher.publish(msg)
             if self.bag is not None and not self.bag.closed:
                 now = time.time_ns()
                 try:
-                    self.bag.write(self.border_pub.topic_name, serialize_message(cloud), now)
-                    self.bag.write(self.marker_pub.topic_name, serialize_message(marks), now)
+                    for publisher, msg in messages:
+                        self.bag.write(publisher.topic_name, serialize_message(msg), now)
                 except BagError as error:  # once: the bag is closed from here on
                     self.get_logger().error(f"{error}; every message before stays readable")
+
+    def publish_atlas(self, done, frame_id: str | None = None) -> None:
+        """Publish an atlas's border cloud and envelope mesh, and record them."""
+        from ..atlas import envelope_mesh
+        from .atlas_action import atlas_cloud_array
+
+        frame_id = frame_id or self.settings.frame_id
+        stamp = self.get_clock().now().to_msg()
+        cloud = convert.cloud_msg(atlas_cloud_array(done), frame_id, stamp)
+        marks = convert.mesh_markers(envelope_mesh(done), frame_id, stamp)
+        self._publish_and_record(((self.atlas_border_pub, cloud), (self.atlas_marker_pub, marks)))
 
     def close(self) -> None:
         """Finalise the bag (idempotent); called on shutdown."""
@@ -321,6 +342,7 @@ class WorkspaceNode(Node):
         self.stream.destroy()
         self.long_work.shutdown()
         self.section_action.destroy()
+        self.atlas_action.destroy()
         return super().destroy_node()
 
 
