@@ -86,10 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     path.add_argument("--conditions", default="",
                       help="optional outside conditions, comma-separated: " + ", ".join(cond.MARGIN_CODES)
                       + " (singular and no_solution are always on)")
-    path.add_argument("--max-tension", type=float, help="tension limit [N] (default: the robot's)")
-    path.add_argument("--min-tension", type=float, help="minimal tension [N] for min_tension")
-    path.add_argument("--min-rest-length", type=float, help="lower rest-length bound [m] for rest_length")
-    path.add_argument("--max-rest-length", type=float, help="upper rest-length bound [m] for rest_length")
+    add_limit_arguments(path)
     path.add_argument("--json", metavar="FILE", help="write the JSON result here instead of stdout")
     path.add_argument("--plot", metavar="FILE.png", help="also draw the margins along the arc length")
     _add_robot(path)
@@ -104,10 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="COUNT yaws from YAW_MIN to YAW_MAX [rad] (roll = pitch = 0), added to --rpy")
     atl.add_argument("--conditions", default="", help="optional outside conditions, comma-separated: "
                      + ", ".join(cond.OPTIONAL))
-    atl.add_argument("--max-tension", type=float, help="tension limit [N] (default: the robot's)")
-    atl.add_argument("--min-tension", type=float, help="minimal tension [N] for min_tension")
-    atl.add_argument("--min-rest-length", type=float, help="lower rest-length bound [m] for rest_length")
-    atl.add_argument("--max-rest-length", type=float, help="upper rest-length bound [m] for rest_length")
+    add_limit_arguments(atl)
     atl.add_argument("--scan-spacing", type=float, help="spacing of the seed scan [m] (default max(0.25, 5 alpha))")
     atl.add_argument("--no-refine", action="store_true", help="skip seeding from the neighbouring levels")
     atl.add_argument("--workers", type=int, default=os.cpu_count() or 1,
@@ -172,6 +166,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def add_limit_arguments(parser: argparse.ArgumentParser) -> None:
+    """The limits of the optional conditions (SI units)."""
+    parser.add_argument("--max-tension", type=float, help="tension limit [N] (default: the robot's)")
+    parser.add_argument("--min-tension", type=float, help="minimal tension [N] for min_tension")
+    parser.add_argument("--min-rest-length", type=float, help="lower rest-length bound [m] for rest_length")
+    parser.add_argument("--max-rest-length", type=float, help="upper rest-length bound [m] for rest_length")
+
+
+def limits_of(args) -> Limits:
+    return Limits(max_tension=args.max_tension, min_tension=args.min_tension,
+                  min_rest_length=args.min_rest_length, max_rest_length=args.max_rest_length)
+
+
 def add_section_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of a cross-section request, shared by ``section`` and ``call section``."""
     parser.add_argument("--z", type=float, help="altitude of G [m] (default: the robot file's)")
@@ -184,10 +191,7 @@ def add_section_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--conditions", default="",
                         help="optional outside conditions, comma-separated: " + ", ".join(cond.OPTIONAL)
                         + " (singular and no_solution are always on)")
-    parser.add_argument("--max-tension", type=float, help="tension limit [N] (default: the robot's)")
-    parser.add_argument("--min-tension", type=float, help="minimal tension [N] for min_tension")
-    parser.add_argument("--min-rest-length", type=float, help="lower rest-length bound [m] for rest_length")
-    parser.add_argument("--max-rest-length", type=float, help="upper rest-length bound [m] for rest_length")
+    add_limit_arguments(parser)
     parser.add_argument("--max-poses", type=int, help=f"pose budget (default {DEFAULT_MAX_POSES}; call: the "
                         "node's max_poses)")
     parser.add_argument("--time-budget", type=float, help="compute budget [s] (default: none; call: the node's "
@@ -274,24 +278,14 @@ def _run_fk(args) -> int:
 def _run_path(args) -> int:
     from .path import PathRequest, check_path, read_path_file
 
-    for option in ("json", "plot"):
-        if getattr(args, option):
-            _checked_path(getattr(args, option), "--" + option)
-    if args.plot and Path(args.plot).suffix.lower().lstrip(".") not in PLOT_FORMATS:
-        raise UsageError(f"--plot: {args.plot!r} has no figure suffix, expected one of "
-                         + ", ".join("." + f for f in PLOT_FORMATS))
+    _check_outputs(args, ("json", "plot"))
     robot = load_robot(args.robot)
     positions, rpy = read_path_file(args.file)
-    limits = Limits(max_tension=args.max_tension, min_tension=args.min_tension,
-                    min_rest_length=args.min_rest_length, max_rest_length=args.max_rest_length)
+    limits = limits_of(args)
     result = check_path(robot, PathRequest(positions, None if rpy is None else list(rpy),
                                            tuple(cond.parse_names(args.conditions)), limits, args.step,
                                            args.angle_step))
-    payload = json.dumps(result.to_dict(), separators=(",", ":"))
-    if args.json:
-        _write(args.json, payload + "\n", "--json")
-    else:
-        sys.stdout.write(payload + "\n")
+    _emit_json(args.json, json.dumps(result.to_dict(), separators=(",", ":")))
     if args.plot:
         from .plotting import plot_path
 
@@ -307,13 +301,7 @@ def _run_path(args) -> int:
 def _run_atlas(args) -> int:
     from .atlas import AtlasRequest, atlas, close_client, envelope_mesh, make_client
 
-    for option in ("output", "json", "plot", "mesh"):
-        value = getattr(args, option)
-        if value and value != "-":
-            _checked_path(value, "--" + option)
-    if args.plot and Path(args.plot).suffix.lower().lstrip(".") not in PLOT_FORMATS:
-        raise UsageError(f"--plot: {args.plot!r} has no figure suffix, expected one of "
-                         + ", ".join("." + f for f in PLOT_FORMATS))
+    _check_outputs(args, ("output", "json", "plot", "mesh"))
     if args.mesh and Path(args.mesh).suffix.lower() not in (".ply", ".stl"):
         raise UsageError(f"--mesh: {args.mesh!r}, expected a .ply or .stl file name")
     if args.workers < 0:
@@ -329,8 +317,7 @@ def _run_atlas(args) -> int:
             raise UsageError(f"--yaw-range: got {args.yaw_range}, expected finite yaws and 1 to 1000 of them")
         orientations += [(0.0, 0.0, float(v)) for v in np.linspace(y0, y1, count)]
     robot = load_robot(args.robot)
-    limits = Limits(max_tension=args.max_tension, min_tension=args.min_tension,
-                    min_rest_length=args.min_rest_length, max_rest_length=args.max_rest_length)
+    limits = limits_of(args)
     z_min, z_max, dz = _finite(args.z, "--z")
     request = AtlasRequest(z_min, z_max, dz, alpha=_finite([args.alpha], "--alpha")[0],
                            orientations=tuple(orientations) or ((0.0, 0.0, 0.0),),
@@ -354,11 +341,7 @@ def _run_atlas(args) -> int:
     _writing(lambda: write_atlas(result, args.output), args.output, "--output")
     summary = result.summary()
     if args.json:
-        text = json.dumps(summary, indent=1)
-        if args.json == "-":
-            sys.stdout.write(text + "\n")
-        else:
-            _write(args.json, text + "\n", "--json")
+        _emit_json(None if args.json == "-" else args.json, json.dumps(summary, indent=1))
     if args.mesh:
         _writing(lambda: envelope_mesh(result).export(args.mesh), args.mesh, "--mesh")
     if args.plot:
@@ -384,20 +367,10 @@ def _run_atlas_query(args) -> int:
 
 
 def _run_section(args) -> int:
-    # Every output is checked before the work, so nothing is printed and then refused.
-    for option in ("json", "csv", "plot"):
-        if getattr(args, option):
-            _checked_path(getattr(args, option), "--" + option)
-    if args.plot and Path(args.plot).suffix.lower().lstrip(".") not in PLOT_FORMATS:
-        raise UsageError(f"--plot: {args.plot!r} has no figure suffix, expected one of "
-                         + ", ".join("." + f for f in PLOT_FORMATS))
+    _check_outputs(args, ("json", "csv", "plot"))
     robot = load_robot(args.robot)
     result = cross_section(robot, section_request(args, robot))
-    payload = json.dumps(result.to_dict(), separators=(",", ":"))
-    if args.json:
-        _write(args.json, payload + "\n", "--json")
-    else:
-        sys.stdout.write(payload + "\n")
+    _emit_json(args.json, json.dumps(result.to_dict(), separators=(",", ":")))
     if args.csv:
         from .plotting import write_csv
 
@@ -413,6 +386,27 @@ def _run_section(args) -> int:
         file=sys.stderr,
     )
     return 0
+
+
+def _check_outputs(args, options) -> None:
+    """Every output file is checked before the work, so nothing is computed or
+    printed and then refused ('-' is stdout)."""
+    for option in options:
+        value = getattr(args, option)
+        if value and value != "-":
+            _checked_path(value, "--" + option)
+    plot = getattr(args, "plot", None)
+    if plot and Path(plot).suffix.lower().lstrip(".") not in PLOT_FORMATS:
+        raise UsageError(f"--plot: {plot!r} has no figure suffix, expected one of "
+                         + ", ".join("." + f for f in PLOT_FORMATS))
+
+
+def _emit_json(path: str | None, payload: str) -> None:
+    """The JSON result to the file given, else to stdout."""
+    if path:
+        _write(path, payload + "\n", "--json")
+    else:
+        sys.stdout.write(payload + "\n")
 
 
 def _checked_path(path: str, option: str) -> None:
@@ -483,8 +477,14 @@ def _run_bag(args) -> int:
     return 0
 
 
-COMMANDS = {"atlas": _run_atlas, "atlas-query": _run_atlas_query, "bag": _run_bag, "fk": _run_fk, "ik": _run_ik, "path": _run_path, "section": _run_section, "serve": _run_serve, "call": _run_call,
+COMMANDS = {"atlas": _run_atlas, "atlas-query": _run_atlas_query, "bag": _run_bag, "fk": _run_fk, "ik": _run_ik,
+            "path": _run_path, "section": _run_section, "serve": _run_serve, "call": _run_call,
             "record": _run_record}
+
+
+#: Input errors of core modules that commands import on demand.
+_CORE_ERRORS = (("cdpr_workspace.fk", "FKError"), ("cdpr_workspace.atlas", "AtlasError"),
+                ("cdpr_workspace.atlas_file", "AtlasFileError"), ("cdpr_workspace.path", "PathError"))
 
 
 def _is_input_error(error: Exception) -> bool:
@@ -494,25 +494,8 @@ def _is_input_error(error: Exception) -> bool:
     """
     if isinstance(error, (UsageError, ConfigError, PoseError, SectionError)):
         return True
-    if "cdpr_workspace.fk" in sys.modules:
-        from .fk import FKError
-
-        if isinstance(error, FKError):
-            return True
-    if "cdpr_workspace.atlas" in sys.modules:
-        from .atlas import AtlasError
-
-        if isinstance(error, AtlasError):
-            return True
-    if "cdpr_workspace.atlas_file" in sys.modules:
-        from .atlas_file import AtlasFileError
-
-        if isinstance(error, AtlasFileError):
-            return True
-    if "cdpr_workspace.path" in sys.modules:
-        from .path import PathError
-
-        if isinstance(error, PathError):
+    for module, name in _CORE_ERRORS:  # only those of the modules a command imported
+        if module in sys.modules and isinstance(error, getattr(sys.modules[module], name)):
             return True
     if "cdpr_workspace.ros" not in sys.modules:
         return False

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from . import cable
-from .cable import max_tension_scalar, min_tension_scalar
+from .cable import lowest_point_scalar, max_tension_scalar, min_tension_scalar
 from .robot import Robot
 
 
@@ -158,6 +158,21 @@ def margin_of(code, y, lowest_z, w, limits):
                 margin = max(margin, y[i, 2] - limits[4])
         return margin
     return math.nan
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def violated_bits(codes, limits, y, winches, w, ea, z_b):
+    """Bit mask of the built-in optional conditions violated by ``y`` (6, 3) at a
+    pose with the cables' z_b (6,): bit k set when ``codes[k]`` > 0 and its
+    margin is positive (``codes[k]`` = 0: not a built-in)."""
+    lowest = np.empty(6)
+    for i in range(6):
+        lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
+    mask = np.int64(0)
+    for k in range(codes.size):
+        if codes[k] > 0 and margin_of(codes[k], y, lowest, w, limits) > 0.0:
+            mask |= np.int64(1) << k
+    return mask
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

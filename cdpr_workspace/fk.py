@@ -252,7 +252,8 @@ def _fast_solution(robot: Robot, position, rotation, y, residual, condition) -> 
     fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
     w = robot.cable_weight
     z_b = position[2] + (rotation @ robot.attachments.T)[2] - robot.winches[:, 2]
-    q = {"tension_at_winch": cable.tension_at_winch(fx, fz, l0, w), "tension_at_platform": cable.tension_at_platform(fx, fz),
+    q = {"tension_at_winch": cable.tension_at_winch(fx, fz, l0, w),
+         "tension_at_platform": cable.tension_at_platform(fx, fz),
          "lowest_point_z": robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, robot.stiffness, z_b)}
     return FKSolution(position=position, rotation=rotation, fx=fx.copy(), fz=fz.copy(), rest_length=l0.copy(),
                       tension_at_winch=q["tension_at_winch"], residual=float(residual),

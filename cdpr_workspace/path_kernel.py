@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from .cable import lowest_point_scalar, min_tension_scalar
-from .conditions import margin_of
+from .conditions import violated_bits
 from .ik_kernel import newton_pose, pose_geometry_scalar, workspace
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
@@ -111,15 +111,7 @@ def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters
 def condition_bits(model, codes, limits, y, z_b):
     """Bit mask of the built-in optional conditions violated by ``y`` (bit k:
     margin code ``codes[k]``), with the pose's z_b (6,) from :func:`solve_at`."""
-    winches, w, ea = model[0], model[2], model[3]
-    lowest = np.empty(6)
-    for i in range(6):
-        lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
-    mask = np.int64(0)
-    for k in range(codes.size):
-        if codes[k] > 0 and margin_of(codes[k], y, lowest, w, limits) > 0.0:
-            mask |= np.int64(1) << k
-    return mask
+    return violated_bits(codes, limits, y, model[0], model[2], model[3], z_b)
 
 
 @njit(**_JIT)
@@ -179,7 +171,8 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
     event[0] = NO_EVENT
     event[4] = -2
     # Waypoint 0.
-    ok, condition, sign, residual = solve_at(model, attachments, positions[0], rotations[0], y0, geo, lever, ws, counters)
+    ok, condition, sign, residual = solve_at(model, attachments, positions[0], rotations[0], y0, geo, lever, ws,
+                                             counters)
     if not ok:
         return -1
     if not condition < singular_condition:

@@ -42,8 +42,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .cable import lowest_point_scalar
-from .conditions import margin_of
+from .conditions import violated_bits
 from .ik_kernel import newton_pose, pose_geometry_scalar, workspace
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
@@ -222,14 +221,7 @@ def condition_mask(model, codes, limits, px, py, y, geo):
     altitude, lever, winches, w, ea, degenerate_distance = model[0], model[1], model[2], model[4], model[5], model[13]
     x_b, z_b, m_fx, m_fz = geo
     pose_geometry_scalar(px, py, altitude, lever, winches, degenerate_distance, x_b, z_b, m_fx, m_fz)
-    lowest = np.empty(6)
-    for i in range(6):
-        lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
-    mask = np.int64(0)
-    for k in range(codes.size):
-        if codes[k] > 0 and margin_of(codes[k], y, lowest, w, limits) > 0.0:
-            mask |= np.int64(1) << k
-    return mask
+    return violated_bits(codes, limits, y, winches, w, ea, z_b)
 
 
 @njit(**_JIT)

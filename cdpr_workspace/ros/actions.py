@@ -9,12 +9,12 @@ the long-work pool (long_work.py); a goal past its queue is rejected at once.
 
 from __future__ import annotations
 
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import ActionServer, CancelResponse
 
 from cdpr_workspace_msgs.action import ComputeCrossSection
 
 from ..border import CANCELED
-from .long_work import Busy
+from .long_work import Busy, accept_unless_busy
 
 
 class SectionAction:
@@ -22,17 +22,10 @@ class SectionAction:
         self.node = node
         self.server = ActionServer(
             node, ComputeCrossSection, "~/compute_cross_section", execute_callback=self.execute,
-            goal_callback=self.accept, cancel_callback=lambda goal: CancelResponse.ACCEPT,
+            goal_callback=accept_unless_busy(node, "cross-section"),
+            cancel_callback=lambda goal: CancelResponse.ACCEPT,
             callback_group=callback_group,
         )
-
-    def accept(self, goal) -> GoalResponse:
-        work = self.node.long_work
-        if work.in_flight >= work.workers + work.queue:
-            self.node.get_logger().warning("cross-section goal rejected: busy (the long-work queue is full)")
-            self.node.count("refused")
-            return GoalResponse.REJECT
-        return GoalResponse.ACCEPT
 
     async def execute(self, goal_handle):
         def progress(report: dict) -> None:

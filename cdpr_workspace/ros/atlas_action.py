@@ -14,14 +14,14 @@ import math
 import time
 
 import numpy as np
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import ActionServer, CancelResponse
 
 from cdpr_workspace_msgs.action import ComputeAtlas
 
 from ..atlas import AtlasCanceled, AtlasError, AtlasRequest, atlas, close_client, make_client
 from ..pose import matrix_to_rpy
 from . import convert
-from .long_work import Busy
+from .long_work import Busy, accept_unless_busy
 
 
 def atlas_request_from_msg(goal, settings) -> AtlasRequest:
@@ -40,16 +40,9 @@ class AtlasAction:
     def __init__(self, node, callback_group):
         self.node = node
         self.server = ActionServer(node, ComputeAtlas, "~/compute_atlas", execute_callback=self.execute,
-                                   goal_callback=self.accept, cancel_callback=lambda goal: CancelResponse.ACCEPT,
+                                   goal_callback=accept_unless_busy(node, "atlas"),
+                                   cancel_callback=lambda goal: CancelResponse.ACCEPT,
                                    callback_group=callback_group)
-
-    def accept(self, goal) -> GoalResponse:
-        work = self.node.long_work
-        if work.in_flight >= work.workers + work.queue:
-            self.node.get_logger().warning("atlas goal rejected: busy (the long-work queue is full)")
-            self.node.count("refused")
-            return GoalResponse.REJECT
-        return GoalResponse.ACCEPT
 
     async def execute(self, goal_handle):
         result = ComputeAtlas.Result()

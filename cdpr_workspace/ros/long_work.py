@@ -63,3 +63,18 @@ class LongWork:
 
     def shutdown(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=False)
+
+
+def accept_unless_busy(node, what: str):
+    """An action's goal callback: reject a goal past the long-work queue at once."""
+    from rclpy.action import GoalResponse
+
+    def accept(goal) -> GoalResponse:
+        work = node.long_work
+        if work.in_flight >= work.workers + work.queue:
+            node.get_logger().warning(f"{what} goal rejected: busy (the long-work queue is full)")
+            node.count("refused")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    return accept

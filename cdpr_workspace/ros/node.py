@@ -103,7 +103,8 @@ class WorkspaceNode(Node):
         self.service_handlers = Services(self, group)
         self.stream = Stream(self)  # its own node and executor thread (stream.py)
         self.section_action = SectionAction(self, group)
-        self.atlas_border_pub = self.create_publisher(PointCloud2, "~/atlas_border", LATCHED, callback_group=group)
+        self.atlas_border_pub = self.create_publisher(PointCloud2, "~/atlas_border", LATCHED,
+                                                      callback_group=group)
         self.atlas_marker_pub = self.create_publisher(MarkerArray, "~/atlas_markers", LATCHED,
                                                       callback_group=group)
         self.atlas_action = AtlasAction(self, group)
