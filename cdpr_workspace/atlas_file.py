@@ -165,18 +165,41 @@ def read_levels(path: str | Path) -> dict:
     return out
 
 
+def _nearest(data: dict, z: float, rpy) -> tuple[int, int, float, float]:
+    """(orientation index, altitude index, |dz| [m], rotation angle [rad]) of the
+    computed level nearest to (z, rpy)."""
+    from scipy.spatial.transform import Rotation
+
+    zs, rpys = data["altitudes"], data["orientations"]
+    a = int(np.argmin(np.abs(zs - z)))
+    target = Rotation.from_euler("xyz", rpy)
+    angles = [(Rotation.from_euler("xyz", r).inv() * target).magnitude() for r in rpys]
+    k = int(np.argmin(angles))
+    return k, a, float(abs(zs[a] - z)), float(angles[k])
+
+
+def query_section(path: str | Path, z: float, rpy=(0.0, 0.0, 0.0)) -> dict:
+    """The cross-section of the nearest computed level: its polygons (outer ring
+    and holes of each component, [x, y] in m), area, components, distances."""
+    data = read_levels(path)
+    k, a, dz, angle = _nearest(data, z, rpy)
+    level = data["levels"][(k, a)]
+    shape = level["shape"]
+    parts = [] if shape.is_empty else list(getattr(shape, "geoms", [shape]))
+    return {"z": float(z), "rpy": [float(v) for v in rpy],
+            "level": {"z": level["z"], "rpy": level["rpy"], "area": level["area"]},
+            "altitude_distance": dz, "orientation_distance": angle,
+            "polygons": [{"outer": np.asarray(p.exterior.coords)[:, :2].tolist(),
+                          "holes": [np.asarray(h.coords)[:, :2].tolist() for h in p.interiors]} for p in parts]}
+
+
 def query(path: str | Path, position, rpy=(0.0, 0.0, 0.0)) -> dict:
     """Is the pose inside the atlas's nearest level?  Nothing is interpolated: the
     nearest computed altitude and orientation answer, with their distances."""
     from shapely.geometry import Point
-    from scipy.spatial.transform import Rotation
 
     data = read_levels(path)
-    zs, rpys = data["altitudes"], data["orientations"]
-    a = int(np.argmin(np.abs(zs - position[2])))
-    target = Rotation.from_euler("xyz", rpy)
-    angles = [(Rotation.from_euler("xyz", r).inv() * target).magnitude() for r in rpys]
-    k = int(np.argmin(angles))
+    k, a, dz, angle = _nearest(data, position[2], rpy)
     level = data["levels"][(k, a)]
     shape = level["shape"]
     point = Point(position[0], position[1])
@@ -184,5 +207,5 @@ def query(path: str | Path, position, rpy=(0.0, 0.0, 0.0)) -> dict:
     distance = float(shape.boundary.distance(point)) if not shape.is_empty else math.inf
     return {"position": [float(v) for v in position], "rpy": [float(v) for v in rpy], "inside": inside,
             "level": {"z": level["z"], "rpy": level["rpy"], "area": level["area"]},
-            "altitude_distance": float(abs(zs[a] - position[2])), "orientation_distance": float(angles[k]),
+            "altitude_distance": dz, "orientation_distance": angle,
             "distance_to_border": distance if math.isfinite(distance) else None}

@@ -114,9 +114,12 @@ def build_parser() -> argparse.ArgumentParser:
     atl.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_robot(atl)
 
-    aq = sub.add_parser("atlas-query", help="is a pose inside an atlas's nearest level? JSON on stdout")
+    aq = sub.add_parser("atlas-query", help="is a pose inside an atlas's nearest level? or that level's polygons; "
+                        "JSON on stdout")
     aq.add_argument("--file", required=True, metavar="ATLAS.h5")
-    aq.add_argument("--position", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"), help="G [m]")
+    what = aq.add_mutually_exclusive_group(required=True)
+    what.add_argument("--position", nargs=3, type=float, metavar=("X", "Y", "Z"), help="G [m]: inside or not")
+    what.add_argument("--z", type=float, help="altitude [m]: the cross-section of the nearest level")
     aq.add_argument("--rpy", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("ROLL", "PITCH", "YAW"),
                     help="platform orientation [rad]")
 
@@ -357,10 +360,13 @@ def _run_atlas(args) -> int:
 
 
 def _run_atlas_query(args) -> int:
-    from .atlas_file import query
+    from .atlas_file import query, query_section
 
-    position = _finite(args.position, "--position")
-    answer = query(args.file, position, _finite(args.rpy, "--rpy"))
+    rpy = _finite(args.rpy, "--rpy")
+    if args.z is not None:
+        answer = query_section(args.file, _finite([args.z], "--z")[0], rpy)
+    else:
+        answer = query(args.file, _finite(args.position, "--position"), rpy)
     json.dump(answer, sys.stdout, indent=2)
     sys.stdout.write("\n")
     return 0

@@ -136,8 +136,9 @@ def plot_path(result, robot: Robot, path: str | Path, *, dpi: int = 90) -> Path:
 
 def plot_atlas(result, path: str | Path, *, dpi: int = 90) -> Path:
     """Write a figure of an atlas: area against altitude for each orientation (and
-    the total-orientation intersection and union), and a stacked 3D view of the
-    level polygons of the first orientation, their borders coloured by condition."""
+    the total-orientation intersection and union), a stacked 3D view of the
+    first orientation's levels, their border poses coloured by condition, and with
+    several orientations the intersection and union at the middle level."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -145,8 +146,10 @@ def plot_atlas(result, path: str | Path, *, dpi: int = 90) -> Path:
 
     zs = result.altitudes
     inter, union = result.total_orientation()
-    fig = plt.figure(figsize=(11, 5))
-    ax = fig.add_subplot(1, 2, 1)
+    several = len(result.request.orientations) > 1
+    fig = plt.figure(figsize=(16 if several else 11, 5))
+    panels = 3 if several else 2
+    ax = fig.add_subplot(1, panels, 1)
     for k, rpy in enumerate(result.request.orientations):
         ax.plot(zs, [lv.area for lv in result.levels[k]], ".-", label=f"rpy {tuple(round(v, 3) for v in rpy)}")
     if len(result.request.orientations) > 1:
@@ -155,7 +158,7 @@ def plot_atlas(result, path: str | Path, *, dpi: int = 90) -> Path:
     ax.set_xlabel("altitude of G [m]")
     ax.set_ylabel("area of the cross-section [m²]")
     ax.legend(fontsize=7)
-    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+    ax3 = fig.add_subplot(1, panels, 2, projection="3d")
     colours = {c.name: c.colour for c in cond.TABLE}
     for lv in result.levels[0]:
         if lv.border_x.size == 0:
@@ -167,6 +170,19 @@ def plot_atlas(result, path: str | Path, *, dpi: int = 90) -> Path:
     ax3.set_xlabel("x [m]")
     ax3.set_ylabel("y [m]")
     ax3.set_zlabel("z [m]")
+    if several:  # the total-orientation and union workspaces at the middle level
+        a = len(zs) // 2
+        ax2 = fig.add_subplot(1, panels, 3)
+        for shape, colour, label in ((union[a], "tab:blue", "some orientation (union)"),
+                                     (inter[a], "tab:green", "every orientation (intersection)")):
+            for n, part in enumerate(getattr(shape, "geoms", [shape]) if not shape.is_empty else []):
+                x, y = part.exterior.xy
+                ax2.fill(x, y, color=colour, alpha=0.4, label=label if n == 0 else None)
+        ax2.set_aspect("equal")
+        ax2.set_xlabel("x [m]")
+        ax2.set_ylabel("y [m]")
+        ax2.set_title(f"z = {zs[a]:g} m", fontsize=9)
+        ax2.legend(fontsize=7)
     fig.suptitle(f"{result.robot.name}: workspace atlas, {len(zs)} altitudes x "
                  f"{len(result.request.orientations)} orientations, alpha = {result.request.alpha * 100:g} cm")
     fig.tight_layout()

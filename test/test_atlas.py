@@ -200,6 +200,14 @@ def test_command_line(capsys, tmp_path):
     code = main(["atlas-query", "--file", str(output), "--position", "3", "8", "2"])
     out, err = capsys.readouterr()
     assert code == 0 and json.loads(out)["inside"] is True
+    code = main(["atlas-query", "--file", str(output), "--z", "2.1"])
+    out, err = capsys.readouterr()
+    section = json.loads(out)
+    assert code == 0 and section["level"]["z"] == 2.0 and section["altitude_distance"] == pytest.approx(0.1)
+    from shapely.geometry import Polygon
+
+    assert sum(Polygon(p["outer"], p["holes"]).area for p in section["polygons"]) == pytest.approx(
+        summary["levels"][1]["area"], rel=1e-12)
     # Unreachable scheduler: a clear error within 10 s, and nothing written.
     missing = tmp_path / "never.h5"
     t0 = time.monotonic()
