@@ -137,10 +137,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     call = sub.add_parser("call", help="call a running node's service, JSON on stdout")
     kinds = call.add_subparsers(dest="kind", required=True, parser_class=_Parser)
-    for kind, text in (("ik", "inverse kinematics"), ("section", "cross-section"), ("check", "reachability")):
+    for kind, text in (("ik", "inverse kinematics"), ("section", "cross-section"), ("check", "reachability"),
+                       ("path", "whole-path reachability (~/check_path)"), ("fk", "forward kinematics (~/solve_fk)")):
         k = kinds.add_parser(kind, help=text)
         if kind == "section":
             add_section_arguments(k)
+        elif kind == "path":
+            k.add_argument("--file", required=True, metavar="PATH.csv|PATH.yaml", help="waypoints, as for path")
+            k.add_argument("--step", type=float, default=0.0, help="largest sub-step [m] (0: the node's 0.01)")
+            k.add_argument("--angle-step", type=float, default=0.0, help="largest sub-step [rad] (0: 0.01)")
+            k.add_argument("--conditions", default="", help="optional outside conditions, comma-separated "
+                           "(default: the node's default_conditions)")
+            add_limit_arguments(k)
+        elif kind == "fk":
+            k.add_argument("--rest-length", nargs=6, type=float, required=True, metavar="L", help="rest lengths [m]")
+            k.add_argument("--guess", nargs=6, type=float, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
+                           help="a pose near the answer [m, rad] (default: the robot file's section start)")
+            k.add_argument("--all", action="store_true", help="search for every pose (slower)")
         else:
             k.add_argument("--position", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"), help="G [m]")
             k.add_argument("--rpy", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("ROLL", "PITCH", "YAW"),
@@ -457,6 +470,12 @@ def _run_call(args) -> int:
     if args.kind in ("ik", "check"):
         _finite(args.position, "--position")
         _finite(args.rpy, "--rpy")
+    elif args.kind == "path":
+        _finite([args.step, args.angle_step], "--step")
+    elif args.kind == "fk":
+        _finite(args.rest_length, "--rest-length")
+        if args.guess:
+            _finite(args.guess, "--guess")
     else:
         for option, values in (("--z", [args.z] if args.z is not None else []), ("--start", args.start or []),
                                ("--rpy", args.rpy or []), ("--alpha", [args.alpha] if args.alpha is not None else [])):

@@ -246,6 +246,27 @@ def test_call_prints_the_offline_json(running):
     assert code == 0 and online["reachable"] is False and online["condition"] == "ground"
 
 
+def test_call_path_and_fk_print_the_offline_json(running, tmp_path):
+    waypoints = tmp_path / "path.csv"
+    waypoints.write_text("x,y,z\n3,8,2\n2,8,2\n0.5,8,2\n")
+    code, online, err = _cli("call", "path", "--file", str(waypoints), "--conditions", "tension,ground")
+    assert code == 0, err
+    _, offline, _ = _cli("path", "--file", str(waypoints), "--conditions", "tension,ground")
+    assert online["reachable"] is offline["reachable"] is False
+    assert online["first_violation"]["condition"] == offline["first_violation"]["condition"] == "ground"
+    assert online["first_violation"]["arc_length"] == pytest.approx(offline["first_violation"]["arc_length"])
+    assert [w["condition"] for w in online["waypoints"]] == [w["condition"] for w in offline["waypoints"]]
+    np.testing.assert_allclose(online["waypoints"][1]["solution"]["rest_length"],
+                               offline["waypoints"][1]["solution"]["rest_length"], rtol=1e-12)
+    assert online["waypoints"][0]["margins"]["tension"] == pytest.approx(offline["waypoints"][0]["margins"]["tension"])
+    rest = [str(v) for v in offline["waypoints"][0]["solution"]["rest_length"]]
+    code, online, err = _cli("call", "fk", "--rest-length", *rest, "--guess", "3.03", "8.02", "2", "0", "0", "0")
+    assert code == 0, err
+    np.testing.assert_allclose(online["solutions"][0]["position"], [3.0, 8.0, 2.0], atol=1e-9)
+    code, online, err = _cli("call", "fk", "--rest-length", "1", "2", "3", "4", "5", "-6")
+    assert code == 2 and "rest_length" in err
+
+
 def test_call_refused_request_exits_2(running):
     code, out, err = _cli("call", "section", "--alpha", "-1")
     assert code == 2 and out is None

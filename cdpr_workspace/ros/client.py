@@ -1,6 +1,6 @@
-"""``cdpr-workspace call ik|section|check``: call a running node's services (the
-cross-section through its action, progress on stderr) and print the same JSON
-as the offline commands.
+"""``cdpr-workspace call ik|section|check|path|fk``: call a running node's
+services (the cross-section through its action, progress on stderr) and print
+the same JSON as the offline commands.
 
 Without ros2cli this is how a user talks to the node from a terminal.
 """
@@ -18,13 +18,13 @@ from rclpy.action import ActionClient
 from rclpy.node import Node
 
 from cdpr_workspace_msgs.action import ComputeCrossSection as ComputeCrossSection_Action
-from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK
+from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, SolveFK, SolveIK
 
 from .. import conditions as cond
 from ..pose import rpy_to_matrix
 
 SERVICES = {"ik": ("solve_ik", SolveIK), "section": ("compute_cross_section", ComputeCrossSection),
-            "check": ("check_pose", CheckPose)}
+            "check": ("check_pose", CheckPose), "path": ("check_path", CheckPath), "fk": ("solve_fk", SolveFK)}
 
 
 class CallError(RuntimeError):
@@ -80,8 +80,79 @@ def solution_dict(msg, flags: str = "") -> dict:
     }
 
 
+def _path_request(args):
+    from ..path import read_path_file
+
+    positions, rpy = read_path_file(args.file)
+    request = CheckPath.Request(poses=[pose_msg(p, (0.0, 0.0, 0.0) if rpy is None else rpy[k])
+                                       for k, p in enumerate(positions)],
+                                step=float(args.step), angle_step=float(args.angle_step),
+                                conditions=cond.parse_names(args.conditions))
+    for name in ("max_tension", "min_tension", "min_rest_length", "max_rest_length"):
+        value = getattr(args, name)
+        setattr(request, name, 0.0 if value is None else float(value))
+    return request
+
+
+def _fk_request(args):
+    request = SolveFK.Request(rest_length=[float(v) for v in args.rest_length], all_solutions=args.all)
+    if args.guess:
+        request.use_guess, request.guess = True, pose_msg(args.guess[:3], args.guess[3:])
+    return request
+
+
+def _number(value):
+    return float(value) if math.isfinite(value) else None
+
+
+def _path_payload(response) -> dict:
+    n = len(response.waypoint_reachable)
+
+    def six(name, k):
+        values = getattr(response, name)[6 * k:6 * k + 6]
+        return [_number(v) for v in values]
+
+    waypoints = []
+    for k in range(n):
+        reached = response.waypoint_condition[k] != "unreached"
+        waypoints.append({
+            "reachable": bool(response.waypoint_reachable[k]), "condition": response.waypoint_condition[k],
+            "margins": {"tension": _number(response.tension_margin[k]),
+                        "min_tension": _number(response.min_tension_margin[k]),
+                        "ground_clearance": six("ground_clearance", k), "rest_length": six("rest_length_margin", k),
+                        "condition_number": _number(response.condition_number[k]),
+                        "distance_to_border": _number(response.distance_to_border[k])} if reached else None,
+            "solution": {name: six(name, k) for name in ("fx", "fz", "rest_length", "tension_at_winch",
+                                                         "tension_at_platform", "lowest_point_z")}
+            | {"residual": _number(response.residual[k]), "condition_number": _number(response.condition_number[k])}
+            if reached else None,
+        })
+    first = None
+    if response.has_violation:
+        v = response.first_violation
+        p = v.pose.position
+        first = {"index": v.index, "position": [p.x, p.y, p.z], "condition": v.condition,
+                 "arc_length": v.arc_length}
+    return {"reachable": response.reachable, "waypoints": waypoints, "first_violation": first,
+            "stats": {"substeps": response.substeps, "arc_length": response.arc_length, "seconds": response.seconds}}
+
+
+def _fk_payload(args, response) -> dict:
+    solutions = []
+    for s in response.solutions:
+        p, q = s.pose.position, s.pose.orientation
+        solutions.append({"position": [p.x, p.y, p.z], "rpy": list(s.rpy), "quaternion": [q.x, q.y, q.z, q.w],
+                          "fx": list(s.fx), "fz": list(s.fz), "tension_at_winch": list(s.tension_at_winch),
+                          "residual": s.residual, "condition_number": s.condition_number, "flags": list(s.flags)})
+    return {"rest_length": list(args.rest_length), "solutions": solutions}
+
+
 def build_request(kind: str, args):
     """Request message of ``call KIND`` from the parsed options (see cli.py)."""
+    if kind == "path":
+        return _path_request(args)
+    if kind == "fk":
+        return _fk_request(args)
     if kind == "ik":
         return SolveIK.Request(pose=pose_msg(args.position, args.rpy), all_solutions=args.all)
     if kind == "check":
@@ -109,6 +180,10 @@ def build_request(kind: str, args):
 
 def payload(kind: str, args, response) -> dict:
     """The offline commands' JSON shape of a response."""
+    if kind == "path":
+        return _path_payload(response)
+    if kind == "fk":
+        return _fk_payload(args, response)
     if kind == "ik":
         return {"robot": response.robot, "position": list(args.position), "rpy": list(args.rpy),
                 "solutions": [solution_dict(s, f) for s, f in zip(response.solutions, response.flags)]}
