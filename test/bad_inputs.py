@@ -186,7 +186,32 @@ STRICT_REQUESTS = [
              service="section", request=dict(conditions=["rest_length"], min_rest_length=30.0, max_rest_length=10.0)),
 ]
 
-ALL = ROBOT_FILES + STRICT_FILES + REQUESTS + STRICT_REQUESTS
+_WAYPOINTS = "waypoints: [[3, 8, 2], [2, 8, 2]]\n"
+_ATLAS = ["atlas", "--workers", "0", "--quiet", "--output", "/tmp/cdpr_bad_input_atlas.h5"]
+COMMANDS = [
+    BadInput("path file missing", "path file: '/nonexistent/p.csv' does not exist",
+             cli=["path", "--file", "/nonexistent/p.csv"]),
+    BadInput("path waypoint of two numbers", "waypoints[0]: expected [x, y, z]",
+             cli=["path", "--file", "{robot}"], robot="waypoints: [[3, 8]]\n"),
+    BadInput("path --step 0", "step: got 0.0 m", cli=["path", "--file", "{robot}", "--step", "0"], robot=_WAYPOINTS),
+    BadInput("path --angle-step nan", "angle_step: got nan", cli=["path", "--file", "{robot}", "--angle-step", "nan"],
+             robot=_WAYPOINTS),
+    BadInput("path unknown condition", "unknown condition 'wind'",
+             cli=["path", "--file", "{robot}", "--conditions", "wind"], robot=_WAYPOINTS),
+    BadInput("fk negative rest length", "rest_length: got", cli=["fk", "--rest-length", "1", "2", "3", "4", "5", "-6"]),
+    BadInput("atlas z range reversed", "z: z_max 1.0 m is below z_min 2.0 m", cli=_ATLAS + ["--z", "2", "1", "0.1"]),
+    BadInput("atlas dz 0", "dz: got 0.0 m, expected > 0", cli=_ATLAS + ["--z", "1", "2", "0"]),
+    BadInput("atlas too many levels", "levels, expected at most 2000", cli=_ATLAS + ["--z", "0", "100", "0.001"]),
+    BadInput("atlas --workers -1", "--workers: got -1", cli=_ATLAS + ["--z", "1", "2", "0.5", "--workers", "-1"]),
+    BadInput("atlas --mesh .obj", "--mesh: 'x.obj', expected a .ply or .stl",
+             cli=_ATLAS + ["--z", "1", "2", "0.5", "--mesh", "x.obj"]),
+    BadInput("atlas --yaw-range count 0", "--yaw-range: got", cli=_ATLAS + ["--z", "1", "2", "0.5", "--yaw-range",
+                                                                           "-0.1", "0.1", "0"]),
+    BadInput("atlas-query on a file that is not an atlas", "not readable as HDF5",
+             cli=["atlas-query", "--file", "{robot}", "--position", "3", "8", "2"], robot="x: 1\n"),
+]
+
+ALL = ROBOT_FILES + STRICT_FILES + REQUESTS + STRICT_REQUESTS + COMMANDS
 
 
 def write_robot(entry: BadInput, directory) -> str | None:
