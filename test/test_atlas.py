@@ -13,7 +13,7 @@ import pytest
 
 from cdpr_workspace.atlas import (MAX_LEVELS, Atlas, AtlasError, AtlasRequest, Level, atlas, close_client,
                                   envelope_mesh, make_client)
-from cdpr_workspace.atlas_file import query, read_levels, shape_of, write_atlas
+from cdpr_workspace.atlas_file import query, read_levels, write_atlas
 from cdpr_workspace.cli import main
 from cdpr_workspace.conditions import Condition
 

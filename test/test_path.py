@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from cdpr_workspace import cable, ik
+from cdpr_workspace import ik
 from cdpr_workspace.border import SectionRequest, cross_section
 from cdpr_workspace.conditions import Limits
 from cdpr_workspace.path import PathError, PathRequest, check_path, read_path_file
