@@ -1,8 +1,9 @@
 """Latency of check_pose and solve_ik under load: 8 clients, each a process of
 its own as controllers would be, calling them while cross-sections run back to
 back, against the same 8 clients without the sections.  The node is
-`cdpr-workspace serve` in its own process (4-thread executor).
-Run: .venv/bin/python bench/bench_concurrency.py [SECONDS]   (default 20 per phase)
+`cdpr-workspace serve` in its own process (its default single-threaded
+executor; sections on their own pool).
+Run: [BENCH_ONLY=check_pose] .venv/bin/python bench/bench_concurrency.py [SECONDS]   (default 20 per phase)
 """
 
 from __future__ import annotations
@@ -30,11 +31,18 @@ from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK  # n
 CLIENTS = 8
 
 
+#: BENCH_ONLY=check_pose: the clients call check_pose alone (the issue's
+#: throughput target); by default they alternate check_pose and solve_ik (whose
+#: first-solution search near the border can take 100 ms).
+ONLY = os.environ.get("BENCH_ONLY", "")
+
+
 def load(k: int, rng: np.random.Generator):
     while True:
         x, y = 2.6 + rng.uniform(-0.3, 0.3), 8.0 + rng.uniform(-0.5, 0.5)
         yield CheckPose, "check_pose", CheckPose.Request(pose=pose(x, y, 2.0))
-        yield SolveIK, "solve_ik", SolveIK.Request(pose=pose(x, y, 2.0))
+        if ONLY != "check_pose":
+            yield SolveIK, "solve_ik", SolveIK.Request(pose=pose(x, y, 2.0))
 
 
 def client_process(k: int, seconds: float, queue) -> None:
@@ -91,7 +99,7 @@ def report(title: str, threads, sections, errors, seconds: float) -> None:
     print(f"\n{title}: {CLIENTS} clients for {seconds:g} s" + (f", {len(sections)} cross-sections "
           f"({np.mean([r.seconds for _, _, r in sections]):.2f} s each) ran meanwhile" if sections else ""))
     print(f"{'service':>12} {'calls':>6} {'not_ok':>6} {'p50_ms':>7} {'p90_ms':>7} {'p99_ms':>7} {'max_ms':>7} {'calls/s':>8}")
-    for service in ("check_pose", "solve_ik"):
+    for service in ("check_pose",) if ONLY == "check_pose" else ("check_pose", "solve_ik"):
         rows = [(lat, ok) for t in threads for s, lat, ok in t.results if s == service]
         lat = np.array([r[0] for r in rows]) * 1e3
         failed = sum(1 for _, ok in rows if not ok)
