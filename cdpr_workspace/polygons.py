@@ -65,6 +65,35 @@ class BorderChain:
         for k in range(n):
             yield v[k], v[(k + 1) % len(v)], self.labels[k]
 
+    def runs(self) -> list[dict]:
+        """Maximal runs of consecutive segments with one condition:
+        [{"condition", "start", "segments"}], ``start`` the index of the run's
+        first segment (segment k joins vertex k to vertex k + 1, modulo the
+        vertex count when closed); a closed chain's runs start at a change of
+        condition, so none is split at the seam."""
+        labels = self.labels
+        n = len(labels)
+        if n == 0:
+            return []
+        if self.closed and all(lab == labels[0] for lab in labels):
+            return [{"condition": labels[0], "start": 0, "segments": n}]
+        start = next(k for k in range(n) if labels[k] != labels[k - 1]) if self.closed else 0
+        out, k = [], 0
+        while k < n:
+            first = (start + k) % n
+            m = k
+            while m + 1 < n and labels[(start + m + 1) % n] == labels[first]:
+                m += 1
+            out.append({"condition": labels[first], "start": first, "segments": m - k + 1})
+            k = m + 1
+        return out
+
+    def as_dict(self) -> dict:
+        """The chain whole: ``vertices`` [[x, y], ...] (m), ``closed``, the
+        condition of every segment, and its runs."""
+        return {"closed": self.closed, "vertices": self.vertices.tolist(),
+                "segment_conditions": list(self.labels), "runs": self.runs()}
+
 
 @dataclass(frozen=True)
 class Polyline:
@@ -98,6 +127,7 @@ class PolygonalBorder:
 
     def as_dict(self) -> dict:
         return {
+            "chains": [c.as_dict() for c in self.chains],
             "polygons": [p.as_dict() for p in self.polylines],
             "area": self.area,
             "perimeter": dict(self.perimeter),
@@ -343,24 +373,12 @@ def polygonal_border(prop, border: np.ndarray, tolerance: float = TOLERANCE) -> 
 
 def _runs(chain: BorderChain) -> list[Polyline]:
     """Split a chain into maximal runs of segments with the same condition."""
-    labels, v = chain.labels, chain.vertices
-    n = len(labels)
-    if n == 0:
-        return []
-    if chain.closed and all(lab == labels[0] for lab in labels):
-        return [Polyline(labels[0], True, v.copy())]
-    start = 0
-    if chain.closed:
-        # Start at a change of condition so that no run is split at the seam.
-        start = next(k for k in range(n) if labels[k] != labels[k - 1])
-    runs, k = [], 0
-    while k < n:
-        first = (start + k) % n
-        name = labels[first]
-        m = k
-        while m + 1 < n and labels[(start + m + 1) % n] == name:
-            m += 1
-        idx = [(start + q) % len(v) for q in range(k, m + 2)]
-        runs.append(Polyline(name, False, v[idx]))
-        k = m + 1
-    return runs
+    v = chain.vertices
+    runs = chain.runs()
+    if len(runs) == 1 and chain.closed:
+        return [Polyline(runs[0]["condition"], True, v.copy())]
+    out = []
+    for run in runs:
+        idx = [(run["start"] + q) % len(v) for q in range(run["segments"] + 1)]
+        out.append(Polyline(run["condition"], False, v[idx]))
+    return out

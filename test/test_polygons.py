@@ -138,3 +138,25 @@ def test_the_polygon_phase_counts_against_the_budgets(robot):
     assert s.truncated and "while locating the polygon vertices" in s.stats["truncated_reason"]
     assert s.stats["poses_solved"] + s.stats["polygon_poses_solved"] <= 8000
     assert s.stats["seconds"] >= s.stats["propagation_seconds"] + s.stats["polygon_seconds"] * 0.99
+
+
+def test_chains_are_returned_whole_with_their_runs(robot):
+    s = section(robot, 0.05)
+    data = s.polygons.as_dict()
+    chains = data["chains"]
+    assert len(chains) == len(s.polygons.chains) and all(c["closed"] for c in chains)  # case 3: closed borders
+    total_runs = 0
+    for chain, whole in zip(chains, s.polygons.chains):
+        n = len(chain["segment_conditions"])
+        assert n == (len(chain["vertices"]) if chain["closed"] else len(chain["vertices"]) - 1)
+        np.testing.assert_array_equal(chain["vertices"], whole.vertices)
+        runs = chain["runs"]
+        assert sum(r["segments"] for r in runs) == n
+        for r in runs:  # every segment of a run has its condition
+            assert all(chain["segment_conditions"][(r["start"] + q) % n] == r["condition"]
+                       for q in range(r["segments"]))
+        if len(runs) > 1:  # maximal: consecutive runs differ, also across the seam
+            conditions = [r["condition"] for r in runs]
+            assert all(a != b for a, b in zip(conditions, conditions[1:] + conditions[:1]))
+        total_runs += len(runs)
+    assert total_runs == len(data["polygons"])  # the per-condition view is derived from the chains
