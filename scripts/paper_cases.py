@@ -1,5 +1,5 @@
 """Run the paper's three cases (Merlet, CK 2017; docs/method.md, section 8) on MARIONET-CRANE
-at alpha = 10, 5, 2, 1 cm and write docs/paper_cases.md with its figures.
+at alpha = 10, 5, 2, 1, 0.5 cm and write docs/paper_cases.md with its figures.
 
 Run: .venv/bin/python scripts/paper_cases.py   (about a minute)
 """
@@ -23,7 +23,7 @@ CASES = {
     2: ("plus the tension limit", ("tension",)),
     3: ("plus the ground condition", ("tension", "ground")),
 }
-ALPHAS_CM = (10, 5, 2, 1)
+ALPHAS_CM = (10, 5, 2, 1, 0.5)
 
 
 def run_all(robot):
@@ -49,17 +49,19 @@ def tables(results) -> str:
     for case, (title, conditions) in CASES.items():
         out.append(f"## Case {case}: {title}\n")
         out.append("| alpha | border poses | in | out by condition | poses solved | Newton it. | seconds "
-                   "| polygonal area [m²] |")
-        out.append("|---|---|---|---|---|---|---|---|")
+                   "| polygonal area [m²] | runs of the chains |")
+        out.append("|---|---|---|---|---|---|---|---|---|")
         for a in ALPHAS_CM:
             r = results[case, a]
             counts = r.count_by_condition()
             by = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()) if k != "none")
             s = r.stats
             closed = sum(c.closed for c in r.polygons.chains)
+            runs = [run["condition"] for c in r.polygons.chains for run in c.runs()]
+            by_run = ", ".join(f"{k} {runs.count(k)}" for k in sorted(set(runs)))
             out.append(f"| {a} cm | {s['border_poses']} | {counts.get('none', 0)} | {by} | {s['poses_solved']} "
                        f"| {s['newton_iterations']} | {s['seconds']:.2f} | {r.polygons.area:.4f} "
-                       f"({closed} closed chains) |")
+                       f"({closed} closed chains) | {len(runs)}: {by_run} |")
         out.append("")
         out.append("Per cable, over the in poses of the border: maximal tension at the winch [N] / maximal rest "
                    "length [m].\n")
