@@ -31,7 +31,7 @@ from . import cable, fk_kernel
 from .ik import (SINGULAR_CONDITION, Scales, cable_quantities, condition_number, pose_geometry, rigid_statics,
                  scaled_residual, solution_flags, solve_ik, straight_guess, wrench_columns)
 from .ik import residual as ik_residual
-from .path import _model
+from .path import kernel_model
 from .pose import PoseError, as_position, as_rotation, matrix_to_rpy
 from .robot import N_CABLES, Robot
 
@@ -103,7 +103,7 @@ def _compiled(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.n
               forces: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The compiled Newton (fk_kernel) from a start; forces None: straight rigid
     cables at the start pose.  (position, rotation, y (6, 3)) or None."""
-    model = _model(robot)
+    model = kernel_model(robot)
     attachments = model[-1]
     position = np.array(position, dtype=float)
     rotation = np.array(rotation, dtype=float)

@@ -266,8 +266,9 @@ def _resolve_builtin(conditions) -> tuple[tuple[Condition, ...], np.ndarray]:
 _MODELS: dict[int, tuple[Robot, tuple]] = {}
 
 
-def _model(robot: Robot) -> tuple:
-    """The robot's data as the kernels take it (a tuple), made once per robot."""
+def kernel_model(robot: Robot) -> tuple:
+    """The robot's data as the path and FK kernels take it (a tuple), made once per
+    robot."""
     known = _MODELS.get(id(robot))
     if known is not None and known[0] is robot:
         return known[1]
@@ -285,12 +286,13 @@ def _make_model(robot: Robot) -> tuple:
             DEGENERATE_DISTANCE, np.ascontiguousarray(robot.attachments))
 
 
-def _start_seed(robot: Robot, request: PathRequest, position, rotation, table: SeedTable | None):
-    """(6, 3) unknowns from which Newton starts at waypoint 0, or None (no solution)."""
+def _start_seed(robot: Robot, start_solution, position, rotation, table: SeedTable | None):
+    """(6, 3) unknowns from which Newton starts at waypoint 0 (the given start
+    solution, checked, else solve_ik's first), or None (no solution)."""
     if pose_geometry(robot, position[None], rotation).degenerate[0]:
         raise PathError("positions[0]: a platform point is straight below its winch (degenerate pose)")
-    if request.start_solution is not None:
-        seed = np.asarray(request.start_solution, dtype=float)
+    if start_solution is not None:
+        seed = np.asarray(start_solution, dtype=float)
         if seed.shape != (N_CABLES, 3) or not np.all(np.isfinite(seed)):
             raise PathError(f"start_solution: got shape {seed.shape}, expected (6, 3) finite fx [N], fz [N], "
                             "rest length [m]")
@@ -302,10 +304,10 @@ def _start_seed(robot: Robot, request: PathRequest, position, rotation, table: S
     return found[0].unknowns.copy() if found else None
 
 
-def _margins(robot: Robot, limits: Limits, y: np.ndarray, terms: np.ndarray,
+def _margins(limits: Limits, lim: np.ndarray, y: np.ndarray, terms: np.ndarray,
              condition: np.ndarray) -> dict[str, np.ndarray]:
-    """Physical margins from the kernel's cable terms (n, 5, 6) (nan rows stay nan)."""
-    lim = cond.limits_vector(robot, limits)
+    """Physical margins from the kernel's cable terms (n, 5, 6) (nan rows stay nan);
+    ``lim``: cond.limits_vector of the limits."""
     out = {
         "tension": lim[0] - np.maximum(terms[:, 0], terms[:, 1]).max(axis=1),
         "ground_clearance": terms[:, 3] - lim[1],
@@ -342,6 +344,17 @@ def _rotvec_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def _settings(conditions, limits: Limits, step, angle_step):
+    """(optional conditions, their margin codes, step [m], angle step [rad]), checked."""
+    optional, codes = _builtin(conditions)
+    try:
+        limits.check()
+    except cond.ConditionError as error:
+        raise PathError(str(error)) from None
+    return (optional, codes, _number(step, "step", "m", STEP_RANGE),
+            _number(angle_step, "angle_step", "rad", ANGLE_STEP_RANGE))
+
+
 def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = None) -> PathResult:
     """Follow one IK branch along the path; see the module docstring.
 
@@ -350,15 +363,10 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
     t0 = time.perf_counter()
     positions = _positions(request.positions)
     rotations = _rotations(request.orientations, len(positions))
-    optional, codes = _builtin(request.conditions)
-    try:
-        request.limits.check()
-    except cond.ConditionError as error:
-        raise PathError(str(error)) from None
-    step = _number(request.step, "step", "m", STEP_RANGE)
-    angle_step = _number(request.angle_step, "angle_step", "rad", ANGLE_STEP_RANGE)
-    seed = _start_seed(robot, request, positions[0], rotations[0], table)
-    return _run(robot, _model(robot), positions, rotations, optional, codes, request.limits,
+    optional, codes, step, angle_step = _settings(request.conditions, request.limits, request.step,
+                                                  request.angle_step)
+    seed = _start_seed(robot, request.start_solution, positions[0], rotations[0], table)
+    return _run(robot, kernel_model(robot), positions, rotations, optional, codes, request.limits,
                 cond.limits_vector(robot, request.limits), step, angle_step, seed,
                 request.start_solution is not None, t0)
 
@@ -430,8 +438,8 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
         k_end = int(event[4])
         branch_end = violation(k_end, float(event[5]), label_name(int(event[6])),
                                y[k_end].copy() if last >= 0 else None)
-    margins = _margins(robot, limits, y, terms, condition)
-    probe = _margins(robot, limits, y, probe_terms, probe_condition)
+    margins = _margins(limits, limits_vector, y, terms, condition)
+    probe = _margins(limits, limits_vector, y, probe_terms, probe_condition)
     margins["distance_to_border"] = _distance(optional, margins, probe, probe_t, probe_ok, lengths, reached)
 
     labels = {}  # by mask
@@ -486,14 +494,8 @@ class Follower:
     def __init__(self, robot: Robot, conditions=(), limits: Limits = Limits(), step: float = STEP,
                  angle_step: float = ANGLE_STEP, table: SeedTable | None = None):
         self.robot, self.limits, self.table = robot, limits, table
-        self.optional, self.codes = _builtin(conditions)
-        try:
-            limits.check()
-        except cond.ConditionError as error:
-            raise PathError(str(error)) from None
-        self.step = _number(step, "step", "m", STEP_RANGE)
-        self.angle_step = _number(angle_step, "angle_step", "rad", ANGLE_STEP_RANGE)
-        self.model = _model(robot)
+        self.optional, self.codes, self.step, self.angle_step = _settings(conditions, limits, step, angle_step)
+        self.model = kernel_model(robot)
         self.limits_vector = cond.limits_vector(robot, limits)
         self._state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -509,7 +511,7 @@ class Follower:
             positions, rotations, seed = np.array([state[0], position]), np.array([state[1], rotation]), state[2]
         else:
             positions, rotations = np.array([position], dtype=float), np.array([rotation], dtype=float)
-            seed = _start_seed(self.robot, PathRequest(positions), position, rotation, self.table)
+            seed = _start_seed(self.robot, None, position, rotation, self.table)
         result = _run(self.robot, self.model, positions, rotations, self.optional, self.codes, self.limits,
                       self.limits_vector, self.step, self.angle_step, seed, state is not None, t0)
         last = len(positions) - 1
