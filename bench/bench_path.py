@@ -109,9 +109,6 @@ def idle_gaps(robot) -> None:
 
 
 def ros(calls: int = 50, queries: int = 1000) -> None:
-    from geometry_msgs.msg import PoseStamped
-
-    from cdpr_workspace.ros.stream import STREAM_QOS
     from cdpr_workspace_msgs.msg import Reachability
     from cdpr_workspace_msgs.srv import CheckPath
     from test.ros_fixtures import Running, spin_until_done
@@ -141,34 +138,47 @@ def ros(calls: int = 50, queries: int = 1000) -> None:
               f"p99 {np.percentile(ms, 99):.1f} ms over {calls} calls")
         client.client_node.destroy_client(cli)
 
-        received = {}
-        sub = client.client_node.create_subscription(
-            Reachability, "/path_bench/reachability",
-            lambda m: received.setdefault(m.header.stamp.sec, time.perf_counter()), STREAM_QOS)
-        pub = client.client_node.create_publisher(PoseStamped, "/path_bench/query", STREAM_QOS)
-        assert client.wait_for(lambda: pub.get_subscription_count() > 0 and sub.get_publisher_count() > 0, 30.0)
-        client.wait_for(lambda: False, timeout=0.5)
-        sent = {}
-        xs = np.linspace(3.0, 2.5, queries)
         period = 1.0 / float(os.environ.get("BENCH_RATE", "100"))
-        t_next = time.perf_counter()
-        for k, x in enumerate(xs):
-            msg = PoseStamped()
-            msg.pose = pose(x, 8.0, 2.0)
-            msg.header.stamp.sec = k + 1
-            while time.perf_counter() < t_next:
-                client.client_executor.spin_once(timeout_sec=max(0.0, t_next - time.perf_counter()))
-            sent[k + 1] = time.perf_counter()
-            pub.publish(msg)
-            t_next += period
-        client.wait_for(lambda: len(received) >= queries, timeout=10.0)
-        lat = np.array([received[k] - sent[k] for k in sent if k in received]) * 1e3
-        print(f"streaming at {1 / period:g} Hz: {len(received)}/{queries} answered; ~/query -> ~/reachability p50 "
+        xs = np.linspace(3.0, 2.5, queries)
+        lat, answered = paced_round_trips(client, Reachability, "/path_bench/reachability", "/path_bench/query",
+                                          [pose(x, 8.0, 2.0) for x in xs], period)
+        print(f"streaming at {1 / period:g} Hz: {answered}/{queries} answered; ~/query -> ~/reachability p50 "
               f"{np.percentile(lat, 50):.2f} ms, p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.2f} ms")
     finally:
         client.stop()
         node.terminate()
         node.wait(timeout=30)
+
+
+def paced_round_trips(client, answer_type, answer_topic: str, query_topic: str, poses, period: float):
+    """Publish one PoseStamped per pose every ``period`` seconds (stamp.sec = its
+    number) and time each until the answer with that stamp arrives; (latencies
+    [ms] of the answered ones, how many were answered)."""
+    from geometry_msgs.msg import PoseStamped
+
+    from cdpr_workspace.ros.stream import STREAM_QOS
+
+    node = client.client_node
+    received, sent = {}, {}
+    sub = node.create_subscription(answer_type, answer_topic,
+                                   lambda m: received.setdefault(m.header.stamp.sec, time.perf_counter()), STREAM_QOS)
+    pub = node.create_publisher(PoseStamped, query_topic, STREAM_QOS)
+    assert client.wait_for(lambda: pub.get_subscription_count() > 0 and sub.get_publisher_count() > 0, 30.0)
+    client.wait_for(lambda: False, timeout=0.5)
+    t_next = time.perf_counter()
+    for k, p in enumerate(poses, start=1):
+        msg = PoseStamped()
+        msg.pose = p
+        msg.header.stamp.sec = k
+        while time.perf_counter() < t_next:
+            client.client_executor.spin_once(timeout_sec=max(0.0, t_next - time.perf_counter()))
+        sent[k] = time.perf_counter()
+        pub.publish(msg)
+        t_next += period
+    client.wait_for(lambda: len(received) >= len(poses), timeout=10.0)
+    node.destroy_subscription(sub)
+    node.destroy_publisher(pub)
+    return np.array([received[k] - sent[k] for k in sent if k in received]) * 1e3, len(received)
 
 
 def echo_server() -> None:
@@ -196,32 +206,16 @@ def echo_server() -> None:
 def echo(queries: int = 500) -> None:
     from geometry_msgs.msg import PoseStamped
 
-    from cdpr_workspace.ros.stream import STREAM_QOS
     from test.ros_fixtures import Running
+    from test.test_node import pose
 
     server = subprocess.Popen([sys.executable, __file__, "--echo-server"], stderr=subprocess.DEVNULL)
     client = Running.client_only()
     try:
-        received, sent = {}, {}
-        sub = client.client_node.create_subscription(
-            PoseStamped, "/echo_bench/out", lambda m: received.setdefault(m.header.stamp.sec, time.perf_counter()),
-            STREAM_QOS)
-        pub = client.client_node.create_publisher(PoseStamped, "/echo_bench/in", STREAM_QOS)
-        assert client.wait_for(lambda: pub.get_subscription_count() > 0 and sub.get_publisher_count() > 0, 30.0)
-        client.wait_for(lambda: False, timeout=0.5)
-        t_next = time.perf_counter()
-        for k in range(1, queries + 1):
-            while time.perf_counter() < t_next:
-                client.client_executor.spin_once(timeout_sec=max(0.0, t_next - time.perf_counter()))
-            msg = PoseStamped()
-            msg.header.stamp.sec = k
-            sent[k] = time.perf_counter()
-            pub.publish(msg)
-            t_next += 0.01
-        client.wait_for(lambda: len(received) >= queries, timeout=10.0)
-        lat = np.array([received[k] - sent[k] for k in sent if k in received]) * 1e3
+        lat, answered = paced_round_trips(client, PoseStamped, "/echo_bench/out", "/echo_bench/in",
+                                          [pose(0.0, 0.0, 0.0)] * queries, 0.01)
         print(f"rclpy echo (nothing computed) at 100 Hz, two processes: p50 {np.percentile(lat, 50):.2f} ms, "
-              f"p99 {np.percentile(lat, 99):.2f} ms ({len(lat)}/{queries})")
+              f"p99 {np.percentile(lat, 99):.2f} ms ({answered}/{queries})")
     finally:
         client.stop()
         server.terminate()
