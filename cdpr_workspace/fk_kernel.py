@@ -259,8 +259,9 @@ def fk_newton(model, attachments, l0, position, rotation, forces, tol, max_it):
     forces[:, 1] = fz
     if not converged:
         return False, it, r, math.inf, 0.0
-    # Condition of the reduced IK Jacobian at the solution (cl and geo are current).
-    _residual(model, attachments, l0, position, rotation, fx, fz, f, cl, geo, lever)
+    # Condition of the reduced IK Jacobian at the solution: cl and geo hold the
+    # last accepted evaluation (the pose columns are only differenced while the
+    # residual is above the tolerance).
     x_b, z_b, m_fx, m_fz = geo
     k6, col = np.empty((6, 6)), np.empty(6)
     piv6 = np.empty(6, dtype=np.int64)
