@@ -23,6 +23,7 @@ from bench_ik import machine  # noqa: E402
 from test.ros_fixtures import Running, spin_until_done  # noqa: E402
 from test.test_node import pose  # noqa: E402
 
+from cdpr_workspace.ros.qos import CLIENT_QOS  # noqa: E402
 from cdpr_workspace_msgs.srv import CheckPose  # noqa: E402
 
 
@@ -32,7 +33,7 @@ def main(calls: int) -> None:
                              "__node:=latency_node"], stderr=subprocess.DEVNULL)
     client = Running.client_only()
     try:
-        cli = client.client_node.create_client(CheckPose, "/latency_node/check_pose")
+        cli = client.client_node.create_client(CheckPose, "/latency_node/check_pose", qos_profile=CLIENT_QOS)
         assert cli.wait_for_service(timeout_sec=60.0)
         time.sleep(0.5)
         rng = np.random.default_rng(0)

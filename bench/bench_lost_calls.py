@@ -4,6 +4,9 @@ client node of its own calling check_pose and solve_ik back to back, against
 counts as lost (by default; it is then sent again, so the run goes on); the bench prints
 calls made, answered, lost.  LOST_AFTER=60 (environment) waits 60 s instead of
 10 before counting a call lost, to tell a slow answer from a lost one.
+The clients use CLIENT_QOS (cdpr_workspace/ros/qos.py); CLIENT_HISTORY=default
+gives them rclpy's default response history (KEEP_LAST 10) instead, the one
+that loses answers when many clients' answers reach every client.
 Run: .venv/bin/python bench/bench_lost_calls.py [SECONDS]   (default 45)
 """
 
@@ -30,6 +33,7 @@ from test.ros_fixtures import ClientThread  # noqa: E402
 PROCESSES, THREADS = 5, 10
 #: A call is counted lost when it has no answer after this long [s] (then sent again).
 WAIT = float(os.environ.get("LOST_AFTER", "10"))
+DEFAULT_HISTORY = os.environ.get("CLIENT_HISTORY") == "default"
 
 
 def requests(k: int):
@@ -39,7 +43,12 @@ def requests(k: int):
 
 def client_process(k: int, seconds: float, queue) -> None:
     stop = threading.Event()
-    threads = [ClientThread(f"lost_calls_{k}_{t}", requests(100 * k + t), stop, resend_after=WAIT)
+    from rclpy.qos import qos_profile_services_default
+
+    from cdpr_workspace.ros.qos import CLIENT_QOS
+
+    qos = qos_profile_services_default if DEFAULT_HISTORY else CLIENT_QOS
+    threads = [ClientThread(f"lost_calls_{k}_{t}", requests(100 * k + t), stop, resend_after=WAIT, qos_profile=qos)
                for t in range(THREADS)]
     for t in threads:
         t.start()
@@ -49,11 +58,13 @@ def client_process(k: int, seconds: float, queue) -> None:
         t.join(timeout=120)
     latencies = [lat for t in threads for _, lat, _ in t.results]
     queue.put((sum(len(t.results) for t in threads), sum(t.resent for t in threads),
-               [repr(t.error) for t in threads if t.error], sum(t.resent_first for t in threads), latencies))
+               [t.trace for t in threads if t.error], sum(t.resent_first for t in threads), latencies))
 
 
 def main(seconds: float) -> None:
-    print(f"machine: {machine()}; {PROCESSES} processes x {THREADS} client threads for {seconds:g} s")
+    print(f"machine: {machine()}; {PROCESSES} processes x {THREADS} client threads for {seconds:g} s, "
+          f"client response history {'rclpy default (KEEP_LAST 10)' if DEFAULT_HISTORY else 'CLIENT_QOS (KEEP_ALL)'}, "
+          f"a call counted lost after {WAIT:g} s")
     node = subprocess.Popen([sys.executable, "-m", "cdpr_workspace.cli", "serve", "--ros-args", "-r",
                              "__node:=cdpr_workspace"], stderr=subprocess.DEVNULL)
     try:
@@ -73,9 +84,11 @@ def main(seconds: float) -> None:
         lat = np.array([x for r in results for x in r[4]])
         print(f"latency of answered calls: p50 {np.median(lat):.2f} s, p99 {np.percentile(lat, 99):.2f} s, "
               f"max {lat.max():.2f} s")
-        print(f"calls answered {answered}, lost (no answer within 10 s, sent again) {lost}, of which a "
+        print(f"calls answered {answered}, lost (no answer within {WAIT:g} s, sent again) {lost}, of which a "
               f"client's first call to a service {first}, "
-              f"calls/s {answered / seconds:.0f}" + (f"; client errors: {errors}" if errors else ""))
+              f"calls/s {answered / seconds:.0f}")
+        for trace in errors:
+            print(f"client error:\n{trace}")
     finally:
         node.terminate()
         node.wait(timeout=30)

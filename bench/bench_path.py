@@ -110,6 +110,7 @@ def idle_gaps(robot) -> None:
 
 def ros(calls: int = 50, queries: int = 1000) -> None:
     from cdpr_workspace_msgs.msg import Reachability
+    from cdpr_workspace.ros.qos import CLIENT_QOS
     from cdpr_workspace_msgs.srv import CheckPath
     from test.ros_fixtures import Running, spin_until_done
     from test.test_node import pose
@@ -119,7 +120,7 @@ def ros(calls: int = 50, queries: int = 1000) -> None:
                             stderr=None if os.environ.get("BENCH_NODE") else subprocess.DEVNULL)
     client = Running.client_only()
     try:
-        cli = client.client_node.create_client(CheckPath, "/path_bench/check_path")
+        cli = client.client_node.create_client(CheckPath, "/path_bench/check_path", qos_profile=CLIENT_QOS)
         assert cli.wait_for_service(timeout_sec=60.0)
         time.sleep(0.5)
         points = twenty_metres(0.02)

@@ -22,6 +22,7 @@ from bench_ik import machine  # noqa: E402
 from test.ros_fixtures import Running, spin_until_done  # noqa: E402
 from test.test_ros_package import goal, ik_pose  # noqa: E402
 
+from cdpr_workspace.ros.qos import CLIENT_QOS, action_services  # noqa: E402
 from cdpr_workspace_msgs.action import ComputeCrossSection  # noqa: E402
 from cdpr_workspace_msgs.srv import CheckPose  # noqa: E402
 
@@ -30,7 +31,8 @@ def main() -> None:
     print(f"machine: {machine()}")
     running = Running(name="starvation")
     try:
-        actions = ActionClient(running.client_node, ComputeCrossSection, "/starvation/compute_cross_section")
+        actions = ActionClient(running.client_node, ComputeCrossSection, "/starvation/compute_cross_section",
+                               **action_services(CLIENT_QOS))
         assert actions.wait_for_server(timeout_sec=10.0)
         handles = []
         for _ in range(6):
@@ -38,7 +40,7 @@ def main() -> None:
             spin_until_done(running.client_executor, sent, 10.0)
             handles.append(sent.result())
         results = [h.get_result_async() for h in handles]
-        checks = running.client_node.create_client(CheckPose, "/starvation/check_pose")
+        checks = running.client_node.create_client(CheckPose, "/starvation/check_pose", qos_profile=CLIENT_QOS)
         assert checks.wait_for_service(timeout_sec=10.0)
         time.sleep(0.3)
         waits = []

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import threading
 import time
+import traceback
 
 import pytest
 
@@ -16,6 +17,7 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from cdpr_workspace.ros.node import WorkspaceNode  # noqa: E402
+from cdpr_workspace.ros.qos import CLIENT_QOS  # noqa: E402
 
 
 def spin_until_done(executor, future, timeout: float) -> None:
@@ -66,7 +68,7 @@ class Running:
 
     def call_raw(self, srv_type, full_name, request, timeout=60.0):
         """Call the service ``full_name`` (waiting up to ``timeout`` for it to appear)."""
-        client = self.client_node.create_client(srv_type, full_name)
+        client = self.client_node.create_client(srv_type, full_name, qos_profile=CLIENT_QOS)
         self.clients.append(client)
         assert client.wait_for_service(timeout_sec=timeout), f"service {full_name} not available"
         time.sleep(SETTLE)
@@ -76,7 +78,7 @@ class Running:
         return future.result()
 
     def client(self, srv_type, name):
-        client = self.client_node.create_client(srv_type, f"/{self.name}/{name}")
+        client = self.client_node.create_client(srv_type, f"/{self.name}/{name}", qos_profile=CLIENT_QOS)
         assert client.wait_for_service(timeout_sec=10.0), f"service {name} not available"
         self.clients.append(client)
         return client
@@ -124,14 +126,17 @@ class ClientThread(threading.Thread):
     (srv_type, service name, request)) until it ends or ``stop`` is set;
     records (service, latency [s], response) and how many calls were resent."""
 
-    def __init__(self, name: str, requests, stop: threading.Event | None = None, resend_after: float = RESEND_AFTER):
+    def __init__(self, name: str, requests, stop: threading.Event | None = None, resend_after: float = RESEND_AFTER,
+                 qos_profile=CLIENT_QOS):
         super().__init__(daemon=True)
+        self.qos_profile = qos_profile
         self.node_name, self.requests, self.stop = name, requests, stop or threading.Event()
         self.resend_after = resend_after
         self.results: list[tuple[str, float, object]] = []
         self.resent = 0
         self.resent_first = 0  # of which a client's first call to a service (discovery not settled)
         self.error: BaseException | None = None
+        self.trace = ""
 
     def run(self):
         context = Context()
@@ -146,7 +151,7 @@ class ClientThread(threading.Thread):
                     break
                 first = service not in clients
                 if first:
-                    clients[service] = node.create_client(srv_type, f"/cdpr_workspace/{service}")
+                    clients[service] = node.create_client(srv_type, f"/cdpr_workspace/{service}", qos_profile=self.qos_profile)
                     assert clients[service].wait_for_service(timeout_sec=10.0)
                     time.sleep(SETTLE)
                 t0 = time.perf_counter()
@@ -162,6 +167,7 @@ class ClientThread(threading.Thread):
                 self.results.append((service, time.perf_counter() - t0, future.result()))
         except BaseException as error:  # reported by the test
             self.error = error
+            self.trace = traceback.format_exc()
         finally:
             for client in clients.values():
                 node.destroy_client(client)

@@ -26,6 +26,7 @@ from cdpr_workspace.border import SectionRequest, cross_section  # noqa: E402
 from cdpr_workspace.ros import convert  # noqa: E402
 from cdpr_workspace.ros.bag import BagError, BagWriter, qos_dict  # noqa: E402
 from cdpr_workspace.ros.node import LATCHED  # noqa: E402
+from cdpr_workspace.ros.qos import CLIENT_QOS  # noqa: E402
 from cdpr_workspace_msgs.srv import ComputeCrossSection  # noqa: E402
 
 CLOUD = "/cdpr_workspace/border"
@@ -142,7 +143,8 @@ def test_signal_leaves_a_readable_bag_with_every_cloud(tmp_path, robot, sig):
         node = Node("signal_test_client", context=context)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
-        client = node.create_client(ComputeCrossSection, "/cdpr_workspace/compute_cross_section")
+        client = node.create_client(ComputeCrossSection, "/cdpr_workspace/compute_cross_section",
+                                    qos_profile=CLIENT_QOS)
         assert client.wait_for_service(timeout_sec=10)
         req = ComputeCrossSection.Request(alpha=0.1, conditions=["ground"])
         future = client.call_async(req)

@@ -208,3 +208,61 @@ def test_record_refuses_a_bad_topic_and_says_when_nothing_was_recorded(tmp_path)
     none = subprocess.run([*CLI, "record", "--output", str(tmp_path / "b"), "/nobody_publishes_this",
                            "--duration", "1"], capture_output=True, text=True, timeout=60)
     assert none.returncode == 3 and "no publisher found for /nobody_publishes_this" in none.stderr
+
+
+def test_a_topic_whose_type_changes_keeps_both_types(tmp_path):
+    """A publisher restarted with another type on a recorded topic: the new
+    type's messages are recorded on a channel of their own (before, they were
+    lost); rosbags and mcap read both, and so does the recovered bag."""
+    from std_msgs.msg import Int32
+
+    client = Running.client_only()
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    bag = tmp_path / "retyped"
+    recorder = subprocess.Popen([*CLI, "record", "--output", str(bag), "/retyped"], stderr=subprocess.PIPE, text=True)
+    lines: list[str] = []
+    threading.Thread(target=lambda: lines.extend(recorder.stderr), daemon=True).start()
+
+    def publish_until_recorded(publisher, make, needle):
+        end = time.monotonic() + 30.0
+        while not any(needle in line for line in lines) and time.monotonic() < end:
+            publisher.publish(make(-1))  # discovery: may or may not be recorded
+            time.sleep(0.05)
+        time.sleep(0.5)
+        for k in range(20):
+            publisher.publish(make(k))
+            time.sleep(0.01)
+        time.sleep(0.5)
+
+    try:
+        strings = client.client_node.create_publisher(String, "/retyped", qos)
+        publish_until_recorded(strings, lambda k: String(data=f"s{k}"), "recording /retyped (std_msgs/msg/String)")
+        client.client_node.destroy_publisher(strings)
+        time.sleep(0.5)
+        ints = client.client_node.create_publisher(Int32, "/retyped", qos)
+        publish_until_recorded(ints, lambda k: Int32(data=k), "recording /retyped (std_msgs/msg/Int32)")
+        client.client_node.destroy_publisher(ints)
+        recorder.send_signal(signal.SIGINT)
+        recorder.wait(timeout=30)
+    finally:
+        client.stop()
+        if recorder.poll() is None:
+            recorder.kill()
+    assert recorder.returncode == 0, "".join(lines)
+    assert any("its type changed" in line for line in lines), "".join(lines)
+
+    def by_type(directory):
+        with AnyReader([directory], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+            got: dict[str, list] = {}
+            for conn, _, raw in reader.messages():
+                assert conn.topic == "/retyped"
+                got.setdefault(conn.msgtype, []).append(reader.deserialize(raw, conn.msgtype).data)
+            return got
+
+    got = by_type(bag)
+    assert [s for s in got["std_msgs/msg/String"] if s != "s-1"] == [f"s{k}" for k in range(20)]
+    assert [v for v in got["std_msgs/msg/Int32"] if v != -1] == list(range(20))
+    assert mcap_count(bag) == (sum(map(len, got.values())),) * 2
+    done = subprocess.run([*CLI, "bag", "recover", str(bag)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert by_type(bag) == got

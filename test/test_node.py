@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from .ros_fixtures import Running
+from .ros_fixtures import Running, rclpy
 
 from geometry_msgs.msg import Pose  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -214,6 +214,53 @@ def test_eight_clients_answered_while_a_section_runs(running):
             assert response.success if service == "solve_ik" else response.reachable
     assert during or max(lat for t in threads for _, lat, _ in t.results) < section_future.result().seconds
 
+
+
+def test_a_client_keeps_its_answer_while_other_clients_are_answered(running):
+    """Calls lost under many clients (reliability item 6): every response of a
+    service reaches every client of it, so a client that is slow to take its
+    own answer sees other clients' answers pile up in its response history.
+    With rclpy's default (depth 10) its own is pushed out and the call is
+    never answered; with CLIENT_QOS (KEEP_ALL) it is kept."""
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from cdpr_workspace.ros.qos import CLIENT_QOS
+    from .ros_fixtures import SETTLE, spin_until_done
+
+    name = f"/{running.name}/check_pose"
+    request = CheckPose.Request(pose=pose(3.0, 8.0, 2.0))
+    keeps = running.client_node.create_client(CheckPose, name, qos_profile=CLIENT_QOS)
+    default = running.client_node.create_client(CheckPose, name)  # rclpy's default: KEEP_LAST 10
+    context = Context()
+    rclpy.init(context=context)
+    other_node = Node("other_client", context=context)
+    other_executor = SingleThreadedExecutor(context=context)
+    other_executor.add_node(other_node)
+    other = other_node.create_client(CheckPose, name, qos_profile=CLIENT_QOS)
+    try:
+        for client in (keeps, default, other):
+            assert client.wait_for_service(timeout_sec=10.0)
+        time.sleep(SETTLE)
+        kept_future, default_future = keeps.call_async(request), default.call_async(request)
+        # Neither of the two is taken while another client makes 30 calls.
+        for _ in range(30):
+            future = other.call_async(request)
+            spin_until_done(other_executor, future, 10.0)
+            assert future.done() and future.result().reachable
+        spin_until_done(running.client_executor, kept_future, 10.0)
+        assert kept_future.done() and kept_future.result().reachable
+        for _ in range(20):
+            running.client_executor.spin_once(timeout_sec=0.05)
+        assert not default_future.done(), "the default depth kept its answer: the loss mechanism is not the one documented"
+    finally:
+        for client in (keeps, default):
+            running.client_node.destroy_client(client)
+        other_node.destroy_client(other)
+        other_executor.shutdown()
+        other_node.destroy_node()
+        rclpy.shutdown(context=context)
 
 def _cli(*argv):
     import json

@@ -30,6 +30,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 
 from cdpr_workspace.border import CANCELED  # noqa: E402
+from cdpr_workspace.ros.qos import CLIENT_QOS, action_services  # noqa: E402
 from cdpr_workspace_msgs.action import ComputeCrossSection  # noqa: E402
 from cdpr_workspace_msgs.srv import SolveIK  # noqa: E402
 
@@ -56,7 +57,8 @@ class ActionCall:
 
     def __init__(self, running: Running, g):
         self.running = running
-        self.client = ActionClient(running.client_node, ComputeCrossSection, f"/{running.name}/compute_cross_section")
+        self.client = ActionClient(running.client_node, ComputeCrossSection, f"/{running.name}/compute_cross_section",
+                                   **action_services(CLIENT_QOS))
         assert self.client.wait_for_server(timeout_sec=10.0)
         self.feedback: list[tuple[float, object]] = []
         sent = self.client.send_goal_async(g, feedback_callback=lambda m: self.feedback.append(
@@ -382,7 +384,8 @@ def test_sections_past_the_queue_are_refused_and_fast_services_stay_fast():
     running = Running(name="busy_workspace")
     calls = []
     try:
-        client = ActionClient(running.client_node, ComputeCrossSection, "/busy_workspace/compute_cross_section")
+        client = ActionClient(running.client_node, ComputeCrossSection, "/busy_workspace/compute_cross_section",
+                              **action_services(CLIENT_QOS))
         assert client.wait_for_server(timeout_sec=10.0)
         handles = []
         for _ in range(WORKERS + QUEUE + 1):

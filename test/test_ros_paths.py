@@ -18,6 +18,7 @@ from cdpr_workspace import solve_ik  # noqa: E402
 from cdpr_workspace.fk import solve_fk  # noqa: E402
 from cdpr_workspace.path import PathRequest, check_path  # noqa: E402
 from cdpr_workspace.ros.stream import STREAM_QOS  # noqa: E402
+from cdpr_workspace.ros.qos import CLIENT_QOS, action_services  # noqa: E402
 from cdpr_workspace_msgs.msg import Reachability  # noqa: E402
 from cdpr_workspace_msgs.srv import CheckPath, SolveFK  # noqa: E402
 
@@ -182,7 +183,8 @@ def test_atlas_action_feedback_result_cloud_and_mesh(running, robot):
     from cdpr_workspace.ros.convert import cloud_to_array
     from cdpr_workspace_msgs.action import ComputeAtlas
 
-    client = ActionClient(running.client_node, ComputeAtlas, f"/{running.name}/compute_atlas")
+    client = ActionClient(running.client_node, ComputeAtlas, f"/{running.name}/compute_atlas",
+                          **action_services(CLIENT_QOS))
     assert client.wait_for_server(timeout_sec=10.0)
     feedback = []
     goal = ComputeAtlas.Goal(z_min=1.5, z_max=2.5, dz=0.5, alpha=0.05, conditions=list(CONDITIONS))

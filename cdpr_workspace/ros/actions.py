@@ -15,6 +15,7 @@ from cdpr_workspace_msgs.action import ComputeCrossSection
 
 from ..border import CANCELED
 from .long_work import Busy, accept_unless_busy
+from .qos import SERVICE_QOS, action_services
 
 
 class SectionAction:
@@ -24,7 +25,7 @@ class SectionAction:
             node, ComputeCrossSection, "~/compute_cross_section", execute_callback=self.execute,
             goal_callback=accept_unless_busy(node, "cross-section"),
             cancel_callback=lambda goal: CancelResponse.ACCEPT,
-            callback_group=callback_group,
+            callback_group=callback_group, **action_services(SERVICE_QOS),
         )
 
     async def execute(self, goal_handle):

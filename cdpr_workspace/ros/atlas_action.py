@@ -22,6 +22,7 @@ from ..atlas import AtlasCanceled, AtlasError, AtlasRequest, atlas, close_client
 from ..pose import matrix_to_rpy
 from . import convert
 from .long_work import Busy, accept_unless_busy
+from .qos import SERVICE_QOS, action_services
 
 
 def atlas_request_from_msg(goal, settings) -> AtlasRequest:
@@ -42,7 +43,7 @@ class AtlasAction:
         self.server = ActionServer(node, ComputeAtlas, "~/compute_atlas", execute_callback=self.execute,
                                    goal_callback=accept_unless_busy(node, "atlas"),
                                    cancel_callback=lambda goal: CancelResponse.ACCEPT,
-                                   callback_group=callback_group)
+                                   callback_group=callback_group, **action_services(SERVICE_QOS))
 
     async def execute(self, goal_handle):
         result = ComputeAtlas.Result()

@@ -236,7 +236,10 @@ class BagWriter:
         self._writer.add_metadata("cdpr_workspace", {"writer": "unchunked, a complete file after every message"})
         self._stream.commit()
         self._known_schemas = dict(schemas or {})
-        self._topics: dict[str, _Topic] = {}
+        # (topic, type) -> its channel: a topic whose type changes while it is
+        # recorded gets a channel per type, as MCAP allows.
+        self._topics: dict[tuple[str, str], _Topic] = {}
+        self._latest_type: dict[str, str] = {}
         self._schemas: dict[str, int] = {}
         self._lock = threading.Lock()
         self._first: int | None = None
@@ -255,10 +258,11 @@ class BagWriter:
         self._metadata_written = time.monotonic()
 
     def add_topic(self, topic: str, type_name: str, qos_profiles: list[dict]) -> None:
-        """Declare a topic before its first message (idempotent)."""
+        """Declare a topic of a type before its first message (idempotent).  The
+        same topic with another type gets a channel of its own."""
         with self._lock:
             self._check_open()
-            if topic in self._topics:
+            if (topic, type_name) in self._topics:
                 return
             known = self._known_schemas.get(type_name)
             if type_name not in self._schemas:
@@ -276,14 +280,17 @@ class BagWriter:
                     "topic_type_hash": digest,
                 },
             )
-            self._topics[topic] = _Topic(topic, type_name, qos_profiles, digest, channel)
+            self._topics[(topic, type_name)] = _Topic(topic, type_name, qos_profiles, digest, channel)
+            self._latest_type[topic] = type_name
             self._write_metadata()
 
-    def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None) -> None:
-        """One serialised (CDR) message; times in nanoseconds since the epoch."""
+    def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None,
+              type_name: str | None = None) -> None:
+        """One serialised (CDR) message of ``type_name`` (default: the type the
+        topic was last added with); times in nanoseconds since the epoch."""
         with self._lock:
             self._check_open()
-            entry = self._topics.get(topic)
+            entry = self._topics.get((topic, type_name or self._latest_type.get(topic, "")))
             if entry is None:
                 raise BagError(f"topic: {topic!r} was not added to the bag")
             self._writer.add_message(
@@ -466,7 +473,8 @@ def recover(directory: str | Path) -> Recovery:
         qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "[]")) or []
         bag.add_topic(channel.topic, schemas[channel.schema_id].name, qos)
     for m in messages:
-        bag.write(channels[m.channel_id].topic, m.data, m.log_time, m.publish_time)
+        channel = channels[m.channel_id]
+        bag.write(channel.topic, m.data, m.log_time, m.publish_time, schemas[channel.schema_id].name)
     bag.close()
     return Recovery(directory, len(messages), len(channels), size - end if cut else 0, backup)
 

@@ -22,6 +22,7 @@ from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, S
 
 from .. import conditions as cond
 from ..pose import rpy_to_matrix
+from .qos import CLIENT_QOS, action_services
 
 SERVICES = {"ik": ("solve_ik", SolveIK), "section": ("compute_cross_section", ComputeCrossSection),
             "check": ("check_pose", CheckPose), "path": ("check_path", CheckPath), "fk": ("solve_fk", SolveFK)}
@@ -217,7 +218,7 @@ def _wait(node, future, timeout: float, what: str) -> None:
 def _section_by_action(node, name: str, goal, timeout: float, progress):
     """Run the cross-section action; feedback to ``progress``; Ctrl-C cancels the
     goal and returns the partial result (truncated, reason "canceled")."""
-    client = ActionClient(node, ComputeCrossSection_Action, name)
+    client = ActionClient(node, ComputeCrossSection_Action, name, **action_services(CLIENT_QOS))
     try:
         if not client.wait_for_server(timeout_sec=DISCOVERY):
             raise _not_found("action", name, DISCOVERY)
@@ -260,7 +261,7 @@ def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: flo
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
-    client = node.create_client(srv_type, name)
+    client = node.create_client(srv_type, name, qos_profile=CLIENT_QOS)
     try:
         if not client.wait_for_service(timeout_sec=DISCOVERY):
             raise _not_found("service", name, DISCOVERY)

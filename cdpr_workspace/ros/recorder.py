@@ -32,41 +32,73 @@ class Recorder(Node):
         super().__init__("cdpr_workspace_recorder", **kwargs)
         self.bag = bag
         self.wanted = [t if t.startswith("/") else "/" + t for t in topics]
-        self.subscribed: dict[str, object] = {}
+        # (topic, type) -> subscription: every type recorded so far, and the ones
+        # recording now; types that cannot be recorded, and errors already logged.
+        self.subscribed: dict[tuple[str, str], object] = {}
+        self.recording: dict[tuple[str, str], object] = {}
+        self.refused: set[tuple[str, str]] = set()
+        self.said: set[tuple[str, str]] = set()
         self.lock = threading.Lock()
         self.timer = self.create_timer(0.2, self.discover)
         self.discover()
 
     def discover(self) -> None:
-        """Subscribe to each wanted topic once its publisher and type are known."""
+        """Subscribe to each wanted topic once its publisher and type are known,
+        and again for each new type it shows (a publisher restarted with another
+        type): each type is recorded on a channel of its own."""
         types = dict(self.get_topic_names_and_types())
         for topic in self.wanted:
-            if topic in self.subscribed or topic not in types:
-                continue
-            type_name = types[topic][0]
-            publishers = self.get_publishers_info_by_topic(topic)
-            offered = [info.qos_profile for info in publishers]
-            latched = any(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
-            reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered) and offered
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST, depth=100,
-                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-            )
-            self.bag.add_topic(topic, type_name, [qos_dict(q) for q in offered])
-            self.subscribed[topic] = self.create_subscription(
-                message_class(type_name), topic, lambda data, info, t=topic: self.store(t, data, info), qos,
-                raw=True,
-            )
-            self.get_logger().info(f"recording {topic} ({type_name})")
+            for type_name in types.get(topic, []):
+                if (topic, type_name) not in self.subscribed and (topic, type_name) not in self.refused:
+                    self.subscribe(topic, type_name)
 
-    def store(self, topic: str, data: bytes, info) -> None:
+    def subscribe(self, topic: str, type_name: str) -> None:
+        try:
+            cls = message_class(type_name)
+        except (ImportError, AttributeError, ValueError):
+            self.refused.add((topic, type_name))  # said once
+            self.get_logger().error(f"{topic}: type {type_name} is not installed here, not recorded")
+            return
+        all_publishers = self.get_publishers_info_by_topic(topic)
+        publishers = [info for info in all_publishers if info.topic_type == type_name]
+        if not publishers:
+            return  # a subscriber's type only: nothing to record
+        # One DDS participant holds a topic with one type: the subscription of a
+        # type no longer published is dropped before the new type's is made.
+        alive = {info.topic_type for info in all_publishers}
+        for key in [k for k in self.recording if k[0] == topic and k[1] not in alive]:
+            self.destroy_subscription(self.recording.pop(key))
+        earlier = [k for (t, k) in self.subscribed if t == topic]
+        offered = [info.qos_profile for info in publishers]
+        latched = any(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+        reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered) and offered
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=100,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+        try:
+            subscription = self.create_subscription(
+                cls, topic, lambda data, info, t=topic, k=type_name: self.store(t, data, info, k), qos, raw=True)
+        except Exception:  # rclpy's RCLError: the old type is still published
+            if (topic, type_name) not in self.said:
+                self.said.add((topic, type_name))
+                self.get_logger().error(
+                    f"{topic} is published with two types at once ({', '.join(sorted(alive))}): recording "
+                    f"{', '.join(earlier)} only, {type_name} once the other type's publishers are gone")
+            return
+        self.bag.add_topic(topic, type_name, [qos_dict(q) for q in offered])
+        self.subscribed[(topic, type_name)] = self.recording[(topic, type_name)] = subscription
+        self.get_logger().info(f"recording {topic} ({type_name})" + (
+            f"; its type changed (also recorded as {', '.join(earlier)}): one channel per type" if earlier else ""))
+
+    def store(self, topic: str, data: bytes, info, type_name: str) -> None:
         received = time.time_ns()
         sent = info.get("source_timestamp", received) if isinstance(info, dict) else received
         with self.lock:
             if not self.bag.closed:
                 try:
-                    self.bag.write(topic, data, received, sent or received)
+                    self.bag.write(topic, data, received, sent or received, type_name)
                 except BagError as error:
                     self.get_logger().error(f"{error}; every message before stays readable")
 
@@ -111,7 +143,8 @@ def record(output: str, topics: list[str], duration: float | None = None) -> int
                 node.get_logger().info(f"bag {bag.directory} closed, {bag.message_count} messages")
             except BagError as error:
                 node.get_logger().error(str(error))
-        missing = [t for t in node.wanted if t not in node.subscribed]
+        found = {t for t, _ in node.subscribed}
+        missing = [t for t in node.wanted if t not in found]
         if missing:
             node.get_logger().warning("no publisher found for " + ", ".join(missing) + ": not recorded")
         found_any = bool(node.subscribed)

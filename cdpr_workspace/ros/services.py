@@ -9,8 +9,6 @@ check_pose) with a message naming the field.
 
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 import numpy as np
 
 from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, SolveFK, SolveIK
@@ -22,13 +20,7 @@ from ..pose import PoseError
 from ..reach import check_pose
 from . import convert
 from .long_work import Busy
-
-
-#: Requests are kept until taken (KEEP_ALL, reliable): with the default depth of
-#: 10, a burst from many clients overwrote requests the executor had not taken
-#: yet, and they were never answered.
-SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+from .qos import SERVICE_QOS
 
 
 #: A path check of at most this many sub-steps (about 0.1 s) is answered on the
