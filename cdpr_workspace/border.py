@@ -480,6 +480,11 @@ class _Propagation:
     def _budget_reached(self, where: str = "") -> None:
         self.truncated_reason = f"pose budget of {self.request.max_poses} poses reached" + (f" {where}" if where else "")
 
+    def count_solved(self, poses: int, iterations: int) -> None:
+        """Poses and Newton iterations solved outside the propagation's counters."""
+        self._solved_in_python += poses
+        self._iterations_in_python += iterations
+
     def work_left(self, n_next: int, where: str) -> bool:
         """Whether ``n_next`` more poses fit the pose and time budgets (and no cancel);
         for the polygon phase, which counts against the same budgets."""

@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from .cable import lowest_point_scalar, min_tension_scalar
-from .conditions import violated_bits
+from .conditions import margin_of, violated_bits
 from .ik_kernel import newton_pose, pose_geometry_scalar, workspace
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
@@ -52,6 +52,14 @@ NO_EVENT, BRANCH_END, CROSSING = 0, 1, 2
 #: A fold is predicted when the extrapolated zero of 1/condition² lies within
 #: this many failing steps beyond the last accepted solution.
 FOLD_REACH = 4.0
+#: Near a fold where no condition holds yet, the smallest step is divided by
+#: this before the end of the branch is decided: a cable going slack at a fold
+#: sweeps its lowest point through metres within a millimetre, so the ground is
+#: often met within the last step before the fold (docs/method.md, section 9).
+FOLD_REFINE = 1e-4
+#: A crossing is located when its margin at the inside end is within this of 0
+#: (metres, or a fraction of a limit).
+MARGIN_TOLERANCE = 1e-7
 #: Counters: sub-steps tried, Newton iterations.
 N_TRIED, N_ITERATIONS = 0, 1
 
@@ -147,7 +155,7 @@ def _pose(positions, rotations, turns, k, t, position, rotation):
 @njit(**_JIT)
 def follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h_min, probe_t,
            codes, limits, y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, probe_ok, probe_condition,
-           probe_terms, event, event_y, counters):
+           probe_terms, event, event_y, counters, probes=True):
     """Follow the branch of the solution Newton reaches at waypoint 0 from ``y0``
     along the path; fill the per-waypoint outputs (``*_terms``: (n, 5, 6) from
     :func:`cable_terms`, at the waypoints and at their probes).
@@ -158,7 +166,7 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
     ``event`` (7,) = (kind, segment, t, label) of the first event, segment -1 for
     waypoint 0, its inside solution in ``event_y``; then (segment, t, label) of
     the end of the branch (segment -2 when the branch reaches the last
-    waypoint).  Returns the index of the last waypoint reached: -1 when Newton
+    waypoint).  ``probes``: False skips the probes.  Returns the index of the last waypoint reached: -1 when Newton
     from ``y0`` does not converge at waypoint 0 (``y0`` keeps where it went), -2
     when it converges to a singular solution.
     """
@@ -188,13 +196,16 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
     if mask != 0:
         event[0], event[1], event[2], event[3] = CROSSING, -1, 0.0, _lowest_bit(mask)
         event_y[:, :] = current
-    # History for the fold test: the last two accepted (parameter, condition).
+    # History for the fold test: the last two accepted (parameter, condition),
+    # and the solution before the current one.
+    y_prev = np.empty((6, 3))
     last = n - 1
     for k in range(n - 1):
         nominal = 1.0 / substeps[k]
         h = nominal
         t = 0.0
         t_prev, c_prev = -math.inf, math.nan
+        floor = h_min[k]  # smallest step; FOLD_REFINE times smaller once a fold is near
         while t < 1.0:
             h = min(h, 1.0 - t)
             t_new = 1.0 if 1.0 - (t + h) < 1e-12 else t + h
@@ -209,6 +220,7 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
                             counters, position, rotation)
                 mask = new_mask
                 t_prev, c_prev = t, condition
+                y_prev[:, :] = current
                 current[:, :] = trial
                 condition = c
                 t = t_new
@@ -216,19 +228,31 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
                     cable_terms(model, current, geo[1], res, wp_terms[k + 1])
                 h = min(2.0 * h, nominal)
                 continue
-            if h > h_min[k]:
+            if h > floor:
                 h *= 0.5
                 continue
             # The branch ends in (t, t + h).
             label = NO_SOLUTION
-            if ok and (s != sign or not c < singular_condition):
-                label = SINGULAR
-            elif math.isfinite(c_prev) and math.isfinite(condition) and condition > c_prev:
+            reach = math.inf
+            if math.isfinite(c_prev) and math.isfinite(condition) and condition > c_prev:
                 # 1/c^2 vanishes at a fold: its zero t* beyond t, extrapolated linearly.
                 g0, g1 = 1.0 / (c_prev * c_prev), 1.0 / (condition * condition)
                 reach = g1 * (t - t_prev) / (g0 - g1)
-                if reach <= FOLD_REACH * h:
-                    label = SINGULAR
+            if ok and (s != sign or not c < singular_condition):
+                label = SINGULAR
+                reach = min(reach, h)  # the fold lies in (t, t + h)
+            elif reach <= FOLD_REACH * h:
+                label = SINGULAR
+            if mask == 0 and event[0] == NO_EVENT and floor == h_min[k]:
+                # The branch ends and no condition holds yet: approach its end
+                # FOLD_REFINE times closer before deciding what ends it.
+                floor = h_min[k] * FOLD_REFINE
+                h *= 0.5
+                continue
+            if label == SINGULAR and mask == 0 and event[0] == NO_EVENT and math.isfinite(t_prev):
+                _fold_crossing(model, singular_condition, attachments, positions, rotations, turns, k, t_prev,
+                               y_prev, t, current, t + (reach if math.isfinite(reach) else 0.5 * h), h_min[k],
+                               sign, codes, limits, event, event_y, geo, lever, ws, counters, position, rotation)
             if event[0] == NO_EVENT:
                 event[0], event[1], event[2], event[3] = BRANCH_END, k, t, label
                 event_y[:, :] = current
@@ -242,7 +266,7 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
         wp_condition[k + 1] = condition
         wp_mask[k + 1] = mask
     # Probes for the directional derivatives of the margins.
-    for m in range(last + 1):
+    for m in range(last + 1 if probes else 0):
         if n < 2:
             probe_ok[m] = False
             continue
@@ -279,8 +303,139 @@ def _locate(model, singular_condition, attachments, positions, rotations, turns,
         else:
             lo = mid
             y_lo[:, :] = trial
-    event[0], event[1], event[2], event[3] = CROSSING, k, lo, _lowest_bit(hi_mask)
+    bit = _lowest_bit(hi_mask)
+    lo = _refine(model, singular_condition, attachments, positions, rotations, turns, k, lo, hi, h_min, y_lo, sign,
+                 codes[bit], limits, geo, lever, ws, counters, position, rotation)
+    event[0], event[1], event[2], event[3] = CROSSING, k, lo, bit
     event_y[:, :] = y_lo
+
+
+@njit(**_JIT)
+def _margin(model, code, limits, y, z_b):
+    """Margin of built-in condition ``code`` (> 0: violated) at solution y."""
+    winches, w, ea = model[0], model[2], model[3]
+    lowest = np.empty(6)
+    for i in range(6):
+        lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
+    return margin_of(code, y, lowest, w, limits)
+
+
+@njit(**_JIT)
+def _refine(model, singular_condition, attachments, positions, rotations, turns, k, lo, hi, h_min, y_lo, sign,
+            code, limits, geo, lever, ws, counters, position, rotation):
+    """Move the inside end ``lo`` (solution ``y_lo``, updated) of a crossing's
+    bracket [lo, hi] onto the crossing: regula falsi (Illinois) on the
+    condition's margin, a bisection where a trial fails, until the margin at lo
+    is within MARGIN_TOLERANCE of zero or the bracket is 1e-6 h_min wide.  The
+    located pose stays an inside one, within h_min of where bisection left it."""
+    trial = np.empty((6, 3))
+    _pose(positions, rotations, turns, k, lo, position, rotation)
+    geometry_at(model, attachments, position, rotation, geo, lever)
+    m_lo = _margin(model, code, limits, y_lo, geo[1])
+    m_hi = math.nan
+    side = 0
+    for _ in range(40):
+        if not (-m_lo > MARGIN_TOLERANCE) or hi - lo <= 1e-6 * h_min:
+            break
+        mid = 0.5 * (lo + hi)
+        if math.isfinite(m_hi) and m_hi > m_lo:
+            mid = lo - m_lo * (hi - lo) / (m_hi - m_lo)
+            guard = 0.01 * (hi - lo)
+            mid = min(max(mid, lo + guard), hi - guard)
+        _pose(positions, rotations, turns, k, mid, position, rotation)
+        trial[:, :] = y_lo
+        ok, c, s, res = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
+        if not (ok and s == sign and c < singular_condition):
+            hi, m_hi, side = mid, math.nan, 0
+            continue
+        m = _margin(model, code, limits, trial, geo[1])
+        if m > 0.0:
+            hi, m_hi = mid, m
+            if side == 2:
+                m_lo *= 0.5
+            side = 2
+        else:
+            lo, m_lo = mid, m
+            y_lo[:, :] = trial
+            if side == 1:
+                m_hi *= 0.5
+            side = 1
+    return lo
+
+
+@njit(**_JIT)
+def _extrapolated_bits(sq, model, attachments, positions, rotations, turns, k, t_fold, u_f, slope, codes, limits,
+                       y, geo, lever, position, rotation):
+    """Conditions violated by the solution extrapolated to s = ``sq`` before the
+    fold (into ``y``), at the pose t_fold - sq² of segment k."""
+    for i in range(6):
+        for j in range(3):
+            u = u_f[i, j] + slope[i, j] * sq
+            y[i, j] = u if j == 1 else math.exp(u)
+    _pose(positions, rotations, turns, k, t_fold - sq * sq, position, rotation)
+    if geometry_at(model, attachments, position, rotation, geo, lever):
+        return np.int64(0)
+    return condition_bits(model, codes, limits, y, geo[1])
+
+
+@njit(**_JIT)
+def _fold_crossing(model, singular_condition, attachments, positions, rotations, turns, k, t_prev, y_prev, t,
+                   y_cur, t_fold, h_min, sign, codes, limits, event, event_y, geo, lever, ws, counters, position,
+                   rotation):
+    """Is an optional condition crossed between the last accepted solution (t,
+    ``y_cur``, inside) and the fold at ``t_fold`` where the branch ends?
+
+    Near a fold the branch is a parabola in the path parameter: the unknowns are
+    smooth in s = sqrt(t_fold - t), and a cable going slack there (its sag, hence
+    its lowest point, sweeping metres within a millimetre) can meet the ground
+    well within the last step.  The unknowns (log fx, fz, log L0) are
+    extrapolated linearly in s from the last two accepted solutions to the fold
+    (s = 0); when the conditions are violated there, the crossing is bisected in
+    s on that extrapolation to h_min in t and becomes the event, its inside
+    solution refined by Newton (or the last accepted one if Newton fails)."""
+    if not (t_fold > t > t_prev):
+        return
+    s_cur, s_prev = math.sqrt(t_fold - t), math.sqrt(t_fold - t_prev)
+    u_f = np.empty((6, 3))
+    slope = np.empty((6, 3))
+    for i in range(6):
+        for j in range(3):
+            a, b = y_cur[i, j], y_prev[i, j]
+            if j != 1:
+                a, b = math.log(a), math.log(b)
+            slope[i, j] = (b - a) / (s_prev - s_cur)
+            u_f[i, j] = a - slope[i, j] * s_cur
+    y = np.empty((6, 3))
+    args = (model, attachments, positions, rotations, turns, k, t_fold, u_f, slope, codes, limits, y, geo, lever,
+            position, rotation)
+    bits = _extrapolated_bits(0.0, *args)
+    if bits == 0:
+        return
+    lo, hi = 0.0, s_cur  # violated at lo, inside at hi
+    for _ in range(60):
+        if hi * hi - lo * lo <= h_min:
+            break
+        mid = 0.5 * (lo + hi)
+        m = _extrapolated_bits(mid, *args)
+        if m != 0:
+            lo, bits = mid, m
+        else:
+            hi = mid
+    _extrapolated_bits(hi, *args)
+    trial = y.copy()
+    t_star = t_fold - hi * hi
+    _pose(positions, rotations, turns, k, t_star, position, rotation)
+    ok, c, s, res = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
+    bit = _lowest_bit(bits)
+    if ok and s == sign and c < singular_condition and condition_bits(model, codes, limits, trial, geo[1]) == 0:
+        t_star = _refine(model, singular_condition, attachments, positions, rotations, turns, k, t_star,
+                         t_fold - lo * lo, h_min, trial, sign, codes[bit], limits, geo, lever, ws, counters,
+                         position, rotation)
+        event_y[:, :] = trial
+    else:
+        t_star = t
+        event_y[:, :] = y_cur
+    event[0], event[1], event[2], event[3] = CROSSING, k, t_star, bit
 
 
 @njit(**_JIT)
@@ -316,3 +471,50 @@ def rotvec_between(a, b, out):
             norm = math.sqrt(k[0] ** 2 + k[1] ** 2 + k[2] ** 2)
             for d in range(3):
                 out[n, d] = angle * k[d] / norm
+
+
+@njit(**_JIT)
+def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
+                label, y_event, counters):
+    """The first event on each grid edge of a polygonal border (docs/method.md,
+    section 6): the branch of ``y_in[e]`` at position a[e] followed by
+    :func:`follow` toward b[e] at a fixed rotation, in one step shrunk as
+    needed down to ``h_min`` (in t).  Per edge: ``kind`` (NO_EVENT, BRANCH_END,
+    CROSSING), ``t_event`` (the inside end of the event on the edge), ``label``
+    (SINGULAR, NO_SOLUTION or the bit of ``codes``) and ``y_event`` (the inside
+    solution there).  NO_EVENT: the branch reaches b[e] inside."""
+    positions = np.empty((2, 3))
+    rotations = np.empty((2, 3, 3))
+    rotations[0] = rotation
+    rotations[1] = rotation
+    turns = np.zeros((1, 3))
+    substeps = np.ones(1, dtype=np.int64)
+    h = np.empty(1)
+    probe_t = np.zeros(2)
+    wp_y = np.empty((2, 6, 3))
+    wp_reached = np.zeros(2, dtype=np.bool_)
+    wp_condition = np.empty(2)
+    wp_mask = np.zeros(2, dtype=np.int64)
+    wp_terms = np.empty((2, 5, 6))
+    probe_ok = np.zeros(2, dtype=np.bool_)
+    probe_condition = np.empty(2)
+    probe_terms = np.empty((2, 5, 6))
+    event = np.empty(7)
+    event_y = np.empty((6, 3))
+    y0 = np.empty((6, 3))
+    for e in range(a.shape[0]):
+        positions[0] = a[e]
+        positions[1] = b[e]
+        h[0] = h_min[e]
+        y0[:, :] = y_in[e]
+        last = follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h, probe_t,
+                      codes, limits, y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, probe_ok,
+                      probe_condition, probe_terms, event, event_y, counters, False)
+        if last < 0:  # the in end's own solution did not re-converge: no event known
+            kind[e] = NO_EVENT
+            continue
+        kind[e] = int(event[0])
+        t_event[e] = event[2]
+        label[e] = int(event[3])
+        y_event[e] = event_y
+    return counters

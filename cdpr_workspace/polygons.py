@@ -30,7 +30,7 @@ import numpy as np
 
 from .border import _lowest_bit
 from .conditions import Solutions
-from .ik import pose_geometry
+from .ik import SINGULAR_CONDITION, pose_geometry
 from .robot import N_CABLES
 
 IN, OUT = 1, 2
@@ -308,6 +308,69 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
     return xy, label, store.y[seed_ids], final_margin
 
 
+#: Edges followed per compiled call (between two budget checks), and the poses
+#: of the budget each edge reserves.
+EDGE_CHUNK, EDGE_RESERVE = 512, 256
+
+
+def locate_events(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
+    """Each vertex at the first event on its edge, as a path check finds it
+    (path_kernel.edge_events): the in end's branch is followed toward the out
+    end; a condition crossing, a fold (``singular``) or an end of the branch
+    with no fold (``no_solution``) is the event, located to the tolerance.
+    Edges on which the branch reaches the out end inside (the propagation's
+    Newton failed there, continuation does not), the region's padding and
+    edges whose out end violates a custom condition keep :func:`locate`'s
+    bisection.  Same returns as :func:`locate`."""
+    from . import path_kernel as PK
+    from .path import kernel_model
+
+    g, store = prop.grid, prop.store
+    n = len(in_cells)
+    a = g.xy(in_cells)
+    b = g.xy(out_cells)
+    y_in = store.y[g.solution[in_cells]]
+    length = np.linalg.norm(b - a, axis=1)
+    primary = g.primary[out_cells].astype(int)
+    # The region's padding is not solved; a custom condition (Python) is not
+    # seen by the compiled following: those edges keep the bisection.
+    region = (primary == len(prop.conditions)) | np.isin(primary, [k for k, _ in prop.custom])
+    kind = np.full(n, PK.NO_EVENT, dtype=np.int64)
+    t_event = np.zeros(n)
+    code = np.zeros(n, dtype=np.int64)
+    y_event = y_in.copy()
+    z = prop.request.altitude
+    todo = np.flatnonzero(~region)
+    counters = np.zeros(2, dtype=np.int64)
+    model = kernel_model(prop.robot)
+    start = 0
+    while start < todo.size:
+        # Each edge reserves EDGE_RESERVE poses of the budget (an edge takes
+        # 10-40), so the pose budget holds within the chunk.
+        left = prop.request.max_poses - prop.solved
+        m = int(min(EDGE_CHUNK, todo.size - start, max(1, left // EDGE_RESERVE)))
+        if not prop.work_left(m * EDGE_RESERVE, "while locating the polygon vertices"):
+            break
+        idx = todo[start:start + m]
+        start += m
+        prop.report("polygons")
+        before, iterations = counters[PK.N_TRIED], counters[PK.N_ITERATIONS]
+        pa, pb = np.c_[a[idx], np.full(idx.size, z)], np.c_[b[idx], np.full(idx.size, z)]
+        k_, t_, c_, y_ = (np.zeros(idx.size, dtype=np.int64), np.zeros(idx.size), np.zeros(idx.size, dtype=np.int64),
+                          np.ascontiguousarray(y_in[idx]))
+        PK.edge_events(model, SINGULAR_CONDITION, model[12], pa, pb, prop.rotation, np.ascontiguousarray(y_in[idx]),
+                       np.minimum(1.0, tolerance / length[idx]), prop.codes, prop.limits, k_, t_, c_, y_, counters)
+        kind[idx], t_event[idx], code[idx], y_event[idx] = k_, t_, c_, y_
+        prop.count_solved(int(counters[PK.N_TRIED] - before), int(counters[PK.N_ITERATIONS] - iterations))
+    label = np.where(code == PK.SINGULAR, prop.i_singular, np.where(code == PK.NO_SOLUTION, prop.i_no_solution, code))
+    xy = a + t_event[:, None] * (b - a)
+    rest = np.flatnonzero((kind == PK.NO_EVENT) | region)
+    if rest.size:
+        xy[rest], label[rest], y_event[rest], _ = locate(prop, in_cells[rest], out_cells[rest], tolerance)
+    margin_fns = {k: c.margin for k, c in prop.optional if c.margin is not None}
+    return xy, label, y_event, _margins(prop, margin_fns, label, xy, y_event)
+
+
 def _lowest(mask: np.ndarray) -> np.ndarray:
     return _lowest_bit(mask).astype(int)
 
@@ -342,7 +405,7 @@ def polygonal_border(prop, border: np.ndarray, tolerance: float = TOLERANCE) -> 
     in_cells = np.where(in_first, c1, c2)
     out_cells = np.where(in_first, c2, c1)
     solved_before = prop.solved
-    xy, label, y, margin = locate(prop, in_cells, out_cells, tolerance)
+    xy, label, y, margin = locate_events(prop, in_cells, out_cells, tolerance)
     names = prop.names
     where = {int(e): k for k, e in enumerate(edges)}
     chains, polylines = [], []

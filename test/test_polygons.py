@@ -160,3 +160,28 @@ def test_chains_are_returned_whole_with_their_runs(robot):
             assert all(a != b for a, b in zip(conditions, conditions[1:] + conditions[:1]))
         total_runs += len(runs)
     assert total_runs == len(data["polygons"])  # the per-condition view is derived from the chains
+
+
+def test_case_3_border_is_a_few_long_runs_at_every_alpha(robot):
+    """The labels come from the first event along each edge (docs/method.md,
+    section 6): case 3's border is one closed chain of a few runs whatever alpha,
+    where the propagation's statuses gave 80, 183 and 307 runs at 5, 2 and 1 cm."""
+    for alpha in (0.05, 0.02, 0.01):
+        poly = section(robot, alpha).polygons
+        assert len(poly.chains) == 1 and poly.chains[0].closed
+        runs = poly.chains[0].runs()
+        assert len(runs) <= 3, (alpha, runs)
+        segments = {}
+        for run in runs:
+            segments[run["condition"]] = segments.get(run["condition"], 0) + run["segments"]
+        # The slack cable meets the ground before the branch folds: ground almost
+        # everywhere, the fold where the ground edges meet.
+        assert segments["ground"] >= 0.95 * len(poly.chains[0].labels), (alpha, segments)
+
+
+def test_labels_do_not_depend_on_the_polygon_tolerance(robot):
+    coarse = section(robot, 0.02, polygon_tolerance=1e-3).polygons.chains[0]
+    fine = section(robot, 0.02, polygon_tolerance=1e-6).polygons.chains[0]
+    assert len(coarse.labels) == len(fine.labels)
+    same = sum(a == b for a, b in zip(coarse.labels, fine.labels))
+    assert same >= len(coarse.labels) - 2  # at most the corner's segment or two
