@@ -185,3 +185,57 @@ def test_labels_do_not_depend_on_the_polygon_tolerance(robot):
     assert len(coarse.labels) == len(fine.labels)
     same = sum(a == b for a, b in zip(coarse.labels, fine.labels))
     assert same >= len(coarse.labels) - 2  # at most the corner's segment or two
+
+
+def _smallest_singular_value(robot, xy, y):
+    """Of the 18x18 IK Jacobian by central differences of ik.residual (not the
+    kernels' reduced Jacobian), rows and columns scaled to unit size."""
+    scales = ik.Scales.of(robot)
+    geometry = ik.pose_geometry(robot, [[*xy, Z]])
+
+    def f(v):
+        r_c, eq = ik.residual(robot, geometry, v.reshape(1, 6, 3))
+        return np.r_[r_c.ravel() / scales.length, eq[0, :3] / scales.force, eq[0, 3:] / scales.moment]
+
+    column = np.tile([scales.force, scales.force, scales.length], 6)
+    x = y.ravel()
+    jac = np.empty((18, 18))
+    for j in range(18):
+        h = 1e-6 * max(abs(x[j]), column[j])
+        e = np.zeros(18)
+        e[j] = h
+        jac[:, j] = (f(x + e) - f(x - e)) / (2 * h) * column[j]
+    return np.linalg.svd(jac, compute_uv=False)[-1]
+
+
+def test_singular_vertices_sit_at_a_fold(robot):
+    """The vertices of case 3's singular run: the Jacobian's smallest singular
+    value, computed directly, falls toward them from 1 cm inside (a fold)."""
+    from cdpr_workspace.path import PathRequest, check_path
+
+    poly = section(robot, 0.02).polygons
+    (chain,) = poly.chains
+    assert len(poly.chains[0].runs()) == len(section(robot, 0.01).polygons.chains[0].runs())
+
+    def sigma_inward(k):
+        """At the vertex and 1 cm back along its grid edge toward the in end."""
+        v = chain.vertices[k]
+        # The vertex lies on a grid edge: one coordinate on the lattice through the start.
+        on_lattice = np.abs((v - (3.0, 8.0)) / 0.02 - np.round((v - (3.0, 8.0)) / 0.02)) < 1e-6
+        axis = np.eye(2)[int(on_lattice[0])]
+        # Away from a fold the solution moves like the square root of the
+        # distance: geometric waypoints from the vertex.
+        distances = [0.0, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2]
+        for direction in (axis, -axis):
+            positions = np.array([[*(v + s * direction), Z] for s in distances])
+            r = check_path(robot, PathRequest(positions=positions, step=0.001,
+                                              start_solution=poly.vertex_solutions[k]))
+            if r.reached.all():
+                return [_smallest_singular_value(robot, positions[m, :2], r.y[m]) for m in (0, -1)]
+        raise AssertionError(f"vertex {k}: its branch reaches neither end of its edge")
+
+    singular = [k for k, label in enumerate(chain.labels) if label == "singular"]
+    assert singular
+    for k in singular:
+        at_vertex, inside = sigma_inward(k)
+        assert at_vertex < inside / 30, (k, at_vertex, inside)  # measured: 300-1500 times smaller
