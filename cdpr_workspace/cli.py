@@ -129,6 +129,9 @@ def build_parser() -> argparse.ArgumentParser:
     sec.add_argument("--json", metavar="FILE", help="write the JSON result here instead of stdout")
     sec.add_argument("--csv", metavar="FILE", help="also write the border poses and their IK solutions as CSV")
     sec.add_argument("--plot", metavar="FILE.png", help="also write a figure of the border")
+    sec.add_argument("--dpi", type=int, default=150, help="resolution of --plot (default 150; 20 to 1200)")
+    sec.add_argument("--extent", choices=("workspace", "robot"), default="workspace",
+                     help="--plot spans the workspace's border (default; the winches in an inset) or the robot")
 
     serve = sub.add_parser("serve", help="run the ROS 2 node until SIGINT/SIGTERM; ROS arguments "
                            "(namespace, remaps, -p, --params-file, --log-level) after --ros-args")
@@ -387,6 +390,8 @@ def _run_atlas_query(args) -> int:
 
 def _run_section(args) -> int:
     _check_outputs(args, ("json", "csv", "plot"))
+    if not 20 <= args.dpi <= 1200:
+        raise UsageError(f"--dpi: got {args.dpi}, expected 20 to 1200 (dots per inch)")
     robot = load_robot(args.robot)
     result = cross_section(robot, section_request(args, robot))
     _emit_json(args.json, json.dumps(result.to_dict(), separators=(",", ":")))
@@ -397,7 +402,8 @@ def _run_section(args) -> int:
     if args.plot:
         from .plotting import plot_section
 
-        _writing(lambda: plot_section(result, robot, args.plot), args.plot, "--plot")
+        _writing(lambda: plot_section(result, robot, args.plot, dpi=args.dpi, extent=args.extent), args.plot,
+                 "--plot")
     stats = result.stats
     print(
         f"cdpr-workspace: {stats['border_poses']} border poses, {stats['poses_solved']} poses solved, "

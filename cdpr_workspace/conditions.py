@@ -109,7 +109,9 @@ class Condition:
     name: str
     description: str
     violated: Callable[[Robot, Limits, Solutions], np.ndarray] | None = field(default=None, compare=False)
-    colour: str = "grey"
+    #: Figure colour: the Okabe-Ito palette (colour-blind safe), keeping the
+    #: paper's singular blue, tension black and ground red.
+    colour: str = "#F0E442"
     margin: Callable[[Robot, Limits, Solutions], np.ndarray] | None = field(default=None, compare=False)
 
     @property
@@ -217,20 +219,27 @@ def _positive(margin):
     return lambda robot, limits, s: margin(robot, limits, s) > 0.0
 
 
-SINGULAR = Condition("singular", "IK Jacobian singular, or the solution branch folds", colour="tab:blue")
-NO_SOLUTION = Condition("no_solution", "Newton reached no IK solution from the neighbour", colour="tab:purple")
+SINGULAR = Condition("singular", "IK Jacobian singular, or the solution branch folds", colour="#0072B2")
+NO_SOLUTION = Condition("no_solution", "Newton reached no IK solution from the neighbour", colour="#E69F00")
 TENSION = Condition("tension", "a cable tension above the limit (N)", _positive(_tension_margin),
-                    colour="black", margin=_tension_margin)
+                    colour="#000000", margin=_tension_margin)
 GROUND = Condition("ground", "the lowest point of a cable below the ground (m)", _positive(_ground_margin),
-                   colour="tab:red", margin=_ground_margin)
+                   colour="#D55E00", margin=_ground_margin)
 MIN_TENSION = Condition("min_tension", "a cable tension below the minimal tension (N)",
-                        _positive(_min_tension_margin), colour="tab:orange", margin=_min_tension_margin)
+                        _positive(_min_tension_margin), colour="#CC79A7", margin=_min_tension_margin)
 REST_LENGTH = Condition("rest_length", "a rest length outside its bounds (m)", _positive(_rest_length_margin),
-                        colour="tab:brown", margin=_rest_length_margin)
-REGION = Condition("region", "outside the bounding region of the request (not solved)", colour="tab:gray")
+                        colour="#56B4E9", margin=_rest_length_margin)
+REGION = Condition("region", "outside the bounding region of the request (not solved)", colour="#999999")
 
 #: Every built-in condition, in primary-condition order.
 TABLE: tuple[Condition, ...] = (SINGULAR, NO_SOLUTION, TENSION, GROUND, MIN_TENSION, REST_LENGTH, REGION)
+#: Figure and marker colour of the in poses (Okabe-Ito bluish green).
+IN_COLOUR = "#009E73"
+
+
+def rgba(colour: str) -> tuple[float, float, float, float]:
+    """'#RRGGBB' -> (r, g, b, 1.0) in [0, 1]."""
+    return tuple(int(colour[k:k + 2], 16) / 255.0 for k in (1, 3, 5)) + (1.0,)
 BY_NAME = {c.name: c for c in TABLE}
 ALWAYS_ON = (SINGULAR, NO_SOLUTION)
 OPTIONAL = tuple(c.name for c in TABLE if not c.solver)

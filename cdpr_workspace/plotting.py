@@ -12,7 +12,6 @@ from .border import CrossSection
 from .cable import tension_at_winch
 from .robot import Robot
 
-IN_COLOUR = "tab:green"
 
 
 def case_title(section: CrossSection) -> str:
@@ -24,54 +23,92 @@ def case_title(section: CrossSection) -> str:
     )
 
 
-def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: int = 90) -> Path:
-    """Write a PNG of the border of ``section``; returns the path."""
+#: Extents of a section figure: the workspace's border (zoomed, the winches in
+#: an inset) or the whole robot (the winches' footprint).
+EXTENTS = ("workspace", "robot")
+
+
+def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: int = 150,
+                 extent: str = "workspace") -> Path:
+    """Write a figure of the border of ``section``; returns the path.
+
+    ``extent`` "workspace" zooms on the border poses (with a margin), the robot's
+    winches and the zoomed frame in an inset; "robot" spans the winches.  The
+    legend sits outside the data; colours are colour-blind safe (conditions.py).
+    """
+    if extent not in EXTENTS:
+        raise ValueError(f"extent: got {extent!r}, expected one of {', '.join(EXTENTS)}")
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 7.2))
-    marker = max(0.5, min(6.0, 3000.0 / max(1, len(section.x))))
+    fig, ax = plt.subplots(figsize=(9.0, 6.5))
+    marker = max(1.0, min(12.0, 6000.0 / max(1, len(section.x))))
     inside = section.inside
     if np.any(inside):
-        ax.scatter(section.x[inside], section.y[inside], s=marker, c=IN_COLOUR, label=f"in ({inside.sum()})",
-                   linewidths=0)
+        ax.scatter(section.x[inside], section.y[inside], s=marker, c=cond.IN_COLOUR, label=f"in ({inside.sum()})",
+                   linewidths=0, zorder=2)
     for c in cond.TABLE + tuple(
         cond.Condition(n, n) for n in sorted(set(section.condition)) if n not in cond.BY_NAME and n != "none"
     ):
         picked = section.condition == c.name
         if np.any(picked):
             ax.scatter(section.x[picked], section.y[picked], s=marker, c=c.colour,
-                       label=f"out: {c.name} ({picked.sum()})", linewidths=0)
+                       label=f"out: {c.name} ({picked.sum()})", linewidths=0, zorder=2)
+    colours = {c.name: c.colour for c in cond.TABLE}
     if section.polygons is not None:
-        colours = {c.name: c.colour for c in cond.TABLE}
         drawn = set()
         for line in section.polygons.polylines:
             v = np.vstack([line.vertices, line.vertices[:1]]) if line.closed else line.vertices
-            label = None if line.condition in drawn else f"polygon: {line.condition}"
+            label = None if line.condition in drawn else f"border: {line.condition}"
             drawn.add(line.condition)
-            ax.plot(v[:, 0], v[:, 1], lw=1.0, color=colours.get(line.condition, "tab:olive"), label=label)
+            # Under the dots, thin: the poses stay visible.
+            ax.plot(v[:, 0], v[:, 1], lw=0.8, alpha=0.8, color=colours.get(line.condition, "#F0E442"),
+                    label=label, zorder=1)
         ax.plot([], [], " ", label=f"area {section.polygons.area:.3f} m²")
-    ax.scatter(robot.winches[:, 0], robot.winches[:, 1], marker="^", s=60, c="tab:olive", edgecolors="k",
-               label="winch points A_i", zorder=3)
-    for i, (x, y) in enumerate(robot.winches[:, :2]):
-        ax.annotate(f"A{i + 1}", (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
-    ax.plot(*section.start, marker="*", ms=10, c="gold", mec="k", ls="none", label="start pose", zorder=3)
+    ax.plot(*section.start, marker="*", ms=12, c="gold", mec="k", ls="none", label="start pose", zorder=3)
+    winches = robot.winches[:, :2]
+    if extent == "robot" or len(section.x) == 0:
+        _draw_winches(ax, winches)
+    else:
+        x0, x1 = section.x.min(), section.x.max()
+        y0, y1 = section.y.min(), section.y.max()
+        pad = 0.08 * max(x1 - x0, y1 - y0, 10 * section.alpha)
+        ax.set_xlim(x0 - pad, x1 + pad)
+        ax.set_ylim(y0 - pad, y1 + pad)
+        inset = ax.inset_axes([1.03, 0.0, 0.34, 0.34])
+        _draw_winches(inset, winches, fontsize=6)
+        if section.polygons is not None:
+            for line in section.polygons.polylines:
+                inset.plot(line.vertices[:, 0], line.vertices[:, 1], lw=0.8,
+                           color=colours.get(line.condition, "#F0E442"))
+        inset.add_patch(plt.Rectangle((x0 - pad, y0 - pad), x1 - x0 + 2 * pad, y1 - y0 + 2 * pad, fill=False,
+                                      ec="k", lw=0.8, ls="--"))
+        inset.set_aspect("equal")
+        inset.set_title("winches; dashed: this view", fontsize=7)
+        inset.tick_params(labelsize=6)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
-    ax.set_title(case_title(section), fontsize=9)
-    legend = ax.legend(fontsize=7, loc="best")
+    ax.set_title(case_title(section), fontsize=10)
+    legend = ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.03, 1.0), borderaxespad=0.0)
     for handle in legend.legend_handles:
         if hasattr(handle, "set_sizes"):
-            handle.set_sizes([25.0])
+            handle.set_sizes([30.0])
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=dpi)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+def _draw_winches(ax, winches: np.ndarray, fontsize: int = 8) -> None:
+    ax.scatter(winches[:, 0], winches[:, 1], marker="^", s=40, c="#999999", edgecolors="k",
+               label="winch points A_i", zorder=3)
+    for i, (x, y) in enumerate(winches):
+        ax.annotate(f"A{i + 1}", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=fontsize)
 
 
 def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:

@@ -109,6 +109,50 @@ def test_section_writes_json_csv_and_plot(tmp_path, capsys):
     assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_section_figure_size_extent_and_dpi(tmp_path, capsys, robot):
+    """--dpi scales the figure; --extent workspace zooms on the border (the
+    winches in an inset), robot spans the winches; a bad --dpi is refused."""
+    import struct
+
+    from cdpr_workspace.border import SectionRequest, cross_section
+    from cdpr_workspace.plotting import plot_section
+
+    def size(path):
+        return struct.unpack(">II", path.read_bytes()[16:24])
+
+    base = ["section", "--alpha", "0.1", "--conditions", "tension,ground", "--json", str(tmp_path / "s.json")]
+    for dpi in (60, 120):
+        code, _, err = run(capsys, *base, "--plot", str(tmp_path / f"d{dpi}.png"), "--dpi", str(dpi))
+        assert code == 0, err
+    (w60, h60), (w120, h120) = size(tmp_path / "d60.png"), size(tmp_path / "d120.png")
+    assert w120 == pytest.approx(2 * w60, rel=0.05) and h120 == pytest.approx(2 * h60, rel=0.05)
+    section = cross_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0),
+                                                  conditions=("tension", "ground")))
+    import matplotlib.pyplot as plt
+
+    captured = {}
+    original = plt.Figure.savefig
+
+    def spy(fig, *args, **kwargs):
+        captured["xlim"] = fig.axes[0].get_xlim()
+        return original(fig, *args, **kwargs)
+
+    plt.Figure.savefig = spy
+    try:
+        for extent in ("workspace", "robot"):
+            plot_section(section, robot, tmp_path / f"{extent}.png", extent=extent)
+            captured[extent] = captured.pop("xlim")
+    finally:
+        plt.Figure.savefig = original
+    span = section.x.max() - section.x.min()
+    zoomed = captured["workspace"][1] - captured["workspace"][0]
+    assert span < zoomed < 1.5 * span  # the border and a margin
+    winches = robot.winches[:, 0]
+    assert captured["robot"][0] <= winches.min() and captured["robot"][1] >= winches.max()
+    code, _, err = run(capsys, *base, "--plot", str(tmp_path / "x.png"), "--dpi", "5")
+    assert code == 2 and "--dpi: got 5" in err
+
+
 @pytest.mark.parametrize(
     "argv,needle",
     [

@@ -32,12 +32,8 @@ CONDITION_CODES = {
 }
 CUSTOM_CODE = 255
 
-#: RGBA of each condition in the marker array (paper's colours where it has them).
-COLOURS = {
-    "none": (0.1, 0.7, 0.1, 1.0), "singular": (0.12, 0.47, 0.71, 1.0), "no_solution": (0.58, 0.4, 0.74, 1.0),
-    "tension": (0.0, 0.0, 0.0, 1.0), "ground": (0.84, 0.15, 0.16, 1.0), "min_tension": (1.0, 0.5, 0.05, 1.0),
-    "rest_length": (0.55, 0.34, 0.29, 1.0), "region": (0.5, 0.5, 0.5, 1.0),
-}
+#: RGBA of each condition in the marker array: the figures' colours (conditions.py).
+COLOURS = {"none": cond.rgba(cond.IN_COLOUR), **{c.name: cond.rgba(c.colour) for c in cond.TABLE}}
 
 #: Layout of one point of the border cloud: float32 x, y, z [m], uint8 status
 #: (1 in, 0 out), uint8 condition (CONDITION_CODES), padded to 16 bytes.
