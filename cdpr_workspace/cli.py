@@ -129,6 +129,9 @@ def build_parser() -> argparse.ArgumentParser:
     sec.add_argument("--json", metavar="FILE", help="write the JSON result here instead of stdout")
     sec.add_argument("--csv", metavar="FILE", help="also write the border poses and their IK solutions as CSV")
     sec.add_argument("--plot", metavar="FILE.png", help="also write a figure of the border")
+    sec.add_argument("--certify", action="store_true",
+                     help="also certify every in border pose and polygon vertex (Kantorovich's theorem in ball "
+                     "arithmetic: h, r0, r1 per pose in the JSON; docs/method.md, section 7)")
     sec.add_argument("--dpi", type=int, default=150, help="resolution of --plot (default 150; 20 to 1200)")
     sec.add_argument("--extent", choices=("workspace", "robot"), default="workspace",
                      help="--plot spans the workspace's border (default; the winches in an inset) or the robot")
@@ -394,7 +397,15 @@ def _run_section(args) -> int:
         raise UsageError(f"--dpi: got {args.dpi}, expected 20 to 1200 (dots per inch)")
     robot = load_robot(args.robot)
     result = cross_section(robot, section_request(args, robot))
-    _emit_json(args.json, json.dumps(result.to_dict(), separators=(",", ":")))
+    data = result.to_dict()
+    if args.certify:
+        from .certify import add_to_json, certify_section
+
+        data = add_to_json(data, certify_section(robot, result))
+        s = data["certificates"]
+        print(f"cdpr-workspace: certified {s['in_poses_certified']} of {s['in_poses']} in border poses and "
+              f"{s['vertices_certified']} of {s['vertices']} polygon vertices, {s['seconds']:.1f} s", file=sys.stderr)
+    _emit_json(args.json, json.dumps(data, separators=(",", ":")))
     if args.csv:
         from .plotting import write_csv
 

@@ -109,6 +109,23 @@ def test_section_writes_json_csv_and_plot(tmp_path, capsys):
     assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_section_certify_adds_certificates(tmp_path, capsys):
+    code, _, err = run(capsys, "section", "--alpha", "0.1", "--conditions", "tension,ground", "--certify",
+                       "--json", str(tmp_path / "c.json"))
+    assert code == 0 and "certified" in err
+    data = json.loads((tmp_path / "c.json").read_text())
+    summary = data["certificates"]
+    certified_in = [p["certificate"] for p in data["points"] if "certificate" in p]
+    assert all(p["status"] == "in" for p in data["points"] if "certificate" in p)
+    assert len(certified_in) == summary["in_poses"] and summary["in_poses_certified"] == sum(
+        c["certified"] for c in certified_in) > 0.8 * summary["in_poses"]
+    for c in certified_in:
+        assert (c["h"] is not None and c["h"] <= 0.5 and 0 < c["r0"] < c["r1"]) if c["certified"] else (
+            c["r0"] is None)
+    vertices = [v for chain in data["chains"] for v in chain["vertex_certificates"]]
+    assert len(vertices) == summary["vertices"] == sum(len(chain["vertices"]) for chain in data["chains"])
+
+
 def test_section_figure_size_extent_and_dpi(tmp_path, capsys, robot):
     """--dpi scales the figure; --extent workspace zooms on the border (the
     winches in an inset), robot spans the winches; a bad --dpi is refused."""

@@ -1,0 +1,224 @@
+"""Certified IK solutions: Kantorovich's theorem on the 18 equations, evaluated
+with outward-rounded interval (ball) arithmetic (docs/method.md, section 7).
+
+For a computed solution y0 of the IK at a pose, in scaled unknowns
+u = (fx / F, fz / F, L0 / L) per cable and scaled equations (closures / L,
+forces / F, moments / M; F, L, M the robot's scales of ik.Scales), with
+J = dG/du and the infinity norm:
+
+- beta  >= ||J(u0)^-1||, eta >= ||J(u0)^-1 G(u0)||, both from a ball-arithmetic
+  inverse of J(u0) (python-flint's arb_mat, every rounding outward);
+- gamma >= a Lipschitz constant of J over the ball B(u0, R): the closure rows'
+  second derivatives (from sympy's exact differentiation of the Irvine closure,
+  section 2) enclosed over the ball in ball arithmetic, summed per row; the
+  wrench rows are linear in u;
+- h = beta gamma eta.  When h <= 1/2, the 18 equations have a solution within
+  r0 = (1 - sqrt(1 - 2h)) / (beta gamma) of u0 and no other within
+  r1 = min(R, (1 + sqrt(1 - 2h)) / (beta gamma)).
+
+R is the largest of 1e-2, 1e-3, ..., 1e-8 (and finally 2.5 eta) for which h <= 1/2
+holds.  The pose's geometry (cable chords, wrench matrix) is taken as computed
+in double precision: the certificate is for those 18 equations, whose
+coefficients carry a relative rounding of about 1e-16.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .ik import Scales, pose_geometry, wrench_columns
+from .robot import N_CABLES, Robot
+
+#: Trial radii of the uniqueness ball, in scaled unknowns (largest first).
+RADII = tuple(10.0 ** -k for k in range(2, 9))
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Kantorovich's numbers at one solution (scaled, infinity norm):
+    ``certified`` when h <= 1/2 (upper bound); then a unique solution lies within
+    ``r0`` of the computed one and no other within ``r1``; nan otherwise."""
+
+    h: float
+    r0: float
+    r1: float
+    beta: float
+    eta: float
+    gamma: float
+
+    @property
+    def certified(self) -> bool:
+        return bool(self.h <= 0.5)
+
+    def as_dict(self) -> dict:
+        def number(v):
+            return float(v) if np.isfinite(v) else None
+
+        return {"h": number(self.h), "r0": number(self.r0), "r1": number(self.r1), "certified": self.certified}
+
+
+@lru_cache(maxsize=1)
+def _closure_functions():
+    """The closure (x, z) of one cable, its gradient and Hessian in (fx, fz, L0),
+    as functions of python-flint balls: sympy differentiates the formulas of
+    docs/method.md, section 2 (the cancellation-free form of z)."""
+    import sympy as sp
+    from flint import arb
+
+    fx, fz, l0, w, ea = sp.symbols("fx fz l0 w ea", positive=True)
+    va = fz - w * l0
+    x = fx * l0 / ea + fx / w * (sp.asinh(fz / fx) - sp.asinh(va / fx))
+    z = fz * l0 / ea - w * l0**2 / (2 * ea) + l0 * (2 * fz - w * l0) / (sp.sqrt(fx**2 + va**2) + sp.sqrt(fx**2 + fz**2))
+    unknowns = (fx, fz, l0)
+    modules = [{"asinh": lambda v: v.asinh(), "sqrt": lambda v: v.sqrt()}, "math"]
+
+    def compile_(expressions):
+        return sp.lambdify((fx, fz, l0, w, ea), expressions, modules=modules)
+
+    values = compile_([x, z])
+    gradients = compile_([[sp.diff(f, u) for u in unknowns] for f in (x, z)])
+    hessians = compile_([[[sp.diff(f, u, v) for v in unknowns] for u in unknowns] for f in (x, z)])
+    return arb, values, gradients, hessians
+
+
+def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
+    """Kantorovich's certificate of the IK solution ``y0`` (6, 3) at the pose
+    (``position`` [m], ``rotation`` 3x3); see the module docstring."""
+    from flint import arb_mat
+
+    arb, values, gradients, hessians = _closure_functions()
+    geometry = pose_geometry(robot, np.asarray(position, dtype=float)[None], np.asarray(rotation, dtype=float))
+    m_fx, m_fz = (m[0] for m in wrench_columns(geometry))
+    scales = Scales.of(robot)
+    f_s, l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
+    w, ea = arb(robot.cable_weight), arb(robot.stiffness)
+    col = [f_s, f_s, l_s]  # unknown scales
+    y0 = np.asarray(y0, dtype=float)
+
+    # G(u0) and J(u0), scaled, in ball arithmetic.
+    g = arb_mat(18, 1)
+    jac = arb_mat(18, 18)
+    for i in range(N_CABLES):
+        fx, fz, l0 = (arb(float(v)) for v in y0[i])
+        x, z = values(fx, fz, l0, w, ea)
+        g[2 * i, 0] = (x - arb(float(geometry.x_b[0, i]))) / l_s
+        g[2 * i + 1, 0] = (z - arb(float(geometry.z_b[0, i]))) / l_s
+        grad = gradients(fx, fz, l0, w, ea)
+        for r in range(2):
+            for j in range(3):
+                jac[2 * i + r, 3 * i + j] = grad[r][j] * col[j] / l_s
+    for k in range(6):
+        row_scale = f_s if k < 3 else m_s
+        total = arb(-robot.platform_weight) if k == 2 else arb(0)
+        for i in range(N_CABLES):
+            a, b = arb(float(m_fx[k, i])), arb(float(m_fz[k, i]))
+            total += a * arb(float(y0[i, 0])) + b * arb(float(y0[i, 1]))
+            jac[12 + k, 3 * i] = a * f_s / row_scale
+            jac[12 + k, 3 * i + 1] = b * f_s / row_scale
+        g[12 + k, 0] = total / row_scale
+    try:
+        inverse = jac.inv()
+    except ZeroDivisionError:  # J(u0) singular within its enclosure
+        return Certificate(np.inf, np.nan, np.nan, np.inf, np.nan, np.nan)
+    beta = max(sum((abs(inverse[r, c]) for c in range(18)), arb(0)).upper() for r in range(18))
+    step = inverse * g
+    eta = max(abs(step[r, 0]).upper() for r in range(18))
+    beta, eta = float(beta), float(eta)
+
+    best = Certificate(np.inf, np.nan, np.nan, beta, eta, np.inf)
+    for radius in RADII + (2.5 * eta,):
+        gamma = _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius)
+        h = float((arb(beta) * arb(gamma) * arb(eta)).upper()) if np.isfinite(gamma) else np.inf
+        if h <= 0.5:
+            bg = beta * gamma
+            r0 = float(((1 - (1 - 2 * arb(h)).sqrt()) / arb(bg)).upper()) if bg > 0 else eta
+            r1 = min(radius, float(((1 + (1 - 2 * arb(h)).sqrt()) / arb(bg)).lower())) if bg > 0 else radius
+            if r0 <= radius:
+                return Certificate(h, r0, r1, beta, eta, gamma)
+        if h < best.h:
+            best = Certificate(h, np.nan, np.nan, beta, eta, gamma)
+    return best
+
+
+def _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius: float) -> float:
+    """Upper bound of the Lipschitz constant of the scaled J over the ball of
+    ``radius`` (scaled unknowns, infinity norm) about y0; inf when the ball
+    reaches fx <= 0 or L0 <= 0."""
+    worst = 0.0
+    for i in range(N_CABLES):
+        balls = []
+        for j in range(3):
+            half = radius * float(col[j].mid())
+            lo, hi = y0[i, j] - half, y0[i, j] + half
+            if j != 1 and lo <= 0.0:
+                return np.inf
+            balls.append(arb(float(y0[i, j]), half))
+        try:
+            hess = hessians(*balls, w, ea)
+        except (ZeroDivisionError, ValueError):
+            return np.inf
+        for r in range(2):
+            total = arb(0)
+            for j in range(3):
+                for k in range(3):
+                    total += abs(hess[r][j][k]) * col[j] * col[k] / l_s
+            bound = float(total.upper())
+            if not np.isfinite(bound):
+                return np.inf
+            worst = max(worst, bound)
+    return worst
+
+
+def certify_section(robot: Robot, section, progress=None) -> dict:
+    """Certificates of a cross-section's in border poses (their own solutions)
+    and of its polygon vertices.  Returns {"poses": [Certificate | None per
+    border pose], "vertices": [Certificate per vertex, in the chains' order],
+    "summary": {...}}; ``progress(done, total)`` is called as it goes."""
+    import time
+
+    from .pose import rpy_to_matrix
+
+    t0 = time.perf_counter()
+    rotation = rpy_to_matrix(section.rpy)
+    z = section.altitude
+    todo = [k for k in range(len(section.x)) if section.inside[k] and section.own_solution[k]]
+    vertices = (np.concatenate([c.vertices for c in section.polygons.chains])
+                if section.polygons is not None and section.polygons.chains else np.empty((0, 2)))
+    total = len(todo) + len(vertices)
+    poses: list = [None] * len(section.x)
+    for n, k in enumerate(todo):
+        poses[k] = certify(robot, (section.x[k], section.y[k], z), rotation, section.solutions[k])
+        if progress is not None:
+            progress(n + 1, total)
+    vertex_certificates = []
+    for n, (xy, y) in enumerate(zip(vertices, section.polygons.vertex_solutions if len(vertices) else [])):
+        vertex_certificates.append(certify(robot, (xy[0], xy[1], z), rotation, y))
+        if progress is not None:
+            progress(len(todo) + n + 1, total)
+    certified = [c for c in poses if c is not None and c.certified]
+    summary = {
+        "in_poses": len(todo), "in_poses_certified": len(certified),
+        "vertices": len(vertex_certificates),
+        "vertices_certified": sum(c.certified for c in vertex_certificates),
+        "largest_r0_certified": max((c.r0 for c in certified), default=None),
+        "seconds": time.perf_counter() - t0,
+    }
+    return {"poses": poses, "vertices": vertex_certificates, "summary": summary}
+
+
+def add_to_json(data: dict, certificates: dict) -> dict:
+    """The section's JSON with ``certificate`` on each in border pose, the
+    chains' ``vertex_certificates`` and the top-level ``certificates`` summary."""
+    for point, c in zip(data["points"], certificates["poses"]):
+        if c is not None:
+            point["certificate"] = c.as_dict()
+    start = 0
+    for chain in data.get("chains", []):
+        n = len(chain["vertices"])
+        chain["vertex_certificates"] = [c.as_dict() for c in certificates["vertices"][start:start + n]]
+        start += n
+    data["certificates"] = certificates["summary"]
+    return data

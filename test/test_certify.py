@@ -1,0 +1,77 @@
+"""Certified IK solutions (Kantorovich in ball arithmetic, cdpr_workspace/certify.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import root
+
+from cdpr_workspace import ik, solve_ik
+from cdpr_workspace.border import SectionRequest, cross_section
+from cdpr_workspace.certify import certify
+
+Z = 2.0
+
+
+def test_the_ball_arithmetic_rounds_outward():
+    """A known-hard enclosure: exp(pi sqrt(163)) = 262537412640768743.99999999999925...
+    lies 7.5e-13 below an integer. At 53 bits the ball must contain the value
+    computed at 300 bits, while plain double arithmetic misses it by thousands."""
+    from flint import arb, ctx
+
+    low = (arb.pi() * arb(163).sqrt()).exp()
+    old = ctx.prec
+    try:
+        ctx.prec = 300
+        exact = (arb.pi() * arb(163).sqrt()).exp()
+        assert low.contains(exact) and not exact.contains(arb(262537412640768744))
+    finally:
+        ctx.prec = old
+    double = math.exp(math.pi * math.sqrt(163))
+    assert abs(double - 262537412640768744) > 100  # 480: what the ball guards against
+    assert low.rad() > 0
+
+
+def test_start_pose_is_certified_and_holds_the_reference_solution(robot):
+    (first, *_) = solve_ik(robot, [3.0, 8.0, Z])
+    y0 = np.c_[first.fx, first.fz, first.rest_length]
+    c = certify(robot, [3.0, 8.0, Z], np.eye(3), y0)
+    assert c.certified and c.h <= 0.5 and 0 < c.r0 < c.r1
+    # An independent solve (MINPACK on ik.residual) from 1e-4 away converges
+    # into the certified ball.
+    geometry = ik.pose_geometry(robot, [[3.0, 8.0, Z]])
+    scales = ik.Scales.of(robot)
+    col = np.tile([scales.force, scales.force, scales.length], 6)
+
+    def g(u):
+        r_c, eq = ik.residual(robot, geometry, (u * col).reshape(1, 6, 3))
+        return np.r_[r_c.ravel() / scales.length, eq[0, :3] / scales.force, eq[0, 3:] / scales.moment]
+
+    u0 = y0.ravel() / col
+    found = root(g, u0 * (1 + 1e-4), method="hybr", options={"xtol": 1e-14})
+    assert np.max(np.abs(g(found.x))) < 1e-12
+    assert np.max(np.abs(found.x - u0)) <= c.r0
+
+
+def test_a_pose_at_a_fold_is_not_certified(robot):
+    """The vertices of case 3's singular run sit at a fold: h > 1/2 there, never a
+    false certificate; the in poses well inside are certified."""
+    s = cross_section(robot, SectionRequest(altitude=Z, alpha=0.02, start=(3.0, 8.0),
+                                            conditions=("tension", "ground")))
+    (chain,) = s.polygons.chains
+    singular = [k for k, label in enumerate(chain.labels) if label == "singular"]
+    assert singular
+    for k in singular:
+        c = certify(robot, [*chain.vertices[k], Z], np.eye(3), s.polygons.vertex_solutions[k])
+        assert not c.certified and c.h > 0.5
+    inside = np.flatnonzero(s.inside & s.own_solution)[::10]
+    certified = sum(certify(robot, [s.x[k], s.y[k], Z], np.eye(3), s.solutions[k]).certified for k in inside)
+    assert certified >= 0.8 * len(inside)  # measured: 94 % of case 3's in border poses at 5 cm
+
+
+def test_a_wrong_solution_is_not_certified(robot):
+    (first, *_) = solve_ik(robot, [3.0, 8.0, Z])
+    y0 = np.c_[first.fx, first.fz, first.rest_length]
+    c = certify(robot, [3.0, 8.0, Z], np.eye(3), y0 * (1 + 1e-3))
+    assert not c.certified and c.eta > 1e-4
