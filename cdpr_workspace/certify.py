@@ -152,8 +152,7 @@ def _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius: float) -> float:
         balls = []
         for j in range(3):
             half = radius * float(col[j].mid())
-            lo, hi = y0[i, j] - half, y0[i, j] + half
-            if j != 1 and lo <= 0.0:
+            if j != 1 and y0[i, j] - half <= 0.0:
                 return np.inf
             balls.append(arb(float(y0[i, j]), half))
         try:
