@@ -171,11 +171,12 @@ def _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius: float) -> float:
     return worst
 
 
-def certify_section(robot: Robot, section, progress=None) -> dict:
+def certify_section(robot: Robot, section, progress=None, cancel=None, vertices: bool = True) -> dict:
     """Certificates of a cross-section's in border poses (their own solutions)
-    and of its polygon vertices.  Returns {"poses": [Certificate | None per
-    border pose], "vertices": [Certificate per vertex, in the chains' order],
-    "summary": {...}}; ``progress(done, total)`` is called as it goes."""
+    and (``vertices``) of its polygon vertices.  Returns {"poses": [Certificate |
+    None per border pose], "vertices": [Certificate per vertex, in the chains'
+    order], "summary": {...}}; ``progress(done, total)`` is called as it goes,
+    and a true ``cancel()`` stops (the poses left get no certificate)."""
     import time
 
     from .pose import rpy_to_matrix
@@ -185,21 +186,25 @@ def certify_section(robot: Robot, section, progress=None) -> dict:
     z = section.altitude
     todo = [k for k in range(len(section.x)) if section.inside[k] and section.own_solution[k]]
     vertices = (np.concatenate([c.vertices for c in section.polygons.chains])
-                if section.polygons is not None and section.polygons.chains else np.empty((0, 2)))
+                if vertices and section.polygons is not None and section.polygons.chains else np.empty((0, 2)))
     total = len(todo) + len(vertices)
     poses: list = [None] * len(section.x)
     for n, k in enumerate(todo):
+        if cancel is not None and cancel():
+            break
         poses[k] = certify(robot, (section.x[k], section.y[k], z), rotation, section.solutions[k])
         if progress is not None:
             progress(n + 1, total)
     vertex_certificates = []
     for n, (xy, y) in enumerate(zip(vertices, section.polygons.vertex_solutions if len(vertices) else [])):
+        if cancel is not None and cancel():
+            break
         vertex_certificates.append(certify(robot, (xy[0], xy[1], z), rotation, y))
         if progress is not None:
             progress(len(todo) + n + 1, total)
     certified = [c for c in poses if c is not None and c.certified]
     summary = {
-        "in_poses": len(todo), "in_poses_certified": len(certified),
+        "in_poses": sum(c is not None for c in poses), "in_poses_certified": len(certified),
         "vertices": len(vertex_certificates),
         "vertices_certified": sum(c.certified for c in vertex_certificates),
         "largest_r0_certified": max((c.r0 for c in certified), default=None),

@@ -262,6 +262,30 @@ def test_a_client_keeps_its_answer_while_other_clients_are_answered(running):
         other_node.destroy_node()
         rclpy.shutdown(context=context)
 
+def test_cross_section_certify_matches_the_core(running, robot):
+    from cdpr_workspace.certify import certify
+    from cdpr_workspace.pose import rpy_to_matrix
+
+    req = section_request(alpha=0.1)
+    req.certify = True
+    response = running.call(ComputeCrossSection, "compute_cross_section", req)
+    assert response.success and response.poses_certifiable == sum(p.inside for p in response.points)
+    assert response.poses_certified > 0.8 * response.poses_certifiable
+    core = cross_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0),
+                                               conditions=("tension", "ground")))
+    checked = 0
+    for k, point in enumerate(response.points):
+        if not point.inside:
+            assert not point.certified and math.isnan(point.certificate_h)
+            continue
+        assert point.certified == (point.certificate_h <= 0.5)
+        if checked < 5 and core.own_solution[k]:
+            c = certify(robot, (core.x[k], core.y[k], 2.0), rpy_to_matrix(core.rpy), core.solutions[k])
+            assert c.certified == point.certified and c.h == pytest.approx(point.certificate_h, rel=1e-9)
+            checked += 1
+    assert checked == 5
+
+
 def _cli(*argv):
     import json
     import subprocess

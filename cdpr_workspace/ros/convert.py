@@ -158,16 +158,26 @@ def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses:
     )
 
 
-def border_points(section: CrossSection) -> list[BorderPoint]:
-    return [
-        BorderPoint(x=float(x), y=float(y), inside=bool(i), condition=str(c), violated=list(v))
+def border_points(section: CrossSection, certificates=None) -> list[BorderPoint]:
+    """``certificates``: certify.certify_section's, or None."""
+    points = [
+        BorderPoint(x=float(x), y=float(y), inside=bool(i), condition=str(c), violated=list(v),
+                    certificate_h=math.nan, certificate_r0=math.nan, certificate_r1=math.nan)
         for x, y, i, c, v in zip(section.x, section.y, section.inside, section.condition, section.violated)
     ]
+    for point, c in zip(points, certificates["poses"] if certificates else ()):
+        if c is not None:
+            point.certified = c.certified
+            point.certificate_h, point.certificate_r0, point.certificate_r1 = float(c.h), float(c.r0), float(c.r1)
+    return points
 
 
-def fill_section_response(response, section: CrossSection):
+def fill_section_response(response, section: CrossSection, certificates=None):
     response.success = True
-    response.points = border_points(section)
+    response.points = border_points(section, certificates)
+    if certificates:
+        response.poses_certified = certificates["summary"]["in_poses_certified"]
+        response.poses_certifiable = certificates["summary"]["in_poses"]
     stats = section.stats
     response.poses_solved = int(stats["poses_solved"])
     response.newton_iterations = int(stats["newton_iterations"])

@@ -246,10 +246,15 @@ class WorkspaceNode(Node):
             response.message = (f"the node is shutting down: the cross-section was canceled after "
                                 f"{section.stats['poses_solved']} poses solved")
             return section
+        certificates = None
+        if getattr(request, "certify", False) and not canceled:
+            from ..certify import certify_section
+
+            certificates = certify_section(robot, section, cancel=stop, vertices=False)
         self.count("served")
         with self._counts_lock:
             self._counts["last_section_seconds"] = float(section.stats["seconds"])
-        convert.fill_section_response(response, section)
+        convert.fill_section_response(response, section, certificates)
         response.robot = robot.name
         response.altitude = section.altitude
         response.alpha = section.alpha

@@ -11,3 +11,12 @@ bool inside
 string condition
 # Every outside condition that holds at this pose.
 string[] violated
+# Certificate of the pose's IK solution, for in poses when the request set
+# certify (docs/method.md, section 7): certified when h <= 1/2; then a unique
+# solution of the 18 equations lies within certificate_r0 of the computed one
+# and no other within certificate_r1 (radii in scaled unknowns fx/F, fz/F,
+# L0/L: dimensionless).  NaN where not asked, not an in pose or not certified.
+bool certified
+float64 certificate_h
+float64 certificate_r0
+float64 certificate_r1
