@@ -10,14 +10,18 @@
    where the border was cut (bounding region, budgets).  Outer borders then run
    counter-clockwise and holes clockwise, so the signed shoelace area of the
    closed chains is the in area, holes subtracted.
-3. Each vertex is moved onto the true crossing along its edge: the bracket
-   [in end, out end] shrinks until it is shorter than the tolerance, by regula
-   falsi (Illinois) on the out end's condition margin where it has one (tension,
-   ground, min_tension, rest_length, custom conditions with a margin), else by
-   bisection; every trial pose is solved by Newton seeded from the in end's
-   solution, with the same continuation retry as the propagation.  The vertex is
-   the final in end: an in pose, with its IK solution, within the tolerance of
-   the crossing.
+3. Each vertex is the first event of the in end's branch along its edge
+   (:func:`locate_events`): the branch is followed toward the out end as a path
+   check follows a path (path_kernel.edge_events), and the first condition
+   crossing (moved onto the limit by regula falsi on its margin), fold
+   (``singular``) or end with no fold (``no_solution``) is the vertex, located
+   to the tolerance.  Edges the following cannot decide (the branch reaches the
+   out end inside; a custom condition; the region's padding) keep
+   :func:`locate`: the bracket [in end, out end] shrinks until it is shorter
+   than the tolerance, by regula falsi (Illinois) on the out end's condition
+   margin where it has one, else by bisection, every trial solved by Newton
+   seeded from the in end's solution.  Either way the vertex is an in pose, with
+   its IK solution, within the tolerance of the event.
 
 A segment is labelled by the condition of the vertex it starts from.
 """
