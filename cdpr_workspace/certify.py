@@ -87,6 +87,11 @@ def _closure_functions():
 def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
     """Kantorovich's certificate of the IK solution ``y0`` (6, 3) at the pose
     (``position`` [m], ``rotation`` 3x3); see the module docstring."""
+    return _kantorovich(robot, *_system(robot, position, rotation, y0))
+
+
+def _system(robot: Robot, position, rotation, y0: np.ndarray):
+    """(geometry, y0, unknown scales, J(u0) as arb_mat, G(u0) as arb_mat), scaled."""
     from flint import arb_mat
 
     arb, values, gradients, hessians = _closure_functions()
@@ -119,14 +124,36 @@ def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
             jac[12 + k, 3 * i] = a * f_s / row_scale
             jac[12 + k, 3 * i + 1] = b * f_s / row_scale
         g[12 + k, 0] = total / row_scale
+    return geometry, y0, col, jac, g
+
+
+def _norm(matrix) -> float:
+    """Upper bound of the infinity norm of an arb_mat."""
+    from flint import arb
+
+    return float(max(sum((abs(matrix[r, c]) for c in range(matrix.ncols())), arb(0)).upper()
+                     for r in range(matrix.nrows())))
+
+
+def _kantorovich(robot: Robot, geometry, y0, col, jac, g, delta_j: float = 0.0,
+                 delta_g: float = 0.0) -> Certificate:
+    """The certificate from J(u0) and G(u0); ``delta_j``, ``delta_g``: bounds of
+    how much J's and G's infinity norms may change (over a cell of poses), which
+    inflate beta (Banach's lemma) and eta."""
+    arb, values, gradients, hessians = _closure_functions()
+    w, ea, l_s = arb(robot.cable_weight), arb(robot.stiffness), col[2]
     try:
         inverse = jac.inv()
     except ZeroDivisionError:  # J(u0) singular within its enclosure
         return Certificate(np.inf, np.nan, np.nan, np.inf, np.nan, np.nan)
-    beta = max(sum((abs(inverse[r, c]) for c in range(18)), arb(0)).upper() for r in range(18))
-    step = inverse * g
-    eta = max(abs(step[r, 0]).upper() for r in range(18))
-    beta, eta = float(beta), float(eta)
+    beta = _norm(inverse)
+    if delta_j or delta_g:
+        if not beta * delta_j < 1.0:
+            return Certificate(np.inf, np.nan, np.nan, np.inf, np.nan, np.nan)
+        beta = float((arb(beta) / (1 - arb(beta) * arb(delta_j))).upper())
+        eta = float((arb(beta) * (arb(_norm(g)) + arb(delta_g))).upper())
+    else:
+        eta = _norm(inverse * g)
 
     best = Certificate(np.inf, np.nan, np.nan, beta, eta, np.inf)
     for radius in RADII + (2.5 * eta,):
@@ -226,3 +253,108 @@ def add_to_json(data: dict, certificates: dict) -> dict:
         start += n
     data["certificates"] = certificates["summary"]
     return data
+
+
+
+def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: float) -> Certificate:
+    """Kantorovich's theorem uniformly over the square cell of half-width
+    ``half_width`` [m] about ``position`` (horizontal, at its altitude and
+    ``rotation``), from the solution ``y0`` at its centre, in the affine
+    invariant form with the fixed approximate inverse A = J(u0)^-1:
+
+    - eta >= ||A G_p(u0)|| and kappa >= ||I - A J_p(u0)|| for every pose p of the
+      cell: moving G by at most rho = sqrt(2) half_width changes each chord by at
+      most rho and each cable's horizontal direction by at most 2 rho / chord,
+      hence bounds, entry by entry, on how much G (chords, wrench rows) and J
+      (wrench rows) change;
+    - omega >= ||A (J(u) - J(v))|| / ||u - v|| over the ball B(u0, R): A times the
+      closure rows' second derivatives enclosed over the ball (J does not
+      otherwise depend on u, nor its second derivatives on p);
+    - h = omega eta / (1 - kappa)^2 <= 1/2: every pose of the cell has a unique
+      solution within r0 = ((1 - kappa) - sqrt((1 - kappa)^2 - 2 omega eta)) / omega
+      of u0 (Newton-Kantorovich with an approximate inverse).
+
+    Returns the certificate (h, r0, r1 = min(R, the larger root)); beta is
+    ||A|| and gamma is omega."""
+    from flint import arb, arb_mat
+
+    hessians = _closure_functions()[3]
+    geometry, y0, col, jac, g = _system(robot, position, rotation, y0)
+    none = Certificate(np.inf, np.nan, np.nan, np.nan, np.nan, np.nan)
+    rho = arb(2).sqrt() * arb(float(half_width))
+    x_b = geometry.x_b[0]
+    if np.any(x_b <= 2 * float(rho.upper())):
+        return none
+    try:
+        a = jac.inv()
+    except ZeroDivisionError:
+        return none
+    scales = Scales.of(robot)
+    f_s, m_s, l_s = arb(scales.force), arb(scales.moment), arb(scales.length)
+    # Entry bounds of the changes of G(u0) and J(u0) over the cell.
+    du = [2 * rho / arb(float(v)) for v in x_b]  # |u(p) - u(p0)| <= 2 |d - d0| / |d0|
+    arm = [arb(float(np.linalg.norm(r))) for r in geometry.lever[0]]
+    delta_g = arb_mat(18, 1)
+    delta_j = arb_mat(18, 18)
+    for i in range(N_CABLES):
+        delta_g[2 * i, 0] = rho / l_s
+        for k in range(6):
+            size = du[i] if k < 3 else arm[i] * du[i]
+            row_scale = f_s if k < 3 else m_s
+            delta_g[12 + k, 0] += size * arb(float(y0[i, 0])) / row_scale
+            delta_j[12 + k, 3 * i] = size * f_s / row_scale
+    abs_a = arb_mat([[abs(a[r, c]) for c in range(18)] for r in range(18)])
+    eta = _norm(a * g) + _norm(abs_a * delta_g)
+    kappa = _norm(arb_mat(18, 18, [1 if r == c else 0 for r in range(18) for c in range(18)]) - a * jac) + _norm(abs_a * delta_j)
+    if not kappa < 1.0:
+        return none
+    w, ea = arb(robot.cable_weight), arb(robot.stiffness)
+    best = none
+    for radius in RADII + (4 * eta / (1 - kappa),):
+        omega = _affine_lipschitz(a, hessians, y0, col, l_s, w, ea, radius)
+        if not np.isfinite(omega):
+            continue
+        h = float((arb(omega) * arb(eta) / (1 - arb(kappa)) ** 2).upper())
+        if h <= 0.5:
+            root = ((1 - arb(kappa)) ** 2 - 2 * arb(omega) * arb(eta)).sqrt()
+            r0 = float(((1 - arb(kappa) - root) / arb(omega)).upper()) if omega > 0 else eta / (1 - kappa)
+            r1 = min(radius, float(((1 - arb(kappa) + root) / arb(omega)).lower())) if omega > 0 else radius
+            if r0 <= radius:
+                return Certificate(h, r0, r1, _norm(a), eta, omega)
+        if h < best.h:
+            best = Certificate(h, np.nan, np.nan, _norm(a), eta, omega)
+    return best
+
+
+def _affine_lipschitz(a, hessians, y0, col, l_s, w, ea, radius: float) -> float:
+    """Upper bound of ||A (J(u) - J(v))|| / ||u - v|| over the ball of ``radius``
+    about y0 (scaled unknowns, infinity norm); inf when the ball reaches fx <= 0
+    or L0 <= 0."""
+    from flint import arb
+
+    blocks = []  # per cable: the two closure rows' scaled Hessians (3 x 3) over the ball
+    for i in range(N_CABLES):
+        balls = []
+        for j in range(3):
+            half = radius * float(col[j].mid())
+            if j != 1 and y0[i, j] - half <= 0.0:
+                return np.inf
+            balls.append(arb(float(y0[i, j]), half))
+        try:
+            hess = hessians(*balls, w, ea)
+        except (ZeroDivisionError, ValueError):
+            return np.inf
+        blocks.append([[[hess[r][j][k] * col[j] * col[k] / l_s for k in range(3)] for j in range(3)]
+                       for r in range(2)])
+    worst = 0.0
+    for r in range(18):
+        total = arb(0)
+        for i, block in enumerate(blocks):
+            for j in range(3):
+                for k in range(3):
+                    total += abs(a[r, 2 * i] * block[0][j][k] + a[r, 2 * i + 1] * block[1][j][k])
+        bound = float(total.upper())
+        if not np.isfinite(bound):
+            return np.inf
+        worst = max(worst, bound)
+    return worst
