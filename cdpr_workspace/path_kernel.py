@@ -155,7 +155,7 @@ def _pose(positions, rotations, turns, k, t, position, rotation):
 @njit(**_JIT)
 def follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h_min, probe_t,
            codes, limits, y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, probe_ok, probe_condition,
-           probe_terms, event, event_y, counters, probes=True):
+           probe_terms, event, event_y, counters, probes=True, first_event_only=False):
     """Follow the branch of the solution Newton reaches at waypoint 0 from ``y0``
     along the path; fill the per-waypoint outputs (``*_terms``: (n, 5, 6) from
     :func:`cable_terms`, at the waypoints and at their probes).
@@ -166,7 +166,9 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
     ``event`` (7,) = (kind, segment, t, label) of the first event, segment -1 for
     waypoint 0, its inside solution in ``event_y``; then (segment, t, label) of
     the end of the branch (segment -2 when the branch reaches the last
-    waypoint).  ``probes``: False skips the probes.  Returns the index of the last waypoint reached: -1 when Newton
+    waypoint).  ``probes``: False skips the probes; ``first_event_only``: stop at
+    a first crossing (its segment is returned; the waypoint outputs are then
+    incomplete).  Returns the index of the last waypoint reached: -1 when Newton
     from ``y0`` does not converge at waypoint 0 (``y0`` keeps where it went), -2
     when it converges to a singular solution.
     """
@@ -218,6 +220,8 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
                     _locate(model, singular_condition, attachments, positions, rotations, turns, k, t, t_new,
                             h_min[k], current, sign, new_mask, codes, limits, event, event_y, geo, lever, ws,
                             counters, position, rotation)
+                    if first_event_only:
+                        return k
                 mask = new_mask
                 t_prev, c_prev = t, condition
                 y_prev[:, :] = current
@@ -509,7 +513,7 @@ def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_
         y0[:, :] = y_in[e]
         last = follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h, probe_t,
                       codes, limits, y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, probe_ok,
-                      probe_condition, probe_terms, event, event_y, counters, False)
+                      probe_condition, probe_terms, event, event_y, counters, False, True)
         if last < 0:  # the in end's own solution did not re-converge: no event known
             kind[e] = NO_EVENT
             continue
