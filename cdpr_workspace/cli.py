@@ -173,6 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="node's full name, namespace included (default /cdpr_workspace)")
         if kind == "section":
             k.add_argument("--quiet", action="store_true", help="no progress on stderr")
+            k.add_argument("--certify", action="store_true",
+                           help="certify every in border pose (the request's certify; docs/method.md, section 7)")
         k.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the answer")
 
     bag = sub.add_parser("bag", help="bag tools")

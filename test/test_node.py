@@ -312,6 +312,12 @@ def test_call_prints_the_offline_json(running):
         assert online[key] == pytest.approx(offline[key]) if key in ("area", "max_rest_length") else \
             online[key] == offline[key], key
     assert online["polygons"] == offline["polygons"]
+    # --certify: the same certificates through the node as offline.
+    code, online, err = _cli("call", "section", *args, "--certify", "--quiet")
+    assert code == 0, err
+    _, offline, _ = _cli("section", *args, "--certify")
+    assert online["points"] == offline["points"]
+    assert online["certificates"]["in_poses_certified"] == offline["certificates"]["in_poses_certified"] > 0
 
     code, online, err = _cli("call", "check", "--position", "1.0", "7.9", "2", "--conditions", "ground")
     assert code == 0 and online["reachable"] is False and online["condition"] == "ground"

@@ -176,6 +176,7 @@ def build_request(kind: str, args):
     request.time_budget = 0.0 if args.time_budget is None else args.time_budget
     request.polygons = args.polygon_tolerance is None or args.polygon_tolerance > 0
     request.polygon_tolerance = 0.0 if args.polygon_tolerance is None else max(0.0, args.polygon_tolerance)
+    request.certify = bool(getattr(args, "certify", False))
     return request
 
 
@@ -195,7 +196,8 @@ def payload(kind: str, args, response) -> dict:
     return {
         "robot": response.robot, "z": response.altitude, "alpha": response.alpha, "rpy": list(response.rpy),
         "start": [response.start_x, response.start_y], "conditions": list(response.applied_conditions),
-        "points": [{"x": p.x, "y": p.y, "status": "in" if p.inside else "out", "condition": p.condition}
+        "points": [{"x": p.x, "y": p.y, "status": "in" if p.inside else "out", "condition": p.condition,
+                    **({"certificate": _certificate(p)} if args.certify and p.inside else {})}
                    for p in response.points],
         "stats": {"poses_solved": response.poses_solved, "newton_iterations": response.newton_iterations,
                   "seconds": response.seconds, "truncated": response.truncated,
@@ -206,7 +208,18 @@ def payload(kind: str, args, response) -> dict:
                          for p in response.polylines],
             "area": response.area, "tolerance": response.polygon_tolerance_used}
            if args.polygon_tolerance is None or args.polygon_tolerance > 0 else {}),
+        **({"certificates": {"in_poses": response.poses_certifiable, "in_poses_certified": response.poses_certified}}
+           if args.certify else {}),
     }
+
+
+def _certificate(point) -> dict:
+    """A point's certificate fields as the offline JSON has them (None for NaN)."""
+    def number(v):
+        return float(v) if math.isfinite(v) else None
+
+    return {"h": number(point.certificate_h), "r0": number(point.certificate_r0),
+            "r1": number(point.certificate_r1), "certified": bool(point.certified)}
 
 
 def _wait(node, future, timeout: float, what: str) -> None:
