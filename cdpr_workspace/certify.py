@@ -170,28 +170,39 @@ def _kantorovich(robot: Robot, geometry, y0, col, jac, g, delta_j: float = 0.0,
     return best
 
 
-def _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius: float) -> float:
-    """Upper bound of the Lipschitz constant of the scaled J over the ball of
-    ``radius`` (scaled unknowns, infinity norm) about y0; inf when the ball
-    reaches fx <= 0 or L0 <= 0."""
-    worst = 0.0
+def _hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius: float):
+    """Per cable, the scaled second derivatives of its two closure rows (2 x 3 x 3
+    balls) enclosed over the ball of ``radius`` (scaled unknowns, infinity norm)
+    about y0; None when the ball reaches fx <= 0 or L0 <= 0 or a derivative has
+    no finite enclosure there."""
+    blocks = []
     for i in range(N_CABLES):
         balls = []
         for j in range(3):
             half = radius * float(col[j].mid())
             if j != 1 and y0[i, j] - half <= 0.0:
-                return np.inf
+                return None
             balls.append(arb(float(y0[i, j]), half))
         try:
             hess = hessians(*balls, w, ea)
         except (ZeroDivisionError, ValueError):
-            return np.inf
-        for r in range(2):
-            total = arb(0)
-            for j in range(3):
-                for k in range(3):
-                    total += abs(hess[r][j][k]) * col[j] * col[k] / l_s
-            bound = float(total.upper())
+            return None
+        blocks.append([[[hess[r][j][k] * col[j] * col[k] / l_s for k in range(3)] for j in range(3)]
+                       for r in range(2)])
+    return blocks
+
+
+def _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius: float) -> float:
+    """Upper bound of the Lipschitz constant of the scaled J over the ball of
+    ``radius`` about y0: the largest closure row's sum of second derivatives
+    (the wrench rows are linear); inf where :func:`_hessian_blocks` gives none."""
+    blocks = _hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius)
+    if blocks is None:
+        return np.inf
+    worst = 0.0
+    for block in blocks:
+        for row in block:
+            bound = float(sum((abs(v) for line in row for v in line), arb(0)).upper())
             if not np.isfinite(bound):
                 return np.inf
             worst = max(worst, bound)
@@ -332,20 +343,9 @@ def _affine_lipschitz(a, hessians, y0, col, l_s, w, ea, radius: float) -> float:
     or L0 <= 0."""
     from flint import arb
 
-    blocks = []  # per cable: the two closure rows' scaled Hessians (3 x 3) over the ball
-    for i in range(N_CABLES):
-        balls = []
-        for j in range(3):
-            half = radius * float(col[j].mid())
-            if j != 1 and y0[i, j] - half <= 0.0:
-                return np.inf
-            balls.append(arb(float(y0[i, j]), half))
-        try:
-            hess = hessians(*balls, w, ea)
-        except (ZeroDivisionError, ValueError):
-            return np.inf
-        blocks.append([[[hess[r][j][k] * col[j] * col[k] / l_s for k in range(3)] for j in range(3)]
-                       for r in range(2)])
+    blocks = _hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius)
+    if blocks is None:
+        return np.inf
     worst = 0.0
     for r in range(18):
         total = arb(0)
