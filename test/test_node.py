@@ -6,7 +6,6 @@ ROS traffic stays on loopback in this run's own domain (conftest.py).
 from __future__ import annotations
 
 import math
-import threading
 import time
 
 import numpy as np
