@@ -400,10 +400,12 @@ def _run_section(args) -> int:
     robot = load_robot(args.robot)
     result = cross_section(robot, section_request(args, robot))
     data = result.to_dict()
+    certificates = None
     if args.certify:
         from .certify import add_to_json, certify_section
 
-        data = add_to_json(data, certify_section(robot, result))
+        certificates = certify_section(robot, result)
+        data = add_to_json(data, certificates)
         s = data["certificates"]
         print(f"cdpr-workspace: certified {s['in_poses_certified']} of {s['in_poses']} in border poses and "
               f"{s['vertices_certified']} of {s['vertices']} polygon vertices, {s['seconds']:.1f} s", file=sys.stderr)
@@ -415,8 +417,8 @@ def _run_section(args) -> int:
     if args.plot:
         from .plotting import plot_section
 
-        _writing(lambda: plot_section(result, robot, args.plot, dpi=args.dpi, extent=args.extent), args.plot,
-                 "--plot")
+        _writing(lambda: plot_section(result, robot, args.plot, dpi=args.dpi, extent=args.extent,
+                                      certificates=certificates), args.plot, "--plot")
     stats = result.stats
     print(
         f"cdpr-workspace: {stats['border_poses']} border poses, {stats['poses_solved']} poses solved, "

@@ -29,12 +29,14 @@ EXTENTS = ("workspace", "robot")
 
 
 def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: int = 150,
-                 extent: str = "workspace") -> Path:
+                 extent: str = "workspace", certificates: dict | None = None) -> Path:
     """Write a figure of the border of ``section``; returns the path.
 
     ``extent`` "workspace" zooms on the border poses (with a margin), the robot's
     winches and the zoomed frame in an inset; "robot" spans the winches.  The
     legend sits outside the data; colours are colour-blind safe (conditions.py).
+    ``certificates`` (certify.certify_section's): the in poses whose solution is
+    not certified are drawn hollow, black-edged.
     """
     if extent not in EXTENTS:
         raise ValueError(f"extent: got {extent!r}, expected one of {', '.join(EXTENTS)}")
@@ -46,9 +48,17 @@ def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: 
     fig, ax = plt.subplots(figsize=(9.0, 6.5))
     marker = max(1.0, min(12.0, 6000.0 / max(1, len(section.x))))
     inside = section.inside
+    uncertified = np.zeros(len(section.x), dtype=bool)
+    if certificates is not None:
+        uncertified = np.array([c is not None and not c.certified for c in certificates["poses"]], dtype=bool)
+        inside = inside & ~uncertified
     if np.any(inside):
-        ax.scatter(section.x[inside], section.y[inside], s=marker, c=cond.IN_COLOUR, label=f"in ({inside.sum()})",
+        label = f"in, certified ({inside.sum()})" if certificates is not None else f"in ({inside.sum()})"
+        ax.scatter(section.x[inside], section.y[inside], s=marker, c=cond.IN_COLOUR, label=label,
                    linewidths=0, zorder=2)
+    if np.any(uncertified):
+        ax.scatter(section.x[uncertified], section.y[uncertified], s=4 * marker, facecolors="none",
+                   edgecolors="k", linewidths=0.6, label=f"in, not certified ({uncertified.sum()})", zorder=2)
     for c in cond.TABLE + tuple(
         cond.Condition(n, n) for n in sorted(set(section.condition)) if n not in cond.BY_NAME and n != "none"
     ):
