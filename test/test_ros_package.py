@@ -317,13 +317,17 @@ def test_shutdown_cancels_running_work_and_answers_its_client(tmp_path):
     cli = [sys.executable, "-m", "cdpr_workspace.cli"]
     node = subprocess.Popen([*cli, "serve", "--record", str(tmp_path), "--ros-args", "-r", "__node:=stopping"],
                             stderr=subprocess.PIPE, text=True)
-    client = subprocess.Popen([*cli, "call", "section", "--node", "/stopping", "--alpha", "0.0003", "--max-poses", "3000000", "--quiet",
-                               "--polygon-tolerance", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    client = None
     try:
         end = time.monotonic() + 60.0
         while time.monotonic() < end and not _node_log_has(node, tmp_path):
             time.sleep(0.1)
-        time.sleep(3.0)  # the client found the node and the 0.3 mm section (several seconds) runs
+        # The client starts once the node is up, so its 10 s of discovery are not
+        # spent on the node's start-up (a loaded machine took longer than that).
+        client = subprocess.Popen([*cli, "call", "section", "--node", "/stopping", "--alpha", "0.0002",
+                                   "--max-poses", "3000000", "--quiet", "--polygon-tolerance", "0"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(4.0)  # the client found the node and the 0.2 mm section (about 6 s) runs
         t0 = time.monotonic()
         node.send_signal(signal.SIGTERM)
         _, err = node.communicate(timeout=30)
@@ -331,7 +335,7 @@ def test_shutdown_cancels_running_work_and_answers_its_client(tmp_path):
         out, client_err = client.communicate(timeout=30)
     finally:
         for p in (node, client):
-            if p.poll() is None:
+            if p is not None and p.poll() is None:
                 p.kill()
     assert node.returncode == 0, err
     assert "never retrieved" not in err and "Traceback" not in err
