@@ -103,6 +103,21 @@ def test_action_gives_feedback_during_a_1cm_section(running, robot):
     assert len(result.points) == call.feedback[-1][1].border_poses
 
 
+def test_action_certify_reports_its_phase(running):
+    g = goal(0.05)
+    g.certify = True
+    call = ActionCall(running, g)
+    try:
+        answer = call.wait()
+    finally:
+        call.destroy()
+    result = answer.result
+    assert answer.status == 4 and result.success
+    assert result.poses_certifiable == sum(p.inside for p in result.points) and result.poses_certified > 0
+    phases = [f.phase for _, f in call.feedback]
+    assert "certify" in phases and phases.index("certify") > phases.index("done")
+
+
 def test_cancel_stops_the_section_and_returns_what_was_computed(running):
     full = 0.002  # m: about a second of work, canceled at the first propagation feedback
     call = ActionCall(running, goal(full))

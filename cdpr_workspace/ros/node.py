@@ -250,7 +250,8 @@ class WorkspaceNode(Node):
         if getattr(request, "certify", False) and not canceled:
             from ..certify import certify_section
 
-            certificates = certify_section(robot, section, cancel=stop, vertices=False)
+            certificates = certify_section(robot, section, cancel=stop, vertices=False,
+                                           progress=self._certify_progress(section, progress))
         self.count("served")
         with self._counts_lock:
             self._counts["last_section_seconds"] = float(section.stats["seconds"])
@@ -272,6 +273,26 @@ class WorkspaceNode(Node):
             self.get_logger().error(f"publishing the border failed: {error}")
         self.get_logger().info(response.message)
         return section
+
+    @staticmethod
+    def _certify_progress(section, progress):
+        """The action's feedback during certification: phase "certify", at most
+        every 0.25 s and at the end; None without a progress callback."""
+        if progress is None:
+            return None
+        t0 = time.perf_counter()
+        last = [-1.0]
+
+        def report(done: int, total: int) -> None:
+            now = time.perf_counter()
+            if done < total and now - last[0] < 0.25:
+                return
+            last[0] = now
+            stats = section.stats
+            progress({"phase": "certify", "poses_solved": stats["poses_solved"],
+                      "border_poses": stats["border_poses"], "newton_iterations": stats["newton_iterations"],
+                      "seconds": stats["seconds"] + now - t0})
+        return report
 
     def _compute_on_start(self):
         self.destroy_timer(self._start_timer)
