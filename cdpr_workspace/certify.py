@@ -135,11 +135,8 @@ def _norm(matrix) -> float:
                      for r in range(matrix.nrows())))
 
 
-def _kantorovich(robot: Robot, geometry, y0, col, jac, g, delta_j: float = 0.0,
-                 delta_g: float = 0.0) -> Certificate:
-    """The certificate from J(u0) and G(u0); ``delta_j``, ``delta_g``: bounds of
-    how much J's and G's infinity norms may change (over a cell of poses), which
-    inflate beta (Banach's lemma) and eta."""
+def _kantorovich(robot: Robot, geometry, y0, col, jac, g) -> Certificate:
+    """The certificate from J(u0) and G(u0) (module docstring)."""
     arb, values, gradients, hessians = _closure_functions()
     w, ea, l_s = arb(robot.cable_weight), arb(robot.stiffness), col[2]
     try:
@@ -147,22 +144,17 @@ def _kantorovich(robot: Robot, geometry, y0, col, jac, g, delta_j: float = 0.0,
     except ZeroDivisionError:  # J(u0) singular within its enclosure
         return Certificate(np.inf, np.nan, np.nan, np.inf, np.nan, np.nan)
     beta = _norm(inverse)
-    if delta_j or delta_g:
-        if not beta * delta_j < 1.0:
-            return Certificate(np.inf, np.nan, np.nan, np.inf, np.nan, np.nan)
-        beta = float((arb(beta) / (1 - arb(beta) * arb(delta_j))).upper())
-        eta = float((arb(beta) * (arb(_norm(g)) + arb(delta_g))).upper())
-    else:
-        eta = _norm(inverse * g)
+    eta = _norm(inverse * g)
 
     best = Certificate(np.inf, np.nan, np.nan, beta, eta, np.inf)
     for radius in RADII + (2.5 * eta,):
         gamma = _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius)
         h = float((arb(beta) * arb(gamma) * arb(eta)).upper()) if np.isfinite(gamma) else np.inf
         if h <= 0.5:
-            bg = beta * gamma
-            r0 = float(((1 - (1 - 2 * arb(h)).sqrt()) / arb(bg)).upper()) if bg > 0 else eta
-            r1 = min(radius, float(((1 + (1 - 2 * arb(h)).sqrt()) / arb(bg)).lower())) if bg > 0 else radius
+            bg = arb(beta) * arb(gamma)  # a ball: the radii below are bounds, not roundings
+            root = (1 - 2 * arb(h)).sqrt()
+            r0 = float(((1 - root) / bg).upper()) if gamma > 0 else eta
+            r1 = min(radius, float(((1 + root) / bg).lower())) if gamma > 0 else radius
             if r0 <= radius:
                 return Certificate(h, r0, r1, beta, eta, gamma)
         if h < best.h:
