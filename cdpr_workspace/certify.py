@@ -60,15 +60,17 @@ class Certificate:
         return {"h": number(self.h), "r0": number(self.r0), "r1": number(self.r1), "certified": self.certified}
 
 
-@lru_cache(maxsize=1)
-def _closure_functions():
+@lru_cache(maxsize=2)
+def _closure_functions(third: bool = False):
     """The closure (x, z) of one cable, its gradient and Hessian in (fx, fz, L0),
     as functions of python-flint balls: sympy differentiates the formulas of
-    docs/method.md, section 2 (the cancellation-free form of z)."""
+    docs/method.md, section 2 (the cancellation-free form of z).  ``third``: the
+    third derivatives too, as a fifth function."""
     import sympy as sp
     from flint import arb
 
-    fx, fz, l0, w, ea = sp.symbols("fx fz l0 w ea", positive=True)
+    fx, l0, w, ea = sp.symbols("fx l0 w ea", positive=True)
+    fz = sp.Symbol("fz", real=True)
     va = fz - w * l0
     x = fx * l0 / ea + fx / w * (sp.asinh(fz / fx) - sp.asinh(va / fx))
     z = fz * l0 / ea - w * l0**2 / (2 * ea) + l0 * (2 * fz - w * l0) / (sp.sqrt(fx**2 + va**2) + sp.sqrt(fx**2 + fz**2))
@@ -81,7 +83,20 @@ def _closure_functions():
     values = compile_([x, z])
     gradients = compile_([[sp.diff(f, u) for u in unknowns] for f in (x, z)])
     hessians = compile_([[[sp.diff(f, u, v) for v in unknowns] for u in unknowns] for f in (x, z)])
-    return arb, values, gradients, hessians
+    if not third:
+        return arb, values, gradients, hessians
+    # The ten distinct third derivatives of each of x, z (j <= k <= m), laid out
+    # as the full 3 x 3 x 3 array by symmetry.
+    triples = [(j, k, m) for j in range(3) for k in range(j, 3) for m in range(k, 3)]
+    distinct = compile_([[sp.diff(f, unknowns[j], unknowns[k], unknowns[m]) for j, k, m in triples] for f in (x, z)])
+    where = {tuple(sorted((j, k, m))): n for n, (j, k, m) in enumerate(triples)}
+
+    def thirds(*args):
+        d = distinct(*args)
+        return [[[[d[r][where[tuple(sorted((j, k, m)))]] for m in range(3)] for k in range(3)] for j in range(3)]
+                for r in range(2)]
+
+    return arb, values, gradients, hessians, thirds
 
 
 def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:

@@ -127,13 +127,42 @@ def _lever_map(lever_i):
     return [[-one, z], [z, -one], [z, z], [z, rz], [-rz, z], [ry, -rx]]
 
 
+def _hessian_enclosure(hessians, thirds, box, w, ea):
+    """The closure Hessians (2 x 3 x 3) over ``box`` (fx, fz, L0 balls): the
+    intersection of their direct enclosure and the centred form H(c) + sum_k
+    T_k(box) (box_k - c_k) (c the box's centre, T the third derivatives), which
+    is much narrower on small boxes (the direct one loses the dependencies of
+    the Irvine formulas)."""
+    from flint import arb
+
+    direct = hessians(*box, w, ea)
+    centre = [arb(b.mid()) for b in box]
+    at_centre = hessians(*centre, w, ea)
+    third = thirds(*box, w, ea)
+    offset = [b - c for b, c in zip(box, centre)]
+    out = []
+    for r in range(2):
+        plane = []
+        for j in range(3):
+            line = []
+            for k in range(3):
+                centred = at_centre[r][j][k] + sum((third[r][j][k][m] * offset[m] for m in range(3)), arb(0))
+                try:
+                    line.append(direct[r][j][k].intersection(centred))
+                except ValueError:  # disjoint: cannot happen with correct enclosures
+                    raise ValueError("closure Hessian enclosures are disjoint") from None
+            plane.append(line)
+        out.append(plane)
+    return out
+
+
 def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: float) -> CellCertificate:
     """The parametric Krawczyk test (module docstring) of the square cell of
     ``half_width`` [m] about ``position`` (x, y, z) [m], with the platform's
     ``rotation`` (3 x 3), from the IK solution ``y0`` (6, 3) at its centre."""
     from flint import arb, arb_mat
 
-    _, values, gradients, hessians = _closure_functions()
+    _, values, gradients, hessians, thirds = _closure_functions(third=True)
     scales = Scales.of(robot)
     f_s, l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
     col = (f_s, f_s, l_s)
@@ -212,7 +241,7 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
             if phys[0].lower() <= 0 or phys[2].lower() <= 0:
                 return None
             try:
-                h = hessians(*phys, w, ea)
+                h = _hessian_enclosure(hessians, thirds, phys, w, ea)
             except (ZeroDivisionError, ValueError):
                 return None
             block = [[[h[r][j][k] * col[j] * col[k] / l_s for k in range(3)] for j in range(3)] for r in range(2)]
