@@ -127,18 +127,16 @@ def _lever_map(lever_i):
     return [[-one, z], [z, -one], [z, z], [z, rz], [-rz, z], [ry, -rx]]
 
 
-def _hessian_enclosure(hessians, thirds, box, w, ea):
-    """The closure Hessians (2 x 3 x 3) over ``box`` (fx, fz, L0 balls): the
-    intersection of their direct enclosure and the centred form H(c) + sum_k
-    T_k(box) (box_k - c_k) (c the box's centre, T the third derivatives), which
-    is much narrower on small boxes (the direct one loses the dependencies of
-    the Irvine formulas)."""
+def _hessian_enclosure(hessians, box, centre, at_centre, third, w, ea):
+    """The closure Hessians (2 x 3 x 3) over ``box`` (fx, fz, L0 balls) in the
+    centred form H(c) + sum_k T_k (box_k - c_k) (``centre`` c a point of the box
+    with ``at_centre`` = H(c); ``third`` the third derivatives enclosed over the
+    box or a box holding it), intersected with their direct enclosure: on small
+    boxes the centred one is much narrower (the direct one loses the
+    dependencies of the Irvine formulas)."""
     from flint import arb
 
     direct = hessians(*box, w, ea)
-    centre = [arb(b.mid()) for b in box]
-    at_centre = hessians(*centre, w, ea)
-    third = thirds(*box, w, ea)
     offset = [b - c for b, c in zip(box, centre)]
     out = []
     for r in range(2):
@@ -147,10 +145,7 @@ def _hessian_enclosure(hessians, thirds, box, w, ea):
             line = []
             for k in range(3):
                 centred = at_centre[r][j][k] + sum((third[r][j][k][m] * offset[m] for m in range(3)), arb(0))
-                try:
-                    line.append(direct[r][j][k].intersection(centred))
-                except ValueError:  # disjoint: cannot happen with correct enclosures
-                    raise ValueError("closure Hessian enclosures are disjoint") from None
+                line.append(direct[r][j][k].intersection(centred))
             plane.append(line)
         out.append(plane)
     return out
@@ -232,16 +227,25 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
     def box_of(radius):
         return [arb(float(u0[m])) + s[m][0] * xi[0] + s[m][1] * xi[1] + arb(0, float(radius[m])) for m in range(18)]
 
-    def hessians_over(box):
-        """Scaled closure Hessians per cable over the box; None where the box
-        reaches fx <= 0 or L0 <= 0 or an enclosure is not finite."""
+    centres = [[arb(float(v)) for v in y0[i]] for i in range(N_CABLES)]
+    at_centres = [hessians(*c, w, ea) for c in centres]
+    third_cache: dict = {}  # per cable, the third derivatives over the current wider box
+
+    def hessians_over(box, wider=None):
+        """Scaled closure Hessians per cable over the box, with third derivatives
+        enclosed over the box ``wider`` (holding it; default: the box itself);
+        None where the box reaches fx <= 0 or L0 <= 0 or an enclosure is not
+        finite."""
         out = []
         for i in range(N_CABLES):
             phys = [box[3 * i + j] * col[j] for j in range(3)]
-            if phys[0].lower() <= 0 or phys[2].lower() <= 0:
+            outer = phys if wider is None else [wider[3 * i + j] * col[j] for j in range(3)]
+            if outer[0].lower() <= 0 or outer[2].lower() <= 0:
                 return None
             try:
-                h = _hessian_enclosure(hessians, thirds, phys, w, ea)
+                if wider is None or i not in third_cache:
+                    third_cache[i] = thirds(*outer, w, ea)
+                h = _hessian_enclosure(hessians, phys, centres[i], at_centres[i], third_cache[i], w, ea)
             except (ZeroDivisionError, ValueError):
                 return None
             block = [[[h[r][j][k] * col[j] * col[k] / l_s for k in range(3)] for j in range(3)] for r in range(2)]
@@ -289,10 +293,11 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
     identity = arb_mat(18, 18, [1 if r == c else 0 for r in range(18) for c in range(18)])
     c0 = identity - a * j0
 
-    def contraction_parts(envelope):
+    def contraction_parts(envelope, wider=None):
         """I - A J0 - (A P_x) xi_x - (A P_y) xi_y over the box of radii
-        ``envelope``, and the closure Hessians there (None where not finite)."""
-        h = hessians_over(box_of(envelope))
+        ``envelope``, and the closure Hessians there (None where not finite);
+        ``wider``: as for hessians_over."""
+        h = hessians_over(box_of(envelope), wider)
         if h is None:
             return None, None
         along = [arb_mat(18, 18), arb_mat(18, 18)]
@@ -321,7 +326,9 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
     radius = 2.0 * size + 1e-300
     contraction = math.inf
     for _ in range(ITERATIONS):
-        base, h = contraction_parts(radius)
+        third_cache.clear()  # the third derivatives over the uniqueness box, for both tests
+        wide = box_of(UNIQUE * radius)
+        base, h = contraction_parts(radius, wide)
         if h is None:
             break
         contract, spread = contraction_over(base, h, radius)
@@ -334,7 +341,7 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
             # Uniqueness over a box UNIQUE times wider: every matrix of A Phi_v
             # there is regular when |C| r < r (a weighted norm below 1).
             unique = radius
-            wide_base, wide_h = contraction_parts(UNIQUE * radius)
+            wide_base, wide_h = contraction_parts(UNIQUE * radius, wide)
             if wide_h is not None:
                 whole, _ = contraction_over(wide_base, wide_h, UNIQUE * radius)
                 magnitude = np.array([[_up(abs(whole[r, c])) for c in range(18)] for r in range(18)])
@@ -848,3 +855,30 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
         "truncated": truncated, "seconds": time.perf_counter() - t0,
     }
     return {"leaves": leaves, "summary": summary}
+
+
+#: Cells are bisected by default down to this side [m] (the default depth).
+DEFAULT_CELL = 0.025
+
+
+def default_depth(alpha: float) -> int:
+    """The bisection depth that takes a grid cell of side ``alpha`` [m] down to
+    :data:`DEFAULT_CELL` or below."""
+    return int(min(MAX_DEPTH, max(0, math.ceil(math.log2(alpha / DEFAULT_CELL) - 1e-9))))
+
+
+def add_cells_to_json(data: dict, cells: dict) -> dict:
+    """The section's JSON with the top-level ``certified_area``,
+    ``undecided_area``, ``certified_out_area`` [m^2], the ``cell_certification``
+    summary and the leaves as ``cells`` {x, y, half_width [m], depth, status}."""
+    summary = cells["summary"]
+    for key in ("certified_area", "undecided_area", "certified_out_area"):
+        data[key] = summary[key]
+    data["cell_certification"] = summary
+    leaves = cells["leaves"]
+    data["cells"] = {
+        "x": [leaf.x for leaf in leaves], "y": [leaf.y for leaf in leaves],
+        "half_width": [leaf.half_width for leaf in leaves], "depth": [leaf.depth for leaf in leaves],
+        "status": [leaf.status for leaf in leaves],
+    }
+    return data

@@ -131,7 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     sec.add_argument("--plot", metavar="FILE.png", help="also write a figure of the border")
     sec.add_argument("--certify", action="store_true",
                      help="also certify every in border pose and polygon vertex (Kantorovich's theorem in ball "
-                     "arithmetic: h, r0, r1 per pose in the JSON; docs/method.md, section 7)")
+                     "arithmetic: h, r0, r1 per pose in the JSON) and the section's cells (a Krawczyk test over "
+                     "each cell: certified_area, undecided_area in the JSON); docs/method.md, section 7")
+    sec.add_argument("--certify-depth", type=int, default=None, metavar="N",
+                     help="bisect undecided cells N times (0 to 8; default: down to cells of 2.5 cm)")
+    sec.add_argument("--workers", type=int, default=None, metavar="N",
+                     help="processes that certify the cells (default: one per core)")
     sec.add_argument("--dpi", type=int, default=150, help="resolution of --plot (default 150; 20 to 1200)")
     sec.add_argument("--extent", choices=("workspace", "robot"), default="workspace",
                      help="--plot spans the workspace's border (default; the winches in an inset) or the robot")
@@ -393,14 +398,65 @@ def _run_atlas_query(args) -> int:
     return 0
 
 
+def _certify_options(args) -> tuple[int | None, int]:
+    """--certify-depth and --workers, checked (before any work)."""
+    from .certify_cells import MAX_DEPTH
+
+    if not args.certify:
+        raise UsageError("--certify-depth: only with --certify")
+    if args.certify_depth is not None and not 0 <= args.certify_depth <= MAX_DEPTH:
+        raise UsageError(f"--certify-depth: got {args.certify_depth}, expected 0 to {MAX_DEPTH} (bisections of a cell)")
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    if not 1 <= workers <= 256:
+        raise UsageError(f"--workers: got {workers}, expected 1 to 256 processes")
+    return args.certify_depth, workers
+
+
+def _certify_cells(robot, section, limits, certificates, depth, workers) -> dict | None:
+    """The certified cells of ``section`` with a progress bar; None when the
+    section has no closed border to fill."""
+    from tqdm import tqdm
+
+    from .certify_cells import certify_section_cells, default_depth
+
+    if section.polygons is None or not any(c.closed for c in section.polygons.chains):
+        print("cdpr-workspace: no closed border: cells not certified", file=sys.stderr)
+        return None
+    depth = default_depth(section.alpha) if depth is None else depth
+    with tqdm(total=1, unit="cell", file=sys.stderr, desc="certify cells", leave=False) as bar:
+        def progress(done, total):
+            bar.total = total
+            bar.update(done - bar.n)
+
+        cells = certify_section_cells(robot, section, limits, depth=depth, progress=progress,
+                                      pose_certificates=certificates["poses"], workers=workers)
+    s = cells["summary"]
+    print(f"cdpr-workspace: certified in {s['certified_area']:.4f} m^2, out {s['certified_out_area']:.4f} m^2, "
+          f"undecided {s['undecided_area']:.4f} m^2 (depth {s['depth']}, {s['cells_tested']} cells tested, "
+          f"{s['steps_certified']} of {s['steps']} steps of one branch), {s['seconds']:.1f} s", file=sys.stderr)
+    return cells
+
+
+def _add_cells(data: dict, cells: dict | None) -> dict:
+    if cells is None:
+        return data
+    from .certify_cells import add_cells_to_json
+
+    return add_cells_to_json(data, cells)
+
+
 def _run_section(args) -> int:
     _check_outputs(args, ("json", "csv", "plot"))
     if not 20 <= args.dpi <= 1200:
         raise UsageError(f"--dpi: got {args.dpi}, expected 20 to 1200 (dots per inch)")
+    depth = workers = None
+    if args.certify or args.certify_depth is not None:
+        depth, workers = _certify_options(args)
     robot = load_robot(args.robot)
-    result = cross_section(robot, section_request(args, robot))
+    request = section_request(args, robot)
+    result = cross_section(robot, request)
     data = result.to_dict()
-    certificates = None
+    certificates = cells = None
     if args.certify:
         from .certify import add_to_json, certify_section
 
@@ -409,6 +465,8 @@ def _run_section(args) -> int:
         s = data["certificates"]
         print(f"cdpr-workspace: certified {s['in_poses_certified']} of {s['in_poses']} in border poses and "
               f"{s['vertices_certified']} of {s['vertices']} polygon vertices, {s['seconds']:.1f} s", file=sys.stderr)
+        cells = _certify_cells(robot, result, request.limits, certificates, depth, workers)
+        data = _add_cells(data, cells)
     _emit_json(args.json, json.dumps(data, separators=(",", ":")))
     if args.csv:
         from .plotting import write_csv
@@ -418,7 +476,7 @@ def _run_section(args) -> int:
         from .plotting import plot_section
 
         _writing(lambda: plot_section(result, robot, args.plot, dpi=args.dpi, extent=args.extent,
-                                      certificates=certificates), args.plot, "--plot")
+                                      certificates=certificates, cells=cells), args.plot, "--plot")
     stats = result.stats
     print(
         f"cdpr-workspace: {stats['border_poses']} border poses, {stats['poses_solved']} poses solved, "

@@ -29,14 +29,16 @@ EXTENTS = ("workspace", "robot")
 
 
 def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: int = 150,
-                 extent: str = "workspace", certificates: dict | None = None) -> Path:
+                 extent: str = "workspace", certificates: dict | None = None, cells: dict | None = None) -> Path:
     """Write a figure of the border of ``section``; returns the path.
 
     ``extent`` "workspace" zooms on the border poses (with a margin), the robot's
     winches and the zoomed frame in an inset; "robot" spans the winches.  The
     legend sits outside the data; colours are colour-blind safe (conditions.py).
     ``certificates`` (certify.certify_section's): the in poses whose solution is
-    not certified are drawn hollow, black-edged.
+    not certified are drawn hollow, black-edged.  ``cells``
+    (certify_cells.certify_section_cells's): the cells shaded under the border,
+    certified in / certified out / undecided, their areas in the legend.
     """
     if extent not in EXTENTS:
         raise ValueError(f"extent: got {extent!r}, expected one of {', '.join(EXTENTS)}")
@@ -52,6 +54,8 @@ def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: 
     if certificates is not None:
         uncertified = np.array([c is not None and not c.certified for c in certificates["poses"]], dtype=bool)
         inside = inside & ~uncertified
+    if cells is not None:
+        _draw_cells(ax, cells)
     if np.any(inside):
         label = f"in, certified ({inside.sum()})" if certificates is not None else f"in ({inside.sum()})"
         ax.scatter(section.x[inside], section.y[inside], s=marker, c=cond.IN_COLOUR, label=label,
@@ -112,6 +116,29 @@ def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: 
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+#: Shading of the certified cells: status -> (colour, opacity, legend text).
+CELL_SHADES = {"in": (cond.IN_COLOUR, 0.35, "cells certified in"), "out": ("#555555", 0.35, "cells certified out"),
+               "undecided": ("#BBBBBB", 0.25, "cells undecided")}
+
+
+def _draw_cells(ax, cells: dict) -> None:
+    """The certified cells as squares under everything else, one colour per status."""
+    from matplotlib.collections import PolyCollection
+
+    leaves = cells["leaves"]
+    keys = {"in": "certified_area", "out": "certified_out_area", "undecided": "undecided_area"}
+    for status, (colour, opacity, text) in CELL_SHADES.items():
+        chosen = [leaf for leaf in leaves if leaf.status == status]
+        if not chosen:
+            continue
+        squares = [[(c.x - c.half_width, c.y - c.half_width), (c.x + c.half_width, c.y - c.half_width),
+                    (c.x + c.half_width, c.y + c.half_width), (c.x - c.half_width, c.y + c.half_width)]
+                   for c in chosen]
+        area = cells["summary"][keys[status]]
+        ax.add_collection(PolyCollection(squares, facecolors=colour, edgecolors="none", alpha=opacity, zorder=0,
+                                         label=f"{text}: {area:.3f} m²"))
 
 
 def _draw_winches(ax, winches: np.ndarray, fontsize: int = 8) -> None:
