@@ -60,41 +60,69 @@ class Certificate:
         return {"h": number(self.h), "r0": number(self.r0), "r1": number(self.r1), "certified": self.certified}
 
 
-@lru_cache(maxsize=2)
-def _closure_functions(third: bool = False):
+@lru_cache(maxsize=4)
+def _closure_functions(third: bool = False, same_sign: bool = False):
     """The closure (x, z) of one cable, its gradient and Hessian in (fx, fz, L0),
     as functions of python-flint balls: sympy differentiates the formulas of
     docs/method.md, section 2 (the cancellation-free form of z).  ``third``: the
-    third derivatives too, as a fifth function."""
+    third derivatives too, as a fifth function.
+
+    ``same_sign``: x in a form for fz and va = fz - w L0 of one sign (the
+    vertical force keeps its sign along the cable) without the difference of
+    two asinh: asinh(a) - asinh(b) = asinh(w L0 (fz + va) / (fz ta + va tb))
+    (a = fz / fx, b = va / fx, ta and tb the end tensions).  Over a box the
+    difference loses about (box width) / w, which light cables cannot afford."""
     import sympy as sp
     from flint import arb
 
     fx, l0, w, ea = sp.symbols("fx l0 w ea", positive=True)
     fz = sp.Symbol("fz", real=True)
     va = fz - w * l0
-    x = fx * l0 / ea + fx / w * (sp.asinh(fz / fx) - sp.asinh(va / fx))
+    if same_sign:
+        ta, tb = sp.sqrt(fx**2 + va**2), sp.sqrt(fx**2 + fz**2)
+        x = fx * l0 / ea + fx / w * sp.asinh(w * l0 * (fz + va) / (fz * ta + va * tb))
+    else:
+        x = fx * l0 / ea + fx / w * (sp.asinh(fz / fx) - sp.asinh(va / fx))
     z = fz * l0 / ea - w * l0**2 / (2 * ea) + l0 * (2 * fz - w * l0) / (sp.sqrt(fx**2 + va**2) + sp.sqrt(fx**2 + fz**2))
     unknowns = (fx, fz, l0)
     modules = [{"asinh": lambda v: v.asinh(), "sqrt": lambda v: v.sqrt()}, "math"]
 
-    def compile_(expressions):
-        return sp.lambdify((fx, fz, l0, w, ea), expressions, modules=modules)
+    def compile_(rows, *shape):
+        """A function of the balls (fx, fz, L0, w, EA) returning the flat list
+        ``rows`` as nested lists of ``shape``.  sympy eliminates the common
+        subexpressions of a flat list only (25 times faster on the third
+        derivatives)."""
+        flat = sp.lambdify((fx, fz, l0, w, ea), rows, modules=modules, cse=True)
+        if not shape:
+            return flat
+        size = int(np.prod(shape[1:]))
 
+        def nest(items, dims):
+            if len(dims) == 1:
+                return list(items)
+            step = len(items) // dims[0]
+            return [nest(items[k * step:(k + 1) * step], dims[1:]) for k in range(dims[0])]
+
+        assert len(rows) == shape[0] * size
+        return lambda *args: nest(flat(*args), shape)
+
+    pairs = [(j, k) for j in range(3) for k in range(3)]
     values = compile_([x, z])
-    gradients = compile_([[sp.diff(f, u) for u in unknowns] for f in (x, z)])
-    hessians = compile_([[[sp.diff(f, u, v) for v in unknowns] for u in unknowns] for f in (x, z)])
+    gradients = compile_([sp.diff(f, u) for f in (x, z) for u in unknowns], 2, 3)
+    hessians = compile_([sp.diff(f, unknowns[j], unknowns[k]) for f in (x, z) for j, k in pairs], 2, 3, 3)
     if not third:
         return arb, values, gradients, hessians
     # The ten distinct third derivatives of each of x, z (j <= k <= m), laid out
     # as the full 3 x 3 x 3 array by symmetry.
     triples = [(j, k, m) for j in range(3) for k in range(j, 3) for m in range(k, 3)]
-    distinct = compile_([[sp.diff(f, unknowns[j], unknowns[k], unknowns[m]) for j, k, m in triples] for f in (x, z)])
+    distinct = compile_([sp.diff(f, unknowns[j], unknowns[k], unknowns[m]) for f in (x, z) for j, k, m in triples],
+                        2, len(triples))
     where = {tuple(sorted((j, k, m))): n for n, (j, k, m) in enumerate(triples)}
+    layout = [[[where[tuple(sorted((j, k, m)))] for m in range(3)] for k in range(3)] for j in range(3)]
 
     def thirds(*args):
         d = distinct(*args)
-        return [[[[d[r][where[tuple(sorted((j, k, m)))]] for m in range(3)] for k in range(3)] for j in range(3)]
-                for r in range(2)]
+        return [[[[d[r][n] for n in line] for line in plane] for plane in layout] for r in range(2)]
 
     return arb, values, gradients, hessians, thirds
 
@@ -271,97 +299,3 @@ def add_to_json(data: dict, certificates: dict) -> dict:
         start += n
     data["certificates"] = certificates["summary"]
     return data
-
-
-
-def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: float) -> Certificate:
-    """Kantorovich's theorem uniformly over the square cell of half-width
-    ``half_width`` [m] about ``position`` (horizontal, at its altitude and
-    ``rotation``), from the solution ``y0`` at its centre, in the affine
-    invariant form with the fixed approximate inverse A = J(u0)^-1:
-
-    - eta >= ||A G_p(u0)|| and kappa >= ||I - A J_p(u0)|| for every pose p of the
-      cell: moving G by at most rho = sqrt(2) half_width changes each chord by at
-      most rho and each cable's horizontal direction by at most 2 rho / chord,
-      hence bounds, entry by entry, on how much G (chords, wrench rows) and J
-      (wrench rows) change;
-    - omega >= ||A (J(u) - J(v))|| / ||u - v|| over the ball B(u0, R): A times the
-      closure rows' second derivatives enclosed over the ball (J does not
-      otherwise depend on u, nor its second derivatives on p);
-    - h = omega eta / (1 - kappa)^2 <= 1/2: every pose of the cell has a unique
-      solution within r0 = ((1 - kappa) - sqrt((1 - kappa)^2 - 2 omega eta)) / omega
-      of u0 (Newton-Kantorovich with an approximate inverse).
-
-    Returns the certificate (h, r0, r1 = min(R, the larger root)); beta is
-    ||A|| and gamma is omega."""
-    from flint import arb, arb_mat
-
-    hessians = _closure_functions()[3]
-    geometry, y0, col, jac, g = _system(robot, position, rotation, y0)
-    none = Certificate(np.inf, np.nan, np.nan, np.nan, np.nan, np.nan)
-    rho = arb(2).sqrt() * arb(float(half_width))
-    x_b = geometry.x_b[0]
-    if np.any(x_b <= 2 * float(rho.upper())):
-        return none
-    try:
-        a = jac.inv()
-    except ZeroDivisionError:
-        return none
-    scales = Scales.of(robot)
-    f_s, m_s, l_s = arb(scales.force), arb(scales.moment), arb(scales.length)
-    # Entry bounds of the changes of G(u0) and J(u0) over the cell.
-    du = [2 * rho / arb(float(v)) for v in x_b]  # |u(p) - u(p0)| <= 2 |d - d0| / |d0|
-    arm = [arb(float(np.linalg.norm(r))) for r in geometry.lever[0]]
-    delta_g = arb_mat(18, 1)
-    delta_j = arb_mat(18, 18)
-    for i in range(N_CABLES):
-        delta_g[2 * i, 0] = rho / l_s
-        for k in range(6):
-            size = du[i] if k < 3 else arm[i] * du[i]
-            row_scale = f_s if k < 3 else m_s
-            delta_g[12 + k, 0] += size * arb(float(y0[i, 0])) / row_scale
-            delta_j[12 + k, 3 * i] = size * f_s / row_scale
-    abs_a = arb_mat([[abs(a[r, c]) for c in range(18)] for r in range(18)])
-    eta = _norm(a * g) + _norm(abs_a * delta_g)
-    kappa = _norm(arb_mat(18, 18, [1 if r == c else 0 for r in range(18) for c in range(18)]) - a * jac) + _norm(abs_a * delta_j)
-    if not kappa < 1.0:
-        return none
-    w, ea = arb(robot.cable_weight), arb(robot.stiffness)
-    best = none
-    for radius in RADII + (4 * eta / (1 - kappa),):
-        omega = _affine_lipschitz(a, hessians, y0, col, l_s, w, ea, radius)
-        if not np.isfinite(omega):
-            continue
-        h = float((arb(omega) * arb(eta) / (1 - arb(kappa)) ** 2).upper())
-        if h <= 0.5:
-            root = ((1 - arb(kappa)) ** 2 - 2 * arb(omega) * arb(eta)).sqrt()
-            r0 = float(((1 - arb(kappa) - root) / arb(omega)).upper()) if omega > 0 else eta / (1 - kappa)
-            r1 = min(radius, float(((1 - arb(kappa) + root) / arb(omega)).lower())) if omega > 0 else radius
-            if r0 <= radius:
-                return Certificate(h, r0, r1, _norm(a), eta, omega)
-        if h < best.h:
-            best = Certificate(h, np.nan, np.nan, _norm(a), eta, omega)
-    return best
-
-
-def _affine_lipschitz(a, hessians, y0, col, l_s, w, ea, radius: float) -> float:
-    """Upper bound of ||A (J(u) - J(v))|| / ||u - v|| over the ball of ``radius``
-    about y0 (scaled unknowns, infinity norm); inf when the ball reaches fx <= 0
-    or L0 <= 0."""
-    from flint import arb
-
-    blocks = _hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius)
-    if blocks is None:
-        return np.inf
-    worst = 0.0
-    for r in range(18):
-        total = arb(0)
-        for i, block in enumerate(blocks):
-            for j in range(3):
-                for k in range(3):
-                    total += abs(a[r, 2 * i] * block[0][j][k] + a[r, 2 * i + 1] * block[1][j][k])
-        bound = float(total.upper())
-        if not np.isfinite(bound):
-            return np.inf
-        worst = max(worst, bound)
-    return worst

@@ -45,8 +45,10 @@ from .certify import _closure_functions
 from .ik import Scales
 from .robot import N_CABLES, Robot
 
-#: Krawczyk iterations (radius inflations) per cell.
-ITERATIONS = 6
+#: Krawczyk iterations (radius inflations) per cell: on MARIONET-CRANE every
+#: success came at the first or second (150 random poses, 3 half-widths).
+ITERATIONS = 3
+SAME_SIGN = True
 #: Inflation factor of the radii between iterations.
 INFLATION = 1.5
 #: A certified cell's solution is then shown unique over a box this many times
@@ -83,6 +85,8 @@ class CellCertificate:
     enclosure: np.ndarray | None = None
     #: Radii (18,) within which the solution is unique (``radius`` or wider).
     unique_radius: np.ndarray | None = None
+    #: Krawczyk iterations (trial radii) used.
+    iterations: int = 0
 
     def deviation_bound(self, xi: np.ndarray) -> np.ndarray:
         """|u - u0| bound (18,) of the predictor at offset ``xi`` (2,) from the centre."""
@@ -158,6 +162,7 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
     from flint import arb, arb_mat
 
     _, values, gradients, hessians, thirds = _closure_functions(third=True)
+    one_sign = _closure_functions(third=True, same_sign=True) if SAME_SIGN else None
     scales = Scales.of(robot)
     f_s, l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
     col = (f_s, f_s, l_s)
@@ -175,9 +180,9 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
     hw = float(half_width)
     xi = (arb(0, hw), arb(0, hw))
 
-    def failed(contraction=math.inf, tangent=np.zeros((18, 2))):
+    def failed(contraction=math.inf, tangent=np.zeros((18, 2)), iterations=0):
         return CellCertificate((float(position[0]), float(position[1])), hw, False, u0, tangent,
-                               np.full(18, np.nan), None, contraction)
+                               np.full(18, np.nan), None, contraction, iterations=iterations)
 
     at = _Geometry(robot, lever, arb(float(position[0])), arb(float(position[1])))
     cell = _Geometry(robot, lever, arb(float(position[0]), hw), arb(float(position[1]), hw))
@@ -242,10 +247,15 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
             outer = phys if wider is None else [wider[3 * i + j] * col[j] for j in range(3)]
             if outer[0].lower() <= 0 or outer[2].lower() <= 0:
                 return None
+            form_h, form_t = hessians, thirds
+            if one_sign is not None:
+                va = outer[1] - w * outer[2]
+                if (outer[1] < 0 and va < 0) or (outer[1] > 0 and va > 0):
+                    form_h, form_t = one_sign[3], one_sign[4]
             try:
                 if wider is None or i not in third_cache:
-                    third_cache[i] = thirds(*outer, w, ea)
-                h = _hessian_enclosure(hessians, phys, centres[i], at_centres[i], third_cache[i], w, ea)
+                    third_cache[i] = form_t(*outer, w, ea)
+                h = _hessian_enclosure(form_h, phys, centres[i], at_centres[i], third_cache[i], w, ea)
             except (ZeroDivisionError, ValueError):
                 return None
             block = [[[h[r][j][k] * col[j] * col[k] / l_s for k in range(3)] for j in range(3)] for r in range(2)]
@@ -325,7 +335,7 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
 
     radius = 2.0 * size + 1e-300
     contraction = math.inf
-    for _ in range(ITERATIONS):
+    for iteration in range(ITERATIONS):
         third_cache.clear()  # the third derivatives over the uniqueness box, for both tests
         wide = box_of(UNIQUE * radius)
         base, h = contraction_parts(radius, wide)
@@ -351,9 +361,9 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
             lower = np.array([_down(b * col[m % 3]) for m, b in enumerate(box)]).reshape(6, 3)
             upper = np.array([_up(b * col[m % 3]) for m, b in enumerate(box)]).reshape(6, 3)
             return CellCertificate((float(position[0]), float(position[1])), hw, True, u0, tangent, radius,
-                                   (lower, upper), contraction, size, unique)
+                                   (lower, upper), contraction, size, unique, iteration + 1)
         radius = np.maximum(radius, INFLATION * size)
-    return failed(contraction, tangent)
+    return failed(contraction, tangent, ITERATIONS)
 
 
 def _interval(lower: float, upper: float):

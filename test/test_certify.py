@@ -77,34 +77,6 @@ def test_a_wrong_solution_is_not_certified(robot):
     assert not c.certified and c.eta > 1e-4
 
 
-def test_a_cell_certificate_holds_for_every_pose_of_a_small_cell(robot):
-    """certify_cell (Kantorovich uniformly over a cell, affine invariant form):
-    a 0.1 mm cell about (2, 7, 2) is certified, and the certified solutions of
-    poses in its corners lie within its r0 of the centre's; a 1 mm cell is not
-    certified (the theorem is that local here), and neither is a cell at a fold."""
-    from cdpr_workspace.certify import certify_cell
-
-    centre = np.array([2.0, 7.0, Z])
-    (first, *_) = solve_ik(robot, centre)
-    y0 = np.c_[first.fx, first.fz, first.rest_length]
-    c = certify_cell(robot, centre, np.eye(3), y0, 1e-4)
-    assert c.certified and c.r0 > 0
-    scales = ik.Scales.of(robot)
-    col = np.array([scales.force, scales.force, scales.length])
-    for corner in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-        p = centre + 1e-4 * np.array([*corner, 0.0])
-        geometry = ik.pose_geometry(robot, [p])
-        solved = ik.newton(robot, geometry, y0[None])
-        assert solved.converged[0]
-        assert np.max(np.abs((solved.y[0] - y0) / col)) <= c.r0
-    assert not certify_cell(robot, centre, np.eye(3), y0, 1e-3).certified
-    s = cross_section(robot, SectionRequest(altitude=Z, alpha=0.05, start=(3.0, 8.0),
-                                            conditions=("tension", "ground")))
-    (chain,) = s.polygons.chains
-    k = next(k for k, label in enumerate(chain.labels) if label == "singular")
-    assert not certify_cell(robot, [*chain.vertices[k], Z], np.eye(3), s.polygons.vertex_solutions[k], 1e-5).certified
-
-
 def test_the_figure_marks_the_uncertified_in_poses(robot, tmp_path):
     import matplotlib.pyplot as plt
 
