@@ -61,7 +61,7 @@ class Certificate:
 
 
 @lru_cache(maxsize=4)
-def _closure_functions(third: bool = False, same_sign: bool = False):
+def _closure_functions(third: bool = False, same_sign: bool = False, fast: bool = False):
     """The closure (x, z) of one cable, its gradient and Hessian in (fx, fz, L0),
     as functions of python-flint balls: sympy differentiates the formulas of
     docs/method.md, section 2 (the cancellation-free form of z).  ``third``: the
@@ -71,7 +71,12 @@ def _closure_functions(third: bool = False, same_sign: bool = False):
     vertical force keeps its sign along the cable) without the difference of
     two asinh: asinh(a) - asinh(b) = asinh(w L0 (fz + va) / (fz ta + va tb))
     (a = fz / fx, b = va / fx, ta and tb the end tensions).  Over a box the
-    difference loses about (box width) / w, which light cables cannot afford."""
+    difference loses about (box width) / w, which light cables cannot afford.
+
+    ``fast``: compiled with common subexpressions eliminated, 5 to 25 times
+    faster; its enclosures of the Hessians over a ball are a little wider
+    (measured: 93 instead of 108 of the 436 polygon vertices of case 3 at 5 cm
+    certified), so the certificate of a single pose does without."""
     import sympy as sp
     from flint import arb
 
@@ -90,9 +95,8 @@ def _closure_functions(third: bool = False, same_sign: bool = False):
     def compile_(rows, *shape):
         """A function of the balls (fx, fz, L0, w, EA) returning the flat list
         ``rows`` as nested lists of ``shape``.  sympy eliminates the common
-        subexpressions of a flat list only (25 times faster on the third
-        derivatives)."""
-        flat = sp.lambdify((fx, fz, l0, w, ea), rows, modules=modules, cse=True)
+        subexpressions (``fast``) of a flat list only."""
+        flat = sp.lambdify((fx, fz, l0, w, ea), rows, modules=modules, cse=fast)
         if not shape:
             return flat
         size = int(np.prod(shape[1:]))

@@ -48,7 +48,6 @@ from .robot import N_CABLES, Robot
 #: Krawczyk iterations (radius inflations) per cell: on MARIONET-CRANE every
 #: success came at the first or second (150 random poses, 3 half-widths).
 ITERATIONS = 3
-SAME_SIGN = True
 #: Inflation factor of the radii between iterations.
 INFLATION = 1.5
 #: A certified cell's solution is then shown unique over a box this many times
@@ -161,8 +160,8 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
     ``rotation`` (3 x 3), from the IK solution ``y0`` (6, 3) at its centre."""
     from flint import arb, arb_mat
 
-    _, values, gradients, hessians, thirds = _closure_functions(third=True)
-    one_sign = _closure_functions(third=True, same_sign=True) if SAME_SIGN else None
+    _, values, gradients, hessians, thirds = _closure_functions(third=True, fast=True)
+    one_sign = _closure_functions(third=True, same_sign=True, fast=True)
     scales = Scales.of(robot)
     f_s, l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
     col = (f_s, f_s, l_s)
@@ -248,10 +247,9 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
             if outer[0].lower() <= 0 or outer[2].lower() <= 0:
                 return None
             form_h, form_t = hessians, thirds
-            if one_sign is not None:
-                va = outer[1] - w * outer[2]
-                if (outer[1] < 0 and va < 0) or (outer[1] > 0 and va > 0):
-                    form_h, form_t = one_sign[3], one_sign[4]
+            va = outer[1] - w * outer[2]
+            if (outer[1] < 0 and va < 0) or (outer[1] > 0 and va > 0):  # x without the asinh difference
+                form_h, form_t = one_sign[3], one_sign[4]
             try:
                 if wider is None or i not in third_cache:
                     third_cache[i] = form_t(*outer, w, ea)

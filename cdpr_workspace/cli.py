@@ -180,6 +180,9 @@ def build_parser() -> argparse.ArgumentParser:
             k.add_argument("--quiet", action="store_true", help="no progress on stderr")
             k.add_argument("--certify", action="store_true",
                            help="certify every in border pose (the request's certify; docs/method.md, section 7)")
+            k.add_argument("--certify-depth", type=int, default=None, metavar="N",
+                           help="with --certify, also certify the section's cells, undecided ones bisected N "
+                           "times (the request's certify_cells and certify_depth; slow: minutes at 5 cm)")
         k.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the answer")
 
     bag = sub.add_parser("bag", help="bag tools")
@@ -403,10 +406,11 @@ def _certify_options(args) -> tuple[int | None, int]:
     from .certify_cells import MAX_DEPTH
 
     if not args.certify:
-        raise UsageError("--certify-depth: only with --certify")
+        raise UsageError(f"{'--certify-depth' if args.certify_depth is not None else '--workers'}: only with --certify")
     if args.certify_depth is not None and not 0 <= args.certify_depth <= MAX_DEPTH:
         raise UsageError(f"--certify-depth: got {args.certify_depth}, expected 0 to {MAX_DEPTH} (bisections of a cell)")
-    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    workers = getattr(args, "workers", None)
+    workers = (os.cpu_count() or 1) if workers is None else workers
     if not 1 <= workers <= 256:
         raise UsageError(f"--workers: got {workers}, expected 1 to 256 processes")
     return args.certify_depth, workers
@@ -450,7 +454,7 @@ def _run_section(args) -> int:
     if not 20 <= args.dpi <= 1200:
         raise UsageError(f"--dpi: got {args.dpi}, expected 20 to 1200 (dots per inch)")
     depth = workers = None
-    if args.certify or args.certify_depth is not None:
+    if args.certify or args.certify_depth is not None or args.workers is not None:
         depth, workers = _certify_options(args)
     robot = load_robot(args.robot)
     request = section_request(args, robot)
@@ -561,6 +565,8 @@ def _run_call(args) -> int:
             _finite(values, option)
         if args.max_poses is not None and not 0 < args.max_poses <= 2**32 - 1:
             raise UsageError(f"--max-poses: got {args.max_poses}, expected a positive integer at most {2**32 - 1}")
+        if args.certify_depth is not None:
+            _certify_options(args)
     return run(args.kind, args)
 
 

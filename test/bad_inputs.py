@@ -181,6 +181,15 @@ STRICT_REQUESTS = [
     BadInput("call --timeout 0", "--timeout: got 0.0", cli=["call", "ik", "--position", "3", "8", "2", "--timeout", "0"]),
     BadInput("call --node with a bad name", "--node: 'bad name!' is not a valid node name",
              cli=["call", "ik", "--position", "3", "8", "2", "--node", "bad name!"]),
+    BadInput("certify depth 9", "got 9, expected 0 to 8 (bisections of a cell)",
+             cli=["section", "--alpha", "0.1", "--certify", "--certify-depth", "9"],
+             service="section", request=dict(certify=True, certify_cells=True, certify_depth=9)),
+    BadInput("--certify-depth without --certify", "--certify-depth: only with --certify",
+             cli=["section", "--alpha", "0.1", "--certify-depth", "1"]),
+    BadInput("certify_cells without certify", "certify_cells: true while certify is false",
+             service="section", request=dict(certify_cells=True)),
+    BadInput("--workers 0", "--workers: got 0, expected 1 to 256",
+             cli=["section", "--alpha", "0.1", "--certify", "--workers", "0"]),
     BadInput("min rest length above max", "no pose can meet both",
              cli=["section", "--conditions", "rest_length", "--min-rest-length", "30", "--max-rest-length", "10"],
              service="section", request=dict(conditions=["rest_length"], min_rest_length=30.0, max_rest_length=10.0)),
@@ -261,6 +270,9 @@ def service_request(entry: BadInput) -> tuple[type, object]:
         if name in r:
             setattr(req, name, float(r[name]))
     req.max_poses = int(r.get("max_poses", 0))
+    req.certify = bool(r.get("certify", False))
+    req.certify_cells = bool(r.get("certify_cells", False))
+    req.certify_depth = int(r.get("certify_depth", 0))
     return ComputeCrossSection, req
 
 

@@ -111,7 +111,7 @@ def test_section_writes_json_csv_and_plot(tmp_path, capsys):
 
 def test_section_certify_adds_certificates(tmp_path, capsys):
     code, _, err = run(capsys, "section", "--alpha", "0.1", "--conditions", "tension,ground", "--certify",
-                       "--json", str(tmp_path / "c.json"))
+                       "--certify-depth", "1", "--workers", "1", "--json", str(tmp_path / "c.json"))
     assert code == 0 and "certified" in err
     data = json.loads((tmp_path / "c.json").read_text())
     summary = data["certificates"]
@@ -124,6 +124,15 @@ def test_section_certify_adds_certificates(tmp_path, capsys):
             c["r0"] is None)
     vertices = [v for chain in data["chains"] for v in chain["vertex_certificates"]]
     assert len(vertices) == summary["vertices"] == sum(len(chain["vertices"]) for chain in data["chains"])
+    # The cells: their areas add up to the cells' squares, and the top level
+    # carries the three areas of cell_certification.
+    cells = data["cells"]
+    squares = {s: sum((2 * h) ** 2 for h, t in zip(cells["half_width"], cells["status"]) if t == s)
+               for s in ("in", "out", "undecided")}
+    for key, status in (("certified_area", "in"), ("certified_out_area", "out"), ("undecided_area", "undecided")):
+        assert data[key] == data["cell_certification"][key] == pytest.approx(squares[status], abs=1e-9)
+    assert set(cells["depth"]) <= {0, 1} and data["cell_certification"]["depth"] == 1
+    assert "certified in" in err and "undecided" in err
 
 
 def test_section_figure_size_extent_and_dpi(tmp_path, capsys, robot):

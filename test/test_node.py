@@ -285,6 +285,24 @@ def test_cross_section_certify_matches_the_core(running, robot):
     assert checked == 5
 
 
+def test_cross_section_certified_cells_match_the_core(running, robot):
+    """certify_cells through the service gives the core's areas and counts."""
+    from cdpr_workspace.certify_cells import certify_section_cells
+
+    req = section_request(alpha=0.2)
+    req.certify, req.certify_cells, req.certify_depth = True, True, 1
+    response = running.call(ComputeCrossSection, "compute_cross_section", req, timeout=120.0)
+    assert response.success, response.message
+    core = cross_section(robot, SectionRequest(altitude=2.0, alpha=0.2, start=(3.0, 8.0),
+                                               conditions=("tension", "ground")))
+    s = certify_section_cells(robot, core, depth=1)["summary"]
+    assert response.cells_tested == s["cells_tested"] > 0
+    for key in ("certified_area", "undecided_area", "certified_out_area"):
+        assert getattr(response, key) == pytest.approx(s[key], abs=1e-12), key
+    assert (response.steps, response.steps_certified) == (s["steps"], s["steps_certified"])
+    assert response.certified_area + response.undecided_area + response.certified_out_area >= response.area
+
+
 def _cli(*argv):
     import json
     import subprocess
@@ -314,7 +332,7 @@ def test_call_prints_the_offline_json(running):
     # --certify: the same certificates through the node as offline.
     code, online, err = _cli("call", "section", *args, "--certify", "--quiet")
     assert code == 0, err
-    _, offline, _ = _cli("section", *args, "--certify")
+    _, offline, _ = _cli("section", *args, "--certify", "--certify-depth", "0")
     assert online["points"] == offline["points"]
     assert online["certificates"]["in_poses_certified"] == offline["certificates"]["in_poses_certified"] > 0
 

@@ -177,6 +177,9 @@ def build_request(kind: str, args):
     request.polygons = args.polygon_tolerance is None or args.polygon_tolerance > 0
     request.polygon_tolerance = 0.0 if args.polygon_tolerance is None else max(0.0, args.polygon_tolerance)
     request.certify = bool(getattr(args, "certify", False))
+    depth = getattr(args, "certify_depth", None)
+    request.certify_cells = depth is not None
+    request.certify_depth = 0 if depth is None else int(depth)
     return request
 
 
@@ -210,6 +213,11 @@ def payload(kind: str, args, response) -> dict:
            if args.polygon_tolerance is None or args.polygon_tolerance > 0 else {}),
         **({"certificates": {"in_poses": response.poses_certifiable, "in_poses_certified": response.poses_certified}}
            if args.certify else {}),
+        **({"certified_area": response.certified_area, "undecided_area": response.undecided_area,
+            "certified_out_area": response.certified_out_area,
+            "cell_certification": {"cells_tested": response.cells_tested, "steps": response.steps,
+                                   "steps_certified": response.steps_certified}}
+           if getattr(args, "certify_depth", None) is not None else {}),
     }
 
 

@@ -115,6 +115,20 @@ def limits_from_msg(req) -> Limits:
     return Limits(**values)
 
 
+def _check_cells(req) -> None:
+    """certify_cells and certify_depth (when the message has them)."""
+    from ..certify_cells import MAX_DEPTH
+
+    if not getattr(req, "certify_cells", False):
+        return
+    if not req.certify:
+        raise RequestError("certify_cells: true while certify is false; set certify too")
+    if not req.polygons:
+        raise RequestError("certify_cells: true while polygons is false; the cells fill the polygonal border")
+    if req.certify_depth > MAX_DEPTH:
+        raise RequestError(f"certify_depth: got {req.certify_depth}, expected 0 to {MAX_DEPTH} (bisections of a cell)")
+
+
 def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses: int,
                              time_budget: float | None) -> SectionRequest:
     """A core request from a ComputeCrossSection request (service or action goal:
@@ -145,6 +159,7 @@ def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses:
     tolerance = _finite(req.polygon_tolerance, "polygon_tolerance", "m")
     if tolerance < 0:
         raise RequestError(f"polygon_tolerance: got {tolerance!r}, expected >= 0 (m; 0 means 0.001 m)")
+    _check_cells(req)
     return SectionRequest(
         altitude=float(altitude),
         alpha=step if step > 0 else alpha,
@@ -172,12 +187,21 @@ def border_points(section: CrossSection, certificates=None) -> list[BorderPoint]
     return points
 
 
-def fill_section_response(response, section: CrossSection, certificates=None):
+def fill_section_response(response, section: CrossSection, certificates=None, cells=None):
+    """``cells``: certify_cells.certify_section_cells's, or None."""
     response.success = True
     response.points = border_points(section, certificates)
     if certificates:
         response.poses_certified = certificates["summary"]["in_poses_certified"]
         response.poses_certifiable = certificates["summary"]["in_poses"]
+    if cells:
+        s = cells["summary"]
+        response.certified_area = float(s["certified_area"])
+        response.undecided_area = float(s["undecided_area"])
+        response.certified_out_area = float(s["certified_out_area"])
+        response.cells_tested = int(s["cells_tested"])
+        response.steps = int(s["steps"])
+        response.steps_certified = int(s["steps_certified"])
     stats = section.stats
     response.poses_solved = int(stats["poses_solved"])
     response.newton_iterations = int(stats["newton_iterations"])

@@ -33,7 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import MarkerArray
 
-from ..border import CANCELED, SectionError, cross_section
+from ..border import CANCELED, PROGRESS_INTERVAL, SectionError, cross_section
 from ..pose import PoseError
 from . import convert
 from .actions import SectionAction
@@ -246,16 +246,17 @@ class WorkspaceNode(Node):
             response.message = (f"the node is shutting down: the cross-section was canceled after "
                                 f"{section.stats['poses_solved']} poses solved")
             return section
-        certificates = None
+        certificates = cells = None
         if getattr(request, "certify", False) and not canceled:
-            from ..certify import certify_section
-
-            certificates = certify_section(robot, section, cancel=stop, vertices=False,
-                                           progress=self._certify_progress(section, progress))
+            try:
+                certificates, cells = self._certify(robot, request, section, section_request, progress, stop)
+            except Exception as error:
+                self.internal(response, error)
+                return section
         self.count("served")
         with self._counts_lock:
             self._counts["last_section_seconds"] = float(section.stats["seconds"])
-        convert.fill_section_response(response, section, certificates)
+        convert.fill_section_response(response, section, certificates, cells)
         response.robot = robot.name
         response.altitude = section.altitude
         response.alpha = section.alpha
@@ -274,10 +275,25 @@ class WorkspaceNode(Node):
         self.get_logger().info(response.message)
         return section
 
+    def _certify(self, robot, request, section, section_request, progress, stop):
+        """The certificates of the in border poses and, with certify_cells, of
+        the cells (on this thread: one core)."""
+        from ..certify import certify_section
+
+        certificates = certify_section(robot, section, cancel=stop, vertices=False,
+                                       progress=self._certify_progress(section, progress, "certify"))
+        if not request.certify_cells or stop():
+            return certificates, None
+        from ..certify_cells import certify_section_cells
+
+        return certificates, certify_section_cells(
+            robot, section, section_request.limits, depth=int(request.certify_depth), cancel=stop,
+            pose_certificates=certificates["poses"], progress=self._certify_progress(section, progress, "certify_cells"))
+
     @staticmethod
-    def _certify_progress(section, progress):
-        """The action's feedback during certification: phase "certify", at most
-        every 0.25 s and at the end; None without a progress callback."""
+    def _certify_progress(section, progress, phase: str):
+        """The action's feedback during certification: ``phase``, at most every
+        PROGRESS_INTERVAL and at the end; None without a progress callback."""
         if progress is None:
             return None
         t0 = time.perf_counter()
@@ -285,11 +301,11 @@ class WorkspaceNode(Node):
 
         def report(done: int, total: int) -> None:
             now = time.perf_counter()
-            if done < total and now - last[0] < 0.25:
+            if done < total and now - last[0] < PROGRESS_INTERVAL:
                 return
             last[0] = now
             stats = section.stats
-            progress({"phase": "certify", "poses_solved": stats["poses_solved"],
+            progress({"phase": phase, "poses_solved": stats["poses_solved"],
                       "border_poses": stats["border_poses"], "newton_iterations": stats["newton_iterations"],
                       "seconds": stats["seconds"] + now - t0})
         return report
