@@ -160,13 +160,14 @@ def weightless(request):
     section = cross_section(robot, SectionRequest(altitude=Z, alpha=0.05, start=(2.0, 7.0),
                                                   conditions=("tension", "min_tension"), limits=limits))
     cells = certify_section_cells(robot, section, limits, depth=1, workers=2)
-    return robot, section, cells, _massless_area(robot, Z, (2.0, 7.0), 0.005, 100.0)
+    coarse = certify_section_cells(robot, section, limits, depth=0)["summary"]
+    return robot, section, cells, _massless_area(robot, Z, (2.0, 7.0), 0.005, 100.0), coarse
 
 
 def test_the_weightless_limit_section_has_the_massless_area(weightless):
     """Independent physics: with cables 100 times lighter the approximate area
     is the straight-cable one (4.068 m^2 on a 5 mm grid) within 0.5 %."""
-    _, section, _, known = weightless
+    _, section, _, known, _ = weightless
     assert section.polygons.area == pytest.approx(known, rel=5e-3)
 
 
@@ -178,8 +179,10 @@ def test_the_weightless_limit_certified_area_nears_the_known_area(weightless):
     to the polygon's tolerance along its perimeter)."""
     import shapely
 
-    _, section, cells, known = weightless
+    _, section, cells, known, coarse = weightless
     s = cells["summary"]
+    # Finer cells certify more: 5 cm cells nothing (measured), 2.5 cm cells 94 %.
+    assert coarse["certified_area"] < s["certified_area"]
     slack = section.polygons.tolerance * sum(section.polygons.perimeter.values()) + 1e-9
     assert s["certified_area"] <= known + slack
     assert s["certified_area"] >= 0.8 * known
@@ -199,3 +202,65 @@ def test_the_weightless_limit_certified_area_nears_the_known_area(weightless):
     # certified area is one component holding the section's own solutions.
     assert s["steps_certified"] >= 0.95 * s["steps"] > 0
     assert s["anchors"] > 0 and s["anchored_area"] >= 0.95 * s["certified_area"]
+
+
+@pytest.fixture(scope="module")
+def case3_cells(robot_module):
+    """Case 3 (tension, ground) at 5 cm with cells down to 2.5 cm, and at 2 cm
+    with the grid cells only (2 cm), on two processes."""
+    out = {}
+    for alpha, depth in ((0.05, 1), (0.02, 0)):
+        section = cross_section(robot_module, SectionRequest(altitude=Z, alpha=alpha, start=(3.0, 8.0),
+                                                             conditions=("tension", "ground")))
+        out[alpha] = section, certify_section_cells(robot_module, section, depth=depth, workers=2)
+    return out
+
+
+@pytest.fixture(scope="module")
+def robot_module():
+    from cdpr_workspace.robot import load_robot
+
+    return load_robot()
+
+
+@pytest.mark.parametrize("alpha", [0.05, 0.02])
+def test_case_3_certified_area_is_an_inner_approximation(case3_cells, alpha):
+    """certified in <= approximate <= certified in + undecided (up to the polygon
+    tolerance along the perimeter); the certified area is not vacuous (measured:
+    5.0 m^2 of 10.6 at 5 cm, cells of 2.5 cm) and is one branch: nearly every
+    step between in cells is certified, in one component."""
+    section, cells = case3_cells[alpha]
+    s = cells["summary"]
+    approximate = section.polygons.area
+    slack = section.polygons.tolerance * sum(section.polygons.perimeter.values())
+    assert s["certified_area"] <= approximate + slack
+    assert approximate <= s["certified_area"] + s["undecided_area"] + slack
+    assert s["certified_area"] >= 0.3 * approximate
+    assert s["steps_certified"] >= 0.99 * s["steps"] and s["components"] <= 3
+    assert s["largest_component_area"] >= 0.95 * s["certified_area"]
+
+
+def test_the_figure_shades_the_cells(weightless, tmp_path):
+    """The figure draws the certified in / out / undecided cells with their
+    areas in the legend."""
+    import matplotlib.pyplot as plt
+
+    from cdpr_workspace.plotting import plot_section
+
+    robot, section, cells, _, _ = weightless
+    captured = []
+    original = plt.Figure.savefig
+
+    def spy(fig, *args, **kwargs):
+        captured.extend(t.get_text() for t in fig.axes[0].get_legend().get_texts())
+        return original(fig, *args, **kwargs)
+
+    plt.Figure.savefig = spy
+    try:
+        plot_section(section, robot, tmp_path / "cells.png", cells=cells)
+    finally:
+        plt.Figure.savefig = original
+    s = cells["summary"]
+    assert f"cells certified in: {s['certified_area']:.3f} m²" in captured
+    assert f"cells undecided: {s['undecided_area']:.3f} m²" in captured
+    assert (f"cells certified out: {s['certified_out_area']:.3f} m²" in captured) == (s["certified_out_area"] > 0)
