@@ -130,25 +130,38 @@ def _lever_map(lever_i):
     return [[-one, z], [z, -one], [z, z], [z, rz], [-rz, z], [ry, -rx]]
 
 
-def _hessian_enclosure(hessians, box, centre, at_centre, third, w, ea):
-    """The closure Hessians (2 x 3 x 3) over ``box`` (fx, fz, L0 balls) in the
-    centred form H(c) + sum_k T_k (box_k - c_k) (``centre`` c a point of the box
-    with ``at_centre`` = H(c); ``third`` the third derivatives enclosed over the
-    box or a box holding it), intersected with their direct enclosure: on small
-    boxes the centred one is much narrower (the direct one loses the
-    dependencies of the Irvine formulas)."""
+def _hessian_enclosure(hessians, box, at_centre, third, moves, w, ea):
+    """The closure Hessians (2 x 3 x 3) over ``box`` (fx, fz, L0 balls about a
+    centre c where they are ``at_centre``), the intersection of their direct
+    enclosure and the centred form H(c) + sum_m T_m (u - c)_m, with ``third``
+    the third derivatives T enclosed over the box (or a box holding it).
+
+    ``moves`` = (a, b, v): u - c = a xi_x + b xi_y + v, with a, b (3,) real
+    directions (the tangent's) and xi_x, xi_y, v (3,) balls; the centred form is
+    taken as (sum_m T_m a_m) xi_x + (sum_m T_m b_m) xi_y + sum_m T_m v_m, which
+    keeps the three unknowns moving together along the tangent (an interval per
+    unknown would let each move alone).  On small boxes it is much narrower than
+    the direct enclosure, which loses the dependencies of the Irvine formulas."""
     from flint import arb
 
     direct = hessians(*box, w, ea)
-    offset = [b - c for b, c in zip(box, centre)]
+    (a, b, v), (xi_x, xi_y) = moves
     out = []
     for r in range(2):
         plane = []
         for j in range(3):
             line = []
             for k in range(3):
-                centred = at_centre[r][j][k] + sum((third[r][j][k][m] * offset[m] for m in range(3)), arb(0))
-                line.append(direct[r][j][k].intersection(centred))
+                t = third[r][j][k]
+                along_x = sum((t[m] * a[m] for m in range(3)), arb(0))
+                along_y = sum((t[m] * b[m] for m in range(3)), arb(0))
+                centred = (at_centre[r][j][k] + along_x * xi_x + along_y * xi_y
+                           + sum((t[m] * v[m] for m in range(3)), arb(0)))
+                d = direct[r][j][k]
+                # Either may be unbounded on a wide box (an interval divisor
+                # holding 0 gives nan): keep the one that is finite.
+                line.append(d.intersection(centred) if d.is_finite() and centred.is_finite()
+                            else (d if d.is_finite() else centred))
             plane.append(line)
         out.append(plane)
     return out
@@ -235,25 +248,29 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
     at_centres = [hessians(*c, w, ea) for c in centres]
     third_cache: dict = {}  # per cable, the third derivatives over the current wider box
 
-    def hessians_over(box, wider=None):
-        """Scaled closure Hessians per cable over the box, with third derivatives
-        enclosed over the box ``wider`` (holding it; default: the box itself);
-        None where the box reaches fx <= 0 or L0 <= 0 or an enclosure is not
-        finite."""
+    def hessians_over(radius, wider=None):
+        """Scaled closure Hessians per cable over the box of ``radius``, with
+        third derivatives enclosed over the box of radii ``wider`` (holding it;
+        default: the box itself); None where the box reaches fx <= 0 or L0 <= 0
+        or an enclosure is not finite."""
+        box = box_of(radius)
+        outer_box = box if wider is None else box_of(wider)
         out = []
         for i in range(N_CABLES):
             phys = [box[3 * i + j] * col[j] for j in range(3)]
-            outer = phys if wider is None else [wider[3 * i + j] * col[j] for j in range(3)]
+            outer = [outer_box[3 * i + j] * col[j] for j in range(3)]
             if outer[0].lower() <= 0 or outer[2].lower() <= 0:
                 return None
             form_h, form_t = hessians, thirds
             va = outer[1] - w * outer[2]
             if (outer[1] < 0 and va < 0) or (outer[1] > 0 and va > 0):  # x without the asinh difference
                 form_h, form_t = one_sign[3], one_sign[4]
+            moves = ([s[3 * i + j][0] * col[j] for j in range(3)], [s[3 * i + j][1] * col[j] for j in range(3)],
+                     [arb(0, float(radius[3 * i + j])) * col[j] for j in range(3)])
             try:
                 if wider is None or i not in third_cache:
                     third_cache[i] = form_t(*outer, w, ea)
-                h = _hessian_enclosure(form_h, phys, centres[i], at_centres[i], third_cache[i], w, ea)
+                h = _hessian_enclosure(form_h, phys, at_centres[i], third_cache[i], (moves, xi), w, ea)
             except (ZeroDivisionError, ValueError):
                 return None
             block = [[[h[r][j][k] * col[j] * col[k] / l_s for k in range(3)] for j in range(3)] for r in range(2)]
@@ -264,7 +281,7 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
 
     # A Phi(0, Xi): second-order Taylor form in xi over the predictor's box.
     box0 = box_of(np.zeros(18))
-    h0 = hessians_over(box0)
+    h0 = hessians_over(np.zeros(18))
     if h0 is None:
         return failed(tangent=tangent)
     m_cell = [cell.fx_column(maps, [[cell.du[i][0][c], cell.du[i][1][c]] for i in range(N_CABLES)]) for c in range(2)]
@@ -305,7 +322,7 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
         """I - A J0 - (A P_x) xi_x - (A P_y) xi_y over the box of radii
         ``envelope``, and the closure Hessians there (None where not finite);
         ``wider``: as for hessians_over."""
-        h = hessians_over(box_of(envelope), wider)
+        h = hessians_over(envelope, wider)
         if h is None:
             return None, None
         along = [arb_mat(18, 18), arb_mat(18, 18)]
@@ -335,7 +352,7 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
     contraction = math.inf
     for iteration in range(ITERATIONS):
         third_cache.clear()  # the third derivatives over the uniqueness box, for both tests
-        wide = box_of(UNIQUE * radius)
+        wide = UNIQUE * radius
         base, h = contraction_parts(radius, wide)
         if h is None:
             break
@@ -349,7 +366,7 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
             # Uniqueness over a box UNIQUE times wider: every matrix of A Phi_v
             # there is regular when |C| r < r (a weighted norm below 1).
             unique = radius
-            wide_base, wide_h = contraction_parts(UNIQUE * radius, wide)
+            wide_base, wide_h = contraction_parts(wide, wide)
             if wide_h is not None:
                 whole, _ = contraction_over(wide_base, wide_h, UNIQUE * radius)
                 magnitude = np.array([[_up(abs(whole[r, c])) for c in range(18)] for r in range(18)])
