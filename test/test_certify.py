@@ -78,26 +78,15 @@ def test_a_wrong_solution_is_not_certified(robot):
 
 
 def test_the_figure_marks_the_uncertified_in_poses(robot, tmp_path):
-    import matplotlib.pyplot as plt
-
     from cdpr_workspace.certify import certify_section
     from cdpr_workspace.plotting import plot_section
+
+    from .conftest import legend_texts
 
     s = cross_section(robot, SectionRequest(altitude=Z, alpha=0.1, start=(3.0, 8.0), conditions=("ground",)))
     certificates = certify_section(robot, s, vertices=False)
     summary = certificates["summary"]
-    captured = []
-    original = plt.Figure.savefig
-
-    def spy(fig, *args, **kwargs):
-        captured.extend(t.get_text() for t in fig.axes[0].get_legend().get_texts())
-        return original(fig, *args, **kwargs)
-
-    plt.Figure.savefig = spy
-    try:
-        plot_section(s, robot, tmp_path / "c.png", certificates=certificates)
-    finally:
-        plt.Figure.savefig = original
+    captured = legend_texts(lambda: plot_section(s, robot, tmp_path / "c.png", certificates=certificates))
     assert f"in, certified ({summary['in_poses_certified']})" in captured
     uncertified = summary["in_poses"] - summary["in_poses_certified"]
     assert (f"in, not certified ({uncertified})" in captured) == (uncertified > 0)

@@ -243,23 +243,12 @@ def test_case_3_certified_area_is_an_inner_approximation(case3_cells, alpha):
 def test_the_figure_shades_the_cells(weightless, tmp_path):
     """The figure draws the certified in / out / undecided cells with their
     areas in the legend."""
-    import matplotlib.pyplot as plt
-
     from cdpr_workspace.plotting import plot_section
 
+    from .conftest import legend_texts
+
     robot, section, cells, _, _ = weightless
-    captured = []
-    original = plt.Figure.savefig
-
-    def spy(fig, *args, **kwargs):
-        captured.extend(t.get_text() for t in fig.axes[0].get_legend().get_texts())
-        return original(fig, *args, **kwargs)
-
-    plt.Figure.savefig = spy
-    try:
-        plot_section(section, robot, tmp_path / "cells.png", cells=cells)
-    finally:
-        plt.Figure.savefig = original
+    captured = legend_texts(lambda: plot_section(section, robot, tmp_path / "cells.png", cells=cells))
     s = cells["summary"]
     assert f"cells certified in: {s['certified_area']:.3f} m²" in captured
     assert f"cells undecided: {s['undecided_area']:.3f} m²" in captured
