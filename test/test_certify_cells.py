@@ -227,7 +227,7 @@ def robot_module():
 def test_case_3_certified_area_is_an_inner_approximation(case3_cells, alpha):
     """certified in <= approximate <= certified in + undecided (up to the polygon
     tolerance along the perimeter); the certified area is not vacuous (measured:
-    5.0 m^2 of 10.6 at 5 cm, cells of 2.5 cm) and is one branch: nearly every
+    5.1 m^2 of 10.6 at 5 cm, cells of 2.5 cm) and is one branch: nearly every
     step between in cells is certified, and one component holds nearly all."""
     section, cells = case3_cells[alpha]
     s = cells["summary"]
