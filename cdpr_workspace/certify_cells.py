@@ -309,8 +309,10 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
     cross = arb(0, 1) * arb(hw) ** 2
     a_d, residual = a * d, a * g0
     for m in range(18):
-        residual[m, 0] += (a_d[m, 0] * xi[0] + a_d[m, 1] * xi[1]
-                           + (second[(0, 0)][m, 0] + second[(1, 1)][m, 0]) * square / 2 + second[(0, 1)][m, 0] * cross)
+        # xi_x^2 and xi_y^2 vary independently: each term is enclosed on its own
+        # (their sum times [0, h^2] would miss values when the two differ in sign).
+        residual[m, 0] += (a_d[m, 0] * xi[0] + a_d[m, 1] * xi[1] + second[(0, 0)][m, 0] * square / 2
+                           + second[(1, 1)][m, 0] * square / 2 + second[(0, 1)][m, 0] * cross)
     size = np.array([_up(abs(residual[m, 0])) for m in range(18)])
     if not np.all(np.isfinite(size)):
         return failed(tangent=tangent)
