@@ -138,7 +138,7 @@ def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
 
 
 def _system(robot: Robot, position, rotation, y0: np.ndarray):
-    """(geometry, y0, unknown scales, J(u0) as arb_mat, G(u0) as arb_mat), scaled."""
+    """(y0, unknown scales, J(u0) as arb_mat, G(u0) as arb_mat), scaled."""
     from flint import arb_mat
 
     arb, values, gradients, hessians = _closure_functions()
@@ -171,7 +171,7 @@ def _system(robot: Robot, position, rotation, y0: np.ndarray):
             jac[12 + k, 3 * i] = a * f_s / row_scale
             jac[12 + k, 3 * i + 1] = b * f_s / row_scale
         g[12 + k, 0] = total / row_scale
-    return geometry, y0, col, jac, g
+    return y0, col, jac, g
 
 
 def _norm(matrix) -> float:
@@ -182,9 +182,9 @@ def _norm(matrix) -> float:
                      for r in range(matrix.nrows())))
 
 
-def _kantorovich(robot: Robot, geometry, y0, col, jac, g) -> Certificate:
+def _kantorovich(robot: Robot, y0, col, jac, g) -> Certificate:
     """The certificate from J(u0) and G(u0) (module docstring)."""
-    arb, values, gradients, hessians = _closure_functions()
+    arb, _, _, hessians = _closure_functions()
     w, ea, l_s = arb(robot.cable_weight), arb(robot.stiffness), col[2]
     try:
         inverse = jac.inv()

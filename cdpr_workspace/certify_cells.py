@@ -87,10 +87,6 @@ class CellCertificate:
     #: Krawczyk iterations (trial radii) used.
     iterations: int = 0
 
-    def deviation_bound(self, xi: np.ndarray) -> np.ndarray:
-        """|u - u0| bound (18,) of the predictor at offset ``xi`` (2,) from the centre."""
-        return np.abs(self.tangent @ np.asarray(xi, dtype=float)) + self.radius
-
 
 class _Geometry:
     """Per cable, in ball arithmetic over a set of horizontal positions: the
@@ -370,10 +366,10 @@ def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: f
             unique = radius
             wide_base, wide_h = contraction_parts(wide, wide)
             if wide_h is not None:
-                whole, _ = contraction_over(wide_base, wide_h, UNIQUE * radius)
+                whole, _ = contraction_over(wide_base, wide_h, wide)
                 magnitude = np.array([[_up(abs(whole[r, c])) for c in range(18)] for r in range(18)])
-                if np.all(magnitude @ (UNIQUE * radius) < UNIQUE * radius):
-                    unique = UNIQUE * radius
+                if np.all(magnitude @ wide < wide):
+                    unique = wide
             box = box_of(radius)
             lower = np.array([_down(b * col[m % 3]) for m, b in enumerate(box)]).reshape(6, 3)
             upper = np.array([_up(b * col[m % 3]) for m, b in enumerate(box)]).reshape(6, 3)
@@ -551,7 +547,6 @@ def _solve_interior(robot: Robot, section, rotation, keys, known: dict, cancel) 
     x0, y0 = section.start
     alpha, z = section.alpha, section.altitude
     todo = set(keys) - set(known)
-    failed: set = set()
     while todo:
         if cancel is not None and cancel():
             break
@@ -572,8 +567,6 @@ def _solve_interior(robot: Robot, section, rotation, keys, known: dict, cancel) 
             todo.discard(key)
             if ok:
                 known[key] = y
-            else:
-                failed.add(key)
     return known
 
 
