@@ -43,7 +43,8 @@ import numpy as np
 from . import conditions as cond
 from .border import SectionError, SectionRequest, cross_section, default_region
 from .conditions import Limits, Solutions
-from .ik import SINGULAR_CONDITION, FAR_BACKTRACKS, newton, pose_geometry, rigid_statics, straight_guess
+from .ik import (SINGULAR_CONDITION, FAR_BACKTRACKS, escape_margin, newton, pose_geometry, rigid_statics,
+                 straight_guess)
 from .pose import rpy_to_matrix
 from .robot import Robot
 
@@ -232,7 +233,8 @@ def in_poses(robot: Robot, request: AtlasRequest, xy: np.ndarray, z: float, rota
     geometry = geometry.take(idx)
     result = newton(robot, geometry, straight_guess(geometry, tensions[idx]), backtracks=FAR_BACKTRACKS)
     xy, positions = xy[idx], positions[idx]
-    idx = np.flatnonzero(result.converged & (result.condition < SINGULAR_CONDITION))
+    regular = result.converged & (result.condition < SINGULAR_CONDITION)
+    idx = np.flatnonzero(regular & ~(escape_margin(robot, geometry, result.y) > 0.0))
     if idx.size:
         sols = Solutions.of(robot, positions[idx], result.y[idx], geometry.z_b[idx])
         inside = np.ones(idx.size, dtype=bool)

@@ -31,8 +31,8 @@ from . import conditions as cond
 from .cable import tension_at_winch
 from .conditions import Condition, Limits, Solutions
 from . import propagation_kernel as K
-from .ik import (DEGENERATE_DISTANCE, MAX_LOG_STEP, SINGULAR_CONDITION, TOLERANCE, Scales, condition_number,
-                 pose_geometry, solve_ik)
+from .ik import (DEGENERATE_DISTANCE, ESCAPE_FX_FRACTION, ESCAPE_REST_RATIO, MAX_LOG_STEP, SINGULAR_CONDITION,
+                 TOLERANCE, Scales, condition_number, pose_geometry, solve_ik)
 from .pose import MAX_COORDINATE, PoseError, matrix_to_rpy
 from .robot import N_CABLES, Robot
 
@@ -529,6 +529,10 @@ class _Propagation:
         condition, sign = condition_number(self.robot, pose_geometry(self.robot, position[None], self.rotation), y)
         if not condition[0] < SINGULAR_CONDITION:
             raise SectionError(f"start: the pose {where} is singular")
+        if "escaped" in solutions[0].flags:
+            raise SectionError(f"start: the solution at {where} has escaped (a rest length above "
+                               f"{ESCAPE_REST_RATIO:g} times its chord, or fx below {ESCAPE_FX_FRACTION:g} "
+                               "times the platform weight): no solution of the workspace")
         ids = self.store.add(y, xy, sign, condition)
         mask, _ = self._condition_mask(xy, y)
         slot = g.slot(c0)

@@ -28,8 +28,8 @@ from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
 from . import cable, fk_kernel
-from .ik import (SINGULAR_CONDITION, Scales, cable_quantities, condition_number, pose_geometry, rigid_statics,
-                 scaled_residual, solution_flags, solve_ik, straight_guess, wrench_columns)
+from .ik import (SINGULAR_CONDITION, Scales, cable_quantities, condition_number, escape_margin, pose_geometry,
+                 rigid_statics, scaled_residual, solution_flags, solve_ik, straight_guess, wrench_columns)
 from .ik import residual as ik_residual
 from .path import kernel_model
 from .pose import PoseError, as_position, as_rotation, matrix_to_rpy
@@ -62,7 +62,7 @@ class FKSolution:
     residual: float  # largest scaled residual of the 18 equations
     condition_number: float  # of the scaled reduced IK Jacobian at this pose
     #: Workspace conditions this pose violates (as the IK's flags):
-    #: tension_above_limit, below_ground, near_singular.
+    #: tension_above_limit, below_ground, near_singular, escaped.
     flags: tuple[str, ...] = ()
 
     @property
@@ -255,9 +255,10 @@ def _fast_solution(robot: Robot, position, rotation, y, residual, condition) -> 
     q = {"tension_at_winch": cable.tension_at_winch(fx, fz, l0, w),
          "tension_at_platform": cable.tension_at_platform(fx, fz),
          "lowest_point_z": robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, robot.stiffness, z_b)}
+    escaped = bool(escape_margin(robot, pose_geometry(robot, position[None], rotation), y[None])[0] > 0.0)
     return FKSolution(position=position, rotation=rotation, fx=fx.copy(), fz=fz.copy(), rest_length=l0.copy(),
                       tension_at_winch=q["tension_at_winch"], residual=float(residual),
-                      condition_number=float(condition), flags=tuple(solution_flags(robot, q, condition)))
+                      condition_number=float(condition), flags=tuple(solution_flags(robot, q, condition, escaped)))
 
 
 def _solution(robot: Robot, position, rotation, y) -> FKSolution:
@@ -265,7 +266,7 @@ def _solution(robot: Robot, position, rotation, y) -> FKSolution:
     closure, equilibrium = ik_residual(robot, geometry, y[None])
     condition, _ = condition_number(robot, geometry, y[None])
     q = {k: v[0] for k, v in cable_quantities(robot, geometry, y[None]).items()}
-    flags = solution_flags(robot, q, condition[0])
+    flags = solution_flags(robot, q, condition[0], bool(escape_margin(robot, geometry, y[None])[0] > 0.0))
     return FKSolution(
         position=position, rotation=rotation, fx=y[:, 0].copy(), fz=y[:, 1].copy(), rest_length=y[:, 2].copy(),
         tension_at_winch=cable.tension_at_winch(y[:, 0], y[:, 1], y[:, 2], robot.cable_weight),

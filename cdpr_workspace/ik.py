@@ -41,6 +41,9 @@ FX, FZ, L0 = 0, 1, 2
 MAX_LOG_STEP = 3.0
 # Step halvings of Newton from a far seed (first solution, search).
 FAR_BACKTRACKS = 12
+# The escape bound: docs/method.md, section 4.
+ESCAPE_REST_RATIO = _kernel.ESCAPE_REST_RATIO
+ESCAPE_FX_FRACTION = _kernel.ESCAPE_FX_FRACTION
 
 
 @dataclass(frozen=True)
@@ -424,7 +427,7 @@ class IKSolution:
     residual: float  # largest scaled residual of the 18 equations
     condition_number: float  # of the scaled reduced Jacobian
     iterations: int
-    flags: tuple[str, ...]  # e.g. "tension_above_limit", "below_ground", "near_singular"
+    flags: tuple[str, ...]  # e.g. "tension_above_limit", "below_ground", "near_singular", "escaped"
 
     @property
     def unknowns(self) -> np.ndarray:
@@ -457,9 +460,22 @@ def cable_quantities(robot: Robot, geometry: Geometry, y: np.ndarray) -> dict[st
     }
 
 
-def solution_flags(robot: Robot, quantities: dict, condition: float) -> list[str]:
-    """Workspace conditions a solution violates, from its cable_quantities (one pose)
-    and condition number: tension_above_limit, below_ground, near_singular."""
+def escape_margin(robot: Robot, geometry: Geometry, y: np.ndarray) -> np.ndarray:
+    """(n,) margin of the escape bound of solutions y (n, 6, 3), positive where a
+    cable's rest length exceeds ESCAPE_REST_RATIO times its chord or its fx is
+    below ESCAPE_FX_FRACTION times the platform weight (the numpy twin of
+    ik_kernel.escape_margin)."""
+    chord = np.hypot(geometry.x_b, geometry.z_b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rest = np.log(y[..., L0] / (ESCAPE_REST_RATIO * chord))
+        fx = np.log(ESCAPE_FX_FRACTION * robot.platform_weight / y[..., FX])
+    return np.maximum(rest, fx).max(axis=-1)
+
+
+def solution_flags(robot: Robot, quantities: dict, condition: float, escaped: bool = False) -> list[str]:
+    """Workspace conditions a solution violates, from its cable_quantities (one pose),
+    condition number and escape bound: tension_above_limit, below_ground,
+    near_singular, escaped."""
     flags = []
     if np.max(np.maximum(quantities["tension_at_winch"], quantities["tension_at_platform"])) > robot.max_tension:
         flags.append("tension_above_limit")
@@ -467,6 +483,8 @@ def solution_flags(robot: Robot, quantities: dict, condition: float) -> list[str
         flags.append("below_ground")
     if not condition < SINGULAR_CONDITION:
         flags.append("near_singular")
+    if escaped:
+        flags.append("escaped")
     return flags
 
 
@@ -475,7 +493,8 @@ def _solutions_of(robot: Robot, geometry: Geometry, result: NewtonResult) -> lis
     for j in np.flatnonzero(result.converged):
         q = cable_quantities(robot, geometry.take([0]), result.y[j : j + 1])
         q = {k: v[0] for k, v in q.items()}
-        flags = solution_flags(robot, q, result.condition[j])
+        escaped = bool(escape_margin(robot, geometry.take([0]), result.y[j : j + 1])[0] > 0.0)
+        flags = solution_flags(robot, q, result.condition[j], escaped)
         solutions.append(
             IKSolution(
                 fx=result.y[j, :, FX].copy(),

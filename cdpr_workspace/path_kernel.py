@@ -41,7 +41,7 @@ from numba import njit
 
 from .cable import lowest_point_scalar, min_tension_scalar
 from .conditions import margin_of, violated_bits
-from .ik_kernel import newton_pose, pose_geometry_scalar, workspace
+from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
 
@@ -112,6 +112,8 @@ def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters
     converged, it, residual, condition, sign = newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
                                                            stall_after, 0, max_log, f_s, m_s, l_s, ws)
     counters[N_ITERATIONS] += it
+    if converged and escape_margin(y, x_b, z_b, weight) > 0.0:
+        return False, math.inf, 0.0, residual  # an escaped solution is no solution of the workspace
     return converged, condition, sign, residual
 
 

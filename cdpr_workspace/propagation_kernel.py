@@ -43,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from .conditions import violated_bits
-from .ik_kernel import newton_pose, pose_geometry_scalar, workspace
+from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
 
@@ -166,6 +166,8 @@ def _newton_at(model, px, py, y, geo, ws, counters):
     converged, it, _, condition, sign = newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
                                                     stall_after, 0, max_log, f_s, m_s, l_s, ws)
     counters[ITERATIONS] += it
+    if converged and escape_margin(y, x_b, z_b, weight) > 0.0:
+        return False, math.inf, 0.0  # an escaped solution is no solution of the workspace
     return converged, condition, sign
 
 

@@ -128,6 +128,8 @@ def check_pose(
     if not solutions:
         return PoseCheck(False, "no_solution", ("no_solution",), None)
     solution = solutions[0]
+    if "escaped" in solution.flags:  # beyond the escape bound: no solution of the workspace
+        return PoseCheck(False, "no_solution", ("no_solution",), None)
     if not solution.condition_number < SINGULAR_CONDITION:
         return PoseCheck(False, "singular", ("singular",), solution)
     geometry = pose_geometry(robot, position[None], rotation)

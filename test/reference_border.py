@@ -35,7 +35,7 @@ import numpy as np
 from cdpr_workspace import conditions as cond
 from cdpr_workspace.cable import tension_at_winch
 from cdpr_workspace.conditions import Condition, Limits, Solutions
-from cdpr_workspace.ik import SINGULAR_CONDITION, condition_number, newton, pose_geometry, solve_ik
+from cdpr_workspace.ik import SINGULAR_CONDITION, condition_number, escape_margin, newton, pose_geometry, solve_ik
 from cdpr_workspace.pose import MAX_COORDINATE, PoseError, matrix_to_rpy
 from cdpr_workspace.border import CrossSection, SectionError, SectionRequest, _check_request
 from cdpr_workspace.robot import N_CABLES, Robot
@@ -170,6 +170,11 @@ class _Propagation:
         geometry = pose_geometry(self.robot, self._positions(xy), self.rotation)
         result = newton(self.robot, geometry, y0, max_iterations=MAX_ITERATIONS, stall_after=STALL_AFTER)
         self.iterations += int(result.iterations.sum())
+        escaped = result.converged & (escape_margin(self.robot, geometry, result.y) > 0.0)
+        if escaped.any():  # an escaped solution is no solution of the workspace
+            result.converged[escaped] = False
+            result.condition[escaped] = np.inf
+            result.determinant_sign[escaped] = 0.0
         return result
 
     def _condition_mask(self, xy: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, Solutions]:

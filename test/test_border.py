@@ -284,3 +284,34 @@ def test_memory_follows_the_border_not_the_area(robot):
     stored = {a: cross_section(robot, request(a, polygon_tolerance=None)).stats["cells_stored"]
               for a in (0.04, 0.02, 0.01)}
     assert 1.6 < stored[0.02] / stored[0.04] < 2.4 and 1.6 < stored[0.01] / stored[0.02] < 2.4
+
+
+def _rest_over_chord_and_fx(robot, section, mask):
+    """Per pose of ``mask``: the largest L0 / |A_i B_i| and the smallest fx / (m g)
+    of its solution, from the definition (not the kernels' margin)."""
+    positions = np.c_[section.x[mask], section.y[mask], np.full(mask.sum(), section.altitude)]
+    lever = robot.attachments  # identity orientation
+    chord = np.linalg.norm(positions[:, None, :] + lever[None] - robot.winches[None], axis=-1)
+    y = section.solutions[mask]
+    return (y[..., 2] / chord).max(axis=1), (y[..., 0] / robot.platform_weight).min(axis=1)
+
+
+def test_the_escape_bound_ends_case_1_branches(robot):
+    """Case 1 (no optional condition): every in pose of the border is within the
+    escape bound, and the bound is what ends the branch there (rest lengths of
+    the border reach it, instead of the tens of kilometres they reached before
+    it); case 3 never comes near it."""
+    case_1 = cross_section(robot, request(0.02, conditions=()))
+    ratio, fx = _rest_over_chord_and_fx(robot, case_1, case_1.inside)
+    assert ratio.max() <= ik.ESCAPE_REST_RATIO and fx.min() >= ik.ESCAPE_FX_FRACTION
+    assert ratio.max() > 0.95 * ik.ESCAPE_REST_RATIO
+    assert case_1.stats["border_poses"] > 0 and case_1.polygons.area > 0
+    case_3 = cross_section(robot, request(0.02, conditions=("tension", "ground")))
+    ratio_3, _ = _rest_over_chord_and_fx(robot, case_3, case_3.inside)
+    assert ratio_3.max() < 0.2 * ik.ESCAPE_REST_RATIO
+
+
+def test_a_start_pose_whose_solution_has_escaped_is_refused(robot):
+    with pytest.raises(SectionError, match="start: the solution at .* has escaped"):
+        cross_section(robot, SectionRequest(altitude=Z, alpha=0.05, start=(-0.5, 7.0), conditions=()))
+

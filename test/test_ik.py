@@ -197,3 +197,28 @@ def test_degenerate_pose_is_refused(robot):
 
 def test_no_solution_far_outside(robot):
     assert ik.solve_ik(robot, [40.0, 40.0, 2.0]) == []
+
+
+def test_an_escaped_solution_is_a_solution_but_not_in_the_workspace():
+    """At (-0.5, 7, 2) on MARIONET-CRANE the first solution has cable 5 about 1.8 km
+    long: the 18 equations hold there (re-evaluated), solve_ik returns it flagged
+    ``escaped`` (its rest length over its chord, computed here, is above the
+    bound), and check_pose answers no_solution."""
+    from cdpr_workspace import load_robot
+    from cdpr_workspace.reach import check_pose
+
+    robot = load_robot("config/marionet_crane.yaml")
+    position = np.array([-0.5, 7.0, 2.0])
+    solution = ik.solve_ik(robot, position)[0]
+    geometry = ik.pose_geometry(robot, position[None])
+    closure, equilibrium = ik.residual(robot, geometry, solution.unknowns[None])
+    assert ik.scaled_residual(robot, closure, equilibrium)[0] < 1e-8
+    chord = np.linalg.norm(position + robot.attachments - robot.winches, axis=1)
+    assert (solution.rest_length / chord).max() > ik.ESCAPE_REST_RATIO
+    assert "escaped" in solution.flags
+    check = check_pose(robot, position)
+    assert not check.reachable and check.condition == "no_solution"
+    near = ik.solve_ik(robot, [3.0, 8.0, 2.0])[0]  # the start pose, cables a chord long
+    assert "escaped" not in near.flags and (near.rest_length / np.linalg.norm(
+        [3.0, 8.0, 2.0] + robot.attachments - robot.winches, axis=1)).max() < 2
+

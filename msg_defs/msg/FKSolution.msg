@@ -14,5 +14,6 @@ float64[6] tension_at_winch
 float64 residual
 # Condition number of the scaled reduced IK Jacobian at this pose.
 float64 condition_number
-# Workspace conditions this pose violates: tension_above_limit, below_ground, near_singular.
+# Workspace conditions this pose violates: tension_above_limit, below_ground, near_singular,
+# escaped (a rest length above 10 chords or fx below 1e-6 of the platform weight).
 string[] flags
