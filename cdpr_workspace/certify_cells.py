@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .certify import _closure_functions
-from .ik import Scales
+from .ik import ESCAPE_FX_FRACTION, ESCAPE_REST_RATIO, Scales
 from .robot import N_CABLES, Robot
 
 #: Krawczyk iterations (radius inflations) per cell: on MARIONET-CRANE every
@@ -464,6 +464,26 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
     raise ValueError(f"margin_bounds: unknown condition code {code}")
 
 
+def escape_bounds(robot: Robot, centre, half_width: float, rotation: np.ndarray,
+                  box: tuple[np.ndarray, np.ndarray], z_b: np.ndarray) -> tuple[float, float]:
+    """(lower, upper) bounds, over every solution in ``box`` at every pose of the
+    cell (``centre`` (x, y) [m], ``half_width`` [m]), of max over the cables of
+    L0 / (ESCAPE_REST_RATIO chord) - 1 and ESCAPE_FX_FRACTION weight / fx - 1: a
+    margin with the sign of ik_kernel.escape_margin (positive: escaped)."""
+    from flint import arb
+
+    lever = (rotation @ robot.attachments.T).T
+    geometry = _Geometry(robot, lever, arb(float(centre[0]), half_width), arb(float(centre[1]), half_width))
+    lo, hi = box
+    ratio, fraction = arb(ESCAPE_REST_RATIO), arb(ESCAPE_FX_FRACTION) * arb(robot.platform_weight)
+    bounds = []
+    for i in range(N_CABLES):
+        chord = (geometry.rho[i] ** 2 + arb(float(z_b[i])) ** 2).sqrt()
+        for margin in (_interval(lo[i, 2], hi[i, 2]) / (ratio * chord) - 1, fraction / _interval(lo[i, 0], hi[i, 0]) - 1):
+            bounds.append((_down(margin), _up(margin)))
+    return (max(b[0] for b in bounds), max(b[1] for b in bounds))
+
+
 # --- The cells of a cross-section --------------------------------------------
 
 #: Default bisection depth of undecided cells (a 5 cm grid cell down to 6.25 mm).
@@ -500,10 +520,17 @@ class Leaf:
                 "status": self.status, "why": self.why}
 
 
-def _classify(robot: Robot, codes, custom: bool, limits: np.ndarray, cert: CellCertificate, z_b) -> tuple[str, str]:
-    """in / out / undecided, and why, for a certified cell."""
+def _classify(robot: Robot, codes, custom: bool, limits: np.ndarray, cert: CellCertificate, z_b,
+              rotation: np.ndarray) -> tuple[str, str]:
+    """in / out / undecided, and why, for a certified cell; the escape bound is
+    always on."""
     names = {1: "tension", 2: "ground", 3: "min_tension", 4: "rest_length"}
     undecided = []
+    low, high = escape_bounds(robot, cert.centre, cert.half_width, rotation, cert.box, z_b)
+    if low > 0.0:
+        return OUT, "no_solution"  # every solution of the cell has escaped
+    if not high < 0.0:
+        undecided.append("the escape bound")
     for code in codes:
         low, high = margin_bounds(robot, code, limits, cert.box, z_b)
         if low > 0.0:
@@ -700,7 +727,8 @@ def _tree(task: _Task, cell, cancel=None) -> tuple[list[Leaf], int]:
         else:
             cert = certify_cell(task.robot, (cx, cy, task.z), task.rotation, y, hw)
             if cert.certified:
-                status, why = _classify(task.robot, task.codes, task.custom, task.limits, cert, task.z_b)
+                status, why = _classify(task.robot, task.codes, task.custom, task.limits, cert, task.z_b,
+                                        task.rotation)
             else:
                 status, why = UNDECIDED, "Krawczyk test failed"
         tested += 1

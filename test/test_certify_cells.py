@@ -7,10 +7,10 @@ import pytest
 from scipy import ndimage
 from scipy.optimize import root
 
-from cdpr_workspace import cable, ik, solve_ik
+from cdpr_workspace import cable, ik, ik_kernel, solve_ik
 from cdpr_workspace.border import SectionRequest, cross_section
 from cdpr_workspace.certify_cells import (IN, OUT, UNDECIDED, CellCertificate, certify_cell, certify_section_cells,
-                                          continuous, margin_bounds)
+                                          continuous, escape_bounds, margin_bounds)
 from cdpr_workspace.conditions import Limits, limits_vector, margin_of
 from cdpr_workspace.robot import robot_from_dict
 
@@ -111,6 +111,34 @@ def test_margin_bounds_enclose_every_margin_in_the_box(robot, code):
                 assert bounds[0] <= m <= bounds[1], (code, width, m, bounds)
             decided += bounds[0] > 0 or bounds[1] < 0
     assert decided >= 1  # the bounds can decide a sign, not only contain
+
+
+def test_escape_bounds_enclose_the_escape_margin_over_the_cell(robot):
+    """ik_kernel.escape_margin at random poses of the cell and random unknowns of
+    the box has the sign allowed by escape_bounds; a box of cables eleven
+    chords long is certainly escaped, one about the solution certainly not."""
+    rng = np.random.default_rng(7)
+    centre, hw = np.array([2.0, 7.0]), 0.05
+    y0 = _solution(robot, [*centre, Z])
+    z_b = Z + robot.attachments[:, 2] - robot.winches[:, 2]
+    chord = np.hypot(ik.pose_geometry(robot, [[*centre, Z]]).x_b[0], z_b)
+    long = y0.copy()
+    long[:, 2] = 11.0 * chord
+    signs = []
+    for centre_y, spread in ((y0, 0.01), (long, 0.001)):
+        low, high = centre_y - spread * np.abs(centre_y), centre_y + spread * np.abs(centre_y)
+        bounds = escape_bounds(robot, centre, hw, np.eye(3), (low, high), z_b)
+        for _ in range(100):
+            p = centre + rng.uniform(-hw, hw, 2)
+            g = ik.pose_geometry(robot, [[*p, Z]])
+            y = rng.uniform(low, high)
+            ratio = np.max(np.r_[y[:, 2] / (ik.ESCAPE_REST_RATIO * np.hypot(g.x_b[0], g.z_b[0])),
+                                 ik.ESCAPE_FX_FRACTION * robot.platform_weight / y[:, 0]]) - 1
+            assert bounds[0] <= ratio <= bounds[1], (ratio, bounds)
+            # the same sign as the kernels' own (logarithmic) margin
+            assert np.sign(ratio) == np.sign(ik_kernel.escape_margin(y, g.x_b[0], g.z_b[0], robot.platform_weight))
+        signs.append(bounds)
+    assert signs[0][1] < 0 < signs[1][0]
 
 
 def test_continuity_is_decided_by_the_boxes(robot):
