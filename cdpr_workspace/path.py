@@ -263,26 +263,28 @@ def _resolve_builtin(conditions) -> tuple[tuple[Condition, ...], np.ndarray]:
     return tuple(optional), np.array([cond.MARGIN_CODES[c.name] for c in optional], dtype=np.int64)
 
 
-_MODELS: dict[int, tuple[Robot, tuple]] = {}
+_MODELS: dict[tuple[int, int, int], tuple[Robot, tuple]] = {}
 
 
-def kernel_model(robot: Robot) -> tuple:
+def kernel_model(robot: Robot, max_iterations: int = MAX_ITERATIONS, stall_after: int = STALL_AFTER) -> tuple:
     """The robot's data as the path and FK kernels take it (a tuple), made once per
-    robot."""
-    known = _MODELS.get(id(robot))
+    robot and Newton budget (check_pose's is solve_ik's: 25 iterations, no stall
+    detection, -1)."""
+    key = (id(robot), max_iterations, stall_after)
+    known = _MODELS.get(key)
     if known is not None and known[0] is robot:
         return known[1]
-    model = _make_model(robot)
+    model = _make_model(robot, max_iterations, stall_after)
     if len(_MODELS) > 64:
         _MODELS.clear()
-    _MODELS[id(robot)] = (robot, model)
+    _MODELS[key] = (robot, model)
     return model
 
 
-def _make_model(robot: Robot) -> tuple:
+def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> tuple:
     scales = Scales.of(robot)
     return (np.ascontiguousarray(robot.winches), robot.platform_weight, robot.cable_weight, robot.stiffness,
-            TOLERANCE, MAX_ITERATIONS, STALL_AFTER, MAX_LOG_STEP, scales.force, scales.moment, scales.length,
+            TOLERANCE, int(max_iterations), int(stall_after), MAX_LOG_STEP, scales.force, scales.moment, scales.length,
             DEGENERATE_DISTANCE, np.ascontiguousarray(robot.attachments))
 
 

@@ -140,6 +140,22 @@ def cable_terms(model, y, z_b, residual, out):
 
 
 @njit(**_JIT)
+def check_from_seed(model, codes, limits, position, rotation, y, terms, counters):
+    """check_pose's compiled path: Newton from the seed ``y`` (6, 3, updated in
+    place) at the pose (position, rotation).  Returns (reached, condition number,
+    bits of the built-in conditions ``codes`` violated); ``terms`` (5, 6) filled as
+    :func:`cable_terms` does when reached (a solution within the escape bound)."""
+    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
+    lever = np.empty((6, 3))
+    converged, condition, _, residual = solve_at(model, model[12], position, rotation, y, geo, lever, workspace(),
+                                                 counters)
+    if not converged:
+        return False, condition, np.int64(0)
+    cable_terms(model, y, geo[1], residual, terms)
+    return True, condition, condition_bits(model, codes, limits, y, geo[1])
+
+
+@njit(**_JIT)
 def _lowest_bit(mask):
     for k in range(63):
         if mask & (np.int64(1) << k):

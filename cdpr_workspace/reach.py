@@ -17,15 +17,17 @@ from scipy.spatial.transform import Rotation
 
 from . import conditions as cond
 from .conditions import Limits, Solutions
-from .ik import SINGULAR_CONDITION, IKSolution, newton, pose_geometry, solve_ik
+from .ik import SINGULAR_CONDITION, IKSolution, newton, pose_geometry, solution_flags, solve_ik
 from .pose import PoseError, as_position, as_rotation
-from .robot import Robot
+from .robot import N_CABLES, Robot
 
 
 #: Seeds of the multi-start search when neither the seed nor the straight-cable
 #: start reaches a solution: about 60 ms instead of 200 ms for solve_ik's 600,
 #: and it still finds the slack-cable solutions of the tests.
 SEARCH_SEEDS = 200
+#: Newton iterations from a seed: solve_ik's (ik.newton's default).
+NEWTON_ITERATIONS = 25
 
 
 class SeedTable:
@@ -71,22 +73,23 @@ class SeedTable:
         y = self.node_solution(key)
         if y is None:
             return None
+        # One step when it converges (compiled), else SUBSTEPS sub-steps of position
+        # and rotation.
+        current = y.copy()
+        if _compiled_newton(self.robot, position, rotation, current)[0]:
+            return current
         node = np.array(key, dtype=float) * self.spacing
         turn = Rotation.from_matrix(rotation).as_rotvec()
-        # One step when it converges, else SUBSTEPS sub-steps of position and rotation.
-        for steps in (1, self.SUBSTEPS):
-            current = y
-            for k in range(1, steps + 1):
-                t = k / steps
-                geometry = pose_geometry(self.robot, (node + t * (position - node))[None],
-                                         Rotation.from_rotvec(t * turn).as_matrix())
-                result = newton(self.robot, geometry, current[None])
-                if not result.converged[0]:
-                    break
-                current = result.y[0]
-            else:
-                return current
-        return None
+        current = y
+        for k in range(1, self.SUBSTEPS + 1):
+            t = k / self.SUBSTEPS
+            geometry = pose_geometry(self.robot, (node + t * (position - node))[None],
+                                     Rotation.from_rotvec(t * turn).as_matrix())
+            result = newton(self.robot, geometry, current[None])
+            if not result.converged[0]:
+                return None
+            current = result.y[0]
+        return current
 
 
 @dataclass(frozen=True)
@@ -124,6 +127,16 @@ def check_pose(
     rotation = as_rotation(orientation)
     if seed is None and table is not None:
         seed = table.guess(position, rotation)
+    if seed is not None:
+        fast = _check_from_seed(robot, position, rotation, chosen, limits, seed)
+        if fast is not None:
+            return fast
+    return _check_solved(robot, position, rotation, chosen, limits, seed)
+
+
+def _check_solved(robot: Robot, position, rotation, chosen, limits: Limits, seed) -> PoseCheck:
+    """check_pose through solve_ik (from the seed, else its first solution) and
+    the conditions' own functions: every request, custom conditions included."""
     solutions = solve_ik(robot, position, rotation, initial_guess=seed, search_seeds=SEARCH_SEEDS)
     if not solutions:
         return PoseCheck(False, "no_solution", ("no_solution",), None)
@@ -137,6 +150,54 @@ def check_pose(
     violated = tuple(
         c.name for c in chosen if not c.solver and bool(np.asarray(c.violated(robot, limits, quantities))[0])
     )
+    if violated:
+        return PoseCheck(False, violated[0], violated, solution)
+    return PoseCheck(True, "none", (), solution)
+
+
+_NO_CODES = np.zeros(0, dtype=np.int64)
+
+
+def _compiled_newton(robot: Robot, position, rotation, y, codes=_NO_CODES, limits=None):
+    """Newton from ``y`` (6, 3, updated in place) at the pose with solve_ik's
+    budget, in one compiled call (path_kernel.check_from_seed); (reached within
+    the escape bound, condition number, bits of ``codes`` violated, cable terms
+    (5, 6), iterations)."""
+    from . import path_kernel
+    from .path import kernel_model
+
+    terms, counters = np.empty((5, N_CABLES)), np.zeros(2, dtype=np.int64)
+    limits = np.zeros(5) if limits is None else limits
+    reached, condition, bits = path_kernel.check_from_seed(
+        kernel_model(robot, NEWTON_ITERATIONS, -1), codes, limits, position,
+        np.ascontiguousarray(rotation, dtype=float), y, terms, counters)
+    return bool(reached), float(condition), int(bits), terms, int(counters[path_kernel.N_ITERATIONS])
+
+
+def _check_from_seed(robot: Robot, position, rotation, chosen, limits: Limits, seed) -> PoseCheck | None:
+    """The same answer as :func:`_check_solved` in one compiled call
+    (path_kernel.check_from_seed: Newton from the seed with solve_ik's budget,
+    the built-in conditions' margins), about 30 us instead of 250; None when it
+    cannot decide (a custom condition, a malformed seed, or Newton from the seed
+    reaching no solution within the escape bound: solve_ik then decides)."""
+    names = [c.name for c in chosen if not c.solver]
+    if any(n not in cond.MARGIN_CODES for n in names):
+        return None
+    y = np.array(seed, dtype=float)
+    if y.shape != (N_CABLES, 3):
+        return None
+    codes = np.array([cond.MARGIN_CODES[n] for n in names], dtype=np.int64)
+    reached, condition, bits, terms, iterations = _compiled_newton(robot, position, rotation, y, codes,
+                                                                   cond.limits_vector(robot, limits))
+    if not reached:
+        return None
+    q = {"tension_at_winch": terms[0].copy(), "tension_at_platform": terms[1].copy(), "lowest_point_z": terms[3].copy()}
+    solution = IKSolution(fx=y[:, 0].copy(), fz=y[:, 1].copy(), rest_length=y[:, 2].copy(), residual=float(terms[4, 0]),
+                          condition_number=condition, iterations=iterations,
+                          flags=tuple(solution_flags(robot, q, condition)), **q)
+    if not condition < SINGULAR_CONDITION:
+        return PoseCheck(False, "singular", ("singular",), solution)
+    violated = tuple(n for k, n in enumerate(names) if bits >> k & 1)
     if violated:
         return PoseCheck(False, violated[0], violated, solution)
     return PoseCheck(True, "none", (), solution)
