@@ -3,7 +3,7 @@ its own as controllers would be, calling them while cross-sections run back to
 back, against the same 8 clients without the sections.  The node is
 `cdpr-workspace serve` in its own process (its default single-threaded
 executor; sections on their own pool).
-Run: [BENCH_ONLY=check_pose] .venv/bin/python bench/bench_concurrency.py [SECONDS]   (default 20 per phase)
+Run: [BENCH_ONLY=check_pose] [BENCH_SEED=1] [BENCH_CLIENTS=8] [BENCH_EXECUTOR=events] .venv/bin/python bench/bench_concurrency.py [SECONDS]   (default 20 per phase)
 """
 
 from __future__ import annotations
@@ -28,19 +28,29 @@ from test.test_node import pose  # noqa: E402
 
 from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK  # noqa: E402
 
-CLIENTS = 8
+CLIENTS = int(os.environ.get("BENCH_CLIENTS", "8"))
 
 
 #: BENCH_ONLY=check_pose: the clients call check_pose alone (the issue's
 #: throughput target); by default they alternate check_pose and solve_ik (whose
 #: first-solution search near the border can take 100 ms).
 ONLY = os.environ.get("BENCH_ONLY", "")
+#: BENCH_SEED=1: each check_pose passes the solution of the client's previous
+#: answer as its seed (a controller following a path); default: no seed.
+SEEDED = os.environ.get("BENCH_SEED", "") == "1"
+#: BENCH_EXECUTOR=events: the clients spin rclpy.experimental.EventsExecutor
+#: instead of the SingleThreadedExecutor.
+EVENTS = os.environ.get("BENCH_EXECUTOR", "") == "events"
 
 
-def load(k: int, rng: np.random.Generator):
+def load(k: int, rng: np.random.Generator, answers: list):
     while True:
         x, y = 2.6 + rng.uniform(-0.3, 0.3), 8.0 + rng.uniform(-0.5, 0.5)
-        yield CheckPose, "check_pose", CheckPose.Request(pose=pose(x, y, 2.0))
+        request = CheckPose.Request(pose=pose(x, y, 2.0))
+        last = next((r for s, _, r in reversed(answers) if s == "check_pose"), None) if SEEDED else None
+        if last is not None and last.reachable:
+            request.use_seed, request.seed = True, last.solution
+        yield CheckPose, "check_pose", request
         if ONLY != "check_pose":
             yield SolveIK, "solve_ik", SolveIK.Request(pose=pose(x, y, 2.0))
 
@@ -48,7 +58,14 @@ def load(k: int, rng: np.random.Generator):
 def client_process(k: int, seconds: float, queue) -> None:
     """One client: calls for ``seconds``, then sends (service, latency, ok) rows."""
     stop = threading.Event()
-    thread = ClientThread(f"bench_client_{k}", load(k, np.random.default_rng(k)), stop)
+    answers: list = []
+    kind = {}
+    if EVENTS:
+        from rclpy.experimental import EventsExecutor
+
+        kind = {"executor_type": EventsExecutor}
+    thread = ClientThread(f"bench_client_{k}", load(k, np.random.default_rng(k), answers), stop, **kind)
+    thread.results = answers
     thread.start()
     time.sleep(seconds)
     stop.set()
@@ -71,7 +88,7 @@ def phase(seconds: float, with_sections: bool):
     section_thread = None
     if with_sections:
         def sections_forever():
-            request = ComputeCrossSection.Request(alpha=0.01, conditions=[])  # case 1 at 1 cm, ~1 s
+            request = ComputeCrossSection.Request(alpha=0.01, conditions=[])  # case 1 at 1 cm, ~0.7 s
             client = ClientThread("bench_sections", iter(lambda: (ComputeCrossSection, "compute_cross_section",
                                                                    request), None), stop)
             client.run()

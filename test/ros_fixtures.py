@@ -127,9 +127,10 @@ class ClientThread(threading.Thread):
     records (service, latency [s], response) and how many calls were resent."""
 
     def __init__(self, name: str, requests, stop: threading.Event | None = None, resend_after: float = RESEND_AFTER,
-                 qos_profile=CLIENT_QOS):
+                 qos_profile=CLIENT_QOS, executor_type=SingleThreadedExecutor):
         super().__init__(daemon=True)
         self.qos_profile = qos_profile
+        self.executor_type = executor_type  # e.g. rclpy.experimental.EventsExecutor
         self.node_name, self.requests, self.stop = name, requests, stop or threading.Event()
         self.resend_after = resend_after
         self.results: list[tuple[str, float, object]] = []
@@ -142,7 +143,7 @@ class ClientThread(threading.Thread):
         context = Context()
         rclpy.init(context=context)
         node = Node(self.node_name, context=context)
-        executor = SingleThreadedExecutor(context=context)
+        executor = self.executor_type(context=context)
         executor.add_node(node)
         clients = {}
         try:

@@ -383,6 +383,7 @@ class WorkspaceNode(Node):
 
     def destroy_node(self):
         self.stream.destroy()
+        self.service_handlers.destroy()
         self.long_work.shutdown()
         self.section_action.destroy()
         self.atlas_action.destroy()

@@ -21,6 +21,7 @@ from ..reach import check_pose
 from . import convert
 from .long_work import Busy
 from .qos import SERVICE_QOS
+from .side_node import SideNode
 
 
 #: A path check of at most this many sub-steps (about 0.1 s) is answered on the
@@ -34,11 +35,17 @@ class Services:
     def __init__(self, node, callback_group):
         self.node = node
         for srv_type, name, callback in ((SolveIK, "~/solve_ik", self.solve_ik),
-                                         (CheckPose, "~/check_pose", self.check_pose),
                                          (CheckPath, "~/check_path", self.check_path),
                                          (SolveFK, "~/solve_fk", self.solve_fk),
                                          (ComputeCrossSection, "~/compute_cross_section", self.compute_cross_section)):
             node.create_service(srv_type, name, callback, qos_profile=SERVICE_QOS, callback_group=callback_group)
+        # ~/check_pose, what controllers call at tens of hertz, on a side node of its
+        # own (side_node.py): an answer costs its check, not a main-executor spin.
+        self.fast = SideNode(node, "check_pose")
+        self.fast.node.create_service(CheckPose, self.fast.name("check_pose"), self.check_pose, qos_profile=SERVICE_QOS)
+
+    def destroy(self) -> None:
+        self.fast.destroy()
 
     def solve_ik(self, request, response):
         robot = self.node.settings.robot

@@ -10,10 +10,10 @@ afresh from the robot's seed table (``continued`` false in the answer).
 
 The topics belong to the workspace node (``~/query`` is
 ``<node's full name>/query``), but they are served by a small node of their
-own, ``<name>_stream``, spun by its own single-threaded executor in its own
-thread: its wait set holds one subscription and two publishers, not the main
-node's dozen services, actions and timers, so an answer does not wait behind
-them (nor behind a long request on the main executor).
+own, ``<name>_stream`` (side_node.py): its wait set holds one subscription and
+two publishers, not the main node's dozen services, actions and timers, so an
+answer does not wait behind them (nor behind a long request on the main
+executor).
 
 ``~/cable_setpoints`` (sensor_msgs/JointState, the form ros2_control consumes):
 names cable_1 ... cable_6, position = rest length [m], effort = tension at the
@@ -30,10 +30,7 @@ QoS: reliable, keep last QUEUE_DEPTH, volatile, on both sides.
 from __future__ import annotations
 
 import math
-import threading
 
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from geometry_msgs.msg import PoseStamped
@@ -44,6 +41,7 @@ from cdpr_workspace_msgs.msg import Reachability
 from ..path import Follower, PathError
 from ..pose import PoseError
 from . import convert
+from .side_node import SideNode
 
 QUEUE_DEPTH = 100
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
@@ -60,32 +58,20 @@ class Stream:
         self.node = node
         self._follower: Follower | None = None
         self._follower_of = None  # the settings it was made for
-        base = node.get_fully_qualified_name()
-        self.stream_node = Node(f"{node.get_name()}_stream", namespace=node.get_namespace(), context=node.context,
-                                use_global_arguments=False, start_parameter_services=False)
-        self.reachability_pub = self.stream_node.create_publisher(Reachability, f"{base}/reachability", STREAM_QOS)
-        self.setpoints_pub = self.stream_node.create_publisher(JointState, f"{base}/cable_setpoints", STREAM_QOS)
-        self.subscription = self.stream_node.create_subscription(PoseStamped, f"{base}/query", self.on_query,
-                                                                 STREAM_QOS)
-        self.executor = SingleThreadedExecutor(context=node.context)
-        self.executor.add_node(self.stream_node)
-        self._thread = threading.Thread(target=self._spin, name="stream", daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        try:
-            self.executor.spin()
-        except ExternalShutdownException:
-            pass
+        self.side = SideNode(node, "stream")  # its own node and executor thread
+        self.reachability_pub = self.side.node.create_publisher(Reachability, self.side.name("reachability"),
+                                                                STREAM_QOS)
+        self.setpoints_pub = self.side.node.create_publisher(JointState, self.side.name("cable_setpoints"),
+                                                             STREAM_QOS)
+        self.subscription = self.side.node.create_subscription(PoseStamped, self.side.name("query"), self.on_query,
+                                                               STREAM_QOS)
 
     def reset(self) -> None:
         """Forget the followed branch (the robot changed, say)."""
         self._follower = None
 
     def destroy(self) -> None:
-        self.executor.shutdown(timeout_sec=2.0)
-        self._thread.join(timeout=2.0)
-        self.stream_node.destroy_node()
+        self.side.destroy()
 
     def follower(self) -> Follower:
         settings = self.node.settings
