@@ -169,7 +169,7 @@ def _compiled_newton(robot: Robot, position, rotation, y, codes=_NO_CODES, limit
     terms, counters = np.empty((5, N_CABLES)), np.zeros(2, dtype=np.int64)
     limits = np.zeros(5) if limits is None else limits
     reached, condition, bits = path_kernel.check_from_seed(
-        kernel_model(robot, NEWTON_ITERATIONS, -1), codes, limits, position,
+        kernel_model(robot, NEWTON_ITERATIONS, -1), codes, limits, np.ascontiguousarray(position, dtype=float),
         np.ascontiguousarray(rotation, dtype=float), y, terms, counters)
     return bool(reached), float(condition), int(bits), terms, int(counters[path_kernel.N_ITERATIONS])
 
@@ -177,7 +177,7 @@ def _compiled_newton(robot: Robot, position, rotation, y, codes=_NO_CODES, limit
 def _check_from_seed(robot: Robot, position, rotation, chosen, limits: Limits, seed) -> PoseCheck | None:
     """The same answer as :func:`_check_solved` in one compiled call
     (path_kernel.check_from_seed: Newton from the seed with solve_ik's budget,
-    the built-in conditions' margins), about 30 us instead of 250; None when it
+    the built-in conditions' margins), about 40 us instead of 260; None when it
     cannot decide (a custom condition, a malformed seed, or Newton from the seed
     reaching no solution within the escape bound: solve_ik then decides)."""
     names = [c.name for c in chosen if not c.solver]
