@@ -480,7 +480,9 @@ def escape_bounds(robot: Robot, centre, half_width: float, rotation: np.ndarray,
     for i in range(N_CABLES):
         chord = (geometry.rho[i] ** 2 + arb(float(z_b[i])) ** 2).sqrt()
         for margin in (_interval(lo[i, 2], hi[i, 2]) / (ratio * chord) - 1, fraction / _interval(lo[i, 0], hi[i, 0]) - 1):
-            bounds.append((_down(margin), _up(margin)))
+            low, high = _down(margin), _up(margin)
+            # an indeterminate ball (fx's interval holding 0) bounds nothing
+            bounds.append((-math.inf if math.isnan(low) else low, math.inf if math.isnan(high) else high))
     return (max(b[0] for b in bounds), max(b[1] for b in bounds))
 
 

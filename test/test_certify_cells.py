@@ -139,6 +139,9 @@ def test_escape_bounds_enclose_the_escape_margin_over_the_cell(robot):
             assert np.sign(ratio) == np.sign(ik_kernel.escape_margin(y, g.x_b[0], g.z_b[0], robot.platform_weight))
         signs.append(bounds)
     assert signs[0][1] < 0 < signs[1][0]
+    low, high = y0 - 0.01 * np.abs(y0), y0 + 0.01 * np.abs(y0)
+    low[2, 0] = -1.0  # an fx interval holding 0: nothing is certified
+    assert escape_bounds(robot, centre, hw, np.eye(3), (low, high), z_b)[1] == np.inf
 
 
 def test_continuity_is_decided_by_the_boxes(robot):
