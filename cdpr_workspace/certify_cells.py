@@ -413,7 +413,10 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
         return _interval(max(lo[i, 1], 0.0), top)
 
     def hull(values):
-        return (min(_down(v) for v in values), max(_up(v) for v in values))
+        low, high = [_down(v) for v in values], [_up(v) for v in values]
+        if any(math.isnan(b) for b in low + high):  # an indeterminate ball bounds nothing
+            return (-math.inf, math.inf)
+        return (min(low), max(high))
 
     def max_of(pairs):
         return (max(p[0] for p in pairs), max(p[1] for p in pairs))
