@@ -1,8 +1,10 @@
 """check_pose round trip, one client, one host: the node is `cdpr-workspace serve`
 in its own process, the client calls check_pose at random poses within 0.5 m of
 (3, 8, 2) m, without a seed (the answer depends on the request alone) and with
-the previous answer's solution as an explicit seed (a controller on a path); each with the client spinning rclpy's
-SingleThreadedExecutor and rclpy.experimental.EventsExecutor.
+the previous answer's solution as an explicit seed (a controller on a path),
+each with the client spinning rclpy's SingleThreadedExecutor and
+rclpy.experimental.EventsExecutor; first the round trip of an empty answer
+from a trivial server (the floor of rclpy and Fast DDS).
 Run: .venv/bin/python bench/bench_latency.py [CALLS]   (default 1000 per mode)
 """
 

@@ -463,13 +463,11 @@ def cable_quantities(robot: Robot, geometry: Geometry, y: np.ndarray) -> dict[st
 def escape_margin(robot: Robot, geometry: Geometry, y: np.ndarray) -> np.ndarray:
     """(n,) margin of the escape bound of solutions y (n, 6, 3), positive where a
     cable's rest length exceeds ESCAPE_REST_RATIO times its chord or its fx is
-    below ESCAPE_FX_FRACTION times the platform weight (the numpy twin of
-    ik_kernel.escape_margin)."""
-    chord = np.hypot(geometry.x_b, geometry.z_b)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rest = np.log(y[..., L0] / (ESCAPE_REST_RATIO * chord))
-        fx = np.log(ESCAPE_FX_FRACTION * robot.platform_weight / y[..., FX])
-    return np.maximum(rest, fx).max(axis=-1)
+    below ESCAPE_FX_FRACTION times the platform weight: ik_kernel.escape_margin,
+    the kernels' own formula, per pose."""
+    y = np.ascontiguousarray(y, dtype=float).reshape(-1, N_CABLES, 3)
+    x_b, z_b = np.ascontiguousarray(geometry.x_b), np.ascontiguousarray(geometry.z_b)
+    return np.array([_kernel.escape_margin(y[p], x_b[p], z_b[p], robot.platform_weight) for p in range(len(y))])
 
 
 def solution_flags(robot: Robot, quantities: dict, condition: float, escaped: bool = False) -> list[str]:
@@ -490,10 +488,11 @@ def solution_flags(robot: Robot, quantities: dict, condition: float, escaped: bo
 
 def _solutions_of(robot: Robot, geometry: Geometry, result: NewtonResult) -> list[IKSolution]:
     solutions = []
+    pose = geometry.take([0])
     for j in np.flatnonzero(result.converged):
-        q = cable_quantities(robot, geometry.take([0]), result.y[j : j + 1])
+        q = cable_quantities(robot, pose, result.y[j : j + 1])
         q = {k: v[0] for k, v in q.items()}
-        escaped = bool(escape_margin(robot, geometry.take([0]), result.y[j : j + 1])[0] > 0.0)
+        escaped = bool(escape_margin(robot, pose, result.y[j : j + 1])[0] > 0.0)
         flags = solution_flags(robot, q, result.condition[j], escaped)
         solutions.append(
             IKSolution(
