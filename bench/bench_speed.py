@@ -7,13 +7,16 @@ process, at alpha = 4, 2, 1, 0.5 cm (and 1 mm for this tree: the baseline's
 dense grid refuses it).  Every measurement runs in a fresh process with the
 tree's package first on sys.path.  The baseline is checked out with
 `git worktree` (default: 64be970, the last commit before the compiled
-propagation) under /tmp.
+propagation) under /tmp.  This tree is measured twice: on one thread
+(NUMBA_NUM_THREADS=1) and on numba's default pool (the cores), which solves the
+poses of a wave and the polygon edges in parallel.
 Run: .venv/bin/python bench/bench_speed.py [BASELINE_COMMIT] [REPEATS]
 """
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -47,9 +50,10 @@ def worker(tree: str, alpha: float, polygons: bool, repeats: int) -> None:
         "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 
 
-def measure(tree: Path, alpha: float, polygons: bool, repeats: int) -> dict | None:
+def measure(tree: Path, alpha: float, polygons: bool, repeats: int, threads: int | None = None) -> dict | None:
+    env = dict(os.environ, **({"NUMBA_NUM_THREADS": str(threads)} if threads else {}))
     done = subprocess.run([sys.executable, __file__, "--worker", str(tree), str(alpha), str(int(polygons)),
-                           str(repeats)], capture_output=True, text=True, cwd="/tmp")
+                           str(repeats)], capture_output=True, text=True, cwd="/tmp", env=env)
     if done.returncode != 0:
         return None
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -68,18 +72,20 @@ def main(commit: str, repeats: int) -> None:
     from bench_ik import machine
 
     print(f"machine: {machine()}; baseline {commit}; best of {repeats}")
-    trees = {"baseline": baseline_tree(commit), "this tree": ROOT}
-    print(f"{'alpha':>6} {'polygons':>8} | {'baseline s':>10} {'solved':>7} {'MB':>5} | {'this s':>8} {'solved':>7} "
-          f"{'MB':>5} | {'speed-up':>8}")
+    trees = {"baseline": (baseline_tree(commit), None), "1 thread": (ROOT, 1), "pool": (ROOT, None)}
+    print(f"this tree on 1 thread and on numba's pool ({os.cpu_count()} cores)")
+    print(f"{'alpha':>6} {'polygons':>8} | {'baseline s':>10} {'solved':>7} {'MB':>5} | {'1 thread s':>10} "
+          f"{'speed-up':>8} | {'pool s':>8} {'solved':>7} {'MB':>5} {'speed-up':>8}")
     for polygons in (False, True):
         for alpha in ALPHAS + ((0.001,) if not polygons else ()):
-            rows = {name: measure(tree, alpha, polygons, repeats if alpha >= 0.005 else 1)
-                    for name, tree in trees.items() if not (alpha < 0.005 and name == "baseline")}
-            b, t = rows.get("baseline"), rows["this tree"]
+            rows = {name: measure(tree, alpha, polygons, repeats if alpha >= 0.005 else 1, threads)
+                    for name, (tree, threads) in trees.items() if not (alpha < 0.005 and name == "baseline")}
+            b, one, t = rows.get("baseline"), rows["1 thread"], rows["pool"]
             base = f"{b['seconds']:>10.3f} {b['solved']:>7} {b['rss_mb']:>5.0f}" if b else f"{'refused':>10} {'':>7} {'':>5}"
-            speed = f"{b['seconds'] / t['seconds']:>7.1f}x" if b else ""
-            print(f"{alpha * 100:>5g}cm {'1 mm' if polygons else 'off':>8} | {base} | {t['seconds']:>8.3f} "
-                  f"{t['solved']:>7} {t['rss_mb']:>5.0f} | {speed:>8}", flush=True)
+            speed = (lambda row: f"{b['seconds'] / row['seconds']:>7.1f}x" if b else f"{'':>8}")
+            assert one["solved"] == t["solved"] and one["border"] == t["border"], "threads changed the result"
+            print(f"{alpha * 100:>5g}cm {'1 mm' if polygons else 'off':>8} | {base} | {one['seconds']:>10.3f} "
+                  f"{speed(one)} | {t['seconds']:>8.3f} {t['solved']:>7} {t['rss_mb']:>5.0f} {speed(t)}", flush=True)
 
 
 if __name__ == "__main__":

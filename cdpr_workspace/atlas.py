@@ -520,9 +520,11 @@ def envelope_mesh(result: Atlas, k: int = 0, resolution: float | None = None):
 
 def make_client(workers: int, scheduler: str | None = None, timeout: float = 10.0):
     """A dask.distributed Client: of the cluster at ``scheduler`` (tcp://host:port),
-    or of an embedded LocalCluster of ``workers`` processes (one thread each; the
-    kernels release the GIL, and numba's on-disk cache, shared by every process of
-    this installation, spares the workers any compiling).  None for workers 0."""
+    or of an embedded LocalCluster of ``workers`` processes (one thread each, and
+    numba's thread pool of one in each: the levels, not the poses of a wave, share
+    the cores; the kernels release the GIL, and numba's on-disk cache, shared by
+    every process of this installation, spares the workers any compiling).  None
+    for workers 0."""
     import logging
 
     from distributed import Client, LocalCluster
@@ -535,7 +537,7 @@ def make_client(workers: int, scheduler: str | None = None, timeout: float = 10.
     if workers <= 0:
         return None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=None, silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": "1"})
     return Client(cluster)
 
 

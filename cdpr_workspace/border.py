@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import conditions as cond
+from . import threads
 from .cable import tension_at_winch
 from .conditions import Condition, Limits, Solutions
 from . import propagation_kernel as K
@@ -93,6 +94,10 @@ class SectionRequest:
     #: Tolerance [m] of the polygonal border's vertices, at most alpha / 2 in
     #: effect; None: no polygons.
     polygon_tolerance: float | None = 1e-3
+    #: Threads that solve the poses of a wave and locate the polygon vertices;
+    #: None: threads.default_threads() (numba's number for the calling thread).
+    #: The result does not depend on it.
+    threads: int | None = None
 
 
 @dataclass
@@ -192,6 +197,9 @@ def _check_request(robot: Robot, request: SectionRequest) -> tuple[float, float,
         request.limits.check()
     except cond.ConditionError as error:
         raise SectionError(str(error)) from None
+    why = threads.check(request.threads)
+    if why:
+        raise SectionError(f"threads: {why}")
     tol = request.polygon_tolerance
     if tol is not None and not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise SectionError(f"polygon_tolerance: got {tol!r}, expected a positive length (m)")
@@ -406,6 +414,7 @@ class _Propagation:
                       scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE)
         self.labels = np.array([self.i_singular, self.i_no_solution, RETRY_SUBSTEPS, FOLD_GROWTH,
                                 SINGULAR_CONDITION], dtype=float)
+        self.threads = threads.default_threads() if request.threads is None else int(request.threads)
         self._solved_in_python = 0
         self._iterations_in_python = 0
         self.border_poses = 0
@@ -559,7 +568,7 @@ class _Propagation:
         while True:
             code = K.march(self.model, self.labels, self.codes, self.limits, g.frame, g.shape, g.cells, g.table,
                            self.store.arrays, self.counters, np.int64(c0), self.request.max_poses, g._work,
-                           g._pending, bool(self.custom), state)
+                           g._pending, bool(self.custom), state, self.threads)
             if code == K.GROW:
                 self._kernel_arrays(2 * len(g._work))
             elif code == K.PENDING:
@@ -581,7 +590,7 @@ class _Propagation:
             code = K.run_waves(self.model, self.labels, self.codes, self.limits, g.frame, g.shape, g.cells, g.table,
                                self.store.arrays, self.counters, g._work, g._next, g._border,
                                self.request.max_poses - self._solved_in_python, CHUNK_POSES, g._pending,
-                               bool(self.custom), g._wave_nb)
+                               bool(self.custom), g._wave_nb, self.threads)
             self.border_poses = int(self.counters[K.N_BORDER])
             if code == K.DONE:
                 break

@@ -37,13 +37,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
+from . import threads  # noqa: F401  (a thread-safe layer for the parallel kernels)
 from .cable import lowest_point_scalar, min_tension_scalar
 from .conditions import margin_of, violated_bits
 from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
+_PARALLEL = dict(_JIT, parallel=True)
 
 #: Labels of the end of a branch (condition bits >= 0 are optional conditions).
 SINGULAR, NO_SOLUTION = -1, -2
@@ -495,16 +497,31 @@ def rotvec_between(a, b, out):
                 out[n, d] = angle * k[d] / norm
 
 
-@njit(**_JIT)
+@njit(**_PARALLEL)
 def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
-                label, y_event, counters):
+                label, y_event, counters, threads):
     """The first event on each grid edge of a polygonal border (docs/method.md,
     section 6): the branch of ``y_in[e]`` at position a[e] followed by
     :func:`follow` toward b[e] at a fixed rotation, in one step shrunk as
     needed down to ``h_min`` (in t).  Per edge: ``kind`` (NO_EVENT, BRANCH_END,
     CROSSING), ``t_event`` (the inside end of the event on the edge), ``label``
     (SINGULAR, NO_SOLUTION or the bit of ``codes``) and ``y_event`` (the inside
-    solution there).  NO_EVENT: the branch reaches b[e] inside."""
+    solution there).  NO_EVENT: the branch reaches b[e] inside.  The edges are
+    independent: ``threads`` threads take every threads-th edge each."""
+    local = np.zeros((threads, counters.size), dtype=np.int64)
+    for t in prange(threads):
+        _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
+                     t_event, label, y_event, local[t], t, threads)
+    for t in range(threads):
+        for k in range(counters.size):
+            counters[k] += local[t, k]
+    return counters
+
+
+@njit(**_JIT)
+def _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
+                 label, y_event, counters, first, stride):
+    """:func:`edge_events` on the edges first, first + stride, ..."""
     positions = np.empty((2, 3))
     rotations = np.empty((2, 3, 3))
     rotations[0] = rotation
@@ -524,7 +541,7 @@ def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_
     event = np.empty(7)
     event_y = np.empty((6, 3))
     y0 = np.empty((6, 3))
-    for e in range(a.shape[0]):
+    for e in range(first, a.shape[0], stride):
         positions[0] = a[e]
         positions[1] = b[e]
         h[0] = h_min[e]
@@ -539,4 +556,3 @@ def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_
         t_event[e] = event[2]
         label[e] = int(event[3])
         y_event[e] = event_y
-    return counters

@@ -40,12 +40,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
+from . import threads  # noqa: F401  (a thread-safe layer for the parallel kernels)
 from .conditions import violated_bits
 from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
+_PARALLEL = dict(_JIT, parallel=True)
+#: Batches of fewer poses are solved on the calling thread alone.
+PARALLEL_MIN = 8
 
 UNKNOWN, IN, OUT = 0, 1, 2
 EMPTY = -1
@@ -244,19 +248,61 @@ def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, conditio
 
 
 @njit(**_JIT)
+def _solve_serial(model, labels, codes, limits, xy, seeds, store, out_y, fine, sign, condition, label, mask,
+                  local):
+    """:func:`_solve_parallel` on the calling thread (small batches, one thread)."""
+    store_y, store_xy, store_sign, store_condition = store
+    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
+    ws = workspace()
+    for m in range(xy.shape[0]):
+        s = seeds[m]
+        fine[m], sign[m], condition[m], label[m] = solve_pose(
+            model, labels, xy[m, 0], xy[m, 1], store_y[s], store_xy[s], store_sign[s], store_condition[s],
+            out_y[m], geo, ws, local[0])
+        if fine[m]:
+            mask[m] = condition_mask(model, codes, limits, xy[m, 0], xy[m, 1], out_y[m], geo)
+
+
+@njit(**_PARALLEL)
+def _solve_parallel(model, labels, codes, limits, xy, seeds, store, out_y, fine, sign, condition, label, mask,
+                    local):
+    """:func:`solve_pose` and the built-in conditions' mask at each (x, y) of ``xy``
+    (n, 2) from the kept solutions ``seeds``, on local.shape[0] threads: thread t
+    takes poses t, t + T, t + 2T, ... and counts into its row of ``local``.  A
+    pose's result depends on its seed alone, never on another pose of the call,
+    so the results are those of a serial loop, whatever the threads."""
+    store_y, store_xy, store_sign, store_condition = store
+    n = xy.shape[0]
+    n_threads = local.shape[0]
+    for t in prange(n_threads):
+        geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
+        ws = workspace()
+        for m in range(t, n, n_threads):
+            s = seeds[m]
+            fine[m], sign[m], condition[m], label[m] = solve_pose(
+                model, labels, xy[m, 0], xy[m, 1], store_y[s], store_xy[s], store_sign[s], store_condition[s],
+                out_y[m], geo, ws, local[t])
+            if fine[m]:
+                mask[m] = condition_mask(model, codes, limits, xy[m, 0], xy[m, 1], out_y[m], geo)
+
+
+@njit(**_JIT)
 def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store, counters, todo, n_todo,
-                 pending, check_custom):
+                 pending, check_custom, threads):
     """Solve the ``n_todo`` unknown slots in ``todo``, each from an adjacent solved
-    pose's solution, seeds chosen before any is solved.  With ``check_custom``, a
-    fine pose is left out of the status decision and listed in ``pending`` (the
-    caller adds the custom conditions' bits to its mask, then calls
-    :func:`decide_pending`)."""
+    pose's solution, seeds chosen before any is solved; the poses are solved on
+    ``threads`` threads (:func:`_solve_parallel`, from PARALLEL_MIN poses on), then
+    committed in the order of ``todo``, so the stored solutions and statuses do
+    not depend on the number of threads.  With ``check_custom``, a fine pose is
+    left out of the status decision and listed in ``pending`` (the caller adds
+    the custom conditions' bits to its mask, then calls :func:`decide_pending`)."""
     status, primary, condition_mask_, kept, own, examined, padding, mark = cells
     table_keys, table_slots, slot_cell = table
     store_y, store_xy, store_sign, store_condition = store
     ny = np.int64(frame[5])
     offsets = np.array([ny, -ny, 1, -1, ny + 1, ny - 1, -ny + 1, -ny - 1], dtype=np.int64)
     seeds = np.empty(n_todo, dtype=np.int64)
+    xy = np.empty((n_todo, 2))
     for n in range(n_todo):
         key = slot_cell[todo[n]]
         best, best_score = EMPTY, -1
@@ -268,25 +314,33 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
             if score > best_score:
                 best, best_score = nb, score
         seeds[n] = kept[best]
-    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
-    ws = workspace()
-    y = np.empty((6, 3))
+        xy[n, 0], xy[n, 1] = cell_xy(frame, key)
+    out_y = np.empty((n_todo, 6, 3))
+    fine = np.zeros(n_todo, dtype=np.bool_)
+    sign, condition = np.empty(n_todo), np.empty(n_todo)
+    label, mask = np.empty(n_todo, dtype=np.int64), np.zeros(n_todo, dtype=np.int64)
+    local = np.zeros((threads if n_todo >= PARALLEL_MIN else 1, N_COUNTERS), dtype=np.int64)
+    if local.shape[0] > 1:
+        _solve_parallel(model, labels, codes, limits, xy, seeds, store, out_y, fine, sign, condition, label, mask,
+                        local)
+    else:
+        _solve_serial(model, labels, codes, limits, xy, seeds, store, out_y, fine, sign, condition, label, mask,
+                      local)
+    for k in (SOLVED, ITERATIONS, RETRIES):
+        for t in range(local.shape[0]):
+            counters[k] += local[t, k]
     n_pending = 0
     for n in range(n_todo):
         slot = todo[n]
-        s = seeds[n]
-        px, py = cell_xy(frame, slot_cell[slot])
-        fine, sign, condition, label = solve_pose(model, labels, px, py, store_y[s], store_xy[s], store_sign[s],
-                                                  store_condition[s], y, geo, ws, counters)
-        if fine:
+        if fine[n]:
             sid = counters[N_SOLUTIONS]
             counters[N_SOLUTIONS] += 1
-            store_y[sid] = y
-            store_xy[sid, 0], store_xy[sid, 1] = px, py
-            store_sign[sid], store_condition[sid] = sign, condition
+            store_y[sid] = out_y[n]
+            store_xy[sid, 0], store_xy[sid, 1] = xy[n, 0], xy[n, 1]
+            store_sign[sid], store_condition[sid] = sign[n], condition[n]
             kept[slot] = sid
             own[slot] = True
-            condition_mask_[slot] = condition_mask(model, codes, limits, px, py, y, geo)
+            condition_mask_[slot] = mask[n]
             if check_custom:
                 pending[n_pending] = slot
                 n_pending += 1
@@ -294,9 +348,9 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
                 _decide(cells, slot)
         else:
             status[slot] = OUT
-            primary[slot] = label
-            condition_mask_[slot] = np.int64(1) << label
-            kept[slot] = s
+            primary[slot] = label[n]
+            condition_mask_[slot] = np.int64(1) << label[n]
+            kept[slot] = seeds[n]
             own[slot] = False
     counters[N_PENDING] = n_pending
 
@@ -328,7 +382,7 @@ def decide_pending(cells, pending, n_pending):
 
 @njit(**_JIT)
 def march(model, labels, codes, limits, frame, grid, cells, table, store, counters, c0, max_poses,
-          found, pending, check_custom, state):
+          found, pending, check_custom, state, threads):
     """March along +x, -x, +y, -y from cell ``c0`` until the status flips.
 
     ``state`` (int64, 9): the four current cells, the four active flags and a
@@ -366,7 +420,7 @@ def march(model, labels, codes, limits, frame, grid, cells, table, store, counte
             if counters[SOLVED] + n_todo > max_poses:
                 return BUDGET
             _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store, counters, todo, n_todo,
-                         pending, check_custom)
+                         pending, check_custom, threads)
             if check_custom and counters[N_PENDING] > 0:
                 state[8] = 2
                 return PENDING
@@ -414,7 +468,7 @@ def _march_flips(cells, table, counters, state, steps, found):
 
 @njit(**_JIT)
 def run_waves(model, labels, codes, limits, frame, grid, cells, table, store, counters, work, next_work, border,
-              max_poses, chunk_poses, pending, check_custom, wave_nb):
+              max_poses, chunk_poses, pending, check_custom, wave_nb, threads):
     """Process waves of the work list until it is empty (DONE), ``chunk_poses``
     poses were solved (CHUNK), an array must grow (GROW), the pose budget would
     be exceeded (BUDGET) or custom conditions must be evaluated (PENDING).
@@ -467,7 +521,7 @@ def run_waves(model, labels, codes, limits, frame, grid, cells, table, store, co
                 examined[work[n]] = True
             counters[WAVES] += 1
             _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store, counters, todo, n_todo,
-                         pending, check_custom)
+                         pending, check_custom, threads)
             if check_custom and counters[N_PENDING] > 0:
                 counters[WAVE_STAGE] = 1
                 return PENDING

@@ -134,6 +134,8 @@ class _Solutions:
 
 
 class _Propagation:
+    threads = 1  # of the polygons' compiled vertex location
+
     def __init__(self, robot: Robot, request: SectionRequest, *, progress: Progress | None = None,
                  cancel: Callable[[], bool] | None = None):
         self.robot = robot

@@ -1,6 +1,9 @@
 """Cross-section propagation: bracketing of conditions, convergence in alpha,
 inner components, bounded work, determinism."""
 
+from dataclasses import replace
+
+import numba
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
@@ -266,6 +269,45 @@ def test_compiled_propagation_equals_the_reference_when_cut_or_changed(robot, ch
 
     req = request(0.05, polygon_tolerance=None, **changes)
     _same_border(cross_section(robot, req), reference_cross_section(robot, req))
+
+
+def _same_polygons(a, b):
+    assert a.stats["polygon_poses_solved"] == b.stats["polygon_poses_solved"]
+    assert a.polygons.as_dict() == b.polygons.as_dict()  # vertices as lists of floats, exactly
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="one core: numba's pool has one thread")
+@pytest.mark.parametrize("case", [1, 3])
+def test_the_result_does_not_depend_on_the_threads(robot, case):
+    """The poses of a wave and the polygon edges solved on 2 threads give, bit for
+    bit, the single-thread result: same border, solutions, counts and polygons."""
+    one, two = (cross_section(robot, request(0.02, conditions=PAPER_CASES[case], threads=t)) for t in (1, 2))
+    _same_border(one, two)
+    np.testing.assert_array_equal(one.solutions, two.solutions)
+    _same_polygons(one, two)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="one core: numba's pool has one thread")
+def test_parallel_sections_from_several_python_threads_at_once(robot):
+    """The node and the atlas start sections from several Python threads: the
+    parallel kernels run concurrently (a thread-safe layer, never workqueue,
+    which would abort the process) and each result equals the serial one."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    requests = [request(0.03, conditions=PAPER_CASES[case]) for case in (1, 3, 1, 3)]
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda r: cross_section(robot, r), requests))
+    assert numba.threading_layer() in ("omp", "tbb")
+    for req, result in zip(requests, results):
+        serial = cross_section(robot, replace(req, threads=1))
+        _same_border(result, serial)
+        _same_polygons(result, serial)
+
+
+@pytest.mark.parametrize("threads", [0, 3 * 1024, 1.5, True, "2"])
+def test_a_bad_thread_count_is_refused_by_name(robot, threads):
+    with pytest.raises(SectionError, match="threads: got"):
+        cross_section(robot, request(0.1, threads=threads))
 
 
 def test_custom_conditions_are_evaluated_between_the_halves_of_a_wave(robot):

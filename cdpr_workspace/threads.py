@@ -1,0 +1,65 @@
+"""numba's thread pool, for the kernels that solve many independent poses.
+
+The poses of a propagation wave and the edges of a polygonal border are solved on
+several threads (``parallel=True`` kernels with ``prange``), each pose from its
+own seed, and their results are committed in a fixed order: the result does not
+depend on the number of threads.
+
+The ROS node and the atlas call these kernels from several Python threads at
+once, which numba's default fallback, the ``workqueue`` layer, does not allow
+(it aborts the process).  Importing this module therefore asks numba for a
+*thread-safe* layer (OpenMP or TBB), unless the user chose one with
+NUMBA_THREADING_LAYER; where neither can load, the kernels run on one thread.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+
+import numba
+import numpy as np
+
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER = "threadsafe"
+
+_LAYER_MODULES = {"omp": "numba.np.ufunc.omppool", "tbb": "numba.np.ufunc.tbbpool"}
+_threadsafe: bool | None = None
+
+
+def threadsafe_layer() -> bool:
+    """True when numba can load a thread-safe layer (OpenMP or TBB), or the user
+    chose the layer (NUMBA_THREADING_LAYER: then it is the user's choice)."""
+    global _threadsafe
+    if _threadsafe is None:
+        if "NUMBA_THREADING_LAYER" in os.environ:
+            _threadsafe = True
+        else:
+            _threadsafe = False
+            for module in _LAYER_MODULES.values():
+                try:
+                    importlib.import_module(module)
+                except ImportError:  # e.g. no libgomp, no libtbb
+                    continue
+                _threadsafe = True
+                break
+    return _threadsafe
+
+
+def default_threads() -> int:
+    """Threads of a computation that does not say: numba's number for the calling
+    thread (the cores, NUMBA_NUM_THREADS or numba.set_num_threads), 1 without a
+    thread-safe layer."""
+    return numba.get_num_threads() if threadsafe_layer() else 1
+
+
+def check(threads) -> str | None:
+    """Why ``threads`` is not a thread count (None when it is one)."""
+    if threads is None:
+        return None
+    top = numba.config.NUMBA_NUM_THREADS
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= top:
+        return f"got {threads!r}, expected None or 1 to {top} (numba's thread pool)"
+    if threads > 1 and not threadsafe_layer():
+        return f"got {threads!r}, but numba has no thread-safe layer (OpenMP or TBB) here: use 1"
+    return None
