@@ -10,10 +10,17 @@ The algorithm, in the paper's words, as the functions below implement it:
    flags), so memory follows the border's length, not the section's area.
 2. Solving a pose (:func:`solve_pose`): Newton from the kept solution of an
    adjacent pose; it must converge on the seed's branch (same sign of the
-   determinant of the reduced Jacobian).  Otherwise a continuation retry in
-   RETRY_SUBSTEPS sub-steps from the seed's pose; a retry that fails is labelled
-   ``singular`` when the branch folded on the way (a sign change, or the
-   condition number grew FOLD_GROWTH times), else ``no_solution``.  A converged
+   determinant of the reduced Jacobian).  When the pose beyond the seed on the
+   same line has a solution of its own on that branch, Newton first starts from
+   the linear extrapolation of the two (:func:`predict`), whose solution is kept
+   when Newton corrected the prediction by less than the prediction moved from
+   the seed; a larger correction is a jump to another solution, and then
+   Newton starts from the seed as without prediction.  Where Newton does not
+   reach the seed's branch (from the prediction: where it does not converge), a
+   continuation retry in RETRY_SUBSTEPS sub-steps from the seed's pose; a retry
+   that fails is labelled ``singular`` when the branch folded on the way (a
+   sign change, or the condition number grew FOLD_GROWTH times), else
+   ``no_solution``.  A converged
    pose with a condition number above SINGULAR_CONDITION is ``singular``.
 3. A solved pose is *in* when no optional condition holds (built-in margins from
    :func:`conditions.margin_of`; custom conditions are evaluated by the caller
@@ -25,7 +32,8 @@ The algorithm, in the paper's words, as the functions below implement it:
    wave; every unknown pose of their alpha sets (8 neighbours) is solved, each
    seeded by a neighbour's solution chosen before the wave starts (own
    solutions first, orthogonal neighbours first), so a wave's result does not
-   depend on the order of its poses.  The wave's *alpha parts of the border*
+   depend on the order of its poses, nor on the number of threads that solve
+   them (:func:`_solve_parallel`).  The wave's *alpha parts of the border*
    (poses whose alpha set holds both in and out poses) are stored, and their
    unexamined alpha sets make the next wave.  Padding cells met there are
    reported (condition ``region``), never solved.
@@ -176,9 +184,40 @@ def _newton_at(model, px, py, y, geo, ws, counters):
 
 
 @njit(**_JIT)
-def solve_pose(model, labels, px, py, seed_y, seed_xy, seed_sign, seed_condition, y, geo, ws, counters):
+def predict(seed_y, far_y, guess):
+    """First-order prediction at a pose from the seed's solution ``seed_y`` one
+    step away and ``far_y`` two steps away on the same line: linear
+    extrapolation in (log fx, fz, log L0), the variables of Newton's steps."""
+    for i in range(6):
+        guess[i, 0] = seed_y[i, 0] * seed_y[i, 0] / far_y[i, 0]
+        guess[i, 1] = 2.0 * seed_y[i, 1] - far_y[i, 1]
+        guess[i, 2] = seed_y[i, 2] * seed_y[i, 2] / far_y[i, 2]
+
+
+@njit(**_JIT)
+def distance(a, b, force_scale):
+    """Largest difference between two solutions (6, 3) in Newton's variables:
+    |log fx ratio|, |fz difference| / force_scale, |log L0 ratio|."""
+    d = 0.0
+    for i in range(6):
+        d = max(d, abs(math.log(a[i, 0] / b[i, 0])), abs(a[i, 1] - b[i, 1]) / force_scale,
+                abs(math.log(a[i, 2] / b[i, 2])))
+    return d
+
+
+@njit(**_JIT)
+def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_sign, seed_condition, y, geo, ws,
+               counters):
     """Solve the pose (px, py) from a seed solution; the solution goes to ``y`` (6, 3).
 
+    With ``predicted``, Newton starts from ``guess`` (:func:`predict`); its
+    solution is taken when it is on the seed's branch and Newton corrected the
+    prediction by less than the prediction moved from the seed's solution (in
+    :func:`distance`; a larger correction is a jump to another solution).  When
+    it converged elsewhere, and without prediction, Newton starts from the
+    seed's solution ``seed_y``.  Where neither reached the seed's branch (or
+    Newton from the prediction did not converge), the continuation retry from
+    the seed follows.
     Returns (fine, sign, condition, label): ``fine`` when a regular solution on
     the seed's branch was reached, else ``label`` is the failure's condition bit
     (labels = (singular bit, no_solution bit, substeps, fold growth, singular
@@ -187,9 +226,17 @@ def solve_pose(model, labels, px, py, seed_y, seed_xy, seed_sign, seed_condition
     i_singular, i_no_solution = np.int64(labels[0]), np.int64(labels[1])
     substeps, fold_growth, singular_condition = np.int64(labels[2]), labels[3], labels[4]
     counters[SOLVED] += 1
-    y[:, :] = seed_y
-    converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
-    good = converged and sign == seed_sign
+    good = False
+    plain = True
+    if predicted:
+        y[:, :] = guess
+        converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
+        good = converged and sign == seed_sign and distance(y, guess, model[10]) <= distance(guess, seed_y, model[10])
+        plain = converged and not good
+    if not good and plain:
+        y[:, :] = seed_y
+        converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
+        good = converged and sign == seed_sign
     label = np.int64(-1)
     if not good:
         counters[RETRIES] += 1
@@ -240,50 +287,45 @@ def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, conditio
     for n in range(xy.shape[0]):
         s = seed_ids[n]
         fine[n], sign[n], condition[n], label[n] = solve_pose(
-            model, labels, xy[n, 0], xy[n, 1], store_y[s], store_xy[s], store_sign[s], store_condition[s],
-            out_y[n], geo, ws, counters)
+            model, labels, xy[n, 0], xy[n, 1], store_y[s], False, store_y[s], store_xy[s], store_sign[s],
+            store_condition[s], out_y[n], geo, ws, counters)
 
 
 # -- solving the unknown cells of a batch -------------------------------------------
 
 
 @njit(**_JIT)
-def _solve_serial(model, labels, codes, limits, xy, seeds, store, out_y, fine, sign, condition, label, mask,
-                  local):
-    """:func:`_solve_parallel` on the calling thread (small batches, one thread)."""
+def _solve_range(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
+                 counters, first, stride):
+    """:func:`solve_pose` and the built-in conditions' mask at the poses first,
+    first + stride, ... of ``xy`` (n, 2), each from its kept seed solution
+    ``seeds[m]``, predicted with ``far[m]`` when that is not -1."""
     store_y, store_xy, store_sign, store_condition = store
     geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
     ws = workspace()
-    for m in range(xy.shape[0]):
+    guess = np.empty((6, 3))
+    for m in range(first, xy.shape[0], stride):
         s = seeds[m]
+        if far[m] >= 0:
+            predict(store_y[s], store_y[far[m]], guess)
         fine[m], sign[m], condition[m], label[m] = solve_pose(
-            model, labels, xy[m, 0], xy[m, 1], store_y[s], store_xy[s], store_sign[s], store_condition[s],
-            out_y[m], geo, ws, local[0])
+            model, labels, xy[m, 0], xy[m, 1], guess, far[m] >= 0, store_y[s], store_xy[s], store_sign[s],
+            store_condition[s], out_y[m], geo, ws, counters)
         if fine[m]:
             mask[m] = condition_mask(model, codes, limits, xy[m, 0], xy[m, 1], out_y[m], geo)
 
 
 @njit(**_PARALLEL)
-def _solve_parallel(model, labels, codes, limits, xy, seeds, store, out_y, fine, sign, condition, label, mask,
+def _solve_parallel(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
                     local):
-    """:func:`solve_pose` and the built-in conditions' mask at each (x, y) of ``xy``
-    (n, 2) from the kept solutions ``seeds``, on local.shape[0] threads: thread t
-    takes poses t, t + T, t + 2T, ... and counts into its row of ``local``.  A
-    pose's result depends on its seed alone, never on another pose of the call,
-    so the results are those of a serial loop, whatever the threads."""
-    store_y, store_xy, store_sign, store_condition = store
-    n = xy.shape[0]
+    """:func:`_solve_range` on local.shape[0] threads: thread t takes poses t,
+    t + T, t + 2T, ... and counts into its row of ``local``.  A pose's result
+    depends on its seeds alone, never on another pose of the call, so the
+    results are those of a serial loop, whatever the threads."""
     n_threads = local.shape[0]
     for t in prange(n_threads):
-        geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
-        ws = workspace()
-        for m in range(t, n, n_threads):
-            s = seeds[m]
-            fine[m], sign[m], condition[m], label[m] = solve_pose(
-                model, labels, xy[m, 0], xy[m, 1], store_y[s], store_xy[s], store_sign[s], store_condition[s],
-                out_y[m], geo, ws, local[t])
-            if fine[m]:
-                mask[m] = condition_mask(model, codes, limits, xy[m, 0], xy[m, 1], out_y[m], geo)
+        _solve_range(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
+                     local[t], t, n_threads)
 
 
 @njit(**_JIT)
@@ -301,19 +343,26 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
     store_y, store_xy, store_sign, store_condition = store
     ny = np.int64(frame[5])
     offsets = np.array([ny, -ny, 1, -1, ny + 1, ny - 1, -ny + 1, -ny - 1], dtype=np.int64)
-    seeds = np.empty(n_todo, dtype=np.int64)
+    seeds, far = np.empty(n_todo, dtype=np.int64), np.empty(n_todo, dtype=np.int64)
     xy = np.empty((n_todo, 2))
     for n in range(n_todo):
         key = slot_cell[todo[n]]
-        best, best_score = EMPTY, -1
+        best, best_score, best_k = EMPTY, -1, 0
         for k in range(8):
             nb = lookup(table_keys, table_slots, key + offsets[k])
             if nb == EMPTY:
                 continue
             score = 2 if own[nb] else (1 if kept[nb] >= 0 else 0)
             if score > best_score:
-                best, best_score = nb, score
+                best, best_score, best_k = nb, score, k
         seeds[n] = kept[best]
+        # The pose beyond the seed on the same line, when it has a solution of
+        # its own on the seed's branch: the prediction's second point.
+        far[n] = -1
+        if own[best]:
+            beyond = lookup(table_keys, table_slots, key + 2 * offsets[best_k])
+            if beyond != EMPTY and own[beyond] and store_sign[kept[beyond]] == store_sign[kept[best]]:
+                far[n] = kept[beyond]
         xy[n, 0], xy[n, 1] = cell_xy(frame, key)
     out_y = np.empty((n_todo, 6, 3))
     fine = np.zeros(n_todo, dtype=np.bool_)
@@ -321,11 +370,11 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
     label, mask = np.empty(n_todo, dtype=np.int64), np.zeros(n_todo, dtype=np.int64)
     local = np.zeros((threads if n_todo >= PARALLEL_MIN else 1, N_COUNTERS), dtype=np.int64)
     if local.shape[0] > 1:
-        _solve_parallel(model, labels, codes, limits, xy, seeds, store, out_y, fine, sign, condition, label, mask,
-                        local)
+        _solve_parallel(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label,
+                        mask, local)
     else:
-        _solve_serial(model, labels, codes, limits, xy, seeds, store, out_y, fine, sign, condition, label, mask,
-                      local)
+        _solve_range(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
+                     local[0], 0, 1)
     for k in (SOLVED, ITERATIONS, RETRIES):
         for t in range(local.shape[0]):
             counters[k] += local[t, k]

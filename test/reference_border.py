@@ -35,7 +35,9 @@ import numpy as np
 from cdpr_workspace import conditions as cond
 from cdpr_workspace.cable import tension_at_winch
 from cdpr_workspace.conditions import Condition, Limits, Solutions
-from cdpr_workspace.ik import SINGULAR_CONDITION, condition_number, escape_margin, newton, pose_geometry, solve_ik
+from cdpr_workspace import propagation_kernel as K
+from cdpr_workspace.ik import (SINGULAR_CONDITION, Scales, condition_number, escape_margin, newton, pose_geometry,
+                              solve_ik)
 from cdpr_workspace.pose import MAX_COORDINATE, PoseError, matrix_to_rpy
 from cdpr_workspace.border import CrossSection, SectionError, SectionRequest, _check_request
 from cdpr_workspace.robot import N_CABLES, Robot
@@ -199,16 +201,34 @@ class _Propagation:
         g.solution[cells] = ids
         g.own[cells] = True
 
-    def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray):
-        """Newton at poses ``xy`` (n, 2) from stored solutions ``seed_ids``, retried by
-        continuation; returns (fine, y, sign, condition, failed_label) over the poses:
-        ``fine`` where a regular solution on the seed's branch was reached, else the
-        label (index in ``names``) of the failure."""
+    def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray, guess: np.ndarray, predicted: np.ndarray):
+        """Newton at poses ``xy`` (n, 2): from ``guess`` (n, 6, 3) where
+        ``predicted``, kept when on the seed's branch with a correction smaller
+        than the prediction's step; else (and where that converged elsewhere)
+        from the stored solutions ``seed_ids``; retried by continuation where
+        neither holds.  Returns (fine, y, sign, condition, failed_label) over the
+        poses: ``fine`` where a regular solution on the seed's branch was
+        reached, else the label (index in ``names``) of the failure."""
         store = self.store
         self.solved += len(xy)
-        result = self._newton(xy, store.y[seed_ids])
-        good = result.converged & (result.determinant_sign == store.sign[seed_ids])
-        y, sign, condition = result.y, result.determinant_sign, result.condition
+        n = len(xy)
+        y, sign, condition = np.empty((n, N_CABLES, 3)), np.zeros(n), np.full(n, np.inf)
+        good, plain = np.zeros(n, dtype=bool), ~predicted
+        idx = np.flatnonzero(predicted)
+        if idx.size:
+            result = self._newton(xy[idx], guess[idx])
+            f_s = Scales.of(self.robot).force
+            small = np.array([K.distance(result.y[m], guess[i], f_s) <= K.distance(guess[i], store.y[seed_ids[i]], f_s)
+                              for m, i in enumerate(idx)], dtype=bool)
+            ok = result.converged & (result.determinant_sign == store.sign[seed_ids[idx]]) & small
+            good[idx] = ok
+            plain[idx] = result.converged & ~ok
+            y[idx], sign[idx], condition[idx] = result.y, result.determinant_sign, result.condition
+        idx = np.flatnonzero(plain)
+        if idx.size:
+            result = self._newton(xy[idx], store.y[seed_ids[idx]])
+            good[idx] = result.converged & (result.determinant_sign == store.sign[seed_ids[idx]])
+            y[idx], sign[idx], condition[idx] = result.y, result.determinant_sign, result.condition
         failed_label = np.full(len(xy), -1)
         retry = np.flatnonzero(~good)
         if retry.size:
@@ -233,8 +253,19 @@ class _Propagation:
         seed_cells = nb[np.arange(len(cells)), choice]
         seed_ids = g.solution[seed_cells]
         assert np.all(seed_ids >= 0), "a pose to solve has no solved neighbour"
+        # First-order prediction from the seed and the pose beyond it on the same
+        # line, when both have solutions of their own on one branch: linear in
+        # (log fx, fz, log L0).
+        guess = store.y[seed_ids].copy()
+        far_cells = seed_cells + g.offsets[choice]
+        far_ids = g.solution[far_cells]
+        line = g.own[seed_cells] & g.own[far_cells] & (store.sign[far_ids] == store.sign[seed_ids])
+        near, far = store.y[seed_ids[line]], store.y[far_ids[line]]
+        guess[line, :, 0] = near[..., 0] * near[..., 0] / far[..., 0]
+        guess[line, :, 1] = 2.0 * near[..., 1] - far[..., 1]
+        guess[line, :, 2] = near[..., 2] * near[..., 2] / far[..., 2]
         xy = g.xy(cells)
-        fine, y, sign, condition, failed_label = self.solve_from(xy, seed_ids)
+        fine, y, sign, condition, failed_label = self.solve_from(xy, seed_ids, guess, line)
         if np.any(fine):
             idx = np.flatnonzero(fine)
             ids = store.add(y[idx], xy[idx], sign[idx], condition[idx])
