@@ -10,7 +10,9 @@ tree's package first on sys.path.  The baseline is checked out with
 propagation) under /tmp.  This tree is measured twice: on one thread
 (NUMBA_NUM_THREADS=1) and on numba's default pool (the cores), which solves the
 poses of a wave and the polygon edges in parallel.
-Run: .venv/bin/python bench/bench_speed.py [BASELINE_COMMIT] [REPEATS]
+This VM's speed drifts by up to 1.5x over seconds, so the three are measured in
+ROUNDS interleaved rounds and each keeps its best.
+Run: .venv/bin/python bench/bench_speed.py [BASELINE_COMMIT] [REPEATS] [ROUNDS]
 """
 
 from __future__ import annotations
@@ -67,19 +69,31 @@ def baseline_tree(commit: str) -> Path:
     return tree
 
 
-def main(commit: str, repeats: int) -> None:
+def best_of_rounds(trees: dict, alpha: float, polygons: bool, repeats: int, rounds: int) -> dict:
+    """Each tree's fastest measurement over ``rounds`` interleaved rounds."""
+    best: dict = {}
+    for _ in range(rounds):
+        for name, (tree, threads) in trees.items():
+            if alpha < 0.005 and name == "baseline":
+                continue
+            row = measure(tree, alpha, polygons, repeats if alpha >= 0.005 else 1, threads)
+            if row is not None and (name not in best or row["seconds"] < best[name]["seconds"]):
+                best[name] = row
+    return best
+
+
+def main(commit: str, repeats: int, rounds: int) -> None:
     sys.path.insert(0, str(ROOT / "bench"))
     from bench_ik import machine
 
-    print(f"machine: {machine()}; baseline {commit}; best of {repeats}")
+    print(f"machine: {machine()}; baseline {commit}; best of {repeats} runs in each of {rounds} rounds")
     trees = {"baseline": (baseline_tree(commit), None), "1 thread": (ROOT, 1), "pool": (ROOT, None)}
     print(f"this tree on 1 thread and on numba's pool ({os.cpu_count()} cores)")
     print(f"{'alpha':>6} {'polygons':>8} | {'baseline s':>10} {'solved':>7} {'MB':>5} | {'1 thread s':>10} "
           f"{'speed-up':>8} | {'pool s':>8} {'solved':>7} {'MB':>5} {'speed-up':>8}")
     for polygons in (False, True):
         for alpha in ALPHAS + ((0.001,) if not polygons else ()):
-            rows = {name: measure(tree, alpha, polygons, repeats if alpha >= 0.005 else 1, threads)
-                    for name, (tree, threads) in trees.items() if not (alpha < 0.005 and name == "baseline")}
+            rows = best_of_rounds(trees, alpha, polygons, repeats, rounds)
             b, one, t = rows.get("baseline"), rows["1 thread"], rows["pool"]
             base = f"{b['seconds']:>10.3f} {b['solved']:>7} {b['rss_mb']:>5.0f}" if b else f"{'refused':>10} {'':>7} {'':>5}"
             speed = (lambda row: f"{b['seconds'] / row['seconds']:>7.1f}x" if b else f"{'':>8}")
@@ -92,4 +106,5 @@ if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--worker":
         worker(sys.argv[2], float(sys.argv[3]), bool(int(sys.argv[4])), int(sys.argv[5]))
     else:
-        main(sys.argv[1] if len(sys.argv) > 1 else "64be970", int(sys.argv[2]) if len(sys.argv) > 2 else 5)
+        main(sys.argv[1] if len(sys.argv) > 1 else "64be970", int(sys.argv[2]) if len(sys.argv) > 2 else 5,
+             int(sys.argv[3]) if len(sys.argv) > 3 else 3)
