@@ -59,7 +59,13 @@ def check(threads) -> str | None:
         return None
     top = numba.config.NUMBA_NUM_THREADS
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= top:
-        return f"got {threads!r}, expected None or 1 to {top} (numba's thread pool)"
+        return f"got {threads!r}, expected 1 to {top} threads (numba's pool)"
     if threads > 1 and not threadsafe_layer():
         return f"got {threads!r}, but numba has no thread-safe layer (OpenMP or TBB) here: use 1"
     return None
+
+
+def use_in_this_thread(threads: int) -> None:
+    """Computations of the calling thread that do not say use ``threads`` threads
+    (numba's count is per calling thread)."""
+    numba.set_num_threads(int(threads) if threadsafe_layer() else 1)

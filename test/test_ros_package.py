@@ -236,6 +236,34 @@ def test_live_defaults_apply_and_bad_values_are_refused(live):
     assert running.node.settings.default_alpha == pytest.approx(0.1)
 
 
+def test_section_threads_is_a_live_parameter_checked_against_numba_pool(live):
+    """section_threads reaches the cross-sections (same border on 1 thread and on
+    every core), 0 means every core, and a count above numba's pool is refused
+    by name while the old value keeps serving."""
+    import numba
+
+    running, _ = live
+    assert running.node.settings.section_threads == 1  # the default: a core left to the fast services
+    borders = []
+    for value in (1, 0):
+        [result] = set_parameters(running, section_threads=value)
+        assert result.successful, result.reason
+        call = ActionCall(running, goal(0.05))
+        try:
+            done = call.wait().result
+        finally:
+            call.destroy()
+        assert done.success, done.message
+        borders.append(sorted((p.x, p.y, p.inside, p.condition) for p in done.points))
+    assert running.node.settings.section_threads == numba.config.NUMBA_NUM_THREADS
+    assert borders[0] == borders[1]
+    [bad] = set_parameters(running, section_threads=numba.config.NUMBA_NUM_THREADS + 1)
+    assert not bad.successful and "section_threads" in bad.reason and "numba's pool" in bad.reason
+    [bad] = set_parameters(running, section_threads=-1)
+    assert not bad.successful and "section_threads: got -1" in bad.reason
+    assert running.node.settings.section_threads == numba.config.NUMBA_NUM_THREADS
+
+
 def test_diagnostics_report_robot_and_requests(running):
     received: list[DiagnosticArray] = []
     sub = running.client_node.create_subscription(DiagnosticArray, "/diagnostics", received.append, 10)

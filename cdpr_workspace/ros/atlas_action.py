@@ -19,6 +19,7 @@ from rclpy.action import ActionServer, CancelResponse
 from cdpr_workspace_msgs.action import ComputeAtlas
 
 from ..atlas import AtlasCanceled, AtlasError, AtlasRequest, atlas, close_client, make_client
+from .. import threads
 from ..pose import matrix_to_rpy
 from . import convert
 from .long_work import Busy, accept_unless_busy
@@ -52,6 +53,7 @@ class AtlasAction:
         def work():
             nonlocal canceled
             settings = self.node.settings
+            threads.use_in_this_thread(settings.section_threads)  # the levels computed here, not on workers
             request = atlas_request_from_msg(goal_handle.request, settings)
             t0 = time.perf_counter()
 

@@ -130,7 +130,7 @@ def _check_cells(req) -> None:
 
 
 def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses: int,
-                             time_budget: float | None) -> SectionRequest:
+                             time_budget: float | None, threads: int | None = None) -> SectionRequest:
     """A core request from a ComputeCrossSection request (service or action goal:
     the same fields) and the node's defaults."""
     if req.use_robot_altitude:
@@ -170,6 +170,7 @@ def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses:
         max_poses=int(req.max_poses) if req.max_poses > 0 else max_poses,
         time_budget=budget if budget > 0 else time_budget,
         polygon_tolerance=(tolerance or POLYGON_TOLERANCE) if req.polygons else None,
+        threads=threads,
     )
 
 

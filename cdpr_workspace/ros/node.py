@@ -231,7 +231,7 @@ class WorkspaceNode(Node):
         try:
             section_request = convert.section_request_from_msg(
                 request, robot, alpha=settings.default_alpha, conditions=settings.default_conditions,
-                max_poses=settings.max_poses, time_budget=settings.time_budget)
+                max_poses=settings.max_poses, time_budget=settings.time_budget, threads=settings.section_threads)
             section = cross_section(robot, section_request, progress=progress, cancel=stop)
         except (convert.RequestError, SectionError, PoseError) as error:
             self.refuse(response, error)

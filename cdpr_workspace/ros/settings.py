@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from .. import conditions as cond
+from .. import threads
 from ..config_file import ConfigError as FileError
 from ..config_file import check_keys, parse_yaml, read_text
 from ..reach import SeedTable
@@ -37,6 +38,8 @@ PARAMETERS = (
               "optional outside conditions of requests that name none: " + ", ".join(cond.OPTIONAL), True),
     Parameter("max_poses", 500_000, "pose budget of requests that give max_poses = 0", True),
     Parameter("time_budget", 0.0, "compute budget [s] of requests that give 0; 0: none", True),
+    Parameter("section_threads", 1, "threads a cross-section (or an atlas level computed in the node) solves "
+              "its poses on; 1 leaves the other cores to check_pose and the fast services; 0: every core", True),
     Parameter("record", False, "record every published border to a bag", False),
     Parameter("bag_directory", "bags", "directory under which each run's bag is created", False),
     Parameter("compute_on_start", False, "compute and publish the robot file's cross-section on start", False),
@@ -59,6 +62,7 @@ class Settings:
     default_conditions: tuple[str, ...]
     max_poses: int
     time_budget: float | None  # s; None: no budget
+    section_threads: int  # of numba's pool, at least 1
     #: check_pose's seeds, a function of the robot alone (reach.SeedTable).
     seeds: SeedTable
 
@@ -90,12 +94,19 @@ def settings_from(values: dict, current: Settings | None = None, reload_robot: b
     budget = float(values["time_budget"])
     if not (budget >= 0 and math.isfinite(budget)):
         raise SettingsError(f"parameter time_budget: got {budget!r}, expected >= 0 (s; 0: no budget)")
+    section_threads = values["section_threads"]
+    if section_threads == 0:
+        section_threads = threads.default_threads()
+    why = threads.check(section_threads)
+    if why:
+        raise SettingsError(f"parameter section_threads: {why} (0: every core)")
     try:
         conditions = condition_names(values["default_conditions"], ())
     except RequestError as error:
         raise SettingsError(f"parameter default_conditions: {error}") from None
     return Settings(robot=robot, robot_file=robot_file, frame_id=frame_id, default_alpha=alpha,
-                    default_conditions=conditions, max_poses=max_poses, time_budget=budget or None, seeds=seeds)
+                    default_conditions=conditions, max_poses=max_poses, time_budget=budget or None,
+                    section_threads=int(section_threads), seeds=seeds)
 
 
 #: Parameters every ROS 2 node has.
