@@ -51,7 +51,8 @@ load: setup
 	$(ROS_ENV) $(PY) bench/bench_starvation.py
 
 speed: setup
-	$(PY) bench/bench_speed.py 64be970 5
+	$(PY) bench/bench_speed.py 64be970 5 3
+	$(PY) scripts/compare_labels.py 64be970
 
 # Regenerate docs/paper_cases.md and the bad-input table of docs/reliability.md.
 docs: setup

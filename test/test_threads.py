@@ -1,0 +1,46 @@
+"""numba's thread pool: a thread-safe layer, or one thread."""
+
+import os
+
+import numba
+import pytest
+
+from cdpr_workspace import threads
+
+
+@pytest.fixture
+def no_threadsafe_layer(monkeypatch):
+    """A machine where neither OpenMP nor TBB loads (and the user chose no layer)."""
+    monkeypatch.delenv("NUMBA_THREADING_LAYER", raising=False)
+    monkeypatch.setattr(threads, "_threadsafe", None)
+    real = threads.importlib.import_module
+
+    def refuse(name, *args):
+        if name in threads._LAYER_MODULES.values():
+            raise ImportError(f"{name}: no such library (test)")
+        return real(name, *args)
+
+    monkeypatch.setattr(threads.importlib, "import_module", refuse)
+    yield
+    monkeypatch.setattr(threads, "_threadsafe", None)
+
+
+@pytest.mark.skipif("NUMBA_THREADING_LAYER" in os.environ, reason="the user chose numba's layer")
+def test_numba_is_asked_for_a_threadsafe_layer():
+    assert numba.config.THREADING_LAYER == "threadsafe"
+    assert threads.threadsafe_layer()  # libgomp is on this machine
+
+
+def test_without_a_threadsafe_layer_everything_runs_on_one_thread(no_threadsafe_layer):
+    assert not threads.threadsafe_layer()
+    assert threads.default_threads() == 1
+    assert threads.check(1) is None
+    if numba.config.NUMBA_NUM_THREADS > 1:
+        assert "no thread-safe layer" in threads.check(2)
+
+
+@pytest.mark.parametrize("value", [0, -1, 1.0, True, "1"])
+def test_a_thread_count_is_a_positive_integer_within_the_pool(value):
+    assert threads.check(value).startswith(f"got {value!r}, expected 1 to")
+    assert threads.check(numba.config.NUMBA_NUM_THREADS + 1) is not None
+    assert threads.check(None) is None and threads.check(numba.config.NUMBA_NUM_THREADS) is None
