@@ -3,11 +3,12 @@ VENV    := $(CURDIR)/.venv
 PY      := $(VENV)/bin/python
 BUILD   := $(CURDIR)/build/msg_defs
 STAMP   := $(VENV)/.cdpr_setup_stamp
+AOT     := $(CURDIR)/cdpr_workspace/_aot_index.py
 ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
 .PHONY: setup test run bench fuzz load speed docs clean
 
-setup: $(STAMP)
+setup: $(STAMP) $(AOT)
 
 # Re-run only when the pins, the package metadata or the interfaces change.
 $(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_defs/CMakeLists.txt msg_defs/package.xml
@@ -26,6 +27,12 @@ $(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_def
 	for exe in cdpr-workspace workspace_node; do ln -sf ../lib/cdpr_workspace/$$exe $(VENV)/bin/$$exe; done
 	$(PY) -c "import cdpr_workspace, cdpr_workspace_msgs.msg"
 	touch $(STAMP)
+
+# The IK's kernels compiled ahead of time (the command line's `ik` starts without
+# numba); rebuilt when their sources change (cdpr_workspace ignores a stale one).
+$(AOT): $(STAMP) cdpr_workspace/cable.py cdpr_workspace/conditions.py cdpr_workspace/ik_kernel.py \
+        cdpr_workspace/jit.py scripts/build_aot.py
+	$(PY) scripts/build_aot.py
 
 test: setup
 	$(ROS_ENV) $(PY) -m pytest -q test
@@ -60,4 +67,4 @@ docs: setup
 	$(ROS_ENV) $(PY) scripts/reliability_report.py
 
 clean:
-	rm -rf build $(VENV) *.egg-info
+	rm -rf build $(VENV) *.egg-info cdpr_workspace/_aot.*.so $(AOT)

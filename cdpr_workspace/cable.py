@@ -22,11 +22,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-# error_model="numpy": a division by zero gives inf or nan (checked for where it
-# matters) instead of a Python exception, which spares a branch per division.
-_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+from .jit import kernel
 
 
 class Closure(NamedTuple):
@@ -56,7 +53,7 @@ class Closure(NamedTuple):
         return np.stack([self.x_fz, self.z_fz, self.z_l], axis=-1)
 
 
-@njit(**_JIT)
+@kernel
 def asinh_difference(a, b, a_minus_b):
     """asinh(a) - asinh(b) for a >= b, without cancellation when a is close to b.
 
@@ -72,7 +69,7 @@ def asinh_difference(a, b, a_minus_b):
     return math.asinh(a * sb - b * sa)
 
 
-@njit(**_JIT)
+@kernel
 def closure_scalar(fx, fz, l0, w, ea):
     """Closure equations of docs/method.md, section 2 at s = L0 and their derivatives.
 
@@ -104,7 +101,7 @@ def closure_scalar(fx, fz, l0, w, ea):
     return x, z, x_fx, mixed, x_l, z_fz, z_l
 
 
-@njit(**_JIT)
+@kernel
 def lowest_point_scalar(fx, fz, l0, w, ea, z_b):
     """Altitude of the lowest point of the cable relative to A [m].
 
@@ -122,13 +119,13 @@ def lowest_point_scalar(fx, fz, l0, w, ea, z_b):
     return min(0.0, z_b)
 
 
-@njit(**_JIT)
+@kernel
 def max_tension_scalar(fx, fz, l0, w):
     """Largest tension along the cable [N]: at A or at B, since V(s) is monotonic."""
     return max(math.hypot(fx, fz - w * l0), math.hypot(fx, fz))
 
 
-@njit(**_JIT)
+@kernel
 def min_tension_scalar(fx, fz, l0, w):
     """Smallest tension along the cable [N]: fx where V(s) = 0 lies on the cable
     (0 <= fz <= w L0), else the smaller end tension."""
@@ -137,7 +134,7 @@ def min_tension_scalar(fx, fz, l0, w):
     return min(math.hypot(fx, fz - w * l0), math.hypot(fx, fz))
 
 
-@njit(**_JIT)
+@kernel
 def _closure_many(fx, fz, l0, w, ea, out):
     for k in range(fx.size):
         r = closure_scalar(fx[k], fz[k], l0[k], w[k], ea[k])
@@ -145,7 +142,7 @@ def _closure_many(fx, fz, l0, w, ea, out):
             out[j, k] = r[j]
 
 
-@njit(**_JIT)
+@kernel
 def _lowest_many(fx, fz, l0, w, ea, z_b, out):
     for k in range(fx.size):
         out[k] = lowest_point_scalar(fx[k], fz[k], l0[k], w[k], ea[k], z_b[k])

@@ -18,11 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from . import conditions as cond
-from .border import SectionError, SectionRequest, cross_section
 from .conditions import Limits
 from .ik import solve_ik
 from .pose import PoseError, rpy_to_matrix
-from .polygons import TOLERANCE as POLYGON_TOLERANCE
 from .robot import ConfigError, load_robot
 
 EXIT_USAGE = 2
@@ -251,6 +249,9 @@ def section_request(args, robot):
             if value < 0:
                 raise UsageError(f"{flag}: got {value!r}, expected a non-negative number")
             limits[option] = value
+    from .border import SectionRequest  # numba's compiler only for the commands that propagate
+    from .polygons import TOLERANCE as POLYGON_TOLERANCE
+
     return SectionRequest(
         altitude=float(z),
         alpha=float(DEFAULT_ALPHA if args.alpha is None else args.alpha),
@@ -458,6 +459,8 @@ def _run_section(args) -> int:
         depth, workers = _certify_options(args)
     robot = load_robot(args.robot)
     request = section_request(args, robot)
+    from .border import cross_section
+
     result = cross_section(robot, request)
     data = result.to_dict()
     certificates = cells = None
@@ -593,8 +596,9 @@ COMMANDS = {"atlas": _run_atlas, "atlas-query": _run_atlas_query, "bag": _run_ba
 
 
 #: Input errors of core modules that commands import on demand.
-_CORE_ERRORS = (("cdpr_workspace.fk", "FKError"), ("cdpr_workspace.atlas", "AtlasError"),
-                ("cdpr_workspace.atlas_file", "AtlasFileError"), ("cdpr_workspace.path", "PathError"))
+_CORE_ERRORS = (("cdpr_workspace.border", "SectionError"), ("cdpr_workspace.fk", "FKError"),
+                ("cdpr_workspace.atlas", "AtlasError"), ("cdpr_workspace.atlas_file", "AtlasFileError"),
+                ("cdpr_workspace.path", "PathError"))
 
 
 def _is_input_error(error: Exception) -> bool:
@@ -602,7 +606,7 @@ def _is_input_error(error: Exception) -> bool:
 
     The ROS layer's error types exist only once a command has imported it.
     """
-    if isinstance(error, (UsageError, ConfigError, PoseError, SectionError)):
+    if isinstance(error, (UsageError, ConfigError, PoseError)):
         return True
     for module, name in _CORE_ERRORS:  # only those of the modules a command imported
         if module in sys.modules and isinstance(error, getattr(sys.modules[module], name)):

@@ -16,10 +16,10 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from . import cable
 from .cable import lowest_point_scalar, max_tension_scalar, min_tension_scalar
+from .jit import kernel
 from .robot import Robot
 
 
@@ -128,7 +128,7 @@ class Condition:
 MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4}
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def margin_of(code, y, lowest_z, w, limits):
     """Margin of built-in condition ``code`` at one pose: ``y`` (6, 3) unknowns,
     ``lowest_z`` (6,) world altitude of each cable's lowest point [m], ``w`` [N/m],
@@ -162,7 +162,7 @@ def margin_of(code, y, lowest_z, w, limits):
     return math.nan
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def violated_bits(codes, limits, y, winches, w, ea, z_b):
     """Bit mask of the built-in optional conditions violated by ``y`` (6, 3) at a
     pose with the cables' z_b (6,): bit k set when ``codes[k]`` > 0 and its
@@ -177,7 +177,7 @@ def violated_bits(codes, limits, y, winches, w, ea, z_b):
     return mask
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _margins_many(code, y, lowest_z, w, limits, out):
     for p in range(y.shape[0]):
         out[p] = margin_of(code, y[p], lowest_z[p], w, limits)

@@ -24,11 +24,13 @@ import math
 import numpy as np
 from numba import njit
 
+from . import jit
 from .cable import closure_scalar
 from .ik_kernel import _condition, _lu6, _lu_solve6
 from .path_kernel import geometry_at, rotation_at
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
+jit.materialize()  # this module's kernels call the IK's: numba's dispatchers, not the lazy kernels
+_JIT = jit.OPTIONS
 
 N = 18
 BACKTRACKS = 10

@@ -13,14 +13,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from .cable import closure_scalar
+from .jit import kernel
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
 
-
-@njit(**_JIT)
+@kernel
 def _lu6(a, piv):
     """In-place LU with partial pivoting of a 6x6 matrix; returns the sign of det
     (0.0 when a pivot vanishes)."""
@@ -51,7 +49,7 @@ def _lu6(a, piv):
     return sign
 
 
-@njit(**_JIT)
+@kernel
 def _lu_solve6(a, piv, b):
     """Solve in place with the factors of :func:`_lu6`."""
     for k in range(6):
@@ -69,7 +67,7 @@ def _lu_solve6(a, piv, b):
         b[i] /= a[i, i]
 
 
-@njit(**_JIT)
+@kernel
 def _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq):
     """Closure values and derivatives into ``cl`` (7, 6), wrench residual into
     ``eq`` (6,); returns the largest scaled residual (nan if not finite)."""
@@ -96,7 +94,7 @@ def _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl
     return worst
 
 
-@njit(**_JIT)
+@kernel
 def _null_vectors(cl, n_fx, n_fz, n_l):
     """n_i = grad x_i  x  grad z_i for the 6 cables."""
     for i in range(6):
@@ -106,7 +104,7 @@ def _null_vectors(cl, n_fx, n_fz, n_l):
         n_l[i] = a1 * c2 - b * b
 
 
-@njit(**_JIT)
+@kernel
 def _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
     """Exact Newton step through the reduced 6x6 system; False if it is singular."""
     _null_vectors(cl, n_fx, n_fz, n_l)
@@ -144,7 +142,7 @@ def _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz
     return True
 
 
-@njit(**_JIT)
+@kernel
 def _condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col):
     """(Frobenius condition number, sign of det) of the scaled reduced Jacobian."""
     _null_vectors(cl, n_fx, n_fz, n_l)
@@ -184,7 +182,7 @@ ESCAPE_REST_RATIO = 10.0
 ESCAPE_FX_FRACTION = 1e-6
 
 
-@njit(**_JIT)
+@kernel
 def escape_margin(y, x_b, z_b, weight):
     """Margin of the escape bound at one pose, ``y`` (6, 3): the largest over the
     cables of log(L0 / (ESCAPE_REST_RATIO chord)) and log(ESCAPE_FX_FRACTION
@@ -197,7 +195,7 @@ def escape_margin(y, x_b, z_b, weight):
     return margin
 
 
-@njit(**_JIT)
+@kernel
 def workspace():
     """Scratch arrays of :func:`newton_pose`, allocated once per batch."""
     return (np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6),
@@ -206,7 +204,7 @@ def workspace():
             np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6, dtype=np.int64))
 
 
-@njit(**_JIT)
+@kernel
 def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, backtracks, max_log,
                 f_s, m_s, l_s, ws):
     """Newton on one pose; ``y`` (6, 3) is updated in place, ``ws`` from :func:`workspace`.
@@ -260,7 +258,7 @@ def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after
     return converged, it, r, condition, sign
 
 
-@njit(**_JIT)
+@kernel
 def newton_batch(
     x_b, z_b, m_fx, m_fz, weight, y, active, w, ea, tol, max_it, stall_after, backtracks,
     max_log, f_s, m_s, l_s, converged, iterations, residual, condition, sign,
@@ -276,7 +274,7 @@ def newton_batch(
             max_log, f_s, m_s, l_s, ws)
 
 
-@njit(**_JIT)
+@kernel
 def pose_geometry_scalar(px, py, pz, lever, winches, degenerate_distance, x_b, z_b, m_fx, m_fz):
     """Geometry of one pose with G at (px, py, pz) and levers R b_i (6, 3): x_b, z_b
     (6,) and the wrench columns m_fx, m_fz (6, 6) filled in; returns True when some
@@ -301,7 +299,7 @@ def pose_geometry_scalar(px, py, pz, lever, winches, degenerate_distance, x_b, z
     return degenerate
 
 
-@njit(**_JIT)
+@kernel
 def condition_batch(m_fx, m_fz, y, w, ea, f_s, m_s, l_s, condition, sign):
     """Condition number and det sign of the scaled reduced Jacobian at each y."""
     n_fx, n_fz, n_l = np.empty(6), np.empty(6), np.empty(6)

@@ -50,11 +50,13 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from . import threads  # noqa: F401  (a thread-safe layer for the parallel kernels)
+from . import jit
+from . import threads as _thread_pool  # noqa: F401  (asks numba for a thread-safe layer)
 from .conditions import violated_bits
 from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy")  # as in cable.py
+jit.materialize()  # this module's kernels call the IK's: numba's dispatchers, not the lazy kernels
+_JIT = jit.OPTIONS
 _PARALLEL = dict(_JIT, parallel=True)
 #: Batches of fewer poses are solved on the calling thread alone.
 PARALLEL_MIN = 8

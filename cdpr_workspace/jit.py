@@ -1,0 +1,153 @@
+"""Compiled kernels: numba's JIT with its on-disk cache, and an ahead-of-time
+module for a fast start-up of the command line.
+
+Every kernel is a plain Python function decorated with :func:`kernel`.  Loading
+numba and initialising its compiler costs about 0.7 s per process, even when
+every kernel comes from numba's cache; a one-pose ``cdpr-workspace ik`` needs
+10 ms of compiled work.  So the modules of the IK (``cable``, ``conditions``,
+``ik_kernel``) do not import numba: their kernels are :class:`Kernel` objects
+that, when called from Python before numba is loaded,
+
+1. call the function of the same name in ``cdpr_workspace._aot`` when that
+   module exists, was built from the current sources (a hash of them is
+   compiled in) and accepts the arguments' types: numba's ahead-of-time
+   compilation (``numba.pycc``) of the same functions, built by
+   ``scripts/build_aot.py`` (``make setup`` runs it) for the argument types the
+   IK passes;
+2. otherwise load numba (:func:`materialize`): every kernel becomes a numba
+   dispatcher, in its module and in every module that imported it, and the call
+   goes to it.
+
+The modules that need numba anyway (the propagation, paths, FK, parallel
+kernels) call :func:`materialize` when they are imported.  Both ways run the
+code numba compiles from the same source for the same CPU, with the same
+options; test_jit checks that they agree bit for bit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+#: numba options of every kernel: cached on disk, releasing the GIL, IEEE
+#: results (inf, nan) instead of Python exceptions on a division by zero.
+OPTIONS = dict(cache=True, nogil=True, error_model="numpy")
+#: Modules whose kernels may come from the ahead-of-time module (the sources
+#: its hash covers).
+AOT_MODULES = ("cable", "conditions", "ik_kernel")
+PACKAGE = Path(__file__).resolve().parent
+
+_kernels: list["Kernel"] = []
+_numba = None
+_aot = None  # the _aot module, False when absent or stale, None before a look
+
+
+class Kernel:
+    """A kernel before numba is loaded (see the module's docstring)."""
+
+    def __init__(self, function, options: dict):
+        self.py_func = function
+        self.options = options
+        self.dispatcher = None
+        self.aot_name = f"{function.__module__.rsplit('.', 1)[-1]}__{function.__name__}"
+        self.__name__, self.__doc__, self.__module__ = function.__name__, function.__doc__, function.__module__
+
+    def __call__(self, *args):
+        if self.dispatcher is None:
+            types = None
+            for exported, signature in _aot_functions(self.aot_name):
+                types = types or tuple(type_of(a) for a in args)
+                if types == signature:
+                    return exported(*args)
+            materialize()  # no export for these types: numba's dispatcher types any
+        return self.dispatcher(*args)
+
+    def __repr__(self) -> str:
+        return f"<kernel {self.__module__}.{self.__name__}>"
+
+
+def kernel(function=None, **options):
+    """``@kernel`` or ``@kernel(parallel=True)``: a numba kernel with OPTIONS."""
+
+    def wrap(f):
+        opts = dict(OPTIONS, **options)
+        if _numba is not None:
+            return _numba.njit(**opts)(f)
+        k = Kernel(f, opts)
+        _kernels.append(k)
+        return k
+
+    return wrap(function) if function is not None else wrap
+
+
+def materialize():
+    """Load numba and turn every :class:`Kernel` into its dispatcher, wherever a
+    module of the package holds it; returns the numba module."""
+    global _numba
+    if _numba is not None:
+        return _numba
+    import numba
+
+    for k in _kernels:
+        k.dispatcher = numba.njit(**k.options)(k.py_func)
+    _numba = numba
+    for name, module in list(sys.modules.items()):
+        if module is None or not (name == "cdpr_workspace" or name.startswith("cdpr_workspace.")):
+            continue
+        for attr, value in list(vars(module).items()):
+            if isinstance(value, Kernel) and value.dispatcher is not None:
+                setattr(module, attr, value.dispatcher)
+    return numba
+
+
+def source_hash() -> int:
+    """63-bit hash of the sources of AOT_MODULES (what the _aot module was built from)."""
+    digest = hashlib.sha256()
+    for name in AOT_MODULES:
+        digest.update((PACKAGE / f"{name}.py").read_bytes())
+    return int.from_bytes(digest.digest()[:8], "little") >> 1
+
+
+def type_of(value):
+    """numba's type of an argument, as the _aot index spells it: (dtype, ndim,
+    layout, writeable) for an array, "float64", "int64" or "bool" for a scalar,
+    None for anything else (which no export takes)."""
+    if isinstance(value, np.ndarray):
+        layout = "C" if value.flags.c_contiguous else "F" if value.flags.f_contiguous else "A"
+        return (value.dtype.name, value.ndim, layout, bool(value.flags.writeable)) if value.flags.aligned else None
+    if isinstance(value, (bool, np.bool_)):
+        return "bool"
+    if isinstance(value, (int, np.int64)):
+        return "int64" if -2**63 <= value < 2**63 else None
+    if isinstance(value, (float, np.float64)):
+        return "float64"
+    return None
+
+
+def _aot_functions(name: str) -> list:
+    """[(exported function, argument types)] of ``name`` in the _aot module, when
+    that was built from the current sources (and CDPR_WORKSPACE_AOT is not 0)."""
+    global _aot
+    if _aot is None:
+        _aot = False
+        if os.environ.get("CDPR_WORKSPACE_AOT", "1") != "0":
+            try:
+                from . import _aot as module
+                from . import _aot_index as index
+            except ImportError:
+                module = index = None
+            current = source_hash()
+            if module is not None and module.source_hash() == index.SOURCE_HASH == current:
+                _aot = (module, index.SIGNATURES)
+    if _aot is False:
+        return []
+    module, signatures = _aot
+    found, k = [], 0
+    while f"{name}__{k}" in signatures:
+        found.append((getattr(module, f"{name}__{k}"), signatures[f"{name}__{k}"]))
+        k += 1
+    return found

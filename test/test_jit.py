@@ -1,0 +1,113 @@
+"""Kernels: numba's dispatchers once loaded, the ahead-of-time module before.
+
+The AOT module is built by `make setup` (scripts/build_aot.py); the tests that
+need it are skipped where it was not built (a colcon install, say).
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdpr_workspace import jit
+
+ROOT = Path(__file__).resolve().parents[1]
+built = pytest.mark.skipif(not any((ROOT / "cdpr_workspace").glob("_aot.*.so")), reason="no _aot module built")
+POSES = (["--position", "3", "8", "2"], ["--position", "1", "5", "2"], ["--position", "0.5", "10", "1"],
+         ["--position", "4", "6", "3", "--all"], ["--position", "2", "8", "2", "--rpy", "0.1", "0", "0.3"])
+
+
+def _fresh(code: str, **env) -> str:
+    """Run ``code`` in a fresh interpreter (nothing loaded yet); its stdout."""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=300,
+                          env={**os.environ, **env})
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+IK_RUN = """
+import contextlib, io, json, sys
+from cdpr_workspace.cli import main
+out = []
+for argv in {poses!r}:
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        assert main(["ik", *argv]) == 0
+    out.append(json.loads(text.getvalue()))
+print(json.dumps({{"numba": "numba" in sys.modules, "answers": out}}))
+"""
+
+
+@built
+def test_the_ik_command_runs_without_numba_and_answers_as_numba_does():
+    """The ik command on the AOT module never loads numba, and its answers
+    (every float to the last digit) are those of numba's JIT, at poses the
+    build trained on and at others, including a multi-start search."""
+    aot = json.loads(_fresh(IK_RUN.format(poses=POSES)))
+    jitted = json.loads(_fresh(IK_RUN.format(poses=POSES), CDPR_WORKSPACE_AOT="0"))
+    assert aot["numba"] is False and jitted["numba"] is True
+    assert aot["answers"] == jitted["answers"]
+    # (1, 5, 2): a slack cable, the multi-start search, which finds no solution.
+    assert [bool(a["solutions"]) for a in aot["answers"]] == [True, False, True, True, True]
+
+
+@built
+def test_a_stale_aot_module_or_other_argument_types_go_to_numba():
+    """Sources edited after the build (another hash), and arguments of a type no
+    export takes (float32 arrays, which the compiled wrappers would not check):
+    numba's dispatcher answers, with the same result."""
+    code = """
+import sys
+import numpy as np
+from cdpr_workspace import jit, ik_kernel
+y = np.array([[100.0 + i, -50.0 - i, 10.0 + i] for i in range(6)])
+x_b, z_b = np.linspace(3.0, 8.0, 6), np.linspace(-10.0, -5.0, 6)
+{setup}
+value = ik_kernel.escape_margin({y}, x_b, z_b, 1000.0)
+print(repr(float(value)), "numba" in sys.modules)
+"""
+    reference, loaded = _fresh(code.format(setup="", y="y"), CDPR_WORKSPACE_AOT="0").split()
+    assert loaded == "True"
+    stale = _fresh(code.format(setup="jit.source_hash = lambda: 0", y="y")).split()
+    assert stale == [reference, "True"]
+    float32 = _fresh(code.format(setup="", y="y.astype(np.float32)")).split()
+    assert float32[1] == "True" and float(float32[0]) == pytest.approx(float(reference), rel=1e-6)
+    fresh = _fresh(code.format(setup="", y="y")).split()
+    assert fresh == [reference, "False"]
+
+
+def test_type_of_spells_numba_types():
+    a = np.zeros((6, 3))
+    assert jit.type_of(a) == ("float64", 2, "C", True)
+    assert jit.type_of(a.T) == ("float64", 2, "F", True)
+    assert jit.type_of(a[:, ::2]) == ("float64", 2, "A", True)
+    a.flags.writeable = False
+    assert jit.type_of(a) == ("float64", 2, "C", False)
+    assert jit.type_of(np.zeros(3, dtype=bool)) == ("bool", 1, "C", True)
+    assert [jit.type_of(v) for v in (1.0, 2, True, np.float64(1), np.int64(1), np.bool_(0))] == \
+        ["float64", "int64", "bool", "float64", "int64", "bool"]
+    assert jit.type_of(np.float32(1)) is None and jit.type_of(2**70) is None and jit.type_of("x") is None
+
+
+def test_once_numba_is_loaded_no_module_holds_a_lazy_kernel():
+    """materialize() replaced every kernel, in its module and in those that
+    imported it (a numba kernel can only call numba dispatchers)."""
+    import cdpr_workspace.border  # noqa: F401  (the propagation loads numba)
+    import cdpr_workspace.fk  # noqa: F401
+    import cdpr_workspace.path  # noqa: F401
+
+    numba = jit.materialize()
+    left = [f"{name}.{attr}" for name, module in list(sys.modules.items())
+            if name.startswith("cdpr_workspace") and module is not None
+            for attr, value in vars(module).items() if isinstance(value, jit.Kernel)]
+    assert left == []
+    from cdpr_workspace import ik, ik_kernel, path_kernel
+
+    assert isinstance(ik_kernel.newton_pose, numba.core.registry.CPUDispatcher)
+    assert path_kernel.newton_pose is ik_kernel.newton_pose
+    assert ik._kernel.newton_batch is ik_kernel.newton_batch
+    assert all(k.dispatcher is not None for k in jit._kernels)
