@@ -3,10 +3,14 @@
 `make setup` runs it.  The command line's `ik` then starts without loading numba
 (cdpr_workspace/jit.py): its kernels come from this extension module, which
 needs only numpy at run time.  The kernels of cable.py, conditions.py and
-ik_kernel.py are exported for the argument types they are called with from
-Python while the `ik` command runs on a few poses (the start pose, a pose with a
-slack cable and its multi-start search, a turned platform, every solution);
-each export is a wrapper that calls numba's dispatcher, so the kernel keeps its
+ik_kernel.py are exported for every signature numba holds for them after the
+`ik` command ran on a few poses (the start pose, a pose with a slack cable and
+its multi-start search, a turned platform, every solution): the argument types
+they are called with from Python, and those of their callees when numba
+compiled them in this process rather than loading their callers from its cache
+(13 signatures from a fresh clone, 3 with a warm cache; calls from Python need
+the first kind only).  Arrays and int64, float64, bool scalars only.  Each
+export is a wrapper that calls numba's dispatcher, so the kernel keeps its
 options (error model, inlining of its callees).  The module is compiled for
 this machine's CPU, as numba's JIT is, and carries the hash of the sources it
 was built from: cdpr_workspace ignores it once they change.
