@@ -14,14 +14,14 @@ The algorithm, in the paper's words, as the functions below implement it:
    same line has a solution of its own on that branch, Newton first starts from
    the linear extrapolation of the two (:func:`predict`), whose solution is kept
    when Newton corrected the prediction by less than the prediction moved from
-   the seed; a larger correction is a jump to another solution, and then
-   Newton starts from the seed as without prediction.  Where Newton does not
-   reach the seed's branch (from the prediction: where it does not converge), a
-   continuation retry in RETRY_SUBSTEPS sub-steps from the seed's pose; a retry
-   that fails is labelled ``singular`` when the branch folded on the way (a
-   sign change, or the condition number grew FOLD_GROWTH times), else
-   ``no_solution``.  A converged
-   pose with a condition number above SINGULAR_CONDITION is ``singular``.
+   the seed; otherwise (a larger correction is a jump to another solution, or
+   Newton did not converge) Newton starts from the seed as without prediction.
+   Where that does not reach the seed's branch, a continuation retry in
+   RETRY_SUBSTEPS sub-steps from the seed's pose; a retry that fails is
+   labelled ``singular`` when the branch folded on the way (a sign change, or
+   the condition number grew FOLD_GROWTH times), else ``no_solution``.  A
+   converged pose with a condition number above SINGULAR_CONDITION is
+   ``singular``.
 3. A solved pose is *in* when no optional condition holds (built-in margins from
    :func:`conditions.margin_of`; custom conditions are evaluated by the caller
    between the two halves of a wave).
@@ -215,11 +215,10 @@ def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_si
     With ``predicted``, Newton starts from ``guess`` (:func:`predict`); its
     solution is taken when it is on the seed's branch and Newton corrected the
     prediction by less than the prediction moved from the seed's solution (in
-    :func:`distance`; a larger correction is a jump to another solution).  When
-    it converged elsewhere, and without prediction, Newton starts from the
-    seed's solution ``seed_y``.  Where neither reached the seed's branch (or
-    Newton from the prediction did not converge), the continuation retry from
-    the seed follows.
+    :func:`distance`; a larger correction is a jump to another solution).
+    Otherwise, and without prediction, Newton starts from the seed's solution
+    ``seed_y``, as it would without prediction; where that does not reach the
+    seed's branch, the continuation retry from the seed follows.
     Returns (fine, sign, condition, label): ``fine`` when a regular solution on
     the seed's branch was reached, else ``label`` is the failure's condition bit
     (labels = (singular bit, no_solution bit, substeps, fold growth, singular
@@ -229,13 +228,11 @@ def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_si
     substeps, fold_growth, singular_condition = np.int64(labels[2]), labels[3], labels[4]
     counters[SOLVED] += 1
     good = False
-    plain = True
     if predicted:
         y[:, :] = guess
         converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
         good = converged and sign == seed_sign and distance(y, guess, model[10]) <= distance(guess, seed_y, model[10])
-        plain = converged and not good
-    if not good and plain:
+    if not good:
         y[:, :] = seed_y
         converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
         good = converged and sign == seed_sign

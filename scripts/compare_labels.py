@@ -1,7 +1,7 @@
 """Border poses and labels of the three paper cases, this tree against a baseline commit.
 
 Cases 1, 2 and 3 (no condition; tension; tension + ground) on MARIONET-CRANE at
-z = 2 m from (3, 8), alpha = 2 cm and 1 cm, polygons off.  Each tree computes
+z = 2 m from (3, 8), alpha = 10, 5, 2, 1 and 0.5 cm, polygons off.  Each tree computes
 them in its own process (the baseline from a `git worktree` under /tmp, as
 bench/bench_speed.py makes it); the script prints, per case and alpha, the
 border poses of each, those only one of them has, the common poses whose
@@ -18,7 +18,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = {1: (), 2: ("tension",), 3: ("tension", "ground")}
-ALPHAS = (0.02, 0.01)
+ALPHAS = (0.1, 0.05, 0.02, 0.01, 0.005)
 
 
 def worker(tree: str) -> None:

@@ -204,9 +204,8 @@ class _Propagation:
     def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray, guess: np.ndarray, predicted: np.ndarray):
         """Newton at poses ``xy`` (n, 2): from ``guess`` (n, 6, 3) where
         ``predicted``, kept when on the seed's branch with a correction smaller
-        than the prediction's step; else (and where that converged elsewhere)
-        from the stored solutions ``seed_ids``; retried by continuation where
-        neither holds.  Returns (fine, y, sign, condition, failed_label) over the
+        than the prediction's step; else from the stored solutions
+        ``seed_ids``; retried by continuation where that fails too.  Returns (fine, y, sign, condition, failed_label) over the
         poses: ``fine`` where a regular solution on the seed's branch was
         reached, else the label (index in ``names``) of the failure."""
         store = self.store
@@ -222,7 +221,7 @@ class _Propagation:
                               for m, i in enumerate(idx)], dtype=bool)
             ok = result.converged & (result.determinant_sign == store.sign[seed_ids[idx]]) & small
             good[idx] = ok
-            plain[idx] = result.converged & ~ok
+            plain[idx] = ~ok
             y[idx], sign[idx], condition[idx] = result.y, result.determinant_sign, result.condition
         idx = np.flatnonzero(plain)
         if idx.size:
