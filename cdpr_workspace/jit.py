@@ -19,9 +19,10 @@ that, when called from Python before numba is loaded,
    goes to it.
 
 The modules that need numba anyway (the propagation, paths, FK, parallel
-kernels) call :func:`materialize` when they are imported.  Both ways run the
-code numba compiles from the same source for the same CPU, with the same
-options; test_jit checks that they agree bit for bit.
+kernels) call :func:`materialize` when they are imported; so must code outside
+the package that calls one of these kernels from a numba function of its own.
+Both ways run the code numba compiles from the same source for the same CPU,
+with the same options; test_jit checks that they agree bit for bit.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import os
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +45,7 @@ PACKAGE = Path(__file__).resolve().parent
 
 _kernels: list["Kernel"] = []
 _numba = None
+_lock = threading.Lock()  # one materialisation, whichever threads call kernels first
 _aot = None  # the _aot module, False when absent or stale, None before a look
 
 
@@ -57,7 +60,7 @@ class Kernel:
         self.__name__, self.__doc__, self.__module__ = function.__name__, function.__doc__, function.__module__
 
     def __call__(self, *args):
-        if self.dispatcher is None:
+        if _numba is None:  # set once every kernel and every module holding one is numba's
             types = None
             for exported, signature in _aot_functions(self.aot_name):
                 types = types or tuple(type_of(a) for a in args)
@@ -88,20 +91,21 @@ def materialize():
     """Load numba and turn every :class:`Kernel` into its dispatcher, wherever a
     module of the package holds it; returns the numba module."""
     global _numba
-    if _numba is not None:
-        return _numba
-    import numba
+    with _lock:
+        if _numba is not None:
+            return _numba
+        import numba
 
-    for k in _kernels:
-        k.dispatcher = numba.njit(**k.options)(k.py_func)
-    _numba = numba
-    for name, module in list(sys.modules.items()):
-        if module is None or not (name == "cdpr_workspace" or name.startswith("cdpr_workspace.")):
-            continue
-        for attr, value in list(vars(module).items()):
-            if isinstance(value, Kernel) and value.dispatcher is not None:
-                setattr(module, attr, value.dispatcher)
-    return numba
+        for k in _kernels:
+            k.dispatcher = numba.njit(**k.options)(k.py_func)
+        for name, module in list(sys.modules.items()):
+            if module is None or not (name == "cdpr_workspace" or name.startswith("cdpr_workspace.")):
+                continue
+            for attr, value in list(vars(module).items()):
+                if isinstance(value, Kernel) and value.dispatcher is not None:
+                    setattr(module, attr, value.dispatcher)
+        _numba = numba
+        return numba
 
 
 def source_hash() -> int:

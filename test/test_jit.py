@@ -111,3 +111,21 @@ def test_once_numba_is_loaded_no_module_holds_a_lazy_kernel():
     assert path_kernel.newton_pose is ik_kernel.newton_pose
     assert ik._kernel.newton_batch is ik_kernel.newton_batch
     assert all(k.dispatcher is not None for k in jit._kernels)
+
+
+def test_threads_that_load_numba_at_once_all_get_numba_kernels():
+    """Several threads calling the IK before numba is loaded: one materialises,
+    the others wait for it, and every answer is numba's."""
+    code = """
+import json, sys
+from concurrent.futures import ThreadPoolExecutor
+from cdpr_workspace import load_robot, solve_ik
+robot = load_robot()
+poses = [(3.0, 8.0, 2.0), (2.5, 9.0, 1.5), (4.0, 6.0, 3.0), (0.5, 10.0, 1.0)] * 2
+with ThreadPoolExecutor(8) as pool:
+    answers = list(pool.map(lambda p: solve_ik(robot, p)[0].rest_length.tolist(), poses))
+print(json.dumps({"answers": answers, "numba": "numba" in sys.modules}))
+"""
+    threaded = json.loads(_fresh(code, CDPR_WORKSPACE_AOT="0"))
+    answers = threaded["answers"]
+    assert threaded["numba"] and answers[:4] == answers[4:] and all(len(a) == 6 for a in answers)
