@@ -509,7 +509,12 @@ def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_
     CROSSING), ``t_event`` (the inside end of the event on the edge), ``label``
     (SINGULAR, NO_SOLUTION or the bit of ``codes``) and ``y_event`` (the inside
     solution there).  NO_EVENT: the branch reaches b[e] inside.  The edges are
-    independent: ``threads`` threads take every threads-th edge each."""
+    independent: ``threads`` threads take every threads-th edge each (one
+    thread: no parallel region, as without a thread-safe layer)."""
+    if threads <= 1:
+        _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
+                     t_event, label, y_event, counters, 0, 1)
+        return counters
     local = np.zeros((threads, counters.size), dtype=np.int64)
     for t in prange(threads):
         _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,

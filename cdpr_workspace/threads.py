@@ -9,7 +9,8 @@ The ROS node and the atlas call these kernels from several Python threads at
 once, which numba's default fallback, the ``workqueue`` layer, does not allow
 (it aborts the process).  Importing this module therefore asks numba for a
 *thread-safe* layer (OpenMP or TBB), unless the user chose one with
-NUMBA_THREADING_LAYER; where neither can load, the kernels run on one thread.
+NUMBA_THREADING_LAYER; where neither can load (or the user chose workqueue),
+the kernels run on one thread and never enter a parallel region.
 """
 
 from __future__ import annotations
@@ -27,13 +28,19 @@ _LAYER_MODULES = {"omp": "numba.np.ufunc.omppool", "tbb": "numba.np.ufunc.tbbpoo
 _threadsafe: bool | None = None
 
 
+#: NUMBA_THREADING_LAYER values that give a thread-safe layer or none at all.
+_THREADSAFE_CHOICES = ("omp", "tbb", "safe", "threadsafe")
+
+
 def threadsafe_layer() -> bool:
-    """True when numba can load a thread-safe layer (OpenMP or TBB), or the user
-    chose the layer (NUMBA_THREADING_LAYER: then it is the user's choice)."""
+    """True when numba's layer will be thread-safe: chosen so by the user
+    (NUMBA_THREADING_LAYER omp, tbb, safe or threadsafe), or, unless the user
+    chose workqueue, when OpenMP or TBB can load."""
     global _threadsafe
     if _threadsafe is None:
-        if "NUMBA_THREADING_LAYER" in os.environ:
-            _threadsafe = True
+        chosen = os.environ.get("NUMBA_THREADING_LAYER", "")
+        if chosen in _THREADSAFE_CHOICES or chosen == "workqueue":
+            _threadsafe = chosen != "workqueue"
         else:
             _threadsafe = False
             for module in _LAYER_MODULES.values():

@@ -1,6 +1,9 @@
 """numba's thread pool: a thread-safe layer, or one thread."""
 
+import json
 import os
+import subprocess
+import sys
 
 import numba
 import pytest
@@ -44,3 +47,33 @@ def test_a_thread_count_is_a_positive_integer_within_the_pool(value):
     assert threads.check(value).startswith(f"got {value!r}, expected 1 to")
     assert threads.check(numba.config.NUMBA_NUM_THREADS + 1) is not None
     assert threads.check(None) is None and threads.check(numba.config.NUMBA_NUM_THREADS) is None
+
+
+def test_with_the_workqueue_layer_concurrent_sections_stay_on_one_thread():
+    """NUMBA_THREADING_LAYER=workqueue (not thread-safe): one thread by default,
+    more refused, and six sections from six Python threads at once complete
+    (a parallel region run concurrently on workqueue would abort the process)."""
+    code = """
+import json
+from concurrent.futures import ThreadPoolExecutor
+from cdpr_workspace import load_robot, threads
+from cdpr_workspace.border import SectionError, SectionRequest, cross_section
+robot = load_robot()
+requests = [SectionRequest(altitude=2.0, alpha=0.03, start=(3.0, 8.0), conditions=c)
+            for c in ((), ("tension", "ground")) * 3]
+with ThreadPoolExecutor(6) as pool:
+    areas = list(pool.map(lambda r: cross_section(robot, r).polygons.as_dict()["area"], requests))
+try:
+    cross_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0), threads=2))
+    refused = ""
+except SectionError as error:
+    refused = str(error)
+print(json.dumps({"default": threads.default_threads(), "areas": areas, "refused": refused}))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "NUMBA_THREADING_LAYER": "workqueue"})
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    assert out["default"] == 1 and len(set(out["areas"][0::2])) == 1 and len(set(out["areas"][1::2])) == 1
+    if numba.config.NUMBA_NUM_THREADS > 1:
+        assert "no thread-safe layer" in out["refused"]
