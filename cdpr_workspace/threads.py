@@ -28,14 +28,15 @@ _LAYER_MODULES = {"omp": "numba.np.ufunc.omppool", "tbb": "numba.np.ufunc.tbbpoo
 _threadsafe: bool | None = None
 
 
-#: NUMBA_THREADING_LAYER values that give a thread-safe layer or none at all.
+#: NUMBA_THREADING_LAYER values that only ever give a thread-safe layer.
 _THREADSAFE_CHOICES = ("omp", "tbb", "safe", "threadsafe")
 
 
 def threadsafe_layer() -> bool:
     """True when numba's layer will be thread-safe: chosen so by the user
-    (NUMBA_THREADING_LAYER omp, tbb, safe or threadsafe), or, unless the user
-    chose workqueue, when OpenMP or TBB can load."""
+    (NUMBA_THREADING_LAYER omp, tbb, safe or threadsafe); for workqueue, False;
+    otherwise when a thread-safe layer numba would pick can load (OpenMP or TBB;
+    TBB alone for ``forksafe``, which prefers workqueue to GNU OpenMP)."""
     global _threadsafe
     if _threadsafe is None:
         chosen = os.environ.get("NUMBA_THREADING_LAYER", "")
@@ -43,7 +44,9 @@ def threadsafe_layer() -> bool:
             _threadsafe = chosen != "workqueue"
         else:
             _threadsafe = False
-            for module in _LAYER_MODULES.values():
+            for layer, module in _LAYER_MODULES.items():
+                if chosen == "forksafe" and layer != "tbb":
+                    continue
                 try:
                     importlib.import_module(module)
                 except ImportError:  # e.g. no libgomp, no libtbb
