@@ -446,7 +446,8 @@ class _Propagation:
 
     def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray):
         """Solve poses ``xy`` (n, 2) from stored solutions ``seed_ids`` as the
-        propagation does (propagation_kernel.solve_pose); returns (fine, y, sign,
+        propagation does (propagation_kernel.solve_pose, without the prediction:
+        these poses lie on no line of solved poses); returns (fine, y, sign,
         condition, failed_label) over the poses."""
         n = len(xy)
         y = np.empty((n, N_CABLES, 3))

@@ -64,6 +64,13 @@ def _down(value) -> float:
     return float(np.nextafter(float(value.lower()), -math.inf))
 
 
+def _ends(value) -> tuple[float, float]:
+    """(_down, _up) of an arb; an indeterminate ball (nan, e.g. a division by an
+    interval through 0) bounds nothing: (-inf, inf)."""
+    low, high = _down(value), _up(value)
+    return (-math.inf, math.inf) if math.isnan(low) or math.isnan(high) else (low, high)
+
+
 @dataclass(frozen=True)
 class CellCertificate:
     """The Krawczyk test of one cell.  ``certified``: every pose p of the cell has
@@ -413,10 +420,8 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
         return _interval(max(lo[i, 1], 0.0), top)
 
     def hull(values):
-        low, high = [_down(v) for v in values], [_up(v) for v in values]
-        if any(math.isnan(b) for b in low + high):  # an indeterminate ball bounds nothing
-            return (-math.inf, math.inf)
-        return (min(low), max(high))
+        ends = [_ends(v) for v in values]
+        return (min(e[0] for e in ends), max(e[1] for e in ends))
 
     def max_of(pairs):
         return (max(p[0] for p in pairs), max(p[1] for p in pairs))
@@ -483,9 +488,7 @@ def escape_bounds(robot: Robot, centre, half_width: float, rotation: np.ndarray,
     for i in range(N_CABLES):
         chord = (geometry.rho[i] ** 2 + arb(float(z_b[i])) ** 2).sqrt()
         for margin in (_interval(lo[i, 2], hi[i, 2]) / (ratio * chord) - 1, fraction / _interval(lo[i, 0], hi[i, 0]) - 1):
-            low, high = _down(margin), _up(margin)
-            # an indeterminate ball (fx's interval holding 0) bounds nothing
-            bounds.append((-math.inf if math.isnan(low) else low, math.inf if math.isnan(high) else high))
+            bounds.append(_ends(margin))  # indeterminate where fx's interval holds 0
     return (max(b[0] for b in bounds), max(b[1] for b in bounds))
 
 

@@ -52,6 +52,7 @@ def build() -> Path:
     from cdpr_workspace import jit
 
     numba = jit.materialize()
+    from llvmlite import binding as llvm
     from numba.core import types
     from numba.pycc import CC
 
@@ -62,7 +63,7 @@ def build() -> Path:
             main(["ik", *argv])
     cc = CC("_aot")
     cc.output_dir = str(ROOT / "cdpr_workspace")
-    cc.target_cpu = numba.core.config.CPU_NAME or __import__("llvmlite.binding").binding.get_host_cpu_name()
+    cc.target_cpu = numba.core.config.CPU_NAME or llvm.get_host_cpu_name()  # the JIT's CPU
     index = {}
     for k in jit._kernels:
         if k.__module__.rsplit(".", 1)[-1] not in jit.AOT_MODULES:

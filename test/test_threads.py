@@ -2,13 +2,13 @@
 
 import json
 import os
-import subprocess
-import sys
 
 import numba
 import pytest
 
 from cdpr_workspace import threads
+
+from .test_jit import _fresh
 
 
 @pytest.fixture
@@ -70,10 +70,7 @@ except SectionError as error:
     refused = str(error)
 print(json.dumps({"default": threads.default_threads(), "areas": areas, "refused": refused}))
 """
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
-                          env={**os.environ, "NUMBA_THREADING_LAYER": "workqueue"})
-    assert done.returncode == 0, done.stderr
-    out = json.loads(done.stdout)
+    out = json.loads(_fresh(code, NUMBA_THREADING_LAYER="workqueue"))
     assert out["default"] == 1 and len(set(out["areas"][0::2])) == 1 and len(set(out["areas"][1::2])) == 1
     if numba.config.NUMBA_NUM_THREADS > 1:
         assert "no thread-safe layer" in out["refused"]
