@@ -28,9 +28,11 @@ $(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_def
 	$(PY) -c "import cdpr_workspace, cdpr_workspace_msgs.msg"
 	touch $(STAMP)
 
-# The IK's kernels compiled ahead of time (the command line's `ik` starts without
-# numba); rebuilt when their sources change (cdpr_workspace ignores a stale one).
+# The kernels of the IK, the propagation and the polygons compiled ahead of time
+# (the command line's `ik` and one-thread `section` start without numba);
+# rebuilt when their sources change (cdpr_workspace ignores a stale one).
 $(AOT): $(STAMP) cdpr_workspace/cable.py cdpr_workspace/conditions.py cdpr_workspace/ik_kernel.py \
+        cdpr_workspace/propagation_kernel.py cdpr_workspace/path_kernel.py \
         cdpr_workspace/jit.py scripts/build_aot.py
 	$(PY) scripts/build_aot.py
 

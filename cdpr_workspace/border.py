@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import conditions as cond
-from . import threads
+from . import jit, threads
 from .cable import tension_at_winch
 from .conditions import Condition, Limits, Solutions
 from . import propagation_kernel as K
@@ -415,6 +415,8 @@ class _Propagation:
         self.labels = np.array([self.i_singular, self.i_no_solution, RETRY_SUBSTEPS, FOLD_GROWTH,
                                 SINGULAR_CONDITION], dtype=float)
         self.threads = threads.default_threads() if request.threads is None else int(request.threads)
+        if self.threads > 1:
+            jit.materialize()  # numba's pool; on one thread the kernels may come from the AOT module
         self._solved_in_python = 0
         self._iterations_in_python = 0
         self.border_poses = 0

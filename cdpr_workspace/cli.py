@@ -135,6 +135,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="bisect undecided cells N times (0 to 8; default: down to cells of 2.5 cm)")
     sec.add_argument("--workers", type=int, default=None, metavar="N",
                      help="processes that certify the cells (default: one per core)")
+    sec.add_argument("--threads", type=int, default=1, metavar="N",
+                     help="threads that solve the poses (default 1; 0: every core). The result does not depend "
+                     "on it. One thread needs no numba when `make setup` compiled the kernels ahead of time: "
+                     "the command starts about 0.8 s sooner, more than a second thread saves on a section "
+                     "of less than a few seconds (README, Speed)")
     sec.add_argument("--dpi", type=int, default=150, help="resolution of --plot (default 150; 20 to 1200)")
     sec.add_argument("--extent", choices=("workspace", "robot"), default="workspace",
                      help="--plot spans the workspace's border (default; the winches in an inset) or the robot")
@@ -264,7 +269,14 @@ def section_request(args, robot):
         time_budget=args.time_budget,
         polygon_tolerance=_polygon_tolerance(POLYGON_TOLERANCE if args.polygon_tolerance is None
                                              else args.polygon_tolerance),
+        threads=_threads(args.threads),
     )
+
+
+def _threads(value: int) -> int | None:
+    if value < 0:
+        raise UsageError(f"--threads: got {value!r}, expected a thread count, or 0 for every core")
+    return value or None
 
 
 def _polygon_tolerance(value: float) -> float | None:

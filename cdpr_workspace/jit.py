@@ -4,25 +4,27 @@ module for a fast start-up of the command line.
 Every kernel is a plain Python function decorated with :func:`kernel`.  Loading
 numba and initialising its compiler costs about 0.7 s per process, even when
 every kernel comes from numba's cache; a one-pose ``cdpr-workspace ik`` needs
-10 ms of compiled work.  So the modules of the IK (``cable``, ``conditions``,
-``ik_kernel``) do not import numba: their kernels are :class:`Kernel` objects
-that, when called from Python before numba is loaded,
+10 ms of compiled work, a 5 cm section 0.1 s.  So the kernel modules of the IK,
+the propagation and the polygons (AOT_MODULES) do not import numba: their
+kernels are :class:`Kernel` objects that, when called from Python before numba
+is loaded,
 
 1. call the function of the same name in ``cdpr_workspace._aot`` when that
    module exists, was built from the current sources (a hash of them is
    compiled in) and accepts the arguments' types: numba's ahead-of-time
    compilation (``numba.pycc``) of the same functions, built by
    ``scripts/build_aot.py`` (``make setup`` runs it) for the argument types the
-   IK passes;
+   ``ik`` and ``section`` commands pass.  It has no thread pool: its parallel
+   kernels run on the calling thread (with the same results);
 2. otherwise load numba (:func:`materialize`): every kernel becomes a numba
-   dispatcher, in its module and in every module that imported it, and the call
-   goes to it.
+   dispatcher, in its module and in every module that imported it, ``prange``
+   becomes numba's, and the call goes to it.
 
-The modules that need numba anyway (the propagation, paths, FK, parallel
-kernels) call :func:`materialize` when they are imported; so must code outside
-the package that calls one of these kernels from a numba function of its own.
-Both ways run the code numba compiles from the same source for the same CPU,
-with the same options; test_jit checks that they agree bit for bit.
+Code that wants numba's thread pool calls :func:`materialize` first (a section
+on more than one thread does); so do the modules that need numba anyway (FK),
+and code outside the package that calls a kernel from a numba function of its
+own.  Both ways run the code numba compiles from the same source for the same
+CPU, with the same options; test_jit checks that they agree bit for bit.
 """
 
 from __future__ import annotations
@@ -40,13 +42,20 @@ import numpy as np
 OPTIONS = dict(cache=True, nogil=True, error_model="numpy")
 #: Modules whose kernels may come from the ahead-of-time module (the sources
 #: its hash covers).
-AOT_MODULES = ("cable", "conditions", "ik_kernel")
+AOT_MODULES = ("cable", "conditions", "ik_kernel", "propagation_kernel", "path_kernel")
 PACKAGE = Path(__file__).resolve().parent
 
 _kernels: list["Kernel"] = []
 _numba = None
 _lock = threading.Lock()  # one materialisation, whichever threads call kernels first
 _aot = None  # the _aot module, False when absent or stale, None before a look
+_building = False  # set by scripts/build_aot.py: serial kernels, not cached
+
+
+def prange(*args):
+    """numba's ``prange`` in a kernel's source: ``range`` until numba is loaded,
+    numba.prange after (:func:`materialize` replaces it in every module)."""
+    return range(*args)
 
 
 class Kernel:
@@ -77,12 +86,12 @@ def kernel(function=None, **options):
     """``@kernel`` or ``@kernel(parallel=True)``: a numba kernel with OPTIONS."""
 
     def wrap(f):
-        opts = dict(OPTIONS, **options)
-        if _numba is not None:
-            return _numba.njit(**opts)(f)
-        k = Kernel(f, opts)
+        k = Kernel(f, dict(OPTIONS, **options))
         _kernels.append(k)
-        return k
+        if _numba is None:
+            return k
+        k.dispatcher = _dispatcher(_numba, k)
+        return k.dispatcher
 
     return wrap(function) if function is not None else wrap
 
@@ -96,16 +105,43 @@ def materialize():
             return _numba
         import numba
 
+        from . import threads
+
+        threads.choose_layer(numba)
+        placeholder = prange
         for k in _kernels:
-            k.dispatcher = numba.njit(**k.options)(k.py_func)
+            k.dispatcher = _dispatcher(numba, k)
         for name, module in list(sys.modules.items()):
             if module is None or not (name == "cdpr_workspace" or name.startswith("cdpr_workspace.")):
                 continue
             for attr, value in list(vars(module).items()):
                 if isinstance(value, Kernel) and value.dispatcher is not None:
                     setattr(module, attr, value.dispatcher)
+                elif value is placeholder:  # (the jit module's own too)
+                    setattr(module, attr, numba.prange)
         _numba = numba
         return numba
+
+
+def _dispatcher(numba, k: Kernel):
+    return numba.njit(**_build_options(k.options) if _building else k.options)(k.py_func)
+
+
+def build_mode() -> None:
+    """Kernels for the ahead-of-time module (scripts/build_aot.py, before
+    :func:`materialize`): numba.pycc compiles no parallel region, so the
+    ``parallel=True`` kernels are compiled serial (``prange`` is ``range``:
+    they give the same results on one thread, as every kernel of the package
+    does on any number), and nothing goes to numba's cache, whose index does not
+    tell a serial compilation from a parallel one."""
+    global _building
+    if _numba is not None:
+        raise RuntimeError("jit.build_mode() after numba was loaded")
+    _building = True
+
+
+def _build_options(options: dict) -> dict:
+    return {k: v for k, v in options.items() if k not in ("parallel", "cache")}
 
 
 def source_hash() -> int:
@@ -119,7 +155,11 @@ def source_hash() -> int:
 def type_of(value):
     """numba's type of an argument, as the _aot index spells it: (dtype, ndim,
     layout, writeable) for an array, "float64", "int64" or "bool" for a scalar,
-    None for anything else (which no export takes)."""
+    ("tuple", (types of the items)) for a tuple, None for anything else (which
+    no export takes)."""
+    if isinstance(value, tuple):
+        items = tuple(type_of(v) for v in value)
+        return ("tuple", items) if value and None not in items else None
     if isinstance(value, np.ndarray):
         layout = "C" if value.flags.c_contiguous else "F" if value.flags.f_contiguous else "A"
         return (value.dtype.name, value.ndim, layout, bool(value.flags.writeable)) if value.flags.aligned else None

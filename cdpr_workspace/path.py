@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from . import conditions as cond
 from . import path_kernel as K
@@ -426,6 +425,8 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
     def violation(k: int, t: float, label: str, solution) -> Violation:
         if k < 0:
             return Violation(k, positions[0], rotations[0], label, 0.0, solution)
+        from scipy.spatial.transform import Rotation  # 0.18 s to import: not for the commands without paths
+
         p = positions[k] + t * (positions[k + 1] - positions[k])
         r = rotations[k] @ Rotation.from_rotvec(t * turns[k]).as_matrix()
         return Violation(k, p, r, label, float(lengths[:k].sum() + t * lengths[k]), solution)

@@ -37,17 +37,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 
-from . import jit
-from . import threads as _thread_pool  # noqa: F401  (asks numba for a thread-safe layer)
 from .cable import lowest_point_scalar, min_tension_scalar
 from .conditions import margin_of, violated_bits
 from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
-
-jit.materialize()  # this module's kernels call the IK's: numba's dispatchers, not the lazy kernels
-_JIT = jit.OPTIONS
-_PARALLEL = dict(_JIT, parallel=True)
+from .jit import kernel, prange
 
 #: Labels of the end of a branch (condition bits >= 0 are optional conditions).
 SINGULAR, NO_SOLUTION = -1, -2
@@ -68,7 +62,7 @@ MARGIN_TOLERANCE = 1e-7
 N_TRIED, N_ITERATIONS = 0, 1
 
 
-@njit(**_JIT)
+@kernel
 def rotation_at(r0, turn, t, out):
     """out = r0 exp(t [turn]x) (Rodrigues); ``turn`` is a rotation vector [rad]."""
     theta = t * math.sqrt(turn[0] ** 2 + turn[1] ** 2 + turn[2] ** 2)
@@ -86,7 +80,7 @@ def rotation_at(r0, turn, t, out):
             out[a, b] = r0[a, 0] * e[0, b] + r0[a, 1] * e[1, b] + r0[a, 2] * e[2, b]
 
 
-@njit(**_JIT)
+@kernel
 def geometry_at(model, attachments, position, rotation, geo, lever):
     """Fill ``geo`` = (x_b, z_b, m_fx, m_fz) and ``lever`` (6, 3) = R b_i at the
     pose; True when a platform point is straight below its winch."""
@@ -99,7 +93,7 @@ def geometry_at(model, attachments, position, rotation, geo, lever):
                                 x_b, z_b, m_fx, m_fz)
 
 
-@njit(**_JIT)
+@kernel
 def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters):
     """Newton at the pose (position, rotation) from ``y`` (6, 3), in place;
     (converged, condition, sign of det).  ``model`` = (winches, platform weight,
@@ -121,14 +115,14 @@ def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters
     return converged, condition, sign, residual
 
 
-@njit(**_JIT)
+@kernel
 def condition_bits(model, codes, limits, y, z_b):
     """Bit mask of the built-in optional conditions violated by ``y`` (bit k:
     margin code ``codes[k]``), with the pose's z_b (6,) from :func:`solve_at`."""
     return violated_bits(codes, limits, y, model[0], model[2], model[3], z_b)
 
 
-@njit(**_JIT)
+@kernel
 def cable_terms(model, y, z_b, residual, out):
     """Per cable into ``out`` (5, 6): tension at the winch, at the platform, the
     smallest tension along the cable [N], the world altitude of its lowest
@@ -143,7 +137,7 @@ def cable_terms(model, y, z_b, residual, out):
         out[4, i] = residual
 
 
-@njit(**_JIT)
+@kernel
 def check_from_seed(model, codes, limits, position, rotation, y, terms, counters):
     """check_pose's compiled path: Newton from the seed ``y`` (6, 3, updated in
     place) at the pose (position, rotation).  Returns (reached, condition number,
@@ -159,7 +153,7 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
     return True, condition, condition_bits(model, codes, limits, y, geo[1])
 
 
-@njit(**_JIT)
+@kernel
 def _lowest_bit(mask):
     for k in range(63):
         if mask & (np.int64(1) << k):
@@ -167,14 +161,14 @@ def _lowest_bit(mask):
     return -1
 
 
-@njit(**_JIT)
+@kernel
 def _pose(positions, rotations, turns, k, t, position, rotation):
     for a in range(3):
         position[a] = positions[k, a] + t * (positions[k + 1, a] - positions[k, a])
     rotation_at(rotations[k], turns[k], t, rotation)
 
 
-@njit(**_JIT)
+@kernel
 def follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h_min, probe_t,
            codes, limits, y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, probe_ok, probe_condition,
            probe_terms, event, event_y, counters, probes=True, first_event_only=False):
@@ -308,7 +302,7 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
     return last
 
 
-@njit(**_JIT)
+@kernel
 def _locate(model, singular_condition, attachments, positions, rotations, turns, k, lo, hi, h_min, y_lo_in,
             sign, hi_mask, codes, limits, event, event_y, geo, lever, ws, counters, position, rotation):
     """Bisect the crossing of an optional condition on segment k between lo
@@ -336,7 +330,7 @@ def _locate(model, singular_condition, attachments, positions, rotations, turns,
     event_y[:, :] = y_lo
 
 
-@njit(**_JIT)
+@kernel
 def _margin(model, code, limits, y, z_b):
     """Margin of built-in condition ``code`` (> 0: violated) at solution y."""
     winches, w, ea = model[0], model[2], model[3]
@@ -346,7 +340,7 @@ def _margin(model, code, limits, y, z_b):
     return margin_of(code, y, lowest, w, limits)
 
 
-@njit(**_JIT)
+@kernel
 def _refine(model, singular_condition, attachments, positions, rotations, turns, k, lo, hi, h_min, y_lo, sign,
             code, limits, geo, lever, ws, counters, position, rotation):
     """Move the inside end ``lo`` (solution ``y_lo``, updated) of a crossing's
@@ -389,7 +383,7 @@ def _refine(model, singular_condition, attachments, positions, rotations, turns,
     return lo
 
 
-@njit(**_JIT)
+@kernel
 def _extrapolated_bits(sq, model, attachments, positions, rotations, turns, k, t_fold, u_f, slope, codes, limits,
                        y, geo, lever, position, rotation):
     """Conditions violated by the solution extrapolated to s = ``sq`` before the
@@ -404,7 +398,7 @@ def _extrapolated_bits(sq, model, attachments, positions, rotations, turns, k, t
     return condition_bits(model, codes, limits, y, geo[1])
 
 
-@njit(**_JIT)
+@kernel
 def _fold_crossing(model, singular_condition, attachments, positions, rotations, turns, k, t_prev, y_prev, t,
                    y_cur, t_fold, h_min, sign, codes, limits, event, event_y, geo, lever, ws, counters, position,
                    rotation):
@@ -464,7 +458,7 @@ def _fold_crossing(model, singular_condition, attachments, positions, rotations,
     event[0], event[1], event[2], event[3] = CROSSING, k, t_star, bit
 
 
-@njit(**_JIT)
+@kernel
 def rotvec_between(a, b, out):
     """Rotation vectors out[k] (3,) with b[k] = a[k] exp([out[k]]) (body frame)."""
     for n in range(a.shape[0]):
@@ -499,7 +493,7 @@ def rotvec_between(a, b, out):
                 out[n, d] = angle * k[d] / norm
 
 
-@njit(**_PARALLEL)
+@kernel(parallel=True)
 def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
                 label, y_event, counters, threads):
     """The first event on each grid edge of a polygonal border (docs/method.md,
@@ -525,7 +519,7 @@ def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_
     return counters
 
 
-@njit(**_JIT)
+@kernel
 def _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
                  label, y_event, counters, first, stride):
     """:func:`edge_events` on the edges first, first + stride, ..."""

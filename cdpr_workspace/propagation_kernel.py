@@ -48,16 +48,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
 
-from . import jit
-from . import threads as _thread_pool  # noqa: F401  (asks numba for a thread-safe layer)
 from .conditions import violated_bits
 from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
+from .jit import kernel, prange
 
-jit.materialize()  # this module's kernels call the IK's: numba's dispatchers, not the lazy kernels
-_JIT = jit.OPTIONS
-_PARALLEL = dict(_JIT, parallel=True)
 #: Batches of fewer poses are solved on the calling thread alone.
 PARALLEL_MIN = 8
 
@@ -73,7 +68,7 @@ N_COUNTERS = 10
 # -- the sparse grid: hash table and slots ------------------------------------------
 
 
-@njit(**_JIT)
+@kernel
 def _hash(key, mask):
     x = np.uint64(key)
     x ^= x >> np.uint64(33)
@@ -82,7 +77,7 @@ def _hash(key, mask):
     return np.int64(x & np.uint64(mask))
 
 
-@njit(**_JIT)
+@kernel
 def _probe(table_keys, key):
     """Index of ``key`` in the table, or of the empty entry where it would go."""
     mask = table_keys.size - 1
@@ -92,20 +87,20 @@ def _probe(table_keys, key):
     return h
 
 
-@njit(**_JIT)
+@kernel
 def lookup(table_keys, table_slots, key):
     """Slot of cell ``key``, or EMPTY."""
     h = _probe(table_keys, key)
     return table_slots[h] if table_keys[h] == key else EMPTY
 
 
-@njit(**_JIT)
+@kernel
 def lookup_many(table_keys, table_slots, keys, out):
     for n in range(keys.size):
         out[n] = lookup(table_keys, table_slots, keys[n])
 
 
-@njit(**_JIT)
+@kernel
 def rehash(old_keys, old_slots, table_keys, table_slots):
     """Insert every entry of the old table into a larger, empty one."""
     for n in range(old_keys.size):
@@ -117,7 +112,7 @@ def rehash(old_keys, old_slots, table_keys, table_slots):
         table_slots[h] = old_slots[n]
 
 
-@njit(**_JIT)
+@kernel
 def cell_slot(grid, cells, table, counters, key):
     """Slot of cell ``key``, created (unknown, or out with condition region for a
     padding cell) when it is new.  ``grid`` = (nx, ny, region bit)."""
@@ -151,13 +146,13 @@ def cell_slot(grid, cells, table, counters, key):
 # -- solving one pose ---------------------------------------------------------------
 
 
-@njit(**_JIT)
+@kernel
 def _round9(v):
     """As numpy's round(v, 9): grid coordinates print as they are meant."""
     return np.rint(v * 1e9) / 1e9
 
 
-@njit(**_JIT)
+@kernel
 def cell_xy(frame, key):
     """(x, y) of cell ``key``; ``frame`` = (sx, sy, alpha, i_lo, j_lo, ny)."""
     ny = np.int64(frame[5])
@@ -166,7 +161,7 @@ def cell_xy(frame, key):
     return _round9(frame[0] + i * frame[2]), _round9(frame[1] + j * frame[2])
 
 
-@njit(**_JIT)
+@kernel
 def _newton_at(model, px, py, y, geo, ws, counters):
     """Newton at (px, py) from ``y`` (6, 3), in place; (converged, condition, sign)."""
     (altitude, lever, winches, weight, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s,
@@ -185,7 +180,7 @@ def _newton_at(model, px, py, y, geo, ws, counters):
     return converged, condition, sign
 
 
-@njit(**_JIT)
+@kernel
 def predict(seed_y, far_y, guess):
     """First-order prediction at a pose from the seed's solution ``seed_y`` one
     step away and ``far_y`` two steps away on the same line: linear
@@ -196,7 +191,7 @@ def predict(seed_y, far_y, guess):
         guess[i, 2] = seed_y[i, 2] * seed_y[i, 2] / far_y[i, 2]
 
 
-@njit(**_JIT)
+@kernel
 def distance(a, b, force_scale):
     """Largest difference between two solutions (6, 3) in Newton's variables:
     |log fx ratio|, |fz difference| / force_scale, |log L0 ratio|."""
@@ -207,7 +202,7 @@ def distance(a, b, force_scale):
     return d
 
 
-@njit(**_JIT)
+@kernel
 def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_sign, seed_condition, y, geo, ws,
                counters):
     """Solve the pose (px, py) from a seed solution; the solution goes to ``y`` (6, 3).
@@ -266,7 +261,7 @@ def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_si
     return good, sign, condition, label
 
 
-@njit(**_JIT)
+@kernel
 def condition_mask(model, codes, limits, px, py, y, geo):
     """Bit mask of the built-in optional conditions violated by solution ``y`` at
     (px, py); ``codes[k]`` is the margin code of bit k (0: not a built-in)."""
@@ -276,7 +271,7 @@ def condition_mask(model, codes, limits, px, py, y, geo):
     return violated_bits(codes, limits, y, winches, w, ea, z_b)
 
 
-@njit(**_JIT)
+@kernel
 def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, condition, label, counters):
     """:func:`solve_pose` at each (x, y) of ``xy`` (n, 2) from stored solutions
     ``seed_ids``; ``store`` = (y, xy, sign, condition) of the kept solutions."""
@@ -293,7 +288,7 @@ def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, conditio
 # -- solving the unknown cells of a batch -------------------------------------------
 
 
-@njit(**_JIT)
+@kernel
 def _solve_range(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
                  counters, first, stride):
     """:func:`solve_pose` and the built-in conditions' mask at the poses first,
@@ -314,7 +309,7 @@ def _solve_range(model, labels, codes, limits, xy, seeds, far, store, out_y, fin
             mask[m] = condition_mask(model, codes, limits, xy[m, 0], xy[m, 1], out_y[m], geo)
 
 
-@njit(**_PARALLEL)
+@kernel(parallel=True)
 def _solve_parallel(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
                     local):
     """:func:`_solve_range` on local.shape[0] threads: thread t takes poses t,
@@ -327,7 +322,7 @@ def _solve_parallel(model, labels, codes, limits, xy, seeds, far, store, out_y, 
                      local[t], t, n_threads)
 
 
-@njit(**_JIT)
+@kernel
 def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store, counters, todo, n_todo,
                  pending, check_custom, threads):
     """Solve the ``n_todo`` unknown slots in ``todo``, each from an adjacent solved
@@ -403,7 +398,7 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
     counters[N_PENDING] = n_pending
 
 
-@njit(**_JIT)
+@kernel
 def _decide(cells, slot):
     status, primary, condition_mask_ = cells[0], cells[1], cells[2]
     m = condition_mask_[slot]
@@ -418,7 +413,7 @@ def _decide(cells, slot):
         primary[slot] = b
 
 
-@njit(**_JIT)
+@kernel
 def decide_pending(cells, pending, n_pending):
     """Status and primary condition of the pending slots from their (completed) masks."""
     for n in range(n_pending):
@@ -428,7 +423,7 @@ def decide_pending(cells, pending, n_pending):
 # -- initialisation: the march ------------------------------------------------------
 
 
-@njit(**_JIT)
+@kernel
 def march(model, labels, codes, limits, frame, grid, cells, table, store, counters, c0, max_poses,
           found, pending, check_custom, state, threads):
     """March along +x, -x, +y, -y from cell ``c0`` until the status flips.
@@ -483,7 +478,7 @@ def march(model, labels, codes, limits, frame, grid, cells, table, store, counte
     return DONE
 
 
-@njit(**_JIT)
+@kernel
 def _append_once(array, n, value):
     """Put ``value`` at array[n] unless it is among array[:n]; the new length."""
     for m in range(n):
@@ -493,7 +488,7 @@ def _append_once(array, n, value):
     return n + 1
 
 
-@njit(**_JIT)
+@kernel
 def _march_flips(cells, table, counters, state, steps, found):
     status = cells[0]
     table_keys, table_slots = table[0], table[1]
@@ -514,7 +509,7 @@ def _march_flips(cells, table, counters, state, steps, found):
 # -- the propagation ----------------------------------------------------------------
 
 
-@njit(**_JIT)
+@kernel
 def run_waves(model, labels, codes, limits, frame, grid, cells, table, store, counters, work, next_work, border,
               max_poses, chunk_poses, pending, check_custom, wave_nb, threads):
     """Process waves of the work list until it is empty (DONE), ``chunk_poses``

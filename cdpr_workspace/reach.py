@@ -13,7 +13,6 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from . import conditions as cond
 from .conditions import Limits, Solutions
@@ -78,6 +77,8 @@ class SeedTable:
         current = y.copy()
         if _compiled_newton(self.robot, position, rotation, current)[0]:
             return current
+        from scipy.spatial.transform import Rotation  # 0.18 s to import: only when a seed is continued
+
         node = np.array(key, dtype=float) * self.spacing
         turn = Rotation.from_matrix(rotation).as_rotvec()
         current = y

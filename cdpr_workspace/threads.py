@@ -7,10 +7,12 @@ depend on the number of threads.
 
 The ROS node and the atlas call these kernels from several Python threads at
 once, which numba's default fallback, the ``workqueue`` layer, does not allow
-(it aborts the process).  Importing this module therefore asks numba for a
-*thread-safe* layer (OpenMP or TBB), unless the user chose one with
-NUMBA_THREADING_LAYER; where neither can load (or the user chose workqueue),
-the kernels run on one thread and never enter a parallel region.
+(it aborts the process).  Loading numba (jit.materialize) therefore asks it
+for a *thread-safe* layer (OpenMP or TBB, :func:`choose_layer`), unless the
+user chose one with NUMBA_THREADING_LAYER; where neither can load (or the user
+chose workqueue), the kernels run on one thread and never enter a parallel
+region.  One thread needs no numba at all: the kernels may then come from the
+ahead-of-time module (jit.py).
 """
 
 from __future__ import annotations
@@ -18,11 +20,7 @@ from __future__ import annotations
 import importlib
 import os
 
-import numba
 import numpy as np
-
-if "NUMBA_THREADING_LAYER" not in os.environ:
-    numba.config.THREADING_LAYER = "threadsafe"
 
 _LAYER_MODULES = {"omp": "numba.np.ufunc.omppool", "tbb": "numba.np.ufunc.tbbpool"}
 _threadsafe: bool | None = None
@@ -30,6 +28,19 @@ _threadsafe: bool | None = None
 
 #: NUMBA_THREADING_LAYER values that only ever give a thread-safe layer.
 _THREADSAFE_CHOICES = ("omp", "tbb", "safe", "threadsafe")
+
+
+def choose_layer(numba) -> None:
+    """Ask ``numba`` (being loaded, no kernel run yet) for a thread-safe layer,
+    unless NUMBA_THREADING_LAYER says which."""
+    if "NUMBA_THREADING_LAYER" not in os.environ:
+        numba.config.THREADING_LAYER = "threadsafe"
+
+
+def _numba():
+    from . import jit
+
+    return jit.materialize()
 
 
 def threadsafe_layer() -> bool:
@@ -60,14 +71,14 @@ def default_threads() -> int:
     """Threads of a computation that does not say: numba's number for the calling
     thread (the cores, NUMBA_NUM_THREADS or numba.set_num_threads), 1 without a
     thread-safe layer."""
-    return numba.get_num_threads() if threadsafe_layer() else 1
+    return _numba().get_num_threads() if threadsafe_layer() else 1
 
 
 def check(threads) -> str | None:
     """Why ``threads`` is not a thread count (None when it is one)."""
-    if threads is None:
+    if threads is None or (type(threads) is int and threads == 1):  # one thread: no need to load numba
         return None
-    top = numba.config.NUMBA_NUM_THREADS
+    top = _numba().config.NUMBA_NUM_THREADS
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= top:
         return f"got {threads!r}, expected 1 to {top} threads (numba's pool)"
     if threads > 1 and not threadsafe_layer():
@@ -78,4 +89,4 @@ def check(threads) -> str | None:
 def use_in_this_thread(threads: int) -> None:
     """Computations of the calling thread that do not say use ``threads`` threads
     (numba's count is per calling thread)."""
-    numba.set_num_threads(int(threads) if threadsafe_layer() else 1)
+    _numba().set_num_threads(int(threads) if threadsafe_layer() else 1)

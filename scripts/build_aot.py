@@ -1,19 +1,25 @@
-"""Build cdpr_workspace/_aot: the IK's kernels compiled ahead of time (numba.pycc).
+"""Build cdpr_workspace/_aot: the kernels of the IK, the propagation and the
+polygons compiled ahead of time (numba.pycc).
 
-`make setup` runs it.  The command line's `ik` then starts without loading numba
-(cdpr_workspace/jit.py): its kernels come from this extension module, which
-needs only numpy at run time.  The kernels of cable.py, conditions.py and
-ik_kernel.py are exported for every signature numba holds for them after the
-`ik` command ran on a few poses (the start pose, a pose with a slack cable and
-its multi-start search, a turned platform, every solution): the argument types
-they are called with from Python, and those of their callees when numba
-compiled them in this process rather than loading their callers from its cache
-(13 signatures from a fresh clone, 3 with a warm cache; calls from Python need
-the first kind only).  Arrays and int64, float64, bool scalars only.  Each
-export is a wrapper that calls numba's dispatcher, so the kernel keeps its
-options (error model, inlining of its callees).  The module is compiled for
-this machine's CPU, as numba's JIT is, and carries the hash of the sources it
-was built from: cdpr_workspace ignores it once they change.
+`make setup` runs it.  The command line's `ik`, and `section` on one thread (its
+default), then start without loading numba (cdpr_workspace/jit.py): their
+kernels come from this extension module, which needs only numpy at run time.
+The kernels of cable.py, conditions.py, ik_kernel.py, propagation_kernel.py and
+path_kernel.py are exported for every signature numba compiled for them while
+the TRAINING commands ran (start pose, a slack cable and its multi-start search,
+a turned platform, every solution; sections with and without polygons and
+optional conditions): the argument types they are called with from Python, and
+those of their callees (calls from Python need the first kind only).  Arrays,
+int64, float64, bool scalars and tuples of these only.  The build runs in
+jit.build_mode(): numba.pycc compiles no parallel region, so the parallel
+kernels are compiled serial (their results are those of one thread, as on any
+number), and nothing is taken from or written to numba's cache, whose index
+does not tell a serial compilation from a parallel one: so the build compiles
+everything, about a minute.  Each export is a wrapper that calls numba's
+dispatcher, so the kernel keeps its options (error model, inlining of its
+callees).  The module is compiled for this machine's CPU, as numba's JIT is,
+and carries the hash of the sources it was built from: cdpr_workspace ignores
+it once they change.
 Run: .venv/bin/python scripts/build_aot.py
 """
 
@@ -29,12 +35,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-#: `cdpr-workspace ik` arguments the exported signatures are taken from.
+#: `cdpr-workspace` commands the exported signatures are taken from.
 TRAINING = (
-    ["--position", "3", "8", "2"],
-    ["--position", "1", "5", "2"],  # a slack cable: the multi-start search
-    ["--position", "2.5", "9", "1.5", "--rpy", "0.05", "-0.03", "0.2"],
-    ["--position", "3", "8", "2", "--all"],
+    ["ik", "--position", "3", "8", "2"],
+    ["ik", "--position", "1", "5", "2"],  # a slack cable: the multi-start search
+    ["ik", "--position", "2.5", "9", "1.5", "--rpy", "0.05", "-0.03", "0.2"],
+    ["ik", "--position", "3", "8", "2", "--all"],
+    ["section", "--alpha", "0.2", "--threads", "1"],
+    ["section", "--alpha", "0.2", "--threads", "1", "--conditions", "tension,ground", "--max-tension", "3000",
+     "--polygon-tolerance", "0"],
 )
 
 
@@ -45,12 +54,16 @@ def _spec(t):
 
     if isinstance(t, types.Array) and t.layout in ("C", "F", "A"):
         return (t.dtype.name, t.ndim, t.layout, t.mutable)
+    if isinstance(t, types.BaseTuple) and len(t) > 0:
+        items = tuple(_spec(item) for item in t.types)
+        return ("tuple", items) if None not in items else None
     return {types.float64: "float64", types.int64: "int64", types.boolean: "bool"}.get(t)
 
 
 def build() -> Path:
     from cdpr_workspace import jit
 
+    jit.build_mode()
     numba = jit.materialize()
     from llvmlite import binding as llvm
     from numba.core import types
@@ -60,7 +73,7 @@ def build() -> Path:
 
     for argv in TRAINING:
         with contextlib.redirect_stdout(io.StringIO()):
-            main(["ik", *argv])
+            main(argv)
     cc = CC("_aot")
     cc.output_dir = str(ROOT / "cdpr_workspace")
     cc.target_cpu = numba.core.config.CPU_NAME or llvm.get_host_cpu_name()  # the JIT's CPU

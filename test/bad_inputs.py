@@ -123,6 +123,9 @@ REQUESTS = [
     BadInput("non-numeric position", "--position", cli=["ik", "--position", "three", "8", "2"]),
     BadInput("missing position", "--position", cli=["ik"]),
     BadInput("negative polygon tolerance", "--polygon-tolerance: got -1.0", cli=["section", "--polygon-tolerance", "-1"]),
+    BadInput("negative thread count", "--threads: got -1", cli=["section", "--threads", "-1"]),
+    BadInput("thread count above numba's pool", "threads: got 10000, expected 1 to",
+             cli=["section", "--threads", "10000"]),
     BadInput("unwritable output directory", "--json: directory", cli=["section", "--json", "/no/such/dir/out.json"]),
 ]
 

@@ -55,6 +55,46 @@ def test_the_ik_command_runs_without_numba_and_answers_as_numba_does():
     assert [bool(a["solutions"]) for a in aot["answers"]] == [True, False, True, True, True]
 
 
+SECTION_RUN = """
+import contextlib, io, json, sys
+from cdpr_workspace.cli import main
+out = []
+for argv in {runs!r}:
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        assert main(["section", *argv]) == 0
+    answer = json.loads(text.getvalue())
+    for key in ("seconds", "propagation_seconds", "polygon_seconds"):
+        answer["stats"].pop(key, None)
+    out.append(answer)
+print(json.dumps({{"numba": "numba" in sys.modules, "answers": out}}))
+"""
+#: The build trained on the first two (other alphas); the others turn the
+#: platform, start elsewhere, add limits, bound the region, or hit the budget.
+SECTIONS = (["--alpha", "0.1"],
+            ["--alpha", "0.1", "--conditions", "tension,ground", "--max-tension", "3000", "--polygon-tolerance", "0"],
+            ["--alpha", "0.08", "--rpy", "0.05", "0", "0.1", "--start", "2.5", "7.5", "--polygon-tolerance", "0.002"],
+            ["--alpha", "0.1", "--conditions", "rest_length", "--min-rest-length", "2",
+             "--region", "0", "5", "4", "12"],
+            ["--alpha", "0.05", "--max-poses", "700"])
+
+
+@built
+def test_the_section_command_on_one_thread_runs_without_numba_and_answers_as_numba_does():
+    """`section` (one thread, its default) on the AOT module: the propagation
+    and the polygons without loading numba, and JSON answers equal, to every
+    digit, to numba's JIT; with --threads 2, numba's pool, and the same answer."""
+    aot = json.loads(_fresh(SECTION_RUN.format(runs=SECTIONS)))
+    jitted = json.loads(_fresh(SECTION_RUN.format(runs=SECTIONS), CDPR_WORKSPACE_AOT="0"))
+    assert aot["numba"] is False and jitted["numba"] is True
+    assert aot["answers"] == jitted["answers"]
+    reasons = [a["stats"]["truncated_reason"] for a in aot["answers"]]
+    assert reasons[:3] == [""] * 3 and "bounding region" in reasons[3] and "budget" in reasons[4]
+    assert aot["answers"][0]["stats"]["polygon_vertices"] > 0 and aot["answers"][2]["stats"]["border_poses"] > 100
+    pooled = json.loads(_fresh(SECTION_RUN.format(runs=[SECTIONS[0] + ["--threads", "2"]])))
+    assert pooled["numba"] is True and pooled["answers"] == aot["answers"][:1]
+
+
 @built
 def test_a_stale_aot_module_or_other_argument_types_go_to_numba():
     """Sources edited after the build (another hash), and arguments of a type no
@@ -91,6 +131,9 @@ def test_type_of_spells_numba_types():
     assert [jit.type_of(v) for v in (1.0, 2, True, np.float64(1), np.int64(1), np.bool_(0))] == \
         ["float64", "int64", "bool", "float64", "int64", "bool"]
     assert jit.type_of(np.float32(1)) is None and jit.type_of(2**70) is None and jit.type_of("x") is None
+    assert jit.type_of((1.0, np.zeros(2, dtype=np.int64), (3, True))) == \
+        ("tuple", ("float64", ("int64", 1, "C", True), ("tuple", ("int64", "bool"))))
+    assert jit.type_of(()) is None and jit.type_of((1.0, "x")) is None
 
 
 def test_once_numba_is_loaded_no_module_holds_a_lazy_kernel():

@@ -6,7 +6,7 @@ import os
 import numba
 import pytest
 
-from cdpr_workspace import threads
+from cdpr_workspace import jit, threads
 
 from .test_jit import _fresh
 
@@ -30,6 +30,7 @@ def no_threadsafe_layer(monkeypatch):
 
 @pytest.mark.skipif("NUMBA_THREADING_LAYER" in os.environ, reason="the user chose numba's layer")
 def test_numba_is_asked_for_a_threadsafe_layer():
+    jit.materialize()  # which asks
     assert numba.config.THREADING_LAYER == "threadsafe"
     assert threads.threadsafe_layer()  # libgomp is on this machine
 
