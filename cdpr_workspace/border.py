@@ -643,7 +643,9 @@ class _Propagation:
         inside = g._status[border] == IN
         names = np.array(("none",) + self.names, dtype=object)
         condition = names[g._primary[border].astype(int) + 1]
-        violated = [tuple(n for k, n in enumerate(self.names) if m >> k & 1) for m in g._mask[border]]
+        masks = g._mask[border].tolist()
+        named = {m: tuple(n for k, n in enumerate(self.names) if m >> k & 1) for m in set(masks)}  # a few masks
+        violated = [named[m] for m in masks]
         kept = g._kept[border]
         has = kept >= 0  # region cells have none
         solutions = np.full((border.size, N_CABLES, 3), np.nan)

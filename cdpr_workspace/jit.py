@@ -58,6 +58,38 @@ def prange(*args):
     return range(*args)
 
 
+def claim(counter):
+    """The next index of a shared work list: ``counter[0]``, incremented; in a
+    kernel, by one atomic instruction (:func:`_atomic_claim`), so the threads of
+    a parallel region each take the next item when they are free.  In Python
+    (no threads share it), a plain increment."""
+    counter[0] += 1
+    return counter[0] - 1
+
+
+def _atomic_claim(numba):
+    """numba's :func:`claim`: an atomic fetch-and-add on an int64 array's first
+    item (an LLVM ``atomicrmw``; numba has no atomic operations of its own on
+    the CPU)."""
+    from numba.core import cgutils, types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def claim(typingctx, counter):
+        if not (isinstance(counter, types.Array) and counter.dtype == types.int64 and counter.ndim == 1):
+            return None
+
+        def codegen(context, builder, signature, args):
+            array_type = signature.args[0]
+            array = context.make_array(array_type)(context, builder, args[0])
+            first = cgutils.get_item_pointer(context, builder, array_type, array, [context.get_constant(types.intp, 0)])
+            return builder.atomic_rmw("add", first, context.get_constant(types.int64, 1), "monotonic")
+
+        return types.int64(counter), codegen
+
+    return claim
+
+
 class Kernel:
     """A kernel before numba is loaded (see the module's docstring)."""
 
@@ -108,7 +140,7 @@ def materialize():
         from . import threads
 
         threads.choose_layer(numba)
-        placeholder = prange
+        placeholders = ((prange, numba.prange), (claim, _atomic_claim(numba)))
         for k in _kernels:
             k.dispatcher = _dispatcher(numba, k)
         for name, module in list(sys.modules.items()):
@@ -117,8 +149,10 @@ def materialize():
             for attr, value in list(vars(module).items()):
                 if isinstance(value, Kernel) and value.dispatcher is not None:
                     setattr(module, attr, value.dispatcher)
-                elif value is placeholder:  # (the jit module's own too)
-                    setattr(module, attr, numba.prange)
+                else:
+                    for original, replacement in placeholders:  # (in the jit module too)
+                        if value is original:
+                            setattr(module, attr, replacement)
         _numba = numba
         return numba
 

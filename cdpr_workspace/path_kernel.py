@@ -41,7 +41,7 @@ import numpy as np
 from .cable import lowest_point_scalar, min_tension_scalar
 from .conditions import margin_of, violated_bits
 from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
-from .jit import kernel, prange
+from .jit import claim, kernel, prange
 
 #: Labels of the end of a branch (condition bits >= 0 are optional conditions).
 SINGULAR, NO_SOLUTION = -1, -2
@@ -493,7 +493,7 @@ def rotvec_between(a, b, out):
                 out[n, d] = angle * k[d] / norm
 
 
-@kernel(parallel=True)
+@kernel
 def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
                 label, y_event, counters, threads):
     """The first event on each grid edge of a polygonal border (docs/method.md,
@@ -503,26 +503,39 @@ def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_
     CROSSING), ``t_event`` (the inside end of the event on the edge), ``label``
     (SINGULAR, NO_SOLUTION or the bit of ``codes``) and ``y_event`` (the inside
     solution there).  NO_EVENT: the branch reaches b[e] inside.  The edges are
-    independent: ``threads`` threads take every threads-th edge each (one
-    thread: no parallel region, as without a thread-safe layer)."""
+    independent: each of ``threads`` threads takes the next edge when it is
+    free (one thread: no parallel region, as without a thread-safe layer)."""
+    next_edge = np.zeros(1, dtype=np.int64)
     if threads <= 1:
         _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
-                     t_event, label, y_event, counters, 0, 1)
+                     t_event, label, y_event, counters, next_edge)
         return counters
     local = np.zeros((threads, counters.size), dtype=np.int64)
-    for t in prange(threads):
-        _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
-                     t_event, label, y_event, local[t], t, threads)
+    _edge_events_parallel(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
+                          t_event, label, y_event, local, next_edge)
     for t in range(threads):
         for k in range(counters.size):
             counters[k] += local[t, k]
     return counters
 
 
+@kernel(parallel=True)
+def _edge_events_parallel(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
+                          t_event, label, y_event, local, next_edge):
+    """:func:`_edge_events` on local.shape[0] threads, each counting into its
+    row of ``local``.  Its arrays come from the caller: allocated here, numba
+    would make parallel regions of them (and may read the shared counter
+    before the loop's claims)."""
+    for t in prange(local.shape[0]):
+        _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
+                     t_event, label, y_event, local[t], next_edge)
+
+
 @kernel
 def _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
-                 label, y_event, counters, first, stride):
-    """:func:`edge_events` on the edges first, first + stride, ..."""
+                 label, y_event, counters, next_edge):
+    """:func:`edge_events` on the edges this thread claims from the shared
+    ``next_edge`` (:func:`jit.claim`) until none is left."""
     positions = np.empty((2, 3))
     rotations = np.empty((2, 3, 3))
     rotations[0] = rotation
@@ -542,7 +555,10 @@ def _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h
     event = np.empty(7)
     event_y = np.empty((6, 3))
     y0 = np.empty((6, 3))
-    for e in range(first, a.shape[0], stride):
+    while True:
+        e = claim(next_edge)
+        if e >= a.shape[0]:
+            break
         positions[0] = a[e]
         positions[1] = b[e]
         h[0] = h_min[e]

@@ -51,7 +51,7 @@ import numpy as np
 
 from .conditions import violated_bits
 from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
-from .jit import kernel, prange
+from .jit import claim, kernel, prange
 
 #: Batches of fewer poses are solved on the calling thread alone.
 PARALLEL_MIN = 8
@@ -289,16 +289,20 @@ def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, conditio
 
 
 @kernel
-def _solve_range(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
-                 counters, first, stride):
-    """:func:`solve_pose` and the built-in conditions' mask at the poses first,
-    first + stride, ... of ``xy`` (n, 2), each from its kept seed solution
+def _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
+                   counters, next_pose):
+    """:func:`solve_pose` and the built-in conditions' mask at the poses of
+    ``xy`` (n, 2) this thread claims from the shared ``next_pose``
+    (:func:`jit.claim`) until none is left, each from its kept seed solution
     ``seeds[m]``, predicted with ``far[m]`` when that is not -1."""
     store_y, store_xy, store_sign, store_condition = store
     geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
     ws = workspace()
     guess = np.empty((6, 3))
-    for m in range(first, xy.shape[0], stride):
+    while True:
+        m = claim(next_pose)
+        if m >= xy.shape[0]:
+            break
         s = seeds[m]
         if far[m] >= 0:
             predict(store_y[s], store_y[far[m]], guess)
@@ -311,15 +315,17 @@ def _solve_range(model, labels, codes, limits, xy, seeds, far, store, out_y, fin
 
 @kernel(parallel=True)
 def _solve_parallel(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
-                    local):
-    """:func:`_solve_range` on local.shape[0] threads: thread t takes poses t,
-    t + T, t + 2T, ... and counts into its row of ``local``.  A pose's result
-    depends on its seeds alone, never on another pose of the call, so the
-    results are those of a serial loop, whatever the threads."""
-    n_threads = local.shape[0]
-    for t in prange(n_threads):
-        _solve_range(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
-                     local[t], t, n_threads)
+                    local, next_pose):
+    """:func:`_solve_claimed` on local.shape[0] threads: each takes the next
+    unsolved pose when it is free (poses where Newton fails cost ten times
+    more) and counts into its row of ``local``.  A pose's result depends on its
+    seeds alone, never on another pose of the call or on the thread that
+    solved it, so the results are those of a serial loop, whatever the threads.
+    Its arrays come from the caller: allocated here, numba would make parallel
+    regions of them (and may read the shared counter before the loop's claims)."""
+    for t in prange(local.shape[0]):
+        _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label,
+                       mask, local[t], next_pose)
 
 
 @kernel
@@ -365,10 +371,10 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
     local = np.zeros((threads if n_todo >= PARALLEL_MIN else 1, N_COUNTERS), dtype=np.int64)
     if local.shape[0] > 1:
         _solve_parallel(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label,
-                        mask, local)
+                        mask, local, np.zeros(1, dtype=np.int64))
     else:
-        _solve_range(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
-                     local[0], 0, 1)
+        _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label,
+                       mask, local[0], np.zeros(1, dtype=np.int64))
     for k in (SOLVED, ITERATIONS, RETRIES):
         for t in range(local.shape[0]):
             counters[k] += local[t, k]

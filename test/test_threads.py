@@ -4,6 +4,7 @@ import json
 import os
 
 import numba
+import numpy as np
 import pytest
 
 from cdpr_workspace import jit, threads
@@ -75,3 +76,26 @@ print(json.dumps({"default": threads.default_threads(), "areas": areas, "refused
     assert out["default"] == 1 and len(set(out["areas"][0::2])) == 1 and len(set(out["areas"][1::2])) == 1
     if numba.config.NUMBA_NUM_THREADS > 1:
         assert "no thread-safe layer" in out["refused"]
+
+
+def test_claim_gives_every_item_to_exactly_one_thread():
+    """jit.claim, the atomic fetch-and-add by which the threads of a wave take
+    its poses: over 200 000 claims from every thread of the pool at once, each
+    index goes to one thread, none is lost, and the counter ends at the total."""
+    numba = jit.materialize()
+    threads_ = numba.config.NUMBA_NUM_THREADS
+    n = 200_000
+
+    @numba.njit(parallel=True)
+    def share(counter, taken):
+        for t in numba.prange(taken.shape[0]):
+            while True:
+                m = jit.claim(counter)
+                if m >= taken.shape[1]:
+                    break
+                taken[t, m] = 1
+
+    counter, taken = np.zeros(1, dtype=np.int64), np.zeros((threads_, n), dtype=np.int8)
+    share(counter, taken)
+    assert counter[0] == n + threads_  # every thread's last claim is past the end
+    assert (taken.sum(axis=0) == 1).all()
