@@ -128,6 +128,11 @@ def kernel(function=None, **options):
     return wrap(function) if function is not None else wrap
 
 
+def loaded() -> bool:
+    """Whether numba is loaded (the kernels are its dispatchers)."""
+    return _numba is not None
+
+
 def materialize():
     """Load numba and turn every :class:`Kernel` into its dispatcher, wherever a
     module of the package holds it; returns the numba module."""

@@ -70,7 +70,12 @@ def threadsafe_layer() -> bool:
 def default_threads() -> int:
     """Threads of a computation that does not say: numba's number for the calling
     thread (the cores, NUMBA_NUM_THREADS or numba.set_num_threads), 1 without a
-    thread-safe layer."""
+    thread-safe layer.  NUMBA_NUM_THREADS=1 (the atlas's workers) says 1 before
+    numba is loaded, so their sections need not load it (jit.py)."""
+    from . import jit
+
+    if not jit.loaded() and os.environ.get("NUMBA_NUM_THREADS", "").strip() == "1":
+        return 1
     return _numba().get_num_threads() if threadsafe_layer() else 1
 
 

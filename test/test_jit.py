@@ -96,6 +96,21 @@ def test_the_section_command_on_one_thread_runs_without_numba_and_answers_as_num
 
 
 @built
+def test_with_numba_num_threads_1_a_section_that_does_not_say_needs_no_numba():
+    """NUMBA_NUM_THREADS=1 (the atlas's Dask workers): a section with no thread
+    count runs on one thread from the AOT module without loading numba."""
+    code = """
+import sys
+from cdpr_workspace import load_robot, threads
+from cdpr_workspace.border import SectionRequest, cross_section
+result = cross_section(load_robot(), SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0)))
+print(threads.default_threads(), result.stats["border_poses"], "numba" in sys.modules)
+"""
+    one, border, loaded = _fresh(code, NUMBA_NUM_THREADS="1").split()
+    assert (one, loaded) == ("1", "False") and int(border) > 100
+
+
+@built
 def test_a_stale_aot_module_or_other_argument_types_go_to_numba():
     """Sources edited after the build (another hash), and arguments of a type no
     export takes (float32 arrays, which the compiled wrappers would not check):
