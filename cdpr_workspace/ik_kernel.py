@@ -18,7 +18,7 @@ from .cable import closure_scalar
 from .jit import kernel
 
 
-@kernel
+@kernel(refcounts=False)
 def _lu6(a, piv):
     """In-place LU with partial pivoting of a 6x6 matrix; returns the sign of det
     (0.0 when a pivot vanishes)."""
@@ -49,7 +49,7 @@ def _lu6(a, piv):
     return sign
 
 
-@kernel
+@kernel(refcounts=False)
 def _lu_solve6(a, piv, b):
     """Solve in place with the factors of :func:`_lu6`."""
     for k in range(6):
@@ -67,7 +67,7 @@ def _lu_solve6(a, piv, b):
         b[i] /= a[i, i]
 
 
-@kernel
+@kernel(refcounts=False)
 def _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq):
     """Closure values and derivatives into ``cl`` (7, 6), wrench residual into
     ``eq`` (6,); returns the largest scaled residual (nan if not finite)."""
@@ -94,7 +94,7 @@ def _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl
     return worst
 
 
-@kernel
+@kernel(refcounts=False)
 def _null_vectors(cl, n_fx, n_fz, n_l):
     """n_i = grad x_i  x  grad z_i for the 6 cables."""
     for i in range(6):
@@ -104,7 +104,7 @@ def _null_vectors(cl, n_fx, n_fz, n_l):
         n_l[i] = a1 * c2 - b * b
 
 
-@kernel
+@kernel(refcounts=False)
 def _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
     """Exact Newton step through the reduced 6x6 system; False if it is singular."""
     _null_vectors(cl, n_fx, n_fz, n_l)
@@ -142,7 +142,7 @@ def _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz
     return True
 
 
-@kernel
+@kernel(refcounts=False)
 def _condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col):
     """(Frobenius condition number, sign of det) of the scaled reduced Jacobian."""
     _null_vectors(cl, n_fx, n_fz, n_l)
@@ -182,7 +182,7 @@ ESCAPE_REST_RATIO = 10.0
 ESCAPE_FX_FRACTION = 1e-6
 
 
-@kernel
+@kernel(refcounts=False)
 def escape_margin(y, x_b, z_b, weight):
     """Margin of the escape bound at one pose, ``y`` (6, 3): the largest over the
     cables of log(L0 / (ESCAPE_REST_RATIO chord)) and log(ESCAPE_FX_FRACTION
@@ -204,7 +204,7 @@ def workspace():
             np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6, dtype=np.int64))
 
 
-@kernel
+@kernel(refcounts=False)
 def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, backtracks, max_log,
                 f_s, m_s, l_s, ws):
     """Newton on one pose; ``y`` (6, 3) is updated in place, ``ws`` from :func:`workspace`.
@@ -274,7 +274,7 @@ def newton_batch(
             max_log, f_s, m_s, l_s, ws)
 
 
-@kernel
+@kernel(refcounts=False)
 def pose_geometry_scalar(px, py, pz, lever, winches, degenerate_distance, x_b, z_b, m_fx, m_fz):
     """Geometry of one pose with G at (px, py, pz) and levers R b_i (6, 3): x_b, z_b
     (6,) and the wrench columns m_fx, m_fz (6, 6) filled in; returns True when some

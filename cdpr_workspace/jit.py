@@ -114,8 +114,17 @@ class Kernel:
         return f"<kernel {self.__module__}.{self.__name__}>"
 
 
-def kernel(function=None, **options):
-    """``@kernel`` or ``@kernel(parallel=True)``: a numba kernel with OPTIONS."""
+def kernel(function=None, *, refcounts: bool = True, **options):
+    """``@kernel`` or ``@kernel(parallel=True)``: a numba kernel with OPTIONS.
+
+    ``refcounts=False``: compiled without numba's reference counting (its
+    ``_nrt`` option), for the kernels of Newton's inner loop, which allocate
+    nothing and only read and write the arrays they are given.  With it, every
+    array argument and every array taken out of a tuple costs an atomic
+    increment and decrement per call: perf put 38 % of a 1 cm section's time
+    in them (the AOT module, one thread).  numba refuses to compile such a kernel if it allocates."""
+    if not refcounts:
+        options["_nrt"] = False
 
     def wrap(f):
         k = Kernel(f, dict(OPTIONS, **options))

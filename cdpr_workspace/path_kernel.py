@@ -80,7 +80,7 @@ def rotation_at(r0, turn, t, out):
             out[a, b] = r0[a, 0] * e[0, b] + r0[a, 1] * e[1, b] + r0[a, 2] * e[2, b]
 
 
-@kernel
+@kernel(refcounts=False)
 def geometry_at(model, attachments, position, rotation, geo, lever):
     """Fill ``geo`` = (x_b, z_b, m_fx, m_fz) and ``lever`` (6, 3) = R b_i at the
     pose; True when a platform point is straight below its winch."""
@@ -93,7 +93,7 @@ def geometry_at(model, attachments, position, rotation, geo, lever):
                                 x_b, z_b, m_fx, m_fz)
 
 
-@kernel
+@kernel(refcounts=False)
 def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters):
     """Newton at the pose (position, rotation) from ``y`` (6, 3), in place;
     (converged, condition, sign of det).  ``model`` = (winches, platform weight,
@@ -122,7 +122,7 @@ def condition_bits(model, codes, limits, y, z_b):
     return violated_bits(codes, limits, y, model[0], model[2], model[3], z_b)
 
 
-@kernel
+@kernel(refcounts=False)
 def cable_terms(model, y, z_b, residual, out):
     """Per cable into ``out`` (5, 6): tension at the winch, at the platform, the
     smallest tension along the cable [N], the world altitude of its lowest

@@ -161,7 +161,7 @@ def cell_xy(frame, key):
     return _round9(frame[0] + i * frame[2]), _round9(frame[1] + j * frame[2])
 
 
-@kernel
+@kernel(refcounts=False)
 def _newton_at(model, px, py, y, geo, ws, counters):
     """Newton at (px, py) from ``y`` (6, 3), in place; (converged, condition, sign)."""
     (altitude, lever, winches, weight, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s,
