@@ -8,10 +8,12 @@ dense grid refuses it).  Every measurement runs in a fresh process with the
 tree's package first on sys.path.  The baseline is checked out with
 `git worktree` (default: 64be970, the last commit before the compiled
 propagation) under /tmp.  This tree is measured twice: on one thread
-(NUMBA_NUM_THREADS=1) and on numba's default pool (the cores), which solves the
-poses of a wave and the polygon edges in parallel.
+(NUMBA_NUM_THREADS=1: from the ahead-of-time module when `make setup` built it,
+the same compiled code) and on numba's default pool (the cores), which solves
+the poses of a wave and the polygon edges in parallel.
 This VM's speed drifts by up to 1.5x over seconds, so the three are measured in
-ROUNDS interleaved rounds and each keeps its best.
+ROUNDS interleaved rounds and each keeps its best; what two threads give on the
+machine at the time (bench_scaling.py) is printed before and after.
 Run: .venv/bin/python bench/bench_speed.py [BASELINE_COMMIT] [REPEATS] [ROUNDS]
 """
 
@@ -87,6 +89,7 @@ def main(commit: str, repeats: int, rounds: int) -> None:
     from bench_ik import machine
 
     print(f"machine: {machine()}; baseline {commit}; best of {repeats} runs in each of {rounds} rounds")
+    print(f"before: {machine_scaling()}")
     trees = {"baseline": (baseline_tree(commit), None), "1 thread": (ROOT, 1), "pool": (ROOT, None)}
     print(f"this tree on 1 thread and on numba's pool ({os.cpu_count()} cores)")
     print(f"{'alpha':>6} {'polygons':>8} | {'baseline s':>10} {'solved':>7} {'MB':>5} | {'1 thread s':>10} "
@@ -100,6 +103,13 @@ def main(commit: str, repeats: int, rounds: int) -> None:
             assert one["solved"] == t["solved"] and one["border"] == t["border"], "threads changed the result"
             print(f"{alpha * 100:>5g}cm {'1 mm' if polygons else 'off':>8} | {base} | {one['seconds']:>10.3f} "
                   f"{speed(one)} | {t['seconds']:>8.3f} {t['solved']:>7} {t['rss_mb']:>5.0f} {speed(t)}", flush=True)
+    print(f"after: {machine_scaling()}")
+
+
+def machine_scaling() -> str:
+    """bench_scaling.py's line: what two threads give on this machine now."""
+    done = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_scaling.py")], capture_output=True, text=True)
+    return done.stdout.strip() or done.stderr.strip()[-200:]
 
 
 if __name__ == "__main__":

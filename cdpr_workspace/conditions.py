@@ -128,7 +128,7 @@ class Condition:
 MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4}
 
 
-@kernel
+@kernel(refcounts=False)
 def margin_of(code, y, lowest_z, w, limits):
     """Margin of built-in condition ``code`` at one pose: ``y`` (6, 3) unknowns,
     ``lowest_z`` (6,) world altitude of each cable's lowest point [m], ``w`` [N/m],
@@ -162,17 +162,24 @@ def margin_of(code, y, lowest_z, w, limits):
     return math.nan
 
 
-@kernel
+@kernel(refcounts=False)
 def violated_bits(codes, limits, y, winches, w, ea, z_b):
     """Bit mask of the built-in optional conditions violated by ``y`` (6, 3) at a
     pose with the cables' z_b (6,): bit k set when ``codes[k]`` > 0 and its
-    margin is positive (``codes[k]`` = 0: not a built-in)."""
-    lowest = np.empty(6)
-    for i in range(6):
-        lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
+    margin is positive (``codes[k]`` = 0: not a built-in).  The ground's margin
+    is :func:`margin_of`'s, from the lowest of the cables' lowest points,
+    computed only when the ground is a condition (and without an array: this
+    runs at every solved pose)."""
     mask = np.int64(0)
     for k in range(codes.size):
-        if codes[k] > 0 and margin_of(codes[k], y, lowest, w, limits) > 0.0:
+        if codes[k] == 2:
+            lowest = math.inf
+            for i in range(6):
+                lowest = min(lowest, winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i]))
+            margin = limits[1] - lowest
+        else:  # (margin_of reads lowest_z for the ground alone)
+            margin = margin_of(codes[k], y, z_b, w, limits) if codes[k] > 0 else -math.inf
+        if margin > 0.0:
             mask |= np.int64(1) << k
     return mask
 

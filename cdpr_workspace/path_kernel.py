@@ -115,7 +115,7 @@ def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters
     return converged, condition, sign, residual
 
 
-@kernel
+@kernel(refcounts=False)
 def condition_bits(model, codes, limits, y, z_b):
     """Bit mask of the built-in optional conditions violated by ``y`` (bit k:
     margin code ``codes[k]``), with the pose's z_b (6,) from :func:`solve_at`."""

@@ -146,13 +146,13 @@ def cell_slot(grid, cells, table, counters, key):
 # -- solving one pose ---------------------------------------------------------------
 
 
-@kernel
+@kernel(refcounts=False)
 def _round9(v):
     """As numpy's round(v, 9): grid coordinates print as they are meant."""
     return np.rint(v * 1e9) / 1e9
 
 
-@kernel
+@kernel(refcounts=False)
 def cell_xy(frame, key):
     """(x, y) of cell ``key``; ``frame`` = (sx, sy, alpha, i_lo, j_lo, ny)."""
     ny = np.int64(frame[5])
@@ -180,7 +180,7 @@ def _newton_at(model, px, py, y, geo, ws, counters):
     return converged, condition, sign
 
 
-@kernel
+@kernel(refcounts=False)
 def predict(seed_y, far_y, guess):
     """First-order prediction at a pose from the seed's solution ``seed_y`` one
     step away and ``far_y`` two steps away on the same line: linear
@@ -191,7 +191,7 @@ def predict(seed_y, far_y, guess):
         guess[i, 2] = seed_y[i, 2] * seed_y[i, 2] / far_y[i, 2]
 
 
-@kernel
+@kernel(refcounts=False)
 def distance(a, b, force_scale):
     """Largest difference between two solutions (6, 3) in Newton's variables:
     |log fx ratio|, |fz difference| / force_scale, |log L0 ratio|."""
@@ -202,10 +202,20 @@ def distance(a, b, force_scale):
     return d
 
 
-@kernel
+@kernel(refcounts=False)
+def _copy(src, dst):
+    """dst[:, :] = src for two solutions (6, 3), without the temporary copy
+    numba makes for a slice assignment (an allocation)."""
+    for i in range(6):
+        for j in range(3):
+            dst[i, j] = src[i, j]
+
+
+@kernel(refcounts=False)
 def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_sign, seed_condition, y, geo, ws,
-               counters):
-    """Solve the pose (px, py) from a seed solution; the solution goes to ``y`` (6, 3).
+               trial, counters):
+    """Solve the pose (px, py) from a seed solution; the solution goes to ``y``
+    (6, 3), ``trial`` (6, 3) is scratch.
 
     With ``predicted``, Newton starts from ``guess`` (:func:`predict`); its
     solution is taken when it is on the seed's branch and Newton corrected the
@@ -224,28 +234,27 @@ def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_si
     counters[SOLVED] += 1
     good = False
     if predicted:
-        y[:, :] = guess
+        _copy(guess, y)
         converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
         good = converged and sign == seed_sign and distance(y, guess, model[10]) <= distance(guess, seed_y, model[10])
     if not good:
-        y[:, :] = seed_y
+        _copy(seed_y, y)
         converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
         good = converged and sign == seed_sign
     label = np.int64(-1)
     if not good:
         counters[RETRIES] += 1
-        y[:, :] = seed_y
+        _copy(seed_y, y)
         last_condition = seed_condition
         flipped = False
         alive = True
-        trial = np.empty((6, 3))
         for k in range(1, substeps + 1):
             t = k / substeps
-            trial[:, :] = y
+            _copy(y, trial)
             c_ok, c_condition, c_sign = _newton_at(model, seed_xy[0] + t * (px - seed_xy[0]),
                                                    seed_xy[1] + t * (py - seed_xy[1]), trial, geo, ws, counters)
             if c_ok and c_sign == seed_sign:
-                y[:, :] = trial
+                _copy(trial, y)
                 last_condition = c_condition
                 condition = c_condition
             else:
@@ -261,7 +270,7 @@ def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_si
     return good, sign, condition, label
 
 
-@kernel
+@kernel(refcounts=False)
 def condition_mask(model, codes, limits, px, py, y, geo):
     """Bit mask of the built-in optional conditions violated by solution ``y`` at
     (px, py); ``codes[k]`` is the margin code of bit k (0: not a built-in)."""
@@ -278,11 +287,12 @@ def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, conditio
     store_y, store_xy, store_sign, store_condition = store
     geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
     ws = workspace()
+    trial = np.empty((6, 3))
     for n in range(xy.shape[0]):
         s = seed_ids[n]
         fine[n], sign[n], condition[n], label[n] = solve_pose(
             model, labels, xy[n, 0], xy[n, 1], store_y[s], False, store_y[s], store_xy[s], store_sign[s],
-            store_condition[s], out_y[n], geo, ws, counters)
+            store_condition[s], out_y[n], geo, ws, trial, counters)
 
 
 # -- solving the unknown cells of a batch -------------------------------------------
@@ -298,7 +308,7 @@ def _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, f
     store_y, store_xy, store_sign, store_condition = store
     geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
     ws = workspace()
-    guess = np.empty((6, 3))
+    guess, trial = np.empty((6, 3)), np.empty((6, 3))
     while True:
         m = claim(next_pose)
         if m >= xy.shape[0]:
@@ -308,7 +318,7 @@ def _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, f
             predict(store_y[s], store_y[far[m]], guess)
         fine[m], sign[m], condition[m], label[m] = solve_pose(
             model, labels, xy[m, 0], xy[m, 1], guess, far[m] >= 0, store_y[s], store_xy[s], store_sign[s],
-            store_condition[s], out_y[m], geo, ws, counters)
+            store_condition[s], out_y[m], geo, ws, trial, counters)
         if fine[m]:
             mask[m] = condition_mask(model, codes, limits, xy[m, 0], xy[m, 1], out_y[m], geo)
 
