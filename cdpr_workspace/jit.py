@@ -200,17 +200,25 @@ def source_hash() -> int:
     return int.from_bytes(digest.digest()[:8], "little") >> 1
 
 
+_DTYPE_NAMES: dict = {}  # numpy's dtype.name is a Python property, slow to ask at every call
+
+
 def type_of(value):
     """numba's type of an argument, as the _aot index spells it: (dtype, ndim,
     layout, writeable) for an array, "float64", "int64" or "bool" for a scalar,
     ("tuple", (types of the items)) for a tuple, None for anything else (which
     no export takes)."""
+    if isinstance(value, np.ndarray):  # (every call types its arguments: this is the hot path)
+        flags = value.flags
+        if not flags.aligned:
+            return None
+        name = _DTYPE_NAMES.get(value.dtype)
+        if name is None:
+            name = _DTYPE_NAMES[value.dtype] = value.dtype.name
+        return (name, value.ndim, "C" if flags.c_contiguous else "F" if flags.f_contiguous else "A", flags.writeable)
     if isinstance(value, tuple):
         items = tuple(type_of(v) for v in value)
         return ("tuple", items) if value and None not in items else None
-    if isinstance(value, np.ndarray):
-        layout = "C" if value.flags.c_contiguous else "F" if value.flags.f_contiguous else "A"
-        return (value.dtype.name, value.ndim, layout, bool(value.flags.writeable)) if value.flags.aligned else None
     if isinstance(value, (bool, np.bool_)):
         return "bool"
     if isinstance(value, (int, np.int64)):
