@@ -29,15 +29,20 @@ def _fresh(code: str, **env) -> str:
     return done.stdout
 
 
-IK_RUN = """
+#: A command run in a fresh interpreter on each argument list, the answers'
+#: timings left out (they differ between runs).
+COMMAND_RUN = """
 import contextlib, io, json, sys
 from cdpr_workspace.cli import main
 out = []
-for argv in {poses!r}:
+for argv in {runs!r}:
     text = io.StringIO()
     with contextlib.redirect_stdout(text):
-        assert main(["ik", *argv]) == 0
-    out.append(json.loads(text.getvalue()))
+        assert main([{command!r}, *argv]) == 0
+    answer = json.loads(text.getvalue())
+    for key in ("seconds", "propagation_seconds", "polygon_seconds"):
+        answer.get("stats", {{}}).pop(key, None)
+    out.append(answer)
 print(json.dumps({{"numba": "numba" in sys.modules, "answers": out}}))
 """
 
@@ -47,28 +52,14 @@ def test_the_ik_command_runs_without_numba_and_answers_as_numba_does():
     """The ik command on the AOT module never loads numba, and its answers
     (every float to the last digit) are those of numba's JIT, at poses the
     build trained on and at others, including a multi-start search."""
-    aot = json.loads(_fresh(IK_RUN.format(poses=POSES)))
-    jitted = json.loads(_fresh(IK_RUN.format(poses=POSES), CDPR_WORKSPACE_AOT="0"))
+    aot = json.loads(_fresh(COMMAND_RUN.format(command="ik", runs=POSES)))
+    jitted = json.loads(_fresh(COMMAND_RUN.format(command="ik", runs=POSES), CDPR_WORKSPACE_AOT="0"))
     assert aot["numba"] is False and jitted["numba"] is True
     assert aot["answers"] == jitted["answers"]
     # (1, 5, 2): a slack cable, the multi-start search, which finds no solution.
     assert [bool(a["solutions"]) for a in aot["answers"]] == [True, False, True, True, True]
 
 
-SECTION_RUN = """
-import contextlib, io, json, sys
-from cdpr_workspace.cli import main
-out = []
-for argv in {runs!r}:
-    text = io.StringIO()
-    with contextlib.redirect_stdout(text):
-        assert main(["section", *argv]) == 0
-    answer = json.loads(text.getvalue())
-    for key in ("seconds", "propagation_seconds", "polygon_seconds"):
-        answer["stats"].pop(key, None)
-    out.append(answer)
-print(json.dumps({{"numba": "numba" in sys.modules, "answers": out}}))
-"""
 #: The build trained on the first two (other alphas); the others turn the
 #: platform, start elsewhere, add limits, bound the region, or hit the budget.
 SECTIONS = (["--alpha", "0.1"],
@@ -84,14 +75,14 @@ def test_the_section_command_on_one_thread_runs_without_numba_and_answers_as_num
     """`section` (one thread, its default) on the AOT module: the propagation
     and the polygons without loading numba, and JSON answers equal, to every
     digit, to numba's JIT; with --threads 2, numba's pool, and the same answer."""
-    aot = json.loads(_fresh(SECTION_RUN.format(runs=SECTIONS)))
-    jitted = json.loads(_fresh(SECTION_RUN.format(runs=SECTIONS), CDPR_WORKSPACE_AOT="0"))
+    aot = json.loads(_fresh(COMMAND_RUN.format(command="section", runs=SECTIONS)))
+    jitted = json.loads(_fresh(COMMAND_RUN.format(command="section", runs=SECTIONS), CDPR_WORKSPACE_AOT="0"))
     assert aot["numba"] is False and jitted["numba"] is True
     assert aot["answers"] == jitted["answers"]
     reasons = [a["stats"]["truncated_reason"] for a in aot["answers"]]
     assert reasons[:3] == [""] * 3 and "bounding region" in reasons[3] and "budget" in reasons[4]
     assert aot["answers"][0]["stats"]["polygon_vertices"] > 0 and aot["answers"][2]["stats"]["border_poses"] > 100
-    pooled = json.loads(_fresh(SECTION_RUN.format(runs=[SECTIONS[0] + ["--threads", "2"]])))
+    pooled = json.loads(_fresh(COMMAND_RUN.format(command="section", runs=[SECTIONS[0] + ["--threads", "2"]])))
     assert pooled["numba"] is True and pooled["answers"] == aot["answers"][:1]
 
 
