@@ -178,3 +178,23 @@ print(json.dumps({"answers": answers, "numba": "numba" in sys.modules}))
     threaded = json.loads(_fresh(code, CDPR_WORKSPACE_AOT="0"))
     answers = threaded["answers"]
     assert threaded["numba"] and answers[:4] == answers[4:] and all(len(a) == 6 for a in answers)
+
+
+def test_a_kernel_without_reference_counting_cannot_allocate():
+    """jit.kernel(refcounts=False) (Newton's inner kernels): numba refuses to
+    compile one that allocates, so none can leak or free an array early."""
+    numba = jit.materialize()
+
+    @jit.kernel(refcounts=False)
+    def allocates(n):
+        return np.zeros(n).sum()
+
+    @jit.kernel(refcounts=False)
+    def fills(out):
+        for i in range(out.size):
+            out[i] = i
+        return out.sum()
+
+    with pytest.raises(numba.core.errors.NumbaError):  # (a typing error here; "NRT required" for a slice copy)
+        allocates(3)
+    assert fills(np.empty(4)) == 6.0
