@@ -69,6 +69,14 @@ class BorderChain:
         for k in range(n):
             yield v[k], v[(k + 1) % len(v)], self.labels[k]
 
+    def segment_lengths(self) -> np.ndarray:
+        """Length [m] of each segment, in the order of :meth:`segments`."""
+        v = self.vertices
+        if len(v) == 0 or (not self.closed and len(v) < 2):
+            return np.empty(0)
+        ends = np.roll(v, -1, axis=0) if self.closed else v[1:]
+        return np.linalg.norm(ends - v[: len(ends)], axis=1)
+
     def runs(self) -> list[dict]:
         """Maximal runs of consecutive segments with one condition:
         [{"condition", "start", "segments"}], ``start`` the index of the run's
@@ -411,19 +419,18 @@ def polygonal_border(prop, border: np.ndarray, tolerance: float = TOLERANCE) -> 
     out_cells = np.where(in_first, c2, c1)
     solved_before = prop.solved
     xy, label, y, margin = locate_events(prop, in_cells, out_cells, tolerance)
-    names = prop.names
-    where = {int(e): k for k, e in enumerate(edges)}
+    names = np.array(prop.names, dtype=object)
     chains, polylines = [], []
     order = []
     perimeter: dict[str, float] = {}
     for ids, closed in chains_of(links):
-        k = np.array([where[e] for e in ids])
+        k = np.searchsorted(edges, ids)  # edges is sorted: the vertex of each edge id
         order.append(k)
-        labels = tuple(names[label[m]] for m in (k if closed else k[:-1]))
+        labels = tuple(names[label[k if closed else k[:-1]]].tolist())
         chain = BorderChain(xy[k], labels, closed)
         chains.append(chain)
-        for p, q, name in chain.segments():
-            perimeter[name] = perimeter.get(name, 0.0) + float(np.linalg.norm(q - p))
+        for name, length in zip(labels, chain.segment_lengths().tolist()):
+            perimeter[name] = perimeter.get(name, 0.0) + length
         polylines.extend(_runs(chain))
     order_all = np.concatenate(order) if order else np.empty(0, dtype=int)
     stats = {"vertices": int(len(edges)), "poses_solved": prop.solved - solved_before}
