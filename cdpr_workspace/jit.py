@@ -98,12 +98,15 @@ class Kernel:
         self.options = options
         self.dispatcher = None
         self.aot_name = f"{function.__module__.rsplit('.', 1)[-1]}__{function.__name__}"
+        self.exports = None  # [(exported function, argument types)], looked up at the first call
         self.__name__, self.__doc__, self.__module__ = function.__name__, function.__doc__, function.__module__
 
     def __call__(self, *args):
         if _numba is None:  # set once every kernel and every module holding one is numba's
+            if self.exports is None:
+                self.exports = _aot_functions(self.aot_name)
             types = None
-            for exported, signature in _aot_functions(self.aot_name):
+            for exported, signature in self.exports:
                 types = types or tuple(type_of(a) for a in args)
                 if types == signature:
                     return exported(*args)
@@ -122,7 +125,8 @@ def kernel(function=None, *, refcounts: bool = True, **options):
     nothing and only read and write the arrays they are given.  With it, every
     array argument and every array taken out of a tuple costs an atomic
     increment and decrement per call: perf put 38 % of a 1 cm section's time
-    in them (the AOT module, one thread).  numba refuses to compile such a kernel if it allocates."""
+    in them (the AOT module, one thread).  numba refuses to compile such a
+    kernel if it allocates."""
     if not refcounts:
         options["_nrt"] = False
 
