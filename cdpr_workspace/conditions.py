@@ -273,9 +273,11 @@ def resolve(names: Iterable[str | Condition]) -> tuple[Condition, ...]:
             raise ConditionError(
                 f"conditions: unknown condition {name!r}, expected some of {', '.join(OPTIONAL)}"
             )
-        if BY_NAME[name] not in chosen:
-            chosen.append(BY_NAME[name])
-    ordered = [c for c in TABLE if c in chosen]
+        chosen.append(BY_NAME[name])
+    # By identity: the built-in conditions are these objects, and comparing the
+    # dataclasses field by field was most of this function's time.
+    named = {id(c) for c in chosen}
+    ordered = [c for c in TABLE if id(c) in named]
     if len(ordered) + len(custom) > 30:
         raise ConditionError(f"conditions: {len(ordered) + len(custom)} conditions, expected at most 30")
     return tuple(ordered + custom)

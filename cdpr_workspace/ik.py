@@ -475,9 +475,9 @@ def solution_flags(robot: Robot, quantities: dict, condition: float, escaped: bo
     condition number and escape bound: tension_above_limit, below_ground,
     near_singular, escaped."""
     flags = []
-    if np.max(np.maximum(quantities["tension_at_winch"], quantities["tension_at_platform"])) > robot.max_tension:
+    if np.maximum(quantities["tension_at_winch"], quantities["tension_at_platform"]).max() > robot.max_tension:
         flags.append("tension_above_limit")
-    if np.min(quantities["lowest_point_z"]) < robot.ground_altitude:
+    if quantities["lowest_point_z"].min() < robot.ground_altitude:
         flags.append("below_ground")
     if not condition < SINGULAR_CONDITION:
         flags.append("near_singular")

@@ -46,7 +46,13 @@ def quaternion_to_matrix(q: Sequence[float]) -> np.ndarray:
     norm = math.hypot(x, y, z, w)  # no overflow for huge components
     if norm < 1e-9:
         raise PoseError(f"orientation: quaternion norm is {norm:g}, expected a non-zero quaternion")
-    return quaternions_to_matrices(np.array([[x, y, z, w]]) / norm)[0]
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    # quaternions_to_matrices' entries, on floats: one pose is a service request.
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
 
 
 def quaternions_to_matrices(q: np.ndarray) -> np.ndarray:
@@ -79,7 +85,8 @@ def as_rotation(orientation) -> np.ndarray:
     if array.shape == (3, 3):
         if not np.all(np.isfinite(array)) or not np.abs(array @ array.T - _EYE).max() <= 1e-6:
             raise PoseError("orientation: expected a finite orthonormal 3x3 rotation matrix")
-        if np.linalg.det(array) < 0:
+        (a, b, c), (d, e, f), (g, h, i) = array.tolist()
+        if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0:  # the determinant
             raise PoseError("orientation: matrix has determinant -1, expected a rotation")
         return array
     if array.shape == (4,):

@@ -1,6 +1,8 @@
 """IK of the 18 equations: Jacobian, Newton step, solutions re-checked by an
 independent evaluation of closure and platform equilibrium."""
 
+import math
+
 import numpy as np
 import pytest
 from scipy.integrate import quad
@@ -68,6 +70,24 @@ def test_non_identity_orientation_balances(robot):
     again = ik.solve_ik(robot, position, quaternion)
     np.testing.assert_allclose(again[0].rest_length, solutions[0].rest_length, rtol=1e-9)
 
+
+
+def test_orientations_agree_with_scipy_and_reflections_are_refused():
+    """One quaternion (a service request's) gives scipy's rotation and, bit for bit,
+    the batched conversion's; a 3x3 matrix of determinant -1 is refused."""
+    from scipy.spatial.transform import Rotation
+
+    from cdpr_workspace.pose import as_rotation, quaternion_to_matrix, quaternions_to_matrices
+
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        q = rng.normal(size=4) * 10.0 ** rng.uniform(-3, 3)  # not normalised
+        matrix = quaternion_to_matrix(q)
+        np.testing.assert_allclose(matrix, Rotation.from_quat(q).as_matrix(), atol=1e-12)
+        assert np.array_equal(matrix, quaternions_to_matrices(q[None] / math.hypot(*q))[0])
+        assert np.array_equal(as_rotation(matrix), matrix)
+        with pytest.raises(PoseError, match="determinant -1"):
+            as_rotation(matrix @ np.diag([1.0, 1.0, -1.0]))
 
 def test_full_jacobian_matches_central_differences(robot, start_position):
     geometry = ik.pose_geometry(robot, start_position[None])

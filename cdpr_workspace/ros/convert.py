@@ -71,12 +71,14 @@ def ik_solution_msg(solution) -> IKSolution:
     msg = IKSolution()
     if solution is None:
         return msg
-    msg.fx = solution.fx.tolist()
-    msg.fz = solution.fz.tolist()
-    msg.rest_length = solution.rest_length.tolist()
-    msg.tension_at_winch = solution.tension_at_winch.tolist()
-    msg.tension_at_platform = solution.tension_at_platform.tolist()
-    msg.lowest_point_z = solution.lowest_point_z.tolist()
+    # float64[6] fields take float64 arrays as they are (lists are checked value by
+    # value); copies, so that the message never shares the solution's memory.
+    msg.fx = np.array(solution.fx, dtype=np.float64)
+    msg.fz = np.array(solution.fz, dtype=np.float64)
+    msg.rest_length = np.array(solution.rest_length, dtype=np.float64)
+    msg.tension_at_winch = np.array(solution.tension_at_winch, dtype=np.float64)
+    msg.tension_at_platform = np.array(solution.tension_at_platform, dtype=np.float64)
+    msg.lowest_point_z = np.array(solution.lowest_point_z, dtype=np.float64)
     msg.residual = float(solution.residual)
     msg.condition_number = float(solution.condition_number) if math.isfinite(solution.condition_number) else 1e300
     msg.iterations = int(solution.iterations)
