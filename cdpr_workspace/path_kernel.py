@@ -62,22 +62,26 @@ MARGIN_TOLERANCE = 1e-7
 N_TRIED, N_ITERATIONS = 0, 1
 
 
-@kernel
+@kernel(refcounts=False)
 def rotation_at(r0, turn, t, out):
     """out = r0 exp(t [turn]x) (Rodrigues); ``turn`` is a rotation vector [rad]."""
     theta = t * math.sqrt(turn[0] ** 2 + turn[1] ** 2 + turn[2] ** 2)
     if theta == 0.0:
-        out[:, :] = r0
+        for a in range(3):
+            for b in range(3):
+                out[a, b] = r0[a, b]
         return
     kx, ky, kz = turn[0] * t / theta, turn[1] * t / theta, turn[2] * t / theta
     s, c = math.sin(theta), 1.0 - math.cos(theta)
-    e = np.empty((3, 3))
-    e[0, 0], e[0, 1], e[0, 2] = 1.0 - c * (ky * ky + kz * kz), -s * kz + c * kx * ky, s * ky + c * kx * kz
-    e[1, 0], e[1, 1], e[1, 2] = s * kz + c * kx * ky, 1.0 - c * (kx * kx + kz * kz), -s * kx + c * ky * kz
-    e[2, 0], e[2, 1], e[2, 2] = -s * ky + c * kx * kz, s * kx + c * ky * kz, 1.0 - c * (kx * kx + ky * ky)
+    # exp(t [turn]x), row by row (scalars: no array, so no reference counting).
+    e00, e01, e02 = 1.0 - c * (ky * ky + kz * kz), -s * kz + c * kx * ky, s * ky + c * kx * kz
+    e10, e11, e12 = s * kz + c * kx * ky, 1.0 - c * (kx * kx + kz * kz), -s * kx + c * ky * kz
+    e20, e21, e22 = -s * ky + c * kx * kz, s * kx + c * ky * kz, 1.0 - c * (kx * kx + ky * ky)
     for a in range(3):
-        for b in range(3):
-            out[a, b] = r0[a, 0] * e[0, b] + r0[a, 1] * e[1, b] + r0[a, 2] * e[2, b]
+        r_a0, r_a1, r_a2 = r0[a, 0], r0[a, 1], r0[a, 2]
+        out[a, 0] = r_a0 * e00 + r_a1 * e10 + r_a2 * e20
+        out[a, 1] = r_a0 * e01 + r_a1 * e11 + r_a2 * e21
+        out[a, 2] = r_a0 * e02 + r_a1 * e12 + r_a2 * e22
 
 
 @kernel(refcounts=False)
@@ -161,7 +165,7 @@ def _lowest_bit(mask):
     return -1
 
 
-@kernel
+@kernel(refcounts=False)
 def _pose(positions, rotations, turns, k, t, position, rotation):
     for a in range(3):
         position[a] = positions[k, a] + t * (positions[k + 1, a] - positions[k, a])

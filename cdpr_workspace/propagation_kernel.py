@@ -68,7 +68,7 @@ N_COUNTERS = 10
 # -- the sparse grid: hash table and slots ------------------------------------------
 
 
-@kernel
+@kernel(refcounts=False)
 def _hash(key, mask):
     x = np.uint64(key)
     x ^= x >> np.uint64(33)
@@ -77,7 +77,7 @@ def _hash(key, mask):
     return np.int64(x & np.uint64(mask))
 
 
-@kernel
+@kernel(refcounts=False)
 def _probe(table_keys, key):
     """Index of ``key`` in the table, or of the empty entry where it would go."""
     mask = table_keys.size - 1
@@ -87,20 +87,20 @@ def _probe(table_keys, key):
     return h
 
 
-@kernel
+@kernel(refcounts=False)
 def lookup(table_keys, table_slots, key):
     """Slot of cell ``key``, or EMPTY."""
     h = _probe(table_keys, key)
     return table_slots[h] if table_keys[h] == key else EMPTY
 
 
-@kernel
+@kernel(refcounts=False)
 def lookup_many(table_keys, table_slots, keys, out):
     for n in range(keys.size):
         out[n] = lookup(table_keys, table_slots, keys[n])
 
 
-@kernel
+@kernel(refcounts=False)
 def rehash(old_keys, old_slots, table_keys, table_slots):
     """Insert every entry of the old table into a larger, empty one."""
     for n in range(old_keys.size):
@@ -112,7 +112,7 @@ def rehash(old_keys, old_slots, table_keys, table_slots):
         table_slots[h] = old_slots[n]
 
 
-@kernel
+@kernel(refcounts=False)
 def cell_slot(grid, cells, table, counters, key):
     """Slot of cell ``key``, created (unknown, or out with condition region for a
     padding cell) when it is new.  ``grid`` = (nx, ny, region bit)."""
@@ -414,7 +414,7 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
     counters[N_PENDING] = n_pending
 
 
-@kernel
+@kernel(refcounts=False)
 def _decide(cells, slot):
     status, primary, condition_mask_ = cells[0], cells[1], cells[2]
     m = condition_mask_[slot]
@@ -429,7 +429,7 @@ def _decide(cells, slot):
         primary[slot] = b
 
 
-@kernel
+@kernel(refcounts=False)
 def decide_pending(cells, pending, n_pending):
     """Status and primary condition of the pending slots from their (completed) masks."""
     for n in range(n_pending):
@@ -494,7 +494,7 @@ def march(model, labels, codes, limits, frame, grid, cells, table, store, counte
     return DONE
 
 
-@kernel
+@kernel(refcounts=False)
 def _append_once(array, n, value):
     """Put ``value`` at array[n] unless it is among array[:n]; the new length."""
     for m in range(n):
@@ -504,7 +504,7 @@ def _append_once(array, n, value):
     return n + 1
 
 
-@kernel
+@kernel(refcounts=False)
 def _march_flips(cells, table, counters, state, steps, found):
     status = cells[0]
     table_keys, table_slots = table[0], table[1]
