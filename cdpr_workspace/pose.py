@@ -20,7 +20,7 @@ def _finite(values: Sequence[float], field: str, count: int, unit: str) -> np.nd
     array = np.asarray(values, dtype=float)
     if array.shape != (count,):
         raise PoseError(f"{field}: got {list(np.ravel(array))!r}, expected {count} numbers ({unit})")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise PoseError(f"{field}: got {array.tolist()!r}, expected finite numbers ({unit})")
     return array
 
@@ -83,7 +83,7 @@ def as_rotation(orientation) -> np.ndarray:
         return np.eye(3)
     array = np.asarray(orientation, dtype=float)
     if array.shape == (3, 3):
-        if not np.all(np.isfinite(array)) or not np.abs(array @ array.T - _EYE).max() <= 1e-6:
+        if not np.isfinite(array).all() or not np.abs(array @ array.T - _EYE).max() <= 1e-6:
             raise PoseError("orientation: expected a finite orthonormal 3x3 rotation matrix")
         (a, b, c), (d, e, f), (g, h, i) = array.tolist()
         if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0:  # the determinant

@@ -67,8 +67,10 @@ def rotation_from_msg(q, field: str = "orientation") -> np.ndarray:
         raise RequestError(str(error).replace("orientation", field, 1)) from None
 
 
-def ik_solution_msg(solution) -> IKSolution:
-    msg = IKSolution()
+def ik_solution_msg(solution, msg: IKSolution | None = None) -> IKSolution:
+    """The IKSolution message of a solution (an empty one for None), filled into
+    ``msg`` when given (a response's own field: one message fewer to build)."""
+    msg = IKSolution() if msg is None else msg
     if solution is None:
         return msg
     # float64[6] fields take float64 arrays as they are (lists are checked value by
@@ -87,11 +89,10 @@ def ik_solution_msg(solution) -> IKSolution:
 
 def seed_from_msg(msg, field: str = "seed") -> np.ndarray:
     """(6, 3) unknowns (fx, fz, rest length) of an IKSolution given as a seed."""
-    y = np.stack([np.asarray(msg.fx, dtype=float), np.asarray(msg.fz, dtype=float),
-                  np.asarray(msg.rest_length, dtype=float)], axis=-1)
-    if not np.all(np.isfinite(y)):
+    y = np.array((msg.fx, msg.fz, msg.rest_length), dtype=float).T.copy()
+    if not np.isfinite(y).all():
         raise RequestError(f"{field}: got non-finite values, expected fx, fz [N] and rest_length [m] of 6 cables")
-    if not (np.all(y[:, 0] > 0) and np.all(y[:, 2] > 0)):
+    if not ((y[:, 0] > 0).all() and (y[:, 2] > 0).all()):
         raise RequestError(f"{field}: fx and rest_length must be positive (N, m); use_seed false for no seed")
     return y
 

@@ -83,7 +83,7 @@ class Services:
         response.reachable = result.reachable
         response.condition = result.condition
         response.message = "reachable" if result.reachable else "out: " + ", ".join(result.violated)
-        response.solution = convert.ik_solution_msg(result.solution)
+        convert.ik_solution_msg(result.solution, response.solution)
         return response
 
     async def check_path(self, request, response):
