@@ -69,6 +69,8 @@ def _call_spinning(cli, executor):
     def call(request):
         future = cli.call_async(request)
         spin_until_done(executor, future, 10.0)
+        if not future.done():
+            raise TimeoutError(f"no answer from {cli.srv_name} within 10 s")
         return future.result()
     return call
 
