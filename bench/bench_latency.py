@@ -130,7 +130,7 @@ MODES = {False: "random poses, no seed", True: "path of 1 cm steps, seeded"}
 
 def _print(what: str, measured: tuple[np.ndarray, Counter]) -> None:
     ms, conditions = measured
-    mix = ", ".join(f"{n} {c}" for c, n in sorted(conditions.items(), key=lambda item: -item[1]))
+    mix = ", ".join(f"{n} {c or 'empty'}" for c, n in sorted(conditions.items(), key=lambda item: -item[1]))
     print(f"{what}: p50 {np.percentile(ms, 50):.2f} ms, p99 {np.percentile(ms, 99):.2f} ms, "
           f"max {ms.max():.2f} ms over {ms.size} calls (answers: {mix})")
 
