@@ -255,7 +255,7 @@ OPTIONAL = tuple(c.name for c in TABLE if not c.solver)
 def resolve(names: Iterable[str | Condition]) -> tuple[Condition, ...]:
     """Conditions of a request: the always-on ones, then those named (or given as
     objects, for custom conditions), without repeats, in table order."""
-    chosen: list[Condition] = list(ALWAYS_ON)
+    chosen = {c.name for c in ALWAYS_ON}  # built-in names (comparing the dataclasses was slow)
     custom: list[Condition] = []
     for item in names:
         if isinstance(item, Condition):
@@ -273,11 +273,8 @@ def resolve(names: Iterable[str | Condition]) -> tuple[Condition, ...]:
             raise ConditionError(
                 f"conditions: unknown condition {name!r}, expected some of {', '.join(OPTIONAL)}"
             )
-        chosen.append(BY_NAME[name])
-    # By identity: the built-in conditions are these objects, and comparing the
-    # dataclasses field by field was most of this function's time.
-    named = {id(c) for c in chosen}
-    ordered = [c for c in TABLE if id(c) in named]
+        chosen.add(name)
+    ordered = [c for c in TABLE if c.name in chosen]
     if len(ordered) + len(custom) > 30:
         raise ConditionError(f"conditions: {len(ordered) + len(custom)} conditions, expected at most 30")
     return tuple(ordered + custom)
