@@ -92,7 +92,7 @@ def _call_direct(cli, context):
             header, response = cli.handle.take_response(cli.srv_type.Response)
             if header is not None and header.request_id.sequence_number == sequence:
                 return response
-        raise TimeoutError("no answer within 10 s")
+        raise TimeoutError(f"no answer from {cli.srv_name} within 10 s")
     return call
 
 
