@@ -16,18 +16,22 @@ class PoseError(ValueError):
 MAX_COORDINATE = 1e6
 
 
-def _finite(values: Sequence[float], field: str, count: int, unit: str) -> np.ndarray:
+def _finite(values: Sequence[float], field: str, count: int, unit: str) -> tuple[np.ndarray, list[float]]:
+    """(array, the same as floats) of ``count`` finite numbers.  The checks run on
+    floats: a service request's pose is a few numbers, for which a numpy ufunc and
+    reduction cost several times the Python loop."""
     array = np.asarray(values, dtype=float)
     if array.shape != (count,):
         raise PoseError(f"{field}: got {list(np.ravel(array))!r}, expected {count} numbers ({unit})")
-    if not np.isfinite(array).all():
-        raise PoseError(f"{field}: got {array.tolist()!r}, expected finite numbers ({unit})")
-    return array
+    floats = array.tolist()
+    if not all(map(math.isfinite, floats)):
+        raise PoseError(f"{field}: got {floats!r}, expected finite numbers ({unit})")
+    return array, floats
 
 
 def rpy_to_matrix(rpy: Sequence[float]) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll), the ROS convention (REP 103), radians."""
-    roll, pitch, yaw = _finite(rpy, "rpy", 3, "rad")
+    roll, pitch, yaw = _finite(rpy, "rpy", 3, "rad")[1]
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
@@ -42,7 +46,7 @@ def rpy_to_matrix(rpy: Sequence[float]) -> np.ndarray:
 
 def quaternion_to_matrix(q: Sequence[float]) -> np.ndarray:
     """Rotation of a quaternion (x, y, z, w), the order of geometry_msgs; normalised."""
-    x, y, z, w = _finite(q, "orientation", 4, "quaternion x, y, z, w")
+    x, y, z, w = _finite(q, "orientation", 4, "quaternion x, y, z, w")[1]
     norm = math.hypot(x, y, z, w)  # no overflow for huge components
     if norm < 1e-9:
         raise PoseError(f"orientation: quaternion norm is {norm:g}, expected a non-zero quaternion")
@@ -74,18 +78,19 @@ def matrix_to_rpy(rotation: np.ndarray) -> tuple[float, float, float]:
     return roll + 0.0, pitch + 0.0, yaw + 0.0  # + 0.0: no -0.0 in outputs
 
 
-_EYE = np.eye(3)
-
-
 def as_rotation(orientation) -> np.ndarray:
     """Accept None (identity), a 3x3 rotation matrix, a quaternion (x, y, z, w) or rpy."""
     if orientation is None:
         return np.eye(3)
     array = np.asarray(orientation, dtype=float)
     if array.shape == (3, 3):
-        if not np.isfinite(array).all() or not np.abs(array @ array.T - _EYE).max() <= 1e-6:
+        # On floats, as _finite: the largest entry of |R R^T - I|, then the determinant.
+        (a, b, c), (d, e, f), (g, h, i) = rows = array.tolist()
+        if not all(map(math.isfinite, rows[0] + rows[1] + rows[2])) or not max(
+            abs(a * a + b * b + c * c - 1.0), abs(d * d + e * e + f * f - 1.0), abs(g * g + h * h + i * i - 1.0),
+            abs(a * d + b * e + c * f), abs(a * g + b * h + c * i), abs(d * g + e * h + f * i),
+        ) <= 1e-6:
             raise PoseError("orientation: expected a finite orthonormal 3x3 rotation matrix")
-        (a, b, c), (d, e, f), (g, h, i) = array.tolist()
         if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0:  # the determinant
             raise PoseError("orientation: matrix has determinant -1, expected a rotation")
         return array
@@ -101,7 +106,7 @@ def as_rotation(orientation) -> np.ndarray:
 
 def as_position(position, field: str = "position") -> np.ndarray:
     """A finite (3,) position of G [m], within MAX_COORDINATE of the origin."""
-    array = _finite(position, field, 3, "m")
-    if np.abs(array).max() > MAX_COORDINATE:
-        raise PoseError(f"{field}: got {array.tolist()!r}, expected coordinates within {MAX_COORDINATE:g} m")
+    array, floats = _finite(position, field, 3, "m")
+    if max(map(abs, floats)) > MAX_COORDINATE:
+        raise PoseError(f"{field}: got {floats!r}, expected coordinates within {MAX_COORDINATE:g} m")
     return array

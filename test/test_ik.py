@@ -88,6 +88,18 @@ def test_orientations_agree_with_scipy_and_reflections_are_refused():
         assert np.array_equal(as_rotation(matrix), matrix)
         with pytest.raises(PoseError, match="determinant -1"):
             as_rotation(matrix @ np.diag([1.0, 1.0, -1.0]))
+        # Orthonormal within 1e-6 (the largest entry of |R R^T - I|), as numpy computes it.
+        noisy = matrix + rng.normal(size=(3, 3)) * 10.0 ** rng.uniform(-9, -4)
+        error = np.abs(noisy @ noisy.T - np.eye(3)).max()
+        if error < 0.9e-6:
+            assert np.array_equal(as_rotation(noisy), noisy)
+        elif error > 1.1e-6:
+            with pytest.raises(PoseError, match="orthonormal"):
+                as_rotation(noisy)
+    for bad in (np.full((3, 3), np.nan), np.where(np.eye(3) > 0, np.inf, 0.0), 2.0 * np.eye(3)):
+        with pytest.raises(PoseError, match="finite orthonormal"):
+            as_rotation(bad)
+
 
 def test_full_jacobian_matches_central_differences(robot, start_position):
     geometry = ik.pose_geometry(robot, start_position[None])
