@@ -83,6 +83,10 @@ REQUESTS = [
              request=dict(orientation=(0.0, 0.0, 0.0, 0.0))),
     BadInput("NaN quaternion", "pose.orientation: got [nan", service="check",
              request=dict(quaternion=(math.nan, 0.0, 0.0, 1.0))),
+    BadInput("NaN in a seed (check_pose)", "seed: got non-finite values, expected fx, fz [N] and rest_length [m]",
+             service="check", request=dict(seed={"fz": [0.0] * 5 + [math.nan]})),
+    BadInput("zero rest length in a seed (check_pose)", "seed: fx and rest_length must be positive (N, m)",
+             service="check", request=dict(seed={"rest_length": [10.0] * 5 + [0.0]})),
     BadInput("degenerate pose: a platform point below its winch", "straight below its winch",
              cli=["ik", "--position", "-3.159", "0.455", "2"], service="ik", request=dict(position=(-3.159, 0.455, 2))),
     BadInput("alpha = 0", "alpha: got 0.0, expected a positive grid step", cli=["section", "--alpha", "0"]),
@@ -257,7 +261,12 @@ def service_request(entry: BadInput) -> tuple[type, object]:
         pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = map(float, q)
         if entry.service == "ik":
             return SolveIK, SolveIK.Request(pose=pose)
-        return CheckPose, CheckPose.Request(pose=pose, conditions=list(r.get("conditions", [])))
+        req = CheckPose.Request(pose=pose, conditions=list(r.get("conditions", [])))
+        if "seed" in r:  # {"fx": [...], "fz": [...], "rest_length": [...]}, the rest a valid seed's
+            req.use_seed = True
+            values = {"fx": [1e4] * 6, "fz": [1e4] * 6, "rest_length": [10.0] * 6, **r["seed"]}
+            req.seed.fx, req.seed.fz, req.seed.rest_length = (list(map(float, values[k])) for k in values)
+        return CheckPose, req
     req = ComputeCrossSection.Request()
     req.alpha = float(r.get("alpha", 0.05))
     req.conditions = list(r.get("conditions", []))

@@ -56,8 +56,11 @@ def _finite(value: float, field: str, unit: str) -> float:
 def pose_from_msg(pose, field: str = "pose") -> tuple[np.ndarray, np.ndarray]:
     """(position (3,) [m], rotation (3, 3)) of a geometry_msgs/Pose."""
     p, q = pose.position, pose.orientation
-    position = np.array([_finite(v, f"{field}.position.{k}", "m") for k, v in zip("xyz", (p.x, p.y, p.z))])
-    return position, rotation_from_msg(q, f"{field}.orientation")
+    x, y, z = p.x, p.y, p.z
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):  # field names formatted on error only
+        for k, v in zip("xyz", (x, y, z)):
+            _finite(v, f"{field}.position.{k}", "m")
+    return np.array((x, y, z)), rotation_from_msg(q, f"{field}.orientation")
 
 
 def rotation_from_msg(q, field: str = "orientation") -> np.ndarray:
@@ -89,12 +92,13 @@ def ik_solution_msg(solution, msg: IKSolution | None = None) -> IKSolution:
 
 def seed_from_msg(msg, field: str = "seed") -> np.ndarray:
     """(6, 3) unknowns (fx, fz, rest length) of an IKSolution given as a seed."""
-    y = np.array((msg.fx, msg.fz, msg.rest_length), dtype=float).T.copy()
-    if not np.isfinite(y).all():
+    y = np.array((msg.fx, msg.fz, msg.rest_length), dtype=float)
+    fx, fz, rest = y.tolist()  # checked on floats, as pose.as_position checks a position
+    if not all(map(math.isfinite, fx + fz + rest)):
         raise RequestError(f"{field}: got non-finite values, expected fx, fz [N] and rest_length [m] of 6 cables")
-    if not ((y[:, 0] > 0).all() and (y[:, 2] > 0).all()):
+    if not (min(fx) > 0 and min(rest) > 0):
         raise RequestError(f"{field}: fx and rest_length must be positive (N, m); use_seed false for no seed")
-    return y
+    return y.T.copy()
 
 
 def condition_names(names, default) -> tuple[str, ...]:
