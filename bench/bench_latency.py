@@ -5,9 +5,13 @@ are out), and along a path of 1 cm steps with the last solution as an explicit
 seed (a controller on a path), each with the client spinning rclpy's SingleThreadedExecutor,
 rclpy.experimental.EventsExecutor, or no executor at all (direct: send, then
 wait on a wait set holding the one client, as a synchronous C++ client does);
-first the round trip of an empty answer from a trivial server (the floor of
-rclpy and Fast DDS) with a spinning and a direct client.  Each line gives the
-answers' mix of conditions.
+and the round trip of an empty answer from a trivial server (the floor of
+rclpy and Fast DDS) with a spinning and a direct client.  The direct client's
+check_pose calls alternate, 50 by 50, with empty answers, so that each line
+also gives the floor over the same seconds (this machine's noise moves it by up
+to 2x from run to run).  Each line gives the answers' mix of conditions and,
+where some are out, the percentiles of the reachable ones: an out pose is
+decided by solve_ik's 200-start search (45-65 ms).
 Run: .venv/bin/python bench/bench_latency.py [CALLS]   (default 1000 per mode)
 """
 
@@ -96,43 +100,84 @@ def _call_direct(cli, context):
     return call
 
 
-def _round_trips(call, calls: int, rng, path: bool) -> tuple[np.ndarray, Counter]:
-    """Round trips [ms] of ``calls`` check_pose calls (20 more first, as warm-up),
-    and the answers' conditions.  ``path`` false: random poses within 0.5 m of
-    (3, 8, 2) m, no seed (about half are out).  ``path`` true: a controller on a
-    path, 1 cm steps of a random walk from (3, 8, 2) m that steps back to its last
-    reachable pose after an out one, each call seeded with the last solution."""
-    latencies, conditions = [], Counter()
-    here = last_in = np.array([3.0, 8.0])
-    seed = None
-    for k in range(calls + 20):
-        if path:
-            step = rng.normal(size=2)
-            here = last_in + 0.01 * step / np.linalg.norm(step)
+class _Requests:
+    """The check_pose requests of one mode, call after call.  ``path`` false:
+    random poses within 0.5 m of (3, 8, 2) m, no seed (about half are out).
+    ``path`` true: a controller on a path, 1 cm steps of a random walk from
+    (3, 8, 2) m that steps back to its last reachable pose after an out one, each
+    call seeded with the last reachable answer's solution."""
+
+    def __init__(self, rng, path: bool):
+        self.rng, self.path = rng, path
+        self.here = self.last_in = np.array([3.0, 8.0])
+        self.seed = None
+
+    def next(self):
+        if self.path:
+            step = self.rng.normal(size=2)
+            self.here = self.last_in + 0.01 * step / np.linalg.norm(step)
         else:
-            here = np.array([3.0, 8.0]) + rng.uniform(-0.5, 0.5, 2)
-        req = CheckPose.Request(pose=pose(float(here[0]), float(here[1]), 2.0))
-        if path and seed is not None:
-            req.use_seed, req.seed = True, seed
+            self.here = np.array([3.0, 8.0]) + self.rng.uniform(-0.5, 0.5, 2)
+        req = CheckPose.Request(pose=pose(float(self.here[0]), float(self.here[1]), 2.0))
+        if self.path and self.seed is not None:
+            req.use_seed, req.seed = True, self.seed
+        return req
+
+    def answered(self, answer) -> None:
+        if answer.reachable:
+            self.last_in, self.seed = self.here, answer.solution
+
+
+def _round_trips(call, calls: int, requests: _Requests, warm_up: int = 20) -> tuple[np.ndarray, list[str]]:
+    """Round trips [ms] of ``calls`` calls (``warm_up`` more first, not counted)
+    and the answers' conditions, in call order."""
+    latencies, conditions = [], []
+    for k in range(calls + warm_up):
+        req = requests.next()
         t0 = time.perf_counter()
         answer = call(req)
         dt = time.perf_counter() - t0
-        if k >= 20:
+        if k >= warm_up:
             latencies.append(dt)
-            conditions[answer.condition] += 1
-        if answer.reachable:
-            last_in, seed = here, answer.solution
+            conditions.append(answer.condition)
+        requests.answered(answer)
     return np.array(latencies) * 1e3, conditions
+
+
+def _paired(check, floor, calls: int, rng, path: bool, block: int = 50):
+    """check_pose round trips in blocks of ``block`` calls, each after a block of
+    empty answers (the floor) over the same seconds: the machine's noise moves
+    the floor by up to 2x from run to run, and the difference of the two is what
+    the node adds.  Returns (check_pose as _round_trips, floor [ms])."""
+    checks, floors = _Requests(rng, path), _Requests(rng, False)
+    _round_trips(check, 0, checks), _round_trips(floor, 0, floors)  # the 20-call warm-ups
+    ms, conditions, floor_ms = [], [], []
+    for _ in range(max(1, calls // block)):
+        floor_ms.append(_round_trips(floor, block, floors, warm_up=0)[0])
+        measured, answers = _round_trips(check, block, checks, warm_up=0)
+        ms.append(measured)
+        conditions += answers
+    return (np.concatenate(ms), conditions), np.concatenate(floor_ms)
 
 
 MODES = {False: "random poses, no seed", True: "path of 1 cm steps, seeded"}
 
 
-def _print(what: str, measured: tuple[np.ndarray, Counter]) -> None:
+def _print(what: str, measured: tuple[np.ndarray, list[str]], floor: np.ndarray | None = None) -> None:
+    """One line: percentiles, the answers' mix, and where some were out, the p99
+    of the reachable ones (an out pose pays solve_ik's multi-start search); with
+    ``floor``, the empty answers' p50 over the same seconds."""
     ms, conditions = measured
-    mix = ", ".join(f"{n} {c or 'empty'}" for c, n in sorted(conditions.items(), key=lambda item: -item[1]))
-    print(f"{what}: p50 {np.percentile(ms, 50):.2f} ms, p99 {np.percentile(ms, 99):.2f} ms, "
-          f"max {ms.max():.2f} ms over {ms.size} calls (answers: {mix})")
+    counts = Counter(conditions)
+    mix = ", ".join(f"{n} {c or 'empty'}" for c, n in sorted(counts.items(), key=lambda item: -item[1]))
+    line = (f"{what}: p50 {np.percentile(ms, 50):.2f} ms, p99 {np.percentile(ms, 99):.2f} ms, "
+            f"max {ms.max():.2f} ms over {ms.size} calls (answers: {mix})")
+    reachable = ms[np.array(conditions) == "none"]
+    if 0 < reachable.size < ms.size:
+        line += f"; reachable ones p50 {np.percentile(reachable, 50):.2f} ms, p99 {np.percentile(reachable, 99):.2f} ms"
+    if floor is not None:
+        line += f"; floor over the same seconds p50 {np.percentile(floor, 50):.2f} ms"
+    print(line)
 
 
 def main(calls: int) -> None:
@@ -151,23 +196,22 @@ def main(calls: int) -> None:
             assert trivial.wait_for_service(timeout_sec=60.0)
             time.sleep(0.5)
             _print("empty answer (rclpy + Fast DDS alone), client executor single",
-                   _round_trips(_call_spinning(trivial, client.client_executor), calls, rng, False))
-            client.client_executor.remove_node(client.client_node)
+                   _round_trips(_call_spinning(trivial, client.client_executor), calls, _Requests(rng, False)))
+            for kind in ("single", "events"):
+                executor = _executor(kind, client)
+                for path in (False, True):
+                    _print(f"check_pose, client executor {kind}, {MODES[path]}",
+                           _round_trips(_call_spinning(cli, executor), calls, _Requests(rng, path)))
+            executor.remove_node(client.client_node)
+            direct_floor = _call_direct(trivial, client.client_context)
             _print("empty answer (rclpy + Fast DDS alone), client direct",
-                   _round_trips(_call_direct(trivial, client.client_context), calls, rng, False))
-            client.client_executor.add_node(client.client_node)
+                   _round_trips(direct_floor, calls, _Requests(rng, False)))
+            for path in (False, True):
+                _print(f"check_pose, client direct, {MODES[path]}",
+                       *_paired(_call_direct(cli, client.client_context), direct_floor, calls, rng, path))
         finally:
             floor.terminate()
             floor.wait(timeout=30)
-        for kind in ("single", "events"):
-            executor = _executor(kind, client)
-            for path in (False, True):
-                _print(f"check_pose, client executor {kind}, {MODES[path]}",
-                       _round_trips(_call_spinning(cli, executor), calls, rng, path))
-        executor.remove_node(client.client_node)
-        for path in (False, True):
-            _print(f"check_pose, client direct, {MODES[path]}",
-                   _round_trips(_call_direct(cli, client.client_context), calls, rng, path))
         client.client_node.destroy_client(cli)
     finally:
         client.stop()
