@@ -6,10 +6,9 @@ seed (a controller on a path), each with the client spinning rclpy's SingleThrea
 rclpy.experimental.EventsExecutor, or no executor at all (direct: send, then
 wait on a wait set holding the one client, as a synchronous C++ client does);
 and the round trip of an empty answer from a trivial server (the floor of
-rclpy and Fast DDS) with a spinning and a direct client.  The direct client's
-check_pose calls alternate, 50 by 50, with empty answers, so that each line
-also gives the floor over the same seconds (this machine's noise moves it by up
-to 2x from run to run).  Each line gives the answers' mix of conditions and,
+rclpy and Fast DDS) with a spinning and a direct client, the latter just before
+and after each of its check_pose runs (this machine's noise moves the floor by
+up to 2x from run to run).  Each line gives the answers' mix of conditions and,
 where some are out, the percentiles of the reachable ones: an out pose is
 decided by solve_ik's 200-start search (45-65 ms).
 Run: .venv/bin/python bench/bench_latency.py [CALLS]   (default 1000 per mode)
@@ -144,29 +143,26 @@ def _round_trips(call, calls: int, requests: _Requests, warm_up: int = 20) -> tu
     return np.array(latencies) * 1e3, conditions
 
 
-def _paired(check, floor, calls: int, rng, path: bool, block: int = 50):
-    """check_pose round trips in blocks of ``block`` calls, each after a block of
-    empty answers (the floor) over the same seconds: the machine's noise moves
-    the floor by up to 2x from run to run, and the difference of the two is what
-    the node adds.  Returns (check_pose as _round_trips, floor [ms])."""
-    checks, floors = _Requests(rng, path), _Requests(rng, False)
-    _round_trips(check, 0, checks), _round_trips(floor, 0, floors)  # the 20-call warm-ups
-    ms, conditions, floor_ms = [], [], []
-    for _ in range(max(1, calls // block)):
-        floor_ms.append(_round_trips(floor, block, floors, warm_up=0)[0])
-        measured, answers = _round_trips(check, block, checks, warm_up=0)
-        ms.append(measured)
-        conditions += answers
-    return (np.concatenate(ms), conditions), np.concatenate(floor_ms)
+def _bracketed(check, floor, calls: int, rng, path: bool):
+    """check_pose round trips with empty answers (the floor) just before and just
+    after them: this machine's noise moves the floor by up to 2x from run to run,
+    and what the node adds is the difference.  (Alternating short blocks of the
+    two instead slows both: each process finds its caches cold.)  Returns
+    (check_pose as _round_trips, floor before and after [ms])."""
+    half = max(1, calls // 2)
+    before = _round_trips(floor, half, _Requests(rng, False))[0]
+    measured = _round_trips(check, calls, _Requests(rng, path))
+    after = _round_trips(floor, half, _Requests(rng, False))[0]
+    return measured, (before, after)
 
 
 MODES = {False: "random poses, no seed", True: "path of 1 cm steps, seeded"}
 
 
-def _print(what: str, measured: tuple[np.ndarray, list[str]], floor: np.ndarray | None = None) -> None:
-    """One line: percentiles, the answers' mix, and where some were out, the p99
-    of the reachable ones (an out pose pays solve_ik's multi-start search); with
-    ``floor``, the empty answers' p50 over the same seconds."""
+def _print(what: str, measured: tuple[np.ndarray, list[str]], floor: tuple | None = None) -> None:
+    """One line: percentiles, the answers' mix, and where some were out, the
+    percentiles of the reachable ones (an out pose pays solve_ik's multi-start
+    search); with ``floor``, the empty answers' p50 just before and after."""
     ms, conditions = measured
     counts = Counter(conditions)
     mix = ", ".join(f"{n} {c or 'empty'}" for c, n in sorted(counts.items(), key=lambda item: -item[1]))
@@ -176,7 +172,7 @@ def _print(what: str, measured: tuple[np.ndarray, list[str]], floor: np.ndarray 
     if 0 < reachable.size < ms.size:
         line += f"; reachable ones p50 {np.percentile(reachable, 50):.2f} ms, p99 {np.percentile(reachable, 99):.2f} ms"
     if floor is not None:
-        line += f"; floor over the same seconds p50 {np.percentile(floor, 50):.2f} ms"
+        line += f"; floor p50 {np.percentile(floor[0], 50):.2f} ms before, {np.percentile(floor[1], 50):.2f} ms after"
     print(line)
 
 
@@ -204,11 +200,9 @@ def main(calls: int) -> None:
                            _round_trips(_call_spinning(cli, executor), calls, _Requests(rng, path)))
             executor.remove_node(client.client_node)
             direct_floor = _call_direct(trivial, client.client_context)
-            _print("empty answer (rclpy + Fast DDS alone), client direct",
-                   _round_trips(direct_floor, calls, _Requests(rng, False)))
             for path in (False, True):
                 _print(f"check_pose, client direct, {MODES[path]}",
-                       *_paired(_call_direct(cli, client.client_context), direct_floor, calls, rng, path))
+                       *_bracketed(_call_direct(cli, client.client_context), direct_floor, calls, rng, path))
         finally:
             floor.terminate()
             floor.wait(timeout=30)
