@@ -74,7 +74,8 @@ def test_non_identity_orientation_balances(robot):
 
 def test_orientations_agree_with_scipy_and_reflections_are_refused():
     """One quaternion (a service request's) gives scipy's rotation and, bit for bit,
-    the batched conversion's; a 3x3 matrix of determinant -1 is refused."""
+    the batched conversion's; a 3x3 matrix of determinant -1 is refused, and so is
+    one whose |R R^T - I| (computed by numpy, independently) exceeds 1e-6."""
     from scipy.spatial.transform import Rotation
 
     from cdpr_workspace.pose import as_rotation, quaternion_to_matrix, quaternions_to_matrices
