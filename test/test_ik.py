@@ -71,7 +71,6 @@ def test_non_identity_orientation_balances(robot):
     np.testing.assert_allclose(again[0].rest_length, solutions[0].rest_length, rtol=1e-9)
 
 
-
 def test_orientations_agree_with_scipy_and_reflections_are_refused():
     """One quaternion (a service request's) gives scipy's rotation and, bit for bit,
     the batched conversion's; a 3x3 matrix of determinant -1 is refused, and so is
