@@ -594,11 +594,18 @@ def _run_record(args) -> int:
 
 
 def _run_bag(args) -> int:
-    from .ros.bag import recover
+    from .ros.bag_recovery import recover
 
     done = recover(args.directory)
-    print(json.dumps({"directory": str(done.directory), "messages": done.messages, "topics": done.topics,
-                      "dropped_bytes": done.dropped_bytes, "backup": str(done.backup)}))
+    print(json.dumps(done.as_dict()))
+    if done.complete:
+        print(f"cdpr-workspace: {args.directory}: already complete, nothing changed", file=sys.stderr)
+    else:
+        print(f"cdpr-workspace: recovered {done.messages} messages on {done.topics} topics"
+              + (f"; skipped {done.damaged_regions} damaged regions ({done.dropped_bytes} bytes)"
+                 if done.damaged_regions else "")
+              + (f"; dropped {done.dropped_messages} messages of unknown channels" if done.dropped_messages else "")
+              + f"; the original is kept as {done.backup}", file=sys.stderr)
     return 0
 
 

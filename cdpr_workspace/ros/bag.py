@@ -17,7 +17,7 @@ seconds and at close (a power cut loses at most that much).  ``metadata.yaml``
 is written at open, at each new topic, at most every METADATA_PERIOD seconds
 and at close.  A write that fails (disk full) is rolled back to the last
 complete message and raises :class:`BagError`; what was written stays
-readable.  :func:`recover` rebuilds a finished bag from any leftover file.
+readable.  ``bag_recovery.recover`` rebuilds a finished bag from any leftover file.
 """
 
 from __future__ import annotations
@@ -266,10 +266,9 @@ class BagWriter:
                 return
             known = self._known_schemas.get(type_name)
             if type_name not in self._schemas:
+                text = known[0] if known else schema_text(type_name)  # bytes as recovered, or text
                 self._schemas[type_name] = self._writer.register_schema(
-                    name=type_name, encoding="ros2msg",
-                    data=(known[0] if known else schema_text(type_name)).encode()
-                )
+                    name=type_name, encoding="ros2msg", data=text if isinstance(text, bytes) else text.encode())
             digest = known[1] if known else type_hash(type_name)
             channel = self._writer.register_channel(
                 topic=topic,
@@ -421,67 +420,3 @@ def new_bag_directory(parent: Path, name: str) -> Path:
         except FileExistsError:
             continue
     raise BagError(f"bag: no free directory name {name}_* left in {str(parent)!r}")
-
-
-@dataclass(frozen=True)
-class Recovery:
-    """What :func:`recover` found: messages kept, and bytes of a cut-off record dropped."""
-
-    directory: Path
-    messages: int
-    topics: int
-    dropped_bytes: int
-    backup: Path
-
-
-def recover(directory: str | Path) -> Recovery:
-    """Rebuild a finished bag (summary, rosbag2 record, metadata.yaml) from the MCAP
-    file a killed process left in ``directory``: every complete record is kept,
-    a cut-off last record dropped.  The old file is kept as ``<file>.orig``."""
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
-
-    directory = Path(directory)
-    if not directory.is_dir():
-        raise BagError(f"bag: {str(directory)!r} is not a bag directory")
-    files = sorted(p for p in directory.glob("*.mcap"))
-    if len(files) != 1:
-        raise BagError(f"bag: expected one .mcap file in {str(directory)!r}, found {len(files)}")
-    source = files[0]
-    schemas, channels, messages = {}, {}, []
-    end, cut = 0, False
-    with open(source, "rb") as stream:
-        try:
-            for record in StreamReader(stream, skip_magic=False).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                elif isinstance(record, Message):
-                    messages.append(record)
-                end = stream.tell()
-        except (McapError, EOFError, struct.error, ValueError):
-            cut = True  # the record being written when the process died
-    size = source.stat().st_size
-    backup = source.with_name(source.name + ".orig")
-    os.replace(source, backup)
-    (directory / "metadata.yaml").unlink(missing_ok=True)
-    known = {s.name: (s.data.decode(), channels_hash(channels, s.id)) for s in schemas.values()}
-    bag = BagWriter(directory, schemas=known, file_name=source.name, fresh=False)
-    for channel in channels.values():
-        qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "[]")) or []
-        bag.add_topic(channel.topic, schemas[channel.schema_id].name, qos)
-    for m in messages:
-        channel = channels[m.channel_id]
-        bag.write(channel.topic, m.data, m.log_time, m.publish_time, schemas[channel.schema_id].name)
-    bag.close()
-    return Recovery(directory, len(messages), len(channels), size - end if cut else 0, backup)
-
-
-def channels_hash(channels: dict, schema_id: int) -> str:
-    """The type hash the channels of a schema recorded (rosbag2's topic_type_hash)."""
-    for channel in channels.values():
-        if channel.schema_id == schema_id:
-            return channel.metadata.get("topic_type_hash", "")
-    return ""
