@@ -43,6 +43,7 @@ import numpy as np
 from . import conditions as cond
 from .border import SectionError, SectionRequest, cross_section, default_region
 from .conditions import Limits, Solutions
+from .config_file import short
 from .ik import (SINGULAR_CONDITION, FAR_BACKTRACKS, escape_margin, newton, pose_geometry, rigid_statics,
                  straight_guess)
 from .pose import rpy_to_matrix
@@ -86,9 +87,17 @@ class AtlasRequest:
     max_poses: int = 500_000  # per cross-section
     refine: bool = True  # phase 3
 
+    def altitude_count(self) -> float:
+        """How many altitudes the range holds, counted before anything is
+        allocated (a float: inf or nan for a range no array could hold)."""
+        with np.errstate(all="ignore"):
+            return math.floor((self.z_max - self.z_min) / self.dz + 1e-9) + 1.0 if self.dz > 0 else math.inf
+
     def altitudes(self) -> np.ndarray:
-        count = int(math.floor((self.z_max - self.z_min) / self.dz + 1e-9)) + 1
-        return np.round(self.z_min + self.dz * np.arange(count), 12)
+        count = self.altitude_count()
+        if not count <= MAX_LEVELS:  # refused by check(); never allocated
+            raise AtlasError(f"dz: the range holds {count:.3g} altitudes, expected at most {MAX_LEVELS}")
+        return np.round(self.z_min + self.dz * np.arange(int(count)), 12)
 
     @property
     def spacing(self) -> float:
@@ -114,10 +123,14 @@ class AtlasRequest:
         for k, rpy in enumerate(self.orientations):
             if len(rpy) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in rpy):
                 raise AtlasError(f"orientations[{k}]: got {rpy!r}, expected finite (roll, pitch, yaw) in rad")
-        levels = len(self.altitudes()) * len(self.orientations)
+        count = (self.z_max - self.z_min) / self.dz
+        if not math.isfinite(count):
+            raise AtlasError(f"dz: {self.dz!r} m over z {self.z_min!r} to {self.z_max!r} m gives no countable "
+                             f"number of altitudes, expected at most {MAX_LEVELS} levels")
+        levels = self.altitude_count() * len(self.orientations)
         if levels > MAX_LEVELS:
-            raise AtlasError(f"dz: {len(self.altitudes())} altitudes x {len(self.orientations)} orientations = "
-                             f"{levels} levels, expected at most {MAX_LEVELS}")
+            raise AtlasError(f"dz: {self.altitude_count():.0f} altitudes x {len(self.orientations)} orientations "
+                             f"= {levels:.0f} levels, expected at most {MAX_LEVELS}")
         number(self.spacing, "scan_spacing", "m", positive=True)
         if self.spacing < self.alpha:
             raise AtlasError(f"scan_spacing: got {self.spacing!r} m, expected at least alpha ({self.alpha!r} m)")
@@ -518,22 +531,96 @@ def envelope_mesh(result: Atlas, k: int = 0, resolution: float | None = None):
     return trimesh.Trimesh(vertices=vertices, faces=faces[:, ::-1], process=True)
 
 
-def make_client(workers: int, scheduler: str | None = None, timeout: float = 10.0):
-    """A dask.distributed Client: of the cluster at ``scheduler`` (tcp://host:port),
-    or of an embedded LocalCluster of ``workers`` processes (one thread each, and
-    numba's thread pool of one in each: the levels, not the poses of a wave, share
-    the cores; the kernels release the GIL, and numba's on-disk cache, shared by
-    every process of this installation, spares the workers any compiling).  None
-    for workers 0."""
+#: Schemes of a Dask scheduler address this product connects to.
+SCHEDULER_SCHEMES = ("tcp", "tls")
+
+
+def scheduler_address(address: str, field: str = "scheduler") -> str:
+    """``address`` as ``scheme://host:port`` (scheme tcp or tls), the form
+    compared against an allowlist; AtlasError naming ``field`` otherwise."""
+    from urllib.parse import urlsplit
+
+    text = str(address).strip()
+    try:
+        parts = urlsplit(text)
+        port = parts.port
+    except ValueError:
+        parts, port = None, None
+    if (parts is None or parts.scheme not in SCHEDULER_SCHEMES or not parts.hostname or port is None
+            or parts.path not in ("", "/") or parts.query or parts.fragment or parts.username):
+        raise AtlasError(f"{field}: got {short(text)}, expected a Dask scheduler address "
+                         f"{' or '.join(s + '://host:port' for s in SCHEDULER_SCHEMES)}")
+    host = parts.hostname if ":" not in parts.hostname else f"[{parts.hostname}]"
+    return f"{parts.scheme}://{host.lower()}:{port}"
+
+
+@dataclass(frozen=True)
+class ClusterPolicy:
+    """Which Dask clusters an atlas may use, set by whoever runs the process.
+
+    A Dask client exchanges pickles with its scheduler and workers: connecting
+    to a cluster means running the code it sends.  So a request (a ROS goal)
+    names a scheduler only from ``allowed``, the operator's list (empty: none),
+    and asks for at most ``max_workers`` local processes.  ``tls``: the
+    (CA file, certificate, key) of Dask's TLS security, required for every
+    connection when given.  ``source``: how the operator sets the allowlist,
+    named in refusals."""
+
+    allowed: tuple[str, ...] = ()
+    max_workers: int = 1
+    tls: tuple[str, str, str] | None = None
+    source: str = "the allowlist"
+
+    def __post_init__(self):
+        object.__setattr__(self, "allowed", tuple(scheduler_address(a, self.source) for a in self.allowed))
+
+    def check(self, workers: int, scheduler: str | None) -> str | None:
+        """The normalised scheduler address (None: a local cluster or serial);
+        AtlasError naming the field when the request is not allowed."""
+        if not (isinstance(workers, (int, np.integer)) and 0 <= workers <= self.max_workers):
+            raise AtlasError(f"workers: got {workers!r}, expected 0 (serial) to {self.max_workers} processes")
+        if not scheduler:
+            return None
+        address = scheduler_address(scheduler)
+        if address not in self.allowed:
+            listed = ", ".join(self.allowed) if self.allowed else "empty"
+            raise AtlasError(f"scheduler: {short(address)} is not in {self.source} ({short(listed)}); a Dask "
+                             "cluster runs the code it sends, so only the operator's clusters are used")
+        return address
+
+    def security(self):
+        """distributed.Security for the TLS files, or None."""
+        if self.tls is None:
+            return None
+        from distributed.security import Security
+
+        ca, cert, key = self.tls
+        return Security(tls_ca_file=ca, tls_client_cert=cert, tls_client_key=key, require_encryption=True)
+
+
+def make_client(workers: int, scheduler: str | None = None, timeout: float = 10.0,
+                policy: ClusterPolicy | None = None):
+    """A dask.distributed Client: of the cluster at ``scheduler`` (tcp:// or
+    tls://host:port), or of an embedded LocalCluster of ``workers`` processes
+    (one thread each, and numba's thread pool of one in each: the levels, not
+    the poses of a wave, share the cores; the kernels release the GIL, and
+    numba's on-disk cache, shared by every process of this installation, spares
+    the workers any compiling).  None for workers 0.  ``policy`` (default: the
+    caller's own scheduler allowed, up to 256 workers) is checked first."""
     import logging
 
     from distributed import Client, LocalCluster
 
-    if scheduler:
+    if policy is None:
+        policy = ClusterPolicy(allowed=(scheduler,) if scheduler else (), max_workers=256,
+                               source="--scheduler")
+    address = policy.check(workers, scheduler)
+    if address:
         try:
-            return Client(scheduler, timeout=timeout)
-        except (OSError, TimeoutError) as error:
-            raise AtlasError(f"scheduler: cannot reach {scheduler!r} within {timeout:g} s ({error})") from None
+            return Client(address, timeout=timeout, security=policy.security())
+        except (OSError, TimeoutError, ValueError, TypeError) as error:
+            raise AtlasError(f"scheduler: cannot reach {short(address)} within {timeout:g} s "
+                             f"({type(error).__name__}: {short(str(error))})") from None
     if workers <= 0:
         return None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",

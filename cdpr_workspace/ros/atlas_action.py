@@ -18,15 +18,17 @@ from rclpy.action import ActionServer, CancelResponse
 
 from cdpr_workspace_msgs.action import ComputeAtlas
 
-from ..atlas import AtlasCanceled, AtlasError, AtlasRequest, atlas, close_client, make_client
+from ..atlas import MAX_LEVELS, AtlasCanceled, AtlasError, AtlasRequest, atlas, close_client, make_client
 from .. import threads
 from ..pose import matrix_to_rpy
 from . import convert
-from .long_work import Busy, accept_unless_busy
+from .long_work import Busy, OrphanWatch, accept_unless_busy
 from .qos import SERVICE_QOS, action_services
 
 
 def atlas_request_from_msg(goal, settings) -> AtlasRequest:
+    if len(goal.orientations) > MAX_LEVELS:  # counted before any is converted
+        raise AtlasError(f"orientations: got {len(goal.orientations)}, expected at most {MAX_LEVELS} levels in all")
     orientations = tuple(matrix_to_rpy(convert.rotation_from_msg(q, f"orientations[{k}]"))
                          for k, q in enumerate(goal.orientations)) or ((0.0, 0.0, 0.0),)
     values = {name: convert._finite(getattr(goal, name), name, "m") for name in ("z_min", "z_max", "dz", "alpha",
@@ -45,6 +47,7 @@ class AtlasAction:
                                    goal_callback=accept_unless_busy(node, "atlas"),
                                    cancel_callback=lambda goal: CancelResponse.ACCEPT,
                                    callback_group=callback_group, **action_services(SERVICE_QOS))
+        self.orphans = OrphanWatch(node, "~/compute_atlas", callback_group)
 
     async def execute(self, goal_handle):
         result = ComputeAtlas.Result()
@@ -62,10 +65,12 @@ class AtlasAction:
                                                                    seconds=time.perf_counter() - t0))
 
             def stop() -> bool:
-                return goal_handle.is_cancel_requested or self.node.shutting_down.is_set()
+                return (goal_handle.is_cancel_requested or self.node.shutting_down.is_set()
+                        or self.orphans.orphaned(goal_handle))
 
             request.check(settings.robot)
-            client = make_client(int(goal_handle.request.workers), goal_handle.request.scheduler or None)
+            client = make_client(int(goal_handle.request.workers), goal_handle.request.scheduler or None,
+                                 policy=self.node.cluster_policy)
             try:
                 done = atlas(settings.robot, request, client=client, progress=progress, cancel=stop)
             except AtlasCanceled as error:
@@ -77,12 +82,15 @@ class AtlasAction:
             fill_atlas_result(result, done)
             self.node.publish_atlas(done)
 
+        self.orphans.started(goal_handle)
         try:
             await self.node.long_work.submit(work)
         except (AtlasError, convert.RequestError, Busy) as error:
             self.node.refuse(result, error)
         except Exception as error:
             self.node.internal(result, error)
+        finally:
+            self.orphans.finished(goal_handle)
         if canceled and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif not result.success:
@@ -92,6 +100,7 @@ class AtlasAction:
         return result
 
     def destroy(self) -> None:
+        self.orphans.timer.cancel()
         self.server.destroy()
 
 

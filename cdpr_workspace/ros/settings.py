@@ -10,12 +10,14 @@ and defaults it started with, and a bad value leaves the old ones serving.
 from __future__ import annotations
 
 import math
+import os
+import re
 from dataclasses import dataclass
 
 from .. import conditions as cond
 from .. import threads
 from ..config_file import ConfigError as FileError
-from ..config_file import check_keys, parse_yaml, read_text
+from ..config_file import check_keys, parse_yaml, read_text, short
 from ..reach import SeedTable
 from ..robot import ConfigError, Robot, load_robot
 from .convert import RequestError, condition_names
@@ -43,8 +45,24 @@ PARAMETERS = (
     Parameter("record", False, "record every published border to a bag", False),
     Parameter("bag_directory", "bags", "directory under which each run's bag is created", False),
     Parameter("compute_on_start", False, "compute and publish the robot file's cross-section on start", False),
+    Parameter("atlas_schedulers", [""], "Dask schedulers (tcp:// or tls://host:port) an atlas goal may name; a "
+              "Dask cluster runs the code it sends, so none by default ([''])", False),
+    Parameter("atlas_max_workers", os.cpu_count() or 1, "most local Dask processes an atlas goal may start "
+              "(default: the cores)", False),
+    Parameter("dask_tls_ca_file", "", "Dask TLS: CA certificate file; with dask_tls_cert and dask_tls_key, "
+              "every scheduler connection is TLS-encrypted and authenticated; empty: no TLS", False),
+    Parameter("dask_tls_cert", "", "Dask TLS: this node's client certificate file", False),
+    Parameter("dask_tls_key", "", "Dask TLS: this node's client key file", False),
 )
 LIVE = tuple(p.name for p in PARAMETERS if p.live)
+
+
+#: A frame id as tf2 takes it, bounded in length.
+MAX_FRAME_ID = 256
+FRAME_ID = re.compile(r"[A-Za-z0-9_./-]{1,%d}" % MAX_FRAME_ID)
+#: Grid steps a node's default_alpha may take [m]: finer than 10 um makes grids
+#: no region fits, coarser than 100 m has no border to find.
+ALPHA_RANGE = (1e-5, 100.0)
 
 
 class SettingsError(ValueError):
@@ -83,11 +101,13 @@ def settings_from(values: dict, current: Settings | None = None, reload_robot: b
             raise SettingsError(f"parameter robot_file: {error}") from None
         seeds = SeedTable(robot)
     frame_id = str(values["frame_id"]).strip()
-    if not frame_id:
-        raise SettingsError("parameter frame_id: got '', expected a frame name such as 'world'")
+    if not FRAME_ID.fullmatch(frame_id):
+        raise SettingsError(f"parameter frame_id: got {short(frame_id)}, expected a frame name such as 'world' "
+                            f"(1 to {MAX_FRAME_ID} letters, digits, '_', '/', '.', '-')")
     alpha = float(values["default_alpha"])
-    if not (alpha > 0 and math.isfinite(alpha)):
-        raise SettingsError(f"parameter default_alpha: got {alpha!r}, expected a positive step (m)")
+    if not (ALPHA_RANGE[0] <= alpha <= ALPHA_RANGE[1]):
+        raise SettingsError(f"parameter default_alpha: got {alpha!r}, expected a grid step from "
+                            f"{ALPHA_RANGE[0]:g} to {ALPHA_RANGE[1]:g} m")
     max_poses = int(values["max_poses"])
     if max_poses < 1:
         raise SettingsError(f"parameter max_poses: got {max_poses!r}, expected a positive integer")
@@ -107,6 +127,30 @@ def settings_from(values: dict, current: Settings | None = None, reload_robot: b
     return Settings(robot=robot, robot_file=robot_file, frame_id=frame_id, default_alpha=alpha,
                     default_conditions=conditions, max_poses=max_poses, time_budget=budget or None,
                     section_threads=int(section_threads), seeds=seeds)
+
+
+def cluster_policy(values: dict):
+    """The atlas's Dask policy (atlas.ClusterPolicy) from the read-only
+    parameters; SettingsError naming the parameter."""
+    from ..atlas import AtlasError, ClusterPolicy
+
+    workers = values["atlas_max_workers"]
+    if not (isinstance(workers, int) and 0 <= workers <= 256):
+        raise SettingsError(f"parameter atlas_max_workers: got {workers!r}, expected 0 to 256 processes")
+    names = ("dask_tls_ca_file", "dask_tls_cert", "dask_tls_key")
+    files = [str(values[n]) for n in names]
+    if any(files) and not all(files):
+        missing = ", ".join(n for n, f in zip(names, files) if not f)
+        raise SettingsError(f"parameter {missing}: empty, expected all three Dask TLS files or none")
+    for name, path in zip(names, files):
+        if path and not os.path.isfile(path):
+            raise SettingsError(f"parameter {name}: {path[:200]!r} is not a readable file")
+    try:
+        return ClusterPolicy(allowed=tuple(a for a in values["atlas_schedulers"] if str(a).strip()),
+                             max_workers=workers, tls=tuple(files) if all(files) else None,
+                             source="parameter atlas_schedulers")
+    except AtlasError as error:
+        raise SettingsError(str(error)) from None
 
 
 #: Parameters every ROS 2 node has.
