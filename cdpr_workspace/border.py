@@ -206,6 +206,10 @@ def _check_request(robot: Robot, request: SectionRequest) -> tuple[float, float,
     region = default_region(robot) if request.region is None else tuple(float(v) for v in request.region)
     if len(region) != 4 or not all(math.isfinite(v) for v in region):
         raise SectionError(f"region: got {request.region!r}, expected finite (x_min, x_max, y_min, y_max) in m")
+    floor = polygon_tolerance_floor(request.alpha, region, request.altitude)
+    if tol is not None and tol < floor:
+        raise SectionError(f"polygon_tolerance: got {tol!r} m, expected at least {floor:.3g} m (1e-9 alpha, and "
+                           "far above the precision of the coordinates)")
     x_min, x_max, y_min, y_max = region
     if not (x_min < x_max and y_min < y_max):
         raise SectionError(f"region: got {region!r}, expected x_min < x_max and y_min < y_max (m)")
@@ -219,6 +223,14 @@ def _check_request(robot: Robot, request: SectionRequest) -> tuple[float, float,
             f"more than {MAX_CELLS:.3g}; use a larger alpha or a smaller region"
         )
     return region
+
+
+def polygon_tolerance_floor(alpha: float, region, altitude: float) -> float:
+    """The finest polygon tolerance [m] a section locates its vertices to:
+    1e-9 of the grid step, and 1000 units in the last place of the largest
+    coordinate (a vertex cannot be placed closer than the coordinates resolve)."""
+    scale = max(1.0, abs(altitude), *(abs(float(v)) for v in region))
+    return max(1e-9 * alpha, 1e3 * np.finfo(float).eps * scale)
 
 
 def _grown(array: np.ndarray, length: int) -> np.ndarray:

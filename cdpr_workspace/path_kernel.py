@@ -55,6 +55,10 @@ FOLD_REACH = 4.0
 #: sweeps its lowest point through metres within a millimetre, so the ground is
 #: often met within the last step before the fold (docs/method.md, section 9).
 FOLD_REFINE = 1e-4
+#: Smallest step in a segment's parameter t (0 to 1): a few units in the last
+#: place of t = 1, so that t + h > t and every loop of :func:`follow` and
+#: :func:`_locate` progresses however small the requested precision.
+T_RESOLUTION = 1e-15
 #: A crossing is located when its margin at the inside end is within this of 0
 #: (metres, or a fraction of a limit).
 MARGIN_TOLERANCE = 1e-7
@@ -227,7 +231,7 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
         h = nominal
         t = 0.0
         t_prev, c_prev = -math.inf, math.nan
-        floor = h_min[k]  # smallest step; FOLD_REFINE times smaller once a fold is near
+        floor = max(h_min[k], T_RESOLUTION)  # smallest step; FOLD_REFINE times smaller near a fold
         while t < 1.0:
             h = min(h, 1.0 - t)
             t_new = 1.0 if 1.0 - (t + h) < 1e-12 else t + h
@@ -267,10 +271,10 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
                 reach = min(reach, h)  # the fold lies in (t, t + h)
             elif reach <= FOLD_REACH * h:
                 label = SINGULAR
-            if mask == 0 and event[0] == NO_EVENT and floor == h_min[k]:
+            if mask == 0 and event[0] == NO_EVENT and floor == max(h_min[k], T_RESOLUTION):
                 # The branch ends and no condition holds yet: approach its end
                 # FOLD_REFINE times closer before deciding what ends it.
-                floor = h_min[k] * FOLD_REFINE
+                floor = max(h_min[k] * FOLD_REFINE, T_RESOLUTION)
                 h *= 0.5
                 continue
             if label == SINGULAR and mask == 0 and event[0] == NO_EVENT and math.isfinite(t_prev):
@@ -313,7 +317,7 @@ def _locate(model, singular_condition, attachments, positions, rotations, turns,
     (inside, solution ``y_lo_in``) and hi (violated, mask ``hi_mask``)."""
     y_lo = y_lo_in.copy()
     trial = np.empty((6, 3))
-    while hi - lo > h_min:
+    while hi - lo > max(h_min, T_RESOLUTION):
         mid = 0.5 * (lo + hi)
         _pose(positions, rotations, turns, k, mid, position, rotation)
         trial[:, :] = y_lo
