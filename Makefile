@@ -8,7 +8,9 @@ ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
 .PHONY: setup test run bench fuzz load speed docs clean
 
-setup: $(STAMP) $(AOT)
+CLOSURES := $(CURDIR)/cdpr_workspace/_closure_cache.json
+
+setup: $(STAMP) $(AOT) $(CLOSURES)
 
 # Re-run only when the pins, the package metadata or the interfaces change.
 $(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_defs/CMakeLists.txt msg_defs/package.xml
@@ -35,6 +37,12 @@ $(AOT): $(STAMP) cdpr_workspace/cable.py cdpr_workspace/conditions.py cdpr_works
         cdpr_workspace/propagation_kernel.py cdpr_workspace/path_kernel.py \
         cdpr_workspace/jit.py scripts/build_aot.py
 	$(PY) scripts/build_aot.py
+
+# The certification formulas derived by sympy once (30-60 s), not at a request.
+$(CLOSURES): $(STAMP) cdpr_workspace/certify.py
+	$(PY) -W ignore::RuntimeWarning -c "from cdpr_workspace.certify import CLOSURE_VARIANTS, closure_sources; \
+	  [closure_sources(*v) for v in CLOSURE_VARIANTS]"
+	test -s $(CLOSURES) && touch $(CLOSURES)
 
 test: setup
 	$(ROS_ENV) $(PY) -m pytest -q test
@@ -69,4 +77,4 @@ docs: setup
 	$(ROS_ENV) $(PY) scripts/reliability_report.py
 
 clean:
-	rm -rf build $(VENV) *.egg-info cdpr_workspace/_aot.*.so $(AOT)
+	rm -rf build $(VENV) *.egg-info cdpr_workspace/_aot.*.so $(AOT) $(CLOSURES)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
@@ -60,12 +61,22 @@ class Certificate:
         return {"h": number(self.h), "r0": number(self.r0), "r1": number(self.r1), "certified": self.certified}
 
 
-@lru_cache(maxsize=4)
-def _closure_functions(third: bool = False, same_sign: bool = False, fast: bool = False):
-    """The closure (x, z) of one cable, its gradient and Hessian in (fx, fz, L0),
-    as functions of python-flint balls: sympy differentiates the formulas of
-    docs/method.md, section 2 (the cancellation-free form of z).  ``third``: the
-    third derivatives too, as a fifth function.
+#: The Python source of the closure functions, derived by sympy once per
+#: installation (``make setup`` runs :func:`closure_sources` for every variant
+#: in use) and kept beside the package: deriving them takes sympy 30 to 60 s,
+#: loading the source milliseconds.  Ignored once this module's derivation or
+#: sympy's version changes (its ``digest``).
+CLOSURE_CACHE = Path(__file__).with_name("_closure_cache.json")
+#: The variants (third, same_sign, fast) the product uses.
+CLOSURE_VARIANTS = ((False, False, False), (True, False, True), (True, True, True))
+
+
+def _derive_sources(third: bool, same_sign: bool, fast: bool) -> dict:
+    """The closure (x, z) of one cable, its gradient and Hessian in (fx, fz,
+    L0), and (``third``) its ten distinct third derivatives, as the Python
+    source of functions of (fx, fz, L0, w, EA) returning flat lists: sympy
+    differentiates the formulas of docs/method.md, section 2 (the
+    cancellation-free form of z) and writes the code (sympy.lambdify).
 
     ``same_sign``: x in a form for fz and va = fz - w L0 of one sign (the
     vertical force keeps its sign along the cable) without the difference of
@@ -73,12 +84,13 @@ def _closure_functions(third: bool = False, same_sign: bool = False, fast: bool 
     (a = fz / fx, b = va / fx, ta and tb the end tensions).  Over a box the
     difference loses about (box width) / w, which light cables cannot afford.
 
-    ``fast``: compiled with common subexpressions eliminated, 5 to 25 times
-    faster; its enclosures of the Hessians over a ball are a little wider
-    (measured: 93 instead of 108 of the 436 polygon vertices of case 3 at 5 cm
-    certified), so the certificate of a single pose does without."""
+    ``fast``: common subexpressions eliminated, 5 to 25 times faster; its
+    enclosures of the Hessians over a ball are a little wider (measured: 93
+    instead of 108 of the 436 polygon vertices of case 3 at 5 cm certified), so
+    the certificate of a single pose does without."""
+    import inspect
+
     import sympy as sp
-    from flint import arb
 
     fx, l0, w, ea = sp.symbols("fx l0 w ea", positive=True)
     fz = sp.Symbol("fz", real=True)
@@ -90,38 +102,104 @@ def _closure_functions(third: bool = False, same_sign: bool = False, fast: bool 
         x = fx * l0 / ea + fx / w * (sp.asinh(fz / fx) - sp.asinh(va / fx))
     z = fz * l0 / ea - w * l0**2 / (2 * ea) + l0 * (2 * fz - w * l0) / (sp.sqrt(fx**2 + va**2) + sp.sqrt(fx**2 + fz**2))
     unknowns = (fx, fz, l0)
-    modules = [{"asinh": lambda v: v.asinh(), "sqrt": lambda v: v.sqrt()}, "math"]
 
-    def compile_(rows, *shape):
-        """A function of the balls (fx, fz, L0, w, EA) returning the flat list
-        ``rows`` as nested lists of ``shape``.  sympy eliminates the common
-        subexpressions (``fast``) of a flat list only."""
-        flat = sp.lambdify((fx, fz, l0, w, ea), rows, modules=modules, cse=fast)
-        if not shape:
-            return flat
-        size = int(np.prod(shape[1:]))
-
-        def nest(items, dims):
-            if len(dims) == 1:
-                return list(items)
-            step = len(items) // dims[0]
-            return [nest(items[k * step:(k + 1) * step], dims[1:]) for k in range(dims[0])]
-
-        assert len(rows) == shape[0] * size
-        return lambda *args: nest(flat(*args), shape)
+    def source(rows) -> str:
+        # sympy eliminates the common subexpressions (``fast``) of a flat list only.
+        modules = [{"asinh": lambda v: v.asinh(), "sqrt": lambda v: v.sqrt()}, "math"]
+        return inspect.getsource(sp.lambdify((fx, fz, l0, w, ea), rows, modules=modules, cse=fast))
 
     pairs = [(j, k) for j in range(3) for k in range(3)]
-    values = compile_([x, z])
-    gradients = compile_([sp.diff(f, u) for f in (x, z) for u in unknowns], 2, 3)
-    hessians = compile_([sp.diff(f, unknowns[j], unknowns[k]) for f in (x, z) for j, k in pairs], 2, 3, 3)
+    out = {"values": source([x, z]),
+           "gradients": source([sp.diff(f, u) for f in (x, z) for u in unknowns]),
+           "hessians": source([sp.diff(f, unknowns[j], unknowns[k]) for f in (x, z) for j, k in pairs])}
+    if third:
+        out["thirds"] = source([sp.diff(f, unknowns[j], unknowns[k], unknowns[m]) for f in (x, z)
+                                for j, k, m in _TRIPLES])
+    return out
+
+
+#: The distinct third derivatives (j <= k <= m) of each of x, z.
+_TRIPLES = [(j, k, m) for j in range(3) for k in range(j, 3) for m in range(k, 3)]
+
+
+def _closure_digest() -> str:
+    """What the cached sources depend on: the derivation's code and sympy's version."""
+    import hashlib
+    import inspect
+    from importlib.metadata import version
+
+    text = inspect.getsource(_derive_sources) + repr(_TRIPLES) + version("sympy")
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def closure_sources(third: bool = False, same_sign: bool = False, fast: bool = False) -> dict:
+    """The sources of :func:`_derive_sources`, from CLOSURE_CACHE when it holds
+    them for this digest; otherwise derived now (a warning says so, once) and
+    added to the cache when its directory is writable."""
+    import json
+    import os
+    import warnings
+
+    key, digest = f"{int(third)}{int(same_sign)}{int(fast)}", _closure_digest()
+    try:
+        cache = json.loads(CLOSURE_CACHE.read_text())
+        if cache.get("digest") == digest and key in cache.get("variants", {}):
+            return cache["variants"][key]
+    except (OSError, ValueError, AttributeError):
+        cache = None
+    warnings.warn(f"deriving the certification formulas (variant {key}) with sympy, 30 to 60 s; "
+                  f"`make setup` keeps them in {CLOSURE_CACHE.name}", RuntimeWarning, stacklevel=2)
+    sources = _derive_sources(third, same_sign, fast)
+    if not (isinstance(cache, dict) and cache.get("digest") == digest):
+        cache = {"digest": digest, "variants": {}}
+    cache["variants"][key] = sources
+    try:
+        tmp = CLOSURE_CACHE.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(cache, indent=0))
+        os.replace(tmp, CLOSURE_CACHE)
+    except OSError:
+        pass  # a read-only installation: derived again by the next process
+    return sources
+
+
+def _function(source: str):
+    """The function a lambdify source defines, with lambdify's names: math's,
+    and asinh and sqrt as python-flint ball methods."""
+    import builtins
+    import math
+
+    namespace = dict(vars(math), builtins=builtins, asinh=lambda v: v.asinh(), sqrt=lambda v: v.sqrt())
+    exec(compile(source, "<certify closure>", "exec"), namespace)  # noqa: S102 -- our own generated source
+    return namespace["_lambdifygenerated"]
+
+
+def _nest(flat, *shape):
+    """``flat(*args)`` as nested lists of ``shape``."""
+    def nest(items, dims):
+        if len(dims) == 1:
+            return list(items)
+        step = len(items) // dims[0]
+        return [nest(items[k * step:(k + 1) * step], dims[1:]) for k in range(dims[0])]
+
+    return lambda *args: nest(flat(*args), shape)
+
+
+@lru_cache(maxsize=4)
+def _closure_functions(third: bool = False, same_sign: bool = False, fast: bool = False):
+    """The closure (x, z) of one cable, its gradient and Hessian in (fx, fz, L0),
+    as functions of python-flint balls (fx, fz, L0, w, EA), from
+    :func:`closure_sources`; ``third``: the third derivatives too, as a fifth
+    function (the full 3 x 3 x 3 array of each of x, z, by symmetry)."""
+    from flint import arb
+
+    sources = closure_sources(third, same_sign, fast)
+    values = _function(sources["values"])
+    gradients = _nest(_function(sources["gradients"]), 2, 3)
+    hessians = _nest(_function(sources["hessians"]), 2, 3, 3)
     if not third:
         return arb, values, gradients, hessians
-    # The ten distinct third derivatives of each of x, z (j <= k <= m), laid out
-    # as the full 3 x 3 x 3 array by symmetry.
-    triples = [(j, k, m) for j in range(3) for k in range(j, 3) for m in range(k, 3)]
-    distinct = compile_([sp.diff(f, unknowns[j], unknowns[k], unknowns[m]) for f in (x, z) for j, k, m in triples],
-                        2, len(triples))
-    where = {tuple(sorted((j, k, m))): n for n, (j, k, m) in enumerate(triples)}
+    distinct = _nest(_function(sources["thirds"]), 2, len(_TRIPLES))
+    where = {tuple(sorted((j, k, m))): n for n, (j, k, m) in enumerate(_TRIPLES)}
     layout = [[[where[tuple(sorted((j, k, m)))] for m in range(3)] for k in range(3)] for j in range(3)]
 
     def thirds(*args):
@@ -248,17 +326,32 @@ def _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius: float) -> float:
     return worst
 
 
-def certify_section(robot: Robot, section, progress=None, cancel=None, vertices: bool = True) -> dict:
+def stop_reason(cancel, deadline: float | None) -> str:
+    """Why a certification must stop now: "canceled" (a true ``cancel()``),
+    "time budget" (``deadline``, a time.monotonic() value, passed), or ""."""
+    import time
+
+    if cancel is not None and cancel():
+        return "canceled"
+    if deadline is not None and time.monotonic() > deadline:
+        return "time budget"
+    return ""
+
+
+def certify_section(robot: Robot, section, progress=None, cancel=None, vertices: bool = True,
+                    deadline: float | None = None) -> dict:
     """Certificates of a cross-section's in border poses (their own solutions)
     and (``vertices``) of its polygon vertices.  Returns {"poses": [Certificate |
     None per border pose], "vertices": [Certificate per vertex, in the chains'
-    order], "summary": {...}}; ``progress(done, total)`` is called as it goes,
-    and a true ``cancel()`` stops (the poses left get no certificate)."""
+    order], "summary": {...}}; ``progress(done, total)`` is called as it goes.
+    A true ``cancel()`` or the ``deadline`` (time.monotonic()) passed stops: the
+    poses left get no certificate, and the summary says ``truncated`` and why."""
     import time
 
     from .pose import rpy_to_matrix
 
     t0 = time.perf_counter()
+    why = ""
     rotation = rpy_to_matrix(section.rpy)
     z = section.altitude
     todo = [k for k in range(len(section.x)) if section.inside[k] and section.own_solution[k]]
@@ -267,14 +360,16 @@ def certify_section(robot: Robot, section, progress=None, cancel=None, vertices:
     total = len(todo) + len(vertices)
     poses: list = [None] * len(section.x)
     for n, k in enumerate(todo):
-        if cancel is not None and cancel():
+        why = stop_reason(cancel, deadline)
+        if why:
             break
         poses[k] = certify(robot, (section.x[k], section.y[k], z), rotation, section.solutions[k])
         if progress is not None:
             progress(n + 1, total)
     vertex_certificates = []
     for n, (xy, y) in enumerate(zip(vertices, section.polygons.vertex_solutions if len(vertices) else [])):
-        if cancel is not None and cancel():
+        why = why or stop_reason(cancel, deadline)
+        if why:
             break
         vertex_certificates.append(certify(robot, (xy[0], xy[1], z), rotation, y))
         if progress is not None:
@@ -285,6 +380,7 @@ def certify_section(robot: Robot, section, progress=None, cancel=None, vertices:
         "vertices": len(vertex_certificates),
         "vertices_certified": sum(c.certified for c in vertex_certificates),
         "largest_r0_certified": max((c.r0 for c in certified), default=None),
+        "truncated": bool(why), "truncated_reason": why,
         "seconds": time.perf_counter() - t0,
     }
     return {"poses": poses, "vertices": vertex_certificates, "summary": summary}

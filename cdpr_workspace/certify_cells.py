@@ -713,17 +713,22 @@ class _Task:
     custom: bool
     limits: np.ndarray
     z_b: np.ndarray
+    #: time.monotonic() past which no cell is tested (the request's time
+    #: budget; the clock is the machine's, the same in every worker process).
+    deadline: float | None = None
 
 
 def _tree(task: _Task, cell, cancel=None) -> tuple[list[Leaf], int]:
     """The leaves of one grid cell (depth, x, y, half-width, solution or None,
     seed), bisected depth first while undecided, and the number of cells tested."""
+    from .certify import stop_reason
     from .ik import newton, pose_geometry
 
     stack, leaves, tested = [cell], [], 0
     while stack:
-        if cancel is not None and cancel():
-            leaves.extend(Leaf(cx, cy, hw, d, UNDECIDED, "canceled", None) for d, cx, cy, hw, _, _ in stack)
+        why = stop_reason(cancel, task.deadline)
+        if why:
+            leaves.extend(Leaf(cx, cy, hw, d, UNDECIDED, why, None) for d, cx, cy, hw, _, _ in stack)
             break
         d, cx, cy, hw, y, seed = stack.pop()
         if y is None:
@@ -761,25 +766,31 @@ def _run(task: _Task, cells: list, workers: int, progress, cancel):
     import concurrent.futures as cf
     import multiprocessing
 
-    leaves: list[Leaf] = []
-    tested, truncated = 0, False
+    from .certify import stop_reason
 
-    def canceled(cell):
+    leaves: list[Leaf] = []
+    tested, why = 0, ""
+
+    def left(cell, reason):
         d, cx, cy, hw, _, _ = cell
-        return Leaf(float(cx), float(cy), float(hw), d, UNDECIDED, "canceled", None)
+        return Leaf(float(cx), float(cy), float(hw), d, UNDECIDED, reason, None)
+
+    def stopped(found) -> str:
+        return next((leaf.why for leaf in found if leaf.why in ("canceled", "time budget")), "")
 
     if workers <= 1 or len(cells) < PARALLEL_MIN:
         for n, cell in enumerate(cells):
-            if cancel is not None and cancel():
-                truncated = True
-                leaves.extend(canceled(c) for c in cells[n:])
+            why = why or stop_reason(cancel, task.deadline)
+            if why:
+                leaves.extend(left(c, why) for c in cells[n:])
                 break
             found, count = _tree(task, cell, cancel)
             leaves.extend(found)
             tested += count
+            why = stopped(found)
             if progress is not None:
                 progress(n + 1, len(cells))
-        return leaves, tested, truncated
+        return leaves, tested, why
     chunks = [cells[k:k + PARALLEL_CHUNK] for k in range(0, len(cells), PARALLEL_CHUNK)]
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = {pool.submit(_trees, task, chunk): chunk for chunk in chunks}
@@ -791,20 +802,29 @@ def _run(task: _Task, cells: list, workers: int, progress, cancel):
                 for found, count in future.result():
                     leaves.extend(found)
                     tested += count
+                    why = why or stopped(found)
                 finished += len(futures[future])
             if progress is not None and done:
                 progress(finished, len(cells))
-            if cancel is not None and cancel() and pending:
-                truncated = True
+            why = why or stop_reason(cancel, task.deadline)
+            if why and pending:
+                # Chunks not started are dropped; running ones stop at their
+                # next cell (the deadline) or are waited for (a cancel).
                 for future in pending:
-                    future.cancel()
-                    leaves.extend(canceled(c) for c in futures[future])
+                    if future.cancel():
+                        leaves.extend(left(c, why) for c in futures[future])
+                pending = {f for f in pending if not f.cancelled()}
+                for future in cf.as_completed(pending):
+                    for found, count in future.result():
+                        leaves.extend(found)
+                        tested += count
                 break
-    return leaves, tested, truncated
+    return leaves, tested, why
 
 
 def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAULT_DEPTH,
-                          progress=None, cancel=None, pose_certificates=None, workers: int = 1) -> dict:
+                          progress=None, cancel=None, pose_certificates=None, workers: int = 1,
+                          deadline: float | None = None) -> dict:
     """Certified cells of a cross-section (module docstring; docs/method.md,
     section 7).  The grid cells (alpha x alpha about each grid pose) of the in
     poses, of the interior poses inside the closed chains and of the out border
@@ -819,8 +839,9 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
     section's in border poses is the section's own solution there).
     ``pose_certificates``: certify.certify_section's "poses" list, if computed.
     ``workers`` > 1 runs the grid cells on that many processes.  ``progress(done,
-    total)`` is called as it goes; a true ``cancel()`` stops, the cells left
-    count as undecided and ``truncated`` is set."""
+    total)`` is called as it goes; a true ``cancel()`` or the ``deadline``
+    (time.monotonic()) passed stops: the cells left count as undecided and the
+    summary's ``truncated`` and ``truncated_reason`` say so."""
     import time
 
     from .conditions import MARGIN_CODES, Limits, limits_vector
@@ -843,7 +864,9 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
     known = {key: section.solutions[k] for k, key in enumerate(keys) if section.inside[k] and section.own_solution[k]}
     border = set(keys)
     interior = [key for key in _interior(section, alpha) if key not in border]
-    known = _solve_interior(robot, section, rotation, interior, known, cancel)
+    from .certify import stop_reason
+
+    known = _solve_interior(robot, section, rotation, interior, known, lambda: bool(stop_reason(cancel, deadline)))
     # (depth, x, y, half-width, solution or None, seed)
     stack = []
     for k, key in enumerate(keys):
@@ -858,8 +881,8 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
                 continue
         stack.append((0, x0 + key[0] * alpha, y0 + key[1] * alpha, alpha / 2, known.get(key), seed))
 
-    task = _Task(robot, rotation, z, depth, tuple(codes), custom, limit_values, z_b)
-    leaves, done, truncated = _run(task, stack[::-1], workers, progress, cancel)
+    task = _Task(robot, rotation, z, depth, tuple(codes), custom, limit_values, z_b, deadline)
+    leaves, done, why = _run(task, stack[::-1], workers, progress, cancel)
 
     # One branch: steps between certified cells, and the in cells joined to the start's.
     index = _LeafIndex(leaves, (x0, y0), alpha, depth)
@@ -908,7 +931,7 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
         "cells_out": sum(leaf.status == OUT for leaf in leaves),
         "cells_undecided": sum(leaf.status == UNDECIDED for leaf in leaves),
         "cells_tested": done, "depth": int(depth), "interior_poses": len(interior),
-        "truncated": truncated, "seconds": time.perf_counter() - t0,
+        "truncated": bool(why), "truncated_reason": why, "seconds": time.perf_counter() - t0,
     }
     return {"leaves": leaves, "summary": summary}
 

@@ -90,3 +90,17 @@ def test_the_figure_marks_the_uncertified_in_poses(robot, tmp_path):
     assert f"in, certified ({summary['in_poses_certified']})" in captured
     uncertified = summary["in_poses"] - summary["in_poses_certified"]
     assert (f"in, not certified ({uncertified})" in captured) == (uncertified > 0)
+
+
+def test_the_cached_closure_sources_are_sympys_derivation():
+    """What `make setup` keeps (certify.CLOSURE_CACHE) is what sympy derives
+    now; a request never waits for sympy (its 30-60 s were most of a first
+    certification)."""
+    import warnings
+
+    from cdpr_workspace.certify import _derive_sources, closure_sources
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a cache miss warns: it must not happen after make setup
+        cached = closure_sources(False, False, False)
+    assert cached == _derive_sources(False, False, False)

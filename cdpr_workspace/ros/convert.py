@@ -216,6 +216,12 @@ def fill_section_response(response, section: CrossSection, certificates=None, ce
     response.seconds = float(stats["seconds"])
     response.truncated = bool(stats["truncated"])
     response.truncated_reason = stats["truncated_reason"]
+    for what, part in (("certification", certificates), ("cell certification", cells)):
+        if part and part["summary"].get("truncated"):
+            # The border is whole; its certification was cut (by the time budget or a cancel).
+            response.truncated = True
+            response.truncated_reason = "; ".join(filter(None, [response.truncated_reason,
+                                                                f"{what}: {part['summary']['truncated_reason']}"]))
     response.max_tension_at_winch = section.max_tension_at_winch.tolist()
     response.max_rest_length = section.max_rest_length.tolist()
     if section.polygons is not None:
@@ -226,6 +232,8 @@ def fill_section_response(response, section: CrossSection, certificates=None, ce
         response.area = section.polygons.area
         response.polygon_tolerance_used = section.polygons.tolerance
     response.message = summary(section)
+    if response.truncated and not stats["truncated"]:
+        response.message += f"; truncated: {response.truncated_reason}"
     return response
 
 
@@ -345,10 +353,13 @@ def pose_msg(position, rotation) -> Pose:
 
 def path_request_from_msg(req, default_conditions):
     """PathRequest of a CheckPath request: its poses, or its nav_msgs/Path's."""
-    from ..path import ANGLE_STEP, STEP, PathRequest
+    from ..path import ANGLE_STEP, MAX_WAYPOINTS, STEP, PathRequest
 
+    field = "poses" if len(req.poses) else "path.poses"
+    count = len(req.poses) or len(req.path.poses)
+    if count > MAX_WAYPOINTS:  # counted before any is converted
+        raise RequestError(f"{field}: got {count} waypoints, expected at most {MAX_WAYPOINTS}")
     poses = list(req.poses) or [stamped.pose for stamped in req.path.poses]
-    field = "poses" if req.poses else "path.poses"
     if not poses:
         raise RequestError("poses: empty, and path.poses too: expected at least one waypoint")
     values = np.array([(p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y,

@@ -43,7 +43,8 @@ from .diagnostics import Diagnostics
 from .long_work import LongWork
 from .services import Services
 from .stream import Stream
-from .settings import LIVE, PARAMETERS, Settings, SettingsError, check_parameter_files, settings_from
+from .settings import (LIVE, PARAMETERS, Settings, SettingsError, check_parameter_files, cluster_policy,
+                       settings_from)
 
 NODE_NAME = "cdpr_workspace"
 
@@ -85,11 +86,14 @@ class WorkspaceNode(Node):
                                      "names, or [''] for none") from None
         try:
             self.settings: Settings = settings_from(values)
+            #: Which Dask clusters atlas goals may use (read-only parameters).
+            self.cluster_policy = cluster_policy(values)
         except SettingsError as error:
             raise NodeSetupError(str(error)) from None
         self._settings_lock = threading.Lock()
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self._counts = {"served": 0, "refused": 0, "internal": 0, "running": 0, "last_section_seconds": 0.0}
+        self._counts = {"served": 0, "refused": 0, "internal": 0, "running": 0, "last_section_seconds": 0.0,
+                        "stream_dropped": 0, "orphaned": 0}
         self._counts_lock = threading.Lock()
         #: Set on SIGINT/SIGTERM/SIGHUP: running sections stop at their next wave.
         self.shutting_down = threading.Event()
@@ -228,6 +232,7 @@ class WorkspaceNode(Node):
         def stop() -> bool:
             return self.shutting_down.is_set() or (cancel is not None and cancel())
 
+        started = time.monotonic()
         try:
             section_request = convert.section_request_from_msg(
                 request, robot, alpha=settings.default_alpha, conditions=settings.default_conditions,
@@ -249,7 +254,11 @@ class WorkspaceNode(Node):
         certificates = cells = None
         if getattr(request, "certify", False) and not canceled:
             try:
-                certificates, cells = self._certify(robot, request, section, section_request, progress, stop)
+                # The time budget covers the whole request: the section, then its certification.
+                deadline = (None if section_request.time_budget is None
+                            else started + section_request.time_budget)
+                certificates, cells = self._certify(robot, request, section, section_request, progress, stop,
+                                                    deadline)
             except Exception as error:
                 self.internal(response, error)
                 return section
@@ -275,20 +284,22 @@ class WorkspaceNode(Node):
         self.get_logger().info(response.message)
         return section
 
-    def _certify(self, robot, request, section, section_request, progress, stop):
+    def _certify(self, robot, request, section, section_request, progress, stop, deadline):
         """The certificates of the in border poses and, with certify_cells, of
-        the cells (on this thread: one core)."""
+        the cells (on this thread: one core), both stopped by ``stop()`` and
+        the ``deadline`` (time.monotonic())."""
         from ..certify import certify_section
 
-        certificates = certify_section(robot, section, cancel=stop, vertices=False,
+        certificates = certify_section(robot, section, cancel=stop, vertices=False, deadline=deadline,
                                        progress=self._certify_progress(section, progress, "certify"))
-        if not request.certify_cells or stop():
+        if not request.certify_cells or certificates["summary"]["truncated"]:
             return certificates, None
         from ..certify_cells import certify_section_cells
 
         return certificates, certify_section_cells(
             robot, section, section_request.limits, depth=int(request.certify_depth), cancel=stop,
-            pose_certificates=certificates["poses"], progress=self._certify_progress(section, progress, "certify_cells"))
+            deadline=deadline, pose_certificates=certificates["poses"],
+            progress=self._certify_progress(section, progress, "certify_cells"))
 
     @staticmethod
     def _certify_progress(section, progress, phase: str):
