@@ -19,6 +19,7 @@ import numpy as np
 
 from . import cable
 from .cable import lowest_point_scalar, max_tension_scalar, min_tension_scalar
+from .config_file import short
 from .jit import kernel
 from .robot import Robot
 
@@ -271,7 +272,7 @@ def resolve(names: Iterable[str | Condition]) -> tuple[Condition, ...]:
             continue  # always on
         if name not in BY_NAME or BY_NAME[name] is REGION:
             raise ConditionError(
-                f"conditions: unknown condition {name!r}, expected some of {', '.join(OPTIONAL)}"
+                f"conditions: unknown condition {short(name)}, expected some of {', '.join(OPTIONAL)}"
             )
         chosen.add(name)
     ordered = [c for c in TABLE if c.name in chosen]

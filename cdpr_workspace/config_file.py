@@ -19,6 +19,7 @@ line and the services to pass through unchanged.
 from __future__ import annotations
 
 import difflib
+import re
 import reprlib
 import stat
 from pathlib import Path
@@ -80,6 +81,22 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> Mapping
 
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
+_DECIMAL = re.compile(r"[-+]?(0|[1-9][0-9_]*)")
+
+
+def _construct_int(loader: _StrictLoader, node: yaml.ScalarNode) -> int:
+    """YAML 1.1 integers in decimal only: ``0x3``, ``010`` (octal 8), ``0b11``
+    and ``1:30`` (sexagesimal 90) are refused instead of silently converted."""
+    text = loader.construct_scalar(node)
+    if not _DECIMAL.fullmatch(text):
+        raise yaml.constructor.ConstructorError(
+            None, None, f"the number {short(text)} is not written in decimal (hexadecimal, octal, binary and "
+            "sexagesimal are refused)", node.start_mark)
+    return int(text.replace("_", ""))
+
+
+_StrictLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+
 
 def read_text(path: str | Path, what: str) -> str:
     """The text of a configuration file; ``what`` names it in errors ("robot file")."""
@@ -87,24 +104,25 @@ def read_text(path: str | Path, what: str) -> str:
     try:
         info = path.stat()
     except FileNotFoundError:
-        raise ConfigError(f"{what}: {str(path)!r} does not exist") from None
+        raise ConfigError(f"{what}: {short(str(path))} does not exist") from None
     except OSError as error:
-        raise ConfigError(f"{what}: cannot read {str(path)!r} ({error.strerror})") from None
+        raise ConfigError(f"{what}: cannot read {short(str(path))} ({error.strerror})") from None
     if stat.S_ISDIR(info.st_mode):
-        raise ConfigError(f"{what}: {str(path)!r} is a directory, expected a YAML file")
+        raise ConfigError(f"{what}: {short(str(path))} is a directory, expected a YAML file")
     if not stat.S_ISREG(info.st_mode):
-        raise ConfigError(f"{what}: {str(path)!r} is not a regular file (a pipe or a device), expected a YAML file")
+        raise ConfigError(f"{what}: {short(str(path))} is not a regular file (a pipe or a device), "
+                          "expected a YAML file")
     if info.st_size > MAX_BYTES:
-        raise ConfigError(f"{what}: {str(path)!r} has {info.st_size} bytes, more than the {MAX_BYTES} a "
+        raise ConfigError(f"{what}: {short(str(path))} has {info.st_size} bytes, more than the {MAX_BYTES} a "
                           "configuration file may have")
     try:
         data = path.read_bytes()
     except OSError as error:
-        raise ConfigError(f"{what}: cannot read {str(path)!r} ({error.strerror})") from None
+        raise ConfigError(f"{what}: cannot read {short(str(path))} ({error.strerror})") from None
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as error:
-        raise ConfigError(f"{what}: {str(path)!r} is not UTF-8 text (byte {error.start}), expected a YAML "
+        raise ConfigError(f"{what}: {short(str(path))} is not UTF-8 text (byte {error.start}), expected a YAML "
                           "file") from None
 
 
@@ -116,7 +134,7 @@ def parse_yaml(text: str, source: str, what: str) -> Any:
         mark = getattr(error, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         problem = getattr(error, "problem", None) or "invalid YAML"
-        raise ConfigError(f"{what}: {source!r} is not valid YAML{where}: {problem}") from None
+        raise ConfigError(f"{what}: {short(source)} is not valid YAML{where}: {problem}") from None
 
 
 def check_keys(mapping: dict, allowed, field: str, source: str, kind: str = "key") -> None:
@@ -128,7 +146,7 @@ def check_keys(mapping: dict, allowed, field: str, source: str, kind: str = "key
         if key in allowed:
             continue
         line = getattr(mapping, "lines", {}).get(key)
-        where = (source[1:-1] if source.startswith("<") else repr(source)) + (f" line {line}" if line else "")
+        where = (source[1:-1] if source.startswith("<") else short(source)) + (f" line {line}" if line else "")
         close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
         if not close:
             # A key unlike any of ours is not echoed: a file that is not a robot

@@ -39,6 +39,7 @@ import numpy as np
 from . import conditions as cond
 from . import path_kernel as K
 from .conditions import Condition, Limits
+from .config_file import short
 from .ik import (DEGENERATE_DISTANCE, MAX_LOG_STEP, SINGULAR_CONDITION, TOLERANCE, IKSolution, Scales,
                  pose_geometry, solution_flags, solve_ik)
 from .pose import MAX_COORDINATE, PoseError, as_position, as_rotation, matrix_to_rpy
@@ -543,7 +544,16 @@ def read_path_file(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
     if name.endswith((".yaml", ".yml")):
         return _yaml_path(text, name)
     rows = []
-    for line_no, row in enumerate(csv.reader(io.StringIO(text)), start=1):
+    reader = csv.reader(io.StringIO(text))
+    line_no = 0
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as error:  # a field over csv's size limit, a NUL byte
+            raise PathError(f"{name}, line {reader.line_num}: not a CSV row of numbers ({short(str(error))})") from None
+        line_no = reader.line_num
         cells = [c.strip() for c in row if c.strip()]
         if not cells or cells[0].startswith("#"):
             continue
@@ -553,7 +563,7 @@ def read_path_file(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
             if not rows and all(c.lower() in ("x", "y", "z", "roll", "pitch", "yaw") for c in cells):
                 continue  # header
             raise PathError(f"{name}, line {line_no}: expected numbers x, y, z[, roll, pitch, yaw] "
-                            f"(m, rad), got {','.join(cells)[:80]!r}") from None
+                            f"(m, rad), got {short(','.join(cells[:6]))}") from None
         if len(values) not in (3, 6):
             raise PathError(f"{name}, line {line_no}: got {len(values)} columns, expected 3 (x, y, z in m) "
                             "or 6 (and roll, pitch, yaw in rad)")
@@ -561,36 +571,66 @@ def read_path_file(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
             raise PathError(f"{name}, line {line_no}: got {len(values)} columns, the first row has "
                             f"{len(rows[0])}")
         rows.append(values)
+        if len(rows) > MAX_WAYPOINTS:
+            raise PathError(f"{name}, line {line_no}: more than {MAX_WAYPOINTS} waypoints")
     return _split(rows, name)
 
 
+def _is_number(value) -> bool:
+    """A number as robot files take one: an int or a float, or a string that is
+    one float (YAML 1.1 reads ``1e3`` as text); never a bool (``true``)."""
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            return False
+        return True
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def _yaml_path(text: str, name: str):
-    import yaml
+    """Waypoints of a YAML path file, read as strictly as a robot file: duplicate
+    and unknown keys refused, numbers only as YAML numbers, every echo bounded."""
+    from .config_file import ConfigError, check_keys, parse_yaml
 
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise PathError(f"{name}: not valid YAML ({str(error).splitlines()[0]})") from None
-    if isinstance(data, dict):
-        data = data.get("waypoints")
-    if not isinstance(data, list):
-        raise PathError(f"{name}: expected 'waypoints:' with a list of waypoints")
-    rows = []
-    for k, item in enumerate(data):
-        if isinstance(item, dict):
-            unknown = set(item) - {"position", "rpy"}
-            if unknown:
-                raise PathError(f"{name}: waypoints[{k}]: unknown key {sorted(unknown)[0]!r}, expected position, rpy")
-            item = list(item.get("position") or []) + list(item.get("rpy") or [])
-        if not isinstance(item, list) or len(item) not in (3, 6):
-            raise PathError(f"{name}: waypoints[{k}]: expected [x, y, z] in m and optionally rpy in rad")
-        try:
-            values = [float(v) for v in item]
-        except (TypeError, ValueError):
-            raise PathError(f"{name}: waypoints[{k}]: expected numbers, got {item!r:.80}") from None
-        if rows and len(values) != len(rows[0]):
-            raise PathError(f"{name}: waypoints[{k}]: every waypoint needs the same fields as the first")
-        rows.append(values)
+        data = parse_yaml(text, name, "path file")
+        if isinstance(data, dict):
+            check_keys(data, ("waypoints",), "", name)
+            if "waypoints" not in data:
+                raise PathError(f"{name}: expected 'waypoints:' with a list of waypoints")
+            data = data["waypoints"]
+        if not isinstance(data, list):
+            raise PathError(f"{name}: expected 'waypoints:' with a list of waypoints, got {short(data)}")
+        if len(data) > MAX_WAYPOINTS:
+            raise PathError(f"{name}: waypoints: got {len(data)}, expected at most {MAX_WAYPOINTS}")
+        rows = []
+        for k, item in enumerate(data):
+            where = f"{name}: waypoints[{k}]"
+            if isinstance(item, dict):
+                check_keys(item, ("position", "rpy"), f"waypoints[{k}]", name)
+                if "position" not in item:
+                    raise PathError(f"{where}: position is missing, expected [x, y, z] in m")
+                parts = [(item["position"], 3, "position", "m")] + (
+                    [(item["rpy"], 3, "rpy", "rad")] if "rpy" in item else [])
+            else:
+                parts = [(item, None, "", "m, rad")]
+            values = []
+            for part, size, key, unit in parts:
+                label = f"{where}.{key}" if key else where
+                if not isinstance(part, list) or (size is not None and len(part) != size) or (
+                        size is None and len(part) not in (3, 6)):
+                    expected = f"a list of {size}" if size else "[x, y, z] or [x, y, z, roll, pitch, yaw]"
+                    raise PathError(f"{label}: got {short(part)}, expected {expected} numbers ({unit})")
+                bad = [v for v in part if not _is_number(v)]
+                if bad:
+                    raise PathError(f"{label}: got {short(bad[0])}, expected a number ({unit}), not text or a bool")
+                values += [float(v) for v in part]
+            if rows and len(values) != len(rows[0]):
+                raise PathError(f"{where}: every waypoint needs the same fields as the first")
+            rows.append(values)
+    except ConfigError as error:
+        raise PathError(str(error)) from None
     return _split(rows, name)
 
 

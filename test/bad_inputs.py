@@ -207,7 +207,7 @@ _ATLAS = ["atlas", "--workers", "0", "--quiet", "--output", "/tmp/cdpr_bad_input
 COMMANDS = [
     BadInput("path file missing", "path file: '/nonexistent/p.csv' does not exist",
              cli=["path", "--file", "/nonexistent/p.csv"]),
-    BadInput("path waypoint of two numbers", "waypoints[0]: expected [x, y, z]",
+    BadInput("path waypoint of two numbers", "waypoints[0]: got [3, 8], expected [x, y, z]",
              cli=["path", "--file", "{robot}"], robot="waypoints: [[3, 8]]\n"),
     BadInput("path --step 0", "step: got 0.0 m", cli=["path", "--file", "{robot}", "--step", "0"], robot=_WAYPOINTS),
     BadInput("path --angle-step nan", "angle_step: got nan", cli=["path", "--file", "{robot}", "--angle-step", "nan"],
