@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .config_file import short
+
 FORMAT = "cdpr_workspace.atlas"
 FORMAT_VERSION = 1
 
@@ -153,16 +155,38 @@ def read_levels(path: str | Path) -> dict:
         version = int(f.attrs.get("format_version", -1))
         if version != FORMAT_VERSION:
             raise AtlasFileError(f"{path}: format version {version}, this reader takes {FORMAT_VERSION}")
-        out = {"altitudes": f["altitudes"][()], "orientations": f["orientations"][()], "levels": {},
-               "attrs": {k: f.attrs[k] for k in f.attrs}}
-        for name, g in f["levels"].items():
-            key = (int(g.attrs["orientation_index"]), int(g.attrs["altitude_index"]))
-            out["levels"][key] = {
-                "z": float(g.attrs["z"]), "rpy": g.attrs["rpy"][()].tolist(), "area": float(g.attrs["area"]),
-                "shape": shape_of(g["ring_vertices"][()], g["ring_offsets"][()], g["ring_polygon"][()],
-                                  g["ring_is_hole"][()]),
-            }
+        try:
+            out = _levels_of(f)
+        except (KeyError, ValueError, TypeError, IndexError, AttributeError, OSError) as error:
+            raise AtlasFileError(f"{path}: a damaged {FORMAT} file ({type(error).__name__}: "
+                                 f"{short(str(error))})") from None
+    if not (np.all(np.isfinite(out["altitudes"])) and np.all(np.isfinite(out["orientations"]))):
+        raise AtlasFileError(f"{path}: a damaged {FORMAT} file (altitudes or orientations not finite)")
+    if len(out["altitudes"]) == 0 or len(out["orientations"]) == 0:
+        raise AtlasFileError(f"{path}: an atlas file with no level")
+    missing = [(k, a) for k in range(len(out["orientations"])) for a in range(len(out["altitudes"]))
+               if (k, a) not in out["levels"]]
+    if missing:
+        raise AtlasFileError(f"{path}: a damaged {FORMAT} file (level {missing[0]} missing)")
     return out
+
+
+def _levels_of(f) -> dict:
+    out = {"altitudes": np.asarray(f["altitudes"][()], dtype=float),
+           "orientations": np.asarray(f["orientations"][()], dtype=float).reshape(-1, 3), "levels": {},
+           "attrs": {k: f.attrs[k] for k in f.attrs}}
+    for name, g in f["levels"].items():
+        key = (int(g.attrs["orientation_index"]), int(g.attrs["altitude_index"]))
+        out["levels"][key] = {
+            "z": float(g.attrs["z"]), "rpy": g.attrs["rpy"][()].tolist(), "area": float(g.attrs["area"]),
+            "shape": shape_of(g["ring_vertices"][()], g["ring_offsets"][()], g["ring_polygon"][()],
+                              g["ring_is_hole"][()]),
+        }
+    return out
+
+
+#: Orientation reach of an atlas of one orientation [rad]: a query must have it.
+SINGLE_ORIENTATION_REACH = 1e-6
 
 
 def _nearest(data: dict, z: float, rpy) -> tuple[int, int, float, float]:
@@ -178,15 +202,45 @@ def _nearest(data: dict, z: float, rpy) -> tuple[int, int, float, float]:
     return k, a, float(abs(zs[a] - z)), float(angles[k])
 
 
+def _reach(data: dict) -> tuple[float, float]:
+    """How far from a computed level a query is still answered by it: half the
+    altitude step [m] and half the smallest angle between two orientations
+    [rad] (one orientation: SINGLE_ORIENTATION_REACH)."""
+    from scipy.spatial.transform import Rotation
+
+    zs, rpys = data["altitudes"], data["orientations"]
+    try:
+        dz = float(json.loads(data["attrs"]["request"])["dz"])
+    except (KeyError, TypeError, ValueError):
+        dz = float(np.min(np.diff(zs))) if len(zs) > 1 else 0.0
+    rotations = [Rotation.from_euler("xyz", r) for r in rpys]
+    gaps = [(p.inv() * q).magnitude() for i, p in enumerate(rotations) for q in rotations[i + 1:]]
+    return dz / 2 * (1 + 1e-9), (min(gaps) / 2 if gaps else SINGLE_ORIENTATION_REACH)
+
+
+def _out_of_range(data: dict, dz: float, angle: float) -> str | None:
+    """Why a query at (|dz|, angle) from its nearest level is beyond the atlas, or None."""
+    z_reach, angle_reach = _reach(data)
+    if dz > z_reach:
+        zs = data["altitudes"]
+        return (f"altitude {dz:g} m from the nearest level, beyond the atlas's z {zs.min():g} to {zs.max():g} m "
+                f"(half a level step: {z_reach:g} m)")
+    if angle > angle_reach:
+        return (f"orientation {angle:g} rad from the nearest computed one, more than {angle_reach:g} rad "
+                "(half the smallest step between the atlas's orientations)")
+    return None
+
+
 def query_section(path: str | Path, z: float, rpy=(0.0, 0.0, 0.0)) -> dict:
     """The cross-section of the nearest computed level: its polygons (outer ring
     and holes of each component, [x, y] in m), area, components, distances."""
     data = read_levels(path)
     k, a, dz, angle = _nearest(data, z, rpy)
     level = data["levels"][(k, a)]
+    why = _out_of_range(data, dz, angle)
     shape = level["shape"]
-    parts = [] if shape.is_empty else list(getattr(shape, "geoms", [shape]))
-    return {"z": float(z), "rpy": [float(v) for v in rpy],
+    parts = [] if shape.is_empty or why else list(getattr(shape, "geoms", [shape]))
+    return {"z": float(z), "rpy": [float(v) for v in rpy], "in_range": why is None, "out_of_range": why,
             "level": {"z": level["z"], "rpy": level["rpy"], "area": level["area"]},
             "altitude_distance": dz, "orientation_distance": angle,
             "polygons": [{"outer": np.asarray(p.exterior.coords)[:, :2].tolist(),
@@ -201,11 +255,13 @@ def query(path: str | Path, position, rpy=(0.0, 0.0, 0.0)) -> dict:
     data = read_levels(path)
     k, a, dz, angle = _nearest(data, position[2], rpy)
     level = data["levels"][(k, a)]
+    why = _out_of_range(data, dz, angle)
     shape = level["shape"]
     point = Point(position[0], position[1])
-    inside = bool(shape.covers(point))
-    distance = float(shape.boundary.distance(point)) if not shape.is_empty else math.inf
+    inside = why is None and bool(shape.covers(point))
+    distance = float(shape.boundary.distance(point)) if not shape.is_empty and why is None else math.inf
     return {"position": [float(v) for v in position], "rpy": [float(v) for v in rpy], "inside": inside,
+            "in_range": why is None, "out_of_range": why,
             "level": {"z": level["z"], "rpy": level["rpy"], "area": level["area"]},
             "altitude_distance": dz, "orientation_distance": angle,
             "distance_to_border": distance if math.isfinite(distance) else None}
