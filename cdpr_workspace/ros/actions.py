@@ -14,7 +14,7 @@ from rclpy.action import ActionServer, CancelResponse
 from cdpr_workspace_msgs.action import ComputeCrossSection
 
 from ..border import CANCELED
-from .long_work import Busy, accept_unless_busy
+from .long_work import Busy, OrphanWatch, accept_unless_busy
 from .qos import SERVICE_QOS, action_services
 
 
@@ -27,6 +27,7 @@ class SectionAction:
             cancel_callback=lambda goal: CancelResponse.ACCEPT,
             callback_group=callback_group, **action_services(SERVICE_QOS),
         )
+        self.orphans = OrphanWatch(node, "~/compute_cross_section", callback_group)
 
     async def execute(self, goal_handle):
         def progress(report: dict) -> None:
@@ -37,13 +38,17 @@ class SectionAction:
             goal_handle.publish_feedback(feedback)
 
         result = ComputeCrossSection.Result()
+        self.orphans.started(goal_handle)
         try:
             await self.node.long_work.submit(lambda: self.node.compute_section(
-                goal_handle.request, result, progress=progress, cancel=lambda: goal_handle.is_cancel_requested))
+                goal_handle.request, result, progress=progress,
+                cancel=lambda: goal_handle.is_cancel_requested or self.orphans.orphaned(goal_handle)))
         except Busy as error:
             self.node.refuse(result, error)
         except Exception as error:
             self.node.internal(result, error)
+        finally:
+            self.orphans.finished(goal_handle)
         if not result.success:
             goal_handle.abort()  # refused, or canceled by the node's shutdown
         elif goal_handle.is_cancel_requested and result.truncated_reason == CANCELED:
@@ -53,4 +58,5 @@ class SectionAction:
         return result
 
     def destroy(self) -> None:
+        self.orphans.timer.cancel()
         self.server.destroy()

@@ -230,6 +230,23 @@ def _certificate(point) -> dict:
             "r1": number(point.certificate_r1), "certified": bool(point.certified)}
 
 
+def _one_server(node, service: str, shown: str | None = None) -> None:
+    """Refuse to call a name two servers answer to (two nodes of one name): each
+    request would go to both, and the answers would mix."""
+    count = node.count_services(service)
+    if count > 1:
+        raise CallError(f"--node: {count} servers answer to {shown or service} (nodes of the same name); "
+                        "rename one with --ros-args -r __node:=NAME, or call another with --node")
+
+
+def _plain_strings(request) -> None:
+    """ROS strings end at a NUL byte: 'tension\x00ground' would arrive as 'tension'."""
+    for field in ("conditions",):
+        for text in getattr(request, field, ()):
+            if any(ord(c) < 32 for c in text):
+                raise CallError(f"--{field}: {text!r:.60} holds a control character, expected plain names")
+
+
 def _wait(node, future, timeout: float, what: str) -> None:
     rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
     if not future.done():
@@ -244,6 +261,7 @@ def _section_by_action(node, name: str, goal, timeout: float, progress):
         if not client.wait_for_server(timeout_sec=DISCOVERY):
             raise _not_found("action", name, DISCOVERY)
         time.sleep(0.2)  # the response paths may match after wait_for_server (see call)
+        _one_server(node, name + "/_action/send_goal", name)
         sent = client.send_goal_async(goal, feedback_callback=lambda msg: progress(msg.feedback))
         _wait(node, sent, max(timeout, DISCOVERY), f"action {name!r}")
         handle = sent.result()
@@ -271,6 +289,7 @@ def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: flo
     ``progress`` called on each feedback); returns the response or raises CallError."""
     service, srv_type = SERVICES[kind]
     name = _service_name(node_name, service)
+    _plain_strings(request)
     rclpy.init()
     node = Node("cdpr_workspace_client")
     if kind == "section" and progress is not None:
@@ -289,8 +308,10 @@ def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: flo
         # Fast DDS may match the response path after the request path that
         # wait_for_service saw; a response sent before that match is lost.
         time.sleep(0.2)
+        _one_server(node, name)
         future = client.call_async(request)
         _wait(node, future, timeout, f"service {name!r}")
+        _one_server(node, name)  # a second server discovered meanwhile: its answer may be the one taken
         return future.result()
     finally:
         node.destroy_client(client)

@@ -29,6 +29,11 @@ def status_of(node) -> DiagnosticStatus:
         "requests_refused": str(counts["refused"]),
         "internal_errors": str(counts["internal"]),
         "sections_running": str(counts["running"]),
+        # ~/query messages that never reached the node: gaps in each publisher's
+        # sequence numbers (the keep-last queue overwrote them while it was busy).
+        "stream_queries_dropped": str(counts.get("stream_dropped", 0)),
+        # Goals whose client went away before the result: canceled by the node.
+        "orphaned_goals_canceled": str(counts.get("orphaned", 0)),
         "last_section_seconds": f"{counts['last_section_seconds']:.3f}",
     }
     if bag is not None and bag.error:

@@ -78,3 +78,52 @@ def accept_unless_busy(node, what: str):
         return GoalResponse.ACCEPT
 
     return accept
+
+
+class OrphanWatch:
+    """Goals nobody can read any more: when no client of an action is left on
+    the graph (the process that sent its goals died), its running goals are
+    orphaned; their work polls :meth:`orphaned` with its cancel and stops.
+    Checked every PERIOD seconds by a timer of the node (rclpy does not say
+    which client sent which goal, so only "no client left" is detected).  A
+    killed client leaves the graph when its DDS lease ends: 20 s with Fast
+    DDS's defaults, so its goals stop within about 21 s."""
+
+    PERIOD = 1.0
+
+    def __init__(self, node, action_name: str, callback_group):
+        self.node = node
+        self._result_service = None
+        self._action_name = action_name
+        self._running: set = set()
+        self._orphaned: set = set()
+        self._lock = threading.Lock()
+        self.timer = node.create_timer(self.PERIOD, self._check, callback_group=callback_group)
+
+    def started(self, goal_handle) -> None:
+        with self._lock:
+            self._running.add(id(goal_handle))
+
+    def finished(self, goal_handle) -> None:
+        with self._lock:
+            self._running.discard(id(goal_handle))
+            self._orphaned.discard(id(goal_handle))
+
+    def orphaned(self, goal_handle) -> bool:
+        return id(goal_handle) in self._orphaned
+
+    def _check(self) -> None:
+        with self._lock:
+            if not self._running:
+                return
+        if self._result_service is None:
+            self._result_service = self.node.resolve_service_name(self._action_name) + "/_action/get_result"
+        if self.node.count_clients(self._result_service) > 0:
+            return
+        with self._lock:
+            fresh = self._running - self._orphaned
+            self._orphaned |= fresh
+        if fresh:
+            self.node.count("orphaned", len(fresh))
+            self.node.get_logger().warning(f"{len(fresh)} goal(s) of {self._result_service.rsplit('/_action', 1)[0]} "
+                                           "canceled: no client of the action is left to read their results")

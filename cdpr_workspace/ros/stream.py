@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from geometry_msgs.msg import PoseStamped
@@ -38,6 +39,7 @@ from sensor_msgs.msg import JointState
 
 from cdpr_workspace_msgs.msg import Reachability
 
+from ..config_file import short
 from ..path import Follower, PathError
 from ..pose import PoseError
 from . import convert
@@ -46,6 +48,8 @@ from .side_node import SideNode
 QUEUE_DEPTH = 100
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+#: The last sequence number is not known (after several publishers were matched).
+UNKNOWN = -1
 #: Largest | |q| - 1 | of a query's orientation.
 QUATERNION_TOLERANCE = 1e-3
 CABLE_NAMES = [f"cable_{i + 1}" for i in range(6)]
@@ -58,13 +62,16 @@ class Stream:
         self.node = node
         self._follower: Follower | None = None
         self._follower_of = None  # the settings it was made for
+        self._last_sequence: int | None = None  # of the last query (one publisher)
         self.side = SideNode(node, "stream")  # its own node and executor thread
         self.reachability_pub = self.side.node.create_publisher(Reachability, self.side.name("reachability"),
                                                                 STREAM_QOS)
         self.setpoints_pub = self.side.node.create_publisher(JointState, self.side.name("cable_setpoints"),
                                                              STREAM_QOS)
+        # The last publisher gone: the next query's numbers are a new writer's.
+        events = SubscriptionEventCallbacks(matched=self._on_matched)
         self.subscription = self.side.node.create_subscription(PoseStamped, self.side.name("query"), self.on_query,
-                                                               STREAM_QOS)
+                                                               STREAM_QOS, event_callbacks=events)
 
     def reset(self) -> None:
         """Forget the followed branch (the robot changed, say)."""
@@ -82,7 +89,9 @@ class Stream:
             self._follower_of = key
         return self._follower
 
-    def on_query(self, msg: PoseStamped) -> None:
+    def on_query(self, msg: PoseStamped, info: dict) -> None:
+        """One query; ``info``: rclpy's message info (its sequence number counts drops)."""
+        self._count_gaps(info)
         answer = Reachability(header=msg.header)
         try:
             self._answer(msg, answer)
@@ -91,8 +100,35 @@ class Stream:
             answer.message = self.node.internal_message(error)
         self.reachability_pub.publish(answer)
 
+    def _on_matched(self, status) -> None:
+        if status.current_count == 0:
+            self._last_sequence = None
+
+    def _count_gaps(self, info) -> None:
+        """Count the queries lost before this one: a gap in the publisher's
+        sequence numbers (rmw's publication_sequence_number, 1, 2, ... per
+        writer).  rclpy does not say which writer sent a message, so gaps are
+        counted while one publisher is matched (a controller's usual case).  A
+        number not above the last one is a new publisher's: its queries before
+        this one (1 to seq - 1) never reached the node either."""
+        seq = int((info or {}).get("publication_sequence_number") or 0)
+        if seq <= 0 or self.subscription.get_publisher_count() != 1:
+            self._last_sequence = UNKNOWN  # several writers: nothing to compare with
+            return
+        last, self._last_sequence = self._last_sequence, seq
+        if last == UNKNOWN:
+            return
+        if last is None or seq <= last:
+            last = 0
+        if seq > last + 1:
+            self.node.count("stream_dropped", seq - last - 1)
+
     def _answer(self, msg: PoseStamped, answer: Reachability) -> None:
         try:
+            frame, expected = msg.header.frame_id, self.node.settings.frame_id
+            if frame and frame != expected:
+                raise convert.RequestError(f"query.header.frame_id: got {short(frame)}, expected {expected!r} "
+                                           "(the node's frame_id parameter) or empty; no frame is transformed")
             q = msg.pose.orientation
             norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
             if not abs(norm - 1.0) <= QUATERNION_TOLERANCE:
