@@ -16,7 +16,7 @@ import pytest
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from cdpr_workspace.ros.bag import BagError, BagWriter
+from cdpr_workspace.ros.bag import BagWriter
 from cdpr_workspace.ros.bag_recovery import recover
 
 from .test_bag_crash import mcap_count, rosbags_strings
@@ -177,3 +177,26 @@ def test_the_cli_reports_what_it_did(tmp_path):
     again = run_cli(tmp_path / "b")
     assert again.returncode == 0 and json.loads(again.stdout)["already_complete"]
     assert "already complete" in again.stderr
+
+
+def test_metadata_follows_the_messages_without_a_close(tmp_path):
+    """metadata.yaml counts the messages within METADATA_PERIOD of the last one,
+    with no later message to trigger it: a killed writer leaves it current."""
+    import yaml
+
+    from cdpr_workspace.ros.bag import METADATA_PERIOD
+
+    bag = BagWriter(tmp_path / "m")
+    bag.add_topic("/t", "std_msgs/msg/String", [])
+    for k in range(3):
+        bag.write("/t", serialize_message(String(data=f"m{k}")), time.time_ns())
+    deadline = time.monotonic() + 3 * METADATA_PERIOD + 2
+
+    def count() -> int:
+        info = yaml.safe_load((tmp_path / "m" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        return info["message_count"]
+
+    while count() != 3 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert count() == 3
+    bag._stream.close()  # as a kill: never closed

@@ -14,8 +14,9 @@ complete MCAP after every message: a killed process (SIGKILL included) leaves
 a bag that rosbags, mcap and ros2 bag read, every message in it.  The OS has
 the bytes once ``write`` returns; ``fsync`` runs at most every FSYNC_PERIOD
 seconds and at close (a power cut loses at most that much).  ``metadata.yaml``
-is written at open, at each new topic, at most every METADATA_PERIOD seconds
-and at close.  A write that fails (disk full) is rolled back to the last
+is written at open, at each new topic, within METADATA_PERIOD seconds of each
+message (a thread of the writer rewrites it when messages came since) and at
+close.  A write that fails (disk full) is rolled back to the last
 complete message and raises :class:`BagError`; what was written stays
 readable.  ``bag_recovery.recover`` rebuilds a finished bag from any leftover file.
 """
@@ -247,7 +248,20 @@ class BagWriter:
         self._metadata_written = 0.0
         self.closed = False
         self.error: str | None = None  # why recording stopped, when a write failed
+        self._dirty = False  # messages written since metadata.yaml was
         self._write_metadata()
+        # metadata.yaml follows the messages within METADATA_PERIOD even when no
+        # message comes after the last one (a killed process leaves it current).
+        self._stop = threading.Event()
+        threading.Thread(target=self._keep_metadata, name="bag_metadata", daemon=True).start()
+
+    def _keep_metadata(self) -> None:
+        while not self._stop.wait(METADATA_PERIOD):
+            with self._lock:
+                if self.closed:
+                    return
+                if self._dirty:
+                    self._try_metadata()
 
     def _write_metadata(self) -> None:
         """metadata.yaml as it stands now, replaced atomically."""
@@ -256,6 +270,7 @@ class BagWriter:
         tmp.write_text(text)
         os.replace(tmp, self.directory / "metadata.yaml")
         self._metadata_written = time.monotonic()
+        self._dirty = False
 
     def add_topic(self, topic: str, type_name: str, qos_profiles: list[dict]) -> None:
         """Declare a topic of a type before its first message (idempotent).  The
@@ -308,6 +323,7 @@ class BagWriter:
             entry.count += 1
             self._first = log_time if self._first is None else min(self._first, log_time)
             self._last = log_time if self._last is None else max(self._last, log_time)
+            self._dirty = True
             if time.monotonic() - self._metadata_written >= METADATA_PERIOD:
                 self._try_metadata()
 
@@ -369,6 +385,7 @@ class BagWriter:
     def _abandon(self) -> None:
         """Stop after a failed write: the file keeps its last complete state."""
         self.closed = True
+        self._stop.set()
         self._try_metadata()
         try:
             self._stream.close()
@@ -384,6 +401,7 @@ class BagWriter:
             if self.closed:
                 return
             self.closed = True
+            self._stop.set()
             info = self.metadata()
             try:
                 self._writer.add_metadata("rosbag2",

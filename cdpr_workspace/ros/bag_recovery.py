@@ -88,14 +88,18 @@ class _Scanner:
         self.damaged = 0  # regions skipped
         self.dropped_bytes = 0
 
-    def _plausible(self, pos: int) -> bool:
-        """A record header at ``pos`` whose length fits the file (or the end)."""
+    def _plausible(self, pos: int, cut_ok: bool = False) -> bool:
+        """A record header at ``pos`` whose length fits the file (or the end);
+        ``cut_ok``: a record cut off by the end of the file counts too (what a
+        crash mid-write leaves)."""
         data = self.data
         if pos == len(data) or data[pos:pos + 8] == MCAP_MAGIC:
             return True
-        if pos + 9 > len(data) or data[pos] not in self.parsers:
+        if data[pos] not in self.parsers:
             return False
-        return pos + 9 + struct.unpack_from("<Q", data, pos + 1)[0] <= len(data)
+        if pos + 9 > len(data):
+            return cut_ok
+        return cut_ok or pos + 9 + struct.unpack_from("<Q", data, pos + 1)[0] <= len(data)
 
     def record_at(self, pos: int):
         """(record, end offset) of a valid record at ``pos``, else None."""
@@ -141,8 +145,11 @@ class _Scanner:
         while pos < len(data):
             if data[pos:pos + 8] == MCAP_MAGIC and pos + 8 == len(data):
                 return  # the closing magic
+            # A record is taken when it parses and what follows starts like a
+            # record (or the file's end, or a record the end cut off): a record
+            # whose tail was overwritten is not taken with garbage in it.
             found = self.record_at(pos)
-            if found is None or not self._plausible(found[1]):
+            if found is None or not self._plausible(found[1], cut_ok=True):
                 nxt = self._resync(pos + 1)
                 self.damaged += 1
                 self.dropped_bytes += nxt - pos
