@@ -11,6 +11,7 @@ import json
 import math
 import os
 import sys
+import time
 from collections.abc import Sequence
 
 from pathlib import Path
@@ -303,6 +304,9 @@ def _run_ik(args) -> int:
     solutions = solve_ik(robot, position, rpy_to_matrix(rpy), all_solutions=args.all)
     json.dump(ik_payload(robot, position, rpy, solutions), sys.stdout, indent=2)
     sys.stdout.write("\n")
+    if not solutions:
+        print(f"cdpr-workspace: no IK solution found at position {position} m, rpy {rpy} rad "
+              "(\"solutions\": [])", file=sys.stderr)
     return 0
 
 
@@ -317,6 +321,8 @@ def _run_fk(args) -> int:
     json.dump({"robot": robot.name, "rest_length": rest, "solutions": [f.as_dict() for f in found]}, sys.stdout,
               indent=2)
     sys.stdout.write("\n")
+    if not found:
+        print(f"cdpr-workspace: no pose found for the rest lengths {rest} m (\"solutions\": [])", file=sys.stderr)
     return 0
 
 
@@ -411,6 +417,8 @@ def _run_atlas_query(args) -> int:
         answer = query(args.file, _finite(args.position, "--position"), rpy)
     json.dump(answer, sys.stdout, indent=2)
     sys.stdout.write("\n")
+    if answer["out_of_range"]:
+        print(f"cdpr-workspace: out of the atlas's range: {answer['out_of_range']}", file=sys.stderr)
     return 0
 
 
@@ -429,7 +437,12 @@ def _certify_options(args) -> tuple[int | None, int]:
     return args.certify_depth, workers
 
 
-def _certify_cells(robot, section, limits, certificates, depth, workers) -> dict | None:
+def _cut(summary: dict) -> str:
+    """"; truncated: why" for a certification summary cut by a budget or a cancel."""
+    return f"; truncated: {summary['truncated_reason']}" if summary.get("truncated") else ""
+
+
+def _certify_cells(robot, section, limits, certificates, depth, workers, deadline=None) -> dict | None:
     """The certified cells of ``section`` with a progress bar; None when the
     section has no closed border to fill."""
     from tqdm import tqdm
@@ -446,11 +459,12 @@ def _certify_cells(robot, section, limits, certificates, depth, workers) -> dict
             bar.update(done - bar.n)
 
         cells = certify_section_cells(robot, section, limits, depth=depth, progress=progress,
-                                      pose_certificates=certificates["poses"], workers=workers)
+                                      pose_certificates=certificates["poses"], workers=workers, deadline=deadline)
     s = cells["summary"]
     print(f"cdpr-workspace: certified in {s['certified_area']:.4f} m^2, out {s['certified_out_area']:.4f} m^2, "
           f"undecided {s['undecided_area']:.4f} m^2 (depth {s['depth']}, {s['cells_tested']} cells tested, "
-          f"{s['steps_certified']} of {s['steps']} steps of one branch), {s['seconds']:.1f} s", file=sys.stderr)
+          f"{s['steps_certified']} of {s['steps']} steps of one branch), {s['seconds']:.1f} s" + _cut(s),
+          file=sys.stderr)
     return cells
 
 
@@ -473,18 +487,22 @@ def _run_section(args) -> int:
     request = section_request(args, robot)
     from .border import cross_section
 
+    started = time.monotonic()
+    # The time budget covers the whole request: the section, then its certification.
+    deadline = None if request.time_budget is None else started + request.time_budget
     result = cross_section(robot, request)
     data = result.to_dict()
     certificates = cells = None
     if args.certify:
         from .certify import add_to_json, certify_section
 
-        certificates = certify_section(robot, result)
+        certificates = certify_section(robot, result, deadline=deadline)
         data = add_to_json(data, certificates)
         s = data["certificates"]
         print(f"cdpr-workspace: certified {s['in_poses_certified']} of {s['in_poses']} in border poses and "
-              f"{s['vertices_certified']} of {s['vertices']} polygon vertices, {s['seconds']:.1f} s", file=sys.stderr)
-        cells = _certify_cells(robot, result, request.limits, certificates, depth, workers)
+              f"{s['vertices_certified']} of {s['vertices']} polygon vertices, {s['seconds']:.1f} s"
+              + _cut(s), file=sys.stderr)
+        cells = _certify_cells(robot, result, request.limits, certificates, depth, workers, deadline)
         data = _add_cells(data, cells)
     _emit_json(args.json, json.dumps(data, separators=(",", ":")))
     if args.csv:
@@ -535,6 +553,15 @@ def _checked_path(path: str, option: str) -> None:
         raise UsageError(f"{option}: {path!r} is a directory, expected a file name")
     if target.exists() and not target.is_file():
         raise UsageError(f"{option}: {path!r} is not a regular file")
+    # Writable now, before any work (opened without truncating; a file made
+    # for the test is removed again).
+    existed = target.exists()
+    try:
+        os.close(os.open(target, os.O_WRONLY | os.O_CREAT, 0o644))
+    except OSError as error:
+        raise UsageError(f"{option}: cannot write {path!r} ({error.strerror or error})") from None
+    if not existed:
+        target.unlink(missing_ok=True)
 
 
 def _writing(write, path: str, option: str) -> None:

@@ -1,6 +1,7 @@
 """Run every bad input of test/bad_inputs.py through the command line and the
 services, and write the outcome table into docs/reliability.md (from
-docs/reliability.template.md).  Run: .venv/bin/python scripts/reliability_report.py
+docs/reliability.template.md), with bench/bench_hostile.py's table of the hostile
+cases.  Run: .venv/bin/python scripts/reliability_report.py
 """
 
 from __future__ import annotations
@@ -53,8 +54,14 @@ def main() -> None:
                 rows.append(f"| {k} | {entry.name} | {cli} | {service} |")
     finally:
         running.stop()
+    import subprocess
+    from datetime import date
+
+    hostile = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_hostile.py")], capture_output=True,
+                             text=True, check=True, timeout=1200).stdout.strip()
     template = (ROOT / "docs" / "reliability.template.md").read_text()
-    (ROOT / "docs" / "reliability.md").write_text(template.replace("{{MATRIX}}", "\n".join(rows)))
+    text = template.replace("{{MATRIX}}", "\n".join(rows)).replace("{{HOSTILE}}", hostile)
+    (ROOT / "docs" / "reliability.md").write_text(text.replace("{{HOSTILE_DATE}}", date.today().isoformat()))
     print(f"{len(ALL)} inputs written to docs/reliability.md", file=sys.stderr)
 
 
