@@ -149,8 +149,10 @@ def _draw_winches(ax, winches: np.ndarray, fontsize: int = 8) -> None:
 
 
 def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:
-    """One row per border pose: x, y [m], status, condition, violated, then the IK
-    solution it keeps: fx, fz [N], rest length [m], tension at the winch [N]."""
+    """One row per border pose: x, y [m], status, condition, violated, then its
+    IK solution: fx, fz [N], rest length [m], tension at the winch [N]; empty
+    cells for a pose without a solution of its own (singular, no_solution: the
+    solution it was tried from is a neighbour's, not its own)."""
     w = robot.cable_weight
     header = ["x_m", "y_m", "status", "condition", "violated"]
     for name, unit in (("fx", "N"), ("fz", "N"), ("rest_length", "m"), ("tension_at_winch", "N")):
@@ -161,7 +163,10 @@ def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:
     for k in range(len(section.x)):
         row = [f"{section.x[k]:.6f}", f"{section.y[k]:.6f}", "in" if section.inside[k] else "out",
                str(section.condition[k]), "|".join(section.violated[k])]
-        row += [f"{v:.9g}" for v in np.concatenate([s[k, :, 0], s[k, :, 1], s[k, :, 2], tension[k]])]
+        if section.own_solution[k]:
+            row += [f"{v:.9g}" for v in np.concatenate([s[k, :, 0], s[k, :, 1], s[k, :, 2], tension[k]])]
+        else:
+            row += [""] * 24
         lines.append(",".join(row))
     path = Path(path)
     path.write_text("\n".join(lines) + "\n")

@@ -37,6 +37,14 @@ def test_ik_all_and_rpy(capsys):
     assert all(s["residual"] < 1e-9 for s in data["solutions"])
 
 
+def test_an_empty_ik_answer_says_so_on_stderr(capsys):
+    """The README's turned-platform example has no solution: the JSON's empty
+    list is not the only word of it."""
+    code, out, err = run(capsys, "ik", "--position", "3.2", "7.5", "2.5", "--rpy", "0.1", "-0.05", "0.3")
+    assert code == 0 and json.loads(out)["solutions"] == []
+    assert err.startswith("cdpr-workspace: no IK solution found at position [3.2, 7.5, 2.5] m")
+
+
 @pytest.mark.parametrize(
     "argv,needle",
     [
@@ -106,6 +114,11 @@ def test_section_writes_json_csv_and_plot(tmp_path, capsys):
     assert len(data["max_tension_at_winch"]) == 6 and not data["stats"]["truncated"]
     rows = (tmp_path / "s.csv").read_text().splitlines()
     assert len(rows) == len(data["points"]) + 1 and rows[0].startswith("x_m,y_m,status,condition")
+    # A pose without a solution of its own has empty IK cells, never a neighbour's numbers.
+    cells = [row.split(",") for row in rows[1:]]
+    empty = [c for c in cells if c[3] in ("singular", "no_solution")]
+    assert all(c[5:] == [""] * 24 for c in empty)
+    assert all(len(c) == 29 and all(v != "" for v in c[5:]) for c in cells if c[2] == "in")
     assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
