@@ -19,9 +19,10 @@ CLI = [sys.executable, "-m", "cdpr_workspace.cli"]
 
 
 def alias_bomb(path: Path) -> Path:
-    lines = ["a0: &a0 [1, 2, 3, 4, 5, 6, 7, 8, 9]"]
-    lines += [f"a{k}: &a{k} [*a{k - 1}, *a{k - 1}, *a{k - 1}, *a{k - 1}]" for k in range(1, 30)]
-    path.write_text("\n".join(lines + ["waypoints: [*a29]"]) + "\n")
+    """1 KB of YAML whose first waypoint expands to 9 * 4**29 numbers."""
+    lines = ["waypoints:", "  - - &a0 [1, 2, 3, 4, 5, 6, 7, 8, 9]"]
+    lines += [f"    - &a{k} [*a{k - 1}, *a{k - 1}, *a{k - 1}, *a{k - 1}]" for k in range(1, 30)]
+    path.write_text("\n".join(lines) + "\n")
     return path
 
 

@@ -137,10 +137,11 @@ def parse_yaml(text: str, source: str, what: str) -> Any:
         raise ConfigError(f"{what}: {short(source)} is not valid YAML{where}: {problem}") from None
 
 
-def check_keys(mapping: dict, allowed, field: str, source: str, kind: str = "key") -> None:
+def check_keys(mapping: dict, allowed, field: str, source: str, kind: str = "key", what: str = "robot file") -> None:
     """Refuse keys of ``mapping`` not in ``allowed``, with the line and a suggestion.
     ``source``: the file (quoted in the message) or, in angle brackets, where the
-    keys came from ("<-p>")."""
+    keys came from ("<-p>"); ``what``: the kind of file, named when ``field`` is
+    empty."""
     allowed = list(allowed)
     for key in mapping:
         if key in allowed:
@@ -151,7 +152,7 @@ def check_keys(mapping: dict, allowed, field: str, source: str, kind: str = "key
         if not close:
             # A key unlike any of ours is not echoed: a file that is not a robot
             # (or parameter) file does not have its content shown.
-            raise ConfigError(f"{field or 'robot file'}: an unknown {kind} in {where}; expected one of "
+            raise ConfigError(f"{field or what}: an unknown {kind} in {where}; expected one of "
                               + ", ".join(allowed))
         name = f"{field}.{key}" if field else str(key)
         if len(name) > ECHO_CHARS:

@@ -596,7 +596,7 @@ def _yaml_path(text: str, name: str):
     try:
         data = parse_yaml(text, name, "path file")
         if isinstance(data, dict):
-            check_keys(data, ("waypoints",), "", name)
+            check_keys(data, ("waypoints",), "", name, what="path file")
             if "waypoints" not in data:
                 raise PathError(f"{name}: expected 'waypoints:' with a list of waypoints")
             data = data["waypoints"]
@@ -608,7 +608,7 @@ def _yaml_path(text: str, name: str):
         for k, item in enumerate(data):
             where = f"{name}: waypoints[{k}]"
             if isinstance(item, dict):
-                check_keys(item, ("position", "rpy"), f"waypoints[{k}]", name)
+                check_keys(item, ("position", "rpy"), f"waypoints[{k}]", name, what="path file")
                 if "position" not in item:
                     raise PathError(f"{where}: position is missing, expected [x, y, z] in m")
                 parts = [(item["position"], 3, "position", "m")] + (

@@ -226,17 +226,22 @@ def test_path_files_are_read_strictly(tmp_path, text, needle):
 
 
 def test_a_path_file_alias_bomb_is_refused_quickly(tmp_path):
-    """1 KB of nested aliases: the error's echo is bounded, never the expanded value."""
-    lines = ["a0: &a0 [1, 2, 3, 4, 5, 6, 7, 8, 9]"]
-    for k in range(1, 30):
-        lines.append(f"a{k}: &a{k} [*a{k - 1}, *a{k - 1}, *a{k - 1}, *a{k - 1}]")
-    lines.append("waypoints: [*a29]")
-    path = write(tmp_path, "bomb.yaml", "\n".join(lines) + "\n")
+    """1 KB of nested aliases in the first waypoint: the error's echo is bounded,
+    never the expanded value (it took 22 s and 1 GB)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("bench_hostile", Path(__file__).parents[1] / "bench" /
+                                                  "bench_hostile.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    path = bench.alias_bomb(tmp_path / "bomb.yaml")
     assert path.stat().st_size < 2000
     t0 = time.perf_counter()
     with pytest.raises(PathError) as error:
         read_path_file(path)
     assert time.perf_counter() - t0 < 3.0 and len(str(error.value)) < 400
+    assert "waypoints[0]: got [[1, 2, 3, 4, 5, 6, ...], [[1, 2, 3, 4, 5, 6, ...]," in str(error.value)
 
 
 def test_a_huge_csv_field_is_one_line_error(tmp_path, capsys):
