@@ -38,7 +38,8 @@ def killed_bag(directory: Path) -> Path:
     bag.add_topic("/t", "std_msgs/msg/String", [])
     for k in range(60):
         bag.write("/t", serialize_message(String(data=f"m{k:03d}" + "x" * 40)), time.time_ns())
-    bag._stream.close()
+    bag.flush()
+    bag._abandon()  # as SIGKILL after the chunk reached the disk
     (file,) = directory.glob("*.mcap")
     data = bytearray(file.read_bytes())
     data[len(data) // 2:len(data) // 2 + 600] = bytes(600)

@@ -171,6 +171,17 @@ def test_signal_leaves_a_readable_bag_with_every_cloud(tmp_path, robot, sig):
             np.testing.assert_allclose(points["x"], s.x, atol=1e-6)
             np.testing.assert_allclose(points["y"], s.y, atol=1e-6)
     np.testing.assert_allclose(got[1]["x"], [p.x for p in response.points], atol=1e-6)
+    # Indexed as rosbag2 writes it: the seeking reader finds every message
+    # through the summary's chunk and message indexes (what Foxglove opens).
+    from mcap.reader import SeekingReader
+
+    (file,) = bag_dir.glob("*.mcap")
+    with open(file, "rb") as f:
+        reader = SeekingReader(f)
+        summary = reader.get_summary()
+        assert summary.chunk_indexes and all(i.message_index_offsets for i in summary.chunk_indexes)
+        count = summary.statistics.message_count
+        assert count >= 4 and sum(1 for _ in reader.iter_messages()) == count  # two clouds, their markers
 
 
 def test_standalone_recorder(tmp_path, robot):

@@ -141,7 +141,7 @@ def test_sighup_ends_the_node_like_sigint(tmp_path):
 def test_a_full_disk_stops_recording_with_one_error_and_keeps_the_bag(tmp_path):
     """A file-size limit of 1 MB stands for a full disk: the write that does not
     fit raises BagError (ENOSPC and EFBIG take the same path), the file goes back
-    to its last complete message, and every message before stays readable."""
+    to its last complete chunk, and every message before stays readable."""
     script = f"""
 import resource, signal, time
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
@@ -159,16 +159,19 @@ for k in range(40):
         errors += 1
         print("ERROR", error)
         break
-print("WRITTEN", bag.message_count, "ERRORS", errors, "CLOSED", bag.closed)
+print("WRITTEN", bag.message_count, "ON_DISK", bag.messages_on_disk, "ERRORS", errors, "CLOSED", bag.closed)
 bag.close()
 """
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "failed" in done.stdout and "recording stopped" in done.stdout
     written = int(done.stdout.split("WRITTEN")[1].split()[0])
-    assert 5 <= written < 10 and "ERRORS 1 CLOSED True" in done.stdout
+    on_disk = int(done.stdout.split("ON_DISK")[1].split()[0])
+    # The chunk that did not fit is lost (a chunk is about 7 of these messages);
+    # every message of the chunks before it stays readable.
+    assert 5 <= on_disk < written < 20 and "ERRORS 1 CLOSED True" in done.stdout
     got = rosbags_strings(tmp_path / "full")
-    assert [s.split()[0] for s in got] == [f"m{k}" for k in range(written)]
+    assert [s.split()[0] for s in got] == [f"m{k}" for k in range(on_disk)]
 
 
 def test_simultaneous_opens_never_share_a_directory(tmp_path):
@@ -192,9 +195,11 @@ def test_recover_drops_a_cut_off_last_record(tmp_path):
     bag.add_topic("/t", "std_msgs/msg/String", [])
     for k in range(5):
         bag.write("/t", serialize_message(String(data=f"m{k}")), time.time_ns())
+        bag.flush()  # a chunk each
+    bag._abandon()
     (file,) = (tmp_path / "cut").glob("*.mcap")
     data = file.read_bytes()
-    file.write_bytes(data[:-37 - 10])  # the footer and part of the last message gone, as in a crash mid-write
+    file.write_bytes(data[:data.rindex(b"m4") + 1])  # the last chunk cut in the middle, as in a crash mid-write
     report = recover(tmp_path / "cut")
     assert report.messages == 4 and report.dropped_bytes > 0
     assert rosbags_strings(tmp_path / "cut") == [f"m{k}" for k in range(4)]

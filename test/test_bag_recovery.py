@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import os
-import struct
 import subprocess
 import sys
 import time
@@ -31,7 +30,8 @@ def killed_bag(directory: Path, count: int = 60, payload: int = 40) -> Path:
     bag.add_topic("/t", "std_msgs/msg/String", [])
     for k in range(count):
         bag.write("/t", serialize_message(String(data=f"m{k:03d}" + "x" * payload)), time.time_ns())
-    bag._stream.close()  # as SIGKILL: no close(), no summary
+    bag.flush()
+    bag._abandon()  # as SIGKILL after the chunk reached the disk: no close(), no summary
     (file,) = directory.glob("*.mcap")
     return file
 
@@ -95,24 +95,12 @@ def test_a_file_that_is_not_mcap_is_refused_untouched(tmp_path, content):
     assert (directory / "b_0.mcap").read_bytes() == content
 
 
-def _replace_record(file: Path, opcode: int, mutate) -> None:
-    """Rewrite the first record of ``opcode`` with ``mutate(content) -> content``."""
-    data = file.read_bytes()
-    pos = 8
-    while pos < len(data):
-        op, length = data[pos], struct.unpack_from("<Q", data, pos + 1)[0]
-        if op == opcode:
-            content = mutate(data[pos + 9:pos + 9 + length])
-            file.write_bytes(data[:pos] + bytes([op]) + struct.pack("<Q", len(content)) + content
-                             + data[pos + 9 + length:])
-            return
-        pos += 9 + length
-    raise AssertionError("no such record")
-
-
-def raw_bag(directory: Path, qos: str = "[]\n", schema: bytes = b"string data\n", count: int = 5) -> None:
+def raw_bag(directory: Path, qos: str = "[]\n", schema: bytes = b"string data\n", count: int = 5,
+            schema_of_channel: int | None = None, stray_channel: int | None = None) -> None:
     """An MCAP written by mcap's own writer, with no metadata.yaml: a channel's
-    QoS text and a schema's bytes as given."""
+    QoS text and a schema's bytes as given; ``schema_of_channel``: the schema id
+    the channel names (one not in the file); ``stray_channel``: one more message
+    on that channel id (never declared)."""
     from mcap.writer import Writer
 
     directory.mkdir()
@@ -120,16 +108,18 @@ def raw_bag(directory: Path, qos: str = "[]\n", schema: bytes = b"string data\n"
         writer = Writer(f)
         writer.start(profile="ros2", library="test")
         sid = writer.register_schema("std_msgs/msg/String", "ros2msg", schema)
-        cid = writer.register_channel("/t", "cdr", sid, {"offered_qos_profiles": qos, "topic_type_hash": ""})
+        cid = writer.register_channel("/t", "cdr", schema_of_channel or sid,
+                                      {"offered_qos_profiles": qos, "topic_type_hash": ""})
         for k in range(count):
             writer.add_message(cid, k + 1, serialize_message(String(data=f"m{k}")), k + 1)
+        if stray_channel is not None:
+            writer.add_message(stray_channel, count + 1, serialize_message(String(data="stray")), count + 1)
         writer.finish()
 
 
 def test_unknown_channels_schemas_and_bad_qos_are_dropped_not_tracebacks(tmp_path):
     # A channel pointing at a schema that is not in the file: its messages dropped.
-    file = killed_bag(tmp_path / "a", count=5)
-    _replace_record(file, 0x04, lambda c: c[:2] + struct.pack("<H", 77) + c[4:])
+    raw_bag(tmp_path / "a", schema_of_channel=77)
     report = recover(tmp_path / "a")
     assert report.messages == 0 and report.dropped_messages == 5
     # Unreadable QoS YAML: the topic is kept, without QoS.
@@ -141,12 +131,9 @@ def test_unknown_channels_schemas_and_bad_qos_are_dropped_not_tracebacks(tmp_pat
     assert recover(tmp_path / "c").messages == 5
     assert mcap_count(tmp_path / "c") == (5, 5)
     # A message of a channel the file never declared: dropped, the others kept.
-    file = killed_bag(tmp_path / "d", count=5)
-    data = file.read_bytes()
-    first = data.index(b"m000") - 8 - 8 - 8 - 4 - 2  # channel id: before sequence, times and the CDR header
-    file.write_bytes(data[:first] + struct.pack("<H", 99) + data[first + 2:])
+    raw_bag(tmp_path / "d", stray_channel=99)
     report = recover(tmp_path / "d")
-    assert report.messages == 4 and report.dropped_messages == 1
+    assert report.messages == 5 and report.dropped_messages == 1
 
 
 def test_directories_and_pipes_in_the_bag_are_one_line_errors(tmp_path):
@@ -199,4 +186,76 @@ def test_metadata_follows_the_messages_without_a_close(tmp_path):
     while count() != 3 and time.monotonic() < deadline:
         time.sleep(0.1)
     assert count() == 3
-    bag._stream.close()  # as a kill: never closed
+    bag._abandon()  # as a kill: never closed
+
+
+def test_a_closed_bag_is_chunked_and_indexed(tmp_path):
+    """What Foxglove's indexed reader needs: chunk indexes with message indexes
+    in the summary; mcap's seeking reader reads every message through them and
+    seeks by time."""
+    from mcap.reader import SeekingReader
+
+    bag = BagWriter(tmp_path / "i")
+    bag.add_topic("/a", "std_msgs/msg/String", [])
+    bag.add_topic("/b", "std_msgs/msg/String", [])
+    t0 = 1_700_000_000_000_000_000
+    for k in range(3000):
+        bag.write("/a" if k % 3 else "/b", serialize_message(String(data=f"m{k}" + "x" * 500)), t0 + k * 1000)
+        if k % 700 == 0:
+            bag.flush()
+    bag.close()
+    (file,) = (tmp_path / "i").glob("*.mcap")
+    with open(file, "rb") as f:
+        reader = SeekingReader(f)
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == 3000 and len(summary.chunk_indexes) >= 3
+        assert all(index.message_index_offsets for index in summary.chunk_indexes)
+        assert sum(1 for _ in reader.iter_messages()) == 3000
+        later = [m.log_time for _, _, m in reader.iter_messages(start_time=t0 + 2500 * 1000)]
+        assert later == [t0 + k * 1000 for k in range(2500, 3000)]
+        assert sum(1 for _ in reader.iter_messages(topics=["/b"])) == 1000
+
+
+def test_a_killed_writer_loses_at_most_the_last_chunk_period(tmp_path):
+    """Messages written more than CHUNK_PERIOD before a kill are on disk, read
+    by the streaming reader, with no write after them to push them out."""
+    from mcap.reader import NonSeekingReader
+
+    from cdpr_workspace.ros.bag import CHUNK_PERIOD
+
+    bag = BagWriter(tmp_path / "k")
+    bag.add_topic("/t", "std_msgs/msg/String", [])
+    for k in range(50):
+        bag.write("/t", serialize_message(String(data=f"m{k}")), time.time_ns())
+    time.sleep(CHUNK_PERIOD * 1.5 + 0.5)
+    bag.write("/t", serialize_message(String(data="last")), time.time_ns())
+    bag._abandon()  # as SIGKILL: the last message was still in memory
+    (file,) = (tmp_path / "k").glob("*.mcap")
+    with open(file, "rb") as f:
+        got = [m.data for _, _, m in NonSeekingReader(f).iter_messages()]
+    assert len(got) == 50
+
+
+def test_an_unchunked_bag_is_rebuilt_with_indexes(tmp_path):
+    """A finished bag without chunks (as this package wrote them before): recover
+    rebuilds it chunked and indexed, the original kept."""
+    from mcap.reader import SeekingReader
+    from mcap.writer import Writer
+
+    directory = tmp_path / "old"
+    directory.mkdir()
+    with open(directory / "old_0.mcap", "wb") as f:
+        writer = Writer(f, use_chunking=False)
+        writer.start(profile="ros2", library="test")
+        sid = writer.register_schema("std_msgs/msg/String", "ros2msg", b"string data\n")
+        cid = writer.register_channel("/t", "cdr", sid, {"offered_qos_profiles": "[]\n", "topic_type_hash": ""})
+        for k in range(7):
+            writer.add_message(cid, k + 1, serialize_message(String(data=f"m{k}")), k + 1)
+        writer.finish()
+    (directory / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  message_count: 7\n")
+    report = recover(directory)  # complete but for its indexes
+    assert not report.complete and report.messages == 7 and report.backup.exists()
+    with open(directory / "old_0.mcap", "rb") as f:
+        reader = SeekingReader(f)
+        assert reader.get_summary().chunk_indexes and sum(1 for _ in reader.iter_messages()) == 7
+    assert recover(directory).complete

@@ -7,18 +7,21 @@ metadata ``offered_qos_profiles`` and ``topic_type_hash``, and a ``rosbag2``
 metadata record holding the same YAML as metadata.yaml.  Serialisation of
 messages is the caller's (bytes in); this module does file I/O only.
 
-Crash safety: the MCAP file is written without chunks, and each message (with
-the records before it) goes to the file in one ``pwrite`` together with an
-empty-summary footer that the next write overwrites, so the file on disk is a
-complete MCAP after every message: a killed process (SIGKILL included) leaves
-a bag that rosbags, mcap and ros2 bag read, every message in it.  The OS has
-the bytes once ``write`` returns; ``fsync`` runs at most every FSYNC_PERIOD
-seconds and at close (a power cut loses at most that much).  ``metadata.yaml``
-is written at open, at each new topic, within METADATA_PERIOD seconds of each
-message (a thread of the writer rewrites it when messages came since) and at
-close.  A write that fails (disk full) is rolled back to the last
-complete message and raises :class:`BagError`; what was written stays
-readable.  ``bag_recovery.recover`` rebuilds a finished bag from any leftover file.
+Crash safety and indexes: the MCAP file is chunked and indexed as rosbag2's
+default MCAP profile writes it (chunk and message indexes, statistics and the
+summary at close), so Foxglove's and Lichtblick's indexed reader opens it and
+seeks.  A chunk is closed at least every CHUNK_PERIOD seconds (by a thread of
+the writer when messages wait, and at each new topic) and goes to the file in
+one ``pwrite`` together with an empty-summary footer that the next write
+overwrites, so the file on disk is a complete streamable MCAP after every
+chunk: a killed process (SIGKILL included) loses at most the last
+CHUNK_PERIOD of messages, and ``bag recover`` then rebuilds the summary and
+the indexes.  ``fsync`` runs at most every FSYNC_PERIOD seconds and at close.
+``metadata.yaml`` is written at open, at each new topic, after each chunk (it
+counts the messages on disk) and at close.  A write that fails (disk full) is
+rolled back to the last complete chunk and raises :class:`BagError`; what was
+written stays readable.  ``bag_recovery.recover`` rebuilds a finished bag from
+any leftover file.
 """
 
 from __future__ import annotations
@@ -47,7 +50,12 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 #: makes the file a complete MCAP between two messages.
 OPEN_FOOTER = b"\x02" + struct.pack("<QQQI", 20, 0, 0, 0) + MCAP_MAGIC
 FSYNC_PERIOD = 1.0  # s
-METADATA_PERIOD = 1.0  # s
+#: Longest time a message waits in memory for its chunk to be written [s].
+CHUNK_PERIOD = 1.0
+#: A chunk is closed at this size too (rosbag2's MCAP default is 768 KiB) [bytes].
+CHUNK_BYTES = 786_432
+#: metadata.yaml is rewritten with each chunk, and at most this often [s].
+METADATA_PERIOD = CHUNK_PERIOD
 
 
 class BagError(RuntimeError):
@@ -185,6 +193,9 @@ class _DurableFile:
     def flush(self) -> None:
         pass
 
+    def pending_bytes(self) -> int:
+        return len(self.pending)
+
     def commit(self, final: bool = False) -> None:
         data = bytes(self.pending) + (b"" if final else OPEN_FOOTER)
         try:
@@ -228,13 +239,15 @@ class BagWriter:
         self.directory.mkdir(parents=True, exist_ok=True)
         self.file_name = file_name or f"{self.directory.name}_0.mcap"
         self._stream = _DurableFile(self.directory / self.file_name)
-        # No chunks (each message is on disk when write returns) and no
-        # compression: every reader opens it without extra codecs.
-        self._writer = Writer(self._stream, compression=CompressionType.NONE, use_chunking=False)
+        # Chunked and indexed, without compression: every reader opens it
+        # without extra codecs.
+        self._writer = Writer(self._stream, compression=CompressionType.NONE, use_chunking=True,
+                              chunk_size=CHUNK_BYTES)
         self._writer.start(profile="ros2", library="cdpr_workspace")
         # add_metadata flushes the writer's buffer (the header) first: the file is
         # a complete, empty MCAP from the start.
-        self._writer.add_metadata("cdpr_workspace", {"writer": "unchunked, a complete file after every message"})
+        self._writer.add_metadata("cdpr_workspace", {"writer": f"chunked, a complete file after every chunk "
+                                                               f"(at least every {CHUNK_PERIOD:g} s)"})
         self._stream.commit()
         self._known_schemas = dict(schemas or {})
         # (topic, type) -> its channel: a topic whose type changes while it is
@@ -248,20 +261,39 @@ class BagWriter:
         self._metadata_written = 0.0
         self.closed = False
         self.error: str | None = None  # why recording stopped, when a write failed
-        self._dirty = False  # messages written since metadata.yaml was
+        self._dirty = False  # messages in memory, not yet in a chunk on disk
+        self._chunk_started = time.monotonic()  # when the oldest waiting message came
+        self._on_disk: dict[tuple[str, str], int] = {}  # messages per topic in chunks on disk
         self._write_metadata()
-        # metadata.yaml follows the messages within METADATA_PERIOD even when no
-        # message comes after the last one (a killed process leaves it current).
+        # Messages reach the file within CHUNK_PERIOD even when no message comes
+        # after them (a killed process loses at most that much).
         self._stop = threading.Event()
-        threading.Thread(target=self._keep_metadata, name="bag_metadata", daemon=True).start()
+        threading.Thread(target=self._keep_chunks, name="bag_chunks", daemon=True).start()
 
-    def _keep_metadata(self) -> None:
-        while not self._stop.wait(METADATA_PERIOD):
+    def _keep_chunks(self) -> None:
+        while not self._stop.wait(CHUNK_PERIOD / 4):
             with self._lock:
                 if self.closed:
                     return
-                if self._dirty:
-                    self._try_metadata()
+                if self._dirty and time.monotonic() - self._chunk_started >= CHUNK_PERIOD:
+                    try:
+                        self._commit_chunk()
+                    except BagError:
+                        return
+
+    def _commit_chunk(self) -> None:
+        """Close the chunk in progress and put it on disk, then metadata.yaml
+        (under the lock)."""
+        self._writer.flush()
+        try:
+            self._stream.commit()
+        except OSError as error:
+            self.error = f"bag: writing {str(self.directory)!r} failed ({error.strerror}); recording stopped"
+            self._abandon()
+            raise BagError(self.error) from None
+        self._dirty = False
+        self._on_disk = {key: t.count for key, t in self._topics.items()}
+        self._try_metadata()
 
     def _write_metadata(self) -> None:
         """metadata.yaml as it stands now, replaced atomically."""
@@ -270,7 +302,6 @@ class BagWriter:
         tmp.write_text(text)
         os.replace(tmp, self.directory / "metadata.yaml")
         self._metadata_written = time.monotonic()
-        self._dirty = False
 
     def add_topic(self, topic: str, type_name: str, qos_profiles: list[dict]) -> None:
         """Declare a topic of a type before its first message (idempotent).  The
@@ -285,6 +316,8 @@ class BagWriter:
                 self._schemas[type_name] = self._writer.register_schema(
                     name=type_name, encoding="ros2msg", data=text if isinstance(text, bytes) else text.encode())
             digest = known[1] if known else type_hash(type_name)
+            if self._dirty:  # the messages before the new topic go out first
+                self._commit_chunk()
             channel = self._writer.register_channel(
                 topic=topic,
                 message_encoding="cdr",
@@ -314,22 +347,31 @@ class BagWriter:
                 publish_time=int(log_time if publish_time is None else publish_time),
                 sequence=entry.count,
             )
-            try:
-                self._stream.commit()
-            except OSError as error:
-                self.error = f"bag: writing {str(self.directory)!r} failed ({error.strerror}); recording stopped"
-                self._abandon()
-                raise BagError(self.error) from None
+            if not self._dirty:
+                self._dirty, self._chunk_started = True, time.monotonic()
             entry.count += 1
             self._first = log_time if self._first is None else min(self._first, log_time)
             self._last = log_time if self._last is None else max(self._last, log_time)
-            self._dirty = True
-            if time.monotonic() - self._metadata_written >= METADATA_PERIOD:
-                self._try_metadata()
+            if self._stream.pending_bytes() >= CHUNK_BYTES or time.monotonic() - self._chunk_started >= CHUNK_PERIOD:
+                self._commit_chunk()
 
     @property
     def message_count(self) -> int:
+        """Messages written (those of the chunk in progress included)."""
         return sum(t.count for t in self._topics.values())
+
+    @property
+    def messages_on_disk(self) -> int:
+        """Messages in chunks on disk: what a kill now would leave."""
+        return sum(self._on_disk.values())
+
+    def flush(self) -> None:
+        """Put the chunk in progress on disk now (the node does after each
+        border it records: a border is worth a chunk of its own)."""
+        with self._lock:
+            self._check_open()
+            if self._dirty:
+                self._commit_chunk()
 
     def size_bytes(self) -> int:
         """Bytes of the bag's files on disk now."""
@@ -339,9 +381,11 @@ class BagWriter:
             return 0
 
     def metadata(self) -> dict:
+        """metadata.yaml's content: the messages in chunks on disk."""
         start = self._first or 0
         duration = (self._last or 0) - start
-        count = self.message_count
+        on_disk = {key: self._on_disk.get(key, 0) for key in self._topics}
+        count = sum(on_disk.values())
         return {
             "version": BAG_VERSION,
             "storage_identifier": "mcap",
@@ -357,9 +401,9 @@ class BagWriter:
                         "offered_qos_profiles": t.qos,
                         "type_description_hash": t.hash,
                     },
-                    "message_count": t.count,
+                    "message_count": on_disk[key],
                 }
-                for t in self._topics.values()
+                for key, t in self._topics.items()
             ],
             "compression_format": "",
             "compression_mode": "",
@@ -402,6 +446,7 @@ class BagWriter:
                 return
             self.closed = True
             self._stop.set()
+            self._on_disk = {key: t.count for key, t in self._topics.items()}  # after finish(), all of them
             info = self.metadata()
             try:
                 self._writer.add_metadata("rosbag2",

@@ -1,7 +1,8 @@
 """``bag recover``: a finished bag from whatever a crash or a damaged disk left.
 
 The MCAP file is read record by record (opcode, length, content, each content
-parsed by the ``mcap`` package's record types).  A record that does not parse —
+parsed by the ``mcap`` package's record types), and so is a chunk whose CRC
+fails.  A record that does not parse —
 a region zeroed or overwritten, a record cut off by a crash — is skipped: the
 scan **resynchronises** on the next offset where a valid record starts and the
 record after it starts validly too, so every intact message after a damaged
@@ -11,8 +12,9 @@ the file is dropped and counted, never a traceback.
 Nothing is lost by recovering:
 
 - a file that is not MCAP (no magic and header) is refused, untouched;
-- a complete bag (an MCAP summary, a metadata.yaml that counts its messages)
-  is left as it is ("already complete");
+- a complete bag (an MCAP summary with chunk indexes, a metadata.yaml that
+  counts its messages) is left as it is ("already complete"); one written
+  unchunked (by an earlier version) is rebuilt chunked and indexed;
 - the recovered bag is written first into a hidden directory beside the
   original; the original is then kept as ``<file>.orig`` (``.orig.1``, ... when
   that name is taken: an earlier backup is never overwritten) before the
@@ -79,11 +81,11 @@ def _parsers():
 class _Scanner:
     """The records of an MCAP file's bytes, skipping what does not parse."""
 
-    def __init__(self, data: bytes):
+    def __init__(self, data: bytes, start: int = len(MCAP_MAGIC)):
         from mcap.data_stream import ReadDataStream
         from mcap.opcode import Opcode
 
-        self.data, self.parsers, self.stream = data, _parsers(), ReadDataStream
+        self.data, self.start, self.parsers, self.stream = data, start, _parsers(), ReadDataStream
         self.message, self.chunk = Opcode.MESSAGE, Opcode.CHUNK
         self.damaged = 0  # regions skipped
         self.dropped_bytes = 0
@@ -139,7 +141,7 @@ class _Scanner:
 
     def records(self):
         data = self.data
-        pos = len(MCAP_MAGIC)
+        pos = self.start
         from mcap.records import Footer
 
         while pos < len(data):
@@ -162,14 +164,25 @@ class _Scanner:
             yield record
 
 
-def _chunk_records(chunk):
-    """The records inside a chunk; none when it is damaged (its CRC fails)."""
+def _chunk_records(chunk, scanner: _Scanner):
+    """The records inside a chunk.  A damaged one (its CRC fails) is scanned
+    record by record like the file, so its intact records are kept; a damaged
+    compressed chunk cannot be, and is dropped whole (counted)."""
     from mcap.stream_reader import breakup_chunk
 
     try:
         return breakup_chunk(chunk, validate_crc=True)
     except Exception:  # noqa: BLE001 -- a damaged chunk: a CRC, a codec or a parse error
-        return None
+        pass
+    if chunk.compression:
+        scanner.damaged += 1
+        scanner.dropped_bytes += len(chunk.data)
+        return []
+    inner = _Scanner(chunk.data, start=0)
+    found = list(inner.records())
+    scanner.damaged += max(1, inner.damaged)
+    scanner.dropped_bytes += inner.dropped_bytes
+    return found
 
 
 def _regular(path: Path, what: str) -> None:
@@ -185,13 +198,17 @@ def _regular(path: Path, what: str) -> None:
 
 
 def _complete(source: Path, directory: Path) -> bool:
-    """An MCAP with its summary, and a metadata.yaml that counts its messages."""
+    """An MCAP with its summary and chunk indexes (an unchunked bag of an older
+    version is rebuilt, for indexed readers), and a metadata.yaml that counts
+    its messages."""
     from mcap.reader import make_reader
 
     try:
         with open(source, "rb") as stream:
             summary = make_reader(stream).get_summary()
         if summary is None or summary.statistics is None:
+            return False
+        if summary.statistics.message_count and not summary.chunk_indexes:
             return False
         info = yaml.safe_load((directory / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
         return int(info["message_count"]) == summary.statistics.message_count
@@ -235,11 +252,7 @@ def recover(directory: str | Path) -> Recovery:
 
     schemas, channels, messages = {}, {}, []
     for record in scanner.records():
-        inner = _chunk_records(record) if isinstance(record, Chunk) else [record]
-        if inner is None:
-            scanner.damaged += 1
-            continue
-        for r in inner:
+        for r in _chunk_records(record, scanner) if isinstance(record, Chunk) else [record]:
             if isinstance(r, Schema):
                 schemas[r.id] = r
             elif isinstance(r, Channel):

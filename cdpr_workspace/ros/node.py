@@ -368,6 +368,7 @@ class WorkspaceNode(Node):
                 try:
                     for publisher, msg in messages:
                         self.bag.write(publisher.topic_name, serialize_message(msg), now)
+                    self.bag.flush()  # on disk at once: a border is worth a chunk of its own
                 except BagError as error:  # once: the bag is closed from here on
                     self.get_logger().error(f"{error}; every message before stays readable")
 
