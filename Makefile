@@ -9,8 +9,11 @@ ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 .PHONY: setup test run bench fuzz load speed docs clean
 
 CLOSURES := $(CURDIR)/cdpr_workspace/_closure_cache.json
+WARM     := $(VENV)/.cdpr_numba_warm
+KERNELS  := $(wildcard cdpr_workspace/*kernel*.py) cdpr_workspace/cable.py cdpr_workspace/conditions.py \
+            cdpr_workspace/jit.py cdpr_workspace/warmup.py
 
-setup: $(STAMP) $(AOT) $(CLOSURES)
+setup: $(STAMP) $(AOT) $(CLOSURES) $(WARM)
 
 # Re-run only when the pins, the package metadata or the interfaces change.
 $(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_defs/CMakeLists.txt msg_defs/package.xml
@@ -43,6 +46,12 @@ $(CLOSURES): $(STAMP) cdpr_workspace/certify.py
 	$(PY) -W ignore::RuntimeWarning -c "from cdpr_workspace.certify import CLOSURE_VARIANTS, closure_sources; \
 	  [closure_sources(*v) for v in CLOSURE_VARIANTS]"
 	test -s $(CLOSURES) && touch $(CLOSURES)
+
+# numba's on-disk cache filled with every signature a serving node uses (its
+# warm-up then loads them in about 2 s instead of compiling for 100 s).
+$(WARM): $(STAMP) $(KERNELS)
+	$(PY) -m cdpr_workspace.warmup
+	touch $(WARM)
 
 test: setup
 	$(ROS_ENV) $(PY) -m pytest -q test

@@ -119,6 +119,8 @@ class WorkspaceNode(Node):
         if self.record_asked:
             self.bag = self._open_bag(Path(record_directory or values["bag_directory"]))
         robot = self.settings.robot
+        if values["warm_up"]:
+            self._warm_up()
         self.get_logger().info(
             f"serving {robot.name} ({robot.source}); services ~/solve_ik, ~/check_pose, ~/check_path, "
             f"~/solve_fk, ~/compute_cross_section, actions ~/compute_cross_section, ~/compute_atlas; streaming ~/query -> "
@@ -127,6 +129,17 @@ class WorkspaceNode(Node):
         )
         if values["compute_on_start"]:
             self._start_timer = self.create_timer(0.0, self._compute_on_start, callback_group=group)
+
+    def _warm_up(self) -> None:
+        """Every compiled path once, before the first request (warmup.py); a
+        warning when numba had to compile (its cache was not filled)."""
+        from ..warmup import warm_up
+
+        settings = self.settings
+        self.get_logger().info("warming up the compiled kernels ...")
+        done = warm_up(settings.robot, settings.seeds, settings.default_conditions,
+                       threads=tuple(sorted({1, settings.section_threads})))
+        (self.get_logger().warning if done.compiled else self.get_logger().info)(done.summary())
 
     # -- live parameters -------------------------------------------------------
 
@@ -322,7 +335,18 @@ class WorkspaceNode(Node):
         return report
 
     def _compute_on_start(self):
+        """The start-up section, on the long-work pool like any section: the
+        executor stays free for the first requests."""
         self.destroy_timer(self._start_timer)
+        self.long_work.submit(self._start_up_section)
+
+    def _start_up_section(self):
+        try:
+            self._run_start_up_section()
+        except Exception as error:  # on the pool: nobody awaits it, so say it here
+            self.get_logger().error(self.internal_message(error))
+
+    def _run_start_up_section(self):
         from cdpr_workspace_msgs.srv import ComputeCrossSection
 
         response = ComputeCrossSection.Response()

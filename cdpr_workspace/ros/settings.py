@@ -45,6 +45,8 @@ PARAMETERS = (
     Parameter("record", False, "record every published border to a bag", False),
     Parameter("bag_directory", "bags", "directory under which each run's bag is created", False),
     Parameter("compute_on_start", False, "compute and publish the robot file's cross-section on start", False),
+    Parameter("warm_up", True, "run each compiled request path once before serving, so no first request "
+              "waits for numba (about 2 s with numba's cache filled by make setup)", False),
     Parameter("atlas_schedulers", [""], "Dask schedulers (tcp:// or tls://host:port) an atlas goal may name; a "
               "Dask cluster runs the code it sends, so none by default ([''])", False),
     Parameter("atlas_max_workers", os.cpu_count() or 1, "most local Dask processes an atlas goal may start "

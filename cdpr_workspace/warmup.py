@@ -1,0 +1,115 @@
+"""Every compiled path a serving node takes, run once before it serves.
+
+A node loads numba (FK needs it), so its kernels are numba's dispatchers, and
+a dispatcher compiles a signature the first time it meets it unless numba's
+on-disk cache has it.  :func:`warm_up` runs one small instance of each request
+the node answers — IK (first and every solution), a pose check with and
+without a seed, a path with its sub-steps and fold detection, the streaming
+follower, FK, cross-sections with polygons on one and on two threads, an atlas
+level's seed scan — so that each signature is compiled or loaded from the
+cache *then*, not inside a controller's first call.  ``make setup`` runs it
+(``python -m cdpr_workspace.warmup``) to fill numba's cache; the node runs it
+at start-up and logs whether anything had to be compiled.  Pure core: no ROS.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import jit
+from .robot import Robot
+
+
+@dataclass(frozen=True)
+class WarmUp:
+    seconds: float
+    #: Kernel signatures numba compiled (its cache did not have them) and loaded from its cache.
+    compiled: int
+    loaded: int
+    steps: tuple[tuple[str, float], ...]
+
+    def summary(self) -> str:
+        text = f"kernels ready in {self.seconds:.1f} s"
+        if self.compiled:
+            slowest = ", ".join(f"{name} {s:.1f} s" for name, s in sorted(self.steps, key=lambda p: -p[1])[:3])
+            text += (f": numba compiled {self.compiled} kernel signatures its on-disk cache did not have "
+                     f"({slowest}); `make setup` fills the cache ahead")
+        return text
+
+
+def _counts() -> tuple[int, int]:
+    """(cache misses, cache hits) of every kernel's dispatcher so far."""
+    misses = hits = 0
+    for k in jit._kernels:
+        stats = getattr(k.dispatcher, "stats", None)
+        if stats is not None:
+            misses += sum(stats.cache_misses.values())
+            hits += sum(stats.cache_hits.values())
+    return misses, hits
+
+
+def warm_up(robot: Robot, seeds=None, conditions=("tension", "ground"), threads: tuple[int, ...] = (1, 2)) -> WarmUp:
+    """Run each of the node's compiled paths once on ``robot`` (module docstring)."""
+    from . import threads as thread_pool
+    from .atlas import AtlasRequest, scan_seeds
+    from .border import SectionRequest, cross_section
+    from .fk import solve_fk
+    from .ik import solve_ik
+    from .path import Follower, PathRequest, check_path
+    from .pose import rpy_to_matrix
+    from .reach import SeedTable, check_pose
+
+    jit.materialize()
+    seeds = seeds if seeds is not None else SeedTable(robot)
+    t0 = time.perf_counter()
+    before = _counts()
+    steps = []
+    z = robot.section_altitude
+    x, y = robot.start_xy
+    identity = np.eye(3)
+    start = np.array([x, y, z])
+
+    def step(name, function):
+        s0 = time.perf_counter()
+        function()
+        steps.append((name, time.perf_counter() - s0))
+
+    solutions = []
+    step("solve_ik", lambda: solutions.extend(solve_ik(robot, start, identity)))
+    step("solve_ik all", lambda: solve_ik(robot, start, rpy_to_matrix((0.0, 0.0, 0.1)), all_solutions=True))
+    step("check_pose", lambda: check_pose(robot, start, identity, conditions, table=seeds))
+    if solutions:
+        step("check_pose seeded", lambda: check_pose(robot, start + 0.01, identity, conditions,
+                                                     seed=solutions[0].unknowns, table=seeds))
+        rest = solutions[0].rest_length
+        step("solve_fk", lambda: solve_fk(robot, rest, start + 0.005, identity))
+    path = np.array([start, start + [0.5, 0.0, 0.0], start + [1.0, 0.3, 0.0]])
+    step("check_path", lambda: check_path(robot, PathRequest(positions=path, conditions=conditions), table=seeds))
+    follower = Follower(robot, conditions, table=seeds)
+    step("stream", lambda: [follower.query(p, identity) for p in (start, start + 0.02)])
+    for n in threads:
+        if thread_pool.check(n) is None:
+            step(f"section on {n} thread(s)", lambda n=n: cross_section(robot, SectionRequest(
+                altitude=z, start=(x, y), alpha=0.25, conditions=conditions, threads=n)))
+    step("atlas scan", lambda: scan_seeds(robot, AtlasRequest(z, z, 1.0, alpha=0.25, conditions=conditions),
+                                          z, identity))
+    after = _counts()
+    return WarmUp(time.perf_counter() - t0, after[0] - before[0], after[1] - before[1], tuple(steps))
+
+
+def main() -> None:
+    """``python -m cdpr_workspace.warmup [ROBOT_FILE]``: fill numba's cache."""
+    import sys
+
+    from .robot import load_robot
+
+    robot = load_robot(sys.argv[1] if len(sys.argv) > 1 else None)
+    done = warm_up(robot)
+    print(f"cdpr_workspace.warmup: {done.summary()} ({done.compiled} compiled, {done.loaded} from the cache)")
+
+
+if __name__ == "__main__":
+    main()
