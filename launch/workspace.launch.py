@@ -5,7 +5,8 @@
 
 Arguments: ``namespace`` (default: none), ``robot_file`` (default: empty, the
 built-in MARIONET-CRANE), ``params_file`` (default: the package's
-config/cdpr_workspace.yaml), ``record`` (true/false, default false: bags under
+config/node_defaults.yaml, the README's parameter table; config/cdpr_workspace.yaml
+is ``make run``'s, with a 1 cm start-up section), ``record`` (true/false, default false: bags under
 ``bag_directory``, default ``bags``), ``log_level`` (default info).
 
 launch is not installable on the machines this package is developed on; the
@@ -27,7 +28,7 @@ def generate_launch_description() -> LaunchDescription:
                               description="robot YAML file; empty: the built-in MARIONET-CRANE"),
         DeclareLaunchArgument(
             "params_file",
-            default_value=PathJoinSubstitution([FindPackageShare("cdpr_workspace"), "config", "cdpr_workspace.yaml"]),
+            default_value=PathJoinSubstitution([FindPackageShare("cdpr_workspace"), "config", "node_defaults.yaml"]),
             description="ROS parameter file (cdpr_workspace: ros__parameters: layout)"),
         DeclareLaunchArgument("record", default_value="false", description="record every published border"),
         DeclareLaunchArgument("bag_directory", default_value="bags", description="where bags are created"),

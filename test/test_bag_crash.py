@@ -108,7 +108,7 @@ def test_a_killed_node_keeps_its_recorded_borders(tmp_path):
         end = time.monotonic() + 90.0
         bag = None
         while time.monotonic() < end:
-            found = list(bags.glob("rosbag2_*/metadata.yaml"))
+            found = list(bags.glob("*_????_??_??-??_??_??/metadata.yaml"))
             # A complete MCAP from the open on: readable while it is being written.
             if found and sum(mcap_count(found[0].parent)) == 4:
                 bag = found[0].parent
@@ -128,13 +128,13 @@ def test_sighup_ends_the_node_like_sigint(tmp_path):
     node = subprocess.Popen([*CLI, "serve", "--record", str(bags), "--ros-args", "-r", "__node:=hup_node"],
                             stderr=subprocess.PIPE, text=True)
     end = time.monotonic() + 60.0
-    while time.monotonic() < end and not list(bags.glob("rosbag2_*/metadata.yaml")):
+    while time.monotonic() < end and not list(bags.glob("*_????_??_??-??_??_??/metadata.yaml")):
         time.sleep(0.1)
     time.sleep(1.0)  # serving
     node.send_signal(signal.SIGHUP)
     _, err = node.communicate(timeout=30)
     assert node.returncode == 0, err
-    (bag,) = bags.glob("rosbag2_*")
+    (bag,) = bags.glob("*_????_??_??-??_??_??")
     assert has_summary(bag) and "closed" in err
 
 

@@ -198,3 +198,12 @@ def test_a_kernel_without_reference_counting_cannot_allocate():
     with pytest.raises(numba.core.errors.NumbaError):  # (a typing error here; "NRT required" for a slice copy)
         allocates(3)
     assert fills(np.empty(4)) == 6.0
+
+
+def test_a_fresh_process_warms_up_from_the_cache_without_compiling():
+    """What a serving node does before it serves (cdpr_workspace.warmup): after
+    make setup, numba's cache has every signature, so nothing compiles."""
+    done = subprocess.run([sys.executable, "-m", "cdpr_workspace.warmup"], capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "(0 compiled," in done.stdout, done.stdout

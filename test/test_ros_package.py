@@ -315,7 +315,7 @@ def test_node_executable_takes_what_launch_passes(tmp_path):
         out, _ = process.communicate(timeout=30)
     assert process.returncode == 0, out
     assert "[DEBUG]" in out  # --log-level debug reached the node's logger
-    bags = list((tmp_path / "bags").glob("rosbag2_*/metadata.yaml"))
+    bags = list((tmp_path / "bags").glob("*_????_??_??-??_??_??/metadata.yaml"))
     assert len(bags) == 1 and "/crane1/cdpr_workspace/border" in bags[0].read_text()
 
 
@@ -384,12 +384,12 @@ def test_shutdown_cancels_running_work_and_answers_its_client(tmp_path):
     assert "never retrieved" not in err and "Traceback" not in err
     assert took < 3.0, took  # requirement 1 s; margin for a loaded machine
     assert client.returncode == 2 and "shutting down" in client_err, client_err
-    (bag,) = tmp_path.glob("rosbag2_*")
+    (bag,) = tmp_path.glob("*_????_??_??-??_??_??")
     assert (bag / "metadata.yaml").exists()
 
 
 def _node_log_has(node, bags) -> bool:
-    return any(bags.glob("rosbag2_*/metadata.yaml"))
+    return any(bags.glob("*_????_??_??-??_??_??/metadata.yaml"))
 
 
 @pytest.mark.parametrize("body,needle", [

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -363,7 +364,10 @@ class WorkspaceNode(Node):
     # -- publishing and recording ----------------------------------------------
 
     def _open_bag(self, parent: Path) -> BagWriter:
-        name = datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+        # After the node's full name, as rosbag2 names a bag after its time:
+        # two robots recording into one directory get bags that say whose they are.
+        name = self.get_fully_qualified_name().strip("/").replace("/", "_") + datetime.now().strftime(
+            "_%Y_%m_%d-%H_%M_%S")
         try:
             bag = BagWriter(new_bag_directory(parent, name))
         except (OSError, BagError) as error:
@@ -456,7 +460,8 @@ def serve(params_file: str | None = None, record_directory: str | None = None,
     ``-p``, ``--params-file``, ``--log-level``); ``params_file`` is appended to them.
     """
     try:
-        check_parameter_files(params_file, list(ros_arguments or []), NODE_NAME)
+        for warning in check_parameter_files(params_file, list(ros_arguments or []), NODE_NAME):
+            print(f"cdpr-workspace: warning: {warning}", file=sys.stderr)
     except SettingsError as error:
         raise NodeSetupError(str(error).replace("--params-file", "--params", 1) if params_file and
                              params_file in str(error) else str(error)) from None

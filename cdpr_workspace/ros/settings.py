@@ -174,13 +174,16 @@ def _ours(key: str, node_name: str) -> bool:
     return last in ("*", "**", node_name)
 
 
-def check_parameter_files(params_file: str | None, ros_arguments: list[str], default_name: str) -> None:
+def check_parameter_files(params_file: str | None, ros_arguments: list[str], default_name: str) -> list[str]:
     """Refuse, before the node starts, a parameter this node does not have in a
     params file (its own entries) or a ``-p`` argument: rclpy would ignore it and
     ``robot_fle:`` would silently serve the built-in robot.  Files are read
-    strictly (size, UTF-8, duplicate keys), with the line and a suggestion."""
+    strictly (size, UTF-8, duplicate keys), with the line and a suggestion.
+    Returns warnings: a params file with no entry for this node (after ``-r
+    __node:=winch_ws`` its ``cdpr_workspace:`` key applies to nothing)."""
     known = [p.name for p in PARAMETERS] + list(STANDARD)
     node_name = _node_name(ros_arguments, default_name)
+    warnings = []
     files = ([params_file] if params_file else []) + [
         ros_arguments[k + 1] for k, arg in enumerate(ros_arguments[:-1]) if arg == "--params-file"]
     for path in files:
@@ -188,6 +191,10 @@ def check_parameter_files(params_file: str | None, ros_arguments: list[str], def
             data = parse_yaml(read_text(path, "--params-file"), path, "--params-file")
             if not isinstance(data, dict):
                 raise SettingsError(f"--params-file: {path!r} is not a YAML mapping of node names")
+            if data and not any(_ours(key, node_name) for key in data):
+                warnings.append(f"--params-file: {short(path)} has no entry for the node {node_name!r} (keys: "
+                                f"{short(', '.join(map(str, data)))}): none of its parameters apply; name the "
+                                f"node's key {node_name!r}, '/**/{node_name}' or '/**'")
             for key, entry in data.items():
                 if not _ours(key, node_name):
                     continue
@@ -203,3 +210,4 @@ def check_parameter_files(params_file: str | None, ros_arguments: list[str], def
                 check_keys({name: None}, known, "", "<-p>", kind="parameter")
             except FileError as error:
                 raise SettingsError(str(error)) from None
+    return warnings
