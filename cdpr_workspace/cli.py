@@ -240,6 +240,10 @@ def add_section_arguments(parser: argparse.ArgumentParser) -> None:
 
 def section_request(args, robot):
     """Build a validated request from parsed options (SI units)."""
+    if not robot.has_section and (args.z is None or args.start is None):
+        missing = " and ".join(o for o, v in (("--z", args.z), ("--start", args.start)) if v is None)
+        raise UsageError(f"{missing}: the robot file {robot.source!r} has no cross_section (altitude, start) "
+                         f"to default to; give {missing} or add cross_section to the file")
     z = robot.section_altitude if args.z is None else args.z
     start = robot.start_xy if args.start is None else tuple(args.start)
     rpy = robot.section_rpy if args.rpy is None else tuple(args.rpy)

@@ -101,6 +101,9 @@ class Robot:
     start_xy: tuple[float, float]  # m
     gravity: float = GRAVITY  # m/s^2
     source: str = ""
+    #: Whether the file gave a cross_section (else altitude 0 and start (0, 0)
+    #: are placeholders, which a section must not use silently).
+    has_section: bool = True
 
     def __post_init__(self) -> None:
         for name in ("winches", "attachments"):
@@ -246,6 +249,7 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
         start_xy=start,
         gravity=_number(data, "gravity", "gravity (m/s^2)", positive=True, default=GRAVITY),
         source=source,
+        has_section=isinstance(data.get("cross_section"), dict),
     )
     _check_physical(robot)
     return robot

@@ -243,3 +243,21 @@ def test_path_prints_the_documented_json(capsys, tmp_path):
     assert code == 2 and err.startswith("cdpr-workspace: error: step:")
     code, out, err = run(capsys, "path", "--file", str(tmp_path / "none.csv"))
     assert code == 2 and "does not exist" in err and out == ""
+
+
+def test_section_on_a_robot_file_without_cross_section_names_it(tmp_path, capsys):
+    """The section's defaults come from the robot file; without them the error
+    says so (it said "no IK solution reached at (0.0, 0.0, 0.0) m")."""
+    import yaml
+
+    from .conftest import robot_dict
+
+    data = robot_dict()
+    data.pop("cross_section", None)
+    path = tmp_path / "r.yaml"
+    path.write_text(yaml.safe_dump(data))
+    code, out, err = run(capsys, "section", "--robot", str(path), "--alpha", "0.1")
+    assert code == 2 and "--z and --start: the robot file" in err and "has no cross_section" in err
+    code, out, err = run(capsys, "section", "--robot", str(path), "--alpha", "0.1", "--z", "2", "--start", "3", "8",
+                         "--json", str(tmp_path / "s.json"))
+    assert code == 0, err
