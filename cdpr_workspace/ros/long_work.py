@@ -37,15 +37,16 @@ class LongWork:
         with self._lock:
             return self._in
 
-    def submit(self, work) -> Future:
-        """Run ``work()`` on the pool; an rclpy Future (awaitable in a callback) of
-        its result.  Raises Busy when ``workers + queue`` requests are in already."""
+    def submit(self, work, executor=None) -> Future:
+        """Run ``work()`` on the pool; an rclpy Future (awaitable in a callback of
+        ``executor``, default the node's) of its result.  Raises Busy when
+        ``workers + queue`` requests are in already."""
         with self._lock:
             if self._in >= self.workers + self.queue:
                 raise Busy(f"busy: {self._in} cross-sections running or waiting (at most {self.workers} "
                            f"running and {self.queue} waiting); try again later")
             self._in += 1
-        result = Future(executor=self.node.executor)
+        result = Future(executor=executor or self.node.executor)
 
         def run():
             try:

@@ -35,7 +35,6 @@ class Services:
     def __init__(self, node, callback_group):
         self.node = node
         for srv_type, name, callback in ((SolveIK, "~/solve_ik", self.solve_ik),
-                                         (CheckPath, "~/check_path", self.check_path),
                                          (SolveFK, "~/solve_fk", self.solve_fk),
                                          (ComputeCrossSection, "~/compute_cross_section", self.compute_cross_section)):
             node.create_service(srv_type, name, callback, qos_profile=SERVICE_QOS, callback_group=callback_group)
@@ -43,9 +42,16 @@ class Services:
         # own (side_node.py): an answer costs its check, not a main-executor spin.
         self.fast = SideNode(node, "check_pose")
         self.fast.node.create_service(CheckPose, self.fast.name("check_pose"), self.check_pose, qos_profile=SERVICE_QOS)
+        # ~/check_path on one too: rclpy converts a request to Python objects on
+        # the executor thread that takes it, and 10^5 waypoints take seconds,
+        # which solve_ik must not wait for.
+        self.paths = SideNode(node, "check_path")
+        self.paths.node.create_service(CheckPath, self.paths.name("check_path"), self.check_path,
+                                       qos_profile=SERVICE_QOS)
 
     def destroy(self) -> None:
         self.fast.destroy()
+        self.paths.destroy()
 
     def solve_ik(self, request, response):
         robot = self.node.settings.robot
@@ -107,7 +113,7 @@ class Services:
             lengths = np.linalg.norm(np.diff(path_request.positions, axis=0), axis=1)
             if lengths.sum() / max(path_request.step, 1e-4) + len(lengths) <= INLINE_SUBSTEPS:
                 return work()
-            return await self.node.long_work.submit(work)
+            return await self.node.long_work.submit(work, executor=self.paths.executor)
         except Busy as error:
             return self.node.refuse(response, error)
         except Exception as error:
