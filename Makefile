@@ -54,7 +54,7 @@ $(WARM): $(STAMP) $(KERNELS)
 	touch $(WARM)
 
 test: setup
-	$(ROS_ENV) $(PY) -m pytest -q test
+	$(ROS_ENV) $(PY) -m pytest -q -n 2 --dist loadfile test
 
 run: setup
 	$(ROS_ENV) ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(VENV)/bin/cdpr-workspace serve \

@@ -167,7 +167,8 @@ def test_call_refuses_a_name_two_servers_answer_to():
     first = Running({"default_alpha": 0.05}, name="cdpr_twin")
     second = Running({"default_alpha": 0.05}, name="cdpr_twin")
     try:
-        time.sleep(1.0)
+        # Both servers on the graph before the call starts looking.
+        assert first.wait_for(lambda: first.client_node.count_services("/cdpr_twin/solve_ik") == 2, 20.0)
         done = subprocess.run([*CLI, "call", "ik", "--node", "/cdpr_twin", "--position", "3", "8", "2"],
                               capture_output=True, text=True, timeout=120)
         assert done.returncode == 2, done.stdout + done.stderr
@@ -203,3 +204,18 @@ def test_goals_of_a_killed_client_are_canceled():
         assert r.node.counters()["orphaned"] == 1
     finally:
         r.stop()
+
+
+def test_the_service_certification_keeps_the_time_budget(running):
+    """The issue's case: certify_cells at depth 8 with time_budget 2 gave no
+    answer in 120 s; now the answer comes within the budget's order, truncated."""
+    from cdpr_workspace_msgs.srv import ComputeCrossSection
+
+    request = ComputeCrossSection.Request(alpha=0.05, certify=True, certify_cells=True, certify_depth=8,
+                                          time_budget=2.0, conditions=["tension", "ground"])
+    t0 = time.monotonic()
+    response = running.call(ComputeCrossSection, "compute_cross_section", request, timeout=120.0)
+    elapsed = time.monotonic() - t0
+    assert response.success and response.truncated, response.message
+    assert "certification" in response.truncated_reason and "time budget" in response.truncated_reason
+    assert elapsed < 15.0, elapsed

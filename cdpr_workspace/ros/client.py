@@ -230,10 +230,15 @@ def _certificate(point) -> dict:
             "r1": number(point.certificate_r1), "certified": bool(point.certified)}
 
 
-def _one_server(node, service: str, shown: str | None = None) -> None:
+def _one_server(node, service: str, shown: str | None = None, settle: float = 0.0) -> None:
     """Refuse to call a name two servers answer to (two nodes of one name): each
-    request would go to both, and the answers would mix."""
+    request would go to both, and the answers would mix.  ``settle``: seconds
+    to keep looking (discovery of a second server may lag the first)."""
     count = node.count_services(service)
+    end = time.monotonic() + settle
+    while count < 2 and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        count = node.count_services(service)
     if count > 1:
         raise CallError(f"--node: {count} servers answer to {shown or service} (nodes of the same name); "
                         "rename one with --ros-args -r __node:=NAME, or call another with --node")
@@ -311,7 +316,7 @@ def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: flo
         _one_server(node, name)
         future = client.call_async(request)
         _wait(node, future, timeout, f"service {name!r}")
-        _one_server(node, name)  # a second server discovered meanwhile: its answer may be the one taken
+        _one_server(node, name, settle=0.5)  # a second server found meanwhile: its answer may be the one taken
         return future.result()
     finally:
         node.destroy_client(client)
