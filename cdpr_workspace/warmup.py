@@ -108,7 +108,8 @@ def main() -> None:
 
     robot = load_robot(sys.argv[1] if len(sys.argv) > 1 else None)
     done = warm_up(robot)
-    print(f"cdpr_workspace.warmup: {done.summary()} ({done.compiled} compiled, {done.loaded} from the cache)")
+    print(f"cdpr_workspace.warmup: every compiled path of a serving node run in {done.seconds:.1f} s "
+          f"({done.compiled} compiled, {done.loaded} from the cache); numba's cache holds them now")
 
 
 if __name__ == "__main__":
