@@ -14,8 +14,13 @@ _AVOID = {os.environ.get("ROS_DOMAIN_ID", ""), "42"}
 
 
 def _reserve_domain():
-    if os.environ.get("CDPR_TEST_DOMAIN") and os.environ.get("CDPR_TEST_DOMAIN") == os.environ.get("ROS_DOMAIN_ID"):
-        return None  # a child process of a run that reserved it (multiprocessing spawn)
+    # A child process of a run that reserved the domain (multiprocessing spawn)
+    # keeps it; a pytest-xdist worker is a run of its own (it inherits the
+    # controller's variables: sharing its domain, the workers' nodes met).
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if (os.environ.get("CDPR_TEST_DOMAIN") and os.environ.get("CDPR_TEST_DOMAIN") == os.environ.get("ROS_DOMAIN_ID")
+            and os.environ.get("CDPR_TEST_DOMAIN_OWNER", "") == worker):
+        return None
     try:
         from domain_coordinator import domain_id
     except ImportError:  # the core's tests run without ROS
@@ -23,6 +28,7 @@ def _reserve_domain():
     candidates = iter([d for d in range(1, 101) if str(d) not in _AVOID] * 2)
     reservation = domain_id(selector=lambda: next(candidates))
     os.environ["ROS_DOMAIN_ID"] = os.environ["CDPR_TEST_DOMAIN"] = str(reservation.__enter__())
+    os.environ["CDPR_TEST_DOMAIN_OWNER"] = worker
     return reservation
 
 
