@@ -261,3 +261,23 @@ def test_section_on_a_robot_file_without_cross_section_names_it(tmp_path, capsys
     code, out, err = run(capsys, "section", "--robot", str(path), "--alpha", "0.1", "--z", "2", "--start", "3", "8",
                          "--json", str(tmp_path / "s.json"))
     assert code == 0, err
+
+
+def test_the_readme_ik_and_fk_examples_give_sensible_answers(capsys):
+    """Each `ik` and `fk` line of the README's command-line section (not those
+    naming a robot file of the user's): a solution, and fk's back at its pose."""
+    import shlex
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    lines = [line.split("#")[0].split() for line in readme.splitlines()
+             if line.startswith((".venv/bin/cdpr-workspace ik ", ".venv/bin/cdpr-workspace fk "))]
+    lines = [argv[1:] for argv in lines if "--robot" not in argv]
+    assert len(lines) >= 5, lines
+    for argv in lines:
+        code, out, err = run(capsys, *argv)
+        assert code == 0 and json.loads(out)["solutions"], shlex.join(argv) + err
+        if argv[0] == "fk" and "--guess" in argv:
+            (solution,) = json.loads(out)["solutions"]
+            np.testing.assert_allclose(solution["position"], [3, 8, 2], atol=1e-3)
+            assert max(map(abs, solution["rpy"])) < 1e-3
