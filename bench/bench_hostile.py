@@ -68,7 +68,7 @@ def main() -> None:
         ("bag recover <600 zeroed bytes in 60 messages>", ["bag", "recover", str(killed_bag(tmp / "bag"))]),
         ("bag recover, again", ["bag", "recover", str(tmp / "bag")]),
     ]
-    print("| case | exit | seconds | last line on stderr |")
+    print("| case | exit | seconds | on stderr (the truncation, else the last line) |")
     print("|---|---|---|---|")
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     for name, argv in cases:
@@ -76,7 +76,9 @@ def main() -> None:
         done = subprocess.run([*CLI, *argv], capture_output=True, text=True, timeout=600, cwd=ROOT, env=env)
         seconds = time.monotonic() - t0
         lines = [line for line in done.stderr.replace("\r", "\n").splitlines() if line.strip()]
-        last = (lines[-1] if lines else "").replace(str(tmp), "<tmp>").replace("|", "\\|")
+        # The line that says a result was cut, else the last one.
+        said = next((line for line in lines if "truncated" in line), lines[-1] if lines else "")
+        last = said.replace(str(tmp), "<tmp>").replace("|", "\\|")
         print(f"| `{name}` | {done.returncode} | {seconds:.2f} | {last[:220]} |")
 
 
