@@ -39,8 +39,10 @@ def worker(tree: str) -> None:
     print(json.dumps(out))
 
 
-def sections(tree: Path) -> dict:
-    done = subprocess.run([sys.executable, __file__, "--worker", str(tree)], capture_output=True, text=True,
+def sections(tree: Path, script: str = __file__) -> dict:
+    """What ``script --worker TREE`` prints (its last line, JSON), computed by ``tree``'s package in a process
+    of its own."""
+    done = subprocess.run([sys.executable, script, "--worker", str(tree)], capture_output=True, text=True,
                           cwd="/tmp", check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 

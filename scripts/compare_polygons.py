@@ -13,7 +13,6 @@ Run: .venv/bin/python scripts/compare_polygons.py [BASELINE_COMMIT]
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -46,17 +45,12 @@ def worker(tree: str) -> None:
     print(json.dumps(out))
 
 
-def results(tree: Path) -> dict:
-    done = subprocess.run([sys.executable, __file__, "--worker", str(tree)], capture_output=True, text=True,
-                          cwd="/tmp", check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
 def main(commit: str) -> int:
-    sys.path.insert(0, str(ROOT / "bench"))
+    sys.path[:0] = [str(ROOT / "bench"), str(ROOT / "scripts")]
     from bench_speed import baseline_tree
+    from compare_labels import sections
 
-    base, this = results(baseline_tree(commit)), results(ROOT)
+    base, this = sections(baseline_tree(commit), __file__), sections(ROOT, __file__)
     print(f"baseline {commit} against this tree")
     different = [key for key in base if base[key] != this.get(key)]
     for key in base:
