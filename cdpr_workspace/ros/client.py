@@ -21,6 +21,7 @@ from cdpr_workspace_msgs.action import ComputeCrossSection as ComputeCrossSectio
 from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, SolveFK, SolveIK
 
 from .. import conditions as cond
+from ..config_file import short
 from ..pose import rpy_to_matrix
 from .qos import CLIENT_QOS, action_services
 
@@ -246,10 +247,9 @@ def _one_server(node, service: str, shown: str | None = None, settle: float = 0.
 
 def _plain_strings(request) -> None:
     """ROS strings end at a NUL byte: 'tension\x00ground' would arrive as 'tension'."""
-    for field in ("conditions",):
-        for text in getattr(request, field, ()):
-            if any(ord(c) < 32 for c in text):
-                raise CallError(f"--{field}: {text!r:.60} holds a control character, expected plain names")
+    for text in getattr(request, "conditions", ()):
+        if any(ord(c) < 32 for c in text):
+            raise CallError(f"--conditions: {short(text)} holds a control character, expected plain names")
 
 
 def _wait(node, future, timeout: float, what: str) -> None:
