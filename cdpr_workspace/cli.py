@@ -331,20 +331,21 @@ def _run_fk(args) -> int:
 
 
 def _run_path(args) -> int:
-    from .path import PathRequest, check_path, read_path_file
+    from .path import PathRequest, check_path, check_substeps, read_path_file
 
     _check_outputs(args, ("json", "plot"))
     robot = load_robot(args.robot)
     positions, rpy = read_path_file(args.file)
     limits = limits_of(args)
-    result = check_path(robot, PathRequest(positions, None if rpy is None else list(rpy),
-                                           tuple(cond.parse_names(args.conditions)), limits, args.step,
-                                           args.angle_step))
+    request = PathRequest(positions, None if rpy is None else list(rpy), tuple(cond.parse_names(args.conditions)),
+                          limits, args.step, args.angle_step)
+    result = check_path(robot, request)
     _emit_json(args.json, json.dumps(result.to_dict(), separators=(",", ":")))
     if args.plot:
         from .plotting import plot_path
 
-        _writing(lambda: plot_path(result, robot, args.plot), args.plot, "--plot")
+        dense = check_substeps(robot, request)
+        _writing(lambda: plot_path(result, robot, args.plot, substeps=dense), args.plot, "--plot")
     first = result.first_violation
     print(f"cdpr-workspace: {len(positions)} waypoints, {result.stats['substeps']} sub-steps, "
           f"{result.stats['seconds']:.3f} s; " + ("reachable" if first is None else

@@ -15,14 +15,12 @@ Margins are in physical units, positive inside the workspace:
 - ``ground_clearance`` [m] (6,): altitude of each cable's lowest point above the ground;
 - ``rest_length`` [m] (6,): distance of each rest length to its nearest bound (when set);
 - ``condition_number`` of the scaled reduced Jacobian (the singular limit is 1e8);
-- ``distance_to_border`` [m]: a first-order estimate along the path direction: each
-  requested condition's margin (and 1/condition number, which vanishes at a fold)
-  divided by its rate of decrease along the path, the smallest; None where no
-  margin decreases.  Exact to first order for a smooth margin (the tension's:
-  within 1 % at 5 cm from the border on MARIONET-CRANE); 1/condition is not
-  linear near a fold (within a factor 2 at 1 cm); the ground clearance follows
-  the cable lowest at the waypoint, and where the lowest points are the platform
-  ends it does not decrease at all until a cable sags below them.
+- ``distance_to_border`` [m]: the arc length along the path from the waypoint to
+  the next place the path leaves the workspace (a crossing of a requested
+  condition or the end of the branch, located to the precision as the first
+  violation is); NaN where the path does not leave it after the waypoint (always
+  at the last waypoint) and at a waypoint outside.  Arc length of the position,
+  as ``first_violation.arc_length``: a segment that only turns adds none.
 """
 
 from __future__ import annotations
@@ -52,8 +50,8 @@ ANGLE_STEP = 0.01
 #: Default precision of the first violation's location: [m] and [rad].
 PRECISION = 1e-3
 ANGLE_PRECISION = 1e-3
-#: Arc length of the probe that estimates the margins' rates along the path [m].
-PROBE = 1e-3
+#: Poses of check_substeps at most (the points of a figure).
+MAX_DRAWN = 100_000
 #: Bounds of a request (a path check is answered in bounded time).
 MAX_WAYPOINTS = 100_000
 MAX_SUBSTEPS = 5_000_000
@@ -324,21 +322,6 @@ def _margins(limits: Limits, lim: np.ndarray, y: np.ndarray, terms: np.ndarray,
     return out
 
 
-def _scalar_margins(m: dict[str, np.ndarray], optional) -> dict[str, np.ndarray]:
-    """The scalar margin of each requested condition, and 1/condition (fold)."""
-    names = {c.name for c in optional}
-    out = {"singular": 1.0 / m["condition_number"]}
-    if "tension" in names:
-        out["tension"] = m["tension"]
-    if "ground" in names:
-        out["ground"] = m["ground_clearance"].min(axis=1)
-    if "min_tension" in names and "min_tension" in m:
-        out["min_tension"] = m["min_tension"]
-    if "rest_length" in names and "rest_length" in m:
-        out["rest_length"] = m["rest_length"].min(axis=1)
-    return out
-
-
 def _rotvec_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Rotation vectors w (n, 3) with b = a exp([w]) (body frame)."""
     out = np.empty((len(a), 3))
@@ -373,10 +356,9 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
                 request.start_solution is not None, t0)
 
 
-def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limits: Limits, limits_vector, step,
-         angle_step, seed, seed_is_given: bool, t0: float) -> PathResult:
-    """check_path on validated arguments; ``seed``: the start of Newton at waypoint 0
-    (None: no solution there), given by the caller when ``seed_is_given``."""
+def _segments(positions, rotations, step: float, angle_step: float):
+    """Per segment: length [m], rotation vector (body frame) and its angle [rad],
+    nominal sub-steps; PathError beyond MAX_SUBSTEPS."""
     n = len(positions)
     lengths = np.linalg.norm(np.diff(positions, axis=0), axis=1)
     turns = np.zeros((max(n - 1, 0), 3))
@@ -387,12 +369,43 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
     if substeps.sum() > MAX_SUBSTEPS:
         raise PathError(f"step: the path needs {int(substeps.sum())} sub-steps, expected at most {MAX_SUBSTEPS}: "
                         "a larger step or a shorter path")
+    return lengths, turns, angles, substeps
+
+
+def check_substeps(robot: Robot, request: PathRequest, table: SeedTable | None = None,
+                   at_most: int = MAX_DRAWN) -> PathResult:
+    """:func:`check_path` at the request's sub-step poses, its waypoints among
+    them: the margins between waypoints, for a figure.  At most ``at_most`` poses
+    (each segment's sub-steps thinned evenly beyond); its stats count this
+    dense path's work."""
+    positions = _positions(request.positions)
+    rotations = _rotations(request.orientations, len(positions))
+    _, step, angle_step = _settings(request.conditions, request.limits, request.step, request.angle_step)[1:]
+    if len(positions) > 1:
+        from scipy.spatial.transform import Rotation
+
+        _, turns, _, substeps = _segments(positions, rotations, step, angle_step)
+        thin = max(1.0, substeps.sum() / max(at_most - 1, len(substeps)))
+        dense_p, dense_r = [], []
+        for k, count in enumerate(np.maximum(1, np.floor(substeps / thin)).astype(np.int64)):
+            t = np.arange(count) / count
+            dense_p.append(positions[k] + t[:, None] * (positions[k + 1] - positions[k]))
+            dense_r.append(rotations[k] @ Rotation.from_rotvec(t[:, None] * turns[k]).as_matrix())
+        positions = np.vstack(dense_p + [positions[-1:]])
+        rotations = np.concatenate(dense_r + [rotations[-1:]])
+    return check_path(robot, PathRequest(positions, rotations, request.conditions, request.limits, step, angle_step,
+                                         request.start_solution), table)
+
+
+def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limits: Limits, limits_vector, step,
+         angle_step, seed, seed_is_given: bool, t0: float) -> PathResult:
+    """check_path on validated arguments; ``seed``: the start of Newton at waypoint 0
+    (None: no solution there), given by the caller when ``seed_is_given``."""
+    n = len(positions)
+    rotations = np.ascontiguousarray(rotations)
+    lengths, turns, angles, substeps = _segments(positions, rotations, step, angle_step)
     h_min = np.minimum(1.0, 1.0 / np.maximum.reduce([lengths / PRECISION, angles / ANGLE_PRECISION,
                                                       np.ones_like(lengths)]))
-    probe_t = np.zeros(n)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        seg = np.r_[lengths, lengths[-1:]] if n > 1 else np.zeros(1)
-        probe_t[:] = np.where(seg > 0, np.minimum(PROBE / np.where(seg > 0, seg, 1.0), 0.5), 0.0)
     names = tuple(c.name for c in optional)
 
     y = np.full((n, N_CABLES, 3), np.nan)
@@ -400,18 +413,14 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
     condition = np.full(n, np.nan)
     mask = np.zeros(n, dtype=np.int64)
     terms = np.full((n, 5, N_CABLES), np.nan)
-    probe_ok = np.zeros(n, dtype=np.bool_)
-    probe_condition = np.full(n, np.inf)
-    probe_terms = np.full((n, 5, N_CABLES), np.nan)
     event = np.zeros(7)
     event_y = np.full((N_CABLES, 3), np.nan)
     counters = np.zeros(2, dtype=np.int64)
     last = -1
     if seed is not None:
         given = seed.copy()
-        last = K.follow(model, SINGULAR_CONDITION, model[-1], positions, np.ascontiguousarray(rotations), turns,
-                        substeps, h_min, probe_t, codes, limits_vector, seed, y, reached, condition, mask, terms,
-                        probe_ok, probe_condition, probe_terms, event, event_y, counters)
+        last = K.follow(model, SINGULAR_CONDITION, model[-1], positions, rotations, turns, substeps, h_min, codes,
+                        limits_vector, seed, y, reached, condition, mask, terms, event, event_y, counters, False)
         if seed_is_given and (
                 last == -1 or np.max(np.abs(seed - given) / (np.abs(given) + 1.0)) > 1e-3):
             raise PathError("start_solution: it is not an IK solution of the first waypoint (Newton from it "
@@ -443,8 +452,11 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
         branch_end = violation(k_end, float(event[5]), label_name(int(event[6])),
                                y[k_end].copy() if last >= 0 else None)
     margins = _margins(limits, limits_vector, y, terms, condition)
-    probe = _margins(limits, limits_vector, y, probe_terms, probe_condition)
-    margins["distance_to_border"] = _distance(optional, margins, probe, probe_t, probe_ok, lengths, reached)
+    reachable = reached & (mask == 0)
+    margins["distance_to_border"] = np.full(n, np.nan)
+    if last >= 0:
+        margins["distance_to_border"] = _distance(model, positions, rotations, turns, substeps, h_min, codes,
+                                                  limits_vector, y, reachable, event, lengths)
 
     labels = {}  # by mask
     violated, primary = [], []
@@ -458,7 +470,6 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
             labels[key] = tuple(names[b] for b in range(len(names)) if key >> b & 1)
         violated.append(labels[key])
         primary.append(labels[key][0] if labels[key] else "none")
-    reachable = reached & (mask == 0)
     stats = {"waypoints": n, "substeps": int(counters[K.N_TRIED]), "newton_iterations": int(counters[K.N_ITERATIONS]),
              "arc_length": float(lengths.sum()), "seconds": time.perf_counter() - t0,
              "branch_end": branch_end.as_dict() if branch_end else None}
@@ -466,24 +477,32 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
                       terms, first, branch_end, stats)
 
 
-def _distance(optional, margins, probe, probe_t, probe_ok, lengths, reached) -> np.ndarray:
-    """distance_to_border (n,) [m] from the probes (see the module docstring)."""
-    n = len(reached)
+def _distance(model, positions, rotations, turns, substeps, h_min, codes, limits_vector, y, reachable, event,
+              lengths) -> np.ndarray:
+    """distance_to_border (n,) [m] (see the module docstring): the arc length to the
+    next exit, ``event`` the following's first; after it, the path is followed
+    again from each waypoint where it is back inside, to its next exit."""
+    n = len(positions)
     distance = np.full(n, np.nan)
-    if n < 2:
-        return distance
-    seg = np.minimum(np.arange(n), n - 2)
-    ds = probe_t * lengths[seg]  # arc length from the waypoint to its probe
-    now, then = _scalar_margins(margins, optional), _scalar_margins(probe, optional)
-    ok = reached & probe_ok & (ds > 0)
-    best = np.full(n, np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for name in now:
-            rate = (then[name] - now[name]) / ds
-            rate[-1] = -rate[-1]  # the last probe looked backwards
-            best = np.minimum(best, np.where((rate < 0) & (now[name] >= 0), now[name] / -rate, np.inf))
-    keep = ok & np.isfinite(best)
-    distance[keep] = best[keep]
+    arc = np.r_[0.0, np.cumsum(lengths)]
+    scratch = (np.empty((n, N_CABLES, 3)), np.zeros(n, dtype=np.bool_), np.empty(n), np.zeros(n, dtype=np.int64),
+               np.empty((n, 5, N_CABLES)))
+    event_y, counters = np.empty((N_CABLES, 3)), np.zeros(2, dtype=np.int64)
+    start = 0
+    while int(event[0]) != K.NO_EVENT:
+        segment = start + int(event[1])  # the exit's segment; start - 1: at waypoint start itself
+        if segment >= start:
+            inside = np.arange(start, segment + 1)
+            inside = inside[reachable[inside]]
+            distance[inside] = arc[segment] + float(event[2]) * lengths[segment] - arc[inside]
+        back = np.flatnonzero(reachable[segment + 1:])
+        if not len(back):
+            break
+        start = segment + 1 + int(back[0])
+        event = np.empty(7)
+        K.follow(model, SINGULAR_CONDITION, model[-1], positions[start:], rotations[start:], turns[start:],
+                 substeps[start:], h_min[start:], codes, limits_vector, y[start].copy(),
+                 *(a[:n - start] for a in scratch), event, event_y, counters, True)
     return distance
 
 

@@ -27,9 +27,9 @@ The algorithm, as :func:`follow` implements it:
    the end of the branch) is reported with its inside solution.  A crossing does
    not stop the following: the solution still exists, and the margins of every
    later waypoint are wanted.
-5. At each reached waypoint a probe solution at ``probe`` metres further along
-   the path (backwards for the last waypoint) gives the margins' directional
-   derivatives, from which Python estimates the distance to the border.
+5. With ``first_event_only`` the following stops at the first crossing: how
+   :mod:`.path` locates the next exit after a waypoint (its distance to the
+   border along the path) and how the polygons locate an edge's event.
 """
 
 from __future__ import annotations
@@ -177,21 +177,18 @@ def _pose(positions, rotations, turns, k, t, position, rotation):
 
 
 @kernel
-def follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h_min, probe_t,
-           codes, limits, y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, probe_ok, probe_condition,
-           probe_terms, event, event_y, counters, probes=True, first_event_only=False):
+def follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h_min, codes, limits, y0,
+           wp_y, wp_reached, wp_condition, wp_mask, wp_terms, event, event_y, counters, first_event_only):
     """Follow the branch of the solution Newton reaches at waypoint 0 from ``y0``
     along the path; fill the per-waypoint outputs (``*_terms``: (n, 5, 6) from
-    :func:`cable_terms`, at the waypoints and at their probes).
+    :func:`cable_terms`, at the waypoints).
 
     ``substeps[k]``: nominal sub-steps of segment k; ``h_min[k]``: smallest step
-    (in t); ``probe_t[k]``: t of the probe of waypoint k on its segment (segment
-    k, or segment k - 1 for the last waypoint, there at 1 - probe_t).
+    (in t).
     ``event`` (7,) = (kind, segment, t, label) of the first event, segment -1 for
     waypoint 0, its inside solution in ``event_y``; then (segment, t, label) of
     the end of the branch (segment -2 when the branch reaches the last
-    waypoint).  ``probes``: False skips the probes; ``first_event_only``: stop at
-    a first crossing (its segment is returned; the waypoint outputs are then
+    waypoint).  ``first_event_only``: stop at a first crossing (its segment is returned; the waypoint outputs are then
     incomplete).  Returns the index of the last waypoint reached: -1 when Newton
     from ``y0`` does not converge at waypoint 0 (``y0`` keeps where it went), -2
     when it converges to a singular solution.
@@ -212,7 +209,6 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
     if not condition < singular_condition:
         return -2
     current = y0.copy()
-    sign0 = sign
     mask = condition_bits(model, codes, limits, current, geo[1])
     cable_terms(model, current, geo[1], residual, wp_terms[0])
     wp_y[0] = current
@@ -293,20 +289,6 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
         wp_reached[k + 1] = True
         wp_condition[k + 1] = condition
         wp_mask[k + 1] = mask
-    # Probes for the directional derivatives of the margins.
-    for m in range(last + 1 if probes else 0):
-        if n < 2:
-            probe_ok[m] = False
-            continue
-        if m < n - 1:
-            _pose(positions, rotations, turns, m, probe_t[m], position, rotation)
-        else:
-            _pose(positions, rotations, turns, m - 1, 1.0 - probe_t[m], position, rotation)
-        trial[:, :] = wp_y[m]
-        ok, c, s, res = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
-        probe_ok[m] = ok and s == sign0 and c < singular_condition
-        probe_condition[m] = c
-        cable_terms(model, trial, geo[1], res, probe_terms[m])
     return last
 
 
@@ -551,15 +533,11 @@ def _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h
     turns = np.zeros((1, 3))
     substeps = np.ones(1, dtype=np.int64)
     h = np.empty(1)
-    probe_t = np.zeros(2)
     wp_y = np.empty((2, 6, 3))
     wp_reached = np.zeros(2, dtype=np.bool_)
     wp_condition = np.empty(2)
     wp_mask = np.zeros(2, dtype=np.int64)
     wp_terms = np.empty((2, 5, 6))
-    probe_ok = np.zeros(2, dtype=np.bool_)
-    probe_condition = np.empty(2)
-    probe_terms = np.empty((2, 5, 6))
     event = np.empty(7)
     event_y = np.empty((6, 3))
     y0 = np.empty((6, 3))
@@ -571,9 +549,8 @@ def _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h
         positions[1] = b[e]
         h[0] = h_min[e]
         y0[:, :] = y_in[e]
-        last = follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h, probe_t,
-                      codes, limits, y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, probe_ok,
-                      probe_condition, probe_terms, event, event_y, counters, False, True)
+        last = follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h, codes, limits,
+                      y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, event, event_y, counters, True)
         if last < 0:  # the in end's own solution did not re-converge: no event known
             kind[e] = NO_EVENT
             continue

@@ -173,27 +173,45 @@ def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:
     return path
 
 
-def plot_path(result, robot: Robot, path: str | Path, *, dpi: int = 90) -> Path:
+def _path_panels(result) -> list[tuple[str, np.ndarray]]:
+    """(label, values per pose) of a path check's margins, in the figure's order."""
+    m = result.margins
+    panels = [("tension margin [N]", m["tension"]), ("ground clearance [m]", m["ground_clearance"].min(axis=1)),
+              ("condition number", m["condition_number"]),
+              ("distance to border along the path [m]", m["distance_to_border"])]
+    if "min_tension" in m:
+        panels.insert(1, ("min tension margin [N]", m["min_tension"]))
+    if "rest_length" in m:
+        panels.insert(-2, ("rest-length margin [m]", m["rest_length"].min(axis=1)))
+    return panels
+
+
+def _arc(positions: np.ndarray) -> np.ndarray:
+    return np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(positions, axis=0), axis=1))]
+
+
+def plot_path(result, robot: Robot, path: str | Path, *, substeps=None, dpi: int = 90) -> Path:
     """Write a figure of a path check's margins along the arc length [m]: tension
-    margin [N], ground clearance [m] (lowest cable), condition number, distance
-    estimate [m]; the first violation marked.  Returns the path."""
+    margin [N], ground clearance [m] (lowest cable), condition number, distance to
+    the border along the path [m]; the first violation marked.  ``substeps``: the
+    same check at its sub-step poses (:func:`.path.check_substeps`), drawn as the
+    line between the waypoints' markers.  Returns the path."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(result.positions, axis=0), axis=1))]
-    m = result.margins
-    panels = [("tension margin [N]", m["tension"]), ("ground clearance [m]", m["ground_clearance"].min(axis=1)),
-              ("condition number", m["condition_number"]), ("distance to border (estimate) [m]",
-                                                            m["distance_to_border"])]
-    if "min_tension" in m:
-        panels.insert(1, ("min tension margin [N]", m["min_tension"]))
-    if "rest_length" in m:
-        panels.insert(-2, ("rest-length margin [m]", m["rest_length"].min(axis=1)))
+    arc = _arc(result.positions)
+    panels = _path_panels(result)
+    dense = _path_panels(substeps) if substeps is not None else None
     fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(6.4, 1.8 * len(panels)))
-    for ax, (label, values) in zip(axes, panels):
-        ax.plot(arc, values, ".-", color="tab:green", markersize=3)
+    for i, (ax, (label, values)) in enumerate(zip(axes, panels)):
+        if dense is not None:
+            ax.plot(_arc(substeps.positions), dense[i][1], "-", color="tab:green", linewidth=1,
+                    label="sub-steps")
+            ax.plot(arc, values, "o", color="tab:blue", markersize=3, label="waypoints")
+        else:
+            ax.plot(arc, values, ".-", color="tab:green", markersize=3)
         ax.set_ylabel(label, fontsize=8)
         if label.startswith("condition"):
             ax.set_yscale("log")
@@ -202,6 +220,8 @@ def plot_path(result, robot: Robot, path: str | Path, *, dpi: int = 90) -> Path:
         first = result.first_violation
         if first is not None:
             ax.axvline(first.arc_length, color="tab:red", linestyle="--", linewidth=1)
+    if dense is not None:
+        axes[0].legend(fontsize=7, loc="best")
     axes[-1].set_xlabel("arc length from the first waypoint [m]")
     first = result.first_violation
     title = f"{robot.name}: path of {len(arc)} waypoints, " + (

@@ -9,7 +9,7 @@ import pytest
 from cdpr_workspace import ik
 from cdpr_workspace.border import SectionRequest, cross_section
 from cdpr_workspace.conditions import Limits
-from cdpr_workspace.path import PathError, PathRequest, check_path, read_path_file
+from cdpr_workspace.path import PathError, PathRequest, check_path, check_substeps, read_path_file
 
 Z = 2.0
 START = np.array([3.0, 8.0, Z])
@@ -145,25 +145,67 @@ def test_margins_are_physical_and_checked_independently(robot):
         np.testing.assert_allclose(m["rest_length"][k], np.minimum(l0 - 5.0, 30.0 - l0))
         assert m["ground_clearance"][k].shape == (6,)
         assert m["condition_number"][k] > 1
-    # Here no margin decreases along the path (the lowest points are the platform
-    # ends, at a constant altitude; the tension falls): no distance estimate.
+    # The path does not leave the workspace: no distance to the border along it.
     assert np.isnan(result.margins["distance_to_border"]).all()
 
 
-@pytest.mark.parametrize("deg, limits, gap, rel", [
-    (140, Limits(max_tension=600.0), 0.05, 0.01),  # a smooth margin: first order is exact to 1 %
-    (140, Limits(max_tension=600.0), 0.01, 0.01),
-    (90, Limits(), 0.01, 0.5),  # a fold: 1/condition is not linear there
+@pytest.mark.parametrize("border, out_deg, back_deg", [
+    ("border_limited", 140, 300),  # tension edges
+    ("border_3", 200, 280),  # ground edges, where the cables' lowest points are the platform ends
+    ("border_3", 280, 160),
 ])
-def test_distance_estimate_near_the_border(robot, deg, limits, gap, rel):
-    d = heading(deg)
-    crossing = check_path(robot, PathRequest(np.array([START, START + 30 * d]), conditions=CONDITIONS,
-                                             limits=limits))
-    near = START + (crossing.first_violation.arc_length - gap) * d
-    result = check_path(robot, PathRequest(np.array([near, near + 0.5 * d]), conditions=CONDITIONS, limits=limits))
-    assert result.first_violation.arc_length == pytest.approx(gap, abs=2e-3)
-    assert result.first_violation.condition == crossing.first_violation.condition
-    assert result.margins["distance_to_border"][0] == pytest.approx(gap, rel=rel)
+def test_distance_to_border_is_the_arc_length_to_the_next_exit(robot, request, border, out_deg, back_deg):
+    """Out through the border, back to the start, out again in another direction:
+    at each inside waypoint the distance is the arc length along the path to the
+    next crossing of the cross-section's polygonal border (independent evidence),
+    including after the path came back in; NaN at the waypoints outside.  (The
+    branch folds 0.19-0.9 m beyond these crossings: 10 cm out, then back.)"""
+    limits = Limits(max_tension=600.0) if border == "border_limited" else Limits()
+    edges = request.getfixturevalue(border)
+    d, e = heading(out_deg), heading(back_deg)
+    r_d = np.linalg.norm(ray_crossing(edges, START[:2], d[:2])[0] - START[:2])
+    r_e = np.linalg.norm(ray_crossing(edges, START[:2], e[:2])[0] - START[:2])
+    outward = START + np.linspace(0.0, r_d + 0.1, 8)[:, None] * d
+    points = np.vstack([outward, outward[-2::-1], START + np.linspace(0.0, r_e + 0.1, 8)[1:, None] * e])
+    result = check_path(robot, PathRequest(points, conditions=CONDITIONS, limits=limits))
+    assert result.reached.all()
+    inside = result.reachable
+    assert inside[:7].all() and not inside[7] and inside[14] and not inside[-1]  # out, back in, out again
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    expected = np.where(np.arange(len(points)) < 8, r_d - arc, arc[14] + r_e - arc)
+    distance = result.margins["distance_to_border"]
+    np.testing.assert_allclose(distance[inside], expected[inside], atol=3e-3)
+    assert np.isnan(distance[~inside]).all()
+    assert distance[0] == pytest.approx(result.first_violation.arc_length, abs=1e-12)
+
+
+def test_check_substeps_gives_the_margins_between_the_waypoints(robot):
+    """The figure's line: the same check at every sub-step pose, the waypoints
+    among them with their margins, the crossing in the same place; thinned to
+    at_most poses."""
+    rpy = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.04), (0.0, 0.0, 0.04)]
+    points = np.array([START, START + 1.0 * heading(200), START + 2.5 * heading(200)])
+    request = PathRequest(points, orientations=rpy, conditions=CONDITIONS, step=0.01)
+    result = check_path(robot, request)
+    dense = check_substeps(robot, request)
+    s0, s1 = np.ceil(np.linalg.norm(np.diff(points, axis=0), axis=1) / 0.01).astype(int)  # nominal sub-steps
+    assert len(dense.positions) == s0 + s1 + 1
+    at = [0, s0, s0 + s1]  # the waypoints' places among the sub-steps
+    np.testing.assert_allclose(dense.positions[at], points, atol=1e-12)
+    np.testing.assert_allclose(dense.rotations[at], result.rotations, atol=1e-12)
+    for name in ("tension", "ground_clearance", "condition_number"):
+        np.testing.assert_allclose(dense.margins[name][at], result.margins[name], rtol=1e-7, equal_nan=True)
+    assert dense.first_violation.condition == result.first_violation.condition == "ground"
+    assert dense.first_violation.arc_length == pytest.approx(result.first_violation.arc_length, abs=2e-3)
+    # The reached waypoints' lowest points are the platform ends (1.93 m); the
+    # sub-steps show a cable's lowest point leaving its platform end, 1 cm before
+    # the violation (there the sag grows by metres per centimetre).
+    ground = dense.margins["ground_clearance"].min(axis=1)
+    assert result.margins["ground_clearance"][:2].min() > 1.9
+    assert 0.0 <= ground[dense.reachable].min() < 1.6
+    thin = check_substeps(robot, request, at_most=26)
+    assert 20 <= len(thin.positions) <= 26
+    assert all(np.abs(thin.positions - p).max(axis=1).min() < 1e-12 for p in points)
 
 
 def test_substeps_and_rotation(robot):
@@ -171,9 +213,9 @@ def test_substeps_and_rotation(robot):
     solutions of the rotated poses."""
     rpy = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.05), (0.02, 0.0, 0.05)]
     points = np.array([START, START + [-0.1, 0, 0], START + [-0.2, 0, 0]])
-    result = check_path(robot, PathRequest(points, orientations=rpy, step=0.01, angle_step=0.005))
+    result = check_path(robot, PathRequest(points, orientations=rpy, step=0.01, angle_step=0.002))
     assert result.ok and result.reached.all()
-    assert result.stats["substeps"] >= 10 + 10 + 4
+    assert result.stats["substeps"] >= 25 + 10  # the angle step rules the first segment (0.05 rad)
     for k, r in enumerate(rpy):
         found = ik.solve_ik(robot, points[k], r, initial_guess=result.y[k])
         np.testing.assert_allclose(found[0].unknowns, result.y[k], rtol=1e-8, atol=1e-8)

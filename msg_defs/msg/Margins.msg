@@ -12,7 +12,9 @@ float64[6] rest_length
 # Condition number of the scaled reduced IK Jacobian (dimensionless; the
 # singular limit is 1e8).
 float64 condition_number
-# First-order estimate of the distance to the nearest border along the path
-# direction [m]: each requested condition's margin, and 1/condition number,
-# over its rate of decrease; NaN where no margin decreases or no direction is known.
+# Arc length along the path from this pose to the next place the path leaves
+# the workspace (a requested condition's crossing or the end of the branch,
+# located as the first violation is) [m]; NaN where the path does not leave it
+# after this pose, at a pose outside, and at the last pose of a path (so always
+# in the stream's answers: their pose ends the step).
 float64 distance_to_border
