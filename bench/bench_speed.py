@@ -49,8 +49,9 @@ def worker(tree: str, alpha: float, polygons: bool, repeats: int) -> None:
     import cdpr_workspace
 
     assert str(Path(cdpr_workspace.__file__).resolve()).startswith(str(Path(tree).resolve())), "wrong tree"
-    print(json.dumps({"seconds": best, "solved": result.stats["poses_solved"] + result.stats.get(
-        "polygon_poses_solved", 0), "border": result.stats["border_poses"],
+    stats = result.stats  # trees before 2026-12-18 count the propagation's poses only in poses_solved
+    solved = stats.get("propagation_poses_solved", stats["poses_solved"]) + stats.get("polygon_poses_solved", 0)
+    print(json.dumps({"seconds": best, "solved": solved, "border": result.stats["border_poses"],
         "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 
 

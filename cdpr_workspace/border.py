@@ -641,6 +641,7 @@ class _Propagation:
             result.polygons = polygonal_border(self, self.grid._slot_cell[border], tolerance)
             result.stats["polygon_seconds"] = time.perf_counter() - t0
             result.stats["polygon_poses_solved"] = result.polygons.stats["poses_solved"]
+            result.stats["poses_solved"] += result.polygons.stats["poses_solved"]  # as the last progress report
             result.stats["polygon_vertices"] = result.polygons.stats["vertices"]
             if self.truncated_reason and not result.stats["truncated"]:  # cut while locating the vertices
                 result.stats.update(truncated=True, truncated_reason=self.truncated_reason)
@@ -676,7 +677,8 @@ class _Propagation:
         if hit_region and not self.truncated_reason:
             self.truncated_reason = REGION_REASON
         stats = {
-            "poses_solved": self.solved,
+            "poses_solved": self.solved,  # then with the polygons' (compute)
+            "propagation_poses_solved": self.solved,
             "newton_iterations": self.iterations,
             "seconds": time.perf_counter() - self.t0,
             "propagation_seconds": time.perf_counter() - self.t0,

@@ -792,18 +792,26 @@ def _run(task: _Task, cells: list, workers: int, progress, cancel):
                 progress(n + 1, len(cells))
         return leaves, tested, why
     chunks = [cells[k:k + PARALLEL_CHUNK] for k in range(0, len(cells), PARALLEL_CHUNK)]
+    # Leaves in the grid cells' order whatever order the chunks finish in: the
+    # result does not depend on the number of workers.
+    by_chunk: list[list[Leaf]] = [[] for _ in chunks]
+
+    def take(k: int, trees) -> None:
+        nonlocal tested, why
+        for found, count in trees:
+            by_chunk[k].extend(found)
+            tested += count
+            why = why or stopped(found)
+
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(_trees, task, chunk): chunk for chunk in chunks}
+        futures = {pool.submit(_trees, task, chunk): k for k, chunk in enumerate(chunks)}
         finished = 0
         pending = set(futures)
         while pending:
             done, pending = cf.wait(pending, timeout=0.25, return_when=cf.FIRST_COMPLETED)
             for future in done:
-                for found, count in future.result():
-                    leaves.extend(found)
-                    tested += count
-                    why = why or stopped(found)
-                finished += len(futures[future])
+                take(futures[future], future.result())
+                finished += len(chunks[futures[future]])
             if progress is not None and done:
                 progress(finished, len(cells))
             why = why or stop_reason(cancel, task.deadline)
@@ -812,13 +820,12 @@ def _run(task: _Task, cells: list, workers: int, progress, cancel):
                 # next cell (the deadline) or are waited for (a cancel).
                 for future in pending:
                     if future.cancel():
-                        leaves.extend(left(c, why) for c in futures[future])
+                        by_chunk[futures[future]] = [left(c, why) for c in chunks[futures[future]]]
                 pending = {f for f in pending if not f.cancelled()}
                 for future in cf.as_completed(pending):
-                    for found, count in future.result():
-                        leaves.extend(found)
-                        tested += count
+                    take(futures[future], future.result())
                 break
+    leaves = [leaf for found in by_chunk for leaf in found]
     return leaves, tested, why
 
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from . import conditions as cond
 from .conditions import Limits
+from .documents import check_document, dumps, fk_document, ik_document, path_document, section_document
 from .ik import solve_ik
 from .pose import PoseError, rpy_to_matrix
 from .robot import ConfigError, load_robot
@@ -75,6 +76,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a pose near the answer [m, rad] (default: the robot file's section start)")
     fk.add_argument("--all", action="store_true", help="search for every pose (slower)")
     _add_robot(fk)
+
+    chk = sub.add_parser("check", help="is this pose in the workspace (as the node's ~/check_pose)? JSON on stdout")
+    chk.add_argument("--position", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"), help="G [m]")
+    chk.add_argument("--rpy", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("ROLL", "PITCH", "YAW"),
+                     help="platform orientation [rad]")
+    chk.add_argument("--conditions", default="", help="optional outside conditions, comma-separated: "
+                     + ", ".join(cond.OPTIONAL) + " (singular and no_solution are always on)")
+    _add_robot(chk)
 
     path = sub.add_parser("path", help="can the platform follow this path on one IK branch? JSON on stdout")
     path.add_argument("--file", required=True, metavar="PATH.csv|PATH.yaml",
@@ -291,26 +300,27 @@ def _polygon_tolerance(value: float) -> float | None:
     return value if value > 0 else None
 
 
-def ik_payload(robot, position, rpy, solutions) -> dict:
-    """JSON shape of an IK answer, shared by ``ik`` and ``call ik``."""
-    return {
-        "robot": robot.name if hasattr(robot, "name") else robot,
-        "position": list(position),
-        "rpy": list(rpy),
-        "solutions": [s.as_dict() for s in solutions],
-    }
-
-
 def _run_ik(args) -> int:
     position = _finite(args.position, "--position")
     rpy = _finite(args.rpy, "--rpy")
     robot = load_robot(args.robot)
     solutions = solve_ik(robot, position, rpy_to_matrix(rpy), all_solutions=args.all)
-    json.dump(ik_payload(robot, position, rpy, solutions), sys.stdout, indent=2)
-    sys.stdout.write("\n")
+    print(dumps(ik_document(robot, position, rpy, solutions)))
     if not solutions:
         print(f"cdpr-workspace: no IK solution found at position {position} m, rpy {rpy} rad "
               "(\"solutions\": [])", file=sys.stderr)
+    return 0
+
+
+def _run_check(args) -> int:
+    from .reach import SeedTable, check_pose
+
+    position = _finite(args.position, "--position")
+    rpy = _finite(args.rpy, "--rpy")
+    robot = load_robot(args.robot)
+    # The node's seeds (a function of the robot alone): the same answer as ~/check_pose.
+    check = check_pose(robot, position, rpy_to_matrix(rpy), cond.parse_names(args.conditions), table=SeedTable(robot))
+    print(dumps(check_document(position, rpy, check)))
     return 0
 
 
@@ -322,9 +332,7 @@ def _run_fk(args) -> int:
     robot = load_robot(args.robot)
     found = solve_fk(robot, rest, None if guess is None else guess[:3],
                      None if guess is None else rpy_to_matrix(guess[3:]), all_solutions=args.all)
-    json.dump({"robot": robot.name, "rest_length": rest, "solutions": [f.as_dict() for f in found]}, sys.stdout,
-              indent=2)
-    sys.stdout.write("\n")
+    print(dumps(fk_document(robot, rest, found)))
     if not found:
         print(f"cdpr-workspace: no pose found for the rest lengths {rest} m (\"solutions\": [])", file=sys.stderr)
     return 0
@@ -339,12 +347,15 @@ def _run_path(args) -> int:
     limits = limits_of(args)
     request = PathRequest(positions, None if rpy is None else list(rpy), tuple(cond.parse_names(args.conditions)),
                           limits, args.step, args.angle_step)
-    result = check_path(robot, request)
-    _emit_json(args.json, json.dumps(result.to_dict(), separators=(",", ":")))
+    from .reach import SeedTable
+
+    # The start from the node's seeds (a function of the robot alone): the same answer as ~/check_path.
+    result = check_path(robot, request, table=SeedTable(robot))
+    _emit_json(args.json, dumps(path_document(result), compact=True))
     if args.plot:
         from .plotting import plot_path
 
-        dense = check_substeps(robot, request)
+        dense = check_substeps(robot, request, table=SeedTable(robot))
         _writing(lambda: plot_path(result, robot, args.plot, substeps=dense), args.plot, "--plot")
     first = result.first_violation
     print(f"cdpr-workspace: {len(positions)} waypoints, {result.stats['substeps']} sub-steps, "
@@ -384,7 +395,10 @@ def _run_atlas(args) -> int:
 
     client = make_client(args.workers, args.scheduler)
     try:
-        with tqdm(total=1, unit="level", file=sys.stderr, disable=args.quiet, desc="atlas") as bar:
+        levels = len(request.altitudes()) * len(request.orientations)
+        passes = 2 if request.refine else 1  # each level computed, then refined (atlas.atlas)
+        with tqdm(total=levels * passes, unit="step", file=sys.stderr, disable=args.quiet,
+                  desc=f"atlas: {levels} levels x {passes} passes") as bar:
             def progress(done, total):
                 bar.total = total
                 bar.update(done - bar.n)
@@ -473,14 +487,6 @@ def _certify_cells(robot, section, limits, certificates, depth, workers, deadlin
     return cells
 
 
-def _add_cells(data: dict, cells: dict | None) -> dict:
-    if cells is None:
-        return data
-    from .certify_cells import add_cells_to_json
-
-    return add_cells_to_json(data, cells)
-
-
 def _run_section(args) -> int:
     _check_outputs(args, ("json", "csv", "plot"))
     if not 20 <= args.dpi <= 1200:
@@ -496,20 +502,21 @@ def _run_section(args) -> int:
     # The time budget covers the whole request: the section, then its certification.
     deadline = None if request.time_budget is None else started + request.time_budget
     result = cross_section(robot, request)
-    data = result.to_dict()
+    stats = result.stats
+    print(f"cdpr-workspace: {stats['border_poses']} border poses, {stats['poses_solved']} poses solved, "
+          f"{stats['seconds']:.2f} s" + (f"; truncated: {stats['truncated_reason']}" if stats["truncated"] else ""),
+          file=sys.stderr)
     certificates = cells = None
     if args.certify:
-        from .certify import add_to_json, certify_section
+        from .certify import certify_section
 
         certificates = certify_section(robot, result, deadline=deadline)
-        data = add_to_json(data, certificates)
-        s = data["certificates"]
+        s = certificates["summary"]
         print(f"cdpr-workspace: certified {s['in_poses_certified']} of {s['in_poses']} in border poses and "
               f"{s['vertices_certified']} of {s['vertices']} polygon vertices, {s['seconds']:.1f} s"
               + _cut(s), file=sys.stderr)
         cells = _certify_cells(robot, result, request.limits, certificates, depth, workers, deadline)
-        data = _add_cells(data, cells)
-    _emit_json(args.json, json.dumps(data, separators=(",", ":")))
+    _emit_json(args.json, dumps(section_document(result, certificates, cells), compact=True))
     if args.csv:
         from .plotting import write_csv
 
@@ -519,12 +526,8 @@ def _run_section(args) -> int:
 
         _writing(lambda: plot_section(result, robot, args.plot, dpi=args.dpi, extent=args.extent,
                                       certificates=certificates, cells=cells), args.plot, "--plot")
-    stats = result.stats
-    print(
-        f"cdpr-workspace: {stats['border_poses']} border poses, {stats['poses_solved']} poses solved, "
-        f"{stats['seconds']:.2f} s" + (f"; truncated: {stats['truncated_reason']}" if stats["truncated"] else ""),
-        file=sys.stderr,
-    )
+    if args.certify:
+        print(f"cdpr-workspace: section and certification, {time.monotonic() - started:.1f} s", file=sys.stderr)
     return 0
 
 
@@ -641,7 +644,8 @@ def _run_bag(args) -> int:
     return 0
 
 
-COMMANDS = {"atlas": _run_atlas, "atlas-query": _run_atlas_query, "bag": _run_bag, "fk": _run_fk, "ik": _run_ik,
+COMMANDS = {"atlas": _run_atlas, "atlas-query": _run_atlas_query, "bag": _run_bag, "check": _run_check, "fk": _run_fk,
+            "ik": _run_ik,
             "path": _run_path, "section": _run_section, "serve": _run_serve, "call": _run_call,
             "record": _run_record}
 

@@ -105,6 +105,10 @@ class PoseCheck:
     violated: tuple[str, ...]
     solution: IKSolution | None
 
+    @property
+    def message(self) -> str:
+        return "reachable" if self.reachable else "out: " + ", ".join(self.violated)
+
 
 def check_pose(
     robot: Robot,

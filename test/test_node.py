@@ -313,50 +313,66 @@ def _cli(*argv):
     return done.returncode, (json.loads(done.stdout) if done.stdout.strip() else None), done.stderr
 
 
-def test_call_prints_the_offline_json(running):
-    code, online, err = _cli("call", "ik", "--position", "3", "8", "2")
-    assert code == 0, err
-    _, offline, _ = _cli("ik", "--position", "3", "8", "2")
-    assert online.keys() == offline.keys() and online["robot"] == offline["robot"]
-    assert online["solutions"][0].keys() == offline["solutions"][0].keys()
-    np.testing.assert_allclose(online["solutions"][0]["rest_length"], offline["solutions"][0]["rest_length"])
-
-    args = ["--alpha", "0.1", "--conditions", "ground"]
-    code, online, err = _cli("call", "section", *args)
-    assert code == 0, err
-    _, offline, _ = _cli("section", *args)
-    for key in ("robot", "z", "alpha", "rpy", "start", "conditions", "points", "max_rest_length", "area"):
-        assert online[key] == pytest.approx(offline[key]) if key in ("area", "max_rest_length") else \
-            online[key] == offline[key], key
-    assert online["polygons"] == offline["polygons"]
-    # --certify: the same certificates through the node as offline.
-    code, online, err = _cli("call", "section", *args, "--certify", "--quiet")
-    assert code == 0, err
-    _, offline, _ = _cli("section", *args, "--certify", "--certify-depth", "0")
-    assert online["points"] == offline["points"]
-    assert online["certificates"]["in_poses_certified"] == offline["certificates"]["in_poses_certified"] > 0
-
-    code, online, err = _cli("call", "check", "--position", "1.0", "7.9", "2", "--conditions", "ground")
-    assert code == 0 and online["reachable"] is False and online["condition"] == "ground"
+def _differences(online, offline, where="$"):
+    """Where two JSON values differ: keys, lengths, types, numbers beyond 1e-9
+    relative (timings, keys ending in "seconds", only by type)."""
+    if isinstance(offline, dict):
+        if not isinstance(online, dict):
+            return [f"{where}: {type(online).__name__}, offline a dict"]
+        out = [f"{where}: keys only online {sorted(online.keys() - offline.keys())}, only offline "
+               f"{sorted(offline.keys() - online.keys())}"] if online.keys() != offline.keys() else []
+        for key in online.keys() & offline.keys():
+            if key.endswith("seconds"):
+                if type(online[key]) is not type(offline[key]):
+                    out.append(f"{where}.{key}: {online[key]!r} vs {offline[key]!r}")
+                continue
+            out += _differences(online[key], offline[key], f"{where}.{key}")
+        return out
+    if isinstance(offline, list):
+        if not isinstance(online, list) or len(online) != len(offline):
+            return [f"{where}: {online!r:.80} vs {offline!r:.80}"]
+        return [d for k, (a, b) in enumerate(zip(online, offline)) for d in _differences(a, b, f"{where}[{k}]")]
+    if isinstance(offline, float) and isinstance(online, (int, float)) and not isinstance(online, bool):
+        return [] if online == pytest.approx(offline, rel=1e-9, abs=1e-9) else [f"{where}: {online!r} vs {offline!r}"]
+    return [] if online == offline and type(online) is type(offline) else [f"{where}: {online!r} vs {offline!r}"]
 
 
-def test_call_path_and_fk_print_the_offline_json(running, tmp_path):
-    waypoints = tmp_path / "path.csv"
-    waypoints.write_text("x,y,z\n3,8,2\n2,8,2\n0.5,8,2\n")
-    code, online, err = _cli("call", "path", "--file", str(waypoints), "--conditions", "tension,ground")
+CALLED = {
+    "ik": ["ik", "--position", "3", "8", "2"],
+    "ik-none": ["ik", "--position", "3.2", "7.5", "2.5", "--rpy", "0.1", "-0.05", "0.3"],
+    "check": ["check", "--position", "1.0", "7.9", "2", "--conditions", "ground"],
+    "check-in": ["check", "--position", "3", "8", "2", "--conditions", "tension,ground"],
+    "fk": ["fk", "--rest-length", "11.9103", "15.5888", "12.3916", "13.8991", "11.8943", "9.2452"],
+    "section": ["section", "--alpha", "0.1", "--conditions", "ground"],
+    "section-points": ["section", "--alpha", "0.1", "--conditions", "tension,ground", "--polygon-tolerance", "0",
+                       "--max-tension", "3000"],
+    "section-certify": ["section", "--alpha", "0.2", "--conditions", "ground", "--certify", "--certify-depth", "0"],
+    "section-cells": ["section", "--alpha", "0.2", "--conditions", "tension,ground", "--certify",
+                      "--certify-depth", "1"],
+}
+
+
+@pytest.mark.parametrize("name", [*CALLED, "path"])
+def test_call_prints_the_offline_json(running, tmp_path, name):
+    """``call KIND`` prints what the offline command prints, key for key and value
+    for value (timings aside): the node and the command line share the core."""
+    argv = CALLED.get(name)
+    if argv is None:
+        waypoints = tmp_path / "path.csv"
+        waypoints.write_text("x,y,z,roll,pitch,yaw\n3,8,2,0,0,0\n2,8,2,0,0,0.02\n0.5,8,2,0,0,0.02\n")
+        argv = ["path", "--file", str(waypoints), "--conditions", "tension,ground", "--min-tension", "5"]
+    # section-points by the service (--quiet), the other sections by the action.
+    code, online, err = _cli("call", *argv, *(["--quiet"] if name == "section-points" else []))
     assert code == 0, err
-    _, offline, _ = _cli("path", "--file", str(waypoints), "--conditions", "tension,ground")
-    assert online["reachable"] is offline["reachable"] is False
-    assert online["first_violation"]["condition"] == offline["first_violation"]["condition"] == "ground"
-    assert online["first_violation"]["arc_length"] == pytest.approx(offline["first_violation"]["arc_length"])
-    assert [w["condition"] for w in online["waypoints"]] == [w["condition"] for w in offline["waypoints"]]
-    np.testing.assert_allclose(online["waypoints"][1]["solution"]["rest_length"],
-                               offline["waypoints"][1]["solution"]["rest_length"], rtol=1e-12)
-    assert online["waypoints"][0]["margins"]["tension"] == pytest.approx(offline["waypoints"][0]["margins"]["tension"])
-    rest = [str(v) for v in offline["waypoints"][0]["solution"]["rest_length"]]
-    code, online, err = _cli("call", "fk", "--rest-length", *rest, "--guess", "3.03", "8.02", "2", "0", "0", "0")
-    assert code == 0, err
-    np.testing.assert_allclose(online["solutions"][0]["position"], [3.0, 8.0, 2.0], atol=1e-9)
+    code, offline, err_offline = _cli(*argv)
+    assert code == 0, err_offline
+    differences = _differences(online, offline)
+    assert not differences, "\n".join(differences[:40])
+    if name == "ik-none":  # an empty answer says so on both sides
+        assert online["solutions"] == [] and "no IK solution" in err and "no IK solution" in err_offline
+
+
+def test_call_fk_refuses_negative_rest_lengths(running):
     code, online, err = _cli("call", "fk", "--rest-length", "1", "2", "3", "4", "5", "-6")
     assert code == 2 and "rest_length" in err
 

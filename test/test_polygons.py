@@ -136,7 +136,7 @@ def test_the_polygon_phase_counts_against_the_budgets(robot):
     """The pose budget covers the vertices' trial poses too, and seconds the whole request."""
     s = section(robot, 0.02, max_poses=8000)  # the propagation needs 6711, the vertices ~6000 more
     assert s.truncated and "while locating the polygon vertices" in s.stats["truncated_reason"]
-    assert s.stats["poses_solved"] + s.stats["polygon_poses_solved"] <= 8000
+    assert s.stats["poses_solved"] == s.stats["propagation_poses_solved"] + s.stats["polygon_poses_solved"] <= 8000
     assert s.stats["seconds"] >= s.stats["propagation_seconds"] + s.stats["polygon_seconds"] * 0.99
 
 

@@ -92,10 +92,10 @@ def test_action_gives_feedback_during_a_1cm_section(running, robot):
     assert phases[0] == "start" and phases[-1] == "done" and "polygons" in phases
     solved = [f.poses_solved for _, f in call.feedback]
     assert solved == sorted(solved)
-    # Feedback counts all the work; the result's poses_solved is the propagation's,
-    # which is done when the polygon phase starts (that phase may report again).
+    # Feedback counts all the work, as the result does: the propagation's poses
+    # when the polygon phase starts, then the polygons' too.
     at_polygons = [f.poses_solved for _, f in call.feedback if f.phase == "polygons"]
-    assert at_polygons[0] == result.poses_solved
+    assert 0 < at_polygons[0] < solved[-1] == result.poses_solved
     # The propagation reports every 0.25 s: no silence of more than 0.5 s between
     # feedback messages during the computation (0.5 s margin for a loaded machine).
     times = [t for t, _ in call.feedback]

@@ -8,7 +8,6 @@ Without ros2cli this is how a user talks to the node from a terminal.
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 
@@ -22,6 +21,7 @@ from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, S
 
 from .. import conditions as cond
 from ..config_file import short
+from ..documents import dumps
 from ..pose import rpy_to_matrix
 from .qos import CLIENT_QOS, action_services
 
@@ -72,16 +72,6 @@ def pose_msg(position, rpy) -> Pose:
     return pose
 
 
-def solution_dict(msg, flags: str = "") -> dict:
-    return {
-        "fx": list(msg.fx), "fz": list(msg.fz), "rest_length": list(msg.rest_length),
-        "tension_at_winch": list(msg.tension_at_winch), "tension_at_platform": list(msg.tension_at_platform),
-        "lowest_point_z": list(msg.lowest_point_z), "residual": msg.residual,
-        "condition_number": msg.condition_number, "iterations": msg.iterations,
-        "flags": [f for f in flags.split(",") if f],
-    }
-
-
 def _path_request(args):
     from ..path import read_path_file
 
@@ -103,54 +93,15 @@ def _fk_request(args):
     return request
 
 
-def _number(value):
-    return float(value) if math.isfinite(value) else None
-
-
-def _path_payload(response) -> dict:
-    n = len(response.waypoint_reachable)
-
-    def six(name, k):
-        values = getattr(response, name)[6 * k:6 * k + 6]
-        return [_number(v) for v in values]
-
-    waypoints = []
-    for k in range(n):
-        reached = response.waypoint_condition[k] != "unreached"
-        waypoints.append({
-            "reachable": bool(response.waypoint_reachable[k]), "condition": response.waypoint_condition[k],
-            "margins": {"tension": _number(response.tension_margin[k]),
-                        "min_tension": _number(response.min_tension_margin[k]),
-                        "ground_clearance": six("ground_clearance", k), "rest_length": six("rest_length_margin", k),
-                        "condition_number": _number(response.condition_number[k]),
-                        "distance_to_border": _number(response.distance_to_border[k])} if reached else None,
-            "solution": {name: six(name, k) for name in ("fx", "fz", "rest_length", "tension_at_winch",
-                                                         "tension_at_platform", "lowest_point_z")}
-            | {"residual": _number(response.residual[k]), "condition_number": _number(response.condition_number[k])}
-            if reached else None,
-        })
-    first = None
-    if response.has_violation:
-        v = response.first_violation
-        p = v.pose.position
-        first = {"index": v.index, "position": [p.x, p.y, p.z], "condition": v.condition,
-                 "arc_length": v.arc_length}
-    return {"reachable": response.reachable, "waypoints": waypoints, "first_violation": first,
-            "stats": {"substeps": response.substeps, "arc_length": response.arc_length, "seconds": response.seconds}}
-
-
-def _fk_payload(args, response) -> dict:
-    solutions = []
-    for s in response.solutions:
-        p, q = s.pose.position, s.pose.orientation
-        solutions.append({"position": [p.x, p.y, p.z], "rpy": list(s.rpy), "quaternion": [q.x, q.y, q.z, q.w],
-                          "fx": list(s.fx), "fz": list(s.fz), "tension_at_winch": list(s.tension_at_winch),
-                          "residual": s.residual, "condition_number": s.condition_number, "flags": list(s.flags)})
-    return {"rest_length": list(args.rest_length), "solutions": solutions}
-
-
 def build_request(kind: str, args):
-    """Request message of ``call KIND`` from the parsed options (see cli.py)."""
+    """Request message of ``call KIND`` from the parsed options (see cli.py),
+    asking for the JSON document."""
+    request = _request(kind, args)
+    request.with_json = True
+    return request
+
+
+def _request(kind: str, args):
     if kind == "path":
         return _path_request(args)
     if kind == "fk":
@@ -184,51 +135,12 @@ def build_request(kind: str, args):
     return request
 
 
-def payload(kind: str, args, response) -> dict:
-    """The offline commands' JSON shape of a response."""
-    if kind == "path":
-        return _path_payload(response)
-    if kind == "fk":
-        return _fk_payload(args, response)
-    if kind == "ik":
-        return {"robot": response.robot, "position": list(args.position), "rpy": list(args.rpy),
-                "solutions": [solution_dict(s, f) for s, f in zip(response.solutions, response.flags)]}
-    if kind == "check":
-        return {"position": list(args.position), "rpy": list(args.rpy), "reachable": response.reachable,
-                "condition": response.condition, "message": response.message,
-                "solution": solution_dict(response.solution) if response.condition != "no_solution" else None}
-    return {
-        "robot": response.robot, "z": response.altitude, "alpha": response.alpha, "rpy": list(response.rpy),
-        "start": [response.start_x, response.start_y], "conditions": list(response.applied_conditions),
-        "points": [{"x": p.x, "y": p.y, "status": "in" if p.inside else "out", "condition": p.condition,
-                    **({"certificate": _certificate(p)} if args.certify and p.inside else {})}
-                   for p in response.points],
-        "stats": {"poses_solved": response.poses_solved, "newton_iterations": response.newton_iterations,
-                  "seconds": response.seconds, "truncated": response.truncated,
-                  "truncated_reason": response.truncated_reason, "border_poses": len(response.points)},
-        "max_tension_at_winch": list(response.max_tension_at_winch),
-        "max_rest_length": list(response.max_rest_length),
-        **({"polygons": [{"condition": p.condition, "closed": p.closed, "vertices": [list(v) for v in zip(p.x, p.y)]}
-                         for p in response.polylines],
-            "area": response.area, "tolerance": response.polygon_tolerance_used}
-           if args.polygon_tolerance is None or args.polygon_tolerance > 0 else {}),
-        **({"certificates": {"in_poses": response.poses_certifiable, "in_poses_certified": response.poses_certified}}
-           if args.certify else {}),
-        **({"certified_area": response.certified_area, "undecided_area": response.undecided_area,
-            "certified_out_area": response.certified_out_area,
-            "cell_certification": {"cells_tested": response.cells_tested, "steps": response.steps,
-                                   "steps_certified": response.steps_certified}}
-           if getattr(args, "certify_depth", None) is not None else {}),
-    }
-
-
-def _certificate(point) -> dict:
-    """A point's certificate fields as the offline JSON has them (None for NaN)."""
-    def number(v):
-        return float(v) if math.isfinite(v) else None
-
-    return {"h": number(point.certificate_h), "r0": number(point.certificate_r0),
-            "r1": number(point.certificate_r1), "certified": bool(point.certified)}
+def payload(response) -> dict:
+    """The offline command's JSON document of a response (the node builds it with
+    the command line's own functions, cdpr_workspace.documents)."""
+    if not response.json:
+        raise CallError("the node answered without the JSON document (with_json): an older node?")
+    return json.loads(response.json)
 
 
 def _one_server(node, service: str, shown: str | None = None, settle: float = 0.0) -> None:
@@ -330,7 +242,9 @@ def run(kind: str, args) -> int:
     refused = (kind != "check" and not response.success) or (kind == "check" and response.condition == "invalid_request")
     if refused:
         raise CallError(f"the node refused the request: {response.message}")
-    json.dump(payload(kind, args, response), sys.stdout, separators=(",", ":") if kind == "section" else None,
-              indent=None if kind == "section" else 2)
-    sys.stdout.write("\n")
+    document = payload(response)
+    print(dumps(document, compact=kind in ("section", "path")))
+    empty = {"ik": "no IK solution found", "fk": "no pose found"}.get(kind)
+    if empty and not document["solutions"]:
+        print(f"cdpr-workspace: {empty} (\"solutions\": []): {response.message}", file=sys.stderr)
     return 0

@@ -34,6 +34,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import MarkerArray
 
+from .. import documents
 from ..border import CANCELED, PROGRESS_INTERVAL, SectionError, cross_section
 from ..pose import PoseError
 from . import convert
@@ -280,6 +281,8 @@ class WorkspaceNode(Node):
         with self._counts_lock:
             self._counts["last_section_seconds"] = float(section.stats["seconds"])
         convert.fill_section_response(response, section, certificates, cells)
+        if request.with_json:
+            response.json = documents.dumps(documents.section_document(section, certificates, cells), compact=True)
         response.robot = robot.name
         response.altitude = section.altitude
         response.alpha = section.alpha
@@ -304,7 +307,9 @@ class WorkspaceNode(Node):
         the ``deadline`` (time.monotonic())."""
         from ..certify import certify_section
 
-        certificates = certify_section(robot, section, cancel=stop, vertices=False, deadline=deadline,
+        # The polygon vertices' certificates are in the JSON document only.
+        certificates = certify_section(robot, section, cancel=stop, vertices=bool(request.with_json),
+                                       deadline=deadline,
                                        progress=self._certify_progress(section, progress, "certify"))
         if not request.certify_cells or certificates["summary"]["truncated"]:
             return certificates, None

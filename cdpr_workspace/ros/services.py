@@ -13,10 +13,11 @@ import numpy as np
 
 from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, SolveFK, SolveIK
 
+from .. import documents
 from ..fk import FKError, solve_fk
 from ..ik import solve_ik
 from ..path import PathError, check_path
-from ..pose import PoseError
+from ..pose import PoseError, matrix_to_rpy
 from ..reach import check_pose
 from . import convert
 from .long_work import Busy
@@ -68,6 +69,9 @@ class Services:
         response.solutions = [convert.ik_solution_msg(s) for s in solutions]
         response.flags = [",".join(s.flags) for s in solutions]
         response.message = f"{len(solutions)} solution(s)" if solutions else "no IK solution reached"
+        if request.with_json:
+            response.json = documents.dumps(documents.ik_document(robot, position, matrix_to_rpy(rotation),
+                                                                  solutions))
         return response
 
     def check_pose(self, request, response):
@@ -88,8 +92,10 @@ class Services:
         self.node.count("served")
         response.reachable = result.reachable
         response.condition = result.condition
-        response.message = "reachable" if result.reachable else "out: " + ", ".join(result.violated)
+        response.message = result.message
         convert.ik_solution_msg(result.solution, response.solution)
+        if request.with_json:
+            response.json = documents.dumps(documents.check_document(position, matrix_to_rpy(rotation), result))
         return response
 
     async def check_path(self, request, response):
@@ -107,6 +113,8 @@ class Services:
             except (PathError, PoseError) as error:
                 return self.node.refuse(response, error)
             self.node.count("served")
+            if request.with_json:
+                response.json = documents.dumps(documents.path_document(result), compact=True)
             return convert.fill_path_response(response, result)
 
         try:
@@ -137,6 +145,8 @@ class Services:
                 response.success = True
                 response.solutions = [convert.fk_solution_msg(f) for f in found]
                 response.message = f"{len(found)} pose(s)" if found else "no pose reached from the guess"
+                if request.with_json:
+                    response.json = documents.dumps(documents.fk_document(settings.robot, rest, found))
                 return response
 
             if request.all_solutions:
