@@ -32,10 +32,10 @@ from . import jit, threads
 from .cable import tension_at_winch
 from .conditions import Condition, Limits, Solutions
 from . import propagation_kernel as K
-from .ik import (DEGENERATE_DISTANCE, ESCAPE_FX_FRACTION, ESCAPE_REST_RATIO, MAX_LOG_STEP, SINGULAR_CONDITION,
+from .ik import (DEGENERATE_DISTANCE, MAX_LOG_STEP, SINGULAR_CONDITION,
                  TOLERANCE, Scales, condition_number, pose_geometry, solve_ik)
 from .pose import MAX_COORDINATE, PoseError, matrix_to_rpy
-from .robot import N_CABLES, Robot
+from .robot import ESCAPE_FX_FRACTION, ESCAPE_REST_RATIO, N_CABLES, Robot
 
 UNKNOWN, IN, OUT = K.UNKNOWN, K.IN, K.OUT
 #: Largest grid (cells over the bounding region, stored or not) of a request:
@@ -130,6 +130,9 @@ class CrossSection:
     max_rest_length: np.ndarray
     #: Polygonal border (docs/method.md, section 6), when the request asked for it.
     polygons: "PolygonalBorder | None" = None
+    #: The escape bound the section was computed with: rest-length ratio
+    #: (inf: none) and fx fraction of the platform weight (0: none).
+    escape_bound: tuple[float, float] = (ESCAPE_REST_RATIO, ESCAPE_FX_FRACTION)
 
     @property
     def truncated(self) -> bool:
@@ -155,6 +158,8 @@ class CrossSection:
             "stats": dict(self.stats),
             "max_tension_at_winch": self.max_tension_at_winch.tolist(),
             "max_rest_length": self.max_rest_length.tolist(),
+            "escape_bound": {"rest_length_ratio": self.escape_bound[0] if math.isfinite(self.escape_bound[0]) else None,
+                             "fx_fraction": self.escape_bound[1] or None},
             **(self.polygons.as_dict() if self.polygons is not None else {}),
         }
 
@@ -423,7 +428,8 @@ class _Propagation:
         lever = np.ascontiguousarray(np.einsum("jk,ik->ij", self.rotation, robot.attachments))
         self.model = (float(request.altitude), lever, np.ascontiguousarray(robot.winches), robot.platform_weight,
                       robot.cable_weight, robot.stiffness, TOLERANCE, MAX_ITERATIONS, STALL_AFTER, MAX_LOG_STEP,
-                      scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE)
+                      scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE, robot.escape_rest_ratio,
+                      robot.escape_fx_fraction)
         self.labels = np.array([self.i_singular, self.i_no_solution, RETRY_SUBSTEPS, FOLD_GROWTH,
                                 SINGULAR_CONDITION], dtype=float)
         self.threads = threads.default_threads() if request.threads is None else int(request.threads)
@@ -554,9 +560,8 @@ class _Propagation:
         if not condition[0] < SINGULAR_CONDITION:
             raise SectionError(f"start: the pose {where} is singular")
         if "escaped" in solutions[0].flags:
-            raise SectionError(f"start: the solution at {where} has escaped (a rest length above "
-                               f"{ESCAPE_REST_RATIO:g} times its chord, or fx below {ESCAPE_FX_FRACTION:g} "
-                               "times the platform weight): no solution of the workspace")
+            raise SectionError(f"start: the solution at {where} has escaped ({self.robot.escape_bound_text}): "
+                               "no solution of the workspace")
         ids = self.store.add(y, xy, sign, condition)
         mask, _ = self._condition_mask(xy, y)
         slot = g.slot(c0)
@@ -641,7 +646,9 @@ class _Propagation:
             result.polygons = polygonal_border(self, self.grid._slot_cell[border], tolerance)
             result.stats["polygon_seconds"] = time.perf_counter() - t0
             result.stats["polygon_poses_solved"] = result.polygons.stats["poses_solved"]
-            result.stats["poses_solved"] += result.polygons.stats["poses_solved"]  # as the last progress report
+            # Totals of the request, as the last progress report; the propagation's apart.
+            result.stats["poses_solved"] = self.solved
+            result.stats["newton_iterations"] = self.iterations
             result.stats["polygon_vertices"] = result.polygons.stats["vertices"]
             if self.truncated_reason and not result.stats["truncated"]:  # cut while locating the vertices
                 result.stats.update(truncated=True, truncated_reason=self.truncated_reason)
@@ -680,6 +687,7 @@ class _Propagation:
             "poses_solved": self.solved,  # then with the polygons' (compute)
             "propagation_poses_solved": self.solved,
             "newton_iterations": self.iterations,
+            "propagation_newton_iterations": self.iterations,
             "seconds": time.perf_counter() - self.t0,
             "propagation_seconds": time.perf_counter() - self.t0,
             "truncated": bool(self.truncated_reason),
@@ -707,6 +715,7 @@ class _Propagation:
             stats=stats,
             max_tension_at_winch=max_t,
             max_rest_length=max_l,
+            escape_bound=(self.robot.escape_rest_ratio, self.robot.escape_fx_fraction),
         )
 
 

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .certify import _closure_functions
-from .ik import ESCAPE_FX_FRACTION, ESCAPE_REST_RATIO, Scales
+from .ik import Scales
 from .robot import N_CABLES, Robot
 
 #: Krawczyk iterations (radius inflations) per cell: on MARIONET-CRANE every
@@ -476,19 +476,24 @@ def escape_bounds(robot: Robot, centre, half_width: float, rotation: np.ndarray,
                   box: tuple[np.ndarray, np.ndarray], z_b: np.ndarray) -> tuple[float, float]:
     """(lower, upper) bounds, over every solution in ``box`` at every pose of the
     cell (``centre`` (x, y) [m], ``half_width`` [m]), of max over the cables of
-    L0 / (ESCAPE_REST_RATIO chord) - 1 and ESCAPE_FX_FRACTION weight / fx - 1: a
-    margin with the sign of ik_kernel.escape_margin (positive: escaped)."""
+    L0 / (ratio chord) - 1 and fraction weight / fx - 1 (the robot's escape
+    bound; a criterion switched off counts -inf): a margin with the sign of
+    ik_kernel.escape_margin (positive: escaped)."""
     from flint import arb
 
     lever = (rotation @ robot.attachments.T).T
     geometry = _Geometry(robot, lever, arb(float(centre[0]), half_width), arb(float(centre[1]), half_width))
     lo, hi = box
-    ratio, fraction = arb(ESCAPE_REST_RATIO), arb(ESCAPE_FX_FRACTION) * arb(robot.platform_weight)
-    bounds = []
+    with_ratio, with_fraction = math.isfinite(robot.escape_rest_ratio), robot.escape_fx_fraction > 0.0
+    ratio, fraction = arb(robot.escape_rest_ratio if with_ratio else 1.0), arb(robot.escape_fx_fraction)
+    fraction = fraction * arb(robot.platform_weight)
+    bounds = [(-math.inf, -math.inf)]
     for i in range(N_CABLES):
         chord = (geometry.rho[i] ** 2 + arb(float(z_b[i])) ** 2).sqrt()
-        for margin in (_interval(lo[i, 2], hi[i, 2]) / (ratio * chord) - 1, fraction / _interval(lo[i, 0], hi[i, 0]) - 1):
-            bounds.append(_ends(margin))  # indeterminate where fx's interval holds 0
+        if with_ratio:
+            bounds.append(_ends(_interval(lo[i, 2], hi[i, 2]) / (ratio * chord) - 1))
+        if with_fraction:
+            bounds.append(_ends(fraction / _interval(lo[i, 0], hi[i, 0]) - 1))  # indeterminate where fx's holds 0
     return (max(b[0] for b in bounds), max(b[1] for b in bounds))
 
 

@@ -53,6 +53,18 @@ def _finite(values: Sequence[float], option: str) -> list[float]:
 
 def _add_robot(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", metavar="FILE", help="robot YAML file (default: built-in MARIONET-CRANE)")
+    parser.add_argument("--escape-bound", type=float, metavar="RATIO",
+                        help="escape bound: a solution with a rest length above RATIO times its chord has escaped "
+                        "(no solution of the workspace); default: the robot file's escape_bound (10); inf: no "
+                        "bound at all (docs/method.md, section 4)")
+
+
+def _load_robot(args):
+    """The robot of --robot, with --escape-bound applied."""
+    robot = load_robot(args.robot)
+    if args.escape_bound is not None:
+        robot = robot.with_escape_bound(args.escape_bound, "--escape-bound")
+    return robot
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -191,6 +203,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="node's full name, namespace included (default /cdpr_workspace)")
         if kind == "section":
             k.add_argument("--quiet", action="store_true", help="no progress on stderr")
+            k.add_argument("--escape-bound", type=float, metavar="RATIO", help="escape bound's rest-length ratio "
+                           "(default: the node's robot file's; inf: no bound)")
             k.add_argument("--certify", action="store_true",
                            help="certify every in border pose (the request's certify; docs/method.md, section 7)")
             k.add_argument("--certify-depth", type=int, default=None, metavar="N",
@@ -303,7 +317,7 @@ def _polygon_tolerance(value: float) -> float | None:
 def _run_ik(args) -> int:
     position = _finite(args.position, "--position")
     rpy = _finite(args.rpy, "--rpy")
-    robot = load_robot(args.robot)
+    robot = _load_robot(args)
     solutions = solve_ik(robot, position, rpy_to_matrix(rpy), all_solutions=args.all)
     print(dumps(ik_document(robot, position, rpy, solutions)))
     if not solutions:
@@ -317,7 +331,7 @@ def _run_check(args) -> int:
 
     position = _finite(args.position, "--position")
     rpy = _finite(args.rpy, "--rpy")
-    robot = load_robot(args.robot)
+    robot = _load_robot(args)
     # The node's seeds (a function of the robot alone): the same answer as ~/check_pose.
     check = check_pose(robot, position, rpy_to_matrix(rpy), cond.parse_names(args.conditions), table=SeedTable(robot))
     print(dumps(check_document(position, rpy, check)))
@@ -329,7 +343,7 @@ def _run_fk(args) -> int:
 
     rest = _finite(args.rest_length, "--rest-length")
     guess = _finite(args.guess, "--guess") if args.guess else None
-    robot = load_robot(args.robot)
+    robot = _load_robot(args)
     found = solve_fk(robot, rest, None if guess is None else guess[:3],
                      None if guess is None else rpy_to_matrix(guess[3:]), all_solutions=args.all)
     print(dumps(fk_document(robot, rest, found)))
@@ -342,7 +356,7 @@ def _run_path(args) -> int:
     from .path import PathRequest, check_path, check_substeps, read_path_file
 
     _check_outputs(args, ("json", "plot"))
-    robot = load_robot(args.robot)
+    robot = _load_robot(args)
     positions, rpy = read_path_file(args.file)
     limits = limits_of(args)
     request = PathRequest(positions, None if rpy is None else list(rpy), tuple(cond.parse_names(args.conditions)),
@@ -383,7 +397,7 @@ def _run_atlas(args) -> int:
         if not (1 <= count <= 1000 and math.isfinite(y0) and math.isfinite(y1)):
             raise UsageError(f"--yaw-range: got {args.yaw_range}, expected finite yaws and 1 to 1000 of them")
         orientations += [(0.0, 0.0, float(v)) for v in np.linspace(y0, y1, count)]
-    robot = load_robot(args.robot)
+    robot = _load_robot(args)
     limits = limits_of(args)
     z_min, z_max, dz = _finite(args.z, "--z")
     request = AtlasRequest(z_min, z_max, dz, alpha=_finite([args.alpha], "--alpha")[0],
@@ -494,7 +508,7 @@ def _run_section(args) -> int:
     depth = workers = None
     if args.certify or args.certify_depth is not None or args.workers is not None:
         depth, workers = _certify_options(args)
-    robot = load_robot(args.robot)
+    robot = _load_robot(args)
     request = section_request(args, robot)
     from .border import cross_section
 

@@ -42,8 +42,6 @@ MAX_LOG_STEP = 3.0
 # Step halvings of Newton from a far seed (first solution, search).
 FAR_BACKTRACKS = 12
 # The escape bound: docs/method.md, section 4.
-ESCAPE_REST_RATIO = _kernel.ESCAPE_REST_RATIO
-ESCAPE_FX_FRACTION = _kernel.ESCAPE_FX_FRACTION
 
 
 @dataclass(frozen=True)
@@ -462,12 +460,13 @@ def cable_quantities(robot: Robot, geometry: Geometry, y: np.ndarray) -> dict[st
 
 def escape_margin(robot: Robot, geometry: Geometry, y: np.ndarray) -> np.ndarray:
     """(n,) margin of the escape bound of solutions y (n, 6, 3), positive where a
-    cable's rest length exceeds ESCAPE_REST_RATIO times its chord or its fx is
-    below ESCAPE_FX_FRACTION times the platform weight: ik_kernel.escape_margin,
+    cable's rest length exceeds the robot's escape ratio times its chord or its fx
+    is below its escape fraction of the platform weight: ik_kernel.escape_margin,
     the kernels' own formula, per pose."""
     y = np.ascontiguousarray(y, dtype=float).reshape(-1, N_CABLES, 3)
     x_b, z_b = np.ascontiguousarray(geometry.x_b), np.ascontiguousarray(geometry.z_b)
-    return np.array([_kernel.escape_margin(y[p], x_b[p], z_b[p], robot.platform_weight) for p in range(len(y))])
+    return np.array([_kernel.escape_margin(y[p], x_b[p], z_b[p], robot.platform_weight, robot.escape_rest_ratio,
+                                           robot.escape_fx_fraction) for p in range(len(y))])
 
 
 def solution_flags(robot: Robot, quantities: dict, condition: float, escaped: bool = False) -> list[str]:

@@ -174,24 +174,25 @@ def _condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col):
 #: The escape bound (docs/method.md, section 4).  A branch of solutions followed
 #: by continuation ends either at a fold or by escaping: a cable's rest length
 #: grows without bound while its horizontal force fx falls to zero (the cable
-#: hangs ever deeper).  A solution with a rest length above ESCAPE_REST_RATIO
-#: times the cable's chord |A_i B_i|, or an fx below ESCAPE_FX_FRACTION times the
+#: hangs ever deeper).  A solution with a rest length above ``rest_ratio`` times
+#: the cable's chord |A_i B_i|, or an fx below ``fx_fraction`` times the
 #: platform weight, counts as escaped: the workspace kernels treat it as no
-#: solution (label ``no_solution``); solve_ik still returns it, flagged.
-ESCAPE_REST_RATIO = 10.0
-ESCAPE_FX_FRACTION = 1e-6
+#: solution (label ``no_solution``); solve_ik still returns it, flagged.  The
+#: values are the robot's (robot.ESCAPE_REST_RATIO, ESCAPE_FX_FRACTION by default;
+#: a robot file's escape_bound, a request's); inf and 0 switch a criterion off.
 
 
 @kernel(refcounts=False)
-def escape_margin(y, x_b, z_b, weight):
+def escape_margin(y, x_b, z_b, weight, rest_ratio, fx_fraction):
     """Margin of the escape bound at one pose, ``y`` (6, 3): the largest over the
-    cables of log(L0 / (ESCAPE_REST_RATIO chord)) and log(ESCAPE_FX_FRACTION
-    weight / fx); positive exactly when the solution has escaped."""
+    cables of log(L0 / (rest_ratio chord)) and log(fx_fraction weight / fx);
+    positive exactly when the solution has escaped (-inf with no bound)."""
     margin = -math.inf
     for i in range(6):
-        chord = math.hypot(x_b[i], z_b[i])
-        margin = max(margin, math.log(y[i, 2] / (ESCAPE_REST_RATIO * chord)),
-                     math.log(ESCAPE_FX_FRACTION * weight / y[i, 0]))
+        if rest_ratio < math.inf:
+            margin = max(margin, math.log(y[i, 2] / (rest_ratio * math.hypot(x_b[i], z_b[i]))))
+        if fx_fraction > 0.0:
+            margin = max(margin, math.log(fx_fraction * weight / y[i, 0]))
     return margin
 
 

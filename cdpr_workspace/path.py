@@ -283,7 +283,8 @@ def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> tuple:
     scales = Scales.of(robot)
     return (np.ascontiguousarray(robot.winches), robot.platform_weight, robot.cable_weight, robot.stiffness,
             TOLERANCE, int(max_iterations), int(stall_after), MAX_LOG_STEP, scales.force, scales.moment, scales.length,
-            DEGENERATE_DISTANCE, np.ascontiguousarray(robot.attachments))
+            DEGENERATE_DISTANCE, robot.escape_rest_ratio, robot.escape_fx_fraction,
+            np.ascontiguousarray(robot.attachments))
 
 
 def _start_seed(robot: Robot, start_solution, position, rotation, table: SeedTable | None):

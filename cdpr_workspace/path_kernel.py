@@ -106,7 +106,8 @@ def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters
     """Newton at the pose (position, rotation) from ``y`` (6, 3), in place;
     (converged, condition, sign of det).  ``model`` = (winches, platform weight,
     w, EA, tolerance, max iterations, stall after, max log step, force, moment
-    and length scales, degenerate distance, attachments)."""
+    and length scales, degenerate distance, escape ratio and fraction,
+    attachments)."""
     winches, weight, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s, degenerate_distance = model[:12]
     x_b, z_b, m_fx, m_fz = geo
     counters[N_TRIED] += 1
@@ -118,7 +119,7 @@ def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters
     converged, it, residual, condition, sign = newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
                                                            stall_after, 0, max_log, f_s, m_s, l_s, ws)
     counters[N_ITERATIONS] += it
-    if converged and escape_margin(y, x_b, z_b, weight) > 0.0:
+    if converged and escape_margin(y, x_b, z_b, weight, model[12], model[13]) > 0.0:
         return False, math.inf, 0.0, residual  # an escaped solution is no solution of the workspace
     return converged, condition, sign, residual
 
@@ -153,7 +154,7 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
     :func:`cable_terms` does when reached (a solution within the escape bound)."""
     geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
     lever = np.empty((6, 3))
-    converged, condition, _, residual = solve_at(model, model[12], position, rotation, y, geo, lever, workspace(),
+    converged, condition, _, residual = solve_at(model, model[14], position, rotation, y, geo, lever, workspace(),
                                                  counters)
     if not converged:
         return False, condition, np.int64(0)

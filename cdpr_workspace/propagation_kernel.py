@@ -165,7 +165,7 @@ def cell_xy(frame, key):
 def _newton_at(model, px, py, y, geo, ws, counters):
     """Newton at (px, py) from ``y`` (6, 3), in place; (converged, condition, sign)."""
     (altitude, lever, winches, weight, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s,
-     degenerate_distance) = model
+     degenerate_distance, rest_ratio, fx_fraction) = model
     x_b, z_b, m_fx, m_fz = geo
     if pose_geometry_scalar(px, py, altitude, lever, winches, degenerate_distance, x_b, z_b, m_fx, m_fz):
         return False, math.inf, 0.0
@@ -175,7 +175,7 @@ def _newton_at(model, px, py, y, geo, ws, counters):
     converged, it, _, condition, sign = newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
                                                     stall_after, 0, max_log, f_s, m_s, l_s, ws)
     counters[ITERATIONS] += it
-    if converged and escape_margin(y, x_b, z_b, weight) > 0.0:
+    if converged and escape_margin(y, x_b, z_b, weight, rest_ratio, fx_fraction) > 0.0:
         return False, math.inf, 0.0  # an escaped solution is no solution of the workspace
     return converged, condition, sign
 

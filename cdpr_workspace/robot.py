@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import sys
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,11 +30,18 @@ _PACKAGE_DIR = Path(__file__).resolve().parent
 #: Keys of a robot file, per mapping.
 KEYS = {
     "": ("name", "length_unit", "winches", "attachments", "cable", "platform", "ground_altitude", "gravity",
-         "cross_section"),
+         "cross_section", "escape_bound"),
     "cable": ("young_modulus", "diameter", "linear_density", "max_tension"),
     "platform": ("mass",),
     "cross_section": ("altitude", "rpy", "start"),
+    "escape_bound": ("rest_length_ratio", "fx_fraction"),
 }
+#: The escape bound's defaults (docs/method.md, section 4): a solution with a
+#: rest length above REST_LENGTH_RATIO times its cable's chord, or an fx below
+#: FX_FRACTION times the platform weight, has escaped (no solution of the
+#: workspace).  inf / 0 switch the criteria off.
+ESCAPE_REST_RATIO = 10.0
+ESCAPE_FX_FRACTION = 1e-6
 #: Ranges of physical data that can be a cable robot (SI units): outside them a
 #: file is refused rather than computed into "0 solutions".
 RANGES = {
@@ -100,6 +108,9 @@ class Robot:
     section_rpy: tuple[float, float, float]  # rad
     start_xy: tuple[float, float]  # m
     gravity: float = GRAVITY  # m/s^2
+    #: The escape bound (ESCAPE_REST_RATIO): inf and 0 switch its criteria off.
+    escape_rest_ratio: float = ESCAPE_REST_RATIO
+    escape_fx_fraction: float = ESCAPE_FX_FRACTION
     source: str = ""
     #: Whether the file gave a cross_section (else altitude 0 and start (0, 0)
     #: are placeholders, which a section must not use silently).
@@ -110,6 +121,21 @@ class Robot:
             array = np.array(getattr(self, name), dtype=float)
             array.setflags(write=False)
             object.__setattr__(self, name, array)
+
+    def with_escape_bound(self, rest_length_ratio: float, field: str = "escape_bound") -> "Robot":
+        """This robot with the escape bound's rest-length ratio replaced; inf
+        switches the bound off (both criteria).  ConfigError naming ``field``."""
+        ratio = _escape_ratio(rest_length_ratio, field)
+        fraction = 0.0 if math.isinf(ratio) else self.escape_fx_fraction
+        return dataclasses.replace(self, escape_rest_ratio=ratio, escape_fx_fraction=fraction)
+
+    @property
+    def escape_bound_text(self) -> str:
+        """The bound in words, for messages."""
+        if math.isinf(self.escape_rest_ratio) and self.escape_fx_fraction == 0.0:
+            return "no escape bound"
+        return (f"a rest length above {self.escape_rest_ratio:g} times its chord, or fx below "
+                f"{self.escape_fx_fraction:g} times the platform weight")
 
     @property
     def cable_area(self) -> float:
@@ -166,6 +192,30 @@ def _number(data: dict, key: str, field: str, *, positive: bool = False, default
     return value
 
 
+def _escape_ratio(value, field: str) -> float:
+    """A rest-length ratio of the escape bound: a number above 1, inf allowed."""
+    if isinstance(value, str) and value.strip().lower() in (".inf", "inf", "+inf", "infinity"):
+        value = math.inf
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(field, value, "a number above 1 (times the chord), or .inf for no bound")
+    value = float(value)
+    if not value > 1.0:  # NaN too
+        _fail(field, value, "a number above 1 (times the chord), or .inf for no bound")
+    return value
+
+
+def _escape_bound(data: dict) -> tuple[float, float]:
+    """(rest-length ratio, fx fraction) of the robot file's escape_bound."""
+    bound = data.get("escape_bound", {})
+    if not isinstance(bound, dict):
+        _fail("escape_bound", bound, "a mapping with rest_length_ratio and fx_fraction")
+    ratio = _escape_ratio(bound.get("rest_length_ratio", ESCAPE_REST_RATIO), "escape_bound.rest_length_ratio")
+    fraction = _number(bound, "fx_fraction", "escape_bound.fx_fraction", default=ESCAPE_FX_FRACTION)
+    if not 0.0 <= fraction < 1.0:
+        _fail("escape_bound.fx_fraction", fraction, "a fraction of the platform weight from 0 (no bound) to below 1")
+    return ratio, fraction
+
+
 def _points(data: dict, key: str, field: str, count: int) -> np.ndarray:
     value = data.get(key)
     if not isinstance(value, list):
@@ -203,7 +253,7 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
     if not isinstance(data, dict):
         _fail("robot file", type(data).__name__, "a YAML mapping")
     check_keys(data, KEYS[""], "", source)
-    for key in ("cable", "platform", "cross_section"):
+    for key in ("cable", "platform", "cross_section", "escape_bound"):
         if isinstance(data.get(key), dict):
             check_keys(data[key], KEYS[key], key, source)
     unit_name = data.get("length_unit", "m")
@@ -229,6 +279,7 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
     if not isinstance(platform, dict):
         _fail("platform", platform, "a mapping with mass")
     altitude, rpy, start = _section(data, unit)
+    escape = _escape_bound(data)
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str) or not name:
         _fail("name", name, "a non-empty string")
@@ -248,6 +299,8 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
         section_rpy=rpy,
         start_xy=start,
         gravity=_number(data, "gravity", "gravity (m/s^2)", positive=True, default=GRAVITY),
+        escape_rest_ratio=escape[0],
+        escape_fx_fraction=escape[1],
         source=source,
         has_section=isinstance(data.get("cross_section"), dict),
     )

@@ -7,6 +7,7 @@ Run: .venv/bin/python scripts/paper_cases.py   (about a minute)
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -22,8 +23,16 @@ CASES = {
     1: ("singularity / no IK only", ()),
     2: ("plus the tension limit", ("tension",)),
     3: ("plus the ground condition", ("tension", "ground")),
+    # The paper's cases 1 and 2 as the paper computed them: no escape bound
+    # (`--escape-bound inf`; docs/method.md, section 4).
+    "1-unbounded": ("case 1 without the escape bound", ()),
+    "2-unbounded": ("case 2 without the escape bound", ("tension",)),
 }
 ALPHAS_CM = (10, 5, 2, 1, 0.5)
+
+
+def case_robot(robot, case):
+    return robot.with_escape_bound(math.inf) if str(case).endswith("unbounded") else robot
 
 
 def run_all(robot):
@@ -32,8 +41,8 @@ def run_all(robot):
         for alpha_cm in ALPHAS_CM:
             request = SectionRequest(altitude=robot.section_altitude, alpha=alpha_cm / 100, start=robot.start_xy,
                                      conditions=conditions)
-            cross_section(robot, request)  # compiled kernels warm, then the timed run
-            results[case, alpha_cm] = cross_section(robot, request)
+            cross_section(case_robot(robot, case), request)  # compiled kernels warm, then the timed run
+            results[case, alpha_cm] = cross_section(case_robot(robot, case), request)
             s = results[case, alpha_cm].stats
             print(f"case {case} alpha {alpha_cm} cm: {s['border_poses']} border poses, {s['seconds']:.2f} s",
                   file=sys.stderr)
@@ -47,8 +56,8 @@ def fmt_length(v: float) -> str:
 def tables(results) -> str:
     out = []
     for case, (title, conditions) in CASES.items():
-        out.append(f"## Case {case}: {title}\n")
-        out.append("| alpha | border poses | in | out by condition | poses solved | Newton it. | seconds "
+        out.append(f"## Case {case}: {title}\n" if isinstance(case, int) else f"## {title[0].upper()}{title[1:]}\n")
+        out.append("| alpha | border poses | in | out by condition | poses solved (propagation) | Newton it. | seconds "
                    "| polygonal area [m²] | runs of the chains |")
         out.append("|---|---|---|---|---|---|---|---|---|")
         for a in ALPHAS_CM:
@@ -59,8 +68,8 @@ def tables(results) -> str:
             closed = sum(c.closed for c in r.polygons.chains)
             runs = [run["condition"] for c in r.polygons.chains for run in c.runs()]
             by_run = ", ".join(f"{k} {runs.count(k)}" for k in sorted(set(runs)))
-            out.append(f"| {a} cm | {s['border_poses']} | {counts.get('none', 0)} | {by} | {s['poses_solved']} "
-                       f"| {s['newton_iterations']} | {s['seconds']:.2f} | {r.polygons.area:.4f} "
+            out.append(f"| {a} cm | {s['border_poses']} | {counts.get('none', 0)} | {by} | {s['propagation_poses_solved']} "
+                       f"| {s['propagation_newton_iterations']} | {s['seconds']:.2f} | {r.polygons.area:.4f} "
                        f"({closed} closed chains) | {len(runs)}: {by_run} |")
         out.append("")
         out.append("Per cable, over the in poses of the border: maximal tension at the winch [N] / maximal rest "
@@ -82,7 +91,7 @@ def main() -> None:
     robot = load_robot()
     results = run_all(robot)
     for (case, a), r in results.items():
-        plot_section(r, robot, DOCS / "figures" / f"case{case}_alpha{a}cm.png", dpi=80)
+        plot_section(r, case_robot(robot, case), DOCS / "figures" / f"case{case}_alpha{a}cm.png", dpi=80)
     summary = {f"case{c}_alpha{a}cm": {"border_poses": r.stats["border_poses"], "seconds": r.stats["seconds"],
                                        "counts": r.count_by_condition(),
                                        "max_tension_at_winch": np.round(r.max_tension_at_winch, 1).tolist(),

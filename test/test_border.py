@@ -1,6 +1,7 @@
 """Cross-section propagation: bracketing of conditions, convergence in alpha,
 inner components, bounded work, determinism."""
 
+import math
 from dataclasses import replace
 
 import numba
@@ -345,12 +346,34 @@ def test_the_escape_bound_ends_case_1_branches(robot):
     it); case 3 never comes near it."""
     case_1 = cross_section(robot, request(0.02, conditions=()))
     ratio, fx = _rest_over_chord_and_fx(robot, case_1, case_1.inside)
-    assert ratio.max() <= ik.ESCAPE_REST_RATIO and fx.min() >= ik.ESCAPE_FX_FRACTION
-    assert ratio.max() > 0.95 * ik.ESCAPE_REST_RATIO
+    assert ratio.max() <= robot.escape_rest_ratio and fx.min() >= robot.escape_fx_fraction
+    assert ratio.max() > 0.95 * robot.escape_rest_ratio
     assert case_1.stats["border_poses"] > 0 and case_1.polygons.area > 0
     case_3 = cross_section(robot, request(0.02, conditions=("tension", "ground")))
     ratio_3, _ = _rest_over_chord_and_fx(robot, case_3, case_3.inside)
-    assert ratio_3.max() < 0.2 * ik.ESCAPE_REST_RATIO
+    assert ratio_3.max() < 0.2 * robot.escape_rest_ratio
+
+
+@pytest.mark.parametrize("ratio", [30.0, math.inf])
+def test_the_escape_bound_is_the_robots(robot, ratio):
+    """Loosened (30 chords) or switched off, the bound moves the border of case 1
+    out: its in poses then carry solutions beyond 10 chords (up to 30, or
+    kilometres), each an IK solution of the 18 equations (re-evaluated here);
+    within the bound the section is case 1's exactly, poses and labels alike."""
+    loose = robot.with_escape_bound(ratio)
+    section = cross_section(loose, request(0.05, conditions=()))
+    ratio_in, fx = _rest_over_chord_and_fx(robot, section, section.inside)
+    assert ratio_in.max() > 10.0 and (ratio_in.max() <= ratio if math.isfinite(ratio) else ratio_in.max() > 1000)
+    k = int(np.argmax(ratio_in))
+    position = np.array([[section.x[section.inside][k], section.y[section.inside][k], Z]])
+    closure, equilibrium = ik.residual(loose, ik.pose_geometry(loose, position), section.solutions[section.inside][k:k + 1])
+    assert ik.scaled_residual(loose, closure, equilibrium)[0] < 1e-8
+    assert section.to_dict()["escape_bound"] == {"rest_length_ratio": None if math.isinf(ratio) else ratio,
+                                                 "fx_fraction": None if math.isinf(ratio) else 1e-6}
+    bounded = cross_section(robot.with_escape_bound(10.0), request(0.05, conditions=()))
+    default = cross_section(robot, request(0.05, conditions=()))
+    assert bounded.to_dict()["points"] == default.to_dict()["points"]
+    assert section.polygons.area > (1.2 if math.isfinite(ratio) else 2.0) * default.polygons.area  # 17.6, 28.7 m2
 
 
 def test_a_start_pose_whose_solution_has_escaped_is_refused(robot):

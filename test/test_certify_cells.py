@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -132,16 +134,23 @@ def test_escape_bounds_enclose_the_escape_margin_over_the_cell(robot):
             p = centre + rng.uniform(-hw, hw, 2)
             g = ik.pose_geometry(robot, [[*p, Z]])
             y = rng.uniform(low, high)
-            ratio = np.max(np.r_[y[:, 2] / (ik.ESCAPE_REST_RATIO * np.hypot(g.x_b[0], g.z_b[0])),
-                                 ik.ESCAPE_FX_FRACTION * robot.platform_weight / y[:, 0]]) - 1
+            ratio = np.max(np.r_[y[:, 2] / (robot.escape_rest_ratio * np.hypot(g.x_b[0], g.z_b[0])),
+                                 robot.escape_fx_fraction * robot.platform_weight / y[:, 0]]) - 1
             assert bounds[0] <= ratio <= bounds[1], (ratio, bounds)
             # the same sign as the kernels' own (logarithmic) margin
-            assert np.sign(ratio) == np.sign(ik_kernel.escape_margin(y, g.x_b[0], g.z_b[0], robot.platform_weight))
+            assert np.sign(ratio) == np.sign(ik_kernel.escape_margin(y, g.x_b[0], g.z_b[0], robot.platform_weight,
+                                                                     robot.escape_rest_ratio,
+                                                                     robot.escape_fx_fraction))
         signs.append(bounds)
     assert signs[0][1] < 0 < signs[1][0]
     low, high = y0 - 0.01 * np.abs(y0), y0 + 0.01 * np.abs(y0)
     low[2, 0] = -1.0  # an fx interval holding 0: nothing is certified
     assert escape_bounds(robot, centre, hw, np.eye(3), (low, high), z_b)[1] == np.inf
+    # Without the bound nothing escapes, certainly: eleven chords and fx through 0 alike.
+    free = robot.with_escape_bound(math.inf)
+    assert escape_bounds(free, centre, hw, np.eye(3), (low, high), z_b) == (-np.inf, -np.inf)
+    assert ik_kernel.escape_margin(long, g.x_b[0], g.z_b[0], free.platform_weight, free.escape_rest_ratio,
+                                   free.escape_fx_fraction) == -np.inf
 
 
 def test_continuity_is_decided_by_the_boxes(robot):

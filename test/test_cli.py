@@ -281,3 +281,17 @@ def test_the_readme_ik_and_fk_examples_give_sensible_answers(capsys):
             (solution,) = json.loads(out)["solutions"]
             np.testing.assert_allclose(solution["position"], [3, 8, 2], atol=1e-3)
             assert max(map(abs, solution["rpy"])) < 1e-3
+
+
+def test_escape_bound_option(capsys, tmp_path):
+    """--escape-bound sets the robot's bound for the run and the JSON says which;
+    a ratio of at most one chord is refused, naming the option."""
+    out_file = tmp_path / "s.json"
+    code, _, err = run(capsys, "section", "--alpha", "0.1", "--conditions", "tension", "--escape-bound", "inf",
+                       "--json", str(out_file))
+    assert code == 0, err
+    data = json.loads(out_file.read_text())
+    assert data["escape_bound"] == {"rest_length_ratio": None, "fx_fraction": None}
+    assert max(data["max_rest_length"]) > 1000.0  # kilometres of cable, as the paper's case 2
+    code, _, err = run(capsys, "ik", "--position", "3", "8", "2", "--escape-bound", "0.5")
+    assert code == 2 and "--escape-bound: got 0.5, expected a number above 1" in err and "Traceback" not in err

@@ -246,11 +246,21 @@ def test_an_escaped_solution_is_a_solution_but_not_in_the_workspace():
     closure, equilibrium = ik.residual(robot, geometry, solution.unknowns[None])
     assert ik.scaled_residual(robot, closure, equilibrium)[0] < 1e-8
     chord = np.linalg.norm(position + robot.attachments - robot.winches, axis=1)
-    assert (solution.rest_length / chord).max() > ik.ESCAPE_REST_RATIO
+    assert (solution.rest_length / chord).max() > robot.escape_rest_ratio
     assert "escaped" in solution.flags
     check = check_pose(robot, position)
     assert not check.reachable and check.condition == "no_solution"
     near = ik.solve_ik(robot, [3.0, 8.0, 2.0])[0]  # the start pose, cables a chord long
     assert "escaped" not in near.flags and (near.rest_length / np.linalg.norm(
         [3.0, 8.0, 2.0] + robot.attachments - robot.winches, axis=1)).max() < 2
+    # The bound is the robot's: just above this solution's ratio, or none, and
+    # the same solution is in; just below, it has escaped.
+    ratio = (solution.rest_length / chord).max()
+    for loose in (robot.with_escape_bound(1.01 * ratio), robot.with_escape_bound(math.inf)):
+        same = ik.solve_ik(loose, position, initial_guess=solution.unknowns)[0]
+        np.testing.assert_allclose(same.unknowns, solution.unknowns, rtol=1e-9)
+        assert "escaped" not in same.flags
+        assert check_pose(loose, position, seed=solution.unknowns).condition != "no_solution"
+    tight = robot.with_escape_bound(0.99 * ratio)
+    assert "escaped" in ik.solve_ik(tight, position, initial_guess=solution.unknowns)[0].flags
 

@@ -372,6 +372,19 @@ def test_call_prints_the_offline_json(running, tmp_path, name):
         assert online["solutions"] == [] and "no IK solution" in err and "no IK solution" in err_offline
 
 
+def test_the_escape_bound_of_a_request(running):
+    """escape_bound in a request: inf computes without the bound (kilometres of
+    cable in), 0 keeps the robot file's, 0.5 is refused naming the field."""
+    results = {}
+    for bound in (0.0, math.inf, 0.5):
+        req = section_request(alpha=0.1, conditions=("tension",))
+        req.escape_bound = bound
+        results[bound] = running.call(ComputeCrossSection, "compute_cross_section", req, timeout=120.0)
+    assert results[0.0].success and max(results[0.0].max_rest_length) < 200.0
+    assert results[math.inf].success and max(results[math.inf].max_rest_length) > 1000.0
+    assert not results[0.5].success and "escape_bound: got 0.5, expected a number above 1" in results[0.5].message
+
+
 def test_call_fk_refuses_negative_rest_lengths(running):
     code, online, err = _cli("call", "fk", "--rest-length", "1", "2", "3", "4", "5", "-6")
     assert code == 2 and "rest_length" in err

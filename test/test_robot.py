@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 
 from cdpr_workspace.robot import ConfigError, load_robot, robot_from_dict
 
@@ -63,6 +64,14 @@ BAD = {
     "bad rpy": (dict(cross_section={"altitude": 2, "rpy": [0, 0], "start": [3, 8]}), "cross_section.rpy"),
     "bad start": (dict(cross_section={"altitude": 2, "start": [3]}), "cross_section.start"),
     "empty name": (dict(name=""), "name"),
+    "escape ratio of one chord": (dict(escape_bound={"rest_length_ratio": 1.0}), r"escape_bound.rest_length_ratio: "
+                                  r"got 1.0, expected a number above 1"),
+    "escape ratio as text": (dict(escape_bound={"rest_length_ratio": "long"}), r"escape_bound.rest_length_ratio"),
+    "escape ratio NaN": (dict(escape_bound={"rest_length_ratio": float("nan")}), r"escape_bound.rest_length_ratio"),
+    "escape fraction of the weight": (dict(escape_bound={"fx_fraction": 1.0}), r"escape_bound.fx_fraction: got 1.0"),
+    "negative escape fraction": (dict(escape_bound={"fx_fraction": -1e-6}), r"escape_bound.fx_fraction"),
+    "escape bound unknown key": (dict(escape_bound={"ratio": 5}), r"escape_bound"),
+    "escape bound not a mapping": (dict(escape_bound=10), r"escape_bound: got 10, expected a mapping"),
 }
 
 
@@ -112,3 +121,22 @@ def test_a_file_that_is_not_a_robot_file_is_not_echoed(tmp_path):
     with pytest.raises(ConfigError) as error:
         load_robot("/etc/passwd")
     assert "root" not in str(error.value)
+
+
+def test_the_escape_bound_is_the_robot_files(tmp_path):
+    """Default 10 chords and 1e-6 of the weight; a file's own, YAML .inf for
+    none; with_escape_bound for one run (inf: both criteria off)."""
+    robot = robot_from_dict(robot_dict())
+    assert (robot.escape_rest_ratio, robot.escape_fx_fraction) == (10.0, 1e-6)
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(robot_dict()) + "escape_bound:\n  rest_length_ratio: .inf\n  fx_fraction: 0\n")
+    free = load_robot(path)
+    assert math.isinf(free.escape_rest_ratio) and free.escape_fx_fraction == 0.0
+    assert free.escape_bound_text == "no escape bound"
+    looser = robot.with_escape_bound(1000.0)
+    assert (looser.escape_rest_ratio, looser.escape_fx_fraction) == (1000.0, 1e-6)
+    off = robot.with_escape_bound(math.inf)
+    assert math.isinf(off.escape_rest_ratio) and off.escape_fx_fraction == 0.0
+    with pytest.raises(ConfigError, match="--escape-bound: got 0.5, expected a number above 1"):
+        robot.with_escape_bound(0.5, "--escape-bound")
+

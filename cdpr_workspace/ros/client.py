@@ -124,6 +124,7 @@ def _request(kind: str, args):
     for name in ("max_tension", "min_tension", "min_rest_length", "max_rest_length"):
         value = getattr(args, name)
         setattr(request, name, 0.0 if value is None else float(value))
+    request.escape_bound = 0.0 if args.escape_bound is None else float(args.escape_bound)
     request.max_poses = 0 if args.max_poses is None else args.max_poses
     request.time_budget = 0.0 if args.time_budget is None else args.time_budget
     request.polygons = args.polygon_tolerance is None or args.polygon_tolerance > 0

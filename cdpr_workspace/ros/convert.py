@@ -24,6 +24,7 @@ from ..border import CrossSection, SectionRequest
 from ..conditions import Limits
 from ..polygons import TOLERANCE as POLYGON_TOLERANCE
 from ..pose import PoseError, quaternion_to_matrix, quaternions_to_matrices
+from ..robot import ConfigError
 
 #: Condition codes of the ``condition`` field of the border PointCloud2.
 CONDITION_CODES = {
@@ -134,6 +135,17 @@ def _check_cells(req) -> None:
         raise RequestError("certify_cells: true while polygons is false; the cells fill the polygonal border")
     if req.certify_depth > MAX_DEPTH:
         raise RequestError(f"certify_depth: got {req.certify_depth}, expected 0 to {MAX_DEPTH} (bisections of a cell)")
+
+
+def robot_for(req, robot):
+    """The node's robot with the request's escape_bound (0: the robot file's own)."""
+    value = float(req.escape_bound)
+    if value == 0.0:
+        return robot
+    try:
+        return robot.with_escape_bound(value, "escape_bound")
+    except ConfigError as error:
+        raise RequestError(str(error)) from None
 
 
 def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses: int,

@@ -249,6 +249,7 @@ class WorkspaceNode(Node):
 
         started = time.monotonic()
         try:
+            robot = convert.robot_for(request, robot)
             section_request = convert.section_request_from_msg(
                 request, robot, alpha=settings.default_alpha, conditions=settings.default_conditions,
                 max_poses=settings.max_poses, time_budget=settings.time_budget, threads=settings.section_threads)
