@@ -16,7 +16,8 @@ KERNELS  := $(wildcard cdpr_workspace/*kernel*.py) cdpr_workspace/cable.py cdpr_
 setup: $(STAMP) $(AOT) $(CLOSURES) $(WARM)
 
 # Re-run only when the pins, the package metadata or the interfaces change.
-$(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_defs/CMakeLists.txt msg_defs/package.xml
+$(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_defs/CMakeLists.txt msg_defs/package.xml \
+          scripts/venv_local_setup.sh
 	mkdir -p $(CURDIR)/build
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt
@@ -31,6 +32,7 @@ $(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_def
 	# the venv's bin/ gets links to them.
 	for exe in cdpr-workspace workspace_node; do ln -sf ../lib/cdpr_workspace/$$exe $(VENV)/bin/$$exe; done
 	$(PY) -c "import cdpr_workspace, cdpr_workspace_msgs.msg"
+	for shell in sh bash; do sed 's|@VENV@|$(VENV)|' scripts/venv_local_setup.sh > $(VENV)/local_setup.$$shell; done
 	touch $(STAMP)
 
 # The kernels of the IK, the propagation and the polygons compiled ahead of time

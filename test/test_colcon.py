@@ -13,6 +13,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -47,15 +48,23 @@ def workspace(tmp_path_factory):
         if name and (ROOT / name).is_file():
             (src / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(ROOT / name, src / name)
-    env = dict(os.environ, AMENT_PREFIX_PATH=str(VENV_BIN.parent), PATH=f"{VENV_BIN}:{os.environ['PATH']}")
-    listed = subprocess.run([str(colcon), "list", "--names-only", "--base-paths", *BASE_PATHS], cwd=ws, env=env,
-                            capture_output=True, text=True, timeout=120)
+    # The README's recipe for a machine with the ROS wheels only: the venv's
+    # local_setup.bash (`make setup`) is the underlay, as /opt/ros/jazzy's would be.
+    underlay = VENV_BIN.parent / "local_setup.bash"
+    assert underlay.is_file(), "the venv's local_setup.bash is missing: `make setup` writes it"
+    env = _clean_env(PATH=os.environ["PATH"])
+
+    def in_underlay(command, timeout):
+        return subprocess.run(["bash", "-c", f"source {underlay} && {command}"], cwd=ws, env=env,
+                              capture_output=True, text=True, timeout=timeout)
+
+    listed = in_underlay(f"colcon list --names-only --base-paths {' '.join(BASE_PATHS)}", 120)
     assert listed.stdout.split() == ["cdpr_workspace", "cdpr_workspace_msgs"], listed.stdout + listed.stderr
-    built = subprocess.run(
-        [str(colcon), "build", "--base-paths", *BASE_PATHS, "--cmake-args",
-         f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF"],
-        cwd=ws, env=env, capture_output=True, text=True, timeout=900)
+    started = time.monotonic()
+    built = in_underlay(f"colcon build --base-paths {' '.join(BASE_PATHS)} --cmake-args "
+                        "-DPython3_EXECUTABLE=$(command -v python3) -DBUILD_TESTING=OFF", 900)
     assert built.returncode == 0, built.stdout[-3000:] + built.stderr[-3000:]
+    print(f"colcon build: {time.monotonic() - started:.0f} s")
     return ws
 
 
@@ -72,6 +81,19 @@ def test_installed_layout(workspace):
                  "cdpr_workspace/share/ament_index/resource_index/packages/cdpr_workspace",
                  "cdpr_workspace_msgs/share/cdpr_workspace_msgs/action/ComputeCrossSection.action"):
         assert (install / path).is_file(), path
+
+
+def test_plain_source_of_install_setup_is_enough(workspace):
+    """With nothing but install/setup.bash sourced (PATH /usr/bin:/bin, no
+    AMENT_PREFIX_PATH), the shell's python3 imports rclpy and the installed
+    package: the install chains the venv's local_setup.bash, the underlay it
+    was built on."""
+    done = _sourced(workspace, "python3 -c 'import rclpy, cdpr_workspace_msgs.srv, cdpr_workspace; "
+                    "print(cdpr_workspace.__file__)' && echo $AMENT_PREFIX_PATH", timeout=120)
+    assert done.returncode == 0, done.stderr
+    where, prefixes = done.stdout.split()
+    assert where.startswith(str(workspace / "install")), where
+    assert str(VENV_BIN.parent) in prefixes.split(":") and str(workspace / "install" / "cdpr_workspace") in prefixes
 
 
 def test_installed_code_and_data_come_from_install(workspace):
