@@ -295,3 +295,46 @@ def test_escape_bound_option(capsys, tmp_path):
     assert max(data["max_rest_length"]) > 1000.0  # kilometres of cable, as the paper's case 2
     code, _, err = run(capsys, "ik", "--position", "3", "8", "2", "--escape-bound", "0.5")
     assert code == 2 and "--escape-bound: got 0.5, expected a number above 1" in err and "Traceback" not in err
+
+
+def _readme_commands(*commands):
+    """The README's `.venv/bin/cdpr-workspace COMMAND ...` lines (continuations
+    joined, comments cut), as argument lists without the program."""
+    from pathlib import Path
+
+    lines, joined = (Path(__file__).resolve().parents[1] / "README.md").read_text().splitlines(), []
+    for k, line in enumerate(lines):
+        if not line.startswith(tuple(f".venv/bin/cdpr-workspace {c} " for c in commands)):
+            continue
+        text = line
+        while text.rstrip().endswith("\\"):
+            k += 1
+            text = text.rstrip()[:-1] + " " + lines[k]
+        joined.append(text.split("#")[0].split()[1:])
+    return joined
+
+
+def test_the_readme_check_path_and_section_examples_give_sensible_answers(capsys, tmp_path, monkeypatch):
+    """The README's `check`, `path` and `section` lines, run as written (in a
+    scratch directory, path.csv from its printf line): the answers the README
+    says (ground; a ground violation along the path; case 3's 10.60 m² border)."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "path.csv").write_text("x,y,z\n3,8,2\n2,8,2\n0.5,8,2\n")
+    commands = _readme_commands("check", "path", "section")
+    assert [argv[0] for argv in commands] == ["check", "path", "section", "section"], commands
+    for argv in commands:
+        code, out, err = run(capsys, *argv)
+        assert code == 0, " ".join(argv) + err
+        if argv[0] == "check":
+            assert json.loads(out)["condition"] == "ground"
+        elif argv[0] == "path":
+            answer = json.loads(out)
+            assert answer["waypoints"][0]["reachable"] and answer["first_violation"]["condition"] == "ground"
+            assert (tmp_path / "margins.png").stat().st_size > 0
+        elif "--json" in argv:
+            section = json.loads((tmp_path / "border.json").read_text())
+            assert not section["stats"]["truncated"] and section["area"] == pytest.approx(10.60, abs=0.01)
+            assert (tmp_path / "border.csv").stat().st_size > 0 and (tmp_path / "border.png").stat().st_size > 0
+        else:
+            section = json.loads(out)
+            assert any(p["status"] == "in" for p in section["points"]) and section["area"] > 0, err

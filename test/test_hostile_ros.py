@@ -141,6 +141,20 @@ def test_queries_dropped_by_the_stream_queue_are_counted(running):
     pub = running.client_node.create_publisher(PoseStamped, f"/{running.name}/query", STREAM_QOS)
     try:
         assert running.wait_for(lambda: pub.get_subscription_count() > 0, 10.0)
+        # Queries until one is answered: the node's reader has then matched this
+        # publisher and knows its sequence numbers (what is published before the
+        # reader's side of the match is not delivered, and a gap before the
+        # first query seen cannot be told from a late join: neither is counted).
+        counts = running.node.counters()
+        first = PoseStamped()
+        first.pose.position.x, first.pose.position.y, first.pose.position.z = 3.0, 8.0, 2.0
+        first.pose.orientation.w = 1.0
+        for _ in range(40):
+            pub.publish(first)
+            if running.wait_for(lambda: running.node.counters()["served"] > counts["served"], 0.25):
+                break
+        assert running.wait_for(lambda: running.node.counters()["served"] > counts["served"], 5.0)
+        running.wait_for(lambda: False, 0.5)  # the answers to the repeated first queries
         counts = running.node.counters()
         for k in range(600):
             q = PoseStamped()

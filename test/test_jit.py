@@ -113,7 +113,7 @@ from cdpr_workspace import jit, ik_kernel
 y = np.array([[100.0 + i, -50.0 - i, 10.0 + i] for i in range(6)])
 x_b, z_b = np.linspace(3.0, 8.0, 6), np.linspace(-10.0, -5.0, 6)
 {setup}
-value = ik_kernel.escape_margin({y}, x_b, z_b, 1000.0)
+value = ik_kernel.escape_margin({y}, x_b, z_b, 1000.0, 10.0, 1e-6)
 print(repr(float(value)), "numba" in sys.modules)
 """
     reference, loaded = _fresh(code.format(setup="", y="y"), CDPR_WORKSPACE_AOT="0").split()
