@@ -246,10 +246,11 @@ def test_the_weightless_limit_certified_area_nears_the_known_area(weightless):
 
 @pytest.fixture(scope="module")
 def case3_cells(robot_module):
-    """Case 3 (tension, ground) at 5 cm with cells down to 2.5 cm, and at 2 cm
-    with the grid cells only (2 cm), on two processes."""
+    """Case 3 (tension, ground) at 5 cm with cells down to 2.5 cm, and at 3 cm
+    with the grid cells only (3 cm), on two processes (66 s for the 3 cm one;
+    it was 2 cm, 2.3 times the cells, for the same checks)."""
     out = {}
-    for alpha, depth in ((0.05, 1), (0.02, 0)):
+    for alpha, depth in ((0.05, 1), (0.03, 0)):
         section = cross_section(robot_module, SectionRequest(altitude=Z, alpha=alpha, start=(3.0, 8.0),
                                                              conditions=("tension", "ground")))
         out[alpha] = section, certify_section_cells(robot_module, section, depth=depth, workers=2)
@@ -263,11 +264,11 @@ def robot_module():
     return load_robot()
 
 
-@pytest.mark.parametrize("alpha", [0.05, 0.02])
+@pytest.mark.parametrize("alpha", [0.05, 0.03])
 def test_case_3_certified_area_is_an_inner_approximation(case3_cells, alpha):
     """certified in <= approximate <= certified in + undecided (up to the polygon
     tolerance along the perimeter); the certified area is not vacuous (measured:
-    5.1 m^2 of 10.6 at 5 cm, cells of 2.5 cm) and is one branch: nearly every
+    5.1 m^2 of 10.6 at 5 cm, cells of 2.5 cm; 4.09 m^2 with 3 cm cells) and is one branch: nearly every
     step between in cells is certified, and one component holds nearly all."""
     section, cells = case3_cells[alpha]
     s = cells["summary"]
