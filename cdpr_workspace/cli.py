@@ -364,12 +364,13 @@ def _run_path(args) -> int:
     from .reach import SeedTable
 
     # The start from the node's seeds (a function of the robot alone): the same answer as ~/check_path.
-    result = check_path(robot, request, table=SeedTable(robot))
+    seeds = SeedTable(robot)
+    result = check_path(robot, request, table=seeds)
     _emit_json(args.json, dumps(path_document(result), compact=True))
     if args.plot:
         from .plotting import plot_path
 
-        dense = check_substeps(robot, request, table=SeedTable(robot))
+        dense = check_substeps(robot, request, table=seeds)
         _writing(lambda: plot_path(result, robot, args.plot, substeps=dense), args.plot, "--plot")
     first = result.first_violation
     print(f"cdpr-workspace: {len(positions)} waypoints, {result.stats['substeps']} sub-steps, "

@@ -381,7 +381,7 @@ def check_substeps(robot: Robot, request: PathRequest, table: SeedTable | None =
     dense path's work."""
     positions = _positions(request.positions)
     rotations = _rotations(request.orientations, len(positions))
-    _, step, angle_step = _settings(request.conditions, request.limits, request.step, request.angle_step)[1:]
+    _, _, step, angle_step = _settings(request.conditions, request.limits, request.step, request.angle_step)
     if len(positions) > 1:
         from scipy.spatial.transform import Rotation
 
@@ -454,10 +454,8 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
                                y[k_end].copy() if last >= 0 else None)
     margins = _margins(limits, limits_vector, y, terms, condition)
     reachable = reached & (mask == 0)
-    margins["distance_to_border"] = np.full(n, np.nan)
-    if last >= 0:
-        margins["distance_to_border"] = _distance(model, positions, rotations, turns, substeps, h_min, codes,
-                                                  limits_vector, y, reachable, event, lengths)
+    margins["distance_to_border"] = np.full(n, np.nan) if last < 0 else _distance(
+        model, positions, rotations, turns, substeps, h_min, codes, limits_vector, y, reachable, event, lengths)
 
     labels = {}  # by mask
     violated, primary = [], []

@@ -21,21 +21,27 @@ CASES = {1: (), 2: ("tension",), 3: ("tension", "ground")}
 ALPHAS = (0.1, 0.05, 0.02, 0.01, 0.005)
 
 
+def paper_sections(robot, alphas, **request):
+    """(case, alpha, cross-section) of the three cases at z = 2 m from (3, 8), by
+    whichever tree's package the caller's sys.path gives first."""
+    from cdpr_workspace.border import SectionRequest, cross_section
+
+    for case, conditions in CASES.items():
+        for alpha in alphas:
+            yield case, alpha, cross_section(robot, SectionRequest(altitude=2.0, alpha=alpha, start=(3.0, 8.0),
+                                                                   conditions=conditions, **request))
+
+
 def worker(tree: str) -> None:
     sys.path.insert(0, tree)
     from cdpr_workspace import load_robot
-    from cdpr_workspace.border import SectionRequest, cross_section
 
-    robot = load_robot()
     out = {}
-    for case, conditions in CASES.items():
-        for alpha in ALPHAS:
-            r = cross_section(robot, SectionRequest(altitude=2.0, alpha=alpha, start=(3.0, 8.0),
-                                                    conditions=conditions, polygon_tolerance=None))
-            out[f"{case} {alpha}"] = {
-                "points": [[round(float(x), 9), round(float(y), 9), bool(i), str(c)]
-                           for x, y, i, c in zip(r.x, r.y, r.inside, r.condition)],
-                "iterations": r.stats["newton_iterations"], "retries": r.stats["continuation_retries"]}
+    for case, alpha, r in paper_sections(load_robot(), ALPHAS, polygon_tolerance=None):
+        out[f"{case} {alpha}"] = {
+            "points": [[round(float(x), 9), round(float(y), 9), bool(i), str(c)]
+                       for x, y, i, c in zip(r.x, r.y, r.inside, r.condition)],
+            "iterations": r.stats["newton_iterations"], "retries": r.stats["continuation_retries"]}
     print(json.dumps(out))
 
 

@@ -17,26 +17,22 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-CASES = {1: (), 2: ("tension",), 3: ("tension", "ground")}
 ALPHAS = (0.05, 0.02, 0.01)
 
 
 def worker(tree: str) -> None:
-    sys.path.insert(0, tree)
+    sys.path[:0] = [tree, str(ROOT / "scripts")]
     import numpy as np
+    from compare_labels import paper_sections
 
     from cdpr_workspace import load_robot
-    from cdpr_workspace.border import SectionRequest, cross_section
     from cdpr_workspace.path import PathRequest, check_path
 
     robot = load_robot()
     out = {}
-    for case, conditions in CASES.items():
-        for alpha in ALPHAS:
-            r = cross_section(robot, SectionRequest(altitude=2.0, alpha=alpha, start=(3.0, 8.0),
-                                                    conditions=conditions))
-            out[f"case {case} at {alpha * 100:g} cm"] = [c.vertices.tolist() for c in r.polygons.chains] + [
-                r.polygons.area]
+    for case, alpha, r in paper_sections(robot, ALPHAS):
+        out[f"case {case} at {alpha * 100:g} cm"] = [c.vertices.tolist() for c in r.polygons.chains] + [
+            r.polygons.area]
     positions = np.array([[3, 8, 2], [2, 8, 2], [0.5, 8, 2], [0.5, 10, 2.5]], dtype=float)
     res = check_path(robot, PathRequest(positions=positions, conditions=("tension", "ground")))
     violation = res.first_violation

@@ -21,7 +21,6 @@ from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, S
 
 from .. import conditions as cond
 from ..config_file import short
-from ..documents import dumps
 from ..pose import rpy_to_matrix
 from .qos import CLIENT_QOS, action_services
 
@@ -136,14 +135,6 @@ def _request(kind: str, args):
     return request
 
 
-def payload(response) -> dict:
-    """The offline command's JSON document of a response (the node builds it with
-    the command line's own functions, cdpr_workspace.documents)."""
-    if not response.json:
-        raise CallError("the node answered without the JSON document (with_json): an older node?")
-    return json.loads(response.json)
-
-
 def _one_server(node, service: str, shown: str | None = None, settle: float = 0.0) -> None:
     """Refuse to call a name two servers answer to (two nodes of one name): each
     request would go to both, and the answers would mix.  ``settle``: seconds
@@ -243,9 +234,11 @@ def run(kind: str, args) -> int:
     refused = (kind != "check" and not response.success) or (kind == "check" and response.condition == "invalid_request")
     if refused:
         raise CallError(f"the node refused the request: {response.message}")
-    document = payload(response)
-    print(dumps(document, compact=kind in ("section", "path")))
+    if not response.json:
+        raise CallError("the node answered without the JSON document (with_json): an older node?")
+    # As the offline command prints it: the node formats it with the same function.
+    print(response.json)
     empty = {"ik": "no IK solution found", "fk": "no pose found"}.get(kind)
-    if empty and not document["solutions"]:
+    if empty and not json.loads(response.json)["solutions"]:
         print(f"cdpr-workspace: {empty} (\"solutions\": []): {response.message}", file=sys.stderr)
     return 0
