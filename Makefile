@@ -3,15 +3,15 @@ VENV    := $(CURDIR)/.venv
 PY      := $(VENV)/bin/python
 BUILD   := $(CURDIR)/build/msg_defs
 STAMP   := $(VENV)/.cdpr_setup_stamp
-AOT     := $(CURDIR)/cdpr_workspace/_aot_index.py
+AOT     := $(CURDIR)/cdpr_workspace/compiled/_aot_index.py
 ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
 .PHONY: setup test run bench fuzz load speed docs clean
 
-CLOSURES := $(CURDIR)/cdpr_workspace/_closure_cache.json
+CLOSURES := $(CURDIR)/cdpr_workspace/certify/_closure_cache.json
 WARM     := $(VENV)/.cdpr_numba_warm
-KERNELS  := $(wildcard cdpr_workspace/*kernel*.py) cdpr_workspace/cable.py cdpr_workspace/conditions.py \
-            cdpr_workspace/jit.py cdpr_workspace/warmup.py
+KERNELS  := $(wildcard cdpr_workspace/*/*kernel*.py) cdpr_workspace/model/cable.py cdpr_workspace/model/conditions.py \
+            cdpr_workspace/compiled/jit.py cdpr_workspace/warmup.py
 
 setup: $(STAMP) $(AOT) $(CLOSURES) $(WARM)
 
@@ -38,14 +38,14 @@ $(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_def
 # The kernels of the IK, the propagation and the polygons compiled ahead of time
 # (the command line's `ik` and one-thread `section` start without numba);
 # rebuilt when their sources change (cdpr_workspace ignores a stale one).
-$(AOT): $(STAMP) cdpr_workspace/cable.py cdpr_workspace/conditions.py cdpr_workspace/ik_kernel.py \
-        cdpr_workspace/propagation_kernel.py cdpr_workspace/path_kernel.py \
-        cdpr_workspace/jit.py scripts/build_aot.py
+$(AOT): $(STAMP) cdpr_workspace/model/cable.py cdpr_workspace/model/conditions.py \
+        cdpr_workspace/kinematics/ik_kernel.py cdpr_workspace/kinematics/continuation_kernel.py \
+        cdpr_workspace/section/propagation_kernel.py cdpr_workspace/compiled/jit.py scripts/build_aot.py
 	$(PY) scripts/build_aot.py
 
 # The certification formulas derived by sympy once (30-60 s), not at a request.
-$(CLOSURES): $(STAMP) cdpr_workspace/certify.py
-	$(PY) -W ignore::RuntimeWarning -c "from cdpr_workspace.certify import CLOSURE_VARIANTS, closure_sources; \
+$(CLOSURES): $(STAMP) cdpr_workspace/certify/poses.py
+	$(PY) -W ignore::RuntimeWarning -c "from cdpr_workspace.certify.poses import CLOSURE_VARIANTS, closure_sources; \
 	  [closure_sources(*v) for v in CLOSURE_VARIANTS]"
 	test -s $(CLOSURES) && touch $(CLOSURES)
 
@@ -88,4 +88,4 @@ docs: setup
 	$(ROS_ENV) $(PY) scripts/reliability_report.py
 
 clean:
-	rm -rf build $(VENV) *.egg-info cdpr_workspace/_aot.*.so $(AOT) $(CLOSURES)
+	rm -rf build $(VENV) *.egg-info cdpr_workspace/compiled/_aot.*.so $(AOT) $(CLOSURES)

@@ -35,8 +35,9 @@ setup(
     # numba's on-disk cache of the kernels (its index checks the sources' size
     # and mtime, which the install keeps), so an installed node warms up from
     # the cache instead of compiling for a minute and a half.
-    package_data={package_name: ["data/*.yaml", "_aot*.so", "_closure_cache.json", "__pycache__/*.nbi",
-                                 "__pycache__/*.nbc"]},
+    package_data={"": ["__pycache__/*.nbi", "__pycache__/*.nbc"],  # numba's cache, in every subpackage
+                  package_name + ".compiled": ["_aot*.so"],
+                  package_name + ".certify": ["_closure_cache.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

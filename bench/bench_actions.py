@@ -22,7 +22,7 @@ from bench_ik import machine  # noqa: E402
 from test.ros_fixtures import Running, spin_until_done  # noqa: E402
 from test.test_ros_package import ActionCall, goal  # noqa: E402
 
-from cdpr_workspace.border import CANCELED  # noqa: E402
+from cdpr_workspace.section.border import CANCELED  # noqa: E402
 
 
 def main(runs: int) -> None:

@@ -22,8 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from bench_ik import machine  # noqa: E402
-from cdpr_workspace.atlas import AtlasRequest, atlas, close_client, make_client  # noqa: E402
-from cdpr_workspace.robot import load_robot  # noqa: E402
+from cdpr_workspace.atlas.levels import AtlasRequest, atlas, close_client, make_client  # noqa: E402
+from cdpr_workspace.model.robot import load_robot  # noqa: E402
 
 CONDITIONS = ("tension", "ground")
 TOP = 8.9

@@ -20,9 +20,9 @@ import numpy as np  # noqa: E402
 
 from bench_ik import machine  # noqa: E402
 from cdpr_workspace import load_robot, solve_ik  # noqa: E402
-from cdpr_workspace.border import SectionRequest, cross_section  # noqa: E402
-from cdpr_workspace.certify import certify_section  # noqa: E402
-from cdpr_workspace.certify_cells import certify_cell, certify_section_cells, default_depth  # noqa: E402
+from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
+from cdpr_workspace.certify.poses import certify_section  # noqa: E402
+from cdpr_workspace.certify.cells import certify_cell, certify_section_cells, default_depth  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 HALF_WIDTHS = (0.05, 0.025, 0.0125, 0.006, 0.003, 0.001, 0.0001)

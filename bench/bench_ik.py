@@ -13,7 +13,8 @@ import time
 
 import numpy as np
 
-from cdpr_workspace import ik, load_robot
+from cdpr_workspace.kinematics import ik
+from cdpr_workspace import load_robot
 
 
 def machine() -> str:

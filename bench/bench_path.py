@@ -33,10 +33,10 @@ import numpy as np  # noqa: E402
 
 from bench_ik import machine  # noqa: E402
 from cdpr_workspace import solve_ik  # noqa: E402
-from cdpr_workspace.fk import _compiled, solve_fk  # noqa: E402
-from cdpr_workspace.path import PathRequest, check_path  # noqa: E402
-from cdpr_workspace.pose import rpy_to_matrix  # noqa: E402
-from cdpr_workspace.robot import load_robot  # noqa: E402
+from cdpr_workspace.kinematics.fk import _compiled, solve_fk  # noqa: E402
+from cdpr_workspace.reach.path import PathRequest, check_path  # noqa: E402
+from cdpr_workspace.model.pose import rpy_to_matrix  # noqa: E402
+from cdpr_workspace.model.robot import load_robot  # noqa: E402
 
 CONDITIONS = ("tension", "ground")
 
@@ -92,7 +92,7 @@ def fk(robot) -> None:
 def idle_gaps(robot) -> None:
     """The same streaming step with and without idle time between queries: on this
     machine a step after a 10 ms pause costs several times a step in a busy loop."""
-    from cdpr_workspace.path import Follower
+    from cdpr_workspace.reach.path import Follower
 
     follower = Follower(robot, CONDITIONS)
     xs = np.linspace(3.0, 2.5, 400)

@@ -10,7 +10,7 @@ import time
 from bench_ik import machine
 
 from cdpr_workspace import load_robot
-from cdpr_workspace.border import SectionRequest, cross_section
+from cdpr_workspace.section.border import SectionRequest, cross_section
 
 
 def best_of(robot, request, runs=3):

@@ -35,7 +35,10 @@ def worker(tree: str, alpha: float, polygons: bool, repeats: int) -> None:
     import time
 
     from cdpr_workspace import load_robot
-    from cdpr_workspace.border import SectionRequest, cross_section
+    try:
+        from cdpr_workspace.section.border import SectionRequest, cross_section
+    except ImportError:  # a tree before the layer subpackages (2026-12-18)
+        from cdpr_workspace.border import SectionRequest, cross_section
 
     robot = load_robot()
     request = SectionRequest(altitude=2.0, alpha=alpha, start=(3.0, 8.0), conditions=("tension", "ground"),

@@ -13,17 +13,17 @@ import os
 import sys
 import time
 from collections.abc import Sequence
-
 from pathlib import Path
 
 import numpy as np
 
-from . import conditions as cond
-from .conditions import Limits
-from .documents import check_document, dumps, fk_document, ik_document, path_document, section_document
-from .ik import solve_ik
-from .pose import PoseError, rpy_to_matrix
-from .robot import ConfigError, load_robot
+from .errors import InputError, OperationError
+from .kinematics.ik import solve_ik
+from .model import conditions as cond
+from .model.conditions import Limits
+from .model.pose import rpy_to_matrix
+from .model.robot import load_robot
+from .report.documents import check_document, dumps, fk_document, ik_document, path_document, section_document
 
 EXIT_USAGE = 2
 #: ``call``: the node is not running (or not on this ROS_DOMAIN_ID).
@@ -35,7 +35,7 @@ DEFAULT_ALPHA = 0.05  # m
 DEFAULT_MAX_POSES = 500_000
 
 
-class UsageError(ValueError):
+class UsageError(InputError):
     """Bad command-line input; the message names the option."""
 
 
@@ -282,8 +282,8 @@ def section_request(args, robot):
             if value < 0:
                 raise UsageError(f"{flag}: got {value!r}, expected a non-negative number")
             limits[option] = value
-    from .border import SectionRequest  # numba's compiler only for the commands that propagate
-    from .polygons import TOLERANCE as POLYGON_TOLERANCE
+    from .section.border import SectionRequest  # numba's compiler only for the commands that propagate
+    from .section.polygons import TOLERANCE as POLYGON_TOLERANCE
 
     return SectionRequest(
         altitude=float(z),
@@ -327,7 +327,8 @@ def _run_ik(args) -> int:
 
 
 def _run_check(args) -> int:
-    from .reach import SeedTable, check_pose
+    from .kinematics.seeds import SeedTable
+    from .reach.pose_check import check_pose
 
     position = _finite(args.position, "--position")
     rpy = _finite(args.rpy, "--rpy")
@@ -339,7 +340,7 @@ def _run_check(args) -> int:
 
 
 def _run_fk(args) -> int:
-    from .fk import solve_fk
+    from .kinematics.fk import solve_fk
 
     rest = _finite(args.rest_length, "--rest-length")
     guess = _finite(args.guess, "--guess") if args.guess else None
@@ -353,7 +354,7 @@ def _run_fk(args) -> int:
 
 
 def _run_path(args) -> int:
-    from .path import PathRequest, check_path, check_substeps, read_path_file
+    from .reach.path import PathRequest, check_path, check_substeps, read_path_file
 
     _check_outputs(args, ("json", "plot"))
     robot = _load_robot(args)
@@ -361,14 +362,14 @@ def _run_path(args) -> int:
     limits = limits_of(args)
     request = PathRequest(positions, None if rpy is None else list(rpy), tuple(cond.parse_names(args.conditions)),
                           limits, args.step, args.angle_step)
-    from .reach import SeedTable
+    from .kinematics.seeds import SeedTable
 
     # The start from the node's seeds (a function of the robot alone): the same answer as ~/check_path.
     seeds = SeedTable(robot)
     result = check_path(robot, request, table=seeds)
     _emit_json(args.json, dumps(path_document(result), compact=True))
     if args.plot:
-        from .plotting import plot_path
+        from .report.plotting import plot_path
 
         dense = check_substeps(robot, request, table=seeds)
         _writing(lambda: plot_path(result, robot, args.plot, substeps=dense), args.plot, "--plot")
@@ -381,7 +382,7 @@ def _run_path(args) -> int:
 
 
 def _run_atlas(args) -> int:
-    from .atlas import AtlasRequest, atlas, close_client, envelope_mesh, make_client
+    from .atlas.levels import AtlasRequest, atlas, close_client, envelope_mesh, make_client
 
     _check_outputs(args, ("output", "json", "plot", "mesh"))
     if args.mesh and Path(args.mesh).suffix.lower() not in (".ply", ".stl"):
@@ -421,7 +422,7 @@ def _run_atlas(args) -> int:
             result = atlas(robot, request, client=client, progress=progress)
     finally:
         close_client(client)
-    from .atlas_file import write_atlas
+    from .atlas.file import write_atlas
 
     _writing(lambda: write_atlas(result, args.output), args.output, "--output")
     summary = result.summary()
@@ -430,7 +431,7 @@ def _run_atlas(args) -> int:
     if args.mesh:
         _writing(lambda: envelope_mesh(result).export(args.mesh), args.mesh, "--mesh")
     if args.plot:
-        from .plotting import plot_atlas
+        from .report.plotting import plot_atlas
 
         _writing(lambda: plot_atlas(result, args.plot), args.plot, "--plot")
     z_range = summary["z_range"][0]
@@ -442,7 +443,7 @@ def _run_atlas(args) -> int:
 
 
 def _run_atlas_query(args) -> int:
-    from .atlas_file import query, query_section
+    from .atlas.file import query, query_section
 
     rpy = _finite(args.rpy, "--rpy")
     if args.z is not None:
@@ -458,7 +459,7 @@ def _run_atlas_query(args) -> int:
 
 def _certify_options(args) -> tuple[int | None, int]:
     """--certify-depth and --workers, checked (before any work)."""
-    from .certify_cells import MAX_DEPTH
+    from .certify.cells import MAX_DEPTH
 
     if not args.certify:
         raise UsageError(f"{'--certify-depth' if args.certify_depth is not None else '--workers'}: only with --certify")
@@ -481,7 +482,7 @@ def _certify_cells(robot, section, limits, certificates, depth, workers, deadlin
     section has no closed border to fill."""
     from tqdm import tqdm
 
-    from .certify_cells import certify_section_cells, default_depth
+    from .certify.cells import certify_section_cells, default_depth
 
     if section.polygons is None or not any(c.closed for c in section.polygons.chains):
         print("cdpr-workspace: no closed border: cells not certified", file=sys.stderr)
@@ -511,7 +512,7 @@ def _run_section(args) -> int:
         depth, workers = _certify_options(args)
     robot = _load_robot(args)
     request = section_request(args, robot)
-    from .border import cross_section
+    from .section.border import cross_section
 
     started = time.monotonic()
     # The time budget covers the whole request: the section, then its certification.
@@ -523,7 +524,7 @@ def _run_section(args) -> int:
           file=sys.stderr)
     certificates = cells = None
     if args.certify:
-        from .certify import certify_section
+        from .certify.poses import certify_section
 
         certificates = certify_section(robot, result, deadline=deadline)
         s = certificates["summary"]
@@ -533,11 +534,11 @@ def _run_section(args) -> int:
         cells = _certify_cells(robot, result, request.limits, certificates, depth, workers, deadline)
     _emit_json(args.json, dumps(section_document(result, certificates, cells), compact=True))
     if args.csv:
-        from .plotting import write_csv
+        from .report.plotting import write_csv
 
         _writing(lambda: write_csv(result, robot, args.csv), args.csv, "--csv")
     if args.plot:
-        from .plotting import plot_section
+        from .report.plotting import plot_section
 
         _writing(lambda: plot_section(result, robot, args.plot, dpi=args.dpi, extent=args.extent,
                                       certificates=certificates, cells=cells), args.plot, "--plot")
@@ -666,29 +667,10 @@ COMMANDS = {"atlas": _run_atlas, "atlas-query": _run_atlas_query, "bag": _run_ba
 
 
 #: Input errors of core modules that commands import on demand.
-_CORE_ERRORS = (("cdpr_workspace.border", "SectionError"), ("cdpr_workspace.fk", "FKError"),
-                ("cdpr_workspace.atlas", "AtlasError"), ("cdpr_workspace.atlas_file", "AtlasFileError"),
-                ("cdpr_workspace.path", "PathError"))
-
-
 def _is_input_error(error: Exception) -> bool:
-    """Errors that are the user's input, reported in one line with exit code 2.
-
-    The ROS layer's error types exist only once a command has imported it.
-    """
-    if isinstance(error, (UsageError, ConfigError, PoseError)):
-        return True
-    for module, name in _CORE_ERRORS:  # only those of the modules a command imported
-        if module in sys.modules and isinstance(error, getattr(sys.modules[module], name)):
-            return True
-    if "cdpr_workspace.ros" not in sys.modules:
-        return False
-    from .ros.bag import BagError
-    from .ros.client import CallError
-    from .ros.node import NodeSetupError
-    from .ros.recorder import RecordError
-
-    return isinstance(error, (BagError, CallError, NodeSetupError, RecordError))
+    """Errors reported in one line with exit code 2: the user's input, or what
+    cannot be carried out here (cdpr_workspace.errors)."""
+    return isinstance(error, (InputError, OperationError))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import jit
-from .robot import Robot
+from .compiled import jit
+from .model.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -53,14 +53,15 @@ def _counts() -> tuple[int, int]:
 
 def warm_up(robot: Robot, seeds=None, conditions=("tension", "ground"), threads: tuple[int, ...] = (1, 2)) -> WarmUp:
     """Run each of the node's compiled paths once on ``robot`` (module docstring)."""
-    from . import threads as thread_pool
-    from .atlas import AtlasRequest, scan_seeds
-    from .border import SectionRequest, cross_section
-    from .fk import solve_fk
-    from .ik import solve_ik
-    from .path import Follower, PathRequest, check_path
-    from .pose import rpy_to_matrix
-    from .reach import SeedTable, check_pose
+    from .atlas.levels import AtlasRequest, scan_seeds
+    from .compiled import threads as thread_pool
+    from .kinematics.fk import solve_fk
+    from .kinematics.ik import solve_ik
+    from .kinematics.seeds import SeedTable
+    from .model.pose import rpy_to_matrix
+    from .reach.path import Follower, PathRequest, check_path
+    from .reach.pose_check import check_pose
+    from .section.border import SectionRequest, cross_section
 
     jit.materialize()
     seeds = seeds if seeds is not None else SeedTable(robot)
@@ -104,7 +105,7 @@ def main() -> None:
     """``python -m cdpr_workspace.warmup [ROBOT_FILE]``: fill numba's cache."""
     import sys
 
-    from .robot import load_robot
+    from .model.robot import load_robot
 
     robot = load_robot(sys.argv[1] if len(sys.argv) > 1 else None)
     done = warm_up(robot)

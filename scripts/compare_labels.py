@@ -24,7 +24,10 @@ ALPHAS = (0.1, 0.05, 0.02, 0.01, 0.005)
 def paper_sections(robot, alphas, **request):
     """(case, alpha, cross-section) of the three cases at z = 2 m from (3, 8), by
     whichever tree's package the caller's sys.path gives first."""
-    from cdpr_workspace.border import SectionRequest, cross_section
+    try:
+        from cdpr_workspace.section.border import SectionRequest, cross_section
+    except ImportError:  # a tree before the layer subpackages (2026-12-18)
+        from cdpr_workspace.border import SectionRequest, cross_section
 
     for case, conditions in CASES.items():
         for alpha in alphas:

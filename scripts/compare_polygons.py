@@ -4,7 +4,7 @@ What compare_labels.py does not cover: the vertices and areas of the polygonal
 border of cases 1, 2 and 3 (no condition; tension; tension + ground) on
 MARIONET-CRANE at z = 2 m from (3, 8), alpha = 5, 2 and 1 cm, and a path check
 (reached flags, conditions, solutions, first violation) over 3 m of the section
-into the ground condition; both located by path_kernel's following.  Each tree
+into the ground condition; both located by the continuation kernel's following.  Each tree
 computes them in its own process (the baseline from a `git worktree` under /tmp,
 as bench/bench_speed.py makes it).
 Run: .venv/bin/python scripts/compare_polygons.py [BASELINE_COMMIT]
@@ -26,7 +26,10 @@ def worker(tree: str) -> None:
     from compare_labels import paper_sections
 
     from cdpr_workspace import load_robot
-    from cdpr_workspace.path import PathRequest, check_path
+    try:
+        from cdpr_workspace.reach.path import PathRequest, check_path
+    except ImportError:  # a tree before the layer subpackages (2026-12-18)
+        from cdpr_workspace.path import PathRequest, check_path
 
     robot = load_robot()
     out = {}

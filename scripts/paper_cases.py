@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from cdpr_workspace import load_robot
-from cdpr_workspace.border import SectionRequest, cross_section
-from cdpr_workspace.plotting import plot_section
+from cdpr_workspace.section.border import SectionRequest, cross_section
+from cdpr_workspace.report.plotting import plot_section
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"

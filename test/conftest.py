@@ -34,7 +34,7 @@ def _reserve_domain():
 
 _DOMAIN_RESERVATION = _reserve_domain()
 
-from cdpr_workspace.robot import load_robot, robot_from_dict  # noqa: E402
+from cdpr_workspace.model.robot import load_robot, robot_from_dict  # noqa: E402
 
 
 @pytest.fixture(scope="session")

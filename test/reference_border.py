@@ -1,6 +1,6 @@
 """Reference for the compiled propagation: the border propagation as it was
 written in Python and numpy (one batched Newton call per wave), before
-cdpr_workspace/propagation_kernel.py replaced it.  test_border compares the
+cdpr_workspace/section/propagation_kernel.py replaced it.  test_border compares the
 two on the paper's cases: same poses, same statuses, same labels.
 
 Approximate border of a horizontal cross-section of the workspace (docs/method.md, section 5).
@@ -32,15 +32,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cdpr_workspace import conditions as cond
-from cdpr_workspace.cable import tension_at_winch
-from cdpr_workspace.conditions import Condition, Limits, Solutions
-from cdpr_workspace import propagation_kernel as K
-from cdpr_workspace.ik import (SINGULAR_CONDITION, Scales, condition_number, escape_margin, newton, pose_geometry,
+from cdpr_workspace.model import conditions as cond
+from cdpr_workspace.model.cable import tension_at_winch
+from cdpr_workspace.model.conditions import Condition, Limits, Solutions
+from cdpr_workspace.section import propagation_kernel as K
+from cdpr_workspace.kinematics.ik import (SINGULAR_CONDITION, Scales, condition_number, escape_margin, newton, pose_geometry,
                               solve_ik)
-from cdpr_workspace.pose import MAX_COORDINATE, PoseError, matrix_to_rpy
-from cdpr_workspace.border import CrossSection, SectionError, SectionRequest, _check_request
-from cdpr_workspace.robot import N_CABLES, Robot
+from cdpr_workspace.model.pose import MAX_COORDINATE, PoseError, matrix_to_rpy
+from cdpr_workspace.section.border import CrossSection, SectionError, SectionRequest, check_request
+from cdpr_workspace.model.robot import N_CABLES, Robot
 
 UNKNOWN, IN, OUT = 0, 1, 2
 #: Largest grid (cells over the bounding region) a request may allocate:
@@ -146,7 +146,7 @@ class _Propagation:
         self._cancel = cancel
         self._last_report = -math.inf
         self.border_poses = 0
-        region = _check_request(robot, request)
+        region = check_request(robot, request)
         self.rotation = np.asarray(request.rotation, dtype=float)
         try:
             self.conditions: tuple[Condition, ...] = cond.resolve(request.conditions)
@@ -428,7 +428,7 @@ class _Propagation:
         border = self.propagate(work) if not self.truncated_reason else np.empty(0, dtype=np.int64)
         result = self._result(border)
         if False:  # the reference stops at the border poses
-            from cdpr_workspace.polygons import polygonal_border
+            from cdpr_workspace.section.polygons import polygonal_border
 
             self.report("polygons", force=True)
             t0 = time.perf_counter()

@@ -11,11 +11,11 @@ import time
 import numpy as np
 import pytest
 
-from cdpr_workspace.atlas import (MAX_LEVELS, Atlas, AtlasError, AtlasRequest, Level, atlas, close_client,
+from cdpr_workspace.atlas.levels import (MAX_LEVELS, Atlas, AtlasError, AtlasRequest, Level, atlas, close_client,
                                   envelope_mesh, make_client)
-from cdpr_workspace.atlas_file import query, read_levels, write_atlas
+from cdpr_workspace.atlas.file import query, read_levels, write_atlas
 from cdpr_workspace.cli import main
-from cdpr_workspace.conditions import Condition
+from cdpr_workspace.model.conditions import Condition
 
 # Two discs inside MARIONET-CRANE's workspace at z = 1.5 ... 2.5 m: A, of radius
 # 0.3 + 0.2 (z - 1.5) m around (1.8, 8.3), at every level; B, of radius 0.25 m

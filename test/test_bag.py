@@ -22,7 +22,7 @@ from rosbags.highlevel import AnyReader  # noqa: E402
 from rosbags.rosbag2 import Reader  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 
-from cdpr_workspace.border import SectionRequest, cross_section  # noqa: E402
+from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 from cdpr_workspace.ros import convert  # noqa: E402
 from cdpr_workspace.ros.bag import BagError, BagWriter, qos_dict  # noqa: E402
 from cdpr_workspace.ros.node import LATCHED  # noqa: E402

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from cdpr_workspace import ik
-from cdpr_workspace.border import SectionError, SectionRequest, cross_section
-from cdpr_workspace.conditions import Condition, Limits, Solutions
-from cdpr_workspace.pose import rpy_to_matrix
+from cdpr_workspace.kinematics import ik
+from cdpr_workspace.section.border import SectionError, SectionRequest, cross_section
+from cdpr_workspace.model.conditions import Condition, Limits, Solutions
+from cdpr_workspace.model.pose import rpy_to_matrix
 
 Z, START = 2.0, (3.0, 8.0)
 
@@ -200,7 +200,7 @@ def test_rest_length_and_min_tension_conditions(robot):
 
 
 def test_orientation_other_than_identity(robot):
-    from cdpr_workspace.pose import rpy_to_matrix
+    from cdpr_workspace.model.pose import rpy_to_matrix
 
     section = cross_section(robot, request(0.05, rotation=rpy_to_matrix([0.0, 0.0, 0.2])))
     assert len(section.x) > 100 and section.inside.any()

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from cdpr_workspace import cable
+from cdpr_workspace.model import cable
 
 W = 0.079 * 9.81  # N/m, reference cable
 EA = 1e11 * np.pi * 0.002**2  # N

@@ -1,4 +1,4 @@
-"""Certified IK solutions (Kantorovich in ball arithmetic, cdpr_workspace/certify.py)."""
+"""Certified IK solutions (Kantorovich in ball arithmetic, cdpr_workspace/certify/poses.py)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,10 @@ import math
 import numpy as np
 from scipy.optimize import root
 
-from cdpr_workspace import ik, solve_ik
-from cdpr_workspace.border import SectionRequest, cross_section
-from cdpr_workspace.certify import certify
+from cdpr_workspace.kinematics import ik
+from cdpr_workspace import solve_ik
+from cdpr_workspace.section.border import SectionRequest, cross_section
+from cdpr_workspace.certify.poses import certify
 
 Z = 2.0
 
@@ -78,8 +79,8 @@ def test_a_wrong_solution_is_not_certified(robot):
 
 
 def test_the_figure_marks_the_uncertified_in_poses(robot, tmp_path):
-    from cdpr_workspace.certify import certify_section
-    from cdpr_workspace.plotting import plot_section
+    from cdpr_workspace.certify.poses import certify_section
+    from cdpr_workspace.report.plotting import plot_section
 
     from .conftest import legend_texts
 
@@ -98,7 +99,7 @@ def test_the_cached_closure_sources_are_sympys_derivation():
     certification)."""
     import warnings
 
-    from cdpr_workspace.certify import _derive_sources, closure_sources
+    from cdpr_workspace.certify.poses import _derive_sources, closure_sources
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a cache miss warns: it must not happen after make setup

@@ -1,4 +1,4 @@
-"""Certified cells (parametric Krawczyk in ball arithmetic, cdpr_workspace/certify_cells.py)."""
+"""Certified cells (parametric Krawczyk in ball arithmetic, cdpr_workspace/certify/cells.py)."""
 
 from __future__ import annotations
 
@@ -9,12 +9,14 @@ import pytest
 from scipy import ndimage
 from scipy.optimize import root
 
-from cdpr_workspace import cable, ik, ik_kernel, solve_ik
-from cdpr_workspace.border import SectionRequest, cross_section
-from cdpr_workspace.certify_cells import (IN, OUT, UNDECIDED, CellCertificate, certify_cell, certify_section_cells,
+from cdpr_workspace.model import cable
+from cdpr_workspace.kinematics import ik, ik_kernel
+from cdpr_workspace import solve_ik
+from cdpr_workspace.section.border import SectionRequest, cross_section
+from cdpr_workspace.certify.cells import (IN, OUT, UNDECIDED, CellCertificate, certify_cell, certify_section_cells,
                                           continuous, escape_bounds, margin_bounds)
-from cdpr_workspace.conditions import Limits, limits_vector, margin_of
-from cdpr_workspace.robot import robot_from_dict
+from cdpr_workspace.model.conditions import Limits, limits_vector, margin_of
+from cdpr_workspace.model.robot import robot_from_dict
 
 from .conftest import robot_dict
 
@@ -259,7 +261,7 @@ def case3_cells(robot_module):
 
 @pytest.fixture(scope="module")
 def robot_module():
-    from cdpr_workspace.robot import load_robot
+    from cdpr_workspace.model.robot import load_robot
 
     return load_robot()
 
@@ -284,7 +286,7 @@ def test_case_3_certified_area_is_an_inner_approximation(case3_cells, alpha):
 def test_the_figure_shades_the_cells(weightless, tmp_path):
     """The figure draws the certified in / out / undecided cells with their
     areas in the legend."""
-    from cdpr_workspace.plotting import plot_section
+    from cdpr_workspace.report.plotting import plot_section
 
     from .conftest import legend_texts
 

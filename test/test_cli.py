@@ -153,8 +153,8 @@ def test_section_figure_size_extent_and_dpi(tmp_path, capsys, robot):
     winches in an inset), robot spans the winches; a bad --dpi is refused."""
     import struct
 
-    from cdpr_workspace.border import SectionRequest, cross_section
-    from cdpr_workspace.plotting import plot_section
+    from cdpr_workspace.section.border import SectionRequest, cross_section
+    from cdpr_workspace.report.plotting import plot_section
 
     def size(path):
         return struct.unpack(">II", path.read_bytes()[16:24])

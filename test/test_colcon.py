@@ -98,7 +98,7 @@ def test_plain_source_of_install_setup_is_enough(workspace):
 
 def test_installed_code_and_data_come_from_install(workspace):
     done = _sourced(workspace, f"{sys.executable} -c 'import cdpr_workspace, cdpr_workspace_msgs.action; "
-                    "from cdpr_workspace.robot import default_robot_path; "
+                    "from cdpr_workspace.model.robot import default_robot_path; "
                     "print(cdpr_workspace.__file__, cdpr_workspace_msgs.__file__, default_robot_path())'",
                     timeout=120)
     assert done.returncode == 0, done.stderr

@@ -8,8 +8,8 @@ import pytest
 from scipy.integrate import quad
 
 from cdpr_workspace import solve_ik
-from cdpr_workspace.fk import FKError, solve_fk
-from cdpr_workspace.pose import rpy_to_matrix
+from cdpr_workspace.kinematics.fk import FKError, solve_fk
+from cdpr_workspace.model.pose import rpy_to_matrix
 
 
 def regular_poses(robot, count=22, seed=1):
@@ -111,8 +111,8 @@ def test_the_compiled_newton_alone(robot, poses):
     """The compiled Newton reaches most poses by itself from straight-cable forces,
     and what it returns solves the 18 equations re-evaluated by the numpy IK
     residual (ik.residual)."""
-    from cdpr_workspace import fk as fk_module
-    from cdpr_workspace import ik
+    from cdpr_workspace.kinematics import fk as fk_module
+    from cdpr_workspace.kinematics import ik
 
     rng = np.random.default_rng(7)
     alone = 0

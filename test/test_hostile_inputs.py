@@ -17,13 +17,13 @@ import h5py
 import numpy as np
 import pytest
 
-from cdpr_workspace import border
-from cdpr_workspace.atlas import AtlasError, AtlasRequest, ClusterPolicy, make_client, scheduler_address
-from cdpr_workspace.border import SectionError, SectionRequest, cross_section
+from cdpr_workspace.section import border
+from cdpr_workspace.atlas.levels import AtlasError, AtlasRequest, ClusterPolicy, make_client, scheduler_address
+from cdpr_workspace.section.border import SectionError, SectionRequest, cross_section
 from cdpr_workspace.cli import main
-from cdpr_workspace.conditions import ConditionError, resolve
-from cdpr_workspace.config_file import ECHO_CHARS
-from cdpr_workspace.path import PathError, read_path_file
+from cdpr_workspace.model.conditions import ConditionError, resolve
+from cdpr_workspace.model.config_file import ECHO_CHARS
+from cdpr_workspace.reach.path import PathError, read_path_file
 
 CLI = [sys.executable, "-m", "cdpr_workspace.cli"]
 
@@ -166,7 +166,7 @@ def test_certification_keeps_the_time_budget_and_says_truncated(tmp_path):
 
 
 def test_cell_certification_stops_at_the_deadline(robot):
-    from cdpr_workspace.certify_cells import certify_section_cells
+    from cdpr_workspace.certify.cells import certify_section_cells
 
     section = cross_section(robot, SectionRequest(altitude=2.0, start=(3.0, 8.0), alpha=0.05,
                                                   conditions=("tension", "ground")))
@@ -306,7 +306,7 @@ def test_a_query_beyond_the_atlas_is_not_inside(small_atlas, capsys):
 def test_damaged_atlas_files_are_one_line_errors(small_atlas, tmp_path, capsys):
     empty = tmp_path / "empty.h5"
     with h5py.File(empty, "w") as f:
-        f.attrs["format"] = "cdpr_workspace.atlas"
+        f.attrs["format"] = "cdpr_workspace.atlas.levels"
         f.attrs["format_version"] = 1
     one_line_error(capsys, ["atlas-query", "--file", str(empty), "--position", "3", "8", "2"], "damaged")
     nan = tmp_path / "nan.h5"

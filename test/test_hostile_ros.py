@@ -76,7 +76,7 @@ def test_a_huge_atlas_range_is_refused_at_once(running):
 
 
 def test_a_path_over_the_waypoint_limit_is_refused_before_conversion(running):
-    from cdpr_workspace.path import MAX_WAYPOINTS
+    from cdpr_workspace.reach.path import MAX_WAYPOINTS
 
     pose = Pose()
     pose.position.x, pose.position.y, pose.position.z, pose.orientation.w = 3.0, 8.0, 2.0, 1.0

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from cdpr_workspace import cable, ik
-from cdpr_workspace.pose import PoseError, rpy_to_matrix
-from cdpr_workspace.robot import robot_from_dict
+from cdpr_workspace.model import cable
+from cdpr_workspace.kinematics import ik
+from cdpr_workspace.model.pose import PoseError, rpy_to_matrix
+from cdpr_workspace.model.robot import robot_from_dict
 
 from .conftest import robot_dict
 
@@ -77,7 +78,7 @@ def test_orientations_agree_with_scipy_and_reflections_are_refused():
     one whose |R R^T - I| (computed by numpy, independently) exceeds 1e-6."""
     from scipy.spatial.transform import Rotation
 
-    from cdpr_workspace.pose import as_rotation, quaternion_to_matrix, quaternions_to_matrices
+    from cdpr_workspace.model.pose import as_rotation, quaternion_to_matrix, quaternions_to_matrices
 
     rng = np.random.default_rng(4)
     for _ in range(200):
@@ -237,7 +238,7 @@ def test_an_escaped_solution_is_a_solution_but_not_in_the_workspace():
     ``escaped`` (its rest length over its chord, computed here, is above the
     bound), and check_pose answers no_solution."""
     from cdpr_workspace import load_robot
-    from cdpr_workspace.reach import check_pose
+    from cdpr_workspace.reach.pose_check import check_pose
 
     robot = load_robot("config/marionet_crane.yaml")
     position = np.array([-0.5, 7.0, 2.0])

@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cdpr_workspace import jit
+from cdpr_workspace.compiled import jit
 
 ROOT = Path(__file__).resolve().parents[1]
-built = pytest.mark.skipif(not any((ROOT / "cdpr_workspace").glob("_aot.*.so")), reason="no _aot module built")
+built = pytest.mark.skipif(not any((ROOT / "cdpr_workspace" / "compiled").glob("_aot.*.so")), reason="no _aot module built")
 POSES = (["--position", "3", "8", "2"], ["--position", "1", "5", "2"], ["--position", "0.5", "10", "1"],
          ["--position", "4", "6", "3", "--all"], ["--position", "2", "8", "2", "--rpy", "0.1", "0", "0.3"])
 
@@ -92,8 +92,9 @@ def test_with_numba_num_threads_1_a_section_that_does_not_say_needs_no_numba():
     count runs on one thread from the AOT module without loading numba."""
     code = """
 import sys
-from cdpr_workspace import load_robot, threads
-from cdpr_workspace.border import SectionRequest, cross_section
+from cdpr_workspace import load_robot
+from cdpr_workspace.compiled import threads
+from cdpr_workspace.section.border import SectionRequest, cross_section
 result = cross_section(load_robot(), SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0)))
 print(threads.default_threads(), result.stats["border_poses"], "numba" in sys.modules)
 """
@@ -109,7 +110,8 @@ def test_a_stale_aot_module_or_other_argument_types_go_to_numba():
     code = """
 import sys
 import numpy as np
-from cdpr_workspace import jit, ik_kernel
+from cdpr_workspace.compiled import jit
+from cdpr_workspace.kinematics import ik_kernel
 y = np.array([[100.0 + i, -50.0 - i, 10.0 + i] for i in range(6)])
 x_b, z_b = np.linspace(3.0, 8.0, 6), np.linspace(-10.0, -5.0, 6)
 {setup}
@@ -145,16 +147,16 @@ def test_type_of_spells_numba_types():
 def test_once_numba_is_loaded_no_module_holds_a_lazy_kernel():
     """materialize() replaced every kernel, in its module and in those that
     imported it (a numba kernel can only call numba dispatchers)."""
-    import cdpr_workspace.border  # noqa: F401  (the propagation loads numba)
-    import cdpr_workspace.fk  # noqa: F401
-    import cdpr_workspace.path  # noqa: F401
+    import cdpr_workspace.section.border  # noqa: F401  (the propagation loads numba)
+    import cdpr_workspace.kinematics.fk  # noqa: F401
+    import cdpr_workspace.reach.path  # noqa: F401
 
     numba = jit.materialize()
     left = [f"{name}.{attr}" for name, module in list(sys.modules.items())
             if name.startswith("cdpr_workspace") and module is not None
             for attr, value in vars(module).items() if isinstance(value, jit.Kernel)]
     assert left == []
-    from cdpr_workspace import ik, ik_kernel, path_kernel
+    from cdpr_workspace.kinematics import ik, ik_kernel, continuation_kernel as path_kernel
 
     assert isinstance(ik_kernel.newton_pose, numba.core.registry.CPUDispatcher)
     assert path_kernel.newton_pose is ik_kernel.newton_pose

@@ -19,7 +19,7 @@ from sensor_msgs.msg import PointCloud2  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from cdpr_workspace import solve_ik  # noqa: E402
-from cdpr_workspace.border import SectionRequest, cross_section  # noqa: E402
+from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 from cdpr_workspace.ros.convert import CONDITION_CODES, cloud_to_array  # noqa: E402
 from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK  # noqa: E402
 
@@ -262,8 +262,8 @@ def test_a_client_keeps_its_answer_while_other_clients_are_answered(running):
         rclpy.shutdown(context=context)
 
 def test_cross_section_certify_matches_the_core(running, robot):
-    from cdpr_workspace.certify import certify
-    from cdpr_workspace.pose import rpy_to_matrix
+    from cdpr_workspace.certify.poses import certify
+    from cdpr_workspace.model.pose import rpy_to_matrix
 
     req = section_request(alpha=0.1)
     req.certify = True
@@ -287,7 +287,7 @@ def test_cross_section_certify_matches_the_core(running, robot):
 
 def test_cross_section_certified_cells_match_the_core(running, robot):
     """certify_cells through the service gives the core's areas and counts."""
-    from cdpr_workspace.certify_cells import certify_section_cells
+    from cdpr_workspace.certify.cells import certify_section_cells
 
     req = section_request(alpha=0.2)
     req.certify, req.certify_cells, req.certify_depth = True, True, 1

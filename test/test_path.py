@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from cdpr_workspace import ik
-from cdpr_workspace.border import SectionRequest, cross_section
-from cdpr_workspace.conditions import Limits
-from cdpr_workspace.path import PathError, PathRequest, check_path, check_substeps, read_path_file
+from cdpr_workspace.kinematics import ik
+from cdpr_workspace.section.border import SectionRequest, cross_section
+from cdpr_workspace.model.conditions import Limits
+from cdpr_workspace.reach.path import PathError, PathRequest, check_path, check_substeps, read_path_file
 
 Z = 2.0
 START = np.array([3.0, 8.0, Z])
@@ -282,7 +282,7 @@ def test_rotation_vectors_between_orientations():
     """The compiled relative rotation vector agrees with scipy's, also near a half turn."""
     from scipy.spatial.transform import Rotation
 
-    from cdpr_workspace.path import _rotvec_between
+    from cdpr_workspace.reach.path import _rotvec_between
 
     rng = np.random.default_rng(5)
     a = Rotation.random(200, random_state=1)

@@ -4,9 +4,10 @@ exact circle, holes, open chains where the border is cut."""
 import numpy as np
 import pytest
 
-from cdpr_workspace import cable, ik
-from cdpr_workspace.border import SectionRequest, cross_section
-from cdpr_workspace.conditions import Condition, Limits
+from cdpr_workspace.model import cable
+from cdpr_workspace.kinematics import ik
+from cdpr_workspace.section.border import SectionRequest, cross_section
+from cdpr_workspace.model.conditions import Condition, Limits
 
 Z = 2.0
 
@@ -211,7 +212,7 @@ def _smallest_singular_value(robot, xy, y):
 def test_singular_vertices_sit_at_a_fold(robot):
     """The vertices of case 3's singular run: the Jacobian's smallest singular
     value, computed directly, falls toward them from 1 cm inside (a fold)."""
-    from cdpr_workspace.path import PathRequest, check_path
+    from cdpr_workspace.reach.path import PathRequest, check_path
 
     poly = section(robot, 0.02).polygons
     (chain,) = poly.chains

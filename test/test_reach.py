@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from cdpr_workspace import load_robot, solve_ik
-from cdpr_workspace.conditions import Condition, Limits
-from cdpr_workspace import conditions as cond
-from cdpr_workspace.pose import rpy_to_matrix
-from cdpr_workspace.reach import _check_from_seed, _check_solved, check_pose
+from cdpr_workspace.model.conditions import Condition, Limits
+from cdpr_workspace.model import conditions as cond
+from cdpr_workspace.model.pose import rpy_to_matrix
+from cdpr_workspace.reach.pose_check import _check_from_seed, _check_solved, check_pose
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from cdpr_workspace.robot import ConfigError, load_robot, robot_from_dict
+from cdpr_workspace.model.robot import ConfigError, load_robot, robot_from_dict
 
 from .conftest import robot_dict
 
@@ -111,7 +111,7 @@ def test_length_unit_is_applied(tmp_path):
 def test_a_file_that_is_not_a_robot_file_is_not_echoed(tmp_path):
     """A robot_file pointed at another file (a live parameter change from any ROS
     client) must not show that file's content in the refusal."""
-    from cdpr_workspace.robot import ConfigError, load_robot
+    from cdpr_workspace.model.robot import ConfigError, load_robot
 
     secret = tmp_path / "credentials.yaml"
     secret.write_text("api_token: s3cr3t-value\nuser: operator\n")

@@ -29,7 +29,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 
-from cdpr_workspace.border import CANCELED  # noqa: E402
+from cdpr_workspace.section.border import CANCELED  # noqa: E402
 from cdpr_workspace.ros.qos import CLIENT_QOS, action_services  # noqa: E402
 from cdpr_workspace_msgs.action import ComputeCrossSection  # noqa: E402
 from cdpr_workspace_msgs.srv import SolveIK  # noqa: E402

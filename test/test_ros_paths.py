@@ -15,8 +15,8 @@ from nav_msgs.msg import Path  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from cdpr_workspace import solve_ik  # noqa: E402
-from cdpr_workspace.fk import solve_fk  # noqa: E402
-from cdpr_workspace.path import PathRequest, check_path  # noqa: E402
+from cdpr_workspace.kinematics.fk import solve_fk  # noqa: E402
+from cdpr_workspace.reach.path import PathRequest, check_path  # noqa: E402
 from cdpr_workspace.ros.stream import STREAM_QOS  # noqa: E402
 from cdpr_workspace.ros.qos import CLIENT_QOS, action_services  # noqa: E402
 from cdpr_workspace_msgs.msg import Reachability  # noqa: E402
@@ -179,7 +179,7 @@ def test_atlas_action_feedback_result_cloud_and_mesh(running, robot):
     from sensor_msgs.msg import PointCloud2
     from visualization_msgs.msg import Marker, MarkerArray
 
-    from cdpr_workspace.atlas import AtlasRequest, atlas
+    from cdpr_workspace.atlas.levels import AtlasRequest, atlas
     from cdpr_workspace.ros.convert import cloud_to_array
     from cdpr_workspace_msgs.action import ComputeAtlas
 

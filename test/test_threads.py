@@ -7,7 +7,7 @@ import numba
 import numpy as np
 import pytest
 
-from cdpr_workspace import jit, threads
+from cdpr_workspace.compiled import jit, threads
 
 from .test_jit import _fresh
 
@@ -58,8 +58,9 @@ def test_with_the_workqueue_layer_concurrent_sections_stay_on_one_thread():
     code = """
 import json
 from concurrent.futures import ThreadPoolExecutor
-from cdpr_workspace import load_robot, threads
-from cdpr_workspace.border import SectionError, SectionRequest, cross_section
+from cdpr_workspace import load_robot
+from cdpr_workspace.compiled import threads
+from cdpr_workspace.section.border import SectionError, SectionRequest, cross_section
 robot = load_robot()
 requests = [SectionRequest(altitude=2.0, alpha=0.03, start=(3.0, 8.0), conditions=c)
             for c in ((), ("tension", "ground")) * 3]

@@ -9,11 +9,10 @@ the long-work pool (long_work.py); a goal past its queue is rejected at once.
 
 from __future__ import annotations
 
+from cdpr_workspace_msgs.action import ComputeCrossSection
 from rclpy.action import ActionServer, CancelResponse
 
-from cdpr_workspace_msgs.action import ComputeCrossSection
-
-from ..border import CANCELED
+from ..section.border import CANCELED
 from .long_work import Busy, OrphanWatch, accept_unless_busy
 from .qos import SERVICE_QOS, action_services
 

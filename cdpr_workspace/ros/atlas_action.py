@@ -14,13 +14,13 @@ import math
 import time
 
 import numpy as np
+from cdpr_workspace_msgs.action import ComputeAtlas
 from rclpy.action import ActionServer, CancelResponse
 
-from cdpr_workspace_msgs.action import ComputeAtlas
-
-from ..atlas import MAX_LEVELS, AtlasCanceled, AtlasError, AtlasRequest, atlas, close_client, make_client
-from .. import threads
-from ..pose import matrix_to_rpy
+from ..atlas.levels import MAX_LEVELS, AtlasCanceled, AtlasError, AtlasRequest, atlas, close_client, make_client
+from ..compiled import threads
+from ..errors import InputError
+from ..model.pose import matrix_to_rpy
 from . import convert
 from .long_work import Busy, OrphanWatch, accept_unless_busy
 from .qos import SERVICE_QOS, action_services
@@ -85,7 +85,7 @@ class AtlasAction:
         self.orphans.started(goal_handle)
         try:
             await self.node.long_work.submit(work)
-        except (AtlasError, convert.RequestError, Busy) as error:
+        except (InputError, Busy) as error:
             self.node.refuse(result, error)
         except Exception as error:
             self.node.internal(result, error)

@@ -39,6 +39,8 @@ from pathlib import Path
 import yaml
 from mcap.writer import CompressionType, Writer
 
+from ..errors import OperationError
+
 BAG_VERSION = 9
 PRIMITIVES = {
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
@@ -58,7 +60,7 @@ CHUNK_BYTES = 786_432
 METADATA_PERIOD = CHUNK_PERIOD
 
 
-class BagError(RuntimeError):
+class BagError(OperationError):
     """A bag that cannot be written (directory exists, unknown type, closed)."""
 
 

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import yaml
 
-from ..config_file import short
+from ..model.config_file import short
 from .bag import MCAP_MAGIC, BagError, BagWriter
 
 #: Largest MCAP file recovered (read into memory) [bytes].

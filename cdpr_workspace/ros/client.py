@@ -12,23 +12,23 @@ import sys
 import time
 
 import rclpy
+from cdpr_workspace_msgs.action import ComputeCrossSection as ComputeCrossSection_Action
+from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, SolveFK, SolveIK
 from geometry_msgs.msg import Pose, Quaternion
 from rclpy.action import ActionClient
 from rclpy.node import Node
 
-from cdpr_workspace_msgs.action import ComputeCrossSection as ComputeCrossSection_Action
-from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, SolveFK, SolveIK
-
-from .. import conditions as cond
-from ..config_file import short
-from ..pose import rpy_to_matrix
+from ..errors import OperationError
+from ..model import conditions as cond
+from ..model.config_file import short
+from ..model.pose import rpy_to_matrix
 from .qos import CLIENT_QOS, action_services
 
 SERVICES = {"ik": ("solve_ik", SolveIK), "section": ("compute_cross_section", ComputeCrossSection),
             "check": ("check_pose", CheckPose), "path": ("check_path", CheckPath), "fk": ("solve_fk", SolveFK)}
 
 
-class CallError(RuntimeError):
+class CallError(OperationError):
     """The node is not there, did not answer, or refused the request."""
 
 
@@ -72,7 +72,7 @@ def pose_msg(position, rpy) -> Pose:
 
 
 def _path_request(args):
-    from ..path import read_path_file
+    from ..reach.path import read_path_file
 
     positions, rpy = read_path_file(args.file)
     request = CheckPath.Request(poses=[pose_msg(p, (0.0, 0.0, 0.0) if rpy is None else rpy[k])

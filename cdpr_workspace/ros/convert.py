@@ -11,20 +11,19 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Duration
-from geometry_msgs.msg import Point
+from cdpr_workspace_msgs.msg import BorderPoint, FKSolution, IKSolution, Margins, PathViolation, Polyline
+from geometry_msgs.msg import Point, Pose
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from geometry_msgs.msg import Pose
-from cdpr_workspace_msgs.msg import BorderPoint, FKSolution, IKSolution, Margins, PathViolation, Polyline
-
-from .. import conditions as cond
-from ..border import CrossSection, SectionRequest
-from ..conditions import Limits
-from ..polygons import TOLERANCE as POLYGON_TOLERANCE
-from ..pose import PoseError, quaternion_to_matrix, quaternions_to_matrices
-from ..robot import ConfigError
+from ..errors import InputError
+from ..model import conditions as cond
+from ..model.conditions import Limits
+from ..model.pose import PoseError, quaternion_to_matrix, quaternions_to_matrices
+from ..model.robot import ConfigError
+from ..section.border import CrossSection, SectionRequest
+from ..section.polygons import TOLERANCE as POLYGON_TOLERANCE
 
 #: Condition codes of the ``condition`` field of the border PointCloud2.
 CONDITION_CODES = {
@@ -44,7 +43,7 @@ CLOUD_DTYPE = np.dtype(
 )
 
 
-class RequestError(ValueError):
+class RequestError(InputError):
     """A service request that cannot be served; the message names the field."""
 
 
@@ -125,7 +124,7 @@ def limits_from_msg(req) -> Limits:
 
 def _check_cells(req) -> None:
     """certify_cells and certify_depth (when the message has them)."""
-    from ..certify_cells import MAX_DEPTH
+    from ..certify.cells import MAX_DEPTH
 
     if not getattr(req, "certify_cells", False):
         return
@@ -365,7 +364,7 @@ def pose_msg(position, rotation) -> Pose:
 
 def path_request_from_msg(req, default_conditions):
     """PathRequest of a CheckPath request: its poses, or its nav_msgs/Path's."""
-    from ..path import ANGLE_STEP, MAX_WAYPOINTS, STEP, PathRequest
+    from ..reach.path import ANGLE_STEP, MAX_WAYPOINTS, STEP, PathRequest
 
     field = "poses" if len(req.poses) else "path.poses"
     count = len(req.poses) or len(req.path.poses)

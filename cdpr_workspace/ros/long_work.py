@@ -14,6 +14,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 from rclpy.task import Future
 
+from ..errors import OperationError
+
 #: Sections computed at a time (two cores here; the kernels release the GIL, so
 #: the executor's threads still get the interpreter for the fast services).
 WORKERS = 2
@@ -21,7 +23,7 @@ WORKERS = 2
 QUEUE = 4
 
 
-class Busy(RuntimeError):
+class Busy(OperationError):
     """The pool and its queue are full."""
 
 

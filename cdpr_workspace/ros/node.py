@@ -34,9 +34,10 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import MarkerArray
 
-from .. import documents
-from ..border import CANCELED, PROGRESS_INTERVAL, SectionError, cross_section
-from ..pose import PoseError
+from ..errors import OperationError
+from ..model.pose import PoseError
+from ..report import documents
+from ..section.border import CANCELED, PROGRESS_INTERVAL, SectionError, cross_section
 from . import convert
 from .actions import SectionAction
 from .atlas_action import AtlasAction
@@ -44,9 +45,8 @@ from .bag import BagError, BagWriter, new_bag_directory, qos_dict
 from .diagnostics import Diagnostics
 from .long_work import LongWork
 from .services import Services
+from .settings import LIVE, PARAMETERS, Settings, SettingsError, check_parameter_files, cluster_policy, settings_from
 from .stream import Stream
-from .settings import (LIVE, PARAMETERS, Settings, SettingsError, check_parameter_files, cluster_policy,
-                       settings_from)
 
 NODE_NAME = "cdpr_workspace"
 
@@ -65,7 +65,7 @@ _TYPES = {str: ParameterType.PARAMETER_STRING, float: ParameterType.PARAMETER_DO
 SHUTDOWN_WAIT = 1.0
 
 
-class NodeSetupError(RuntimeError):
+class NodeSetupError(OperationError):
     """The node cannot start (bad robot file, parameter, ROS argument or bag directory)."""
 
 
@@ -306,7 +306,7 @@ class WorkspaceNode(Node):
         """The certificates of the in border poses and, with certify_cells, of
         the cells (on this thread: one core), both stopped by ``stop()`` and
         the ``deadline`` (time.monotonic())."""
-        from ..certify import certify_section
+        from ..certify.poses import certify_section
 
         # The polygon vertices' certificates are in the JSON document only.
         certificates = certify_section(robot, section, cancel=stop, vertices=bool(request.with_json),
@@ -314,7 +314,7 @@ class WorkspaceNode(Node):
                                        progress=self._certify_progress(section, progress, "certify"))
         if not request.certify_cells or certificates["summary"]["truncated"]:
             return certificates, None
-        from ..certify_cells import certify_section_cells
+        from ..certify.cells import certify_section_cells
 
         return certificates, certify_section_cells(
             robot, section, section_request.limits, depth=int(request.certify_depth), cancel=stop,
@@ -408,7 +408,7 @@ class WorkspaceNode(Node):
 
     def publish_atlas(self, done, frame_id: str | None = None) -> None:
         """Publish an atlas's border cloud and envelope mesh, and record them."""
-        from ..atlas import envelope_mesh
+        from ..atlas.levels import envelope_mesh
         from .atlas_action import atlas_cloud_array
 
         frame_id = frame_id or self.settings.frame_id

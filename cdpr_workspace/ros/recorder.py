@@ -18,6 +18,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from ..errors import InputError
 from .bag import BagError, BagWriter, qos_dict
 
 
@@ -107,7 +108,7 @@ class Recorder(Node):
 EXIT_NOTHING_RECORDED = 3
 
 
-class RecordError(ValueError):
+class RecordError(InputError):
     """A topic name that cannot be recorded; the message names it."""
 
 

@@ -10,20 +10,19 @@ check_pose) with a message naming the field.
 from __future__ import annotations
 
 import numpy as np
-
 from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, SolveFK, SolveIK
 
-from .. import documents
-from ..fk import FKError, solve_fk
-from ..ik import solve_ik
-from ..path import PathError, check_path
-from ..pose import PoseError, matrix_to_rpy
-from ..reach import check_pose
+from ..errors import InputError
+from ..kinematics.fk import solve_fk
+from ..kinematics.ik import solve_ik
+from ..model.pose import matrix_to_rpy
+from ..reach.path import check_path
+from ..reach.pose_check import check_pose
+from ..report import documents
 from . import convert
 from .long_work import Busy
 from .qos import SERVICE_QOS
 from .side_node import SideNode
-
 
 #: A path check of at most this many sub-steps (about 0.1 s) is answered on the
 #: executor thread; a longer one goes to the long-work pool.
@@ -60,7 +59,7 @@ class Services:
         try:
             position, rotation = convert.pose_from_msg(request.pose)
             solutions = solve_ik(robot, position, rotation, all_solutions=request.all_solutions)
-        except (convert.RequestError, PoseError) as error:
+        except InputError as error:
             return self.node.refuse(response, error)
         except Exception as error:  # never let a request take the node down
             return self.node.internal(response, error)
@@ -81,7 +80,7 @@ class Services:
             names = convert.condition_names(request.conditions, settings.default_conditions)
             seed = convert.seed_from_msg(request.seed) if request.use_seed else None
             result = check_pose(settings.robot, position, rotation, names, seed=seed, table=settings.seeds)
-        except (convert.RequestError, PoseError) as error:
+        except InputError as error:
             self.node.count("refused")
             response.reachable, response.condition, response.message = False, "invalid_request", str(error)
             return response
@@ -104,13 +103,13 @@ class Services:
         settings = self.node.settings
         try:
             path_request = convert.path_request_from_msg(request, settings.default_conditions)
-        except (convert.RequestError, PoseError) as error:
+        except InputError as error:
             return self.node.refuse(response, error)
 
         def work():
             try:
                 result = check_path(settings.robot, path_request, table=settings.seeds)
-            except (PathError, PoseError) as error:
+            except InputError as error:
                 return self.node.refuse(response, error)
             self.node.count("served")
             if request.with_json:
@@ -139,7 +138,7 @@ class Services:
                 try:
                     found = solve_fk(settings.robot, rest, guess_position, guess_rotation,
                                      all_solutions=request.all_solutions)
-                except (FKError, PoseError) as error:
+                except InputError as error:
                     return self.node.refuse(response, error)
                 self.node.count("served")
                 response.success = True
@@ -152,7 +151,7 @@ class Services:
             if request.all_solutions:
                 return await self.node.long_work.submit(work)
             return work()
-        except (convert.RequestError, PoseError) as error:
+        except InputError as error:
             return self.node.refuse(response, error)
         except Busy as error:
             return self.node.refuse(response, error)

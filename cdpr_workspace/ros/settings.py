@@ -14,12 +14,13 @@ import os
 import re
 from dataclasses import dataclass
 
-from .. import conditions as cond
-from .. import threads
-from ..config_file import ConfigError as FileError
-from ..config_file import check_keys, parse_yaml, read_text, short
-from ..reach import SeedTable
-from ..robot import ConfigError, Robot, load_robot
+from ..compiled import threads
+from ..errors import InputError
+from ..kinematics.seeds import SeedTable
+from ..model import conditions as cond
+from ..model.config_file import ConfigError as FileError
+from ..model.config_file import check_keys, parse_yaml, read_text, short
+from ..model.robot import ConfigError, Robot, load_robot
 from .convert import RequestError, condition_names
 
 
@@ -67,7 +68,7 @@ FRAME_ID = re.compile(r"[A-Za-z0-9_./-]{1,%d}" % MAX_FRAME_ID)
 ALPHA_RANGE = (1e-5, 100.0)
 
 
-class SettingsError(ValueError):
+class SettingsError(InputError):
     """A parameter value the node cannot use; the message names the parameter."""
 
 
@@ -83,7 +84,7 @@ class Settings:
     max_poses: int
     time_budget: float | None  # s; None: no budget
     section_threads: int  # of numba's pool, at least 1
-    #: check_pose's seeds, a function of the robot alone (reach.SeedTable).
+    #: check_pose's seeds, a function of the robot alone (kinematics.seeds.SeedTable).
     seeds: SeedTable
 
 
@@ -134,7 +135,7 @@ def settings_from(values: dict, current: Settings | None = None, reload_robot: b
 def cluster_policy(values: dict):
     """The atlas's Dask policy (atlas.ClusterPolicy) from the read-only
     parameters; SettingsError naming the parameter."""
-    from ..atlas import AtlasError, ClusterPolicy
+    from ..atlas.levels import AtlasError, ClusterPolicy
 
     workers = values["atlas_max_workers"]
     if not (isinstance(workers, int) and 0 <= workers <= 256):

@@ -31,17 +31,15 @@ from __future__ import annotations
 
 import math
 
+from cdpr_workspace_msgs.msg import Reachability
+from geometry_msgs.msg import PoseStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
-from cdpr_workspace_msgs.msg import Reachability
-
-from ..config_file import short
-from ..path import Follower, PathError
-from ..pose import PoseError
+from ..errors import InputError
+from ..model.config_file import short
+from ..reach.path import Follower
 from . import convert
 from .side_node import SideNode
 
@@ -136,7 +134,7 @@ class Stream:
                                            f"(within {QUATERNION_TOLERANCE:g})")
             position, rotation = convert.pose_from_msg(msg.pose, "query.pose")
             result, continued = self.follower().query(position, rotation)
-        except (convert.RequestError, PathError, PoseError) as error:
+        except InputError as error:
             self.node.count("refused")
             answer.reachable, answer.condition = False, "invalid_query"
             answer.message = str(error).replace("positions[0]", "query.pose.position", 1)

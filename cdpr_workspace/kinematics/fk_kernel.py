@@ -1,0 +1,272 @@
+"""Compiled Newton for the forward kinematics: the 18 equations with the rest
+lengths given (docs/method.md, section 9).
+
+Unknowns: G (3) [m], a rotation vector theta (3) [rad] about the current
+orientation (R <- exp([theta]) R after each step, in the world frame), fx (6)
+and fz (6) [N].  Equations, scaled as the IK's: the 12 closures
+X(fx, fz, L0) - x_b(pose), Z(fx, fz, L0) - z_b(pose) [m] and the 6 equilibrium
+rows [platform weights, weight x platform size].
+
+The Jacobian's force columns are exact (the closures' derivatives of
+:func:`cable.closure_scalar`, the wrench matrix); its pose columns are forward
+differences of the pose terms (x_b, z_b and the wrench of the current forces),
+which involve no cable formula and cost a few hundred nanoseconds each.  The
+18 x 18 system is solved by LU with partial pivoting.  A step that does not
+lower the largest scaled residual, or makes some fx non-positive, is halved (up
+to BACKTRACKS times).  The forces of the start come from straight rigid cables
+at the guess (:func:`straight_forces`) unless given.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..compiled import jit
+from ..model.cable import closure_scalar
+from .continuation_kernel import geometry_at, rotation_at
+from .ik_kernel import lu6, lu_solve6, reduced_condition
+
+jit.materialize()  # this module's kernels call the IK's: numba's dispatchers, not the lazy kernels
+_JIT = jit.OPTIONS
+
+N = 18
+BACKTRACKS = 10
+#: Forward-difference step of the pose columns [m, rad].
+H = 1e-7
+
+
+@njit(**_JIT)
+def _lu(a, piv):
+    """In-place LU with partial pivoting of an n x n matrix; False when singular."""
+    n = a.shape[0]
+    for k in range(n):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                p = i
+        if not big > 0.0 or not math.isfinite(big):
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                t = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = t
+        for i in range(k + 1, n):
+            f = a[i, k] / a[k, k]
+            a[i, k] = f
+            for j in range(k + 1, n):
+                a[i, j] -= f * a[k, j]
+    return True
+
+
+@njit(**_JIT)
+def _lu_solve(a, piv, b):
+    n = a.shape[0]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            t = b[k]
+            b[k] = b[p]
+            b[p] = t
+    for i in range(n):
+        for j in range(i):
+            b[i] -= a[i, j] * b[j]
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            b[i] -= a[i, j] * b[j]
+        b[i] /= a[i, i]
+
+
+@njit(**_JIT)
+def _turned(e, rotation, out):
+    """out = exp([e]) rotation: a world-frame turn by the rotation vector e."""
+    turn = np.empty((3, 3))
+    rotation_at(np.eye(3), e, 1.0, turn)
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = turn[a, 0] * rotation[0, b] + turn[a, 1] * rotation[1, b] + turn[a, 2] * rotation[2, b]
+
+
+@njit(**_JIT)
+def _pose_terms(model, attachments, position, rotation, fx, fz, out, geo, lever):
+    """The pose's part of the 18 scaled residuals: -x_b, -z_b [m] and the wrench
+    of the forces; False for a degenerate pose."""
+    weight, f_s, m_s, l_s = model[1], model[8], model[9], model[10]
+    if geometry_at(model, attachments, position, rotation, geo, lever):
+        return False
+    x_b, z_b, m_fx, m_fz = geo
+    for i in range(6):
+        out[i] = -x_b[i] / l_s
+        out[6 + i] = -z_b[i] / l_s
+    for r in range(6):
+        s = 0.0
+        for i in range(6):
+            s += m_fx[r, i] * fx[i] + m_fz[r, i] * fz[i]
+        if r == 2:
+            s -= weight
+        out[12 + r] = s / (f_s if r < 3 else m_s)
+    return True
+
+
+@njit(**_JIT)
+def _residual(model, attachments, l0, position, rotation, fx, fz, f, cl, geo, lever):
+    """The 18 scaled residuals into ``f``, closures' values and derivatives into
+    ``cl`` (7, 6); returns the largest |f| (nan when not finite or degenerate)."""
+    w, ea, l_s = model[2], model[3], model[10]
+    if not _pose_terms(model, attachments, position, rotation, fx, fz, f, geo, lever):
+        return math.nan
+    worst = 0.0
+    for i in range(6):
+        if not fx[i] > 0.0:
+            return math.nan
+        r = closure_scalar(fx[i], fz[i], l0[i], w, ea)
+        for j in range(7):
+            cl[j, i] = r[j]
+        f[i] += r[0] / l_s
+        f[6 + i] += r[1] / l_s
+    for k in range(N):
+        if not abs(f[k]) <= worst:
+            worst = abs(f[k])
+    if not math.isfinite(worst):
+        return math.nan
+    return worst
+
+
+@njit(**_JIT)
+def straight_forces(model, attachments, position, rotation, forces):
+    """(fx, fz) (6, 2) of straight rigid massless cables holding the platform at the
+    pose (the 6x6 statics); False when the matrix is singular or a tension is not
+    positive."""
+    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
+    lever = np.empty((6, 3))
+    if geometry_at(model, attachments, position, rotation, geo, lever):
+        return False
+    x_b, z_b, m_fx, m_fz = geo
+    a = np.empty((6, 6))
+    chord = np.empty(6)
+    for i in range(6):
+        chord[i] = math.hypot(x_b[i], z_b[i])
+        for r in range(6):
+            a[r, i] = (m_fx[r, i] * x_b[i] + m_fz[r, i] * z_b[i]) / chord[i]
+    piv = np.empty(6, dtype=np.int64)
+    if lu6(a, piv) == 0.0:
+        return False
+    t = np.zeros(6)
+    t[2] = model[1]
+    lu_solve6(a, piv, t)
+    for i in range(6):
+        if not t[i] > 0.0:
+            return False
+        forces[i, 0] = t[i] * x_b[i] / chord[i]
+        forces[i, 1] = t[i] * z_b[i] / chord[i]
+    return True
+
+
+@njit(**_JIT)
+def fk_newton(model, attachments, l0, position, rotation, forces, tol, max_it):
+    """Newton from (position, rotation, forces (6, 2)), all updated in place.
+
+    Returns (converged, iterations, residual, condition number, sign of det) with
+    the condition number of the scaled reduced IK Jacobian at a converged pose.
+    """
+    f_s, m_s, l_s = model[8], model[9], model[10]
+    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
+    lever = np.empty((6, 3))
+    fx, fz = forces[:, 0].copy(), forces[:, 1].copy()
+    f, f_t = np.empty(N), np.empty(N)
+    cl = np.empty((7, 6))
+    jac = np.empty((N, N))
+    piv = np.empty(N, dtype=np.int64)
+    plus, minus = np.empty(N), np.empty(N)
+    p_t, r_t = np.empty(3), np.empty((3, 3))
+    fx_t, fz_t = np.empty(6), np.empty(6)
+    step = np.empty(N)
+    e = np.zeros(3)
+    r = _residual(model, attachments, l0, position, rotation, fx, fz, f, cl, geo, lever)
+    it = 0
+    converged = False
+    while math.isfinite(r) and it < max_it:
+        if r <= tol:
+            converged = True
+            break
+        # Force columns: exact.
+        for row in range(N):
+            for col in range(N):
+                jac[row, col] = 0.0
+        x_b, z_b, m_fx, m_fz = geo
+        for i in range(6):
+            jac[i, 6 + i] = cl[2, i] * f_s / l_s  # dX/dfx, unknowns fx / f_s
+            jac[i, 12 + i] = cl[3, i] * f_s / l_s
+            jac[6 + i, 6 + i] = cl[3, i] * f_s / l_s
+            jac[6 + i, 12 + i] = cl[5, i] * f_s / l_s
+            for row in range(6):
+                scale = f_s / (f_s if row < 3 else m_s)
+                jac[12 + row, 6 + i] = m_fx[row, i] * scale
+                jac[12 + row, 12 + i] = m_fz[row, i] * scale
+        # Pose columns: forward differences of the pose terms (their rounding
+        # error, about 1e-10 relative, only slows Newton's last digits).
+        if not _pose_terms(model, attachments, position, rotation, fx, fz, minus, geo, lever):
+            return False, it, r, math.inf, 0.0
+        for j in range(6):
+            if j < 3:
+                p_t[:] = position
+                p_t[j] += H
+                ok = _pose_terms(model, attachments, p_t, rotation, fx, fz, plus, geo, lever)
+            else:
+                e[:] = 0.0
+                e[j - 3] = H
+                _turned(e, rotation, r_t)
+                ok = _pose_terms(model, attachments, position, r_t, fx, fz, plus, geo, lever)
+            if not ok:
+                return False, it, r, math.inf, 0.0
+            for row in range(N):
+                jac[row, j] = (plus[row] - minus[row]) / H
+        if not _lu(jac, piv):
+            break
+        for k in range(N):
+            step[k] = -f[k]
+        _lu_solve(jac, piv, step)
+        lam = 1.0
+        r_new = math.nan
+        for _ in range(BACKTRACKS + 1):
+            for a in range(3):
+                p_t[a] = position[a] + lam * step[a]
+                e[a] = lam * step[3 + a]
+            _turned(e, rotation, r_t)
+            for i in range(6):
+                fx_t[i] = fx[i] + lam * step[6 + i] * f_s
+                fz_t[i] = fz[i] + lam * step[12 + i] * f_s
+            r_new = _residual(model, attachments, l0, p_t, r_t, fx_t, fz_t, f_t, cl, geo, lever)
+            if r_new < r:
+                break
+            lam *= 0.5
+        if not r_new < r:
+            break
+        position[:] = p_t
+        rotation[:, :] = r_t
+        fx[:] = fx_t
+        fz[:] = fz_t
+        f[:] = f_t
+        r = r_new
+        it += 1
+    if not converged and r <= tol:
+        converged = True
+    forces[:, 0] = fx
+    forces[:, 1] = fz
+    if not converged:
+        return False, it, r, math.inf, 0.0
+    # Condition of the reduced IK Jacobian at the solution: cl and geo hold the
+    # last accepted evaluation (the pose columns are only differenced while the
+    # residual is above the tolerance).
+    x_b, z_b, m_fx, m_fz = geo
+    k6, col = np.empty((6, 6)), np.empty(6)
+    piv6 = np.empty(6, dtype=np.int64)
+    condition, sign = reduced_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k6, piv6, np.empty(6), np.empty(6), np.empty(6),
+                                 col)
+    return True, it, r, condition, sign

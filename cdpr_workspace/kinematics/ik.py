@@ -1,0 +1,555 @@
+"""Inverse kinematics of a 6-cable robot with sagging cables (docs/method.md, section 3).
+
+Unknowns of a pose: per cable (fx, fz, rest_length), stored as an array of shape
+``(n_poses, 6, 3)``.  Equations: 12 closure equations (:func:`cable.closure` equals
+the pose's geometry) and 6 equilibrium equations of the platform.
+
+The Newton step exploits the structure of the 18x18 Jacobian.  The closure block
+of cable i is a 2x3 matrix C_i of full rank; its null vector n_i = (row 1) x (row 2)
+spans the directions that keep cable i closed to first order.  Writing the step of
+cable i as d_i = p_i + t_i n_i, with p_i the least-norm solution of C_i d_i = -r_i,
+leaves a 6x6 linear system K t = b for the equilibrium, where column i of K is the
+wrench of n_i.  In the basis Y_i = [C_i^+, n_i] of each cable's unknowns,
+J blockdiag(Y_i) is block triangular with blocks I (12x12) and K, so
+det(J) = det(K) / prod(det Y_i) and J is singular exactly when K is (given every
+C_i has rank 2).  K is "the reduced IK Jacobian" of the singularity test.  One step costs closed-form 2x3 algebra per cable and one batched
+6x6 solve.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import cable
+from ..model.pose import PoseError, as_position, as_rotation
+from ..model.robot import N_CABLES, Robot
+from . import ik_kernel as _kernel
+
+# Convergence: largest scaled residual (closure in metres, forces in units of the
+# platform weight, moments in units of weight x platform size).
+TOLERANCE = 1e-9
+# A pose whose scaled reduced Jacobian has a (Frobenius) condition number above
+# this is treated as singular.
+SINGULAR_CONDITION = 1e8
+# Horizontal distance under which B is taken to be straight below A [m].
+DEGENERATE_DISTANCE = 1e-9
+
+FX, FZ, L0 = 0, 1, 2
+# Largest change of log(fx) or log(L0) in one Newton step.
+MAX_LOG_STEP = 3.0
+# Step halvings of Newton from a far seed (first solution, search).
+FAR_BACKTRACKS = 12
+# The escape bound: docs/method.md, section 4.
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Pose-dependent data of the IK equations, for ``n_poses`` poses.
+
+    ``x_b``, ``z_b``: (n, 6) coordinates of B_i in the plane of cable i [m].
+    ``u``: (n, 6, 2) horizontal unit vectors from A_i towards B_i.
+    ``lever``: (n, 6, 3) R b_i, from G to B_i in the world frame [m].
+    ``degenerate``: (n,) B_i straight below A_i for some cable.
+    """
+
+    x_b: np.ndarray
+    z_b: np.ndarray
+    u: np.ndarray
+    lever: np.ndarray
+    degenerate: np.ndarray
+
+    def __len__(self) -> int:
+        return self.x_b.shape[0]
+
+    def take(self, index) -> "Geometry":
+        return Geometry(*(a[index] for a in (self.x_b, self.z_b, self.u, self.lever, self.degenerate)))
+
+
+def pose_geometry(robot: Robot, positions, rotations=None) -> Geometry:
+    """Geometry of poses with G at ``positions`` (n, 3) [m], rotations (n, 3, 3) or (3, 3)."""
+    positions = np.atleast_2d(np.asarray(positions, dtype=float))
+    if rotations is None:
+        lever = np.broadcast_to(robot.attachments, (positions.shape[0], N_CABLES, 3))
+    else:
+        rotations = np.asarray(rotations, dtype=float)
+        lever = np.einsum("...jk,ik->...ij", rotations, robot.attachments)
+        lever = np.broadcast_to(lever, (positions.shape[0], N_CABLES, 3))
+    b_world = positions[:, None, :] + lever
+    d = b_world - robot.winches[None, :, :]
+    x_b = np.hypot(d[..., 0], d[..., 1])
+    degenerate = np.any(x_b < DEGENERATE_DISTANCE, axis=1)
+    safe = np.where(x_b < DEGENERATE_DISTANCE, 1.0, x_b)
+    u = d[..., :2] / safe[..., None]
+    return Geometry(x_b, d[..., 2], u, np.ascontiguousarray(lever), degenerate)
+
+
+def wrench_columns(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
+    """Equilibrium matrix, as (m_fx, m_fz), each of shape (n, 6, 6) [row, cable]:
+    m_fx[:, :, i] is the wrench on the platform (force, moment about G) per newton
+    of fx_i, m_fz[:, :, i] per newton of fz_i.
+
+    The force of cable i on the platform is f_i = -(fx_i u_i + fz_i e_z), applied
+    at B_i.
+    """
+    ux, uy = geometry.u[..., 0], geometry.u[..., 1]
+    rx, ry, rz = geometry.lever[..., 0], geometry.lever[..., 1], geometry.lever[..., 2]
+    n = ux.shape[0]
+    m_fx = np.empty((n, 6, N_CABLES))
+    m_fz = np.zeros((n, 6, N_CABLES))  # contiguous: the kernel reads them
+    # -(u, r x u) with u = (ux, uy, 0);  -(e_z, r x e_z)
+    m_fx[:, 0], m_fx[:, 1], m_fx[:, 2] = -ux, -uy, 0.0
+    m_fx[:, 3], m_fx[:, 4], m_fx[:, 5] = rz * uy, -rz * ux, ry * ux - rx * uy
+    m_fz[:, 2], m_fz[:, 3], m_fz[:, 4] = -1.0, -ry, rx
+    return m_fx, m_fz
+
+
+@dataclass(frozen=True)
+class Scales:
+    """Scales that make the 18 equations and unknowns dimensionless."""
+
+    force: float  # N
+    moment: float  # N m
+    length: float = 1.0  # m
+
+    @classmethod
+    def of(cls, robot: Robot) -> "Scales":
+        return cls(force=robot.platform_weight, moment=robot.platform_weight * robot.platform_size)
+
+
+def _equilibrium(robot: Robot, m_fx, m_fz, fx, fz) -> np.ndarray:
+    eq = (m_fx * fx[:, None, :]).sum(axis=2) + (m_fz * fz[:, None, :]).sum(axis=2)
+    eq[:, 2] -= robot.platform_weight
+    return eq
+
+
+def residual(robot: Robot, geometry: Geometry, y: np.ndarray, w=None, ea=None):
+    """Residuals of the 18 equations at unknowns ``y`` (n, 6, 3).
+
+    Returns (closure (n, 6, 2) [m], equilibrium (n, 6) [N, N m]).
+    """
+    w = robot.cable_weight if w is None else w
+    ea = robot.stiffness if ea is None else ea
+    c = cable.closure(y[..., FX], y[..., FZ], y[..., L0], w, ea)
+    m_fx, m_fz = wrench_columns(geometry)
+    closure_residual = np.stack([c.x - geometry.x_b, c.z - geometry.z_b], axis=-1)
+    return closure_residual, _equilibrium(robot, m_fx, m_fz, y[..., FX], y[..., FZ])
+
+
+def scaled_residual(robot: Robot, closure_residual, equilibrium) -> np.ndarray:
+    """Largest dimensionless residual of each pose, shape (n,): closure in metres,
+    forces in platform weights, moments in weight x platform size."""
+    scales = Scales.of(robot)
+    r_c = np.abs(closure_residual).reshape(len(closure_residual), -1).max(axis=1) / scales.length
+    r_f = np.abs(equilibrium[:, :3]).max(axis=1) / scales.force
+    r_m = np.abs(equilibrium[:, 3:]).max(axis=1) / scales.moment
+    return np.maximum(r_c, np.maximum(r_f, r_m))
+
+
+def jacobian(robot: Robot, geometry: Geometry, y: np.ndarray, w=None, ea=None) -> np.ndarray:
+    """Full 18x18 Jacobian, shape (n, 18, 18), rows (x_1, z_1, ..., x_6, z_6, 6 wrench
+    components), columns (fx_1, fz_1, L0_1, ..., fx_6, fz_6, L0_6)."""
+    w = robot.cable_weight if w is None else w
+    ea = robot.stiffness if ea is None else ea
+    c = cable.closure(y[..., FX], y[..., FZ], y[..., L0], w, ea)
+    dx, dz = c.dx, c.dz
+    m_fx, m_fz = wrench_columns(geometry)
+    jac = np.zeros((y.shape[0], 18, 18))
+    for i in range(N_CABLES):
+        jac[:, 2 * i, 3 * i : 3 * i + 3] = dx[:, i]
+        jac[:, 2 * i + 1, 3 * i : 3 * i + 3] = dz[:, i]
+        jac[:, 12:, 3 * i] = m_fx[:, :, i]
+        jac[:, 12:, 3 * i + 1] = m_fz[:, :, i]
+    return jac
+
+
+def condition_number(robot: Robot, geometry: Geometry, y: np.ndarray):
+    """(condition number, sign of det) of the scaled reduced IK Jacobian at y (n, 6, 3).
+
+    Rows of K are scaled to dimensionless forces and moments, the null vectors to
+    unit length in (fx/force, fz/force, L0/length).  kappa_F = |K|_F |K^-1|_F lies
+    between kappa_2 and 6 kappa_2 and needs one 6x6 LU instead of an SVD.  The
+    sign of det K is constant along a solution branch between singularities: a
+    change of sign between neighbouring poses means the branch was left through
+    a singularity.  Infinite condition (and sign 0) where K is singular.
+    """
+    scales = Scales.of(robot)
+    m_fx, m_fz = wrench_columns(geometry)
+    y = np.ascontiguousarray(y, dtype=float).reshape(-1, N_CABLES, 3)
+    cond, sign = np.empty(len(y)), np.empty(len(y))
+    _kernel.condition_batch(m_fx, m_fz, y, robot.cable_weight, robot.stiffness,
+                            scales.force, scales.moment, scales.length, cond, sign)
+    return cond, sign
+
+
+@dataclass
+class NewtonResult:
+    """Outcome of a batched Newton solve over n poses.
+
+    ``y``: (n, 6, 3) last iterate; ``converged``: (n,) bool; ``iterations``: (n,);
+    ``residual``: (n,) largest scaled residual; ``condition``: (n,) condition number
+    of the scaled reduced Jacobian at ``y`` (inf where singular or not converged);
+    ``determinant_sign``: (n,) sign of its determinant (0 where not converged).
+    """
+
+    y: np.ndarray
+    converged: np.ndarray
+    iterations: np.ndarray
+    residual: np.ndarray
+    condition: np.ndarray
+    determinant_sign: np.ndarray
+
+    @property
+    def singular(self) -> np.ndarray:
+        """Converged, but with a near-singular Jacobian (condition > SINGULAR_CONDITION)."""
+        return self.converged & ~(self.condition < SINGULAR_CONDITION)
+
+    def take(self, index) -> "NewtonResult":
+        return NewtonResult(
+            self.y[index],
+            self.converged[index],
+            self.iterations[index],
+            self.residual[index],
+            self.condition[index],
+            self.determinant_sign[index],
+        )
+
+
+def newton(
+    robot: Robot,
+    geometry: Geometry,
+    y0: np.ndarray,
+    *,
+    max_iterations: int = 25,
+    tolerance: float = TOLERANCE,
+    w: float | None = None,
+    ea: float | None = None,
+    stall_after: int | None = None,
+    backtracks: int = 0,
+) -> NewtonResult:
+    """Batched Newton-Raphson on the 18 IK equations of ``len(geometry)`` poses.
+
+    ``y0``: (n, 6, 3) starting unknowns (fx [N], fz [N], rest length [m]), usually
+    the solution of a neighbouring pose.  Converged when the largest scaled
+    residual is below ``tolerance``.  Newton runs in (log fx, fz, log L0): fx and
+    L0 stay positive (a cable cannot push; a rest length is positive) and a slack
+    cable whose rest length doubles is followed in a few steps.  With
+    ``backtracks`` > 0 (for seeds far from a solution), a step that does not lower
+    the largest scaled residual is halved, up to that many times; seeded by a
+    close neighbour, full steps are what follows a slack cable onto its long
+    branch, so the default is 0.  ``w``, ``ea`` override the robot's cable weight
+    per metre [N/m] and stiffness [N] (continuation).  ``stall_after``: from that
+    iteration on, a pose whose residual did not at least halve in the last
+    iteration is given up (Newton seeded by a close neighbour converges
+    quadratically or not at all).
+    """
+    scales = Scales.of(robot)
+    w = robot.cable_weight if w is None else float(w)
+    ea = robot.stiffness if ea is None else float(ea)
+    y = np.array(y0, dtype=float).reshape(-1, N_CABLES, 3)
+    n = y.shape[0]
+    m_fx, m_fz = wrench_columns(geometry)
+    active = ~geometry.degenerate & np.all(y[..., FX] > 0, axis=1) & np.all(y[..., L0] > 0, axis=1)
+    converged = np.zeros(n, dtype=np.bool_)
+    iterations = np.zeros(n, dtype=np.int64)
+    res, condition, sign = np.full(n, np.inf), np.full(n, np.inf), np.zeros(n)
+    _kernel.newton_batch(
+        np.ascontiguousarray(geometry.x_b), np.ascontiguousarray(geometry.z_b), m_fx, m_fz,
+        robot.platform_weight, y, active, w, ea, tolerance, int(max_iterations),
+        -1 if stall_after is None else int(stall_after), int(backtracks), MAX_LOG_STEP,
+        scales.force, scales.moment, scales.length, converged, iterations, res, condition, sign,
+    )
+    return NewtonResult(y, converged, iterations, res, condition, sign)
+
+
+# --------------------------------------------------------------------------------
+# A first solution at a pose with no neighbour, and the search for all solutions.
+
+
+def rigid_statics(robot: Robot, geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
+    """Tensions of rigid massless cables, from the 6x6 wrench matrix.
+
+    Returns (tensions (n, 6) [N], feasible (n,)): feasible when the wrench matrix is
+    invertible and every tension is positive.
+    """
+    chord = np.sqrt(geometry.x_b**2 + geometry.z_b**2)  # (n, 6)
+    # Straight cable: fx = tau x_b / chord, fz = tau z_b / chord; wrench per unit tau.
+    m_fx, m_fz = wrench_columns(geometry)
+    per_tension = (m_fx * geometry.x_b[:, None, :] + m_fz * geometry.z_b[:, None, :]) / chord[:, None, :]
+    rhs = np.zeros((len(geometry), 6))
+    rhs[:, 2] = robot.platform_weight
+    try:  # all at once; one singular matrix makes numpy refuse the batch
+        tensions = np.linalg.solve(per_tension, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        tensions = np.full((len(geometry), N_CABLES), np.nan)
+        for j in range(len(geometry)):
+            try:
+                tensions[j] = np.linalg.solve(per_tension[j], rhs[j])
+            except np.linalg.LinAlgError:
+                pass
+    feasible = np.all(np.isfinite(tensions), axis=1) & np.all(tensions > 0, axis=1)
+    return tensions, feasible
+
+
+def straight_guess(geometry: Geometry, tensions: np.ndarray) -> np.ndarray:
+    """Unknowns (n, 6, 3) of straight inextensible cables with the given tensions."""
+    chord = np.sqrt(geometry.x_b**2 + geometry.z_b**2)
+    return np.stack([tensions * geometry.x_b / chord, tensions * geometry.z_b / chord, chord], axis=-1)
+
+
+def continuation(
+    robot: Robot,
+    geometry: Geometry,
+    y_start: np.ndarray,
+    *,
+    start: float = 1e-3,
+    max_steps: int = 80,
+) -> tuple[NewtonResult, int]:
+    """Follow solutions from nearly weightless, nearly rigid cables to the real ones.
+
+    Homotopy parameter lam in (0, 1]: cable weight lam w and stiffness EA / lam.
+    Steps grow geometrically while Newton converges and are halved when it fails.
+    One pose (geometry of length 1).  Returns (result at lam = 1, Newton iterations
+    spent in total).  ``start`` is not smaller because dx/dfx loses its digits
+    to cancellation when w L0 / fx drops below about 1e-6.
+    """
+    w, ea = robot.cable_weight, robot.stiffness
+    lam, factor = start, 10.0
+    y = y_start.copy()
+    total = 0
+    result = newton(robot, geometry, y, w=lam * w, ea=ea / lam, backtracks=FAR_BACKTRACKS)
+    total += int(result.iterations.sum())
+    if not result.converged[0]:
+        return result, total
+    y = result.y
+    for _ in range(max_steps):
+        if lam >= 1.0:
+            break
+        trial = min(1.0, lam * factor)
+        result = newton(robot, geometry, y, w=trial * w, ea=ea / trial, backtracks=FAR_BACKTRACKS)
+        total += int(result.iterations.sum())
+        if result.converged[0]:
+            lam, y = trial, result.y
+            factor = min(factor * 2.0, 10.0)
+        else:
+            factor = np.sqrt(factor)
+            if factor < 1.0 + 1e-4:
+                break
+    if lam < 1.0:
+        result.converged[:] = False
+        return result, total
+    final = newton(robot, geometry, y, backtracks=FAR_BACKTRACKS)
+    return final, total + int(final.iterations.sum())
+
+
+def first_solution(robot: Robot, geometry: Geometry) -> tuple[NewtonResult, int]:
+    """IK solution of one pose with no known neighbour: rigid massless statics, then
+    continuation on cable weight and stiffness.  Where the rigid tensions are not
+    all positive, the continuation starts from tensions clipped to a tenth of the
+    platform weight."""
+    tensions, _ = rigid_statics(robot, geometry)
+    floor = 0.1 * robot.platform_weight
+    tensions = np.where(np.isfinite(tensions), np.maximum(tensions, floor), floor)
+    guess = straight_guess(geometry, tensions)
+    direct = newton(robot, geometry, guess, backtracks=FAR_BACKTRACKS)
+    if direct.converged[0]:
+        return direct, int(direct.iterations.sum())
+    result, spent = continuation(robot, geometry, guess)
+    return result, spent + int(direct.iterations.sum())
+
+
+def search_solutions(
+    robot: Robot,
+    geometry: Geometry,
+    known: np.ndarray | None = None,
+    *,
+    n_seeds: int = 600,
+    seed: int = 0,
+    max_iterations: int = 60,
+) -> tuple[NewtonResult, int]:
+    """Look for every IK solution of one pose by a batched multi-start Newton.
+
+    Seeds perturb a known solution (or the rigid guess): rest lengths of random
+    subsets of cables multiplied by factors up to 100 (the long, slack branches),
+    forces by factors in [0.05, 3].  Seeds are reproducible (``seed``).  Returns
+    the distinct converged solutions (as one NewtonResult over them) and the
+    Newton iterations spent.
+    """
+    rng = np.random.default_rng(seed)
+    if known is None:
+        tensions, _ = rigid_statics(robot, geometry)
+        floor = 0.1 * robot.platform_weight
+        tensions = np.where(np.isfinite(tensions), np.maximum(tensions, floor), floor)
+        known = straight_guess(geometry, tensions)
+    base = np.asarray(known, dtype=float).reshape(1, N_CABLES, 3)
+    seeds = np.repeat(base, n_seeds, axis=0)
+    chosen = rng.random((n_seeds, N_CABLES)) < rng.uniform(0.15, 0.85, (n_seeds, 1))
+    stretch = np.exp(rng.uniform(np.log(1.001), np.log(100.0), (n_seeds, N_CABLES)))
+    seeds[..., L0] = np.where(chosen, base[..., L0] * stretch, base[..., L0])
+    seeds[..., FX] *= np.exp(rng.uniform(np.log(0.05), np.log(3.0), (n_seeds, N_CABLES)))
+    seeds[..., FZ] *= np.exp(rng.uniform(np.log(0.05), np.log(3.0), (n_seeds, N_CABLES)))
+    seeds[0] = base[0]
+    geo = geometry.take(np.zeros(n_seeds, dtype=int))
+    result = newton(robot, geo, seeds, max_iterations=max_iterations, backtracks=FAR_BACKTRACKS)
+    spent = int(result.iterations.sum())
+    distinct: list[int] = []
+    for j in np.flatnonzero(result.converged):
+        if all(not _same_solution(result.y[j], result.y[k]) for k in distinct):
+            distinct.append(j)
+    # Shortest cables first: the branch of practical interest leads.
+    distinct.sort(key=lambda j: float(result.y[j][:, L0].sum()))
+    idx = np.array(distinct, dtype=int)
+    return result.take(idx), spent
+
+
+def _same_solution(a: np.ndarray, b: np.ndarray, rtol: float = 1e-6) -> bool:
+    scale = np.maximum(np.abs(a), np.abs(b)) + np.array([1.0, 1.0, 1e-3])
+    return bool(np.all(np.abs(a - b) <= rtol * scale))
+
+
+# --------------------------------------------------------------------------------
+# Public single-pose API.
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    """One IK solution of a pose, SI units; arrays of shape (6,), cable order."""
+
+    fx: np.ndarray  # N
+    fz: np.ndarray  # N
+    rest_length: np.ndarray  # m
+    tension_at_winch: np.ndarray  # N
+    tension_at_platform: np.ndarray  # N
+    lowest_point_z: np.ndarray  # m, world altitude
+    residual: float  # largest scaled residual of the 18 equations
+    condition_number: float  # of the scaled reduced Jacobian
+    iterations: int
+    flags: tuple[str, ...]  # e.g. "tension_above_limit", "below_ground", "near_singular", "escaped"
+
+    @property
+    def unknowns(self) -> np.ndarray:
+        """(6, 3) array of (fx, fz, rest_length), the form Newton takes as a seed."""
+        return np.stack([self.fx, self.fz, self.rest_length], axis=-1)
+
+    def as_dict(self) -> dict:
+        return {
+            "fx": self.fx.tolist(),
+            "fz": self.fz.tolist(),
+            "rest_length": self.rest_length.tolist(),
+            "tension_at_winch": self.tension_at_winch.tolist(),
+            "tension_at_platform": self.tension_at_platform.tolist(),
+            "lowest_point_z": self.lowest_point_z.tolist(),
+            "residual": float(self.residual),
+            "condition_number": float(self.condition_number),
+            "iterations": int(self.iterations),
+            "flags": list(self.flags),
+        }
+
+
+def cable_quantities(robot: Robot, geometry: Geometry, y: np.ndarray) -> dict[str, np.ndarray]:
+    """Tensions at both ends and lowest-point altitudes (world) of solutions y (n, 6, 3)."""
+    w, ea = robot.cable_weight, robot.stiffness
+    fx, fz, l0 = y[..., FX], y[..., FZ], y[..., L0]
+    return {
+        "tension_at_winch": cable.tension_at_winch(fx, fz, l0, w),
+        "tension_at_platform": cable.tension_at_platform(fx, fz),
+        "lowest_point_z": robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, ea, geometry.z_b),
+    }
+
+
+def escape_margin(robot: Robot, geometry: Geometry, y: np.ndarray) -> np.ndarray:
+    """(n,) margin of the escape bound of solutions y (n, 6, 3), positive where a
+    cable's rest length exceeds the robot's escape ratio times its chord or its fx
+    is below its escape fraction of the platform weight: ik_kernel.escape_margin,
+    the kernels' own formula, per pose."""
+    y = np.ascontiguousarray(y, dtype=float).reshape(-1, N_CABLES, 3)
+    x_b, z_b = np.ascontiguousarray(geometry.x_b), np.ascontiguousarray(geometry.z_b)
+    return np.array([_kernel.escape_margin(y[p], x_b[p], z_b[p], robot.platform_weight, robot.escape_rest_ratio,
+                                           robot.escape_fx_fraction) for p in range(len(y))])
+
+
+def solution_flags(robot: Robot, quantities: dict, condition: float, escaped: bool = False) -> list[str]:
+    """Workspace conditions a solution violates, from its cable_quantities (one pose),
+    condition number and escape bound: tension_above_limit, below_ground,
+    near_singular, escaped."""
+    flags = []
+    if np.maximum(quantities["tension_at_winch"], quantities["tension_at_platform"]).max() > robot.max_tension:
+        flags.append("tension_above_limit")
+    if quantities["lowest_point_z"].min() < robot.ground_altitude:
+        flags.append("below_ground")
+    if not condition < SINGULAR_CONDITION:
+        flags.append("near_singular")
+    if escaped:
+        flags.append("escaped")
+    return flags
+
+
+def _solutions_of(robot: Robot, geometry: Geometry, result: NewtonResult) -> list[IKSolution]:
+    solutions = []
+    pose = geometry.take([0])
+    for j in np.flatnonzero(result.converged):
+        q = cable_quantities(robot, pose, result.y[j : j + 1])
+        q = {k: v[0] for k, v in q.items()}
+        escaped = bool(escape_margin(robot, pose, result.y[j : j + 1])[0] > 0.0)
+        flags = solution_flags(robot, q, result.condition[j], escaped)
+        solutions.append(
+            IKSolution(
+                fx=result.y[j, :, FX].copy(),
+                fz=result.y[j, :, FZ].copy(),
+                rest_length=result.y[j, :, L0].copy(),
+                residual=float(result.residual[j]),
+                condition_number=float(result.condition[j]),
+                iterations=int(result.iterations[j]),
+                flags=tuple(flags),
+                **q,
+            )
+        )
+    return solutions
+
+
+def solve_ik(
+    robot: Robot,
+    position,
+    orientation=None,
+    all_solutions: bool = False,
+    initial_guess=None,
+    search_seeds: int = 600,
+) -> list[IKSolution]:
+    """IK of one pose: G at ``position`` [m], ``orientation`` None (identity), a 3x3
+    matrix, a quaternion (x, y, z, w) or (roll, pitch, yaw) [rad].
+
+    Without ``initial_guess`` ((6, 3) fx, fz, rest length) the first solution comes
+    from rigid statics and continuation.  ``all_solutions`` adds a multi-start search
+    and returns every distinct solution found, shortest cables first; the search
+    also runs, with ``search_seeds`` seeds, when the straight-cable start fails
+    (a slack cable).  An empty list means no solution was reached; a degenerate pose (a platform point straight
+    below its winch) raises :class:`PoseError`.
+    """
+    position = as_position(position)
+    rotation = as_rotation(orientation)
+    geometry = pose_geometry(robot, position[None, :], rotation)
+    if geometry.degenerate[0]:
+        raise PoseError("position: a platform point is straight below its winch (degenerate pose)")
+    if initial_guess is not None:
+        guess = np.asarray(initial_guess, dtype=float).reshape(1, N_CABLES, 3)
+        result = newton(robot, geometry, guess)
+        if not result.converged[0]:
+            result, _ = first_solution(robot, geometry)
+    else:
+        result, _ = first_solution(robot, geometry)
+    if not all_solutions and result.converged[0]:
+        return _solutions_of(robot, geometry, result)
+    # No solution from the straight-cable start (typically a rigid tension is
+    # negative: that cable is slack and hangs on a long branch) or all solutions
+    # asked for: multi-start search.
+    known = result.y[0] if result.converged[0] else None
+    found, _ = search_solutions(robot, geometry, known, n_seeds=search_seeds)
+    if not all_solutions:
+        return _solutions_of(robot, geometry, found)[:1]
+    merged = list(_solutions_of(robot, geometry, result))
+    for sol in _solutions_of(robot, geometry, found):
+        if all(not _same_solution(sol.unknowns, other.unknowns) for other in merged):
+            merged.append(sol)
+    merged.sort(key=lambda s: float(s.rest_length.sum()))
+    return merged

@@ -1,0 +1,307 @@
+"""Outside conditions of the workspace (docs/method.md, section 4): one object per condition,
+all in one table.
+
+A pose is *out* when at least one outside condition holds.  ``singular`` and
+``no_solution`` are decided by the solver and are always on; the others are
+evaluated on a converged IK solution and are switched on per request.  When
+several hold, all are recorded and the *primary* one is the first in
+:data:`TABLE` order (solver conditions first, then tension, ground, minimal
+tension, rest length, then custom conditions in the order given).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..compiled.jit import kernel
+from ..errors import InputError
+from . import cable
+from .cable import lowest_point_scalar, max_tension_scalar, min_tension_scalar
+from .config_file import short
+from .robot import Robot
+
+
+class ConditionError(InputError):
+    """An unknown condition name or a bad limit; the message names the field."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits of the optional conditions, SI units; None means the robot's value
+    (tension) or no limit."""
+
+    max_tension: float | None = None  # N, default: the robot's cable limit
+    min_tension: float | None = None  # N
+    min_rest_length: float | None = None  # m
+    max_rest_length: float | None = None  # m
+    ground_altitude: float | None = None  # m, default: the robot's ground
+
+    def check(self) -> None:
+        """Raise ConditionError for limits no pose can meet (naming the field)."""
+        for name in ("max_tension", "min_tension", "min_rest_length", "max_rest_length", "ground_altitude"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ConditionError(f"{name}: got {value!r}, expected a finite number or none")
+        pairs = (("min_rest_length", "max_rest_length", "m"), ("min_tension", "max_tension", "N"))
+        for lo, hi, unit in pairs:
+            a, b = getattr(self, lo), getattr(self, hi)
+            if a is not None and b is not None and a > b:
+                raise ConditionError(f"{lo}: got {a!r} {unit}, more than {hi} {b!r} {unit}: no pose can meet both")
+
+
+@dataclass(frozen=True)
+class Solutions:
+    """What a condition may look at, for n poses with a converged IK solution.
+
+    ``positions`` (n, 3) of G [m]; ``y`` (n, 6, 3) fx, fz [N], rest length [m];
+    cable quantities (n, 6): tensions [N] at both ends, minimal tension [N],
+    lowest point altitude [m].
+    """
+
+    positions: np.ndarray
+    y: np.ndarray
+    tension_at_winch: np.ndarray
+    tension_at_platform: np.ndarray
+    min_tension: np.ndarray
+    lowest_point_z: np.ndarray
+
+    @property
+    def rest_length(self) -> np.ndarray:
+        return self.y[..., 2]
+
+    @property
+    def max_tension(self) -> np.ndarray:
+        """Largest tension along each cable (at one of its ends) [N]."""
+        return np.maximum(self.tension_at_winch, self.tension_at_platform)
+
+    def take(self, index) -> "Solutions":
+        """The same quantities for a subset of the poses."""
+        return Solutions(self.positions[index], self.y[index], self.tension_at_winch[index],
+                         self.tension_at_platform[index], self.min_tension[index], self.lowest_point_z[index])
+
+    @classmethod
+    def of(cls, robot: Robot, positions: np.ndarray, y: np.ndarray, z_b: np.ndarray) -> "Solutions":
+        w, ea = robot.cable_weight, robot.stiffness
+        fx, fz, l0 = y[..., 0], y[..., 1], y[..., 2]
+        return cls(
+            positions,
+            y,
+            cable.tension_at_winch(fx, fz, l0, w),
+            cable.tension_at_platform(fx, fz),
+            cable.min_tension(fx, fz, l0, w),
+            robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, ea, z_b),
+        )
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One outside condition: ``violated(robot, limits, solutions)`` -> (n,) bool.
+
+    ``solver`` conditions (singular, no_solution) are decided by Newton itself and
+    have no ``violated`` function.  ``margin(robot, limits, solutions)`` -> (n,),
+    when given, is continuous in the pose, positive exactly where the condition
+    is violated, in metres or as a fraction of the limit; the polygonal border
+    uses it to put a vertex on the crossing (regula falsi) rather than bisect.
+    """
+
+    name: str
+    description: str
+    violated: Callable[[Robot, Limits, Solutions], np.ndarray] | None = field(default=None, compare=False)
+    #: Figure colour: the Okabe-Ito palette (colour-blind safe), keeping the
+    #: paper's singular blue, tension black and ground red.
+    colour: str = "#F0E442"
+    margin: Callable[[Robot, Limits, Solutions], np.ndarray] | None = field(default=None, compare=False)
+
+    @property
+    def solver(self) -> bool:
+        return self.violated is None
+
+
+# Margins: positive where violated.  Each condition is "margin > 0", so the
+# violated function and the margin cannot disagree.  The formulas are written
+# once, compiled (margin_of), for one pose: the compiled propagation calls them
+# directly and the functions below batch them over poses.
+
+#: Codes of the built-in optional conditions in the compiled kernels.
+MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4}
+
+
+@kernel(refcounts=False)
+def margin_of(code, y, lowest_z, w, limits):
+    """Margin of built-in condition ``code`` at one pose: ``y`` (6, 3) unknowns,
+    ``lowest_z`` (6,) world altitude of each cable's lowest point [m], ``w`` [N/m],
+    ``limits`` (5,) = (max tension [N], ground altitude [m], min tension [N] or nan,
+    min rest length [m] or nan, max rest length [m] or nan)."""
+    if code == 1:  # largest tension over the limit, as a fraction of the limit
+        worst = 0.0
+        for i in range(6):
+            worst = max(worst, max_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w))
+        return worst / limits[0] - 1.0
+    if code == 2:  # depth of the lowest cable point below the ground [m]
+        lowest = math.inf
+        for i in range(6):
+            lowest = min(lowest, lowest_z[i])
+        return limits[1] - lowest
+    if code == 3:  # smallest tension under the minimum, as a fraction of it
+        if not limits[2] > 0.0:
+            return -math.inf
+        least = math.inf
+        for i in range(6):
+            least = min(least, min_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w))
+        return 1.0 - least / limits[2]
+    if code == 4:  # largest excursion of a rest length out of its bounds [m]
+        margin = -math.inf
+        for i in range(6):
+            if not math.isnan(limits[3]):
+                margin = max(margin, limits[3] - y[i, 2])
+            if not math.isnan(limits[4]):
+                margin = max(margin, y[i, 2] - limits[4])
+        return margin
+    return math.nan
+
+
+@kernel(refcounts=False)
+def violated_bits(codes, limits, y, winches, w, ea, z_b):
+    """Bit mask of the built-in optional conditions violated by ``y`` (6, 3) at a
+    pose with the cables' z_b (6,): bit k set when ``codes[k]`` > 0 and its
+    margin is positive (``codes[k]`` = 0: not a built-in).  The ground's margin
+    is :func:`margin_of`'s, from the lowest of the cables' lowest points,
+    computed only when the ground is a condition (and without an array: this
+    runs at every solved pose)."""
+    mask = np.int64(0)
+    for k in range(codes.size):
+        if codes[k] == 2:
+            lowest = math.inf
+            for i in range(6):
+                lowest = min(lowest, winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i]))
+            margin = limits[1] - lowest
+        else:  # (margin_of reads lowest_z for the ground alone)
+            margin = margin_of(codes[k], y, z_b, w, limits) if codes[k] > 0 else -math.inf
+        if margin > 0.0:
+            mask |= np.int64(1) << k
+    return mask
+
+
+@kernel
+def _margins_many(code, y, lowest_z, w, limits, out):
+    for p in range(y.shape[0]):
+        out[p] = margin_of(code, y[p], lowest_z[p], w, limits)
+
+
+@kernel
+def lowest_set_bit(mask):
+    """Index of the lowest set bit of a violated-conditions mask (its primary
+    condition), -1 for none."""
+    for k in range(63):
+        if mask & (np.int64(1) << k):
+            return k
+    return -1
+
+
+def lowest_bit(mask: np.ndarray) -> np.ndarray:
+    """:func:`lowest_set_bit` of each mask of an array, as int16 (-1 for none)."""
+    mask = np.asarray(mask, dtype=np.int64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bit = np.log2((mask & -mask).astype(float))
+    return np.where(mask > 0, bit, -1).astype(np.int16)
+
+
+def limits_vector(robot: Robot, limits: Limits) -> np.ndarray:
+    """The (5,) limits of :func:`margin_of`, the robot's values filled in."""
+    nan = math.nan
+    return np.array([
+        robot.max_tension if limits.max_tension is None else limits.max_tension,
+        robot.ground_altitude if limits.ground_altitude is None else limits.ground_altitude,
+        nan if limits.min_tension is None else limits.min_tension,
+        nan if limits.min_rest_length is None else limits.min_rest_length,
+        nan if limits.max_rest_length is None else limits.max_rest_length,
+    ])
+
+
+def _margin(name: str):
+    code = MARGIN_CODES[name]
+
+    def margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
+        y = np.ascontiguousarray(s.y, dtype=float).reshape(-1, 6, 3)
+        out = np.empty(len(y))
+        _margins_many(code, y, np.ascontiguousarray(s.lowest_point_z, dtype=float).reshape(-1, 6),
+                      robot.cable_weight, limits_vector(robot, limits), out)
+        return out
+
+    margin.__name__ = f"_{name}_margin"
+    return margin
+
+
+_tension_margin = _margin("tension")
+_ground_margin = _margin("ground")
+_min_tension_margin = _margin("min_tension")
+_rest_length_margin = _margin("rest_length")
+
+
+def _positive(margin):
+    return lambda robot, limits, s: margin(robot, limits, s) > 0.0
+
+
+SINGULAR = Condition("singular", "IK Jacobian singular, or the solution branch folds", colour="#0072B2")
+NO_SOLUTION = Condition("no_solution", "Newton reached no IK solution from the neighbour", colour="#E69F00")
+TENSION = Condition("tension", "a cable tension above the limit (N)", _positive(_tension_margin),
+                    colour="#000000", margin=_tension_margin)
+GROUND = Condition("ground", "the lowest point of a cable below the ground (m)", _positive(_ground_margin),
+                   colour="#D55E00", margin=_ground_margin)
+MIN_TENSION = Condition("min_tension", "a cable tension below the minimal tension (N)",
+                        _positive(_min_tension_margin), colour="#CC79A7", margin=_min_tension_margin)
+REST_LENGTH = Condition("rest_length", "a rest length outside its bounds (m)", _positive(_rest_length_margin),
+                        colour="#56B4E9", margin=_rest_length_margin)
+REGION = Condition("region", "outside the bounding region of the request (not solved)", colour="#999999")
+
+#: Every built-in condition, in primary-condition order.
+TABLE: tuple[Condition, ...] = (SINGULAR, NO_SOLUTION, TENSION, GROUND, MIN_TENSION, REST_LENGTH, REGION)
+#: Figure and marker colour of the in poses (Okabe-Ito bluish green).
+IN_COLOUR = "#009E73"
+
+
+def rgba(colour: str) -> tuple[float, float, float, float]:
+    """'#RRGGBB' -> (r, g, b, 1.0) in [0, 1]."""
+    return tuple(int(colour[k:k + 2], 16) / 255.0 for k in (1, 3, 5)) + (1.0,)
+BY_NAME = {c.name: c for c in TABLE}
+ALWAYS_ON = (SINGULAR, NO_SOLUTION)
+OPTIONAL = tuple(c.name for c in TABLE if not c.solver)
+
+
+def resolve(names: Iterable[str | Condition]) -> tuple[Condition, ...]:
+    """Conditions of a request: the always-on ones, then those named (or given as
+    objects, for custom conditions), without repeats, in table order."""
+    chosen = {c.name for c in ALWAYS_ON}  # built-in names (comparing the dataclasses was slow)
+    custom: list[Condition] = []
+    for item in names:
+        if isinstance(item, Condition):
+            if item.solver:
+                raise ConditionError(f"conditions: custom condition {item.name!r} needs a violated function")
+            if item.name in BY_NAME:
+                raise ConditionError(f"conditions: custom condition name {item.name!r} is a built-in name")
+            if item not in custom:
+                custom.append(item)
+            continue
+        name = str(item).strip()
+        if not name or name in ("singular", "no_solution"):
+            continue  # always on
+        if name not in BY_NAME or BY_NAME[name] is REGION:
+            raise ConditionError(
+                f"conditions: unknown condition {short(name)}, expected some of {', '.join(OPTIONAL)}"
+            )
+        chosen.add(name)
+    ordered = [c for c in TABLE if c.name in chosen]
+    if len(ordered) + len(custom) > 30:
+        raise ConditionError(f"conditions: {len(ordered) + len(custom)} conditions, expected at most 30")
+    return tuple(ordered + custom)
+
+
+def parse_names(text: str | Sequence[str]) -> list[str]:
+    """'tension,ground' or ['tension', 'ground'] -> ['tension', 'ground']."""
+    if isinstance(text, str):
+        return [t for t in (p.strip() for p in text.split(",")) if t]
+    return [str(t).strip() for t in text if str(t).strip()]

@@ -1,0 +1,351 @@
+"""Robot model and its configuration file.
+
+A robot is immutable and in SI units once loaded; :func:`load_robot` is the only
+place where a file's declared length unit is converted and where every field is
+validated.  Each problem raises :class:`ConfigError` naming the field, the value
+and what was expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config_file import ConfigError, check_keys, parse_yaml, read_text, short
+
+N_CABLES = 6
+GRAVITY = 9.81  # m/s^2
+
+LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+
+_PACKAGE_DIR = Path(__file__).resolve().parents[1]  # cdpr_workspace/
+
+
+#: Keys of a robot file, per mapping.
+KEYS = {
+    "": ("name", "length_unit", "winches", "attachments", "cable", "platform", "ground_altitude", "gravity",
+         "cross_section", "escape_bound"),
+    "cable": ("young_modulus", "diameter", "linear_density", "max_tension"),
+    "platform": ("mass",),
+    "cross_section": ("altitude", "rpy", "start"),
+    "escape_bound": ("rest_length_ratio", "fx_fraction"),
+}
+#: The escape bound's defaults (docs/method.md, section 4): a solution with a
+#: rest length above REST_LENGTH_RATIO times its cable's chord, or an fx below
+#: FX_FRACTION times the platform weight, has escaped (no solution of the
+#: workspace).  inf / 0 switch the criteria off.
+ESCAPE_REST_RATIO = 10.0
+ESCAPE_FX_FRACTION = 1e-6
+#: Ranges of physical data that can be a cable robot (SI units): outside them a
+#: file is refused rather than computed into "0 solutions".
+RANGES = {
+    "cable.young_modulus (Pa)": (1e6, 1e13),
+    "cable.diameter (m)": (1e-5, 1.0),
+    "cable.linear_density (kg/m)": (1e-6, 1e3),
+    "cable.max_tension (N)": (1e-3, 1e9),
+    "platform.mass (kg)": (1e-3, 1e7),
+    "gravity (m/s^2)": (0.1, 100.0),
+}
+#: Largest coordinate of a winch or attachment point [m].
+MAX_COORDINATE = 1e6
+#: Smallest singular value of the straight-cable wrench matrix, relative to the
+#: largest, for the platform to be held in all six directions.
+MIN_WRENCH_RANK_RATIO = 1e-9
+
+
+def share_file(*parts: str) -> Path:
+    """A data file of this package (``config/...``, ``launch/...``).
+
+    From a source checkout (also an editable install) the checkout's own file, so
+    that an edited robot file is what runs; installed (colcon, wheels) the copy in
+    the package's share directory, found through the ament index when
+    ament_index_python is there, else under ``sys.prefix/share``.
+    """
+    checkout = _PACKAGE_DIR.parent
+    if (checkout / "package.xml").is_file() and (checkout / parts[0]).is_dir():
+        return checkout.joinpath(*parts)
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    except ImportError:  # the core runs without any ROS package
+        pass
+    else:
+        try:
+            return Path(get_package_share_directory("cdpr_workspace")).joinpath(*parts)
+        except PackageNotFoundError:
+            pass
+    return Path(sys.prefix, "share", "cdpr_workspace").joinpath(*parts)
+
+
+def default_robot_path() -> Path:
+    """Path of the built-in robot file (MARIONET-CRANE)."""
+    return share_file("config", "marionet_crane.yaml")
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A 6-cable robot with sagging cables, SI units.
+
+    ``winches``: (6, 3) winch points A_i, world frame [m].
+    ``attachments``: (6, 3) attachment points b_i, platform frame [m].
+    """
+
+    name: str
+    winches: np.ndarray
+    attachments: np.ndarray
+    young_modulus: float  # Pa
+    diameter: float  # m
+    linear_density: float  # kg/m
+    max_tension: float  # N
+    platform_mass: float  # kg
+    ground_altitude: float  # m
+    section_altitude: float  # m
+    section_rpy: tuple[float, float, float]  # rad
+    start_xy: tuple[float, float]  # m
+    gravity: float = GRAVITY  # m/s^2
+    #: The escape bound (ESCAPE_REST_RATIO): inf and 0 switch its criteria off.
+    escape_rest_ratio: float = ESCAPE_REST_RATIO
+    escape_fx_fraction: float = ESCAPE_FX_FRACTION
+    source: str = ""
+    #: Whether the file gave a cross_section (else altitude 0 and start (0, 0)
+    #: are placeholders, which a section must not use silently).
+    has_section: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("winches", "attachments"):
+            array = np.array(getattr(self, name), dtype=float)
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
+
+    def with_escape_bound(self, rest_length_ratio: float, field: str = "escape_bound") -> "Robot":
+        """This robot with the escape bound's rest-length ratio replaced; inf
+        switches the bound off (both criteria).  ConfigError naming ``field``."""
+        ratio = _escape_ratio(rest_length_ratio, field)
+        fraction = 0.0 if math.isinf(ratio) else self.escape_fx_fraction
+        return dataclasses.replace(self, escape_rest_ratio=ratio, escape_fx_fraction=fraction)
+
+    @property
+    def escape_bound_text(self) -> str:
+        """The bound in words, for messages."""
+        if math.isinf(self.escape_rest_ratio) and self.escape_fx_fraction == 0.0:
+            return "no escape bound"
+        return (f"a rest length above {self.escape_rest_ratio:g} times its chord, or fx below "
+                f"{self.escape_fx_fraction:g} times the platform weight")
+
+    @property
+    def cable_area(self) -> float:
+        """Cross-section area A0 of a cable [m^2]."""
+        return math.pi * self.diameter**2 / 4.0
+
+    @property
+    def stiffness(self) -> float:
+        """Axial stiffness EA = E A0 [N]."""
+        return self.young_modulus * self.cable_area
+
+    @property
+    def cable_weight(self) -> float:
+        """Weight per unit unstrained length w = mu g [N/m]."""
+        return self.linear_density * self.gravity
+
+    @property
+    def platform_weight(self) -> float:
+        """m g [N]."""
+        return self.platform_mass * self.gravity
+
+    @property
+    def platform_size(self) -> float:
+        """Largest distance from G to an attachment point [m] (moment scale)."""
+        return float(max(np.linalg.norm(self.attachments, axis=1).max(), 1e-3))
+
+
+def _fail(field: str, value: Any, expected: str) -> None:
+    raise ConfigError(f"{field}: got {short(value)}, expected {expected}")
+
+
+def _number(data: dict, key: str, field: str, *, positive: bool = False, default=None) -> float:
+    if key not in data:
+        if default is not None:
+            return float(default)
+        _fail(field, None, "a number (field is missing)")
+    value = data[key]
+    if isinstance(value, str):
+        # YAML 1.1 reads 100.0e9 (no sign in the exponent) as a string.
+        try:
+            value = float(value)
+        except ValueError:
+            _fail(field, value, "a number")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(field, value, "a number")
+    try:
+        value = float(value)
+    except OverflowError:  # an integer too large for a float
+        _fail(field, value, "a finite number")
+    if not math.isfinite(value):
+        _fail(field, value, "a finite number")
+    if positive and value <= 0.0:
+        _fail(field, value, "a positive number")
+    return value
+
+
+def _escape_ratio(value, field: str) -> float:
+    """A rest-length ratio of the escape bound: a number above 1, inf allowed."""
+    if isinstance(value, str) and value.strip().lower() in (".inf", "inf", "+inf", "infinity"):
+        value = math.inf
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(field, value, "a number above 1 (times the chord), or .inf for no bound")
+    value = float(value)
+    if not value > 1.0:  # NaN too
+        _fail(field, value, "a number above 1 (times the chord), or .inf for no bound")
+    return value
+
+
+def _escape_bound(data: dict) -> tuple[float, float]:
+    """(rest-length ratio, fx fraction) of the robot file's escape_bound."""
+    bound = data.get("escape_bound", {})
+    if not isinstance(bound, dict):
+        _fail("escape_bound", bound, "a mapping with rest_length_ratio and fx_fraction")
+    ratio = _escape_ratio(bound.get("rest_length_ratio", ESCAPE_REST_RATIO), "escape_bound.rest_length_ratio")
+    fraction = _number(bound, "fx_fraction", "escape_bound.fx_fraction", default=ESCAPE_FX_FRACTION)
+    if not 0.0 <= fraction < 1.0:
+        _fail("escape_bound.fx_fraction", fraction, "a fraction of the platform weight from 0 (no bound) to below 1")
+    return ratio, fraction
+
+
+def _points(data: dict, key: str, field: str, count: int) -> np.ndarray:
+    value = data.get(key)
+    if not isinstance(value, list):
+        _fail(field, value, f"a list of {count} points [x, y, z]")
+    if len(value) != count:
+        _fail(field, f"{len(value)} points", f"exactly {count} points (one per cable)")
+    rows = []
+    for i, point in enumerate(value):
+        if not isinstance(point, list) or len(point) != 3:
+            _fail(f"{field}[{i}]", point, "a point [x, y, z]")
+        rows.append([_number({"v": c}, "v", f"{field}[{i}]") for c in point])
+    return np.array(rows, dtype=float)
+
+
+def _section(data: dict, unit: float) -> tuple[float, tuple, tuple]:
+    section = data.get("cross_section", {})
+    if not isinstance(section, dict):
+        _fail("cross_section", section, "a mapping with altitude, rpy, start")
+    altitude = _number(section, "altitude", "cross_section.altitude", default=0.0) * unit
+    rpy = section.get("rpy", [0.0, 0.0, 0.0])
+    if not isinstance(rpy, list) or len(rpy) != 3:
+        _fail("cross_section.rpy", rpy, "[roll, pitch, yaw] in radians")
+    rpy = tuple(_number({"v": v}, "v", "cross_section.rpy") for v in rpy)
+    start = section.get("start", [0.0, 0.0])
+    if not isinstance(start, list) or len(start) != 2:
+        _fail("cross_section.start", start, "[x, y] in the file's length unit")
+    start = tuple(_number({"v": v}, "v", "cross_section.start") * unit for v in start)
+    return altitude, rpy, start
+
+
+def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
+    """Validate a parsed configuration and build the SI robot."""
+    if data is None:
+        raise ConfigError(f"robot file: {source!r} is empty, expected a YAML mapping")
+    if not isinstance(data, dict):
+        _fail("robot file", type(data).__name__, "a YAML mapping")
+    check_keys(data, KEYS[""], "", source)
+    for key in ("cable", "platform", "cross_section", "escape_bound"):
+        if isinstance(data.get(key), dict):
+            check_keys(data[key], KEYS[key], key, source)
+    unit_name = data.get("length_unit", "m")
+    if not isinstance(unit_name, str) or unit_name not in LENGTH_UNITS:
+        _fail("length_unit", unit_name, "one of " + ", ".join(LENGTH_UNITS))
+    unit = LENGTH_UNITS[unit_name]
+
+    winches = _points(data, "winches", "winches", N_CABLES) * unit
+    attachments = _points(data, "attachments", "attachments", N_CABLES) * unit
+    for name, points in (("winches", winches), ("attachments", attachments)):
+        k = int(np.argmax(np.abs(points).max(axis=1)))
+        if np.abs(points[k]).max() > MAX_COORDINATE:
+            _fail(f"{name}[{k}]", points[k].tolist(), f"coordinates within {MAX_COORDINATE:g} m")
+    for i in range(N_CABLES):
+        for j in range(i + 1, N_CABLES):
+            if np.allclose(winches[i], winches[j], rtol=0.0, atol=1e-9):
+                _fail(f"winches[{j}]", winches[j].tolist(), f"a point distinct from winches[{i}]")
+
+    cable = data.get("cable")
+    if not isinstance(cable, dict):
+        _fail("cable", cable, "a mapping with young_modulus, diameter, linear_density, max_tension")
+    platform = data.get("platform")
+    if not isinstance(platform, dict):
+        _fail("platform", platform, "a mapping with mass")
+    altitude, rpy, start = _section(data, unit)
+    escape = _escape_bound(data)
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str) or not name:
+        _fail("name", name, "a non-empty string")
+
+    robot = Robot(
+        name=name,
+        winches=winches,
+        attachments=attachments,
+        young_modulus=_number(cable, "young_modulus", "cable.young_modulus (Pa)", positive=True),
+        diameter=_number(cable, "diameter", f"cable.diameter ({unit_name})", positive=True) * unit,
+        linear_density=_number(cable, "linear_density", "cable.linear_density (kg/m)", positive=True),
+        max_tension=_number(cable, "max_tension", "cable.max_tension (N)", positive=True),
+        platform_mass=_number(platform, "mass", "platform.mass (kg)", positive=True),
+        ground_altitude=_number(data, "ground_altitude", f"ground_altitude ({unit_name})", default=0.0)
+        * unit,
+        section_altitude=altitude,
+        section_rpy=rpy,
+        start_xy=start,
+        gravity=_number(data, "gravity", "gravity (m/s^2)", positive=True, default=GRAVITY),
+        escape_rest_ratio=escape[0],
+        escape_fx_fraction=escape[1],
+        source=source,
+        has_section=isinstance(data.get("cross_section"), dict),
+    )
+    _check_physical(robot)
+    return robot
+
+
+def _check_physical(robot: Robot) -> None:
+    """Refuse what cannot be a suspended cable robot, with the reason."""
+    values = {
+        "cable.young_modulus (Pa)": robot.young_modulus, "cable.diameter (m)": robot.diameter,
+        "cable.linear_density (kg/m)": robot.linear_density, "cable.max_tension (N)": robot.max_tension,
+        "platform.mass (kg)": robot.platform_mass, "gravity (m/s^2)": robot.gravity,
+    }
+    for field, (lo, hi) in RANGES.items():
+        if not lo <= values[field] <= hi:
+            _fail(field, values[field], f"a value between {lo:g} and {hi:g} for a cable robot")
+    if robot.winches[:, 2].max() <= robot.ground_altitude:
+        _fail("winches", "every winch at or below the ground", "a winch above the ground: cables pull towards "
+              "their winches and the weight pulls down, so nothing could hold the platform up")
+    # Straight cables from a platform below the middle of the winches: the 6x6
+    # wrench matrix must have full rank, or some motion of the platform is held
+    # by no cable (collinear or coincident winches, attachment points all at G).
+    centre = robot.winches.mean(axis=0)
+    g = np.array([centre[0], centre[1], 0.5 * (robot.winches[:, 2].min() + max(robot.ground_altitude,
+                                                                                    centre[2] - 50.0))])
+    b = g + robot.attachments
+    u = robot.winches - b
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    size = max(robot.platform_size, 1e-3)
+    wrench = np.vstack([u.T, np.cross(robot.attachments, u).T / size])
+    sigma = np.linalg.svd(wrench, compute_uv=False)
+    if not sigma[-1] > MIN_WRENCH_RANK_RATIO * sigma[0]:
+        rank = int(np.sum(sigma > MIN_WRENCH_RANK_RATIO * sigma[0]))
+        raise ConfigError(
+            f"winches, attachments: the cables' wrench matrix has rank {rank} < 6 at G = "
+            f"({g[0]:.3g}, {g[1]:.3g}, {g[2]:.3g}) m: some motion of the platform is held by no cable "
+            "(collinear or coincident winches, or attachment points all at G?)")
+
+
+def load_robot(path: str | Path | None = None) -> Robot:
+    """Load and validate a robot file; ``None`` loads the built-in MARIONET-CRANE.
+
+    The file is read strictly (config_file.py): at most 1 MB of UTF-8 YAML,
+    no aliases, no duplicate or unknown keys."""
+    path = Path(path) if path is not None else default_robot_path()
+    data = parse_yaml(read_text(path, "robot file"), str(path), "robot file")
+    return robot_from_dict(data, source=str(path))

@@ -1,0 +1,121 @@
+"""Reachability of one pose: is it in the workspace, and with which IK solution?
+
+What a controller asks at tens of hertz.  The same outside conditions as the
+cross-section (:mod:`.conditions`).  The answer is a function of the robot and
+the request alone: without a seed, the first solution (as solve_ik); a caller
+that follows a path passes its current solution as the seed, explicitly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics.ik import SINGULAR_CONDITION, IKSolution, pose_geometry, solution_flags, solve_ik
+from ..kinematics.seeds import SEARCH_SEEDS, SeedTable, compiled_newton
+from ..model import conditions as cond
+from ..model.conditions import Limits, Solutions
+from ..model.pose import PoseError, as_position, as_rotation
+from ..model.robot import N_CABLES, Robot
+
+
+@dataclass(frozen=True)
+class PoseCheck:
+    """``reachable``; ``condition``: primary outside condition ("none" when
+    reachable); ``violated``: every one that holds; ``solution``: the IK solution
+    used, None when none was reached."""
+
+    reachable: bool
+    condition: str
+    violated: tuple[str, ...]
+    solution: IKSolution | None
+
+    @property
+    def message(self) -> str:
+        return "reachable" if self.reachable else "out: " + ", ".join(self.violated)
+
+
+def check_pose(
+    robot: Robot,
+    position,
+    orientation=None,
+    conditions=(),
+    limits: Limits = Limits(),
+    seed: np.ndarray | None = None,
+    table: SeedTable | None = None,
+) -> PoseCheck:
+    """Check one pose against the always-on and the named outside conditions.
+
+    ``seed``: (6, 3) unknowns of a nearby solution (the caller's current state),
+    tried first.  Else ``table``'s guess for this pose; else solve_ik's first
+    solution.  Either way the answer depends on the arguments only.  Raises
+    :class:`PoseError` for a malformed pose and :class:`conditions.ConditionError`
+    for an unknown condition name.
+    """
+    chosen = cond.resolve(conditions)
+    limits.check()
+    position = as_position(position)
+    rotation = as_rotation(orientation)
+    if seed is None and table is not None:
+        seed = table.guess(position, rotation)
+    if seed is not None:
+        fast = _check_from_seed(robot, position, rotation, chosen, limits, seed)
+        if fast is not None:
+            return fast
+    return _check_solved(robot, position, rotation, chosen, limits, seed)
+
+
+def _check_solved(robot: Robot, position, rotation, chosen, limits: Limits, seed) -> PoseCheck:
+    """check_pose through solve_ik (from the seed, else its first solution) and
+    the conditions' own functions: every request, custom conditions included."""
+    solutions = solve_ik(robot, position, rotation, initial_guess=seed, search_seeds=SEARCH_SEEDS)
+    if not solutions:
+        return PoseCheck(False, "no_solution", ("no_solution",), None)
+    solution = solutions[0]
+    if "escaped" in solution.flags:  # beyond the escape bound: no solution of the workspace
+        return PoseCheck(False, "no_solution", ("no_solution",), None)
+    if not solution.condition_number < SINGULAR_CONDITION:
+        return PoseCheck(False, "singular", ("singular",), solution)
+    geometry = pose_geometry(robot, position[None], rotation)
+    quantities = Solutions.of(robot, position[None], solution.unknowns[None], geometry.z_b)
+    violated = tuple(
+        c.name for c in chosen if not c.solver and bool(np.asarray(c.violated(robot, limits, quantities))[0])
+    )
+    if violated:
+        return PoseCheck(False, violated[0], violated, solution)
+    return PoseCheck(True, "none", (), solution)
+
+
+def _check_from_seed(robot: Robot, position, rotation, chosen, limits: Limits, seed) -> PoseCheck | None:
+    """The same answer as :func:`_check_solved` in one compiled call
+    (seeds.compiled_newton: Newton from the seed with solve_ik's budget,
+    the built-in conditions' margins), about 20 us instead of 260; None when it
+    cannot decide (a custom condition, a malformed seed, or Newton from the seed
+    reaching no solution within the escape bound: solve_ik then decides)."""
+    names = [c.name for c in chosen if not c.solver]
+    if any(n not in cond.MARGIN_CODES for n in names):
+        return None
+    y = np.array(seed, dtype=float)
+    if y.shape != (N_CABLES, 3):
+        return None
+    codes = np.array([cond.MARGIN_CODES[n] for n in names], dtype=np.int64)
+    reached, condition, bits, terms, iterations = compiled_newton(robot, position, rotation, y, codes,
+                                                                   cond.limits_vector(robot, limits))
+    if not reached:
+        return None
+    # Rows of fresh arrays (terms is this call's own): no copies needed.
+    q = {"tension_at_winch": terms[0], "tension_at_platform": terms[1], "lowest_point_z": terms[3]}
+    fx, fz, rest_length = y.T.copy()
+    solution = IKSolution(fx=fx, fz=fz, rest_length=rest_length, residual=float(terms[4, 0]),
+                          condition_number=condition, iterations=iterations,
+                          flags=tuple(solution_flags(robot, q, condition)), **q)
+    if not condition < SINGULAR_CONDITION:
+        return PoseCheck(False, "singular", ("singular",), solution)
+    violated = tuple(n for k, n in enumerate(names) if bits >> k & 1)
+    if violated:
+        return PoseCheck(False, violated[0], violated, solution)
+    return PoseCheck(True, "none", (), solution)
+
+
+__all__ = ["PoseCheck", "PoseError", "check_pose"]

@@ -1,0 +1,736 @@
+"""Approximate border of a horizontal cross-section of the workspace (docs/method.md, section 5).
+
+The cross-section fixes the altitude of G and the platform orientation; (x, y) is
+free, on a grid of step ``alpha`` through the start pose.  The *alpha set* (heart)
+of a pose is its 8 grid neighbours; a pose is an *alpha part of the border* when
+it and its alpha set hold both in and out poses.
+
+Initialisation marches from the start pose along +x, -x, +y, -y until the status
+flips; both poses of each flip go to the work list L.  Propagation takes the
+poses of L, keeps those that are alpha parts of the border, and puts their
+unexamined alpha sets into L, until L is empty.  L is processed in *waves*: every
+pose whose status a wave needs is solved in one batched Newton call, each seeded
+with the IK solution of an adjacent pose.  Only poses next to the border are ever
+solved.
+
+The grid is stored as flat arrays over a bounding region (default: the horizontal
+bounding box of the winches, outside which a suspended robot cannot balance),
+padded by one ring of cells that count as out with condition ``region``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..compiled import jit, threads
+from ..errors import InputError
+from ..kinematics.continuation import MAX_ITERATIONS, STALL_AFTER
+from ..kinematics.ik import (
+    DEGENERATE_DISTANCE,
+    MAX_LOG_STEP,
+    SINGULAR_CONDITION,
+    TOLERANCE,
+    Scales,
+    condition_number,
+    pose_geometry,
+    solve_ik,
+)
+from ..model import conditions as cond
+from ..model.cable import tension_at_winch
+from ..model.conditions import Condition, Limits, Solutions
+from ..model.pose import MAX_COORDINATE, PoseError, matrix_to_rpy
+from ..model.robot import ESCAPE_FX_FRACTION, ESCAPE_REST_RATIO, N_CABLES, Robot
+from . import propagation_kernel as K
+from .polygons import PolygonalBorder, polygonal_border
+
+UNKNOWN, IN, OUT = K.UNKNOWN, K.IN, K.OUT
+#: Largest grid (cells over the bounding region, stored or not) of a request:
+#: cell ids and grid coordinates stay exact far below it.  Only the cells the
+#: propagation touches are stored.
+MAX_CELLS = 1e12
+#: ``truncated_reason`` when the border runs into the bounding region.
+REGION_REASON = "the border reaches the bounding region"
+#: Poses the compiled propagation solves between two looks at the time budget,
+#: the cancel and the progress callback (about 3 ms of work).
+CHUNK_POSES = 500
+#: Sub-steps of the continuation retry from the seed's pose to a pose where plain
+#: Newton failed.
+RETRY_SUBSTEPS = 4
+#: A failed continuation is labelled singular (a fold of the solution branch)
+#: when the condition number at its last converged sub-step grew by this factor
+#: over the seed's, or the determinant of the reduced Jacobian changed sign.
+FOLD_GROWTH = 3.0
+#: A progress callback is called at most this often [s] (and once per phase).
+PROGRESS_INTERVAL = 0.25
+#: ``truncated_reason`` of a propagation stopped by its ``cancel`` callable.
+CANCELED = "canceled"
+
+#: Progress report: {"phase": "start" | "march" | "propagation" | "polygons" | "done",
+#: "poses_solved", "border_poses", "newton_iterations", "seconds"}.
+Progress = Callable[[dict], None]
+
+
+class SectionError(InputError):
+    """A cross-section request that cannot be computed; the message names the field."""
+
+
+@dataclass(frozen=True)
+class SectionRequest:
+    """A horizontal cross-section request, SI units.
+
+    ``region``: (x_min, x_max, y_min, y_max) [m] bounding the poses solved.
+    ``max_poses``: largest number of poses solved; ``time_budget`` [s] of compute.
+    Exceeding either ends the propagation early with ``truncated`` set.
+    """
+
+    altitude: float  # m
+    alpha: float  # m
+    start: tuple[float, float]  # m
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    conditions: tuple = ()
+    limits: Limits = Limits()
+    max_poses: int = 500_000
+    region: tuple[float, float, float, float] | None = None
+    time_budget: float | None = None
+    start_solution: np.ndarray | None = None  # (6, 3), else computed
+    #: Tolerance [m] of the polygonal border's vertices, at most alpha / 2 in
+    #: effect; None: no polygons.
+    polygon_tolerance: float | None = 1e-3
+    #: Threads that solve the poses of a wave and locate the polygon vertices;
+    #: None: threads.default_threads() (numba's number for the calling thread).
+    #: The result does not depend on it.
+    threads: int | None = None
+
+
+@dataclass
+class CrossSection:
+    """Border poses of a cross-section and statistics.
+
+    Arrays over the n border poses: ``x``, ``y`` [m], ``inside`` (bool),
+    ``condition`` (primary condition name, "none" for in poses), ``violated``
+    (tuple of every condition name that holds), ``solutions`` (n, 6, 3) the IK
+    solution each pose keeps (fx, fz [N], rest length [m]; an out pose without a
+    solution of its own keeps that of the in neighbour it was solved from).
+    """
+
+    robot: str
+    altitude: float
+    alpha: float
+    rpy: tuple[float, float, float]
+    start: tuple[float, float]
+    conditions: tuple[str, ...]
+    x: np.ndarray
+    y: np.ndarray
+    inside: np.ndarray
+    condition: np.ndarray
+    violated: list[tuple[str, ...]]
+    solutions: np.ndarray
+    own_solution: np.ndarray
+    solution_xy: np.ndarray
+    stats: dict
+    max_tension_at_winch: np.ndarray
+    max_rest_length: np.ndarray
+    #: Polygonal border (docs/method.md, section 6), when the request asked for it.
+    polygons: PolygonalBorder | None = None
+    #: The escape bound the section was computed with: rest-length ratio
+    #: (inf: none) and fx fraction of the platform weight (0: none).
+    escape_bound: tuple[float, float] = (ESCAPE_REST_RATIO, ESCAPE_FX_FRACTION)
+
+    @property
+    def truncated(self) -> bool:
+        return bool(self.stats["truncated"])
+
+    def count_by_condition(self) -> dict[str, int]:
+        names, counts = np.unique(self.condition, return_counts=True)
+        return {str(n): int(c) for n, c in zip(names, counts)}
+
+    def to_dict(self) -> dict:
+        """The JSON shape of ``section`` (SI units)."""
+        return {
+            "robot": self.robot,
+            "z": self.altitude,
+            "alpha": self.alpha,
+            "rpy": list(self.rpy),
+            "start": list(self.start),
+            "conditions": list(self.conditions),
+            "points": [
+                {"x": float(x), "y": float(y), "status": "in" if i else "out", "condition": str(c)}
+                for x, y, i, c in zip(self.x, self.y, self.inside, self.condition)
+            ],
+            "stats": dict(self.stats),
+            "max_tension_at_winch": self.max_tension_at_winch.tolist(),
+            "max_rest_length": self.max_rest_length.tolist(),
+            "escape_bound": {"rest_length_ratio": self.escape_bound[0] if math.isfinite(self.escape_bound[0]) else None,
+                             "fx_fraction": self.escape_bound[1] or None},
+            **(self.polygons.as_dict() if self.polygons is not None else {}),
+        }
+
+
+def default_region(robot: Robot) -> tuple[float, float, float, float]:
+    """Horizontal bounding box of the winch points, widened by the platform size
+    and a metre: a suspended platform cannot balance outside it."""
+    margin = robot.platform_size + 1.0
+    lo = robot.winches[:, :2].min(axis=0) - margin
+    hi = robot.winches[:, :2].max(axis=0) + margin
+    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+
+
+def check_request(robot: Robot, request: SectionRequest) -> tuple[float, float, float, float]:
+    def finite(value, name, unit):
+        if not isinstance(value, (int, float, np.floating)) or not math.isfinite(value):
+            raise SectionError(f"{name}: got {value!r}, expected a finite number ({unit})")
+
+    finite(request.altitude, "altitude", "m")
+    if request.altitude < robot.ground_altitude:
+        raise SectionError(
+            f"altitude: got {request.altitude!r} m, expected at or above the ground altitude "
+            f"{robot.ground_altitude!r} m (the platform cannot be underground)"
+        )
+    finite(request.alpha, "alpha", "m")
+    if request.alpha <= 0:
+        raise SectionError(f"alpha: got {request.alpha!r}, expected a positive grid step (m)")
+    if len(request.start) != 2:
+        raise SectionError(f"start: got {request.start!r}, expected (x, y) in m")
+    for v in request.start:
+        finite(v, "start", "m")
+    for name, value in (("altitude", request.altitude), ("start", max(map(abs, request.start)))):
+        if abs(value) > MAX_COORDINATE:
+            raise SectionError(f"{name}: got {value!r} m, expected within {MAX_COORDINATE:g} m")
+    if not isinstance(request.max_poses, (int, np.integer)) or request.max_poses < 1:
+        raise SectionError(f"max_poses: got {request.max_poses!r}, expected a positive integer")
+    if request.time_budget is not None and not (request.time_budget > 0):
+        raise SectionError(f"time_budget: got {request.time_budget!r}, expected a positive duration (s)")
+    try:
+        request.limits.check()
+    except cond.ConditionError as error:
+        raise SectionError(str(error)) from None
+    why = threads.check(request.threads)
+    if why:
+        raise SectionError(f"threads: {why}")
+    tol = request.polygon_tolerance
+    if tol is not None and not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise SectionError(f"polygon_tolerance: got {tol!r}, expected a positive length (m)")
+    region = default_region(robot) if request.region is None else tuple(float(v) for v in request.region)
+    if len(region) != 4 or not all(math.isfinite(v) for v in region):
+        raise SectionError(f"region: got {request.region!r}, expected finite (x_min, x_max, y_min, y_max) in m")
+    floor = polygon_tolerance_floor(request.alpha, region, request.altitude)
+    if tol is not None and tol < floor:
+        raise SectionError(f"polygon_tolerance: got {tol!r} m, expected at least {floor:.3g} m (1e-9 alpha, and "
+                           "far above the precision of the coordinates)")
+    x_min, x_max, y_min, y_max = region
+    if not (x_min < x_max and y_min < y_max):
+        raise SectionError(f"region: got {region!r}, expected x_min < x_max and y_min < y_max (m)")
+    sx, sy = request.start
+    if not (x_min <= sx <= x_max and y_min <= sy <= y_max):
+        raise SectionError(f"start: ({sx}, {sy}) lies outside the region {region} (m)")
+    cells = ((x_max - x_min) / request.alpha + 3) * ((y_max - y_min) / request.alpha + 3)
+    if cells > MAX_CELLS:
+        raise SectionError(
+            f"alpha: {request.alpha} m over the region {region} needs a grid of {cells:.3g} cells, "
+            f"more than {MAX_CELLS:.3g}; use a larger alpha or a smaller region"
+        )
+    return region
+
+
+def polygon_tolerance_floor(alpha: float, region, altitude: float) -> float:
+    """The finest polygon tolerance [m] a section locates its vertices to:
+    1e-9 of the grid step, and 1000 units in the last place of the largest
+    coordinate (a vertex cannot be placed closer than the coordinates resolve)."""
+    scale = max(1.0, abs(altitude), *(abs(float(v)) for v in region))
+    return max(1e-9 * alpha, 1e3 * np.finfo(float).eps * scale)
+
+
+def _grown(array: np.ndarray, length: int) -> np.ndarray:
+    """``array`` with room for ``length`` rows (at least doubled when it grows), content kept."""
+    if len(array) >= length:
+        return array
+    bigger = np.zeros((max(length, 2 * len(array)),) + array.shape[1:], dtype=array.dtype)
+    bigger[: len(array)] = array
+    return bigger
+
+
+class _Field:
+    """Read-only view of one per-cell array of the sparse grid, indexed by cell ids
+    (cells never touched read as ``default``)."""
+
+    def __init__(self, grid: "_SparseGrid", name: str, default):
+        self.grid, self.name, self.default = grid, name, default
+
+    def __getitem__(self, cells) -> np.ndarray:
+        cells = np.asarray(cells, dtype=np.int64)
+        slots = self.grid.slots_of(cells)
+        values = getattr(self.grid, "_" + self.name)
+        out = np.full(cells.shape, self.default, dtype=values.dtype)
+        found = slots >= 0
+        out[found] = values[slots[found]]
+        return out
+
+
+class _SparseGrid:
+    """The cells a propagation touched, over the padded grid of a request.
+
+    A cell's id is (i - i_lo) * ny + (j - j_lo) for the pose start + alpha (i, j);
+    only touched cells are stored (propagation_kernel.py), the views ``status``,
+    ``primary``, ``mask``, ``solution``, ``own`` look cells up by id.
+    """
+
+    def __init__(self, request: SectionRequest, region, n_conditions: int):
+        alpha = request.alpha
+        sx, sy = request.start
+        x_min, x_max, y_min, y_max = region
+        # Grid indices relative to the start pose, padded by one ring.
+        self.i_lo = math.ceil((x_min - sx) / alpha - 1e-9) - 1
+        i_hi = math.floor((x_max - sx) / alpha + 1e-9) + 1
+        self.j_lo = math.ceil((y_min - sy) / alpha - 1e-9) - 1
+        j_hi = math.floor((y_max - sy) / alpha + 1e-9) + 1
+        self.nx, self.ny = i_hi - self.i_lo + 1, j_hi - self.j_lo + 1
+        self.alpha, self.sx, self.sy = alpha, sx, sy
+        self.frame = np.array([sx, sy, alpha, self.i_lo, self.j_lo, self.ny], dtype=float)
+        self.shape = np.array([self.nx, self.ny, n_conditions], dtype=np.int64)  # region bit after the request's
+        self.counters = np.zeros(K.N_COUNTERS, dtype=np.int64)
+        self._allocate(1024)
+        # The kernels' work lists and scratch (grown by _Propagation._kernel_arrays).
+        self._pending, self._work, self._next, self._border = (np.zeros(0, dtype=np.int64) for _ in range(4))
+        self._wave_nb = np.zeros((0, 8), dtype=np.int64)
+        self.table_keys = np.full(2048, K.EMPTY, dtype=np.int64)
+        self.table_slots = np.full(2048, K.EMPTY, dtype=np.int64)
+        self.status = _Field(self, "status", UNKNOWN)
+        self.primary = _Field(self, "primary", -1)
+        self.mask = _Field(self, "mask", 0)
+        self.solution = _Field(self, "kept", -1)
+        self.own = _Field(self, "own", False)
+
+    #: Per-slot arrays (``_<name>``), in the kernels' order of ``cells``, then the slot's cell id.
+    FIELDS = {"status": np.int8, "primary": np.int16, "mask": np.int64, "kept": np.int64, "own": np.bool_,
+              "examined": np.bool_, "padding": np.bool_, "mark": np.int64, "slot_cell": np.int64}
+
+    def _allocate(self, capacity: int) -> None:
+        for name, dtype in self.FIELDS.items():
+            setattr(self, "_" + name, _grown(getattr(self, "_" + name, np.zeros(0, dtype=dtype)), capacity))
+
+    def ensure(self, extra: int) -> None:
+        """Room for ``extra`` more slots (arrays doubled, hash table kept half empty)."""
+        need = int(self.counters[K.N_SLOTS]) + extra
+        if need > len(self._status):
+            capacity = len(self._status)
+            while capacity < need:
+                capacity *= 2
+            self._allocate(capacity)
+        if 2 * need > len(self.table_keys):
+            size = len(self.table_keys)
+            while size < 2 * need:
+                size *= 2
+            keys, slots = np.full(size, K.EMPTY, dtype=np.int64), np.full(size, K.EMPTY, dtype=np.int64)
+            K.rehash(self.table_keys, self.table_slots, keys, slots)
+            self.table_keys, self.table_slots = keys, slots
+
+    @property
+    def cells(self) -> tuple:
+        return tuple(getattr(self, "_" + name) for name in self.FIELDS if name != "slot_cell")
+
+    @property
+    def table(self) -> tuple:
+        return (self.table_keys, self.table_slots, self._slot_cell)
+
+    def slots_of(self, cells: np.ndarray) -> np.ndarray:
+        flat = np.ascontiguousarray(cells, dtype=np.int64).ravel()
+        out = np.empty(flat.size, dtype=np.int64)
+        K.lookup_many(self.table_keys, self.table_slots, flat, out)
+        return out.reshape(np.shape(cells))
+
+    def slot(self, cell: int) -> int:
+        """Slot of ``cell``, created when new."""
+        self.ensure(1)
+        return int(K.cell_slot(self.shape, self.cells, self.table, self.counters, np.int64(cell)))
+
+    def cell(self, i: int, j: int) -> int:
+        return (i - self.i_lo) * self.ny + (j - self.j_lo)
+
+    def xy(self, cells: np.ndarray) -> np.ndarray:
+        cells = np.asarray(cells, dtype=np.int64)
+        i = cells // self.ny + self.i_lo
+        j = cells % self.ny + self.j_lo
+        # Rounded to a nanometre so that grid coordinates print as they are meant.
+        return np.round(np.stack([self.sx + i * self.alpha, self.sy + j * self.alpha], axis=-1), 9)
+
+
+class _Solutions:
+    """Growable store of the IK solutions poses keep; its count is shared with the
+    kernels (``counters[N_SOLUTIONS]``)."""
+
+    def __init__(self, counters: np.ndarray):
+        self.counters = counters
+        self.y = np.empty((1024, N_CABLES, 3))
+        self.xy = np.empty((1024, 2))
+        self.sign = np.empty(1024)
+        self.condition = np.empty(1024)
+
+    @property
+    def n(self) -> int:
+        return int(self.counters[K.N_SOLUTIONS])
+
+    def ensure(self, extra: int) -> None:
+        need = self.n + extra
+        if need <= len(self.sign):
+            return
+        capacity = len(self.sign)
+        while capacity < need:
+            capacity *= 2
+        for name in ("y", "xy", "sign", "condition"):
+            old = getattr(self, name)
+            new = np.empty((capacity,) + old.shape[1:])
+            new[: len(old)] = old
+            setattr(self, name, new)
+
+    @property
+    def arrays(self) -> tuple:
+        return (self.y, self.xy, self.sign, self.condition)
+
+    def add(self, y, xy, sign, condition) -> np.ndarray:
+        k = len(y)
+        self.ensure(k)
+        n = self.n
+        self.y[n : n + k], self.xy[n : n + k] = y, xy
+        self.sign[n : n + k], self.condition[n : n + k] = sign, condition
+        self.counters[K.N_SOLUTIONS] += k
+        return np.arange(n, n + k)
+
+
+class _Propagation:
+    """One cross-section: the start pose in Python (solve_ik), the march and the
+    waves in compiled code (propagation_kernel.py), between whose chunks the time
+    budget, the cancel and the progress callback are looked after."""
+
+    def __init__(self, robot: Robot, request: SectionRequest, *, progress: Progress | None = None,
+                 cancel: Callable[[], bool] | None = None):
+        self.robot = robot
+        self.request = request
+        self._progress = progress
+        self._cancel = cancel
+        self._last_report = -math.inf
+        region = check_request(robot, request)
+        self.rotation = np.asarray(request.rotation, dtype=float)
+        try:
+            self.conditions: tuple[Condition, ...] = cond.resolve(request.conditions)
+        except cond.ConditionError as error:
+            raise SectionError(str(error)) from None
+        self.names = tuple(c.name for c in self.conditions) + (cond.REGION.name,)
+        self.i_singular = self.names.index("singular")
+        self.i_no_solution = self.names.index("no_solution")
+        self.optional = [(k, c) for k, c in enumerate(self.conditions) if not c.solver]
+        self.grid = _SparseGrid(request, region, len(self.conditions))
+        self.store = _Solutions(self.grid.counters)
+        self.counters = self.grid.counters
+        builtin = {c.name for c in cond.TABLE}
+        self.codes = np.array([cond.MARGIN_CODES.get(c.name, 0) if c.name in builtin else 0
+                               for c in self.conditions], dtype=np.int64)
+        self.custom = [(k, c) for k, c in self.optional if c.name not in builtin]
+        self.limits = cond.limits_vector(robot, request.limits)
+        scales = Scales.of(robot)
+        lever = np.ascontiguousarray(np.einsum("jk,ik->ij", self.rotation, robot.attachments))
+        self.model = (float(request.altitude), lever, np.ascontiguousarray(robot.winches), robot.platform_weight,
+                      robot.cable_weight, robot.stiffness, TOLERANCE, MAX_ITERATIONS, STALL_AFTER, MAX_LOG_STEP,
+                      scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE, robot.escape_rest_ratio,
+                      robot.escape_fx_fraction)
+        self.labels = np.array([self.i_singular, self.i_no_solution, RETRY_SUBSTEPS, FOLD_GROWTH,
+                                SINGULAR_CONDITION], dtype=float)
+        self.threads = threads.default_threads() if request.threads is None else int(request.threads)
+        if self.threads > 1:
+            jit.materialize()  # numba's pool; on one thread the kernels may come from the AOT module
+        self._solved_in_python = 0
+        self._iterations_in_python = 0
+        self.border_poses = 0
+        self.truncated_reason = ""
+        self.t0 = time.perf_counter()
+
+    @property
+    def solved(self) -> int:
+        return self._solved_in_python + int(self.counters[K.SOLVED])
+
+    @property
+    def iterations(self) -> int:
+        return self._iterations_in_python + int(self.counters[K.ITERATIONS])
+
+    # -- solving (for the start pose and the polygonal border) -----------------
+
+    def _positions(self, xy: np.ndarray) -> np.ndarray:
+        return np.c_[xy, np.full(len(xy), self.request.altitude)]
+
+    def _condition_mask(self, xy: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, Solutions]:
+        """Bit mask of the optional conditions violated by solutions y at xy."""
+        positions = self._positions(xy)
+        geometry = pose_geometry(self.robot, positions, self.rotation)
+        sols = Solutions.of(self.robot, positions, y, geometry.z_b)
+        mask = np.zeros(len(xy), dtype=np.int64)
+        for k, c in self.optional:
+            mask |= np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool).astype(np.int64) << k
+        return mask, sols
+
+    def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray):
+        """Solve poses ``xy`` (n, 2) from stored solutions ``seed_ids`` as the
+        propagation does (propagation_kernel.solve_pose, without the prediction:
+        these poses lie on no line of solved poses); returns (fine, y, sign,
+        condition, failed_label) over the poses."""
+        n = len(xy)
+        y = np.empty((n, N_CABLES, 3))
+        fine, sign, condition = np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n)
+        label = np.full(n, -1, dtype=np.int64)
+        K.solve_points(self.model, self.labels, np.ascontiguousarray(xy, dtype=float),
+                       np.ascontiguousarray(seed_ids, dtype=np.int64), self.store.arrays, y, fine, sign, condition,
+                       label, self.counters)
+        return fine, y, sign, condition, label
+
+    # -- budgets, cancel, progress -----------------------------------------------
+
+    def canceled(self) -> bool:
+        """True once the caller's cancel callable said so (it is then not asked again)."""
+        if self.truncated_reason == CANCELED:
+            return True
+        if self._cancel is not None and self._cancel():
+            self.truncated_reason = CANCELED
+            return True
+        return False
+
+    def report(self, phase: str, force: bool = False) -> None:
+        """Call the progress callback, at most every PROGRESS_INTERVAL seconds."""
+        now = time.perf_counter()
+        if self._progress is None or not (force or now - self._last_report >= PROGRESS_INTERVAL):
+            return
+        self._last_report = now
+        self._progress({"phase": phase, "poses_solved": self.solved, "border_poses": self.border_poses,
+                        "newton_iterations": self.iterations, "seconds": now - self.t0})
+
+    def _time_left(self) -> bool:
+        if self.canceled():
+            return False
+        budget = self.request.time_budget
+        if budget is not None and time.perf_counter() - self.t0 > budget:
+            self.truncated_reason = f"time budget of {budget} s reached"
+            return False
+        return True
+
+    def _budget_reached(self, where: str = "") -> None:
+        self.truncated_reason = f"pose budget of {self.request.max_poses} poses reached" + (f" {where}" if where else "")
+
+    def count_solved(self, poses: int, iterations: int) -> None:
+        """Poses and Newton iterations solved outside the propagation's counters."""
+        self._solved_in_python += poses
+        self._iterations_in_python += iterations
+
+    def work_left(self, n_next: int, where: str) -> bool:
+        """Whether ``n_next`` more poses fit the pose and time budgets (and no cancel);
+        for the polygon phase, which counts against the same budgets."""
+        if self.truncated_reason and self.truncated_reason != REGION_REASON:
+            return False
+        if self.solved + n_next > self.request.max_poses:
+            self._budget_reached(where)
+            return False
+        return self._time_left()
+
+    def _complete_pending(self) -> None:
+        """Add the custom conditions' bits to the masks of the poses just solved."""
+        g = self.grid
+        slots = g._pending[: int(self.counters[K.N_PENDING])]
+        xy = g.xy(g._slot_cell[slots])
+        y = self.store.y[g._kept[slots]]
+        positions = self._positions(xy)
+        sols = Solutions.of(self.robot, positions, y, pose_geometry(self.robot, positions, self.rotation).z_b)
+        for k, c in self.custom:
+            hit = np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool)
+            g._mask[slots[hit]] |= np.int64(1) << k
+
+    # -- the algorithm ---------------------------------------------------------
+
+    def start(self) -> int:
+        """Solve the start pose the way solve_ik does (statics, continuation, then
+        the multi-start search), or from the request's start solution."""
+        g = self.grid
+        c0 = g.cell(0, 0)
+        xy = g.xy(np.array([c0]))
+        position = self._positions(xy)[0]
+        where = f"({xy[0, 0]}, {xy[0, 1]}, {self.request.altitude}) m"
+        try:
+            solutions = solve_ik(self.robot, position, self.rotation, initial_guess=self.request.start_solution)
+        except PoseError as error:
+            raise SectionError(f"start: {error}") from None
+        self._solved_in_python += 1
+        if not solutions:
+            raise SectionError(f"start: no IK solution reached at {where}")
+        y = solutions[0].unknowns[None]
+        self._iterations_in_python += solutions[0].iterations
+        condition, sign = condition_number(self.robot, pose_geometry(self.robot, position[None], self.rotation), y)
+        if not condition[0] < SINGULAR_CONDITION:
+            raise SectionError(f"start: the pose {where} is singular")
+        if "escaped" in solutions[0].flags:
+            raise SectionError(f"start: the solution at {where} has escaped ({self.robot.escape_bound_text}): "
+                               "no solution of the workspace")
+        ids = self.store.add(y, xy, sign, condition)
+        mask, _ = self._condition_mask(xy, y)
+        slot = g.slot(c0)
+        g._mask[slot], g._kept[slot], g._own[slot] = mask[0], ids[0], True
+        K.decide_pending(g.cells, np.array([slot], dtype=np.int64), 1)  # status, primary from the mask
+        if g._status[slot] != IN:
+            names = [n for k, n in enumerate(self.names) if mask[0] >> k & 1]
+            raise SectionError(f"start: the pose {where} is out of the workspace ({', '.join(names)})")
+        return c0
+
+    def _kernel_arrays(self, extra: int) -> None:
+        g = self.grid
+        g.ensure(extra)
+        self.store.ensure(extra)
+        for name, length in (("_pending", 9 * extra), ("_work", extra), ("_next", extra), ("_border", extra),
+                             ("_wave_nb", extra)):
+            setattr(g, name, _grown(getattr(g, name), length))
+
+    def march(self, c0: int) -> np.ndarray:
+        """March along +x, -x, +y, -y until the status flips; the flip pairs (slots)."""
+        g = self.grid
+        state = np.zeros(9, dtype=np.int64)
+        self._kernel_arrays(64)
+        while True:
+            code = K.march(self.model, self.labels, self.codes, self.limits, g.frame, g.shape, g.cells, g.table,
+                           self.store.arrays, self.counters, np.int64(c0), self.request.max_poses, g._work,
+                           g._pending, bool(self.custom), state, self.threads)
+            if code == K.GROW:
+                self._kernel_arrays(2 * len(g._work))
+            elif code == K.PENDING:
+                self._complete_pending()
+            elif code == K.BUDGET:
+                self._budget_reached()
+                return np.empty(0, dtype=np.int64)
+            else:
+                self.report("march")
+                return g._work[: int(self.counters[K.N_WORK])].copy()
+
+    def propagate(self, work: np.ndarray) -> np.ndarray:
+        """The waves, from the march's flip pairs; returns the border slots."""
+        g = self.grid
+        self._kernel_arrays(max(1024, 9 * len(work)))
+        g._work[: len(work)] = work
+        self.counters[K.N_WORK] = len(work)
+        while True:
+            code = K.run_waves(self.model, self.labels, self.codes, self.limits, g.frame, g.shape, g.cells, g.table,
+                               self.store.arrays, self.counters, g._work, g._next, g._border,
+                               self.request.max_poses - self._solved_in_python, CHUNK_POSES, g._pending,
+                               bool(self.custom), g._wave_nb, self.threads)
+            self.border_poses = int(self.counters[K.N_BORDER])
+            if code == K.DONE:
+                break
+            if code == K.GROW:
+                self._kernel_arrays(2 * max(len(g._next), 9 * int(self.counters[K.N_WORK])))
+            elif code == K.PENDING:
+                self._complete_pending()
+            elif code == K.BUDGET:
+                self._budget_reached()
+                break
+            self.report("propagation")
+            if not self._time_left():
+                break
+        return g._border[: int(self.counters[K.N_BORDER])].copy()
+
+    def run(self) -> CrossSection:
+        self.report("start", force=True)
+        c0 = self.start()
+        work = self.march(c0)
+        if self.truncated_reason or not self._time_left():
+            border = np.empty(0, dtype=np.int64)
+        else:
+            border = self.propagate(work)
+        result = self._result(border)
+        # A border cut by a budget still gets its chains; its vertices are then
+        # not moved onto the crossing (the budget is spent: work_left).
+        if self.request.polygon_tolerance is not None and not self.canceled():
+            self.report("polygons", force=True)
+            t0 = time.perf_counter()
+            tolerance = min(self.request.polygon_tolerance, self.request.alpha / 2)
+            result.polygons = polygonal_border(self, self.grid._slot_cell[border], tolerance)
+            result.stats["polygon_seconds"] = time.perf_counter() - t0
+            result.stats["polygon_poses_solved"] = result.polygons.stats["poses_solved"]
+            # Totals of the request, as the last progress report; the propagation's apart.
+            result.stats["poses_solved"] = self.solved
+            result.stats["newton_iterations"] = self.iterations
+            result.stats["polygon_vertices"] = result.polygons.stats["vertices"]
+            if self.truncated_reason and not result.stats["truncated"]:  # cut while locating the vertices
+                result.stats.update(truncated=True, truncated_reason=self.truncated_reason)
+        result.stats["seconds"] = time.perf_counter() - self.t0  # the whole request, polygons included
+        self.report("done", force=True)
+        return result
+
+    def _result(self, border: np.ndarray) -> CrossSection:
+        """The result over the border slots."""
+        g, store = self.grid, self.store
+        xy = g.xy(g._slot_cell[border])
+        inside = g._status[border] == IN
+        names = np.array(("none",) + self.names, dtype=object)
+        condition = names[g._primary[border].astype(int) + 1]
+        masks = g._mask[border].tolist()
+        named = {m: tuple(n for k, n in enumerate(self.names) if m >> k & 1) for m in set(masks)}  # a few masks
+        violated = [named[m] for m in masks]
+        kept = g._kept[border]
+        has = kept >= 0  # region cells have none
+        solutions = np.full((border.size, N_CABLES, 3), np.nan)
+        solutions[has] = store.y[kept[has]]
+        solution_xy = np.full((border.size, 2), np.nan)
+        solution_xy[has] = store.xy[kept[has]]
+        max_t = np.zeros(N_CABLES)
+        max_l = np.zeros(N_CABLES)
+        if np.any(inside):
+            s = solutions[inside]
+            w = self.robot.cable_weight
+            max_t = tension_at_winch(s[..., 0], s[..., 1], s[..., 2], w).max(axis=0)
+            max_l = s[..., 2].max(axis=0)
+        # Poses at the bounding region mean the border was cut there.
+        hit_region = bool(np.any(condition == cond.REGION.name))
+        if hit_region and not self.truncated_reason:
+            self.truncated_reason = REGION_REASON
+        stats = {
+            "poses_solved": self.solved,  # then with the polygons' (compute)
+            "propagation_poses_solved": self.solved,
+            "newton_iterations": self.iterations,
+            "propagation_newton_iterations": self.iterations,
+            "seconds": time.perf_counter() - self.t0,
+            "propagation_seconds": time.perf_counter() - self.t0,
+            "truncated": bool(self.truncated_reason),
+            "truncated_reason": self.truncated_reason,
+            "border_poses": int(border.size),
+            "waves": int(self.counters[K.WAVES]),
+            "continuation_retries": int(self.counters[K.RETRIES]),
+            "cells_stored": int(self.counters[K.N_SLOTS]),
+        }
+        return CrossSection(
+            robot=self.robot.name,
+            altitude=float(self.request.altitude),
+            alpha=float(self.request.alpha),
+            rpy=matrix_to_rpy(self.rotation),
+            start=(float(self.request.start[0]), float(self.request.start[1])),
+            conditions=tuple(c.name for c in self.conditions),
+            x=xy[:, 0],
+            y=xy[:, 1],
+            inside=inside,
+            condition=condition.astype(str),
+            violated=violated,
+            solutions=solutions,
+            own_solution=g._own[border],
+            solution_xy=solution_xy,
+            stats=stats,
+            max_tension_at_winch=max_t,
+            max_rest_length=max_l,
+            escape_bound=(self.robot.escape_rest_ratio, self.robot.escape_fx_fraction),
+        )
+
+
+def cross_section(robot: Robot, request: SectionRequest, *, progress: Progress | None = None,
+                  cancel: Callable[[], bool] | None = None) -> CrossSection:
+    """Border of one horizontal cross-section of the workspace (docs/method.md, section 5).
+
+    ``progress`` is called with a report dict (see :data:`Progress`) at most every
+    PROGRESS_INTERVAL seconds.  ``cancel`` is polled between waves; once it returns
+    True the propagation stops and the result holds what was computed so far,
+    ``truncated`` with reason ``"canceled"`` (no polygons are located then).
+    """
+    return _Propagation(robot, request, progress=progress, cancel=cancel).run()
