@@ -178,13 +178,24 @@ def test_queries_dropped_by_the_stream_queue_are_counted(running):
 
 
 def test_call_refuses_a_name_two_servers_answer_to():
+    """Two nodes of one name: a `call` that sees both refuses, in one line.
+
+    A fresh process does not always discover every participant of the domain
+    within the call's look (Fast DDS's initial announcements reach a few of
+    them; the others answer at their next periodic announcement, 2-3 s later
+    on this machine), so each try is a fresh `call` and one of three must see
+    both; a call that sees one server answers normally (exit code 0)."""
     first = Running({"default_alpha": 0.05}, name="cdpr_twin")
     second = Running({"default_alpha": 0.05}, name="cdpr_twin")
     try:
         # Both servers on the graph before the call starts looking.
         assert first.wait_for(lambda: first.client_node.count_services("/cdpr_twin/solve_ik") == 2, 20.0)
-        done = subprocess.run([*CLI, "call", "ik", "--node", "/cdpr_twin", "--position", "3", "8", "2"],
-                              capture_output=True, text=True, timeout=120)
+        for _ in range(3):
+            done = subprocess.run([*CLI, "call", "ik", "--node", "/cdpr_twin", "--position", "3", "8", "2"],
+                                  capture_output=True, text=True, timeout=120)
+            assert done.returncode in (0, 2), done.stdout + done.stderr
+            if done.returncode == 2:
+                break
         assert done.returncode == 2, done.stdout + done.stderr
         assert "2 servers answer to /cdpr_twin/solve_ik" in done.stderr and done.stderr.count("\n") == 1
     finally:

@@ -1,8 +1,11 @@
-"""The continuation's robot data and Newton budget, shared by everything that
-follows a solution along a segment (continuation_kernel): a path check, the
-polygons' edge events, the forward kinematics and a check from a seed."""
+"""The robot as the kernels take it (:class:`RobotData`), with the Newton budget
+of a continuation step, shared by everything that follows a solution along a
+segment (continuation_kernel): a path check, the polygons' edge events, the
+forward kinematics, a check from a seed, and the propagation's poses."""
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -16,13 +19,34 @@ MAX_ITERATIONS = 12
 STALL_AFTER = 4
 
 
-_MODELS: dict[tuple[int, int, int], tuple[Robot, tuple]] = {}
+class RobotData(NamedTuple):
+    """The robot and a Newton budget as every kernel takes them (SI units); a
+    slot means the same in every kernel (numba reads a slot by its name at no
+    cost: it is a tuple)."""
+
+    winches: np.ndarray  # (6, 3) cable exit points A_i, world frame [m]
+    attachments: np.ndarray  # (6, 3) attachment points b_i, platform frame [m]
+    platform_weight: float  # [N]
+    cable_weight: float  # w, per unit of unstrained length [N/m]
+    stiffness: float  # EA [N]
+    tolerance: float  # Newton's stop: largest scaled residual
+    max_iterations: int
+    stall_after: int  # give up from this iteration on when the residual stops halving (< 0: never)
+    max_log_step: float  # largest step of log fx and log L0
+    force_scale: float  # [N]
+    moment_scale: float  # [N m]
+    length_scale: float  # [m]
+    degenerate_distance: float  # a platform point this close below its winch: no pose [m]
+    escape_rest_ratio: float  # the escape bound (docs/method.md, section 4)
+    escape_fx_fraction: float
 
 
-def kernel_model(robot: Robot, max_iterations: int = MAX_ITERATIONS, stall_after: int = STALL_AFTER) -> tuple:
-    """The robot's data as the path and FK kernels take it (a tuple), made once per
-    robot and Newton budget (check_pose's is solve_ik's: 25 iterations, no stall
-    detection, -1)."""
+_MODELS: dict[tuple[int, int, int], tuple[Robot, RobotData]] = {}
+
+
+def kernel_model(robot: Robot, max_iterations: int = MAX_ITERATIONS, stall_after: int = STALL_AFTER) -> RobotData:
+    """The robot's :class:`RobotData`, made once per robot and Newton budget
+    (check_pose's is solve_ik's: 25 iterations, no stall detection, -1)."""
     key = (id(robot), max_iterations, stall_after)
     known = _MODELS.get(key)
     if known is not None and known[0] is robot:
@@ -34,9 +58,9 @@ def kernel_model(robot: Robot, max_iterations: int = MAX_ITERATIONS, stall_after
     return model
 
 
-def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> tuple:
+def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> RobotData:
     scales = Scales.of(robot)
-    return (np.ascontiguousarray(robot.winches), robot.platform_weight, robot.cable_weight, robot.stiffness,
-            TOLERANCE, int(max_iterations), int(stall_after), MAX_LOG_STEP, scales.force, scales.moment, scales.length,
-            DEGENERATE_DISTANCE, robot.escape_rest_ratio, robot.escape_fx_fraction,
-            np.ascontiguousarray(robot.attachments))
+    return RobotData(np.ascontiguousarray(robot.winches), np.ascontiguousarray(robot.attachments),
+                     robot.platform_weight, robot.cable_weight, robot.stiffness, TOLERANCE, int(max_iterations),
+                     int(stall_after), MAX_LOG_STEP, scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE,
+                     robot.escape_rest_ratio, robot.escape_fx_fraction)

@@ -89,37 +89,37 @@ def rotation_at(r0, turn, t, out):
 
 
 @kernel(refcounts=False)
-def geometry_at(model, attachments, position, rotation, geo, lever):
+def geometry_at(model, position, rotation, geo, lever):
     """Fill ``geo`` = (x_b, z_b, m_fx, m_fz) and ``lever`` (6, 3) = R b_i at the
     pose; True when a platform point is straight below its winch."""
+    attachments = model.attachments
     for i in range(6):
         for a in range(3):
             lever[i, a] = (rotation[a, 0] * attachments[i, 0] + rotation[a, 1] * attachments[i, 1]
                            + rotation[a, 2] * attachments[i, 2])
     x_b, z_b, m_fx, m_fz = geo
-    return pose_geometry_scalar(position[0], position[1], position[2], lever, model[0], model[11],
+    return pose_geometry_scalar(position[0], position[1], position[2], lever, model.winches, model.degenerate_distance,
                                 x_b, z_b, m_fx, m_fz)
 
 
 @kernel(refcounts=False)
-def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters):
+def solve_at(model, position, rotation, y, geo, lever, ws, counters):
     """Newton at the pose (position, rotation) from ``y`` (6, 3), in place;
-    (converged, condition, sign of det).  ``model`` = (winches, platform weight,
-    w, EA, tolerance, max iterations, stall after, max log step, force, moment
-    and length scales, degenerate distance, escape ratio and fraction,
-    attachments)."""
-    winches, weight, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s, degenerate_distance = model[:12]
+    (converged, condition, sign of det); ``model`` a continuation.RobotData."""
     x_b, z_b, m_fx, m_fz = geo
     counters[N_TRIED] += 1
-    if geometry_at(model, attachments, position, rotation, geo, lever):
+    if geometry_at(model, position, rotation, geo, lever):
         return False, math.inf, 0.0, math.nan
     for i in range(6):
         if not (y[i, 0] > 0.0 and y[i, 2] > 0.0):
             return False, math.inf, 0.0, math.nan
-    converged, it, residual, condition, sign = newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
-                                                           stall_after, 0, max_log, f_s, m_s, l_s, ws)
+    converged, it, residual, condition, sign = newton_pose(
+        x_b, z_b, m_fx, m_fz, model.platform_weight, y, model.cable_weight, model.stiffness, model.tolerance,
+        model.max_iterations, model.stall_after, 0, model.max_log_step, model.force_scale, model.moment_scale,
+        model.length_scale, ws)
     counters[N_ITERATIONS] += it
-    if converged and escape_margin(y, x_b, z_b, weight, model[12], model[13]) > 0.0:
+    if converged and escape_margin(y, x_b, z_b, model.platform_weight, model.escape_rest_ratio,
+                                   model.escape_fx_fraction) > 0.0:
         return False, math.inf, 0.0, residual  # an escaped solution is no solution of the workspace
     return converged, condition, sign, residual
 
@@ -128,7 +128,7 @@ def solve_at(model, attachments, position, rotation, y, geo, lever, ws, counters
 def condition_bits(model, codes, limits, y, z_b):
     """Bit mask of the built-in optional conditions violated by ``y`` (bit k:
     margin code ``codes[k]``), with the pose's z_b (6,) from :func:`solve_at`."""
-    return violated_bits(codes, limits, y, model[0], model[2], model[3], z_b)
+    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, z_b)
 
 
 @kernel(refcounts=False)
@@ -136,7 +136,7 @@ def cable_terms(model, y, z_b, residual, out):
     """Per cable into ``out`` (5, 6): tension at the winch, at the platform, the
     smallest tension along the cable [N], the world altitude of its lowest
     point [m]; out[4, 0] = the largest scaled residual of the 18 equations."""
-    winches, w, ea = model[0], model[2], model[3]
+    winches, w, ea = model.winches, model.cable_weight, model.stiffness
     for i in range(6):
         fx, fz, l0 = y[i, 0], y[i, 1], y[i, 2]
         out[0, i] = math.hypot(fx, fz - w * l0)
@@ -154,7 +154,7 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
     :func:`cable_terms` does when reached (a solution within the escape bound)."""
     geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
     lever = np.empty((6, 3))
-    converged, condition, _, residual = solve_at(model, model[14], position, rotation, y, geo, lever, workspace(),
+    converged, condition, _, residual = solve_at(model, position, rotation, y, geo, lever, workspace(),
                                                  counters)
     if not converged:
         return False, condition, np.int64(0)
@@ -170,7 +170,7 @@ def _pose(positions, rotations, turns, k, t, position, rotation):
 
 
 @kernel
-def follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h_min, codes, limits, y0,
+def follow(model, singular_condition, positions, rotations, turns, substeps, h_min, codes, limits, y0,
            wp_y, wp_reached, wp_condition, wp_mask, wp_terms, event, event_y, counters, first_event_only):
     """Follow the branch of the solution Newton reaches at waypoint 0 from ``y0``
     along the path; fill the per-waypoint outputs (``*_terms``: (n, 5, 6) from
@@ -195,7 +195,7 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
     event[0] = NO_EVENT
     event[4] = -2
     # Waypoint 0.
-    ok, condition, sign, residual = solve_at(model, attachments, positions[0], rotations[0], y0, geo, lever, ws,
+    ok, condition, sign, residual = solve_at(model, positions[0], rotations[0], y0, geo, lever, ws,
                                              counters)
     if not ok:
         return -1
@@ -226,11 +226,11 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
             t_new = 1.0 if 1.0 - (t + h) < 1e-12 else t + h
             _pose(positions, rotations, turns, k, t_new, position, rotation)
             trial[:, :] = current
-            ok, c, s, res = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
+            ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
             if ok and s == sign and c < singular_condition:
                 new_mask = condition_bits(model, codes, limits, trial, geo[1])
                 if new_mask != 0 and mask == 0 and event[0] == NO_EVENT:
-                    _locate(model, singular_condition, attachments, positions, rotations, turns, k, t, t_new,
+                    _locate(model, singular_condition, positions, rotations, turns, k, t, t_new,
                             h_min[k], current, sign, new_mask, codes, limits, event, event_y, geo, lever, ws,
                             counters, position, rotation)
                     if first_event_only:
@@ -267,7 +267,7 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
                 h *= 0.5
                 continue
             if label == SINGULAR and mask == 0 and event[0] == NO_EVENT and math.isfinite(t_prev):
-                _fold_crossing(model, singular_condition, attachments, positions, rotations, turns, k, t_prev,
+                _fold_crossing(model, singular_condition, positions, rotations, turns, k, t_prev,
                                y_prev, t, current, t + (reach if math.isfinite(reach) else 0.5 * h), h_min[k],
                                sign, codes, limits, event, event_y, geo, lever, ws, counters, position, rotation)
             if event[0] == NO_EVENT:
@@ -286,7 +286,7 @@ def follow(model, singular_condition, attachments, positions, rotations, turns, 
 
 
 @kernel
-def _locate(model, singular_condition, attachments, positions, rotations, turns, k, lo, hi, h_min, y_lo_in,
+def _locate(model, singular_condition, positions, rotations, turns, k, lo, hi, h_min, y_lo_in,
             sign, hi_mask, codes, limits, event, event_y, geo, lever, ws, counters, position, rotation):
     """Bisect the crossing of an optional condition on segment k between lo
     (inside, solution ``y_lo_in``) and hi (violated, mask ``hi_mask``)."""
@@ -296,7 +296,7 @@ def _locate(model, singular_condition, attachments, positions, rotations, turns,
         mid = 0.5 * (lo + hi)
         _pose(positions, rotations, turns, k, mid, position, rotation)
         trial[:, :] = y_lo
-        ok, c, s, res = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
+        ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
         if not (ok and s == sign and c < singular_condition):
             hi = mid
             continue
@@ -307,7 +307,7 @@ def _locate(model, singular_condition, attachments, positions, rotations, turns,
             lo = mid
             y_lo[:, :] = trial
     bit = lowest_set_bit(hi_mask)
-    lo = _refine(model, singular_condition, attachments, positions, rotations, turns, k, lo, hi, h_min, y_lo, sign,
+    lo = _refine(model, singular_condition, positions, rotations, turns, k, lo, hi, h_min, y_lo, sign,
                  codes[bit], limits, geo, lever, ws, counters, position, rotation)
     event[0], event[1], event[2], event[3] = CROSSING, k, lo, bit
     event_y[:, :] = y_lo
@@ -316,7 +316,7 @@ def _locate(model, singular_condition, attachments, positions, rotations, turns,
 @kernel
 def _margin(model, code, limits, y, z_b):
     """Margin of built-in condition ``code`` (> 0: violated) at solution y."""
-    winches, w, ea = model[0], model[2], model[3]
+    winches, w, ea = model.winches, model.cable_weight, model.stiffness
     lowest = np.empty(6)
     for i in range(6):
         lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
@@ -324,7 +324,7 @@ def _margin(model, code, limits, y, z_b):
 
 
 @kernel
-def _refine(model, singular_condition, attachments, positions, rotations, turns, k, lo, hi, h_min, y_lo, sign,
+def _refine(model, singular_condition, positions, rotations, turns, k, lo, hi, h_min, y_lo, sign,
             code, limits, geo, lever, ws, counters, position, rotation):
     """Move the inside end ``lo`` (solution ``y_lo``, updated) of a crossing's
     bracket [lo, hi] onto the crossing: regula falsi (Illinois) on the
@@ -333,7 +333,7 @@ def _refine(model, singular_condition, attachments, positions, rotations, turns,
     located pose stays an inside one, within h_min of where bisection left it."""
     trial = np.empty((6, 3))
     _pose(positions, rotations, turns, k, lo, position, rotation)
-    geometry_at(model, attachments, position, rotation, geo, lever)
+    geometry_at(model, position, rotation, geo, lever)
     m_lo = _margin(model, code, limits, y_lo, geo[1])
     m_hi = math.nan
     side = 0
@@ -347,7 +347,7 @@ def _refine(model, singular_condition, attachments, positions, rotations, turns,
             mid = min(max(mid, lo + guard), hi - guard)
         _pose(positions, rotations, turns, k, mid, position, rotation)
         trial[:, :] = y_lo
-        ok, c, s, res = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
+        ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
         if not (ok and s == sign and c < singular_condition):
             hi, m_hi, side = mid, math.nan, 0
             continue
@@ -367,7 +367,7 @@ def _refine(model, singular_condition, attachments, positions, rotations, turns,
 
 
 @kernel
-def _extrapolated_bits(sq, model, attachments, positions, rotations, turns, k, t_fold, u_f, slope, codes, limits,
+def _extrapolated_bits(sq, model, positions, rotations, turns, k, t_fold, u_f, slope, codes, limits,
                        y, geo, lever, position, rotation):
     """Conditions violated by the solution extrapolated to s = ``sq`` before the
     fold (into ``y``), at the pose t_fold - sq² of segment k."""
@@ -376,13 +376,13 @@ def _extrapolated_bits(sq, model, attachments, positions, rotations, turns, k, t
             u = u_f[i, j] + slope[i, j] * sq
             y[i, j] = u if j == 1 else math.exp(u)
     _pose(positions, rotations, turns, k, t_fold - sq * sq, position, rotation)
-    if geometry_at(model, attachments, position, rotation, geo, lever):
+    if geometry_at(model, position, rotation, geo, lever):
         return np.int64(0)
     return condition_bits(model, codes, limits, y, geo[1])
 
 
 @kernel
-def _fold_crossing(model, singular_condition, attachments, positions, rotations, turns, k, t_prev, y_prev, t,
+def _fold_crossing(model, singular_condition, positions, rotations, turns, k, t_prev, y_prev, t,
                    y_cur, t_fold, h_min, sign, codes, limits, event, event_y, geo, lever, ws, counters, position,
                    rotation):
     """Is an optional condition crossed between the last accepted solution (t,
@@ -409,7 +409,7 @@ def _fold_crossing(model, singular_condition, attachments, positions, rotations,
             slope[i, j] = (b - a) / (s_prev - s_cur)
             u_f[i, j] = a - slope[i, j] * s_cur
     y = np.empty((6, 3))
-    args = (model, attachments, positions, rotations, turns, k, t_fold, u_f, slope, codes, limits, y, geo, lever,
+    args = (model, positions, rotations, turns, k, t_fold, u_f, slope, codes, limits, y, geo, lever,
             position, rotation)
     bits = _extrapolated_bits(0.0, *args)
     if bits == 0:
@@ -428,10 +428,10 @@ def _fold_crossing(model, singular_condition, attachments, positions, rotations,
     trial = y.copy()
     t_star = t_fold - hi * hi
     _pose(positions, rotations, turns, k, t_star, position, rotation)
-    ok, c, s, res = solve_at(model, attachments, position, rotation, trial, geo, lever, ws, counters)
+    ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
     bit = lowest_set_bit(bits)
     if ok and s == sign and c < singular_condition and condition_bits(model, codes, limits, trial, geo[1]) == 0:
-        t_star = _refine(model, singular_condition, attachments, positions, rotations, turns, k, t_star,
+        t_star = _refine(model, singular_condition, positions, rotations, turns, k, t_star,
                          t_fold - lo * lo, h_min, trial, sign, codes[bit], limits, geo, lever, ws, counters,
                          position, rotation)
         event_y[:, :] = trial
@@ -477,7 +477,7 @@ def rotvec_between(a, b, out):
 
 
 @kernel
-def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
+def edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
                 label, y_event, counters, threads):
     """The first event on each grid edge of a polygonal border (docs/method.md,
     section 6): the branch of ``y_in[e]`` at position a[e] followed by
@@ -490,11 +490,11 @@ def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_
     free (one thread: no parallel region, as without a thread-safe layer)."""
     next_edge = np.zeros(1, dtype=np.int64)
     if threads <= 1:
-        _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
+        _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind,
                      t_event, label, y_event, counters, next_edge)
         return counters
     local = np.zeros((threads, counters.size), dtype=np.int64)
-    _edge_events_parallel(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
+    _edge_events_parallel(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind,
                           t_event, label, y_event, local, next_edge)
     for t in range(threads):
         for k in range(counters.size):
@@ -503,19 +503,19 @@ def edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_
 
 
 @kernel(parallel=True)
-def _edge_events_parallel(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
+def _edge_events_parallel(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind,
                           t_event, label, y_event, local, next_edge):
     """:func:`_edge_events` on local.shape[0] threads, each counting into its
     row of ``local``.  Its arrays come from the caller: allocated here, numba
     would make parallel regions of them (and may read the shared counter
     before the loop's claims)."""
     for t in prange(local.shape[0]):
-        _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind,
+        _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind,
                      t_event, label, y_event, local[t], next_edge)
 
 
 @kernel
-def _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
+def _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
                  label, y_event, counters, next_edge):
     """:func:`edge_events` on the edges this thread claims from the shared
     ``next_edge`` (:func:`jit.claim`) until none is left."""
@@ -542,7 +542,7 @@ def _edge_events(model, singular_condition, attachments, a, b, rotation, y_in, h
         positions[1] = b[e]
         h[0] = h_min[e]
         y0[:, :] = y_in[e]
-        last = follow(model, singular_condition, attachments, positions, rotations, turns, substeps, h, codes, limits,
+        last = follow(model, singular_condition, positions, rotations, turns, substeps, h, codes, limits,
                       y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, event, event_y, counters, True)
         if last < 0:  # the in end's own solution did not re-converge: no event known
             kind[e] = NO_EVENT

@@ -118,16 +118,15 @@ def _compiled(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.n
     """The compiled Newton (fk_kernel) from a start; forces None: straight rigid
     cables at the start pose.  (position, rotation, y (6, 3)) or None."""
     model = kernel_model(robot)
-    attachments = model[-1]
     position = np.array(position, dtype=float)
     rotation = np.array(rotation, dtype=float)
     if forces is None:
         forces = np.zeros((N_CABLES, 2))
-        if not fk_kernel.straight_forces(model, attachments, position, rotation, forces):
+        if not fk_kernel.straight_forces(model, position, rotation, forces):
             return None
     else:
         forces = np.array(forces, dtype=float)
-    converged, _, residual, condition, _ = fk_kernel.fk_newton(model, attachments, l0, position, rotation, forces,
+    converged, _, residual, condition, _ = fk_kernel.fk_newton(model, l0, position, rotation, forces,
                                                                TOLERANCE, MAX_ITERATIONS)
     if not converged:
         return None

@@ -94,11 +94,11 @@ def _turned(e, rotation, out):
 
 
 @njit(**_JIT)
-def _pose_terms(model, attachments, position, rotation, fx, fz, out, geo, lever):
+def _pose_terms(model, position, rotation, fx, fz, out, geo, lever):
     """The pose's part of the 18 scaled residuals: -x_b, -z_b [m] and the wrench
     of the forces; False for a degenerate pose."""
-    weight, f_s, m_s, l_s = model[1], model[8], model[9], model[10]
-    if geometry_at(model, attachments, position, rotation, geo, lever):
+    weight, f_s, m_s, l_s = model.platform_weight, model.force_scale, model.moment_scale, model.length_scale
+    if geometry_at(model, position, rotation, geo, lever):
         return False
     x_b, z_b, m_fx, m_fz = geo
     for i in range(6):
@@ -115,11 +115,11 @@ def _pose_terms(model, attachments, position, rotation, fx, fz, out, geo, lever)
 
 
 @njit(**_JIT)
-def _residual(model, attachments, l0, position, rotation, fx, fz, f, cl, geo, lever):
+def _residual(model, l0, position, rotation, fx, fz, f, cl, geo, lever):
     """The 18 scaled residuals into ``f``, closures' values and derivatives into
     ``cl`` (7, 6); returns the largest |f| (nan when not finite or degenerate)."""
-    w, ea, l_s = model[2], model[3], model[10]
-    if not _pose_terms(model, attachments, position, rotation, fx, fz, f, geo, lever):
+    w, ea, l_s = model.cable_weight, model.stiffness, model.length_scale
+    if not _pose_terms(model, position, rotation, fx, fz, f, geo, lever):
         return math.nan
     worst = 0.0
     for i in range(6):
@@ -139,13 +139,13 @@ def _residual(model, attachments, l0, position, rotation, fx, fz, f, cl, geo, le
 
 
 @njit(**_JIT)
-def straight_forces(model, attachments, position, rotation, forces):
+def straight_forces(model, position, rotation, forces):
     """(fx, fz) (6, 2) of straight rigid massless cables holding the platform at the
     pose (the 6x6 statics); False when the matrix is singular or a tension is not
     positive."""
     geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
     lever = np.empty((6, 3))
-    if geometry_at(model, attachments, position, rotation, geo, lever):
+    if geometry_at(model, position, rotation, geo, lever):
         return False
     x_b, z_b, m_fx, m_fz = geo
     a = np.empty((6, 6))
@@ -158,7 +158,7 @@ def straight_forces(model, attachments, position, rotation, forces):
     if lu6(a, piv) == 0.0:
         return False
     t = np.zeros(6)
-    t[2] = model[1]
+    t[2] = model.platform_weight
     lu_solve6(a, piv, t)
     for i in range(6):
         if not t[i] > 0.0:
@@ -169,13 +169,13 @@ def straight_forces(model, attachments, position, rotation, forces):
 
 
 @njit(**_JIT)
-def fk_newton(model, attachments, l0, position, rotation, forces, tol, max_it):
+def fk_newton(model, l0, position, rotation, forces, tol, max_it):
     """Newton from (position, rotation, forces (6, 2)), all updated in place.
 
     Returns (converged, iterations, residual, condition number, sign of det) with
     the condition number of the scaled reduced IK Jacobian at a converged pose.
     """
-    f_s, m_s, l_s = model[8], model[9], model[10]
+    f_s, m_s, l_s = model.force_scale, model.moment_scale, model.length_scale
     geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
     lever = np.empty((6, 3))
     fx, fz = forces[:, 0].copy(), forces[:, 1].copy()
@@ -188,7 +188,7 @@ def fk_newton(model, attachments, l0, position, rotation, forces, tol, max_it):
     fx_t, fz_t = np.empty(6), np.empty(6)
     step = np.empty(N)
     e = np.zeros(3)
-    r = _residual(model, attachments, l0, position, rotation, fx, fz, f, cl, geo, lever)
+    r = _residual(model, l0, position, rotation, fx, fz, f, cl, geo, lever)
     it = 0
     converged = False
     while math.isfinite(r) and it < max_it:
@@ -211,18 +211,18 @@ def fk_newton(model, attachments, l0, position, rotation, forces, tol, max_it):
                 jac[12 + row, 12 + i] = m_fz[row, i] * scale
         # Pose columns: forward differences of the pose terms (their rounding
         # error, about 1e-10 relative, only slows Newton's last digits).
-        if not _pose_terms(model, attachments, position, rotation, fx, fz, minus, geo, lever):
+        if not _pose_terms(model, position, rotation, fx, fz, minus, geo, lever):
             return False, it, r, math.inf, 0.0
         for j in range(6):
             if j < 3:
                 p_t[:] = position
                 p_t[j] += H
-                ok = _pose_terms(model, attachments, p_t, rotation, fx, fz, plus, geo, lever)
+                ok = _pose_terms(model, p_t, rotation, fx, fz, plus, geo, lever)
             else:
                 e[:] = 0.0
                 e[j - 3] = H
                 _turned(e, rotation, r_t)
-                ok = _pose_terms(model, attachments, position, r_t, fx, fz, plus, geo, lever)
+                ok = _pose_terms(model, position, r_t, fx, fz, plus, geo, lever)
             if not ok:
                 return False, it, r, math.inf, 0.0
             for row in range(N):
@@ -242,7 +242,7 @@ def fk_newton(model, attachments, l0, position, rotation, forces, tol, max_it):
             for i in range(6):
                 fx_t[i] = fx[i] + lam * step[6 + i] * f_s
                 fz_t[i] = fz[i] + lam * step[12 + i] * f_s
-            r_new = _residual(model, attachments, l0, p_t, r_t, fx_t, fz_t, f_t, cl, geo, lever)
+            r_new = _residual(model, l0, p_t, r_t, fx_t, fz_t, f_t, cl, geo, lever)
             if r_new < r:
                 break
             lam *= 0.5

@@ -392,7 +392,7 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
     last = -1
     if seed is not None:
         given = seed.copy()
-        last = K.follow(model, SINGULAR_CONDITION, model[-1], positions, rotations, turns, substeps, h_min, codes,
+        last = K.follow(model, SINGULAR_CONDITION, positions, rotations, turns, substeps, h_min, codes,
                         limits_vector, seed, y, reached, condition, mask, terms, event, event_y, counters, False)
         if seed_is_given and (
                 last == -1 or np.max(np.abs(seed - given) / (np.abs(given) + 1.0)) > 1e-3):
@@ -471,7 +471,7 @@ def _distance(model, positions, rotations, turns, substeps, h_min, codes, limits
             break
         start = segment + 1 + int(back[0])
         event = np.empty(7)
-        K.follow(model, SINGULAR_CONDITION, model[-1], positions[start:], rotations[start:], turns[start:],
+        K.follow(model, SINGULAR_CONDITION, positions[start:], rotations[start:], turns[start:],
                  substeps[start:], h_min[start:], codes, limits_vector, y[start].copy(),
                  *(a[:n - start] for a in scratch), event, event_y, counters, True)
     return distance

@@ -29,17 +29,8 @@ import numpy as np
 
 from ..compiled import jit, threads
 from ..errors import InputError
-from ..kinematics.continuation import MAX_ITERATIONS, STALL_AFTER
-from ..kinematics.ik import (
-    DEGENERATE_DISTANCE,
-    MAX_LOG_STEP,
-    SINGULAR_CONDITION,
-    TOLERANCE,
-    Scales,
-    condition_number,
-    pose_geometry,
-    solve_ik,
-)
+from ..kinematics.continuation import MAX_ITERATIONS, STALL_AFTER, kernel_model
+from ..kinematics.ik import SINGULAR_CONDITION, condition_number, pose_geometry, solve_ik
 from ..model import conditions as cond
 from ..model.cable import tension_at_winch
 from ..model.conditions import Condition, Limits, Solutions
@@ -290,7 +281,7 @@ class _SparseGrid:
         j_hi = math.floor((y_max - sy) / alpha + 1e-9) + 1
         self.nx, self.ny = i_hi - self.i_lo + 1, j_hi - self.j_lo + 1
         self.alpha, self.sx, self.sy = alpha, sx, sy
-        self.frame = np.array([sx, sy, alpha, self.i_lo, self.j_lo, self.ny], dtype=float)
+        self.frame = K.Frame(float(sx), float(sy), float(alpha), int(self.i_lo), int(self.j_lo), int(self.ny))
         self.shape = np.array([self.nx, self.ny, n_conditions], dtype=np.int64)  # region bit after the request's
         self.counters = np.zeros(K.N_COUNTERS, dtype=np.int64)
         self._allocate(1024)
@@ -330,12 +321,12 @@ class _SparseGrid:
             self.table_keys, self.table_slots = keys, slots
 
     @property
-    def cells(self) -> tuple:
-        return tuple(getattr(self, "_" + name) for name in self.FIELDS if name != "slot_cell")
+    def cells(self) -> K.Cells:
+        return K.Cells(*(getattr(self, "_" + name) for name in K.Cells._fields))
 
     @property
-    def table(self) -> tuple:
-        return (self.table_keys, self.table_slots, self._slot_cell)
+    def table(self) -> K.Table:
+        return K.Table(self.table_keys, self.table_slots, self._slot_cell)
 
     def slots_of(self, cells: np.ndarray) -> np.ndarray:
         flat = np.ascontiguousarray(cells, dtype=np.int64).ravel()
@@ -388,8 +379,8 @@ class _Solutions:
             setattr(self, name, new)
 
     @property
-    def arrays(self) -> tuple:
-        return (self.y, self.xy, self.sign, self.condition)
+    def arrays(self) -> K.Store:
+        return K.Store(self.y, self.xy, self.sign, self.condition)
 
     def add(self, y, xy, sign, condition) -> np.ndarray:
         k = len(y)
@@ -431,14 +422,10 @@ class _Propagation:
                                for c in self.conditions], dtype=np.int64)
         self.custom = [(k, c) for k, c in self.optional if c.name not in builtin]
         self.limits = cond.limits_vector(robot, request.limits)
-        scales = Scales.of(robot)
         lever = np.ascontiguousarray(np.einsum("jk,ik->ij", self.rotation, robot.attachments))
-        self.model = (float(request.altitude), lever, np.ascontiguousarray(robot.winches), robot.platform_weight,
-                      robot.cable_weight, robot.stiffness, TOLERANCE, MAX_ITERATIONS, STALL_AFTER, MAX_LOG_STEP,
-                      scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE, robot.escape_rest_ratio,
-                      robot.escape_fx_fraction)
-        self.labels = np.array([self.i_singular, self.i_no_solution, RETRY_SUBSTEPS, FOLD_GROWTH,
-                                SINGULAR_CONDITION], dtype=float)
+        self.model = K.SectionData(*kernel_model(robot, MAX_ITERATIONS, STALL_AFTER), float(request.altitude), lever)
+        self.labels = K.Labels(int(self.i_singular), int(self.i_no_solution), RETRY_SUBSTEPS, float(FOLD_GROWTH),
+                               float(SINGULAR_CONDITION))
         self.threads = threads.default_threads() if request.threads is None else int(request.threads)
         if self.threads > 1:
             jit.materialize()  # numba's pool; on one thread the kernels may come from the AOT module

@@ -369,7 +369,7 @@ def locate_events(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: 
         pa, pb = np.c_[a[idx], np.full(idx.size, z)], np.c_[b[idx], np.full(idx.size, z)]
         k_, t_, c_, y_ = (np.zeros(idx.size, dtype=np.int64), np.zeros(idx.size), np.zeros(idx.size, dtype=np.int64),
                           np.ascontiguousarray(y_in[idx]))
-        PK.edge_events(model, SINGULAR_CONDITION, model[-1], pa, pb, prop.rotation, np.ascontiguousarray(y_in[idx]),
+        PK.edge_events(model, SINGULAR_CONDITION, pa, pb, prop.rotation, np.ascontiguousarray(y_in[idx]),
                        np.minimum(1.0, tolerance / length[idx]), prop.codes, prop.limits, k_, t_, c_, y_, counters,
                        min(prop.threads, idx.size))
         kind[idx], t_event[idx], code[idx], y_event[idx] = k_, t_, c_, y_

@@ -46,12 +46,76 @@ the time budget, the caller's cancel and reports progress there.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from ..compiled.jit import claim, kernel, prange
+from ..kinematics.continuation import RobotData
 from ..kinematics.ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
 from ..model.conditions import violated_bits
+
+
+#: The robot and the section's plane as the propagation's kernels take them:
+#: RobotData's slots (same names), then ``altitude``, the z of the platform's
+#: reference point [m], and ``lever`` (6, 3), the attachment points turned by
+#: the section's orientation, R b_i [m].  Flat, not nested: numba's parallel
+#: regions take tuples of arrays and scalars only.
+SectionData = NamedTuple("SectionData", [*RobotData.__annotations__.items(), ("altitude", float),
+                                         ("lever", np.ndarray)])
+
+
+class Labels(NamedTuple):
+    """How a failed pose is labelled (docs/method.md, section 5)."""
+
+    singular: int  # condition bit of "singular"
+    no_solution: int  # condition bit of "no_solution"
+    retry_substeps: int  # sub-steps of the continuation retry from the seed
+    fold_growth: float  # condition-number growth over the seed's that labels a failure singular
+    singular_condition: float  # condition number from which a solution is singular
+
+
+class Cells(NamedTuple):
+    """The grid's stored cells, one slot each (border._SparseGrid grows them)."""
+
+    status: np.ndarray  # int8: UNKNOWN, IN, OUT
+    primary: np.ndarray  # int16: primary condition bit of an out cell (-1: none)
+    mask: np.ndarray  # int64: every condition bit violated
+    kept: np.ndarray  # int64: the cell's solution in the Store (-1: none)
+    own: np.ndarray  # bool: the solution was computed at this cell
+    examined: np.ndarray  # bool
+    padding: np.ndarray  # bool: the ring around the bounding region
+    mark: np.ndarray  # int64: scratch of the waves
+
+
+class Table(NamedTuple):
+    """Open-addressing hash table from a cell's key to its slot."""
+
+    keys: np.ndarray  # int64, EMPTY where free
+    slots: np.ndarray  # int64
+    slot_cell: np.ndarray  # int64: the key of each slot
+
+
+class Store(NamedTuple):
+    """The IK solutions the propagation keeps (border._Solutions grows them)."""
+
+    y: np.ndarray  # (n, 6, 3) fx [N], fz [N], L0 [m]
+    xy: np.ndarray  # (n, 2) the pose each was computed at [m]
+    sign: np.ndarray  # (n,) sign of the reduced Jacobian's determinant: the branch
+    condition: np.ndarray  # (n,) condition number
+
+
+class Frame(NamedTuple):
+    """The grid: cell (i, j) is the pose (start_x + i alpha, start_y + j alpha);
+    a cell's key is (i - i_lo) ny + (j - j_lo)."""
+
+    start_x: float  # [m]
+    start_y: float  # [m]
+    alpha: float  # grid step [m]
+    i_lo: int
+    j_lo: int
+    ny: int
+
 
 #: Batches of fewer poses are solved on the calling thread alone.
 PARALLEL_MIN = 8
@@ -155,27 +219,29 @@ def _round9(v):
 @kernel(refcounts=False)
 def cell_xy(frame, key):
     """(x, y) of cell ``key``; ``frame`` = (sx, sy, alpha, i_lo, j_lo, ny)."""
-    ny = np.int64(frame[5])
-    i = key // ny + np.int64(frame[3])
-    j = key % ny + np.int64(frame[4])
-    return _round9(frame[0] + i * frame[2]), _round9(frame[1] + j * frame[2])
+    ny = frame.ny
+    i = key // ny + frame.i_lo
+    j = key % ny + frame.j_lo
+    return _round9(frame.start_x + i * frame.alpha), _round9(frame.start_y + j * frame.alpha)
 
 
 @kernel(refcounts=False)
 def _newton_at(model, px, py, y, geo, ws, counters):
     """Newton at (px, py) from ``y`` (6, 3), in place; (converged, condition, sign)."""
-    (altitude, lever, winches, weight, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s,
-     degenerate_distance, rest_ratio, fx_fraction) = model
     x_b, z_b, m_fx, m_fz = geo
-    if pose_geometry_scalar(px, py, altitude, lever, winches, degenerate_distance, x_b, z_b, m_fx, m_fz):
+    if pose_geometry_scalar(px, py, model.altitude, model.lever, model.winches, model.degenerate_distance,
+                            x_b, z_b, m_fx, m_fz):
         return False, math.inf, 0.0
     for i in range(6):
         if not (y[i, 0] > 0.0 and y[i, 2] > 0.0):
             return False, math.inf, 0.0
-    converged, it, _, condition, sign = newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
-                                                    stall_after, 0, max_log, f_s, m_s, l_s, ws)
+    converged, it, _, condition, sign = newton_pose(
+        x_b, z_b, m_fx, m_fz, model.platform_weight, y, model.cable_weight, model.stiffness, model.tolerance,
+        model.max_iterations, model.stall_after, 0, model.max_log_step, model.force_scale, model.moment_scale,
+        model.length_scale, ws)
     counters[ITERATIONS] += it
-    if converged and escape_margin(y, x_b, z_b, weight, rest_ratio, fx_fraction) > 0.0:
+    if converged and escape_margin(y, x_b, z_b, model.platform_weight, model.escape_rest_ratio,
+                                   model.escape_fx_fraction) > 0.0:
         return False, math.inf, 0.0  # an escaped solution is no solution of the workspace
     return converged, condition, sign
 
@@ -229,14 +295,15 @@ def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_si
     (labels = (singular bit, no_solution bit, substeps, fold growth, singular
     condition)).
     """
-    i_singular, i_no_solution = np.int64(labels[0]), np.int64(labels[1])
-    substeps, fold_growth, singular_condition = np.int64(labels[2]), labels[3], labels[4]
+    i_singular, i_no_solution = labels.singular, labels.no_solution
+    substeps, fold_growth, singular_condition = labels.retry_substeps, labels.fold_growth, labels.singular_condition
     counters[SOLVED] += 1
     good = False
     if predicted:
         _copy(guess, y)
         converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
-        good = converged and sign == seed_sign and distance(y, guess, model[10]) <= distance(guess, seed_y, model[10])
+        good = (converged and sign == seed_sign
+                and distance(y, guess, model.force_scale) <= distance(guess, seed_y, model.force_scale))
     if not good:
         _copy(seed_y, y)
         converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
@@ -274,10 +341,10 @@ def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_si
 def condition_mask(model, codes, limits, px, py, y, geo):
     """Bit mask of the built-in optional conditions violated by solution ``y`` at
     (px, py); ``codes[k]`` is the margin code of bit k (0: not a built-in)."""
-    altitude, lever, winches, w, ea, degenerate_distance = model[0], model[1], model[2], model[4], model[5], model[13]
     x_b, z_b, m_fx, m_fz = geo
-    pose_geometry_scalar(px, py, altitude, lever, winches, degenerate_distance, x_b, z_b, m_fx, m_fz)
-    return violated_bits(codes, limits, y, winches, w, ea, z_b)
+    pose_geometry_scalar(px, py, model.altitude, model.lever, model.winches, model.degenerate_distance,
+                         x_b, z_b, m_fx, m_fz)
+    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, z_b)
 
 
 @kernel
@@ -351,7 +418,7 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
     status, primary, condition_mask_, kept, own, examined, padding, mark = cells
     table_keys, table_slots, slot_cell = table
     store_y, store_xy, store_sign, store_condition = store
-    ny = np.int64(frame[5])
+    ny = frame.ny
     offsets = np.array([ny, -ny, 1, -1, ny + 1, ny - 1, -ny + 1, -ny - 1], dtype=np.int64)
     seeds, far = np.empty(n_todo, dtype=np.int64), np.empty(n_todo, dtype=np.int64)
     xy = np.empty((n_todo, 2))
@@ -416,7 +483,7 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
 
 @kernel(refcounts=False)
 def _decide(cells, slot):
-    status, primary, condition_mask_ = cells[0], cells[1], cells[2]
+    status, primary, condition_mask_ = cells.status, cells.primary, cells.mask
     m = condition_mask_[slot]
     if m == 0:
         status[slot] = IN
@@ -449,9 +516,9 @@ def march(model, labels, codes, limits, frame, grid, cells, table, store, counte
     go to ``found`` (slots; their number is returned in counters[N_WORK]).
     Returns DONE, GROW, BUDGET or PENDING.
     """
-    status, padding = cells[0], cells[6]
+    status, padding = cells.status, cells.padding
     table_keys, table_slots, slot_cell = table
-    ny = np.int64(frame[5])
+    ny = frame.ny
     steps = np.array([ny, -ny, 1, -1], dtype=np.int64)
     if state[8] == 0:
         for d in range(4):
@@ -466,7 +533,7 @@ def march(model, labels, codes, limits, frame, grid, cells, table, store, counte
     todo = np.empty(4, dtype=np.int64)
     while state[4] or state[5] or state[6] or state[7]:
         if counters[N_SLOTS] + 4 > table_keys.size // 2 or counters[N_SLOTS] + 4 > slot_cell.size \
-                or counters[N_SOLUTIONS] + 4 > store[0].shape[0]:
+                or counters[N_SOLUTIONS] + 4 > store.y.shape[0]:
             return GROW
         n_todo = 0
         for d in range(4):
@@ -506,8 +573,8 @@ def _append_once(array, n, value):
 
 @kernel(refcounts=False)
 def _march_flips(cells, table, counters, state, steps, found):
-    status = cells[0]
-    table_keys, table_slots = table[0], table[1]
+    status = cells.status
+    table_keys, table_slots = table.keys, table.slots
     for d in range(4):
         if not state[4 + d]:
             continue
@@ -536,8 +603,8 @@ def run_waves(model, labels, codes, limits, frame, grid, cells, table, store, co
     A wave interrupted by PENDING resumes where it stopped (counters[WAVE_STAGE]).
     """
     status, primary, condition_mask_, kept, own, examined, padding, mark = cells
-    table_keys, slot_cell = table[0], table[2]
-    ny = np.int64(frame[5])
+    table_keys, slot_cell = table.keys, table.slot_cell
+    ny = frame.ny
     offsets = np.array([ny, -ny, 1, -1, ny + 1, ny - 1, -ny + 1, -ny - 1], dtype=np.int64)
     solved_at_start = counters[SOLVED]
     while True:
@@ -557,7 +624,7 @@ def run_waves(model, labels, codes, limits, frame, grid, cells, table, store, co
                 return CHUNK
             worst = 9 * n_wave
             if counters[N_SLOTS] + worst > table_keys.size // 2 or counters[N_SLOTS] + worst > slot_cell.size \
-                    or counters[N_SOLUTIONS] + worst > store[0].shape[0] \
+                    or counters[N_SOLUTIONS] + worst > store.y.shape[0] \
                     or counters[N_BORDER] + worst > border.size or worst > next_work.size \
                     or n_wave > wave_nb.shape[0]:
                 return GROW
