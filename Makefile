@@ -85,6 +85,7 @@ speed: setup
 # Regenerate docs/paper_cases.md and the bad-input table of docs/reliability.md.
 docs: setup
 	$(PY) scripts/paper_cases.py
+	$(PY) scripts/parameter_table.py
 	$(ROS_ENV) $(PY) scripts/reliability_report.py
 
 clean:

@@ -1,4 +1,4 @@
-# The node's defaults (the README's parameter table): what
+# The node's defaults (the parameter table of docs/ros.md): what
 # `ros2 launch cdpr_workspace workspace.launch.py` starts with.  `make run`
 # uses config/cdpr_workspace.yaml instead (a 1 cm start-up section of the
 # paper's case 3).  SI units: metres, newtons, seconds.

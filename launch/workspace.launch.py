@@ -5,7 +5,7 @@
 
 Arguments: ``namespace`` (default: none), ``robot_file`` (default: empty, the
 built-in MARIONET-CRANE), ``params_file`` (default: the package's
-config/node_defaults.yaml, the README's parameter table; config/cdpr_workspace.yaml
+config/node_defaults.yaml, the parameter table of docs/ros.md; config/cdpr_workspace.yaml
 is ``make run``'s, with a 1 cm start-up section), ``record`` (true/false, default false: bags under
 ``bag_directory``, default ``bags``), ``log_level`` (default info).
 

@@ -4,7 +4,7 @@
 # puts the ros-jazzy-* wheels' prefix on AMENT_PREFIX_PATH and the venv's python3
 # (with rclpy) first on PATH.  A colcon workspace built with it sourced chains it
 # from its install/setup.bash, so that a plain `source install/setup.bash` is
-# enough later (README, ROS 2 workspace).
+# enough later (docs/ros-workspace.md).
 _cdpr_venv="@VENV@"
 case ":${AMENT_PREFIX_PATH:-}:" in
   *":${_cdpr_venv}:"*) ;;

@@ -38,7 +38,7 @@ def test_ik_all_and_rpy(capsys):
 
 
 def test_an_empty_ik_answer_says_so_on_stderr(capsys):
-    """The README's turned-platform example has no solution: the JSON's empty
+    """docs/cli.md's turned-platform example has no solution: the JSON's empty
     list is not the only word of it."""
     code, out, err = run(capsys, "ik", "--position", "3.2", "7.5", "2.5", "--rpy", "0.1", "-0.05", "0.3")
     assert code == 0 and json.loads(out)["solutions"] == []
@@ -263,14 +263,20 @@ def test_section_on_a_robot_file_without_cross_section_names_it(tmp_path, capsys
     assert code == 0, err
 
 
-def test_the_readme_ik_and_fk_examples_give_sensible_answers(capsys):
-    """Each `ik` and `fk` line of the README's command-line section (not those
-    naming a robot file of the user's): a solution, and fk's back at its pose."""
-    import shlex
+def _documented() -> str:
+    """The README and docs/cli.md, where the command line's examples are."""
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    lines = [line.split("#")[0].split() for line in readme.splitlines()
+    root = Path(__file__).resolve().parents[1]
+    return (root / "README.md").read_text() + "\n" + (root / "docs" / "cli.md").read_text()
+
+
+def test_the_readme_ik_and_fk_examples_give_sensible_answers(capsys):
+    """Each `ik` and `fk` line of the README and docs/cli.md (not those naming a
+    robot file of the user's): a solution, and fk's back at its pose."""
+    import shlex
+
+    lines = [line.split("#")[0].split() for line in _documented().splitlines()
              if line.startswith((".venv/bin/cdpr-workspace ik ", ".venv/bin/cdpr-workspace fk "))]
     lines = [argv[1:] for argv in lines if "--robot" not in argv]
     assert len(lines) >= 5, lines
@@ -298,11 +304,10 @@ def test_escape_bound_option(capsys, tmp_path):
 
 
 def _readme_commands(*commands):
-    """The README's `.venv/bin/cdpr-workspace COMMAND ...` lines (continuations
-    joined, comments cut), as argument lists without the program."""
-    from pathlib import Path
-
-    lines, joined = (Path(__file__).resolve().parents[1] / "README.md").read_text().splitlines(), []
+    """The `.venv/bin/cdpr-workspace COMMAND ...` lines of the README and
+    docs/cli.md (continuations joined, comments cut), as argument lists without
+    the program."""
+    lines, joined = _documented().splitlines(), []
     for k, line in enumerate(lines):
         if not line.startswith(tuple(f".venv/bin/cdpr-workspace {c} " for c in commands)):
             continue
@@ -315,13 +320,14 @@ def _readme_commands(*commands):
 
 
 def test_the_readme_check_path_and_section_examples_give_sensible_answers(capsys, tmp_path, monkeypatch):
-    """The README's `check`, `path` and `section` lines, run as written (in a
-    scratch directory, path.csv from its printf line): the answers the README
-    says (ground; a ground violation along the path; case 3's 10.60 m² border)."""
+    """The `check`, `path` and `section` lines of the README and docs/cli.md, run
+    as written (in a scratch directory, path.csv from its printf line): the
+    answers they say (ground; a ground violation along the path; case 3's
+    10.60 m² border; the README's section with its figure)."""
     monkeypatch.chdir(tmp_path)
     (tmp_path / "path.csv").write_text("x,y,z\n3,8,2\n2,8,2\n0.5,8,2\n")
     commands = _readme_commands("check", "path", "section")
-    assert [argv[0] for argv in commands] == ["check", "path", "section", "section"], commands
+    assert [argv[0] for argv in commands] == ["section", "check", "path", "section", "section"], commands
     for argv in commands:
         code, out, err = run(capsys, *argv)
         assert code == 0, " ".join(argv) + err

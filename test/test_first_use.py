@@ -17,16 +17,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_the_launch_defaults_are_the_documented_defaults():
     """launch/workspace.launch.py starts with config/node_defaults.yaml, whose
-    values are the parameter table's defaults (the README's table is that table)."""
+    values are the parameter table's defaults (docs/ros.md's table is that table)."""
     data = yaml.safe_load((ROOT / "config" / "node_defaults.yaml").read_text())
     values = data["/**/cdpr_workspace"]["ros__parameters"]
     defaults = {p.name: p.default for p in PARAMETERS}
     assert values and all(values[name] == defaults[name] for name in values), values
     assert values["compute_on_start"] is False and values["default_alpha"] == 0.05
     assert '"node_defaults.yaml"' in (ROOT / "launch" / "workspace.launch.py").read_text()
-    readme = (ROOT / "README.md").read_text()
+    page = (ROOT / "docs" / "ros.md").read_text()
     for p in PARAMETERS:
-        assert f"`{p.name}`" in readme, p.name  # a row of its own, or (TLS files) one row for three
+        assert p.row() in page, p.name
 
 
 def test_a_params_file_for_another_node_name_is_said_so(tmp_path):

@@ -539,7 +539,7 @@ def _classify(robot: Robot, codes, custom: bool, limits: np.ndarray, cert: CellC
               rotation: np.ndarray) -> tuple[str, str]:
     """in / out / undecided, and why, for a certified cell; the escape bound is
     always on."""
-    names = {1: "tension", 2: "ground", 3: "min_tension", 4: "rest_length"}
+    names = {code: name for name, code in MARGIN_CODES.items()}
     undecided = []
     low, high = escape_bounds(robot, cert.centre, cert.half_width, rotation, cert.box, z_b)
     if low > 0.0:

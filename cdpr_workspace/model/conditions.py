@@ -260,6 +260,9 @@ REGION = Condition("region", "outside the bounding region of the request (not so
 
 #: Every built-in condition, in primary-condition order.
 TABLE: tuple[Condition, ...] = (SINGULAR, NO_SOLUTION, TENSION, GROUND, MIN_TENSION, REST_LENGTH, REGION)
+#: Each condition's code in messages and bags (uint8, BorderPoint.msg, the
+#: point clouds): 0 for none, then the table's order.
+MESSAGE_CODES = {"none": 0, **{c.name: k + 1 for k, c in enumerate(TABLE)}}
 #: Figure and marker colour of the in poses (Okabe-Ito bluish green).
 IN_COLOUR = "#009E73"
 

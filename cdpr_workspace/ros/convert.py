@@ -26,10 +26,7 @@ from ..section.border import CrossSection, SectionRequest
 from ..section.polygons import TOLERANCE as POLYGON_TOLERANCE
 
 #: Condition codes of the ``condition`` field of the border PointCloud2.
-CONDITION_CODES = {
-    "none": 0, "singular": 1, "no_solution": 2, "tension": 3, "ground": 4,
-    "min_tension": 5, "rest_length": 6, "region": 7,
-}
+CONDITION_CODES = cond.MESSAGE_CODES
 CUSTOM_CODE = 255
 
 #: RGBA of each condition in the marker array: the figures' colours (conditions.py).

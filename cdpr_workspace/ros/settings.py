@@ -31,6 +31,22 @@ class Parameter:
     description: str
     #: Settable at run time; the others are read once at start-up.
     live: bool
+    #: The default as docs/ros.md shows it, when the value depends on the machine.
+    shown_default: str | None = None
+
+    def row(self) -> str:
+        """This parameter's row of the table in docs/ros.md."""
+        if self.shown_default is not None:
+            default = self.shown_default
+        elif isinstance(self.default, bool):
+            default = str(self.default).lower()
+        elif isinstance(self.default, str):
+            default = f"`{self.default}`" if self.default else '`""`'
+        elif isinstance(self.default, list):
+            default = "`[" + ", ".join(v if v else '""' for v in self.default) + "]`"
+        else:
+            default = str(self.default)
+        return f"| `{self.name}` | {default} | {'yes' if self.live else 'no'} | {self.description} |"
 
 
 PARAMETERS = (
@@ -43,20 +59,31 @@ PARAMETERS = (
     Parameter("time_budget", 0.0, "compute budget [s] of requests that give 0; 0: none", True),
     Parameter("section_threads", 1, "threads a cross-section (or an atlas level computed in the node) solves "
               "its poses on; 1 leaves the other cores to check_pose and the fast services; 0: every core", True),
-    Parameter("record", False, "record every published border to a bag", False),
-    Parameter("bag_directory", "bags", "directory under which each run's bag is created", False),
+    Parameter("record", False, "record every published border to a bag (`--record DIR` sets it)", False),
+    Parameter("bag_directory", "bags", "directory under which each run's bag "
+              "`<namespace>_<node>_<timestamp>/` is created", False),
     Parameter("compute_on_start", False, "compute and publish the robot file's cross-section on start", False),
     Parameter("warm_up", True, "run each compiled request path once before serving, so no first request "
-              "waits for numba (about 2 s with numba's cache filled by make setup)", False),
-    Parameter("atlas_schedulers", [""], "Dask schedulers (tcp:// or tls://host:port) an atlas goal may name; a "
-              "Dask cluster runs the code it sends, so none by default ([''])", False),
-    Parameter("atlas_max_workers", os.cpu_count() or 1, "most local Dask processes an atlas goal may start "
-              "(default: the cores)", False),
+              "waits for numba (about 2 s with numba's cache filled by make setup; without it numba compiles "
+              "for about 100 s, and the log says so)", False),
+    Parameter("atlas_schedulers", [""], "Dask schedulers (`tcp://` or `tls://host:port`) an atlas goal may name; "
+              "a Dask cluster runs the code it sends, so none by default, and a goal naming another address is "
+              "refused", False),
+    Parameter("atlas_max_workers", os.cpu_count() or 1, "most local Dask processes an atlas goal may start",
+              False, shown_default="the cores"),
     Parameter("dask_tls_ca_file", "", "Dask TLS: CA certificate file; with dask_tls_cert and dask_tls_key, "
               "every scheduler connection is TLS-encrypted and authenticated; empty: no TLS", False),
     Parameter("dask_tls_cert", "", "Dask TLS: this node's client certificate file", False),
     Parameter("dask_tls_key", "", "Dask TLS: this node's client key file", False),
 )
+
+
+def parameter_table() -> str:
+    """The table of docs/ros.md (scripts/parameter_table.py writes it there)."""
+    return "\n".join(["| parameter | default | live | meaning |", "|---|---|---|---|",
+                      *(p.row() for p in PARAMETERS)])
+
+
 LIVE = tuple(p.name for p in PARAMETERS if p.live)
 
 

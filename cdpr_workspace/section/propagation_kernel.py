@@ -55,7 +55,6 @@ from ..kinematics.continuation import RobotData
 from ..kinematics.ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
 from ..model.conditions import violated_bits
 
-
 #: The robot and the section's plane as the propagation's kernels take them:
 #: RobotData's slots (same names), then ``altitude``, the z of the platform's
 #: reference point [m], and ``lever`` (6, 3), the attachment points turned by
