@@ -29,8 +29,10 @@
   <exec_depend>python3-h5py</exec_depend>
   <exec_depend>python3-skimage</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-sympy</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
-  <!-- mcap (the bag writer) has no rosdep key: pip install mcap (README). -->
+  <!-- mcap (the bag writer) and python-flint (the certificates' ball arithmetic)
+       have no rosdep key: pip install mcap python-flint (docs/ros-workspace.md). -->
   <!-- Only the launch file needs these. -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

@@ -47,7 +47,7 @@ setup(
     # What the node and the command line import; the ROS packages (rclpy, the
     # message packages) come from ROS itself and are declared in package.xml.
     install_requires=["numpy", "scipy", "numba", "PyYAML", "mcap", "matplotlib", "dask", "distributed", "shapely",
-                      "h5py", "scikit-image", "trimesh", "tqdm"],
+                      "h5py", "scikit-image", "trimesh", "tqdm", "python-flint", "sympy"],
     zip_safe=False,
     cmdclass={"install": InstallAndWarmUp},
     maintainer="cdpr_workspace maintainers",

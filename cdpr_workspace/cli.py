@@ -1,4 +1,5 @@
-"""Command line: ``cdpr-workspace ik | section | serve | call | record``.
+"""Command line: ``cdpr-workspace ik | fk | check | path | section | atlas |
+atlas-query | serve | call | record | bag`` (docs/cli.md).
 
 Results are JSON on stdout, SI units.  Bad arguments or configuration give one
 line on stderr naming the field, and exit code 2; never a traceback.
@@ -23,7 +24,7 @@ from .model import conditions as cond
 from .model.conditions import Limits
 from .model.pose import rpy_to_matrix
 from .model.robot import load_robot
-from .report.documents import check_document, dumps, fk_document, ik_document, path_document, section_document
+from .report.documents import check_document, dumps, fk_document, ik_document, path_document
 
 EXIT_USAGE = 2
 #: ``call``: the node is not running (or not on this ROS_DOMAIN_ID).
@@ -477,32 +478,6 @@ def _cut(summary: dict) -> str:
     return f"; truncated: {summary['truncated_reason']}" if summary.get("truncated") else ""
 
 
-def _certify_cells(robot, section, limits, certificates, depth, workers, deadline=None) -> dict | None:
-    """The certified cells of ``section`` with a progress bar; None when the
-    section has no closed border to fill."""
-    from tqdm import tqdm
-
-    from .certify.cells import certify_section_cells, default_depth
-
-    if section.polygons is None or not any(c.closed for c in section.polygons.chains):
-        print("cdpr-workspace: no closed border: cells not certified", file=sys.stderr)
-        return None
-    depth = default_depth(section.alpha) if depth is None else depth
-    with tqdm(total=1, unit="cell", file=sys.stderr, desc="certify cells", leave=False) as bar:
-        def progress(done, total):
-            bar.total = total
-            bar.update(done - bar.n)
-
-        cells = certify_section_cells(robot, section, limits, depth=depth, progress=progress,
-                                      pose_certificates=certificates["poses"], workers=workers, deadline=deadline)
-    s = cells["summary"]
-    print(f"cdpr-workspace: certified in {s['certified_area']:.4f} m^2, out {s['certified_out_area']:.4f} m^2, "
-          f"undecided {s['undecided_area']:.4f} m^2 (depth {s['depth']}, {s['cells_tested']} cells tested, "
-          f"{s['steps_certified']} of {s['steps']} steps of one branch), {s['seconds']:.1f} s" + _cut(s),
-          file=sys.stderr)
-    return cells
-
-
 def _run_section(args) -> int:
     _check_outputs(args, ("json", "csv", "plot"))
     if not 20 <= args.dpi <= 1200:
@@ -512,27 +487,33 @@ def _run_section(args) -> int:
         depth, workers = _certify_options(args)
     robot = _load_robot(args)
     request = section_request(args, robot)
-    from .section.border import cross_section
+    from .report.pipeline import run_section  # numba's compiler only for the commands that propagate
 
     started = time.monotonic()
-    # The time budget covers the whole request: the section, then its certification.
-    deadline = None if request.time_budget is None else started + request.time_budget
-    result = cross_section(robot, request)
-    stats = result.stats
-    print(f"cdpr-workspace: {stats['border_poses']} border poses, {stats['poses_solved']} poses solved, "
-          f"{stats['seconds']:.2f} s" + (f"; truncated: {stats['truncated_reason']}" if stats["truncated"] else ""),
-          file=sys.stderr)
-    certificates = cells = None
-    if args.certify:
-        from .certify.poses import certify_section
+    bar = None
 
-        certificates = certify_section(robot, result, deadline=deadline)
-        s = certificates["summary"]
-        print(f"cdpr-workspace: certified {s['in_poses_certified']} of {s['in_poses']} in border poses and "
-              f"{s['vertices_certified']} of {s['vertices']} polygon vertices, {s['seconds']:.1f} s"
-              + _cut(s), file=sys.stderr)
-        cells = _certify_cells(robot, result, request.limits, certificates, depth, workers, deadline)
-    _emit_json(args.json, dumps(section_document(result, certificates, cells), compact=True))
+    def cells_progress(done, total):
+        nonlocal bar
+        if bar is None:
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, unit="cell", file=sys.stderr, desc="certify cells", leave=False)
+        bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        run = run_section(robot, request, certify=args.certify, cells=args.certify, depth=depth,
+                          workers=workers or 1, on_section=_print_section, on_certificates=_print_certificates,
+                          cells_progress=cells_progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    if run.cells is not None:
+        _print_cells(run.cells)
+    elif run.cells_skipped:
+        print(f"cdpr-workspace: {run.cells_skipped}", file=sys.stderr)
+    result, certificates, cells = run.section, run.certificates, run.cells
+    _emit_json(args.json, dumps(run.document(), compact=True))
     if args.csv:
         from .report.plotting import write_csv
 
@@ -545,6 +526,28 @@ def _run_section(args) -> int:
     if args.certify:
         print(f"cdpr-workspace: section and certification, {time.monotonic() - started:.1f} s", file=sys.stderr)
     return 0
+
+
+def _print_section(section) -> None:
+    stats = section.stats
+    print(f"cdpr-workspace: {stats['border_poses']} border poses, {stats['poses_solved']} poses solved, "
+          f"{stats['seconds']:.2f} s" + (f"; truncated: {stats['truncated_reason']}" if stats["truncated"] else ""),
+          file=sys.stderr)
+
+
+def _print_certificates(certificates: dict) -> None:
+    s = certificates["summary"]
+    print(f"cdpr-workspace: certified {s['in_poses_certified']} of {s['in_poses']} in border poses and "
+          f"{s['vertices_certified']} of {s['vertices']} polygon vertices, {s['seconds']:.1f} s" + _cut(s),
+          file=sys.stderr)
+
+
+def _print_cells(cells: dict) -> None:
+    s = cells["summary"]
+    print(f"cdpr-workspace: certified in {s['certified_area']:.4f} m^2, out {s['certified_out_area']:.4f} m^2, "
+          f"undecided {s['undecided_area']:.4f} m^2 (depth {s['depth']}, {s['cells_tested']} cells tested, "
+          f"{s['steps_certified']} of {s['steps']} steps of one branch), {s['seconds']:.1f} s" + _cut(s),
+          file=sys.stderr)
 
 
 def _check_outputs(args, options) -> None:

@@ -16,8 +16,6 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -80,12 +78,6 @@ def worker(tree: str) -> None:
     print(json.dumps(answers))
 
 
-def results(tree: Path) -> list:
-    done = subprocess.run([sys.executable, __file__, "--worker", str(tree)], capture_output=True, text=True,
-                          cwd="/tmp", check=True, env=dict(os.environ, PYTHONHASHSEED="0"))
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
 def _differences(a, b, where: str = "") -> list[str]:
     if isinstance(a, dict) and isinstance(b, dict):
         out = [f"{where}.{k}: only in one" for k in a.keys() ^ b.keys()]
@@ -100,10 +92,11 @@ def _differences(a, b, where: str = "") -> list[str]:
 
 
 def main(commit: str) -> int:
-    sys.path.insert(0, str(ROOT / "bench"))
+    sys.path[:0] = [str(ROOT / "bench"), str(ROOT / "scripts")]
     from bench_speed import baseline_tree
+    from compare_labels import sections
 
-    base, this = results(baseline_tree(commit)), results(ROOT)
+    base, this = sections(baseline_tree(commit), __file__), sections(ROOT, __file__)
     print(f"baseline {commit} against this tree")
     total = 0
     for a, b in zip(base, this):

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ..kinematics.ik import Scales, newton, pose_geometry
 from ..model.conditions import MARGIN_CODES, Limits, limits_vector
 from ..model.pose import rpy_to_matrix
@@ -850,7 +851,7 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
     import time
 
     if not (isinstance(depth, (int, np.integer)) and 0 <= depth <= MAX_DEPTH):
-        raise ValueError(f"certify_depth: got {depth!r}, expected an integer from 0 to {MAX_DEPTH}")
+        raise InputError(f"certify_depth: got {depth!r}, expected an integer from 0 to {MAX_DEPTH}")
     t0 = time.perf_counter()
     limits = Limits() if limits is None else limits
     limit_values = limits_vector(robot, limits)

@@ -14,7 +14,8 @@ class PoseError(InputError):
     """A pose that cannot be used; the message names the field."""
 
 
-#: Largest coordinate of a pose [m]: beyond it the geometry overflows.
+#: Largest coordinate of a pose, a winch or an attachment point [m]: beyond it
+#: the geometry overflows.
 MAX_COORDINATE = 1e6
 
 

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .config_file import ConfigError, check_keys, parse_yaml, read_text, short
+from .pose import MAX_COORDINATE
 
 N_CABLES = 6
 GRAVITY = 9.81  # m/s^2
@@ -52,8 +53,6 @@ RANGES = {
     "platform.mass (kg)": (1e-3, 1e7),
     "gravity (m/s^2)": (0.1, 100.0),
 }
-#: Largest coordinate of a winch or attachment point [m].
-MAX_COORDINATE = 1e6
 #: Smallest singular value of the straight-cable wrench matrix, relative to the
 #: largest, for the platform to be held in all six directions.
 MIN_WRENCH_RANK_RATIO = 1e-9

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from ..model import conditions as cond
 from ..model.cable import tension_at_winch
 from ..model.robot import Robot
@@ -40,7 +41,7 @@ def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: 
     certified in / certified out / undecided, their areas in the legend.
     """
     if extent not in EXTENTS:
-        raise ValueError(f"extent: got {extent!r}, expected one of {', '.join(EXTENTS)}")
+        raise InputError(f"extent: got {extent!r}, expected one of {', '.join(EXTENTS)}")
     import matplotlib
 
     matplotlib.use("Agg")

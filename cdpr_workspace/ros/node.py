@@ -34,10 +34,10 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import MarkerArray
 
-from ..errors import OperationError
-from ..model.pose import PoseError
+from ..errors import InputError, OperationError
 from ..report import documents
-from ..section.border import CANCELED, PROGRESS_INTERVAL, SectionError, cross_section
+from ..report.pipeline import run_section
+from ..section.border import PROGRESS_INTERVAL
 from . import convert
 from .actions import SectionAction
 from .atlas_action import AtlasAction
@@ -247,43 +247,45 @@ class WorkspaceNode(Node):
         def stop() -> bool:
             return self.shutting_down.is_set() or (cancel is not None and cancel())
 
-        started = time.monotonic()
+        computed = {}  # the section, once computed (the certification's feedback counts from it)
         try:
             robot = convert.robot_for(request, robot)
             section_request = convert.section_request_from_msg(
                 request, robot, alpha=settings.default_alpha, conditions=settings.default_conditions,
                 max_poses=settings.max_poses, time_budget=settings.time_budget, threads=settings.section_threads)
-            section = cross_section(robot, section_request, progress=progress, cancel=stop)
-        except (convert.RequestError, SectionError, PoseError) as error:
+            # The one pipeline of the command line too; the certifications on this thread (one core).
+            run = run_section(
+                robot, section_request, certify=bool(getattr(request, "certify", False)),
+                cells=bool(getattr(request, "certify_cells", False)), depth=int(getattr(request, "certify_depth", 0)),
+                vertices=bool(request.with_json), progress=progress, cancel=stop,
+                on_section=lambda section: computed.setdefault("section", section),
+                certify_progress=self._certify_progress(computed, progress, "certify"),
+                cells_progress=self._certify_progress(computed, progress, "certify_cells"))
+        except InputError as error:
+            if "section" in computed:
+                self.internal(response, error)
+                return computed["section"]
             self.refuse(response, error)
             return None
-        except Exception as error:
+        except Exception as error:  # in the certification, the section is returned all the same
             self.internal(response, error)
-            return None
-        canceled = section.stats["truncated_reason"] == CANCELED
-        if canceled and self.shutting_down.is_set():
+            return computed.get("section")
+        section, certificates, cells = run.section, run.certificates, run.cells
+        if run.canceled and self.shutting_down.is_set():
             # The answer, at once: no border points to convert on the way out.
             response.success = False
             response.message = (f"the node is shutting down: the cross-section was canceled after "
                                 f"{section.stats['poses_solved']} poses solved")
             return section
-        certificates = cells = None
-        if getattr(request, "certify", False) and not canceled:
-            try:
-                # The time budget covers the whole request: the section, then its certification.
-                deadline = (None if section_request.time_budget is None
-                            else started + section_request.time_budget)
-                certificates, cells = self._certify(robot, request, section, section_request, progress, stop,
-                                                    deadline)
-            except Exception as error:
-                self.internal(response, error)
-                return section
+        canceled = run.canceled
         self.count("served")
         with self._counts_lock:
             self._counts["last_section_seconds"] = float(section.stats["seconds"])
         convert.fill_section_response(response, section, certificates, cells)
+        if run.cells_skipped:
+            response.message += f"; {run.cells_skipped}"
         if request.with_json:
-            response.json = documents.dumps(documents.section_document(section, certificates, cells), compact=True)
+            response.json = documents.dumps(run.document(), compact=True)
         response.robot = robot.name
         response.altitude = section.altitude
         response.alpha = section.alpha
@@ -302,29 +304,11 @@ class WorkspaceNode(Node):
         self.get_logger().info(response.message)
         return section
 
-    def _certify(self, robot, request, section, section_request, progress, stop, deadline):
-        """The certificates of the in border poses and, with certify_cells, of
-        the cells (on this thread: one core), both stopped by ``stop()`` and
-        the ``deadline`` (time.monotonic())."""
-        from ..certify.poses import certify_section
-
-        # The polygon vertices' certificates are in the JSON document only.
-        certificates = certify_section(robot, section, cancel=stop, vertices=bool(request.with_json),
-                                       deadline=deadline,
-                                       progress=self._certify_progress(section, progress, "certify"))
-        if not request.certify_cells or certificates["summary"]["truncated"]:
-            return certificates, None
-        from ..certify.cells import certify_section_cells
-
-        return certificates, certify_section_cells(
-            robot, section, section_request.limits, depth=int(request.certify_depth), cancel=stop,
-            deadline=deadline, pose_certificates=certificates["poses"],
-            progress=self._certify_progress(section, progress, "certify_cells"))
-
     @staticmethod
-    def _certify_progress(section, progress, phase: str):
+    def _certify_progress(computed: dict, progress, phase: str):
         """The action's feedback during certification: ``phase``, at most every
-        PROGRESS_INTERVAL and at the end; None without a progress callback."""
+        PROGRESS_INTERVAL and at the end, with the counts of ``computed``'s
+        section; None without a progress callback."""
         if progress is None:
             return None
         t0 = time.perf_counter()
@@ -335,7 +319,7 @@ class WorkspaceNode(Node):
             if done < total and now - last[0] < PROGRESS_INTERVAL:
                 return
             last[0] = now
-            stats = section.stats
+            stats = computed["section"].stats
             progress({"phase": phase, "poses_solved": stats["poses_solved"],
                       "border_poses": stats["border_poses"], "newton_iterations": stats["newton_iterations"],
                       "seconds": stats["seconds"] + now - t0})
@@ -445,9 +429,10 @@ EXECUTORS = ("single", "multi")
 
 def make_executor(context):
     """The node's executor.  Default ``single``: cross-sections run on their own
-    pool (long_work.py), so one thread serves the fast requests, at half the
-    latency of the 4-thread executor (check_pose p50 0.68 ms against 1.39 ms,
-    bench/bench_latency.py) and more calls per second under 50 clients."""
+    pool (long_work.py), so one thread serves the fast requests, at about half
+    the latency of the 4-thread executor and with more calls per second under
+    50 clients (bench/bench_latency.py and bench/bench_concurrency.py; the
+    measurements are in docs/reliability.md)."""
     kind = os.environ.get("CDPR_EXECUTOR", "single")
     if kind not in EXECUTORS:
         why = (" (rclpy's EventsExecutor cannot run the coroutine callbacks of the services that wait for "

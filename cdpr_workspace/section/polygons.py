@@ -38,12 +38,15 @@ from ..kinematics.ik import SINGULAR_CONDITION, pose_geometry
 from ..model import conditions as cond
 from ..model.conditions import Solutions
 from ..model.robot import N_CABLES
+from . import propagation_kernel as K
 
-IN, OUT = 1, 2
+IN, OUT = K.IN, K.OUT
 #: Default tolerance on a vertex's position along its edge [m].
 TOLERANCE = 1e-3
-#: Margins (metres, or fractions of a limit) at the vertex below this are "on" the limit.
-MARGIN_TOLERANCE = 1e-7
+#: Margins (metres, or fractions of a limit) at the vertex below this are "on" the
+#: limit: the continuation's own (a crossing located there is on its limit).
+MARGIN_TOLERANCE = PK.MARGIN_TOLERANCE
+#: Bisection steps of locate(), at most.
 MAX_ITERATIONS = 60
 
 
