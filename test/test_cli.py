@@ -344,3 +344,15 @@ def test_the_readme_check_path_and_section_examples_give_sensible_answers(capsys
         else:
             section = json.loads(out)
             assert any(p["status"] == "in" for p in section["points"]) and section["area"] > 0, err
+
+
+def test_the_command_line_imports_the_certification_only_when_asked():
+    """Starting the command line (every command) loads neither the certification
+    modules nor python-flint or sympy: about 40 ms that only --certify needs."""
+    import subprocess
+    import sys
+
+    code = ("import sys, cdpr_workspace.cli; print(sorted(m for m in sys.modules if m.startswith("
+            "('cdpr_workspace.certify', 'flint', 'sympy', 'cdpr_workspace.report.pipeline'))))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip() == "[]", done.stdout + done.stderr

@@ -11,9 +11,6 @@ import json
 
 import numpy as np
 
-from ..certify.cells import add_cells_to_json
-from ..certify.poses import add_to_json
-
 
 def ik_document(robot, position, rpy, solutions) -> dict:
     """An IK answer (``ik``): every solution with its cable quantities and flags."""
@@ -43,9 +40,15 @@ def section_document(section, certificates: dict | None = None, cells: dict | No
     """A cross-section (``section``), with its pose and vertex certificates and
     its certified cells when computed."""
     data = section.to_dict()
+    # Imported here: the certification modules cost every command ~40 ms to import
+    # (the command line imports this module at start-up, and only --certify needs them).
     if certificates is not None:
+        from ..certify.poses import add_to_json
+
         data = add_to_json(data, certificates)
     if cells is not None:
+        from ..certify.cells import add_cells_to_json
+
         data = add_cells_to_json(data, cells)
     return data
 
