@@ -1,8 +1,8 @@
 """Certification cost and reach on the paper's case 3 (MARIONET-CRANE, z = 2 m,
 tension and ground): the certificate of every in border pose and polygon vertex
 (certify.certify_section) at 5 cm and 2 cm; the largest certified cell
-half-width at five poses (certify_cells.certify_cell); and the certified cells
-of the 5 cm section at the default depth (certify_cells.certify_section_cells,
+half-width at five poses (certify.krawczyk.certify_cell); and the certified cells
+of the 5 cm section at the default depth (certify.cells.certify_section_cells,
 on WORKERS processes, default 2).
 Run: .venv/bin/python bench/bench_certify.py [--no-cells]
 """
@@ -22,7 +22,8 @@ from bench_ik import machine  # noqa: E402
 from cdpr_workspace import load_robot, solve_ik  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 from cdpr_workspace.certify.poses import certify_section  # noqa: E402
-from cdpr_workspace.certify.cells import certify_cell, certify_section_cells, default_depth  # noqa: E402
+from cdpr_workspace.certify.cells import certify_section_cells, default_depth  # noqa: E402
+from cdpr_workspace.certify.krawczyk import certify_cell  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 HALF_WIDTHS = (0.05, 0.025, 0.0125, 0.006, 0.003, 0.001, 0.0001)
@@ -37,7 +38,7 @@ def main() -> None:
         section = sections[alpha] = cross_section(robot, SectionRequest(altitude=2.0, alpha=alpha, start=(3.0, 8.0),
                                                                         conditions=("tension", "ground")))
         t0 = time.perf_counter()
-        s = certify_section(robot, section)["summary"]
+        s = certify_section(robot, section).summary.as_dict()
         seconds = time.perf_counter() - t0
         print(f"case 3, alpha {alpha * 100:g} cm: {s['in_poses_certified']} of {s['in_poses']} in border poses and "
               f"{s['vertices_certified']} of {s['vertices']} vertices certified in {seconds:.1f} s "
@@ -60,7 +61,7 @@ def main() -> None:
     workers = int(os.environ.get("WORKERS", "2"))
     section = sections[0.05]
     depth = default_depth(section.alpha)
-    s = certify_section_cells(robot, section, depth=depth, workers=workers)["summary"]
+    s = certify_section_cells(robot, section, depth=depth, workers=workers).summary.as_dict()
     print(f"cells of case 3 at 5 cm, depth {depth}, {workers} workers: certified in {s['certified_area']:.3f} m^2, "
           f"out {s['certified_out_area']:.3f} m^2, undecided {s['undecided_area']:.3f} m^2 of the approximate "
           f"{section.polygons.area:.3f} m^2; {s['cells_tested']} cells tested in {s['seconds']:.1f} s; "

@@ -8,6 +8,7 @@ line on stderr naming the field, and exit code 2; never a traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -75,7 +76,14 @@ def build_parser() -> argparse.ArgumentParser:
         "robots with six sagging cables (SI units: m, N, rad).",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for add in (_add_ik, _add_fk, _add_check, _add_path, _add_atlas, _add_atlas_query, _add_section, _add_serve,
+                _add_call, _add_bag, _add_record):
+        add(sub)
+    return parser
 
+
+def _add_ik(sub) -> None:
+    """The ``ik`` command: inverse kinematics of one pose."""
     ik = sub.add_parser("ik", help="inverse kinematics of one pose, JSON on stdout")
     ik.add_argument("--position", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"), help="G [m]")
     ik.add_argument("--rpy", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("ROLL", "PITCH", "YAW"),
@@ -83,6 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
     ik.add_argument("--all", action="store_true", help="search for every IK solution")
     _add_robot(ik)
 
+
+def _add_fk(sub) -> None:
+    """The ``fk`` command: forward kinematics."""
     fk = sub.add_parser("fk", help="forward kinematics: the pose from the 6 rest lengths, JSON on stdout")
     fk.add_argument("--rest-length", nargs=6, type=float, required=True, metavar="L", help="rest lengths [m]")
     fk.add_argument("--guess", nargs=6, type=float, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
@@ -90,6 +101,9 @@ def build_parser() -> argparse.ArgumentParser:
     fk.add_argument("--all", action="store_true", help="search for every pose (slower)")
     _add_robot(fk)
 
+
+def _add_check(sub) -> None:
+    """The ``check`` command: one pose in the workspace?."""
     chk = sub.add_parser("check", help="is this pose in the workspace (as the node's ~/check_pose)? JSON on stdout")
     chk.add_argument("--position", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"), help="G [m]")
     chk.add_argument("--rpy", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("ROLL", "PITCH", "YAW"),
@@ -98,6 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
                      + ", ".join(cond.OPTIONAL) + " (singular and no_solution are always on)")
     _add_robot(chk)
 
+
+def _add_path(sub) -> None:
+    """The ``path`` command: a whole path on one branch."""
     path = sub.add_parser("path", help="can the platform follow this path on one IK branch? JSON on stdout")
     path.add_argument("--file", required=True, metavar="PATH.csv|PATH.yaml",
                       help="waypoints: CSV columns x, y, z[, roll, pitch, yaw] (m, rad; header optional) or "
@@ -112,6 +129,9 @@ def build_parser() -> argparse.ArgumentParser:
     path.add_argument("--plot", metavar="FILE.png", help="also draw the margins along the arc length")
     _add_robot(path)
 
+
+def _add_atlas(sub) -> None:
+    """The ``atlas`` command: the 3D atlas."""
     atl = sub.add_parser("atlas", help="the 3D workspace: cross-sections over altitude and orientation, on Dask")
     atl.add_argument("--z", nargs=3, type=float, required=True, metavar=("Z_MIN", "Z_MAX", "DZ"),
                      help="altitudes of G [m]: Z_MIN, Z_MIN + DZ, ... up to Z_MAX")
@@ -135,6 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
     atl.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_robot(atl)
 
+
+def _add_atlas_query(sub) -> None:
+    """The ``atlas-query`` command: a query of an atlas file."""
     aq = sub.add_parser("atlas-query", help="is a pose inside an atlas's nearest level? or that level's polygons; "
                         "JSON on stdout")
     aq.add_argument("--file", required=True, metavar="ATLAS.h5")
@@ -144,6 +167,9 @@ def build_parser() -> argparse.ArgumentParser:
     aq.add_argument("--rpy", nargs=3, type=float, default=[0.0, 0.0, 0.0], metavar=("ROLL", "PITCH", "YAW"),
                     help="platform orientation [rad]")
 
+
+def _add_section(sub) -> None:
+    """The ``section`` command: a cross-section."""
     sec = sub.add_parser("section", help="border of a horizontal cross-section of the workspace")
     add_section_arguments(sec)
     _add_robot(sec)
@@ -167,11 +193,17 @@ def build_parser() -> argparse.ArgumentParser:
     sec.add_argument("--extent", choices=("workspace", "robot"), default="workspace",
                      help="--plot spans the workspace's border (default; the winches in an inset) or the robot")
 
+
+def _add_serve(sub) -> None:
+    """The ``serve`` command: the node."""
     serve = sub.add_parser("serve", help="run the ROS 2 node until SIGINT/SIGTERM; ROS arguments "
                            "(namespace, remaps, -p, --params-file, --log-level) after --ros-args")
     serve.add_argument("--params", metavar="FILE", help="ROS parameter file (node: ros__parameters: layout)")
     serve.add_argument("--record", metavar="DIR", help="record every published border to a bag under DIR")
 
+
+def _add_call(sub) -> None:
+    """The ``call`` command: a running node's services."""
     call = sub.add_parser("call", help="call a running node's service, JSON on stdout")
     kinds = call.add_subparsers(dest="kind", required=True, parser_class=_Parser)
     for kind, text in (("ik", "inverse kinematics"), ("section", "cross-section"), ("check", "reachability"),
@@ -213,17 +245,22 @@ def build_parser() -> argparse.ArgumentParser:
                            "times (the request's certify_cells and certify_depth; slow: minutes at 5 cm)")
         k.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the answer")
 
+
+def _add_bag(sub) -> None:
+    """The ``bag`` command: bag tools."""
     bag = sub.add_parser("bag", help="bag tools")
     bag_tools = bag.add_subparsers(dest="tool", required=True, parser_class=_Parser)
     rec_tool = bag_tools.add_parser("recover", help="rebuild a finished, readable bag from what a killed "
                                     "recording left (the old file is kept as .orig)")
     rec_tool.add_argument("directory", metavar="DIR", help="bag directory")
 
+
+def _add_record(sub) -> None:
+    """The ``record`` command: recording topics."""
     rec = sub.add_parser("record", help="record topics to a bag (rosbag2 layout, MCAP), until SIGINT/SIGTERM")
     rec.add_argument("--output", "-o", required=True, metavar="DIR", help="bag directory to create")
     rec.add_argument("--duration", type=float, help="stop after this many seconds")
     rec.add_argument("topics", nargs="+", metavar="TOPIC")
-    return parser
 
 
 def add_limit_arguments(parser: argparse.ArgumentParser) -> None:
@@ -235,8 +272,23 @@ def add_limit_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def limits_of(args) -> Limits:
-    return Limits(max_tension=args.max_tension, min_tension=args.min_tension,
-                  min_rest_length=args.min_rest_length, max_rest_length=args.max_rest_length)
+    """The limits options, checked by Limits (errors name the options)."""
+    with _options_named():
+        return Limits(max_tension=args.max_tension, min_tension=args.min_tension,
+                      min_rest_length=args.min_rest_length, max_rest_length=args.max_rest_length)
+
+
+@contextlib.contextmanager
+def _options_named(renamed: dict | None = None):
+    """The core's checks of a request, with the command line's names: an
+    InputError "max_tension: ..." becomes the UsageError "--max-tension: ..."
+    (``renamed``: fields whose option has another name)."""
+    try:
+        yield
+    except InputError as error:
+        field, _, reason = str(error).partition(": ")
+        option = (renamed or {}).get(field, "--" + field.replace("_", "-"))
+        raise UsageError(f"{option}: {reason}") from None
 
 
 def add_section_arguments(parser: argparse.ArgumentParser) -> None:
@@ -271,18 +323,7 @@ def section_request(args, robot):
     z = robot.section_altitude if args.z is None else args.z
     start = robot.start_xy if args.start is None else tuple(args.start)
     rpy = robot.section_rpy if args.rpy is None else tuple(args.rpy)
-    _finite([z], "--z")
-    _finite(start, "--start")
     _finite(rpy, "--rpy")
-    limits = {}
-    for option in ("max_tension", "min_tension", "min_rest_length", "max_rest_length"):
-        value = getattr(args, option)
-        if value is not None:
-            flag = "--" + option.replace("_", "-")
-            _finite([value], flag)
-            if value < 0:
-                raise UsageError(f"{flag}: got {value!r}, expected a non-negative number")
-            limits[option] = value
     from .section.border import SectionRequest  # numba's compiler only for the commands that propagate
     from .section.polygons import TOLERANCE as POLYGON_TOLERANCE
 
@@ -292,7 +333,7 @@ def section_request(args, robot):
         start=(float(start[0]), float(start[1])),
         rotation=rpy_to_matrix(rpy),
         conditions=tuple(cond.parse_names(args.conditions)),
-        limits=Limits(**limits),
+        limits=limits_of(args),
         max_poses=DEFAULT_MAX_POSES if args.max_poses is None else args.max_poses,
         region=tuple(args.region) if args.region else None,
         time_budget=args.time_budget,
@@ -460,12 +501,13 @@ def _run_atlas_query(args) -> int:
 
 def _certify_options(args) -> tuple[int | None, int]:
     """--certify-depth and --workers, checked (before any work)."""
-    from .certify.cells import MAX_DEPTH
+    from .certify.cells import check_depth
 
     if not args.certify:
         raise UsageError(f"{'--certify-depth' if args.certify_depth is not None else '--workers'}: only with --certify")
-    if args.certify_depth is not None and not 0 <= args.certify_depth <= MAX_DEPTH:
-        raise UsageError(f"--certify-depth: got {args.certify_depth}, expected 0 to {MAX_DEPTH} (bisections of a cell)")
+    if args.certify_depth is not None:
+        with _options_named():
+            check_depth(args.certify_depth)
     workers = getattr(args, "workers", None)
     workers = (os.cpu_count() or 1) if workers is None else workers
     if not 1 <= workers <= 256:
@@ -488,6 +530,10 @@ def _run_section(args) -> int:
     robot = _load_robot(args)
     request = section_request(args, robot)
     from .report.pipeline import run_section  # numba's compiler only for the commands that propagate
+    from .section.border import check_request
+
+    with _options_named({"altitude": "--z"}):  # (before any work; cross_section checks it again)
+        check_request(robot, request)
 
     started = time.monotonic()
     bar = None
@@ -535,15 +581,15 @@ def _print_section(section) -> None:
           file=sys.stderr)
 
 
-def _print_certificates(certificates: dict) -> None:
-    s = certificates["summary"]
+def _print_certificates(certificates) -> None:
+    s = certificates.summary.as_dict()
     print(f"cdpr-workspace: certified {s['in_poses_certified']} of {s['in_poses']} in border poses and "
           f"{s['vertices_certified']} of {s['vertices']} polygon vertices, {s['seconds']:.1f} s" + _cut(s),
           file=sys.stderr)
 
 
-def _print_cells(cells: dict) -> None:
-    s = cells["summary"]
+def _print_cells(cells) -> None:
+    s = cells.summary.as_dict()
     print(f"cdpr-workspace: certified in {s['certified_area']:.4f} m^2, out {s['certified_out_area']:.4f} m^2, "
           f"undecided {s['undecided_area']:.4f} m^2 (depth {s['depth']}, {s['cells_tested']} cells tested, "
           f"{s['steps_certified']} of {s['steps']} steps of one branch), {s['seconds']:.1f} s" + _cut(s),

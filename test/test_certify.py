@@ -86,7 +86,7 @@ def test_the_figure_marks_the_uncertified_in_poses(robot, tmp_path):
 
     s = cross_section(robot, SectionRequest(altitude=Z, alpha=0.1, start=(3.0, 8.0), conditions=("ground",)))
     certificates = certify_section(robot, s, vertices=False)
-    summary = certificates["summary"]
+    summary = certificates.summary.as_dict()
     captured = legend_texts(lambda: plot_section(s, robot, tmp_path / "c.png", certificates=certificates))
     assert f"in, certified ({summary['in_poses_certified']})" in captured
     uncertified = summary["in_poses"] - summary["in_poses_certified"]

@@ -1,4 +1,4 @@
-"""Certified cells (parametric Krawczyk in ball arithmetic, cdpr_workspace/certify/cells.py)."""
+"""Certified cells (parametric Krawczyk in ball arithmetic, cdpr_workspace/certify/)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,9 @@ from cdpr_workspace.model import cable
 from cdpr_workspace.kinematics import ik, ik_kernel
 from cdpr_workspace import solve_ik
 from cdpr_workspace.section.border import SectionRequest, cross_section
-from cdpr_workspace.certify.cells import (IN, OUT, UNDECIDED, CellCertificate, certify_cell, certify_section_cells,
-                                          continuous, escape_bounds, margin_bounds)
+from cdpr_workspace.certify.bounds import IN, OUT, UNDECIDED, escape_bounds, margin_bounds
+from cdpr_workspace.certify.cells import certify_section_cells, continuous
+from cdpr_workspace.certify.krawczyk import CellCertificate, certify_cell
 from cdpr_workspace.model.conditions import Limits, limits_vector, margin_of
 from cdpr_workspace.model.robot import robot_from_dict
 
@@ -202,7 +203,7 @@ def weightless(request):
     section = cross_section(robot, SectionRequest(altitude=Z, alpha=0.05, start=(2.0, 7.0),
                                                   conditions=("tension", "min_tension"), limits=limits))
     cells = certify_section_cells(robot, section, limits, depth=1, workers=2)
-    coarse = certify_section_cells(robot, section, limits, depth=0)["summary"]
+    coarse = certify_section_cells(robot, section, limits, depth=0).summary.as_dict()
     return robot, section, cells, _massless_area(robot, Z, (2.0, 7.0), 0.005, 100.0), coarse
 
 
@@ -222,7 +223,7 @@ def test_the_weightless_limit_certified_area_nears_the_known_area(weightless):
     import shapely
 
     _, section, cells, known, coarse = weightless
-    s = cells["summary"]
+    s = cells.summary.as_dict()
     # Finer cells certify more: 5 cm cells nothing (measured), 2.5 cm cells 94 %.
     assert coarse["certified_area"] < s["certified_area"]
     slack = section.polygons.tolerance * sum(section.polygons.perimeter.values()) + 1e-9
@@ -232,14 +233,14 @@ def test_the_weightless_limit_certified_area_nears_the_known_area(weightless):
     (chain,) = section.polygons.chains
     region = shapely.Polygon(chain.vertices)
     tolerance = section.polygons.tolerance
-    for leaf in cells["leaves"]:
+    for leaf in cells.leaves:
         square = shapely.box(leaf.x - leaf.half_width, leaf.y - leaf.half_width,
                              leaf.x + leaf.half_width, leaf.y + leaf.half_width)
         if leaf.status == IN:
             assert region.buffer(tolerance).contains(square)
         elif leaf.status == OUT:
             assert not region.buffer(-tolerance).intersects(square)
-    assert {leaf.status for leaf in cells["leaves"]} <= {IN, OUT, UNDECIDED}
+    assert {leaf.status for leaf in cells.leaves} <= {IN, OUT, UNDECIDED}
     # One branch: nearly every step between in cells is certified, and the
     # certified area is one component holding the section's own solutions.
     assert s["steps_certified"] >= 0.95 * s["steps"] > 0
@@ -273,7 +274,7 @@ def test_case_3_certified_area_is_an_inner_approximation(case3_cells, alpha):
     5.1 m^2 of 10.6 at 5 cm, cells of 2.5 cm; 4.09 m^2 with 3 cm cells) and is one branch: nearly every
     step between in cells is certified, and one component holds nearly all."""
     section, cells = case3_cells[alpha]
-    s = cells["summary"]
+    s = cells.summary.as_dict()
     approximate = section.polygons.area
     slack = section.polygons.tolerance * sum(section.polygons.perimeter.values())
     assert s["certified_area"] <= approximate + slack
@@ -292,7 +293,7 @@ def test_the_figure_shades_the_cells(weightless, tmp_path):
 
     robot, section, cells, _, _ = weightless
     captured = legend_texts(lambda: plot_section(section, robot, tmp_path / "cells.png", cells=cells))
-    s = cells["summary"]
+    s = cells.summary.as_dict()
     assert f"cells certified in: {s['certified_area']:.3f} m²" in captured
     assert f"cells undecided: {s['undecided_area']:.3f} m²" in captured
     assert (f"cells certified out: {s['certified_out_area']:.3f} m²" in captured) == (s["certified_out_area"] > 0)

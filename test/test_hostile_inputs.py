@@ -117,7 +117,7 @@ def test_the_command_line_refuses_a_malformed_scheduler(capsys, tmp_path, addres
 
 def test_a_polygon_tolerance_below_the_floor_is_refused(capsys, tmp_path):
     err = one_line_error(capsys, ["section", "--alpha", "0.05", "--polygon-tolerance", "1e-14", "--time-budget",
-                                  "5", "--json", str(tmp_path / "b.json")], "polygon_tolerance: got 1e-14 m")
+                                  "5", "--json", str(tmp_path / "b.json")], "--polygon-tolerance: got 1e-14 m")
     assert "expected at least 5e-11 m" in err
 
 
@@ -173,9 +173,9 @@ def test_cell_certification_stops_at_the_deadline(robot):
     t0 = time.monotonic()
     cells = certify_section_cells(robot, section, depth=8, deadline=time.monotonic() + 0.5)
     assert time.monotonic() - t0 < 10.0
-    s = cells["summary"]
+    s = cells.summary.as_dict()
     assert s["truncated"] and s["truncated_reason"] == "time budget" and s["cells_undecided"] > 0
-    assert any(leaf.why == "time budget" for leaf in cells["leaves"])
+    assert any(leaf.why == "time budget" for leaf in cells.leaves)
 
 
 # -- 4. sizes checked before allocation -----------------------------------------------

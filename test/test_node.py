@@ -295,7 +295,7 @@ def test_cross_section_certified_cells_match_the_core(running, robot):
     assert response.success, response.message
     core = cross_section(robot, SectionRequest(altitude=2.0, alpha=0.2, start=(3.0, 8.0),
                                                conditions=("tension", "ground")))
-    s = certify_section_cells(robot, core, depth=1)["summary"]
+    s = certify_section_cells(robot, core, depth=1).summary.as_dict()
     assert response.cells_tested == s["cells_tested"] > 0
     for key in ("certified_area", "undecided_area", "certified_out_area"):
         assert getattr(response, key) == pytest.approx(s[key], abs=1e-12), key

@@ -249,12 +249,24 @@ def test_the_start_outside_the_workspace(robot):
     ({"positions": [START, START], "orientations": [(0, 0, 0), (0, 0, 0, 0.0)]}, "orientations[1]"),
     ({"positions": [START], "conditions": ("tensoin",)}, "conditions"),
     ({"positions": [START], "start_solution": np.ones((6, 2))}, "start_solution"),
-    ({"positions": [START], "limits": Limits(min_tension=5.0, max_tension=1.0)}, "min_tension"),
 ])
 def test_bad_requests_name_the_field(robot, request_kw, field):
     with pytest.raises(PathError) as error:
         check_path(robot, PathRequest(**request_kw))
     assert str(error.value).startswith(field)
+
+
+@pytest.mark.parametrize("limits, field", [(dict(min_tension=5.0, max_tension=1.0), "min_tension"),
+                                           (dict(max_rest_length=-1.0), "max_rest_length"),
+                                           (dict(max_tension=math.nan), "max_tension")])
+def test_limits_no_pose_can_meet_are_refused_where_they_are_made(limits, field):
+    """Limits check themselves once, for every front end: a path request never
+    holds limits no pose can meet."""
+    from cdpr_workspace.errors import InputError
+
+    with pytest.raises(InputError) as error:
+        Limits(**limits)
+    assert str(error.value).startswith(field + ":")
 
 
 def test_path_files(tmp_path):

@@ -149,7 +149,6 @@ class AtlasRequest:
                              f"more than {MAX_SCAN_NODES}")
         try:
             cond.resolve(self.conditions)
-            self.limits.check()
         except cond.ConditionError as error:
             raise AtlasError(str(error)) from None
         # Everything a cross-section checks (alpha over the region, tolerance, budgets).

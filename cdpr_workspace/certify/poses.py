@@ -24,6 +24,7 @@ coefficients carry a relative rounding of about 1e-16.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -339,12 +340,41 @@ def stop_reason(cancel, deadline: float | None) -> str:
     return ""
 
 
+@dataclass(frozen=True)
+class CertificateSummary:
+    """How many of a section's ``in_poses`` (in border poses with their own
+    solution) and polygon ``vertices`` are certified, the largest r0 of a
+    certified pose (None without one), ``truncated`` and its reason
+    ("canceled", "time budget") and the ``seconds`` taken."""
+
+    in_poses: int
+    in_poses_certified: int
+    vertices: int
+    vertices_certified: int
+    largest_r0_certified: float | None
+    truncated: bool
+    truncated_reason: str
+    seconds: float
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class SectionCertificates:
+    """A :class:`Certificate` or None per border pose (``poses``), one per
+    polygon vertex in the chains' order (``vertices``), and the summary."""
+
+    poses: list
+    vertices: list
+    summary: CertificateSummary
+
+
 def certify_section(robot: Robot, section, progress=None, cancel=None, vertices: bool = True,
-                    deadline: float | None = None) -> dict:
+                    deadline: float | None = None) -> SectionCertificates:
     """Certificates of a cross-section's in border poses (their own solutions)
-    and (``vertices``) of its polygon vertices.  Returns {"poses": [Certificate |
-    None per border pose], "vertices": [Certificate per vertex, in the chains'
-    order], "summary": {...}}; ``progress(done, total)`` is called as it goes.
+    and (``vertices``) of its polygon vertices; ``progress(done, total)`` is
+    called as it goes.
     A true ``cancel()`` or the ``deadline`` (time.monotonic()) passed stops: the
     poses left get no certificate, and the summary says ``truncated`` and why."""
     import time
@@ -374,27 +404,24 @@ def certify_section(robot: Robot, section, progress=None, cancel=None, vertices:
         if progress is not None:
             progress(len(todo) + n + 1, total)
     certified = [c for c in poses if c is not None and c.certified]
-    summary = {
-        "in_poses": sum(c is not None for c in poses), "in_poses_certified": len(certified),
-        "vertices": len(vertex_certificates),
-        "vertices_certified": sum(c.certified for c in vertex_certificates),
-        "largest_r0_certified": max((c.r0 for c in certified), default=None),
-        "truncated": bool(why), "truncated_reason": why,
-        "seconds": time.perf_counter() - t0,
-    }
-    return {"poses": poses, "vertices": vertex_certificates, "summary": summary}
+    summary = CertificateSummary(
+        in_poses=sum(c is not None for c in poses), in_poses_certified=len(certified),
+        vertices=len(vertex_certificates), vertices_certified=sum(c.certified for c in vertex_certificates),
+        largest_r0_certified=max((c.r0 for c in certified), default=None),
+        truncated=bool(why), truncated_reason=why, seconds=time.perf_counter() - t0)
+    return SectionCertificates(poses, vertex_certificates, summary)
 
 
-def add_to_json(data: dict, certificates: dict) -> dict:
+def add_to_json(data: dict, certificates: SectionCertificates) -> dict:
     """The section's JSON with ``certificate`` on each in border pose, the
     chains' ``vertex_certificates`` and the top-level ``certificates`` summary."""
-    for point, c in zip(data["points"], certificates["poses"]):
+    for point, c in zip(data["points"], certificates.poses):
         if c is not None:
             point["certificate"] = c.as_dict()
     start = 0
     for chain in data.get("chains", []):
         n = len(chain["vertices"])
-        chain["vertex_certificates"] = [c.as_dict() for c in certificates["vertices"][start:start + n]]
+        chain["vertex_certificates"] = [c.as_dict() for c in certificates.vertices[start:start + n]]
         start += n
-    data["certificates"] = certificates["summary"]
+    data["certificates"] = certificates.summary.as_dict()
     return data

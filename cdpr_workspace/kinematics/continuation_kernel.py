@@ -204,10 +204,7 @@ def follow(model, singular_condition, positions, rotations, turns, substeps, h_m
     current = y0.copy()
     mask = condition_bits(model, codes, limits, current, geo[1])
     cable_terms(model, current, geo[1], residual, wp_terms[0])
-    wp_y[0] = current
-    wp_reached[0] = True
-    wp_condition[0] = condition
-    wp_mask[0] = mask
+    _reached(0, current, condition, mask, wp_y, wp_reached, wp_condition, wp_mask)
     if mask != 0:
         event[0], event[1], event[2], event[3] = CROSSING, -1, 0.0, lowest_set_bit(mask)
         event_y[:, :] = current
@@ -249,17 +246,8 @@ def follow(model, singular_condition, positions, rotations, turns, substeps, h_m
                 h *= 0.5
                 continue
             # The branch ends in (t, t + h).
-            label = NO_SOLUTION
-            reach = math.inf
-            if math.isfinite(c_prev) and math.isfinite(condition) and condition > c_prev:
-                # 1/c^2 vanishes at a fold: its zero t* beyond t, extrapolated linearly.
-                g0, g1 = 1.0 / (c_prev * c_prev), 1.0 / (condition * condition)
-                reach = g1 * (t - t_prev) / (g0 - g1)
-            if ok and (s != sign or not c < singular_condition):
-                label = SINGULAR
-                reach = min(reach, h)  # the fold lies in (t, t + h)
-            elif reach <= FOLD_REACH * h:
-                label = SINGULAR
+            label, reach = _end_label(ok and (s != sign or not c < singular_condition), t_prev, c_prev, t,
+                                      condition, h)
             if mask == 0 and event[0] == NO_EVENT and floor == max(h_min[k], T_RESOLUTION):
                 # The branch ends and no condition holds yet: approach its end
                 # FOLD_REFINE times closer before deciding what ends it.
@@ -278,11 +266,39 @@ def follow(model, singular_condition, positions, rotations, turns, substeps, h_m
             break
         if t < 1.0:
             break
-        wp_y[k + 1] = current
-        wp_reached[k + 1] = True
-        wp_condition[k + 1] = condition
-        wp_mask[k + 1] = mask
+        _reached(k + 1, current, condition, mask, wp_y, wp_reached, wp_condition, wp_mask)
     return last
+
+
+@kernel
+def _reached(k, y, condition, mask, wp_y, wp_reached, wp_condition, wp_mask):
+    """Waypoint ``k`` reached with the solution ``y``."""
+    wp_y[k] = y
+    wp_reached[k] = True
+    wp_condition[k] = condition
+    wp_mask[k] = mask
+
+
+@kernel(refcounts=False)
+def _end_label(folded, t_prev, c_prev, t, condition, h):
+    """What ends a branch in (t, t + h), and how far beyond t its fold lies:
+    (SINGULAR, reach) when Newton converged past it on another sheet
+    (``folded``: the determinant's sign changed or the condition number blew
+    up) or the condition number's growth from (t_prev, c_prev) to (t,
+    condition) extrapolates to a fold within FOLD_REACH steps; else
+    (NO_SOLUTION, reach)."""
+    label = NO_SOLUTION
+    reach = math.inf
+    if math.isfinite(c_prev) and math.isfinite(condition) and condition > c_prev:
+        # 1/c^2 vanishes at a fold: its zero t* beyond t, extrapolated linearly.
+        g0, g1 = 1.0 / (c_prev * c_prev), 1.0 / (condition * condition)
+        reach = g1 * (t - t_prev) / (g0 - g1)
+    if folded:
+        label = SINGULAR
+        reach = min(reach, h)  # the fold lies in (t, t + h)
+    elif reach <= FOLD_REACH * h:
+        label = SINGULAR
+    return label, reach
 
 
 @kernel

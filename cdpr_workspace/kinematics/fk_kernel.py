@@ -22,15 +22,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
-
 from ..compiled import jit
+from ..compiled.jit import kernel
 from ..model.cable import closure_scalar
 from .continuation_kernel import geometry_at, rotation_at
 from .ik_kernel import lu6, lu_solve6, reduced_condition
 
 jit.materialize()  # this module's kernels call the IK's: numba's dispatchers, not the lazy kernels
-_JIT = jit.OPTIONS
 
 N = 18
 BACKTRACKS = 10
@@ -38,7 +36,7 @@ BACKTRACKS = 10
 H = 1e-7
 
 
-@njit(**_JIT)
+@kernel
 def _lu(a, piv):
     """In-place LU with partial pivoting of an n x n matrix; False when singular."""
     n = a.shape[0]
@@ -65,7 +63,7 @@ def _lu(a, piv):
     return True
 
 
-@njit(**_JIT)
+@kernel
 def _lu_solve(a, piv, b):
     n = a.shape[0]
     for k in range(n):
@@ -83,7 +81,7 @@ def _lu_solve(a, piv, b):
         b[i] /= a[i, i]
 
 
-@njit(**_JIT)
+@kernel
 def _turned(e, rotation, out):
     """out = exp([e]) rotation: a world-frame turn by the rotation vector e."""
     turn = np.empty((3, 3))
@@ -93,7 +91,7 @@ def _turned(e, rotation, out):
             out[a, b] = turn[a, 0] * rotation[0, b] + turn[a, 1] * rotation[1, b] + turn[a, 2] * rotation[2, b]
 
 
-@njit(**_JIT)
+@kernel
 def _pose_terms(model, position, rotation, fx, fz, out, geo, lever):
     """The pose's part of the 18 scaled residuals: -x_b, -z_b [m] and the wrench
     of the forces; False for a degenerate pose."""
@@ -114,7 +112,7 @@ def _pose_terms(model, position, rotation, fx, fz, out, geo, lever):
     return True
 
 
-@njit(**_JIT)
+@kernel
 def _residual(model, l0, position, rotation, fx, fz, f, cl, geo, lever):
     """The 18 scaled residuals into ``f``, closures' values and derivatives into
     ``cl`` (7, 6); returns the largest |f| (nan when not finite or degenerate)."""
@@ -138,7 +136,7 @@ def _residual(model, l0, position, rotation, fx, fz, f, cl, geo, lever):
     return worst
 
 
-@njit(**_JIT)
+@kernel
 def straight_forces(model, position, rotation, forces):
     """(fx, fz) (6, 2) of straight rigid massless cables holding the platform at the
     pose (the 6x6 statics); False when the matrix is singular or a tension is not
@@ -168,7 +166,47 @@ def straight_forces(model, position, rotation, forces):
     return True
 
 
-@njit(**_JIT)
+@kernel
+def _jacobian(model, position, rotation, fx, fz, cl, geo, lever, jac, plus, minus, p_t, r_t, e):
+    """The scaled 18 x 18 Jacobian at the pose whose closures' derivatives ``cl``
+    and geometry ``geo`` the last residual left: its force columns exact, its
+    pose columns forward differences of the pose terms (their rounding error,
+    about 1e-10 relative, only slows Newton's last digits).  False where a pose
+    term is not finite."""
+    f_s, m_s, l_s = model.force_scale, model.moment_scale, model.length_scale
+    for row in range(N):
+        for col in range(N):
+            jac[row, col] = 0.0
+    x_b, z_b, m_fx, m_fz = geo
+    for i in range(6):
+        jac[i, 6 + i] = cl[2, i] * f_s / l_s  # dX/dfx, unknowns fx / f_s
+        jac[i, 12 + i] = cl[3, i] * f_s / l_s
+        jac[6 + i, 6 + i] = cl[3, i] * f_s / l_s
+        jac[6 + i, 12 + i] = cl[5, i] * f_s / l_s
+        for row in range(6):
+            scale = f_s / (f_s if row < 3 else m_s)
+            jac[12 + row, 6 + i] = m_fx[row, i] * scale
+            jac[12 + row, 12 + i] = m_fz[row, i] * scale
+    if not _pose_terms(model, position, rotation, fx, fz, minus, geo, lever):
+        return False
+    for j in range(6):
+        if j < 3:
+            p_t[:] = position
+            p_t[j] += H
+            ok = _pose_terms(model, p_t, rotation, fx, fz, plus, geo, lever)
+        else:
+            e[:] = 0.0
+            e[j - 3] = H
+            _turned(e, rotation, r_t)
+            ok = _pose_terms(model, position, r_t, fx, fz, plus, geo, lever)
+        if not ok:
+            return False
+        for row in range(N):
+            jac[row, j] = (plus[row] - minus[row]) / H
+    return True
+
+
+@kernel
 def fk_newton(model, l0, position, rotation, forces, tol, max_it):
     """Newton from (position, rotation, forces (6, 2)), all updated in place.
 
@@ -195,38 +233,8 @@ def fk_newton(model, l0, position, rotation, forces, tol, max_it):
         if r <= tol:
             converged = True
             break
-        # Force columns: exact.
-        for row in range(N):
-            for col in range(N):
-                jac[row, col] = 0.0
-        x_b, z_b, m_fx, m_fz = geo
-        for i in range(6):
-            jac[i, 6 + i] = cl[2, i] * f_s / l_s  # dX/dfx, unknowns fx / f_s
-            jac[i, 12 + i] = cl[3, i] * f_s / l_s
-            jac[6 + i, 6 + i] = cl[3, i] * f_s / l_s
-            jac[6 + i, 12 + i] = cl[5, i] * f_s / l_s
-            for row in range(6):
-                scale = f_s / (f_s if row < 3 else m_s)
-                jac[12 + row, 6 + i] = m_fx[row, i] * scale
-                jac[12 + row, 12 + i] = m_fz[row, i] * scale
-        # Pose columns: forward differences of the pose terms (their rounding
-        # error, about 1e-10 relative, only slows Newton's last digits).
-        if not _pose_terms(model, position, rotation, fx, fz, minus, geo, lever):
+        if not _jacobian(model, position, rotation, fx, fz, cl, geo, lever, jac, plus, minus, p_t, r_t, e):
             return False, it, r, math.inf, 0.0
-        for j in range(6):
-            if j < 3:
-                p_t[:] = position
-                p_t[j] += H
-                ok = _pose_terms(model, p_t, rotation, fx, fz, plus, geo, lever)
-            else:
-                e[:] = 0.0
-                e[j - 3] = H
-                _turned(e, rotation, r_t)
-                ok = _pose_terms(model, position, r_t, fx, fz, plus, geo, lever)
-            if not ok:
-                return False, it, r, math.inf, 0.0
-            for row in range(N):
-                jac[row, j] = (plus[row] - minus[row]) / H
         if not _lu(jac, piv):
             break
         for k in range(N):

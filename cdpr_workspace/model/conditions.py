@@ -29,6 +29,11 @@ class ConditionError(InputError):
     """An unknown condition name or a bad limit; the message names the field."""
 
 
+#: The limits of :class:`Limits` and their units.
+LIMIT_UNITS = {"max_tension": "N", "min_tension": "N", "min_rest_length": "m", "max_rest_length": "m",
+               "ground_altitude": "m"}
+
+
 @dataclass(frozen=True)
 class Limits:
     """Limits of the optional conditions, SI units; None means the robot's value
@@ -40,12 +45,18 @@ class Limits:
     max_rest_length: float | None = None  # m
     ground_altitude: float | None = None  # m, default: the robot's ground
 
-    def check(self) -> None:
-        """Raise ConditionError for limits no pose can meet (naming the field)."""
-        for name in ("max_tension", "min_tension", "min_rest_length", "max_rest_length", "ground_altitude"):
+    def __post_init__(self) -> None:
+        """Every front end's limits are checked here, once: ConditionError, naming
+        the field, for a value that is not a finite number (a negative one, but
+        for the ground's altitude) or limits no pose can meet."""
+        for name, unit in LIMIT_UNITS.items():
             value = getattr(self, name)
-            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value)):
-                raise ConditionError(f"{name}: got {value!r}, expected a finite number or none")
+            if value is None:
+                continue
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ConditionError(f"{name}: got {value!r}, expected a finite number ({unit}) or none")
+            if value < 0 and name != "ground_altitude":
+                raise ConditionError(f"{name}: got {value!r}, expected a non-negative number ({unit})")
         pairs = (("min_rest_length", "max_rest_length", "m"), ("min_tension", "max_tension", "N"))
         for lo, hi, unit in pairs:
             a, b = getattr(self, lo), getattr(self, hi)

@@ -302,13 +302,9 @@ def _rotvec_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _settings(conditions, limits: Limits, step, angle_step):
+def _settings(conditions, step, angle_step):
     """(optional conditions, their margin codes, step [m], angle step [rad]), checked."""
     optional, codes = _builtin(conditions)
-    try:
-        limits.check()
-    except cond.ConditionError as error:
-        raise PathError(str(error)) from None
     return (optional, codes, _number(step, "step", "m", STEP_RANGE),
             _number(angle_step, "angle_step", "rad", ANGLE_STEP_RANGE))
 
@@ -321,7 +317,7 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
     t0 = time.perf_counter()
     positions = _positions(request.positions)
     rotations = _rotations(request.orientations, len(positions))
-    optional, codes, step, angle_step = _settings(request.conditions, request.limits, request.step,
+    optional, codes, step, angle_step = _settings(request.conditions, request.step,
                                                   request.angle_step)
     seed = _start_seed(robot, request.start_solution, positions[0], rotations[0], table)
     return _run(robot, kernel_model(robot), positions, rotations, optional, codes, request.limits,
@@ -353,7 +349,7 @@ def check_substeps(robot: Robot, request: PathRequest, table: SeedTable | None =
     dense path's work."""
     positions = _positions(request.positions)
     rotations = _rotations(request.orientations, len(positions))
-    _, _, step, angle_step = _settings(request.conditions, request.limits, request.step, request.angle_step)
+    _, _, step, angle_step = _settings(request.conditions, request.step, request.angle_step)
     if len(positions) > 1:
         from scipy.spatial.transform import Rotation
 
@@ -488,7 +484,7 @@ class Follower:
     def __init__(self, robot: Robot, conditions=(), limits: Limits = Limits(), step: float = STEP,
                  angle_step: float = ANGLE_STEP, table: SeedTable | None = None):
         self.robot, self.limits, self.table = robot, limits, table
-        self.optional, self.codes, self.step, self.angle_step = _settings(conditions, limits, step, angle_step)
+        self.optional, self.codes, self.step, self.angle_step = _settings(conditions, step, angle_step)
         self.model = kernel_model(robot)
         self.limits_vector = cond.limits_vector(robot, limits)
         self._state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None

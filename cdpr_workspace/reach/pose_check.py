@@ -54,7 +54,6 @@ def check_pose(
     for an unknown condition name.
     """
     chosen = cond.resolve(conditions)
-    limits.check()
     position = as_position(position)
     rotation = as_rotation(orientation)
     if seed is None and table is not None:

@@ -8,8 +8,13 @@ SI units (m, N, rad), as everywhere; values without meaning are null.
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # imported when a document has them (the start-up stays light)
+    from ..certify.cells import SectionCells
+    from ..certify.poses import SectionCertificates
 
 
 def ik_document(robot, position, rpy, solutions) -> dict:
@@ -36,7 +41,8 @@ def path_document(result) -> dict:
     return result.to_dict()
 
 
-def section_document(section, certificates: dict | None = None, cells: dict | None = None) -> dict:
+def section_document(section, certificates: SectionCertificates | None = None,
+                     cells: SectionCells | None = None) -> dict:
     """A cross-section (``section``), with its pose and vertex certificates and
     its certified cells when computed."""
     data = section.to_dict()

@@ -14,8 +14,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ..certify.cells import certify_section_cells, default_depth
-from ..certify.poses import certify_section
+from ..certify.cells import SectionCells, certify_section_cells, default_depth
+from ..certify.poses import SectionCertificates, certify_section
 from ..model.robot import Robot
 from ..section.border import CANCELED, CrossSection, SectionRequest, cross_section
 from .documents import section_document
@@ -32,8 +32,8 @@ class SectionRun:
     ``cells`` (None when not asked for, or ``cells_skipped`` says why)."""
 
     section: CrossSection
-    certificates: dict | None = None
-    cells: dict | None = None
+    certificates: SectionCertificates | None = None
+    cells: SectionCells | None = None
     cells_skipped: str = ""
 
     @property
@@ -49,7 +49,7 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
                 depth: int | None = None, workers: int = 1, vertices: bool = True,
                 progress: Callable | None = None, cancel: Callable[[], bool] | None = None,
                 on_section: Callable[[CrossSection], None] | None = None,
-                on_certificates: Callable[[dict], None] | None = None,
+                on_certificates: Callable[[SectionCertificates], None] | None = None,
                 certify_progress: Callable[[int, int], None] | None = None,
                 cells_progress: Callable[[int, int], None] | None = None) -> SectionRun:
     """The section of ``request``; with ``certify``, the certificates of its in
@@ -76,13 +76,13 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
         on_certificates(certificates)
     if not cells:
         return SectionRun(section, certificates)
-    if certificates["summary"]["truncated"]:
+    if certificates.summary.truncated:
         return SectionRun(section, certificates, cells_skipped=CERTIFICATION_CUT)
     if section.polygons is None or not any(c.closed for c in section.polygons.chains):
         return SectionRun(section, certificates, cells_skipped=NO_CLOSED_BORDER)
     found = certify_section_cells(robot, section, request.limits, depth=default_depth(section.alpha)
                                   if depth is None else depth, progress=cells_progress, cancel=cancel,
-                                  pose_certificates=certificates["poses"], workers=workers, deadline=deadline)
+                                  pose_certificates=certificates.poses, workers=workers, deadline=deadline)
     return SectionRun(section, certificates, found)
 
 

@@ -4,6 +4,7 @@ condition that makes them out, winch points marked, axes in metres."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,6 +13,10 @@ from ..model import conditions as cond
 from ..model.cable import tension_at_winch
 from ..model.robot import Robot
 from ..section.border import CrossSection
+
+if TYPE_CHECKING:
+    from ..certify.cells import SectionCells
+    from ..certify.poses import SectionCertificates
 
 
 def case_title(section: CrossSection) -> str:
@@ -29,7 +34,8 @@ EXTENTS = ("workspace", "robot")
 
 
 def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: int = 150,
-                 extent: str = "workspace", certificates: dict | None = None, cells: dict | None = None) -> Path:
+                 extent: str = "workspace", certificates: SectionCertificates | None = None,
+                 cells: SectionCells | None = None) -> Path:
     """Write a figure of the border of ``section``; returns the path.
 
     ``extent`` "workspace" zooms on the border poses (with a margin), the robot's
@@ -37,7 +43,7 @@ def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: 
     legend sits outside the data; colours are colour-blind safe (conditions.py).
     ``certificates`` (certify.certify_section's): the in poses whose solution is
     not certified are drawn hollow, black-edged.  ``cells``
-    (certify_cells.certify_section_cells's): the cells shaded under the border,
+    (certify.cells.certify_section_cells's): the cells shaded under the border,
     certified in / certified out / undecided, their areas in the legend.
     """
     if extent not in EXTENTS:
@@ -52,7 +58,7 @@ def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: 
     inside = section.inside
     uncertified = np.zeros(len(section.x), dtype=bool)
     if certificates is not None:
-        uncertified = np.array([c is not None and not c.certified for c in certificates["poses"]], dtype=bool)
+        uncertified = np.array([c is not None and not c.certified for c in certificates.poses], dtype=bool)
         inside = inside & ~uncertified
     if cells is not None:
         _draw_cells(ax, cells)
@@ -123,11 +129,11 @@ CELL_SHADES = {"in": (cond.IN_COLOUR, 0.35, "cells certified in"), "out": ("#555
                "undecided": ("#BBBBBB", 0.25, "cells undecided")}
 
 
-def _draw_cells(ax, cells: dict) -> None:
+def _draw_cells(ax, cells: SectionCells) -> None:
     """The certified cells as squares under everything else, one colour per status."""
     from matplotlib.collections import PolyCollection
 
-    leaves = cells["leaves"]
+    leaves = cells.leaves
     keys = {"in": "certified_area", "out": "certified_out_area", "undecided": "undecided_area"}
     for status, (colour, opacity, text) in CELL_SHADES.items():
         chosen = [leaf for leaf in leaves if leaf.status == status]
@@ -136,7 +142,7 @@ def _draw_cells(ax, cells: dict) -> None:
         squares = [[(c.x - c.half_width, c.y - c.half_width), (c.x + c.half_width, c.y - c.half_width),
                     (c.x + c.half_width, c.y + c.half_width), (c.x - c.half_width, c.y + c.half_width)]
                    for c in chosen]
-        area = cells["summary"][keys[status]]
+        area = getattr(cells.summary, keys[status])
         ax.add_collection(PolyCollection(squares, facecolors=colour, edgecolors="none", alpha=opacity, zorder=0,
                                          label=f"{text}: {area:.3f} m²"))
 

@@ -109,19 +109,18 @@ def condition_names(names, default) -> tuple[str, ...]:
 
 
 def limits_from_msg(req) -> Limits:
-    values = {}
-    for name, unit in (("max_tension", "N"), ("min_tension", "N"), ("min_rest_length", "m"),
-                       ("max_rest_length", "m")):
-        value = _finite(getattr(req, name), name, unit)
-        if value < 0:
-            raise RequestError(f"{name}: got {value!r}, expected >= 0 ({unit}; 0 means the default)")
-        values[name] = value if value > 0 else None
-    return Limits(**values)
+    """The request's limits (0: the default), checked by Limits."""
+    values = {name: None if getattr(req, name) == 0 else float(getattr(req, name))
+              for name in ("max_tension", "min_tension", "min_rest_length", "max_rest_length")}
+    try:
+        return Limits(**values)
+    except cond.ConditionError as error:
+        raise RequestError(f"{error}; 0 means the default") from None
 
 
 def _check_cells(req) -> None:
     """certify_cells and certify_depth (when the message has them)."""
-    from ..certify.cells import MAX_DEPTH
+    from ..certify.cells import check_depth
 
     if not getattr(req, "certify_cells", False):
         return
@@ -129,8 +128,7 @@ def _check_cells(req) -> None:
         raise RequestError("certify_cells: true while certify is false; set certify too")
     if not req.polygons:
         raise RequestError("certify_cells: true while polygons is false; the cells fill the polygonal border")
-    if req.certify_depth > MAX_DEPTH:
-        raise RequestError(f"certify_depth: got {req.certify_depth}, expected 0 to {MAX_DEPTH} (bisections of a cell)")
+    check_depth(int(req.certify_depth))
 
 
 def robot_for(req, robot):
@@ -196,7 +194,7 @@ def border_points(section: CrossSection, certificates=None) -> list[BorderPoint]
                     certificate_h=math.nan, certificate_r0=math.nan, certificate_r1=math.nan)
         for x, y, i, c, v in zip(section.x, section.y, section.inside, section.condition, section.violated)
     ]
-    for point, c in zip(points, certificates["poses"] if certificates else ()):
+    for point, c in zip(points, certificates.poses if certificates else ()):
         if c is not None:
             point.certified = c.certified
             point.certificate_h, point.certificate_r0, point.certificate_r1 = float(c.h), float(c.r0), float(c.r1)
@@ -204,20 +202,20 @@ def border_points(section: CrossSection, certificates=None) -> list[BorderPoint]
 
 
 def fill_section_response(response, section: CrossSection, certificates=None, cells=None):
-    """``cells``: certify_cells.certify_section_cells's, or None."""
+    """``cells``: certify.cells.SectionCells, or None."""
     response.success = True
     response.points = border_points(section, certificates)
     if certificates:
-        response.poses_certified = certificates["summary"]["in_poses_certified"]
-        response.poses_certifiable = certificates["summary"]["in_poses"]
+        response.poses_certified = certificates.summary.in_poses_certified
+        response.poses_certifiable = certificates.summary.in_poses
     if cells:
-        s = cells["summary"]
-        response.certified_area = float(s["certified_area"])
-        response.undecided_area = float(s["undecided_area"])
-        response.certified_out_area = float(s["certified_out_area"])
-        response.cells_tested = int(s["cells_tested"])
-        response.steps = int(s["steps"])
-        response.steps_certified = int(s["steps_certified"])
+        s = cells.summary
+        response.certified_area = float(s.certified_area)
+        response.undecided_area = float(s.undecided_area)
+        response.certified_out_area = float(s.certified_out_area)
+        response.cells_tested = int(s.cells_tested)
+        response.steps = int(s.steps)
+        response.steps_certified = int(s.steps_certified)
     stats = section.stats
     response.poses_solved = int(stats["poses_solved"])
     response.newton_iterations = int(stats["newton_iterations"])
@@ -225,11 +223,11 @@ def fill_section_response(response, section: CrossSection, certificates=None, ce
     response.truncated = bool(stats["truncated"])
     response.truncated_reason = stats["truncated_reason"]
     for what, part in (("certification", certificates), ("cell certification", cells)):
-        if part and part["summary"].get("truncated"):
+        if part and part.summary.truncated:
             # The border is whole; its certification was cut (by the time budget or a cancel).
             response.truncated = True
             response.truncated_reason = "; ".join(filter(None, [response.truncated_reason,
-                                                                f"{what}: {part['summary']['truncated_reason']}"]))
+                                                                f"{what}: {part.summary.truncated_reason}"]))
     response.max_tension_at_winch = section.max_tension_at_winch.tolist()
     response.max_rest_length = section.max_rest_length.tolist()
     if section.polygons is not None:

@@ -196,10 +196,6 @@ def check_request(robot: Robot, request: SectionRequest) -> tuple[float, float, 
         raise SectionError(f"max_poses: got {request.max_poses!r}, expected a positive integer")
     if request.time_budget is not None and not (request.time_budget > 0):
         raise SectionError(f"time_budget: got {request.time_budget!r}, expected a positive duration (s)")
-    try:
-        request.limits.check()
-    except cond.ConditionError as error:
-        raise SectionError(str(error)) from None
     why = threads.check(request.threads)
     if why:
         raise SectionError(f"threads: {why}")

@@ -592,6 +592,41 @@ def _march_flips(cells, table, counters, state, steps, found):
 
 
 @kernel
+def _wave_border(cells, counters, work, n_wave, wave_nb, border, next_work):
+    """The alpha parts of the border among a solved wave's poses, appended to
+    ``border``; their unexamined alpha sets go to ``next_work`` (each once), the
+    next wave.  Returns how many."""
+    status, examined, padding, mark = cells.status, cells.examined, cells.padding, cells.mark
+    stamp = 2 * counters[WAVES]
+    n_next = 0
+    for n in range(n_wave):
+        c = work[n]
+        any_in = status[c] == IN
+        all_in = any_in
+        for k in range(8):
+            inside = status[wave_nb[n, k]] == IN
+            any_in = any_in or inside
+            all_in = all_in and inside
+        if not (any_in and not all_in):
+            continue
+        border[counters[N_BORDER]] = c
+        counters[N_BORDER] += 1
+        for k in range(8):
+            nb = wave_nb[n, k]
+            if examined[nb]:
+                continue
+            if padding[nb]:  # where the bounding region cuts the border: reported, never solved
+                examined[nb] = True
+                border[counters[N_BORDER]] = nb
+                counters[N_BORDER] += 1
+            elif mark[nb] != stamp:
+                mark[nb] = stamp
+                next_work[n_next] = nb
+                n_next += 1
+    return n_next
+
+
+@kernel
 def run_waves(model, labels, codes, limits, frame, grid, cells, table, store, counters, work, next_work, border,
               max_poses, chunk_poses, pending, check_custom, wave_nb, threads):
     """Process waves of the work list until it is empty (DONE), ``chunk_poses``
@@ -654,33 +689,7 @@ def run_waves(model, labels, codes, limits, frame, grid, cells, table, store, co
             decide_pending(cells, pending, counters[N_PENDING])
             counters[N_PENDING] = 0
             counters[WAVE_STAGE] = 0
-        # Alpha parts of the border; their unexamined alpha sets make the next wave.
-        stamp = 2 * counters[WAVES]
-        n_next = 0
-        for n in range(n_wave):
-            c = work[n]
-            any_in = status[c] == IN
-            all_in = any_in
-            for k in range(8):
-                inside = status[wave_nb[n, k]] == IN
-                any_in = any_in or inside
-                all_in = all_in and inside
-            if not (any_in and not all_in):
-                continue
-            border[counters[N_BORDER]] = c
-            counters[N_BORDER] += 1
-            for k in range(8):
-                nb = wave_nb[n, k]
-                if examined[nb]:
-                    continue
-                if padding[nb]:  # where the bounding region cuts the border: reported, never solved
-                    examined[nb] = True
-                    border[counters[N_BORDER]] = nb
-                    counters[N_BORDER] += 1
-                elif mark[nb] != stamp:
-                    mark[nb] = stamp
-                    next_work[n_next] = nb
-                    n_next += 1
+        n_next = _wave_border(cells, counters, work, n_wave, wave_nb, border, next_work)
         for n in range(n_next):
             work[n] = next_work[n]
         counters[N_WORK] = n_next

@@ -1,0 +1,392 @@
+"""Certified cells of a cross-section: a parametric Krawczyk test over a square of
+poses, in ball arithmetic (docs/method.md, section 7).
+
+A cell is the square of half-width h about a pose p0 = (x0, y0) at the section's
+altitude and orientation; xi = p - p0 ranges over Xi = [-h, h]^2.  From the IK
+solution u0 at p0 (scaled unknowns u = (fx / F, fz / F, L0 / L) per cable, the
+scaled equations G of certify.py) and the branch's tangent S = -J0^-1 G_p (a
+float 18 x 2 matrix, any value is valid), the solution at p is sought as
+
+    u(p) = u0 + S xi + v,   v in V = [-r, r]  (18 radii).
+
+With Phi(v, xi) = G(u0 + S xi + v, p0 + xi) and a float approximate inverse A of
+J0 = G_u(u0, p0), the Krawczyk operator is
+
+    K = -A Phi(0, Xi) + (I - A Phi_v(V, Xi)) V.
+
+When K lies inside the interior of V (every component, upper bounds), every pose
+of the cell has exactly one solution with v in V (Krawczyk, Neumaier's parametric
+form).  The two enclosures keep the signs that make the test tight:
+
+- A Phi(0, Xi) by a second-order Taylor form in xi: A G(u0, p0) + (A D) xi +
+  1/2 xi^T (A Phi_xixi) xi, D = J0 S + G_p (close to 0 by the choice of S), the
+  second derivatives (closure Hessians along S, the chords' curvature, the
+  wrench matrix's first and second derivatives times the forces) enclosed over
+  the cell and the predictor's box u0 + S Xi;
+- A Phi_v by a mean-value form along the branch: A J0 + (A P_x) xi_x +
+  (A P_y) xi_y + A Q_V, P_a the derivative of the Jacobian along the tangent
+  (closure Hessians times S_a, the wrench rows' derivative in p_a) and Q_V the
+  closure Hessians times V, all over the cell's box.
+
+The radii start at twice the bound of |A Phi(0, Xi)| and are inflated by 1.5 up
+to :data:`ITERATIONS` times.  Every quantity, geometry included, is a ball of
+python-flint's arb (outward rounding); only A and S are floats, which the
+theorem allows.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics.ik import Scales
+from ..model.robot import N_CABLES, Robot
+from .balls import Geometry, down, lever_map, up
+from .poses import closure_functions
+
+#: Krawczyk iterations (radius inflations) per cell: on MARIONET-CRANE every
+#: success came at the first or second (150 random poses, 3 half-widths).
+ITERATIONS = 3
+#: Inflation factor of the radii between iterations.
+INFLATION = 1.5
+#: A certified cell's solution is then shown unique over a box this many times
+#: wider, when the test allows (for the continuity of neighbouring cells).
+UNIQUE = 2.0
+
+
+@dataclass(frozen=True)
+class CellCertificate:
+    """The Krawczyk test of one cell.  ``certified``: every pose p of the cell has
+    exactly one solution u = u0 + S (p - p0) + v with |v| <= ``radius``
+    (componentwise, scaled unknowns); ``box`` = (lower, upper) (6, 3) physical
+    bounds (fx, fz [N], L0 [m]) of every such solution over the cell;
+    ``contraction`` = max |K| / r (< 1 when certified)."""
+
+    centre: tuple[float, float]
+    half_width: float
+    certified: bool
+    u0: np.ndarray
+    tangent: np.ndarray
+    radius: np.ndarray
+    box: tuple[np.ndarray, np.ndarray] | None
+    contraction: float
+    #: |v| bounds (18,) of the solution (the Krawczyk image, inside ``radius``).
+    enclosure: np.ndarray | None = None
+    #: Radii (18,) within which the solution is unique (``radius`` or wider).
+    unique_radius: np.ndarray | None = None
+    #: Krawczyk iterations (trial radii) used.
+    iterations: int = 0
+
+
+def _hessian_enclosure(hessians, box, at_centre, third, moves, w, ea):
+    """The closure Hessians (2 x 3 x 3) over ``box`` (fx, fz, L0 balls about a
+    centre c where they are ``at_centre``), the intersection of their direct
+    enclosure and the centred form H(c) + sum_m T_m (u - c)_m, with ``third``
+    the third derivatives T enclosed over the box (or a box holding it).
+
+    ``moves`` = (a, b, v): u - c = a xi_x + b xi_y + v, with a, b (3,) real
+    directions (the tangent's) and xi_x, xi_y, v (3,) balls; the centred form is
+    taken as (sum_m T_m a_m) xi_x + (sum_m T_m b_m) xi_y + sum_m T_m v_m, which
+    keeps the three unknowns moving together along the tangent (an interval per
+    unknown would let each move alone).  On small boxes it is much narrower than
+    the direct enclosure, which loses the dependencies of the Irvine formulas."""
+    from flint import arb
+
+    direct = hessians(*box, w, ea)
+    (a, b, v), (xi_x, xi_y) = moves
+    out = []
+    for r in range(2):
+        plane = []
+        for j in range(3):
+            line = []
+            for k in range(3):
+                t = third[r][j][k]
+                along_x = sum((t[m] * a[m] for m in range(3)), arb(0))
+                along_y = sum((t[m] * b[m] for m in range(3)), arb(0))
+                centred = (at_centre[r][j][k] + along_x * xi_x + along_y * xi_y
+                           + sum((t[m] * v[m] for m in range(3)), arb(0)))
+                d = direct[r][j][k]
+                # Either may be unbounded on a wide box (an interval divisor
+                # holding 0 gives nan): keep the one that is finite.
+                line.append(d.intersection(centred) if d.is_finite() and centred.is_finite()
+                            else (d if d.is_finite() else centred))
+            plane.append(line)
+        out.append(plane)
+    return out
+
+
+class _CellTest:
+    """The parametric Krawczyk test of one cell (module docstring), step by
+    step: the system at the centre, the tangent, the enclosures of A Phi(0, Xi)
+    and of I - A Phi_v, then the radii's inflations."""
+
+    def __init__(self, robot: Robot, position, rotation, y0: np.ndarray, half_width: float):
+        from flint import arb
+
+        _, self.values, self.gradients, self.hessians, self.thirds = closure_functions(third=True, fast=True)
+        self.one_sign = closure_functions(third=True, same_sign=True, fast=True)
+        scales = Scales.of(robot)
+        self.f_s, self.l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
+        self.col = (self.f_s, self.f_s, self.l_s)
+        self.row = (self.f_s, self.f_s, self.f_s, m_s, m_s, m_s)
+        self.w, self.ea = arb(robot.cable_weight), arb(robot.stiffness)
+        self.robot = robot
+        self.position = np.asarray(position, dtype=float)
+        lever = (np.asarray(rotation, dtype=float) @ robot.attachments.T).T
+        self.maps = [lever_map(lever[i]) for i in range(N_CABLES)]
+        self.z_b = [arb(float(self.position[2])) + arb(float(lever[i, 2])) - arb(float(robot.winches[i, 2]))
+                    for i in range(N_CABLES)]
+        # fz columns of the wrench: (0, 0, -1, -ry, rx, 0), constant
+        self.fz_col = [[arb(v) for v in (0.0, 0.0, -1.0, -float(lever[i, 1]), float(lever[i, 0]), 0.0)]
+                       for i in range(N_CABLES)]
+        self.y0 = np.asarray(y0, dtype=float)
+        self.u0 = (self.y0 / np.array([scales.force, scales.force, scales.length])).ravel()
+        self.hw = float(half_width)
+        self.xi = (arb(0, self.hw), arb(0, self.hw))
+        px, py = float(self.position[0]), float(self.position[1])
+        self.at = Geometry(robot, lever, arb(px), arb(py))
+        self.cell = Geometry(robot, lever, arb(px, self.hw), arb(py, self.hw))
+        self.third_cache: dict = {}  # per cable, the third derivatives over the current wider box
+
+    def failed(self, contraction=math.inf, tangent=None, iterations=0) -> CellCertificate:
+        tangent = np.zeros((18, 2)) if tangent is None else tangent
+        return CellCertificate((float(self.position[0]), float(self.position[1])), self.hw, False, self.u0, tangent,
+                               np.full(18, np.nan), None, contraction, iterations=iterations)
+
+    def centre_system(self):
+        """G(u0, p0), J0 = G_u(u0, p0) and G_p(u0, p0), scaled, as arb_mat: the
+        closure rows' G_p is -d rho / dp = -u, the wrench rows' (d fx column /
+        dp) fx."""
+        from flint import arb, arb_mat
+
+        at, y0, l_s, f_s, col, row = self.at, self.y0, self.l_s, self.f_s, self.col, self.row
+        g0 = arb_mat(18, 1)
+        j0 = arb_mat(18, 18)
+        m0 = at.fx_column(self.maps, at.u)
+        for i in range(N_CABLES):
+            b = [arb(float(v)) for v in y0[i]]
+            x, z = self.values(*b, self.w, self.ea)
+            g0[2 * i, 0] = (x - at.rho[i]) / l_s
+            g0[2 * i + 1, 0] = (z - self.z_b[i]) / l_s
+            grad = self.gradients(*b, self.w, self.ea)
+            for r in range(2):
+                for j in range(3):
+                    j0[2 * i + r, 3 * i + j] = grad[r][j] * col[j] / l_s
+        for k in range(6):
+            total = arb(-self.robot.platform_weight) if k == 2 else arb(0)
+            for i in range(N_CABLES):
+                total += m0[k][i] * arb(float(y0[i, 0])) + self.fz_col[i][k] * arb(float(y0[i, 1]))
+                j0[12 + k, 3 * i] = m0[k][i] * f_s / row[k]
+                j0[12 + k, 3 * i + 1] = self.fz_col[i][k] * f_s / row[k]
+            g0[12 + k, 0] = total / row[k]
+        g_p = arb_mat(18, 2)
+        for a in range(2):
+            m_a = at.fx_column(self.maps, [[at.du[i][0][a], at.du[i][1][a]] for i in range(N_CABLES)])
+            for i in range(N_CABLES):
+                g_p[2 * i, a] = -at.u[i][a] / l_s
+            for k in range(6):
+                g_p[12 + k, a] = sum((m_a[k][i] * arb(float(y0[i, 0])) for i in range(N_CABLES)), arb(0)) / row[k]
+        return g0, j0, g_p
+
+    def box_of(self, radius):
+        """The scaled unknowns' box u0 + S Xi + [-radius, radius]."""
+        from flint import arb
+
+        s, xi = self.s, self.xi
+        return [arb(float(self.u0[m])) + s[m][0] * xi[0] + s[m][1] * xi[1] + arb(0, float(radius[m]))
+                for m in range(18)]
+
+    def hessians_over(self, radius, wider=None):
+        """Scaled closure Hessians per cable over the box of ``radius``, with
+        third derivatives enclosed over the box of radii ``wider`` (holding it;
+        default: the box itself); None where the box reaches fx <= 0 or L0 <= 0
+        or an enclosure is not finite."""
+        from flint import arb
+
+        col, s, w, ea = self.col, self.s, self.w, self.ea
+        box = self.box_of(radius)
+        outer_box = box if wider is None else self.box_of(wider)
+        out = []
+        for i in range(N_CABLES):
+            phys = [box[3 * i + j] * col[j] for j in range(3)]
+            outer = [outer_box[3 * i + j] * col[j] for j in range(3)]
+            if outer[0].lower() <= 0 or outer[2].lower() <= 0:
+                return None
+            form_h, form_t = self.hessians, self.thirds
+            va = outer[1] - w * outer[2]
+            if (outer[1] < 0 and va < 0) or (outer[1] > 0 and va > 0):  # x without the asinh difference
+                form_h, form_t = self.one_sign[3], self.one_sign[4]
+            moves = ([s[3 * i + j][0] * col[j] for j in range(3)], [s[3 * i + j][1] * col[j] for j in range(3)],
+                     [arb(0, float(radius[3 * i + j])) * col[j] for j in range(3)])
+            try:
+                if wider is None or i not in self.third_cache:
+                    self.third_cache[i] = form_t(*outer, w, ea)
+                h = _hessian_enclosure(form_h, phys, self.at_centres[i], self.third_cache[i], (moves, self.xi), w, ea)
+            except (ZeroDivisionError, ValueError):
+                return None
+            block = [[[h[r][j][k] * col[j] * col[k] / self.l_s for k in range(3)] for j in range(3)] for r in range(2)]
+            if not all(v.is_finite() for plane in block for line in plane for v in line):
+                return None
+            out.append(block)
+        return out
+
+    def residual(self, h0, d, g0):
+        """A Phi(0, Xi) by the second-order Taylor form in xi over the
+        predictor's box (``h0`` its closure Hessians, ``d`` = J0 S + G_p)."""
+        from flint import arb, arb_mat
+
+        cell, s, maps, l_s, f_s, a, hw = self.cell, self.s, self.maps, self.l_s, self.f_s, self.a, self.hw
+        box0 = self.box_of(np.zeros(18))
+        second = {}
+        for p_a, p_b in ((0, 0), (0, 1), (1, 1)):
+            v = arb_mat(18, 1)
+            m_ab = cell.fx_column(maps, [[cell.ddu[i][0][p_a][p_b], cell.ddu[i][1][p_a][p_b]] for i in range(N_CABLES)])
+            for i in range(N_CABLES):
+                for r in range(2):
+                    total = arb(0)
+                    for j in range(3):
+                        for k in range(3):
+                            total += h0[i][r][j][k] * s[3 * i + j][p_a] * s[3 * i + k][p_b]
+                    if r == 0:  # minus the chord's second derivative
+                        total -= ((1 if p_a == p_b else 0) - cell.u[i][p_a] * cell.u[i][p_b]) / cell.rho[i] / l_s
+                    v[2 * i + r, 0] = total
+            for k in range(6):
+                total = arb(0)
+                for i in range(N_CABLES):
+                    total += (m_ab[k][i] * box0[3 * i]
+                              + self.m_cell[p_a][k][i] * s[3 * i][p_b] + self.m_cell[p_b][k][i] * s[3 * i][p_a]) * f_s
+                v[12 + k, 0] = total / self.row[k]
+            second[(p_a, p_b)] = a * v
+        square = arb(0).union(arb(hw) ** 2)
+        cross = arb(0, 1) * arb(hw) ** 2
+        a_d, residual = a * d, a * g0
+        for m in range(18):
+            # xi_x^2 and xi_y^2 vary independently: each term is enclosed on its own
+            # (their sum times [0, h^2] would miss values when the two differ in sign).
+            residual[m, 0] += (a_d[m, 0] * self.xi[0] + a_d[m, 1] * self.xi[1] + second[(0, 0)][m, 0] * square / 2
+                               + second[(1, 1)][m, 0] * square / 2 + second[(0, 1)][m, 0] * cross)
+        return residual
+
+    def contraction_parts(self, envelope, wider=None):
+        """I - A J0 - (A P_x) xi_x - (A P_y) xi_y over the box of radii
+        ``envelope``, and the closure Hessians there (None where not finite);
+        ``wider``: as for hessians_over."""
+        from flint import arb, arb_mat
+
+        h = self.hessians_over(envelope, wider)
+        if h is None:
+            return None, None
+        s = self.s
+        along = [arb_mat(18, 18), arb_mat(18, 18)]
+        for i in range(N_CABLES):
+            for r in range(2):
+                for j in range(3):
+                    for c in range(2):
+                        along[c][2 * i + r, 3 * i + j] = sum((h[i][r][j][k] * s[3 * i + k][c] for k in range(3)), arb(0))
+        for c in range(2):
+            for k in range(6):
+                for i in range(N_CABLES):
+                    along[c][12 + k, 3 * i] = self.m_cell[c][k][i] * self.f_s / self.row[k]
+        return self.c0 - (self.a * along[0]) * self.xi[0] - (self.a * along[1]) * self.xi[1], h
+
+    def contraction_over(self, base, h, radius):
+        """The Krawczyk matrix I - A Phi_v over the box of ``radius`` (within the
+        envelope whose Hessians ``h`` are)."""
+        from flint import arb, arb_mat
+
+        q_v = arb_mat(18, 18)
+        spread = [arb(0, float(r)) for r in radius]
+        for i in range(N_CABLES):
+            for r in range(2):
+                for j in range(3):
+                    q_v[2 * i + r, 3 * i + j] = sum((h[i][r][j][k] * spread[3 * i + k] for k in range(3)), arb(0))
+        return base - self.a * q_v, spread
+
+    def prepare(self) -> CellCertificate | None:
+        """The centre's system, A, the tangent S and the residual's enclosure;
+        a failed certificate where one of them is not finite."""
+        from flint import arb, arb_mat
+
+        if any(r.lower() <= 0 for r in self.cell.rho):
+            return self.failed()
+        g0, j0, g_p = self.centre_system()
+        j0_f = np.array([[float(j0[r, c].mid()) for c in range(18)] for r in range(18)])
+        try:
+            a_f = np.linalg.inv(j0_f)
+        except np.linalg.LinAlgError:
+            return self.failed()
+        self.tangent = -a_f @ np.array([[float(g_p[r, c].mid()) for c in range(2)] for r in range(18)])
+        if not (np.all(np.isfinite(a_f)) and np.all(np.isfinite(self.tangent))):
+            return self.failed()
+        self.a = arb_mat(a_f.tolist())
+        self.s = [[arb(float(self.tangent[m, c])) for c in range(2)] for m in range(18)]
+        d = j0 * arb_mat(self.tangent.tolist()) + g_p
+        self.at_centres = [self.hessians(*[arb(float(v)) for v in self.y0[i]], self.w, self.ea)
+                           for i in range(N_CABLES)]
+        h0 = self.hessians_over(np.zeros(18))
+        if h0 is None:
+            return self.failed(tangent=self.tangent)
+        cell, maps = self.cell, self.maps
+        self.m_cell = [cell.fx_column(maps, [[cell.du[i][0][c], cell.du[i][1][c]] for i in range(N_CABLES)])
+                       for c in range(2)]
+        self.residual_k = self.residual(h0, d, g0)
+        self.size = np.array([up(abs(self.residual_k[m, 0])) for m in range(18)])
+        if not np.all(np.isfinite(self.size)):
+            return self.failed(tangent=self.tangent)
+        identity = arb_mat(18, 18, [1 if r == c else 0 for r in range(18) for c in range(18)])
+        self.c0 = identity - self.a * j0
+        return None
+
+    def certificate(self, radius, size, contraction, iterations: int) -> CellCertificate:
+        """The certificate of a contracting ``radius`` (Krawczyk image ``size``):
+        uniqueness over a box UNIQUE times wider when every matrix of A Phi_v
+        there is regular (|C| r < r, a weighted norm below 1), and the physical
+        box of the solutions."""
+        unique = radius
+        wide = UNIQUE * radius
+        wide_base, wide_h = self.contraction_parts(wide, wide)
+        if wide_h is not None:
+            whole, _ = self.contraction_over(wide_base, wide_h, wide)
+            magnitude = np.array([[up(abs(whole[r, c])) for c in range(18)] for r in range(18)])
+            if np.all(magnitude @ wide < wide):
+                unique = wide
+        box = self.box_of(radius)
+        lower = np.array([down(b * self.col[m % 3]) for m, b in enumerate(box)]).reshape(6, 3)
+        upper = np.array([up(b * self.col[m % 3]) for m, b in enumerate(box)]).reshape(6, 3)
+        return CellCertificate((float(self.position[0]), float(self.position[1])), self.hw, True, self.u0,
+                               self.tangent, radius, (lower, upper), contraction, size, unique, iterations)
+
+    def run(self) -> CellCertificate:
+        """Radii from twice the residual's bound, inflated by INFLATION up to
+        ITERATIONS times until K lies inside them."""
+        from flint import arb_mat
+
+        failed = self.prepare()
+        if failed is not None:
+            return failed
+        radius = 2.0 * self.size + 1e-300
+        contraction = math.inf
+        for iteration in range(ITERATIONS):
+            self.third_cache.clear()  # the third derivatives over the uniqueness box, for both tests
+            base, h = self.contraction_parts(radius, UNIQUE * radius)
+            if h is None:
+                break
+            contract, spread = self.contraction_over(base, h, radius)
+            k_op = contract * arb_mat([[v] for v in spread]) - self.residual_k
+            size = np.array([up(abs(k_op[m, 0])) for m in range(18)])
+            if not np.all(np.isfinite(size)):
+                break
+            contraction = float(np.max(size / radius))
+            if np.all(size < radius):
+                return self.certificate(radius, size, contraction, iteration + 1)
+            radius = np.maximum(radius, INFLATION * size)
+        return self.failed(contraction, self.tangent, ITERATIONS)
+
+
+def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: float) -> CellCertificate:
+    """The parametric Krawczyk test (module docstring) of the square cell of
+    ``half_width`` [m] about ``position`` (x, y, z) [m], with the platform's
+    ``rotation`` (3 x 3), from the IK solution ``y0`` (6, 3) at its centre."""
+    return _CellTest(robot, position, rotation, y0, half_width).run()
