@@ -694,7 +694,7 @@ def _run_record(args) -> int:
 
 
 def _run_bag(args) -> int:
-    from .ros.bag_recovery import recover
+    from .ros.bag import recover
 
     done = recover(args.directory)
     print(json.dumps(done.as_dict()))

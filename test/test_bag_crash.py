@@ -29,7 +29,7 @@ from rosbags.typesys import Stores, get_typestore  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from cdpr_workspace.ros.bag import BagWriter, new_bag_directory  # noqa: E402
-from cdpr_workspace.ros.bag_recovery import recover  # noqa: E402
+from cdpr_workspace.ros.bag import recover  # noqa: E402
 
 CLI = [sys.executable, "-m", "cdpr_workspace.cli"]
 ROOT = Path(__file__).resolve().parents[1]

@@ -16,7 +16,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
 from cdpr_workspace.ros.bag import BagWriter
-from cdpr_workspace.ros.bag_recovery import recover
+from cdpr_workspace.ros.bag import recover
 
 from .test_bag_crash import mcap_count, rosbags_strings
 

@@ -34,8 +34,9 @@ from pathlib import Path
 
 import yaml
 
-from ..model.config_file import short
-from .bag import MCAP_MAGIC, BagError, BagWriter
+from ...model.config_file import short
+from .errors import BagError
+from .storage import MCAP_MAGIC, BagWriter
 
 #: Largest MCAP file recovered (read into memory) [bytes].
 MAX_RECOVER_BYTES = 8 << 30

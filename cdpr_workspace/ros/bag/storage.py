@@ -1,52 +1,23 @@
-"""Bags in the rosbag2 layout, MCAP storage: what ``ros2 bag record`` writes.
-
-A bag is a directory ``<bag>/`` with ``metadata.yaml`` (rosbag2 version 9, Jazzy)
-and ``<bag>_0.mcap``: MCAP profile ``ros2``, one ``ros2msg`` schema per type (the
-.msg text followed by its dependencies), channels with encoding ``cdr`` and the
-metadata ``offered_qos_profiles`` and ``topic_type_hash``, and a ``rosbag2``
-metadata record holding the same YAML as metadata.yaml.  Serialisation of
-messages is the caller's (bytes in); this module does file I/O only.
-
-Crash safety and indexes: the MCAP file is chunked and indexed as rosbag2's
-default MCAP profile writes it (chunk and message indexes, statistics and the
-summary at close), so Foxglove's and Lichtblick's indexed reader opens it and
-seeks.  A chunk is closed at least every CHUNK_PERIOD seconds (by a thread of
-the writer when messages wait, and at each new topic) and goes to the file in
-one ``pwrite`` together with an empty-summary footer that the next write
-overwrites, so the file on disk is a complete streamable MCAP after every
-chunk: a killed process (SIGKILL included) loses at most the last
-CHUNK_PERIOD of messages, and ``bag recover`` then rebuilds the summary and
-the indexes.  ``fsync`` runs at most every FSYNC_PERIOD seconds and at close.
-``metadata.yaml`` is written at open, at each new topic, after each chunk (it
-counts the messages on disk) and at close.  A write that fails (disk full) is
-rolled back to the last complete chunk and raises :class:`BagError`; what was
-written stays readable.  ``bag_recovery.recover`` rebuilds a finished bag from
-any leftover file.
-"""
+"""The MCAP file of a bag, written crash-safe (the package's docstring says
+how): chunks committed in one pwrite each with an empty-summary footer after
+them, fsync at most every FSYNC_PERIOD, and the rosbag2 record and summary at
+close."""
 
 from __future__ import annotations
 
-import json
 import os
-import re
 import struct
-import sys
 import threading
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
 from mcap.writer import CompressionType, Writer
 
-from ..errors import OperationError
+from .definitions import schema_text, type_hash
+from .errors import BagError
+from .metadata import Topic, bag_metadata, write_metadata
 
-BAG_VERSION = 9
-PRIMITIVES = {
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-    "int32", "uint32", "int64", "uint64", "string", "wstring",
-}
-SEPARATOR = "=" * 80
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 #: Footer record (opcode 0x02, length 20) with no summary, then the magic: what
 #: makes the file a complete MCAP between two messages.
@@ -58,121 +29,6 @@ CHUNK_PERIOD = 1.0
 CHUNK_BYTES = 786_432
 #: metadata.yaml is rewritten with each chunk, and at most this often [s].
 METADATA_PERIOD = CHUNK_PERIOD
-
-
-class BagError(OperationError):
-    """A bag that cannot be written (directory exists, unknown type, closed)."""
-
-
-def _share_dir(package: str) -> Path:
-    """share/<package> under AMENT_PREFIX_PATH, else under this interpreter's
-    prefix (the venv, where the ros-jazzy wheels install, with no variable set)."""
-    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
-    for prefix in prefixes:
-        path = Path(prefix) / "share" / package
-        if path.is_dir():
-            return path
-    raise BagError(f"type: package {package!r} is not installed")
-
-
-def _split(type_name: str) -> tuple[str, str]:
-    """'sensor_msgs/msg/PointCloud2' -> ('sensor_msgs', 'PointCloud2')."""
-    parts = type_name.split("/")
-    if len(parts) == 3 and parts[1] == "msg":
-        return parts[0], parts[2]
-    if len(parts) == 2:
-        return parts[0], parts[1]
-    raise BagError(f"type: {type_name!r} is not of the form package/msg/Type")
-
-
-def msg_text(type_name: str) -> str:
-    package, name = _split(type_name)
-    path = _share_dir(package) / "msg" / f"{name}.msg"
-    if not path.is_file():
-        raise BagError(f"type: no message definition {str(path)!r}")
-    return path.read_text()
-
-
-def _dependencies(package: str, text: str) -> list[str]:
-    found = []
-    for line in text.splitlines():
-        line = line.split("#", 1)[0].strip()
-        if not line or "=" in line.split()[0]:
-            continue
-        field_type = re.sub(r"\[.*?\]$", "", line.split()[0])
-        field_type = re.sub(r"<=\d+$", "", field_type)
-        if len(line.split()) > 2 and "=" in line:  # a constant
-            continue
-        if field_type in PRIMITIVES:
-            continue
-        if "/" not in field_type:
-            field_type = "std_msgs/Header" if field_type == "Header" else f"{package}/{field_type}"
-        dep_package, dep_name = field_type.split("/")[0], field_type.split("/")[-1]
-        found.append(f"{dep_package}/msg/{dep_name}")
-    return found
-
-
-def schema_text(type_name: str) -> str:
-    """The ``ros2msg`` schema of a type: its .msg text, then each dependency once
-    (recursively) after a separator line and ``MSG: pkg/Type``."""
-    package, _ = _split(type_name)
-    main = msg_text(type_name)
-    parts = [main.rstrip("\n")]
-    seen = {type_name}
-    queue = _dependencies(package, main)
-    while queue:
-        dep = queue.pop(0)
-        if dep in seen:
-            continue
-        seen.add(dep)
-        text = msg_text(dep)
-        dep_package, dep_name = _split(dep)
-        parts.append(f"{SEPARATOR}\nMSG: {dep_package}/{dep_name}\n{text.rstrip(chr(10))}")
-        queue.extend(_dependencies(dep_package, text))
-    return "\n".join(parts) + "\n"
-
-
-def type_hash(type_name: str) -> str:
-    """RIHS01 hash of a type, from the .json its package installs."""
-    package, name = _split(type_name)
-    path = _share_dir(package) / "msg" / f"{name}.json"
-    try:
-        hashes = json.loads(path.read_text())["type_hashes"]
-    except (OSError, KeyError, ValueError):
-        return ""
-    return next((h["hash_string"] for h in hashes if h["type_name"] == f"{package}/msg/{name}"), "")
-
-
-def _duration(ns: int) -> dict:
-    return {"sec": int(ns // 1_000_000_000), "nsec": int(ns % 1_000_000_000)}
-
-
-def qos_dict(profile) -> dict:
-    """rosbag2's QoS dictionary of an rclpy QoSProfile."""
-    def name(policy) -> str:
-        return policy.name.lower()
-
-    return {
-        "history": name(profile.history),
-        "depth": int(profile.depth),
-        "reliability": name(profile.reliability),
-        "durability": name(profile.durability),
-        "deadline": _duration(profile.deadline.nanoseconds),
-        "lifespan": _duration(profile.lifespan.nanoseconds),
-        "liveliness": name(profile.liveliness),
-        "liveliness_lease_duration": _duration(profile.liveliness_lease_duration.nanoseconds),
-        "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions),
-    }
-
-
-@dataclass
-class _Topic:
-    name: str
-    type: str
-    qos: list[dict]
-    hash: str
-    channel: int
-    count: int = 0
 
 
 class _DurableFile:
@@ -254,7 +110,7 @@ class BagWriter:
         self._known_schemas = dict(schemas or {})
         # (topic, type) -> its channel: a topic whose type changes while it is
         # recorded gets a channel per type, as MCAP allows.
-        self._topics: dict[tuple[str, str], _Topic] = {}
+        self._topics: dict[tuple[str, str], Topic] = {}
         self._latest_type: dict[str, str] = {}
         self._schemas: dict[str, int] = {}
         self._lock = threading.Lock()
@@ -299,10 +155,7 @@ class BagWriter:
 
     def _write_metadata(self) -> None:
         """metadata.yaml as it stands now, replaced atomically."""
-        text = yaml.safe_dump({"rosbag2_bagfile_information": self.metadata()}, sort_keys=False)
-        tmp = self.directory / ".metadata.yaml.tmp"
-        tmp.write_text(text)
-        os.replace(tmp, self.directory / "metadata.yaml")
+        write_metadata(self.directory, self.metadata())
         self._metadata_written = time.monotonic()
 
     def add_topic(self, topic: str, type_name: str, qos_profiles: list[dict]) -> None:
@@ -329,7 +182,7 @@ class BagWriter:
                     "topic_type_hash": digest,
                 },
             )
-            self._topics[(topic, type_name)] = _Topic(topic, type_name, qos_profiles, digest, channel)
+            self._topics[(topic, type_name)] = Topic(topic, type_name, qos_profiles, digest, channel)
             self._latest_type[topic] = type_name
             self._write_metadata()
 
@@ -384,43 +237,7 @@ class BagWriter:
 
     def metadata(self) -> dict:
         """metadata.yaml's content: the messages in chunks on disk."""
-        start = self._first or 0
-        duration = (self._last or 0) - start
-        on_disk = {key: self._on_disk.get(key, 0) for key in self._topics}
-        count = sum(on_disk.values())
-        return {
-            "version": BAG_VERSION,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": count,
-            "topics_with_message_count": [
-                {
-                    "topic_metadata": {
-                        "name": t.name,
-                        "type": t.type,
-                        "serialization_format": "cdr",
-                        "offered_qos_profiles": t.qos,
-                        "type_description_hash": t.hash,
-                    },
-                    "message_count": on_disk[key],
-                }
-                for key, t in self._topics.items()
-            ],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [self.file_name],
-            "files": [
-                {
-                    "path": self.file_name,
-                    "starting_time": {"nanoseconds_since_epoch": start},
-                    "duration": {"nanoseconds": duration},
-                    "message_count": count,
-                }
-            ],
-            "custom_data": None,
-            "ros_distro": "jazzy",
-        }
+        return bag_metadata(self._topics, self._on_disk, self._first, self._last, self.file_name)
 
     def _try_metadata(self) -> None:
         try:
