@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.cdpr_setup_stamp
 AOT     := $(CURDIR)/cdpr_workspace/compiled/_aot_index.py
 ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-.PHONY: setup test run bench fuzz load speed docs clean
+.PHONY: setup test run bench fuzz load speed docs performance clean
 
 CLOSURES := $(CURDIR)/cdpr_workspace/certify/_closure_cache.json
 WARM     := $(VENV)/.cdpr_numba_warm
@@ -87,6 +87,11 @@ docs: setup
 	$(PY) scripts/paper_cases.py
 	$(PY) scripts/parameter_table.py
 	$(ROS_ENV) $(PY) scripts/reliability_report.py
+
+# Regenerate docs/performance.md from the benchmarks (about 15 min on 2 cores;
+# ARGS="bench_ik bench_path" runs only those and keeps the other tables).
+performance: setup
+	$(ROS_ENV) $(PY) scripts/performance_report.py $(ARGS)
 
 clean:
 	rm -rf build $(VENV) *.egg-info cdpr_workspace/compiled/_aot.*.so $(AOT) $(CLOSURES)

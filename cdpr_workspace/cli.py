@@ -187,8 +187,8 @@ def _add_section(sub) -> None:
     sec.add_argument("--threads", type=int, default=1, metavar="N",
                      help="threads that solve the poses (default 1; 0: every core). The result does not depend "
                      "on it. One thread needs no numba when `make setup` compiled the kernels ahead of time: "
-                     "the command starts about 0.8 s sooner, more than a second thread saves on a section "
-                     "of less than a few seconds (docs/performance.md)")
+                     "the command starts sooner by the time numba takes to load, more than a second thread "
+                     "saves on a section of less than a few seconds (docs/performance.md)")
     sec.add_argument("--dpi", type=int, default=150, help="resolution of --plot (default 150; 20 to 1200)")
     sec.add_argument("--extent", choices=("workspace", "robot"), default="workspace",
                      help="--plot spans the workspace's border (default; the winches in an inset) or the robot")

@@ -2,9 +2,10 @@
 module for a fast start-up of the command line.
 
 Every kernel is a plain Python function decorated with :func:`kernel`.  Loading
-numba and initialising its compiler costs about 0.7 s per process, even when
-every kernel comes from numba's cache; a one-pose ``cdpr-workspace ik`` needs
-10 ms of compiled work, a 5 cm section 0.1 s.  So the kernel modules of the IK,
+numba and initialising its compiler costs a process many times the compiled
+work of a one-pose ``cdpr-workspace ik`` or a 5 cm section, even when every
+kernel comes from numba's cache (docs/performance.md, start-up of the command
+line).  So the kernel modules of the IK,
 the propagation and the polygons (AOT_MODULES) do not import numba: their
 kernels are :class:`Kernel` objects that, when called from Python before numba
 is loaded,

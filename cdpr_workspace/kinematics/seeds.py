@@ -16,8 +16,8 @@ from .continuation import kernel_model
 from .ik import newton, pose_geometry, solve_ik
 
 #: Seeds of the multi-start search when neither the seed nor the straight-cable
-#: start reaches a solution: about 60 ms instead of 200 ms for solve_ik's 600,
-#: and it still finds the slack-cable solutions of the tests.
+#: start reaches a solution: a third of solve_ik's 600, and it still finds the
+#: slack-cable solutions of the tests.
 SEARCH_SEEDS = 200
 #: Newton iterations from a seed: solve_ik's (ik.newton's default).
 NEWTON_ITERATIONS = 25
@@ -33,7 +33,7 @@ class SeedTable:
     used dropped).  A check's seed is then a function of the robot and its pose
     only, whatever was asked before, while most checks cost one short Newton run
     instead of the first-solution search (which needs a 200-seed search for about
-    half the poses near MARIONET-CRANE's start pose, ~50 ms).
+    half the poses near MARIONET-CRANE's start pose).
     """
 
     SPACING = 0.25  # m

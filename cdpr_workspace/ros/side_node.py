@@ -10,10 +10,10 @@ executor.  Its topics and services keep the main node's names
 (``<main node's full name>/<name>``).
 
 Spun by rclpy's SingleThreadedExecutor.  rclpy.experimental.EventsExecutor was
-measured in its place for check_pose (bench/bench_latency.py's path, client
-with no executor, three runs each): p50 0.61–0.68 ms against 0.52–0.62 ms, p99
-1.03–1.12 ms against 1.25–1.57 ms; and its ``spin()`` of a service spun at 100 %
-CPU without answering in this rclpy (7.1.6), where ``spin_once`` answered.
+measured in its place for check_pose (bench/bench_latency.py): no faster at the
+median, slower at the 99th percentile, and its ``spin()`` of a service spun at
+100 % CPU without answering in this rclpy (7.1.6), where ``spin_once``
+answered.  The latencies are in docs/performance.md.
 """
 
 from __future__ import annotations
