@@ -4,7 +4,7 @@ The node runs in-process (4-thread executor), the client in its own context;
 ROS traffic on loopback, in a domain reserved like the tests' (conftest.py).
 - feedback: the largest gap between two feedback messages of a 1 cm section;
 - cancel: time from sending the cancel request to receiving the (truncated)
-  result, for a 0.5 cm section canceled 0.3 to 0.9 s after its start.
+  result, for a 0.25 cm section (about 2 s) canceled 0.3 to 0.9 s after its start.
 Run: .venv/bin/python bench/bench_actions.py [RUNS]   (default 5)
 """
 
@@ -42,7 +42,7 @@ def main(runs: int) -> None:
               f"{np.median(gaps) * 1e3:.0f} ms median, {max(gaps) * 1e3:.0f} ms max over {runs} runs")
         latencies, phases = [], []
         for k in range(runs):
-            call = ActionCall(running, goal(0.005))
+            call = ActionCall(running, goal(0.0025))
             running.wait_for(lambda: False, 0.3 + 0.6 * k / max(runs - 1, 1))
             phases.append(call.feedback[-1][1].phase if call.feedback else "none")
             t0 = time.monotonic()
@@ -51,7 +51,7 @@ def main(runs: int) -> None:
             latencies.append(time.monotonic() - t0)
             assert answer.result.truncated_reason == CANCELED, answer.result.truncated_reason
             call.destroy()
-        print(f"cancel, 0.5 cm section: cancel sent -> truncated result received in "
+        print(f"cancel, 0.25 cm section: cancel sent -> truncated result received in "
               f"{np.median(latencies) * 1e3:.0f} ms median, {max(latencies) * 1e3:.0f} ms max over {runs} runs; "
               "phases at the cancel: "
               + ", ".join(f"{p} {phases.count(p)}" for p in sorted(set(phases))))

@@ -86,19 +86,23 @@ def previous_blocks() -> dict[str, str]:
 def main(names: list[str]) -> None:
     template = TEMPLATE.read_text()
     where = machine()
-    kept = previous_blocks()
+    blocks = previous_blocks()
+    commands = [m["command"].strip() for m in PLACEHOLDER.finditer(template)]
 
-    def block(match) -> str:
-        command = match["command"].strip()
+    def page() -> str:
+        # A benchmark not run yet keeps its table, or its placeholder line.
+        return PLACEHOLDER.sub(lambda m: blocks.get(m["command"].strip(), m[0]), template)
+
+    for command in commands:
         if names and not any(name in command.split()[0] for name in names):
-            if command not in kept:
-                raise SystemExit(f"performance_report: no table of {command} to keep; run it too")
-            return kept[command]
+            continue
         print(f"performance_report: {command}", file=sys.stderr, flush=True)
-        return run(command, where)
-
-    PAGE.write_text(PLACEHOLDER.sub(block, template))
-    print(f"performance_report: wrote {PAGE.relative_to(ROOT)}", file=sys.stderr)
+        blocks[command] = run(command, where)
+        PAGE.write_text(page())  # what is measured is kept, whatever fails next
+    missing = [c for c in commands if c not in blocks]
+    PAGE.write_text(page())
+    print(f"performance_report: wrote {PAGE.relative_to(ROOT)}" + (f"; not measured yet: {', '.join(missing)}"
+                                                                     if missing else ""), file=sys.stderr)
 
 
 if __name__ == "__main__":
