@@ -19,8 +19,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from bench_ik import machine  # noqa: E402
-from test.ros_fixtures import Running, spin_until_done  # noqa: E402
-from test.test_ros_package import ActionCall, goal  # noqa: E402
+from test.support.ros_fixtures import Running, spin_until_done  # noqa: E402
+from test.support.ros_fixtures import ActionCall, goal  # noqa: E402
 
 from cdpr_workspace.section.border import CANCELED  # noqa: E402
 

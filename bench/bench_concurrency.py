@@ -23,8 +23,8 @@ import test.conftest  # noqa: E402,F401  (a ROS domain of this run's own, never 
 import numpy as np  # noqa: E402
 
 from bench_ik import machine  # noqa: E402
-from test.ros_fixtures import ClientThread  # noqa: E402
-from test.test_node import pose  # noqa: E402
+from test.support.ros_fixtures import ClientThread  # noqa: E402
+from test.support.ros_fixtures import pose  # noqa: E402
 
 from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK  # noqa: E402
 

@@ -30,8 +30,8 @@ import test.conftest  # noqa: E402,F401  (reserves this run's ROS domain)
 import numpy as np  # noqa: E402
 
 from bench_ik import machine  # noqa: E402
-from test.ros_fixtures import Running, spin_until_done  # noqa: E402
-from test.test_node import pose  # noqa: E402
+from test.support.ros_fixtures import Running, spin_until_done  # noqa: E402
+from test.support.ros_fixtures import pose  # noqa: E402
 
 from cdpr_workspace.ros.qos import CLIENT_QOS  # noqa: E402
 from cdpr_workspace_msgs.srv import CheckPose  # noqa: E402

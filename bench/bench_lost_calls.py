@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 
 from bench_concurrency import load  # noqa: E402
 from bench_ik import machine  # noqa: E402
-from test.ros_fixtures import ClientThread  # noqa: E402
+from test.support.ros_fixtures import ClientThread  # noqa: E402
 
 PROCESSES, THREADS = 5, 10
 #: A call is counted lost when it has no answer after this long [s] (then sent again).

@@ -112,8 +112,8 @@ def ros(calls: int = 50, queries: int = 1000) -> None:
     from cdpr_workspace_msgs.msg import Reachability
     from cdpr_workspace.ros.qos import CLIENT_QOS
     from cdpr_workspace_msgs.srv import CheckPath
-    from test.ros_fixtures import Running, spin_until_done
-    from test.test_node import pose
+    from test.support.ros_fixtures import Running, spin_until_done
+    from test.support.ros_fixtures import pose
 
     node = subprocess.Popen([sys.executable, *os.environ.get("BENCH_NODE", "-m cdpr_workspace.cli").split(), "serve",
                              "--ros-args", "-r", "__node:=path_bench", "-p", "compute_on_start:=false"],
@@ -207,8 +207,8 @@ def echo_server() -> None:
 def echo(queries: int = 500) -> None:
     from geometry_msgs.msg import PoseStamped
 
-    from test.ros_fixtures import Running
-    from test.test_node import pose
+    from test.support.ros_fixtures import Running
+    from test.support.ros_fixtures import pose
 
     server = subprocess.Popen([sys.executable, __file__, "--echo-server"], stderr=subprocess.DEVNULL)
     client = Running.client_only()

@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
 
 from bench_ik import machine  # noqa: E402
-from test.ros_fixtures import Running, spin_until_done  # noqa: E402
+from test.support.ros_fixtures import Running, spin_until_done  # noqa: E402
 from test.test_ros_package import goal, ik_pose  # noqa: E402
 
 from cdpr_workspace.ros.qos import CLIENT_QOS, action_services  # noqa: E402

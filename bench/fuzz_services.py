@@ -20,10 +20,10 @@ import numpy as np  # noqa: E402
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 
 from bench_ik import machine  # noqa: E402
-from test.fuzz_strategies import SERVICES, check_answer  # noqa: E402
-from test.ros_fixtures import Running, spin_until_done  # noqa: E402
+from test.support.fuzz_strategies import SERVICES, check_answer  # noqa: E402
+from test.support.ros_fixtures import Running, spin_until_done  # noqa: E402
 from test.test_fuzz import FUZZ_PARAMETERS  # noqa: E402
-from test.test_node import pose  # noqa: E402
+from test.support.ros_fixtures import pose  # noqa: E402
 
 from cdpr_workspace_msgs.srv import SolveIK  # noqa: E402
 

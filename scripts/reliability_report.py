@@ -19,8 +19,8 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 import test.conftest  # noqa: E402,F401  (a ROS domain of this run's own, never the environment's)
 
 from cdpr_workspace.cli import main as cli_main  # noqa: E402
-from test.bad_inputs import ALL, SERVICE_NAMES, cli_argv, refusal, service_request  # noqa: E402
-from test.ros_fixtures import Running  # noqa: E402
+from test.support.bad_inputs import ALL, SERVICE_NAMES, cli_argv, refusal, service_request  # noqa: E402
+from test.support.ros_fixtures import Running  # noqa: E402
 
 
 def run_cli(entry, directory) -> str:

@@ -8,7 +8,7 @@ import pytest
 
 from cdpr_workspace.cli import main
 
-from .bad_inputs import ALL, SERVICE_NAMES, cli_argv, refusal, service_request
+from test.support.bad_inputs import ALL, SERVICE_NAMES, cli_argv, refusal, service_request
 
 CLI = [e for e in ALL if e.cli is not None]
 SERVICE = [e for e in ALL if e.service is not None]
@@ -33,7 +33,7 @@ def test_command_line(entry, tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def running():
-    from .ros_fixtures import Running
+    from test.support.ros_fixtures import Running
 
     r = Running({"default_alpha": 0.05})
     yield r
@@ -50,7 +50,7 @@ def test_service(entry, running):
     # The node still answers a valid request correctly.
     from cdpr_workspace_msgs.srv import SolveIK
 
-    from .test_node import pose
+    from test.support.ros_fixtures import pose
 
     again = running.call(SolveIK, "solve_ik", SolveIK.Request(pose=pose(3.0, 8.0, 2.0)))
     assert again.success and 9.0 < min(again.solutions[0].rest_length) < 10.0

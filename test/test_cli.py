@@ -250,7 +250,7 @@ def test_section_on_a_robot_file_without_cross_section_names_it(tmp_path, capsys
     says so (it said "no IK solution reached at (0.0, 0.0, 0.0) m")."""
     import yaml
 
-    from .conftest import robot_dict
+    from test.support.robots import robot_dict
 
     data = robot_dict()
     data.pop("cross_section", None)

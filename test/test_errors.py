@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 from cdpr_workspace.errors import InputError, OperationError
-from test.test_layering import MODULES
+from test.support.imports import MODULES
 
 
 def test_every_error_class_of_the_package_has_the_one_base():

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from .ros_fixtures import Running  # noqa: F401  (ROS or skip)
+from test.support.ros_fixtures import Running  # noqa: F401  (ROS or skip)
 
 from cdpr_workspace.ros.settings import PARAMETERS, check_parameter_files  # noqa: E402
 

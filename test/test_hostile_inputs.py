@@ -6,10 +6,8 @@ queries that never mislead."""
 from __future__ import annotations
 
 import math
-import socket
 import subprocess
 import sys
-import threading
 import time
 import tracemalloc
 
@@ -25,6 +23,8 @@ from cdpr_workspace.model.conditions import ConditionError, resolve
 from cdpr_workspace.model.config_file import ECHO_CHARS
 from cdpr_workspace.reach.path import PathError, read_path_file
 
+from test.support.network import Listener
+
 CLI = [sys.executable, "-m", "cdpr_workspace.cli"]
 
 
@@ -37,35 +37,6 @@ def one_line_error(capsys, argv, needle: str) -> str:
 
 
 # -- 1. no code from the network ----------------------------------------------------
-
-
-class Listener:
-    """A TCP port on loopback that counts the connections made to it."""
-
-    def __init__(self):
-        self.sock = socket.socket()
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.listen(8)
-        self.sock.settimeout(0.2)
-        self.port = self.sock.getsockname()[1]
-        self.connections = 0
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    def _run(self):
-        while not self.stop.is_set():
-            try:
-                conn, _ = self.sock.accept()
-            except OSError:
-                continue
-            self.connections += 1
-            conn.close()
-
-    def close(self):
-        self.stop.set()
-        self.thread.join(2)
-        self.sock.close()
 
 
 def test_a_scheduler_not_in_the_allowlist_is_never_contacted():

@@ -6,13 +6,11 @@ reach, certify <- atlas <- report <- the front ends), there is no import circle,
 and no module imports another's private name.
 """
 
-import ast
 import subprocess
 import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-PACKAGE = ROOT / "cdpr_workspace"
+from test.support.imports import MODULES, ROOT, imports_of
+
 #: Layer of each top-level part of the package: a module imports only parts of
 #: a lower layer and its own part.  section, reach and certify are siblings:
 #: none imports another.
@@ -22,44 +20,6 @@ LAYERS = {
 }
 ROS_PACKAGES = ("rclpy", "sensor_msgs", "geometry_msgs", "cdpr_workspace_msgs", "visualization_msgs", "std_msgs",
                 "builtin_interfaces", "diagnostic_msgs", "rosbag2_py")
-
-
-def _modules() -> dict[str, Path]:
-    found = {}
-    for path in PACKAGE.rglob("*.py"):
-        if "__pycache__" in path.parts:
-            continue
-        parts = list(path.relative_to(ROOT).with_suffix("").parts)
-        if parts[-1] == "__init__":
-            parts = parts[:-1]
-        found[".".join(parts)] = path
-    return found
-
-
-MODULES = _modules()
-
-
-def _imports(module: str) -> list[tuple[str, str, int]]:
-    """(imported module, imported name or "", line) of every import of ``module``
-    within the package, at any depth of its source."""
-    path = MODULES[module]
-    package = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
-    found = []
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[: len(package.split(".")) - node.level + 1]
-                target = ".".join(base + ([node.module] if node.module else []))
-            else:
-                target = node.module or ""
-            if target.split(".")[0] != "cdpr_workspace":
-                continue
-            for alias in node.names:
-                full = f"{target}.{alias.name}"
-                found.append((full, "", node.lineno) if full in MODULES else (target, alias.name, node.lineno))
-        elif isinstance(node, ast.Import):
-            found += [(a.name, "", node.lineno) for a in node.names if a.name.split(".")[0] == "cdpr_workspace"]
-    return found
 
 
 def _part(module: str) -> str:
@@ -74,7 +34,7 @@ def test_the_parts_of_the_package_are_the_layers():
 def test_imports_point_down_the_layers():
     wrong = []
     for module in MODULES:
-        for target, _, line in _imports(module):
+        for target, _, line in imports_of(module):
             a, b = _part(module), _part(target)
             if a != b and not LAYERS[b] < LAYERS[a]:
                 wrong.append(f"{module}:{line} imports {target} ({a or 'package'} is not above {b or 'package'})")
@@ -82,7 +42,7 @@ def test_imports_point_down_the_layers():
 
 
 def test_no_import_circle():
-    graph = {m: {t for t, _, _ in _imports(m) if t in MODULES and t != m} for m in MODULES}
+    graph = {m: {t for t, _, _ in imports_of(m) if t in MODULES and t != m} for m in MODULES}
     # Depth-first search with colours; a grey target is a circle.
     colour, circles = dict.fromkeys(graph, 0), []
 
@@ -106,7 +66,7 @@ def test_no_private_name_crosses_modules():
     generated _aot) are used by that module (package) alone."""
     crossing = []
     for module in MODULES:
-        for target, name, line in _imports(module):
+        for target, name, line in imports_of(module):
             leaf = target.rsplit(".", 1)[-1]
             own_package = target == module.rsplit(".", 1)[0]  # e.g. compiled.jit importing compiled._aot
             if name.startswith("_") and target != module and not own_package:
@@ -133,5 +93,5 @@ def test_no_ros_import_in_core_sources():
         assert "import rclpy" not in text and "from rclpy" not in text, module
         # cli.py imports the ROS layer inside the serve, call and record commands only
         # (the test above checks that importing it loads no ROS module).
-        ros = [t for t, _, _ in _imports(module) if _part(t) == "ros"]
+        ros = [t for t, _, _ in imports_of(module) if _part(t) == "ros"]
         assert not ros or module == "cdpr_workspace.cli", (module, ros)

@@ -14,7 +14,7 @@ from typing import Callable
 
 import yaml
 
-from .conftest import robot_dict
+from test.support.robots import robot_dict
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from .ros_fixtures import Running
+from test.support.ros_fixtures import Running
 
 from geometry_msgs.msg import Pose, PoseStamped  # noqa: E402
 from nav_msgs.msg import Path  # noqa: E402

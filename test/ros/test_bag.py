@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from .ros_fixtures import Running
+from test.support.ros_fixtures import Running
 
 from mcap.reader import make_reader  # noqa: E402
 from mcap_ros2.reader import read_ros2_messages  # noqa: E402

@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from .ros_fixtures import Running
+from test.support.ros_fixtures import Running
 
 from geometry_msgs.msg import Pose, PoseStamped  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
@@ -49,7 +49,7 @@ def atlas_result(running, goal, timeout=60.0):
 
 def test_an_atlas_goal_cannot_name_a_scheduler(running):
     """The code-execution case: refused by default, the allowlist named, nothing contacted."""
-    from .test_hostile_inputs import Listener
+    from test.support.network import Listener
 
     listener = Listener()
     try:

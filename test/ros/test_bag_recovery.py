@@ -18,7 +18,7 @@ from std_msgs.msg import String
 from cdpr_workspace.ros.bag import BagWriter
 from cdpr_workspace.ros.bag import recover
 
-from .test_bag_crash import mcap_count, rosbags_strings
+from test.support.bags import mcap_count, rosbags_strings
 
 CLI = [sys.executable, "-m", "cdpr_workspace.cli"]
 

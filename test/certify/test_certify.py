@@ -5,12 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from scipy.optimize import root
 
 from cdpr_workspace.kinematics import ik
 from cdpr_workspace import solve_ik
 from cdpr_workspace.section.border import SectionRequest, cross_section
-from cdpr_workspace.certify.poses import certify
+from cdpr_workspace.certify.poses import CLOSURE_VARIANTS, certify
 
 Z = 2.0
 
@@ -82,7 +83,7 @@ def test_the_figure_marks_the_uncertified_in_poses(robot, tmp_path):
     from cdpr_workspace.certify.poses import certify_section
     from cdpr_workspace.report.plotting import plot_section
 
-    from .conftest import legend_texts
+    from test.support.figures import legend_texts
 
     s = cross_section(robot, SectionRequest(altitude=Z, alpha=0.1, start=(3.0, 8.0), conditions=("ground",)))
     certificates = certify_section(robot, s, vertices=False)
@@ -105,3 +106,50 @@ def test_the_cached_closure_sources_are_sympys_derivation():
         warnings.simplefilter("error")  # a cache miss warns: it must not happen after make setup
         cached = closure_sources(False, False, False)
     assert cached == _derive_sources(False, False, False)
+
+
+#: (fx, fz, L0) per cable: taut (fz > w L0), sagging (0 < fz < w L0), hanging
+#: below its winch (fz < 0), and a light, long, slack one.
+CABLE_STATES = [(1000.0, 500.0, 10.0), (200.0, 3.0, 12.0), (300.0, -40.0, 8.0), (5.0, 1.0, 40.0)]
+
+
+@pytest.mark.parametrize("third, same_sign, fast", CLOSURE_VARIANTS)
+def test_the_certifications_closure_is_the_cable_models(robot, third, same_sign, fast):
+    """The Irvine closure is written twice, on purpose: model/cable.py in its
+    cancellation-free floating-point form (what every solver runs), and here in
+    sympy, whose exact derivatives the certificates evaluate in ball arithmetic.
+    They must be one formula: values and gradients agree to 1e-10 relative at
+    taut, sagging, hanging and slack cables, and the Hessians equal a central
+    difference of cable.py's gradient (the same-sign variant only where fz and
+    fz - w L0 have one sign, the only place it is used)."""
+    from flint import arb
+
+    from cdpr_workspace.certify.poses import closure_functions
+    from cdpr_workspace.model.cable import closure_scalar
+
+    _, values, gradients, hessians = closure_functions(third, same_sign, fast)[:4]
+    w, ea = robot.cable_weight, robot.stiffness
+    tested = 0
+    for fx, fz, l0 in CABLE_STATES:
+        if same_sign and not fz * (fz - w * l0) > 0:
+            continue
+        tested += 1
+        balls = [arb(v) for v in (fx, fz, l0, w, ea)]
+        x, z, x_fx, mixed, x_l, z_fz, z_l = closure_scalar(fx, fz, l0, w, ea)
+        got = [float(v.mid()) for v in values(*balls)]
+        assert got == pytest.approx([x, z], rel=1e-10, abs=1e-12)
+        grad = [[float(v.mid()) for v in row] for row in gradients(*balls)]
+        assert grad[0] == pytest.approx([x_fx, mixed, x_l], rel=1e-9, abs=1e-14)
+        assert grad[1] == pytest.approx([mixed, z_fz, z_l], rel=1e-9, abs=1e-14)
+        hess = [[[float(v.mid()) for v in line] for line in plane] for plane in hessians(*balls)]
+        point = np.array([fx, fz, l0])
+        for k in range(3):
+            step = np.zeros(3)
+            step[k] = 1e-5 * max(abs(point[k]), 1.0)
+            up = closure_scalar(*(point + step), w, ea)
+            down = closure_scalar(*(point - step), w, ea)
+            for r, (a, b, c) in enumerate(((2, 3, 4), (3, 5, 6))):
+                column = [(up[m] - down[m]) / (2 * step[k]) for m in (a, b, c)]
+                scale = max(abs(v) for v in column) + 1e-12
+                assert np.allclose([hess[r][j][k] for j in range(3)], column, rtol=1e-5, atol=1e-6 * scale)
+    assert tested >= 2

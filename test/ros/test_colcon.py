@@ -18,13 +18,13 @@ from pathlib import Path
 
 import pytest
 
-from .ros_fixtures import Running
+from test.support.ros_fixtures import Running
 
 from geometry_msgs.msg import Pose  # noqa: E402
 
 from cdpr_workspace_msgs.srv import SolveIK  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 VENV_BIN = Path(sys.executable).parent
 BASE_PATHS = ["src", "src/cdpr_workspace/msg_defs"]
 

@@ -5,7 +5,6 @@ need it are skipped where it was not built (a colcon install, say).
 """
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -14,19 +13,12 @@ import numpy as np
 import pytest
 
 from cdpr_workspace.compiled import jit
+from test.support.processes import fresh
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 built = pytest.mark.skipif(not any((ROOT / "cdpr_workspace" / "compiled").glob("_aot.*.so")), reason="no _aot module built")
 POSES = (["--position", "3", "8", "2"], ["--position", "1", "5", "2"], ["--position", "0.5", "10", "1"],
          ["--position", "4", "6", "3", "--all"], ["--position", "2", "8", "2", "--rpy", "0.1", "0", "0.3"])
-
-
-def _fresh(code: str, **env) -> str:
-    """Run ``code`` in a fresh interpreter (nothing loaded yet); its stdout."""
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=300,
-                          env={**os.environ, **env})
-    assert done.returncode == 0, done.stderr
-    return done.stdout
 
 
 #: A command run in a fresh interpreter on each argument list, the answers'
@@ -52,8 +44,8 @@ def test_the_ik_command_runs_without_numba_and_answers_as_numba_does():
     """The ik command on the AOT module never loads numba, and its answers
     (every float to the last digit) are those of numba's JIT, at poses the
     build trained on and at others, including a multi-start search."""
-    aot = json.loads(_fresh(COMMAND_RUN.format(command="ik", runs=POSES)))
-    jitted = json.loads(_fresh(COMMAND_RUN.format(command="ik", runs=POSES), CDPR_WORKSPACE_AOT="0"))
+    aot = json.loads(fresh(COMMAND_RUN.format(command="ik", runs=POSES)))
+    jitted = json.loads(fresh(COMMAND_RUN.format(command="ik", runs=POSES), CDPR_WORKSPACE_AOT="0"))
     assert aot["numba"] is False and jitted["numba"] is True
     assert aot["answers"] == jitted["answers"]
     # (1, 5, 2): a slack cable, the multi-start search, which finds no solution.
@@ -75,14 +67,14 @@ def test_the_section_command_on_one_thread_runs_without_numba_and_answers_as_num
     """`section` (one thread, its default) on the AOT module: the propagation
     and the polygons without loading numba, and JSON answers equal, to every
     digit, to numba's JIT; with --threads 2, numba's pool, and the same answer."""
-    aot = json.loads(_fresh(COMMAND_RUN.format(command="section", runs=SECTIONS)))
-    jitted = json.loads(_fresh(COMMAND_RUN.format(command="section", runs=SECTIONS), CDPR_WORKSPACE_AOT="0"))
+    aot = json.loads(fresh(COMMAND_RUN.format(command="section", runs=SECTIONS)))
+    jitted = json.loads(fresh(COMMAND_RUN.format(command="section", runs=SECTIONS), CDPR_WORKSPACE_AOT="0"))
     assert aot["numba"] is False and jitted["numba"] is True
     assert aot["answers"] == jitted["answers"]
     reasons = [a["stats"]["truncated_reason"] for a in aot["answers"]]
     assert reasons[:3] == [""] * 3 and "bounding region" in reasons[3] and "budget" in reasons[4]
     assert aot["answers"][0]["stats"]["polygon_vertices"] > 0 and aot["answers"][2]["stats"]["border_poses"] > 100
-    pooled = json.loads(_fresh(COMMAND_RUN.format(command="section", runs=[SECTIONS[0] + ["--threads", "2"]])))
+    pooled = json.loads(fresh(COMMAND_RUN.format(command="section", runs=[SECTIONS[0] + ["--threads", "2"]])))
     assert pooled["numba"] is True and pooled["answers"] == aot["answers"][:1]
 
 
@@ -98,7 +90,7 @@ from cdpr_workspace.section.border import SectionRequest, cross_section
 result = cross_section(load_robot(), SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0)))
 print(threads.default_threads(), result.stats["border_poses"], "numba" in sys.modules)
 """
-    one, border, loaded = _fresh(code, NUMBA_NUM_THREADS="1").split()
+    one, border, loaded = fresh(code, NUMBA_NUM_THREADS="1").split()
     assert (one, loaded) == ("1", "False") and int(border) > 100
 
 
@@ -118,14 +110,14 @@ x_b, z_b = np.linspace(3.0, 8.0, 6), np.linspace(-10.0, -5.0, 6)
 value = ik_kernel.escape_margin({y}, x_b, z_b, 1000.0, 10.0, 1e-6)
 print(repr(float(value)), "numba" in sys.modules)
 """
-    reference, loaded = _fresh(code.format(setup="", y="y"), CDPR_WORKSPACE_AOT="0").split()
+    reference, loaded = fresh(code.format(setup="", y="y"), CDPR_WORKSPACE_AOT="0").split()
     assert loaded == "True"
-    stale = _fresh(code.format(setup="jit.source_hash = lambda: 0", y="y")).split()
+    stale = fresh(code.format(setup="jit.source_hash = lambda: 0", y="y")).split()
     assert stale == [reference, "True"]
-    float32 = _fresh(code.format(setup="", y="y.astype(np.float32)")).split()
+    float32 = fresh(code.format(setup="", y="y.astype(np.float32)")).split()
     assert float32[1] == "True" and float(float32[0]) == pytest.approx(float(reference), rel=1e-6)
-    fresh = _fresh(code.format(setup="", y="y")).split()
-    assert fresh == [reference, "False"]
+    from_aot = fresh(code.format(setup="", y="y")).split()
+    assert from_aot == [reference, "False"]
 
 
 def test_type_of_spells_numba_types():
@@ -177,7 +169,7 @@ with ThreadPoolExecutor(8) as pool:
     answers = list(pool.map(lambda p: solve_ik(robot, p)[0].rest_length.tolist(), poses))
 print(json.dumps({"answers": answers, "numba": "numba" in sys.modules}))
 """
-    threaded = json.loads(_fresh(code, CDPR_WORKSPACE_AOT="0"))
+    threaded = json.loads(fresh(code, CDPR_WORKSPACE_AOT="0"))
     answers = threaded["answers"]
     assert threaded["numba"] and answers[:4] == answers[4:] and all(len(a) == 6 for a in answers)
 

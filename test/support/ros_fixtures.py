@@ -16,8 +16,12 @@ from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noq
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
+from geometry_msgs.msg import Pose  # noqa: E402
+from rclpy.action import ActionClient  # noqa: E402
+
 from cdpr_workspace.ros.node import WorkspaceNode  # noqa: E402
-from cdpr_workspace.ros.qos import CLIENT_QOS  # noqa: E402
+from cdpr_workspace.ros.qos import CLIENT_QOS, action_services  # noqa: E402
+from cdpr_workspace_msgs.action import ComputeCrossSection  # noqa: E402
 
 
 def spin_until_done(executor, future, timeout: float) -> None:
@@ -175,3 +179,45 @@ class ClientThread(threading.Thread):
             executor.shutdown()
             node.destroy_node()
             rclpy.shutdown(context=context)
+
+
+def pose(x, y, z, q=(0.0, 0.0, 0.0, 1.0)):
+    p = Pose()
+    p.position.x, p.position.y, p.position.z = x, y, z
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
+    return p
+
+
+def goal(alpha: float, conditions=("tension", "ground")) -> ComputeCrossSection.Goal:
+    g = ComputeCrossSection.Goal()
+    g.alpha = alpha
+    g.conditions = list(conditions)
+    return g
+
+
+class ActionCall:
+    """One goal sent through an ActionClient of the running fixture's client node."""
+
+    def __init__(self, running: Running, g):
+        self.running = running
+        self.client = ActionClient(running.client_node, ComputeCrossSection, f"/{running.name}/compute_cross_section",
+                                   **action_services(CLIENT_QOS))
+        assert self.client.wait_for_server(timeout_sec=10.0)
+        self.feedback: list[tuple[float, object]] = []
+        sent = self.client.send_goal_async(g, feedback_callback=lambda m: self.feedback.append(
+            (time.monotonic(), m.feedback)))
+        spin_until_done(running.client_executor, sent, 10.0)
+        self.handle = sent.result()
+        assert self.handle.accepted
+        self.result_future = self.handle.get_result_async()
+
+    def wait(self, timeout=120.0):
+        spin_until_done(self.running.client_executor, self.result_future, timeout)
+        assert self.result_future.done(), "no result"
+        return self.result_future.result()
+
+    def spin_until(self, predicate, timeout=30.0) -> bool:
+        return self.running.wait_for(predicate, timeout)
+
+    def destroy(self):
+        self.client.destroy()

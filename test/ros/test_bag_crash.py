@@ -19,9 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from .ros_fixtures import Running
+from test.support.ros_fixtures import Running
 
-from mcap.reader import NonSeekingReader, make_reader  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
@@ -30,30 +29,10 @@ from std_msgs.msg import String  # noqa: E402
 
 from cdpr_workspace.ros.bag import BagWriter, new_bag_directory  # noqa: E402
 from cdpr_workspace.ros.bag import recover  # noqa: E402
+from test.support.bags import has_summary, mcap_count, rosbags_strings  # noqa: E402
 
 CLI = [sys.executable, "-m", "cdpr_workspace.cli"]
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def rosbags_strings(bag: Path) -> list[str]:
-    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        return [reader.deserialize(raw, conn.msgtype).data for conn, _, raw in reader.messages()
-                if conn.msgtype == "std_msgs/msg/String"]
-
-
-def mcap_count(bag: Path) -> tuple[int, int]:
-    (file,) = bag.glob("*.mcap")
-    with open(file, "rb") as f:
-        seeking = sum(1 for _ in make_reader(f).iter_messages())
-    with open(file, "rb") as f:
-        streaming = sum(1 for _ in NonSeekingReader(f).iter_messages())
-    return seeking, streaming
-
-
-def has_summary(bag: Path) -> bool:
-    (file,) = bag.glob("*.mcap")
-    with open(file, "rb") as f:
-        return make_reader(f).get_summary() is not None
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_a_killed_recorder_leaves_every_message_readable(tmp_path):

@@ -9,7 +9,7 @@ import pytest
 
 from cdpr_workspace.compiled import jit, threads
 
-from .test_jit import _fresh
+from test.support.processes import fresh
 
 
 @pytest.fixture
@@ -73,7 +73,7 @@ except SectionError as error:
     refused = str(error)
 print(json.dumps({"default": threads.default_threads(), "areas": areas, "refused": refused}))
 """
-    out = json.loads(_fresh(code, NUMBA_THREADING_LAYER="workqueue"))
+    out = json.loads(fresh(code, NUMBA_THREADING_LAYER="workqueue"))
     assert out["default"] == 1 and len(set(out["areas"][0::2])) == 1 and len(set(out["areas"][1::2])) == 1
     if numba.config.NUMBA_NUM_THREADS > 1:
         assert "no thread-safe layer" in out["refused"]

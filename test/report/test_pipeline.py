@@ -5,7 +5,7 @@ import pytest
 from cdpr_workspace.report import pipeline
 from cdpr_workspace.report.pipeline import CERTIFICATION_CUT, NO_CLOSED_BORDER, run_section
 from cdpr_workspace.section.border import SectionRequest
-from test.test_layering import MODULES, _imports
+from test.support.imports import MODULES, imports_of
 
 CASE3 = dict(altitude=2.0, start=(3.0, 8.0), conditions=("tension", "ground"))
 
@@ -46,5 +46,5 @@ def test_a_canceled_section_is_not_certified(robot):
 @pytest.mark.parametrize("name", ["certify_section", "certify_section_cells"])
 def test_the_front_ends_certify_through_the_pipeline_only(name):
     """The command line and the node orchestrate nothing of their own."""
-    users = sorted(m for m in MODULES for _, imported, _ in _imports(m) if imported == name)
+    users = sorted(m for m in MODULES for _, imported, _ in imports_of(m) if imported == name)
     assert users == [pipeline.__name__], users

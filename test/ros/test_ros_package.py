@@ -17,8 +17,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from .conftest import robot_dict
-from .ros_fixtures import Running, spin_until_done
+from test.support.robots import robot_dict
+from test.support.ros_fixtures import ActionCall, Running, goal, spin_until_done
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import Pose  # noqa: E402
@@ -34,7 +34,7 @@ from cdpr_workspace.ros.qos import CLIENT_QOS, action_services  # noqa: E402
 from cdpr_workspace_msgs.action import ComputeCrossSection  # noqa: E402
 from cdpr_workspace_msgs.srv import SolveIK  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NODE_EXE = Path(sys.executable).parent.parent / "lib" / "cdpr_workspace" / "workspace_node"
 
 
@@ -43,41 +43,6 @@ def running():
     r = Running({"default_alpha": 0.05})
     yield r
     r.stop()
-
-
-def goal(alpha: float, conditions=("tension", "ground")) -> ComputeCrossSection.Goal:
-    g = ComputeCrossSection.Goal()
-    g.alpha = alpha
-    g.conditions = list(conditions)
-    return g
-
-
-class ActionCall:
-    """One goal sent through an ActionClient of the running fixture's client node."""
-
-    def __init__(self, running: Running, g):
-        self.running = running
-        self.client = ActionClient(running.client_node, ComputeCrossSection, f"/{running.name}/compute_cross_section",
-                                   **action_services(CLIENT_QOS))
-        assert self.client.wait_for_server(timeout_sec=10.0)
-        self.feedback: list[tuple[float, object]] = []
-        sent = self.client.send_goal_async(g, feedback_callback=lambda m: self.feedback.append(
-            (time.monotonic(), m.feedback)))
-        spin_until_done(running.client_executor, sent, 10.0)
-        self.handle = sent.result()
-        assert self.handle.accepted
-        self.result_future = self.handle.get_result_async()
-
-    def wait(self, timeout=120.0):
-        spin_until_done(self.running.client_executor, self.result_future, timeout)
-        assert self.result_future.done(), "no result"
-        return self.result_future.result()
-
-    def spin_until(self, predicate, timeout=30.0) -> bool:
-        return self.running.wait_for(predicate, timeout)
-
-    def destroy(self):
-        self.client.destroy()
 
 
 def test_action_gives_feedback_during_a_1cm_section(running, robot):
@@ -335,17 +300,17 @@ def ik_pose() -> Pose:
 
 
 def test_call_section_leaves_unset_options_to_the_node_and_shows_progress():
-    from .test_node import _cli
+    from test.support.processes import cli_json
 
     running = Running({"default_alpha": 0.1, "max_poses": 400, "default_conditions": ["ground"]},
                       name="defaults_workspace")
     try:
-        code, out, err = _cli("call", "section", "--node", "/defaults_workspace", "--polygon-tolerance", "0")
+        code, out, err = cli_json("call", "section", "--node", "/defaults_workspace", "--polygon-tolerance", "0")
         assert code == 0, err
         assert out["alpha"] == pytest.approx(0.1) and out["conditions"] == ["singular", "no_solution", "ground"]
         assert out["stats"]["truncated"] and "pose budget of 400" in out["stats"]["truncated_reason"]
         assert "cdpr-workspace: start: 0 poses solved" in err  # the action's feedback
-        code, out, err = _cli("call", "section", "--node", "/defaults_workspace", "--alpha", "0.2", "--quiet",
+        code, out, err = cli_json("call", "section", "--node", "/defaults_workspace", "--alpha", "0.2", "--quiet",
                               "--max-poses", "100000")
         assert code == 0 and out["alpha"] == pytest.approx(0.2) and not out["stats"]["truncated"]
         assert "poses solved," not in err

@@ -8,7 +8,7 @@ import yaml
 
 from cdpr_workspace.model.robot import ConfigError, load_robot, robot_from_dict
 
-from .conftest import robot_dict
+from test.support.robots import robot_dict
 
 
 def test_reference_robot_in_si_units(robot):

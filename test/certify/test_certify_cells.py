@@ -19,7 +19,7 @@ from cdpr_workspace.certify.krawczyk import CellCertificate, certify_cell
 from cdpr_workspace.model.conditions import Limits, limits_vector, margin_of
 from cdpr_workspace.model.robot import robot_from_dict
 
-from .conftest import robot_dict
+from test.support.robots import robot_dict
 
 Z = 2.0
 
@@ -289,7 +289,7 @@ def test_the_figure_shades_the_cells(weightless, tmp_path):
     areas in the legend."""
     from cdpr_workspace.report.plotting import plot_section
 
-    from .conftest import legend_texts
+    from test.support.figures import legend_texts
 
     robot, section, cells, _, _ = weightless
     captured = legend_texts(lambda: plot_section(section, robot, tmp_path / "cells.png", cells=cells))

@@ -12,7 +12,7 @@ from cdpr_workspace.kinematics import ik
 from cdpr_workspace.model.pose import PoseError, rpy_to_matrix
 from cdpr_workspace.model.robot import robot_from_dict
 
-from .conftest import robot_dict
+from test.support.robots import robot_dict
 
 
 def independent_check(robot, position, rotation, solution):

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from .fuzz_strategies import SERVICES, check_answer
+from test.support.fuzz_strategies import SERVICES, check_answer
 
 from cdpr_workspace_msgs.srv import SolveIK  # noqa: E402
 
@@ -16,7 +16,7 @@ FUZZ_PARAMETERS = {"max_poses": 3000, "time_budget": 1.0, "default_alpha": 0.1}
 
 @pytest.fixture(scope="module")
 def running():
-    from .ros_fixtures import Running
+    from test.support.ros_fixtures import Running
 
     r = Running(FUZZ_PARAMETERS)
     yield r
@@ -25,14 +25,14 @@ def running():
 
 @pytest.mark.parametrize("service", list(SERVICES))
 def test_fuzz_service(running, service):
-    from .test_node import pose
+    from test.support.ros_fixtures import pose
 
     srv_type, strategy = SERVICES[service]
     client = running.client(srv_type, service)
     valid = running.client(SolveIK, "solve_ik")
 
     def call(c, request):
-        from .ros_fixtures import spin_until_done
+        from test.support.ros_fixtures import spin_until_done
 
         future = c.call_async(request)
         spin_until_done(running.client_executor, future, 60)

@@ -252,7 +252,7 @@ def _same_border(a, b):
 @pytest.mark.parametrize("alpha", [0.02, 0.01])
 @pytest.mark.parametrize("case", sorted(PAPER_CASES))
 def test_compiled_propagation_equals_the_python_reference(robot, case, alpha):
-    from .reference_border import reference_cross_section
+    from test.support.reference_border import reference_cross_section
 
     req = request(alpha, conditions=PAPER_CASES[case], polygon_tolerance=None)
     _same_border(cross_section(robot, req), reference_cross_section(robot, req))
@@ -266,7 +266,7 @@ def test_compiled_propagation_equals_the_python_reference(robot, case, alpha):
     dict(limits=Limits(max_tension=650.0, ground_altitude=-0.2)),
 ])
 def test_compiled_propagation_equals_the_reference_when_cut_or_changed(robot, changes):
-    from .reference_border import reference_cross_section
+    from test.support.reference_border import reference_cross_section
 
     req = request(0.05, polygon_tolerance=None, **changes)
     _same_border(cross_section(robot, req), reference_cross_section(robot, req))
@@ -312,7 +312,7 @@ def test_a_bad_thread_count_is_refused_by_name(robot, threads):
 
 
 def test_custom_conditions_are_evaluated_between_the_halves_of_a_wave(robot):
-    from .reference_border import reference_cross_section
+    from test.support.reference_border import reference_cross_section
 
     def in_disc(robot, limits, solutions):
         return np.hypot(*(solutions.positions[:, :2] - np.array([2.0, 8.0])).T) < 0.3

@@ -11,9 +11,9 @@ import time
 import numpy as np
 import pytest
 
-from .ros_fixtures import Running, rclpy
+from test.support.processes import cli_json
+from test.support.ros_fixtures import Running, pose, rclpy
 
-from geometry_msgs.msg import Pose  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
@@ -22,13 +22,6 @@ from cdpr_workspace import solve_ik  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 from cdpr_workspace.ros.convert import CONDITION_CODES, cloud_to_array  # noqa: E402
 from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK  # noqa: E402
-
-
-def pose(x, y, z, q=(0.0, 0.0, 0.0, 1.0)):
-    p = Pose()
-    p.position.x, p.position.y, p.position.z = x, y, z
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
-    return p
 
 
 @pytest.fixture(scope="module")
@@ -185,7 +178,7 @@ def test_cross_section_polygons_in_response_and_markers(running, robot):
 
 
 def test_eight_clients_answered_while_a_section_runs(running):
-    from .ros_fixtures import ClientThread
+    from test.support.ros_fixtures import ClientThread
 
     def requests(k):
         for j in range(6):
@@ -214,7 +207,6 @@ def test_eight_clients_answered_while_a_section_runs(running):
     assert during or max(lat for t in threads for _, lat, _ in t.results) < section_future.result().seconds
 
 
-
 def test_a_client_keeps_its_answer_while_other_clients_are_answered(running):
     """Calls lost under many clients (reliability item 6): every response of a
     service reaches every client of it, so a client that is slow to take its
@@ -226,7 +218,7 @@ def test_a_client_keeps_its_answer_while_other_clients_are_answered(running):
     from rclpy.node import Node
 
     from cdpr_workspace.ros.qos import CLIENT_QOS
-    from .ros_fixtures import SETTLE, spin_until_done
+    from test.support.ros_fixtures import SETTLE, spin_until_done
 
     name = f"/{running.name}/check_pose"
     request = CheckPose.Request(pose=pose(3.0, 8.0, 2.0))
@@ -303,16 +295,6 @@ def test_cross_section_certified_cells_match_the_core(running, robot):
     assert response.certified_area + response.undecided_area + response.certified_out_area >= response.area
 
 
-def _cli(*argv):
-    import json
-    import subprocess
-    import sys
-
-    done = subprocess.run([sys.executable, "-m", "cdpr_workspace.cli", *argv], capture_output=True, text=True,
-                          timeout=120)
-    return done.returncode, (json.loads(done.stdout) if done.stdout.strip() else None), done.stderr
-
-
 def _differences(online, offline, where="$"):
     """Where two JSON values differ: keys, lengths, types, numbers beyond 1e-9
     relative (timings, keys ending in "seconds", only by type)."""
@@ -362,9 +344,9 @@ def test_call_prints_the_offline_json(running, tmp_path, name):
         waypoints.write_text("x,y,z,roll,pitch,yaw\n3,8,2,0,0,0\n2,8,2,0,0,0.02\n0.5,8,2,0,0,0.02\n")
         argv = ["path", "--file", str(waypoints), "--conditions", "tension,ground", "--min-tension", "5"]
     # section-points by the service (--quiet), the other sections by the action.
-    code, online, err = _cli("call", *argv, *(["--quiet"] if name == "section-points" else []))
+    code, online, err = cli_json("call", *argv, *(["--quiet"] if name == "section-points" else []))
     assert code == 0, err
-    code, offline, err_offline = _cli(*argv)
+    code, offline, err_offline = cli_json(*argv)
     assert code == 0, err_offline
     differences = _differences(online, offline)
     assert not differences, "\n".join(differences[:40])
@@ -386,12 +368,12 @@ def test_the_escape_bound_of_a_request(running):
 
 
 def test_call_fk_refuses_negative_rest_lengths(running):
-    code, online, err = _cli("call", "fk", "--rest-length", "1", "2", "3", "4", "5", "-6")
+    code, online, err = cli_json("call", "fk", "--rest-length", "1", "2", "3", "4", "5", "-6")
     assert code == 2 and "rest_length" in err
 
 
 def test_call_refused_request_exits_2(running):
-    code, out, err = _cli("call", "section", "--alpha", "-1")
+    code, out, err = cli_json("call", "section", "--alpha", "-1")
     assert code == 2 and out is None
     assert "the node refused the request: alpha: got -1.0" in err and "Traceback" not in err
 
