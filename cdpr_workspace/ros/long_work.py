@@ -48,7 +48,8 @@ class LongWork:
                 raise Busy(f"busy: {self._in} cross-sections running or waiting (at most {self.workers} "
                            f"running and {self.queue} waiting); try again later")
             self._in += 1
-        result = Future(executor=executor or self.node.executor)
+        executor = executor or self.node.executor
+        result = Future(executor=executor)
 
         def run():
             try:
@@ -60,6 +61,11 @@ class LongWork:
             finally:
                 with self._lock:
                     self._in -= 1
+                # The coroutine awaiting ``result`` only polls it when its
+                # executor wakes: without this, the answer waited for the next
+                # timer of the node (up to a second; measured 0.3-0.9 s).
+                if executor is not None:
+                    executor.wake()
 
         self._pool.submit(run)
         return result
