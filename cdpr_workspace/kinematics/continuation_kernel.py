@@ -35,6 +35,7 @@ The algorithm, as :func:`follow` implements it:
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -64,6 +65,45 @@ T_RESOLUTION = 1e-15
 MARGIN_TOLERANCE = 1e-7
 #: Counters: sub-steps tried, Newton iterations.
 N_TRIED, N_ITERATIONS = 0, 1
+
+
+class Route(NamedTuple):
+    """A path as the kernels follow it (n waypoints, n - 1 segments)."""
+
+    positions: np.ndarray  # (n, 3) [m]
+    rotations: np.ndarray  # (n, 3, 3)
+    turns: np.ndarray  # (n - 1, 3): R(t) = R_k exp(t [turns[k]]) on segment k
+    substeps: np.ndarray  # (n - 1,) int64: nominal sub-steps of each segment
+    h_min: np.ndarray  # (n - 1,): smallest step of each segment, in t
+
+
+class Rules(NamedTuple):
+    """What ends a branch and what is crossed along it."""
+
+    singular_condition: float  # condition number from which a solution is singular
+    codes: np.ndarray  # int64 margin codes of the optional conditions, by bit
+    limits: np.ndarray  # conditions.limits_vector
+
+
+class Waypoints(NamedTuple):
+    """What :func:`follow` fills per waypoint."""
+
+    y: np.ndarray  # (n, 6, 3) the solution on the followed branch
+    reached: np.ndarray  # (n,) bool
+    condition: np.ndarray  # (n,) condition number
+    mask: np.ndarray  # (n,) int64 bits of the violated conditions
+    terms: np.ndarray  # (n, 5, 6) cable_terms
+
+
+class Scratch(NamedTuple):
+    """The work arrays a following shares with its helpers."""
+
+    geo: tuple  # geometry_at's (x_b, z_b, m_fx, m_fz)
+    lever: np.ndarray  # (6, 3)
+    ws: tuple  # ik_kernel.workspace()
+    counters: np.ndarray  # int64 (N_TRIED, N_ITERATIONS), accumulated
+    position: np.ndarray  # (3,) the pose being tried
+    rotation: np.ndarray  # (3, 3)
 
 
 @kernel(refcounts=False)
@@ -163,21 +203,20 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
 
 
 @kernel(refcounts=False)
-def _pose(positions, rotations, turns, k, t, position, rotation):
+def _pose(route, k, t, position, rotation):
+    """The pose at ``t`` on segment k of ``route``, into position and rotation."""
+    positions = route.positions
     for a in range(3):
         position[a] = positions[k, a] + t * (positions[k + 1, a] - positions[k, a])
-    rotation_at(rotations[k], turns[k], t, rotation)
+    rotation_at(route.rotations[k], route.turns[k], t, rotation)
 
 
 @kernel
-def follow(model, singular_condition, positions, rotations, turns, substeps, h_min, codes, limits, y0,
-           wp_y, wp_reached, wp_condition, wp_mask, wp_terms, event, event_y, counters, first_event_only):
+def follow(model, rules, route, y0, out, event, event_y, counters, first_event_only):
     """Follow the branch of the solution Newton reaches at waypoint 0 from ``y0``
-    along the path; fill the per-waypoint outputs (``*_terms``: (n, 5, 6) from
-    :func:`cable_terms`, at the waypoints).
+    along ``route`` (a :class:`Route`) under ``rules`` (:class:`Rules`); fill
+    ``out`` (:class:`Waypoints`) at the waypoints reached.
 
-    ``substeps[k]``: nominal sub-steps of segment k; ``h_min[k]``: smallest step
-    (in t).
     ``event`` (7,) = (kind, segment, t, label) of the first event, segment -1 for
     waypoint 0, its inside solution in ``event_y``; then (segment, t, label) of
     the end of the branch (segment -2 when the branch reaches the last
@@ -186,16 +225,19 @@ def follow(model, singular_condition, positions, rotations, turns, substeps, h_m
     from ``y0`` does not converge at waypoint 0 (``y0`` keeps where it went), -2
     when it converges to a singular solution.
     """
-    n = positions.shape[0]
+    singular_condition, codes, limits = rules
+    h_min = route.h_min
+    n = route.positions.shape[0]
     geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
     ws = workspace()
     lever = np.empty((6, 3))
     position, rotation = np.empty(3), np.empty((3, 3))
+    scratch = Scratch(geo, lever, ws, counters, position, rotation)
     trial = np.empty((6, 3))
     event[0] = NO_EVENT
     event[4] = -2
     # Waypoint 0.
-    ok, condition, sign, residual = solve_at(model, positions[0], rotations[0], y0, geo, lever, ws,
+    ok, condition, sign, residual = solve_at(model, route.positions[0], route.rotations[0], y0, geo, lever, ws,
                                              counters)
     if not ok:
         return -1
@@ -203,8 +245,8 @@ def follow(model, singular_condition, positions, rotations, turns, substeps, h_m
         return -2
     current = y0.copy()
     mask = condition_bits(model, codes, limits, current, geo[1])
-    cable_terms(model, current, geo[1], residual, wp_terms[0])
-    _reached(0, current, condition, mask, wp_y, wp_reached, wp_condition, wp_mask)
+    cable_terms(model, current, geo[1], residual, out.terms[0])
+    _reached(0, current, condition, mask, out)
     if mask != 0:
         event[0], event[1], event[2], event[3] = CROSSING, -1, 0.0, lowest_set_bit(mask)
         event_y[:, :] = current
@@ -213,7 +255,7 @@ def follow(model, singular_condition, positions, rotations, turns, substeps, h_m
     y_prev = np.empty((6, 3))
     last = n - 1
     for k in range(n - 1):
-        nominal = 1.0 / substeps[k]
+        nominal = 1.0 / route.substeps[k]
         h = nominal
         t = 0.0
         t_prev, c_prev = -math.inf, math.nan
@@ -221,15 +263,13 @@ def follow(model, singular_condition, positions, rotations, turns, substeps, h_m
         while t < 1.0:
             h = min(h, 1.0 - t)
             t_new = 1.0 if 1.0 - (t + h) < 1e-12 else t + h
-            _pose(positions, rotations, turns, k, t_new, position, rotation)
+            _pose(route, k, t_new, position, rotation)
             trial[:, :] = current
             ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
             if ok and s == sign and c < singular_condition:
                 new_mask = condition_bits(model, codes, limits, trial, geo[1])
                 if new_mask != 0 and mask == 0 and event[0] == NO_EVENT:
-                    _locate(model, singular_condition, positions, rotations, turns, k, t, t_new,
-                            h_min[k], current, sign, new_mask, codes, limits, event, event_y, geo, lever, ws,
-                            counters, position, rotation)
+                    _locate(model, rules, route, k, t, t_new, current, sign, new_mask, event, event_y, scratch)
                     if first_event_only:
                         return k
                 mask = new_mask
@@ -239,7 +279,7 @@ def follow(model, singular_condition, positions, rotations, turns, substeps, h_m
                 condition = c
                 t = t_new
                 if t == 1.0:
-                    cable_terms(model, current, geo[1], res, wp_terms[k + 1])
+                    cable_terms(model, current, geo[1], res, out.terms[k + 1])
                 h = min(2.0 * h, nominal)
                 continue
             if h > floor:
@@ -255,9 +295,8 @@ def follow(model, singular_condition, positions, rotations, turns, substeps, h_m
                 h *= 0.5
                 continue
             if label == SINGULAR and mask == 0 and event[0] == NO_EVENT and math.isfinite(t_prev):
-                _fold_crossing(model, singular_condition, positions, rotations, turns, k, t_prev,
-                               y_prev, t, current, t + (reach if math.isfinite(reach) else 0.5 * h), h_min[k],
-                               sign, codes, limits, event, event_y, geo, lever, ws, counters, position, rotation)
+                _fold_crossing(model, rules, route, k, t_prev, y_prev, t, current,
+                               t + (reach if math.isfinite(reach) else 0.5 * h), sign, event, event_y, scratch)
             if event[0] == NO_EVENT:
                 event[0], event[1], event[2], event[3] = BRANCH_END, k, t, label
                 event_y[:, :] = current
@@ -266,17 +305,17 @@ def follow(model, singular_condition, positions, rotations, turns, substeps, h_m
             break
         if t < 1.0:
             break
-        _reached(k + 1, current, condition, mask, wp_y, wp_reached, wp_condition, wp_mask)
+        _reached(k + 1, current, condition, mask, out)
     return last
 
 
 @kernel
-def _reached(k, y, condition, mask, wp_y, wp_reached, wp_condition, wp_mask):
-    """Waypoint ``k`` reached with the solution ``y``."""
-    wp_y[k] = y
-    wp_reached[k] = True
-    wp_condition[k] = condition
-    wp_mask[k] = mask
+def _reached(k, y, condition, mask, out):
+    """Waypoint ``k`` reached with the solution ``y`` (into ``out``, Waypoints)."""
+    out.y[k] = y
+    out.reached[k] = True
+    out.condition[k] = condition
+    out.mask[k] = mask
 
 
 @kernel(refcounts=False)
@@ -302,15 +341,16 @@ def _end_label(folded, t_prev, c_prev, t, condition, h):
 
 
 @kernel
-def _locate(model, singular_condition, positions, rotations, turns, k, lo, hi, h_min, y_lo_in,
-            sign, hi_mask, codes, limits, event, event_y, geo, lever, ws, counters, position, rotation):
+def _locate(model, rules, route, k, lo, hi, y_lo_in, sign, hi_mask, event, event_y, scratch):
     """Bisect the crossing of an optional condition on segment k between lo
     (inside, solution ``y_lo_in``) and hi (violated, mask ``hi_mask``)."""
+    singular_condition, codes, limits = rules
+    geo, lever, ws, counters, position, rotation = scratch
     y_lo = y_lo_in.copy()
     trial = np.empty((6, 3))
-    while hi - lo > max(h_min, T_RESOLUTION):
+    while hi - lo > max(route.h_min[k], T_RESOLUTION):
         mid = 0.5 * (lo + hi)
-        _pose(positions, rotations, turns, k, mid, position, rotation)
+        _pose(route, k, mid, position, rotation)
         trial[:, :] = y_lo
         ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
         if not (ok and s == sign and c < singular_condition):
@@ -323,8 +363,7 @@ def _locate(model, singular_condition, positions, rotations, turns, k, lo, hi, h
             lo = mid
             y_lo[:, :] = trial
     bit = lowest_set_bit(hi_mask)
-    lo = _refine(model, singular_condition, positions, rotations, turns, k, lo, hi, h_min, y_lo, sign,
-                 codes[bit], limits, geo, lever, ws, counters, position, rotation)
+    lo = _refine(model, rules, route, k, lo, hi, y_lo, sign, codes[bit], scratch)
     event[0], event[1], event[2], event[3] = CROSSING, k, lo, bit
     event_y[:, :] = y_lo
 
@@ -340,15 +379,16 @@ def _margin(model, code, limits, y, z_b):
 
 
 @kernel
-def _refine(model, singular_condition, positions, rotations, turns, k, lo, hi, h_min, y_lo, sign,
-            code, limits, geo, lever, ws, counters, position, rotation):
+def _refine(model, rules, route, k, lo, hi, y_lo, sign, code, scratch):
     """Move the inside end ``lo`` (solution ``y_lo``, updated) of a crossing's
     bracket [lo, hi] onto the crossing: regula falsi (Illinois) on the
     condition's margin, a bisection where a trial fails, until the margin at lo
     is within MARGIN_TOLERANCE of zero or the bracket is 1e-6 h_min wide.  The
     located pose stays an inside one, within h_min of where bisection left it."""
+    singular_condition, limits, h_min = rules.singular_condition, rules.limits, route.h_min[k]
+    geo, lever, ws, counters, position, rotation = scratch
     trial = np.empty((6, 3))
-    _pose(positions, rotations, turns, k, lo, position, rotation)
+    _pose(route, k, lo, position, rotation)
     geometry_at(model, position, rotation, geo, lever)
     m_lo = _margin(model, code, limits, y_lo, geo[1])
     m_hi = math.nan
@@ -361,7 +401,7 @@ def _refine(model, singular_condition, positions, rotations, turns, k, lo, hi, h
             mid = lo - m_lo * (hi - lo) / (m_hi - m_lo)
             guard = 0.01 * (hi - lo)
             mid = min(max(mid, lo + guard), hi - guard)
-        _pose(positions, rotations, turns, k, mid, position, rotation)
+        _pose(route, k, mid, position, rotation)
         trial[:, :] = y_lo
         ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
         if not (ok and s == sign and c < singular_condition):
@@ -383,24 +423,22 @@ def _refine(model, singular_condition, positions, rotations, turns, k, lo, hi, h
 
 
 @kernel
-def _extrapolated_bits(sq, model, positions, rotations, turns, k, t_fold, u_f, slope, codes, limits,
-                       y, geo, lever, position, rotation):
+def _extrapolated_bits(sq, model, rules, route, k, t_fold, u_f, slope, y, scratch):
     """Conditions violated by the solution extrapolated to s = ``sq`` before the
     fold (into ``y``), at the pose t_fold - sq² of segment k."""
     for i in range(6):
         for j in range(3):
             u = u_f[i, j] + slope[i, j] * sq
             y[i, j] = u if j == 1 else math.exp(u)
-    _pose(positions, rotations, turns, k, t_fold - sq * sq, position, rotation)
-    if geometry_at(model, position, rotation, geo, lever):
+    geo, position, rotation = scratch.geo, scratch.position, scratch.rotation
+    _pose(route, k, t_fold - sq * sq, position, rotation)
+    if geometry_at(model, position, rotation, geo, scratch.lever):
         return np.int64(0)
-    return condition_bits(model, codes, limits, y, geo[1])
+    return condition_bits(model, rules.codes, rules.limits, y, geo[1])
 
 
 @kernel
-def _fold_crossing(model, singular_condition, positions, rotations, turns, k, t_prev, y_prev, t,
-                   y_cur, t_fold, h_min, sign, codes, limits, event, event_y, geo, lever, ws, counters, position,
-                   rotation):
+def _fold_crossing(model, rules, route, k, t_prev, y_prev, t, y_cur, t_fold, sign, event, event_y, scratch):
     """Is an optional condition crossed between the last accepted solution (t,
     ``y_cur``, inside) and the fold at ``t_fold`` where the branch ends?
 
@@ -414,6 +452,9 @@ def _fold_crossing(model, singular_condition, positions, rotations, turns, k, t_
     solution refined by Newton (or the last accepted one if Newton fails)."""
     if not (t_fold > t > t_prev):
         return
+    singular_condition, codes, limits = rules
+    geo, lever, ws, counters, position, rotation = scratch
+    h_min = route.h_min[k]
     s_cur, s_prev = math.sqrt(t_fold - t), math.sqrt(t_fold - t_prev)
     u_f = np.empty((6, 3))
     slope = np.empty((6, 3))
@@ -425,8 +466,7 @@ def _fold_crossing(model, singular_condition, positions, rotations, turns, k, t_
             slope[i, j] = (b - a) / (s_prev - s_cur)
             u_f[i, j] = a - slope[i, j] * s_cur
     y = np.empty((6, 3))
-    args = (model, positions, rotations, turns, k, t_fold, u_f, slope, codes, limits, y, geo, lever,
-            position, rotation)
+    args = (model, rules, route, k, t_fold, u_f, slope, y, scratch)
     bits = _extrapolated_bits(0.0, *args)
     if bits == 0:
         return
@@ -443,13 +483,11 @@ def _fold_crossing(model, singular_condition, positions, rotations, turns, k, t_
     _extrapolated_bits(hi, *args)
     trial = y.copy()
     t_star = t_fold - hi * hi
-    _pose(positions, rotations, turns, k, t_star, position, rotation)
+    _pose(route, k, t_star, position, rotation)
     ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
     bit = lowest_set_bit(bits)
     if ok and s == sign and c < singular_condition and condition_bits(model, codes, limits, trial, geo[1]) == 0:
-        t_star = _refine(model, singular_condition, positions, rotations, turns, k, t_star,
-                         t_fold - lo * lo, h_min, trial, sign, codes[bit], limits, geo, lever, ws, counters,
-                         position, rotation)
+        t_star = _refine(model, rules, route, k, t_star, t_fold - lo * lo, trial, sign, codes[bit], scratch)
         event_y[:, :] = trial
     else:
         t_star = t
@@ -539,14 +577,11 @@ def _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, 
     rotations = np.empty((2, 3, 3))
     rotations[0] = rotation
     rotations[1] = rotation
-    turns = np.zeros((1, 3))
-    substeps = np.ones(1, dtype=np.int64)
     h = np.empty(1)
-    wp_y = np.empty((2, 6, 3))
-    wp_reached = np.zeros(2, dtype=np.bool_)
-    wp_condition = np.empty(2)
-    wp_mask = np.zeros(2, dtype=np.int64)
-    wp_terms = np.empty((2, 5, 6))
+    route = Route(positions, rotations, np.zeros((1, 3)), np.ones(1, dtype=np.int64), h)
+    rules = Rules(singular_condition, codes, limits)
+    out = Waypoints(np.empty((2, 6, 3)), np.zeros(2, dtype=np.bool_), np.empty(2), np.zeros(2, dtype=np.int64),
+                    np.empty((2, 5, 6)))
     event = np.empty(7)
     event_y = np.empty((6, 3))
     y0 = np.empty((6, 3))
@@ -558,8 +593,7 @@ def _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, 
         positions[1] = b[e]
         h[0] = h_min[e]
         y0[:, :] = y_in[e]
-        last = follow(model, singular_condition, positions, rotations, turns, substeps, h, codes, limits,
-                      y0, wp_y, wp_reached, wp_condition, wp_mask, wp_terms, event, event_y, counters, True)
+        last = follow(model, rules, route, y0, out, event, event_y, counters, True)
         if last < 0:  # the in end's own solution did not re-converge: no event known
             kind[e] = NO_EVENT
             continue

@@ -388,8 +388,9 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
     last = -1
     if seed is not None:
         given = seed.copy()
-        last = K.follow(model, SINGULAR_CONDITION, positions, rotations, turns, substeps, h_min, codes,
-                        limits_vector, seed, y, reached, condition, mask, terms, event, event_y, counters, False)
+        last = K.follow(model, K.Rules(SINGULAR_CONDITION, codes, limits_vector),
+                        K.Route(positions, rotations, turns, substeps, h_min), seed,
+                        K.Waypoints(y, reached, condition, mask, terms), event, event_y, counters, False)
         if seed_is_given and (
                 last == -1 or np.max(np.abs(seed - given) / (np.abs(given) + 1.0)) > 1e-3):
             raise PathError("start_solution: it is not an IK solution of the first waypoint (Newton from it "
@@ -452,8 +453,9 @@ def _distance(model, positions, rotations, turns, substeps, h_min, codes, limits
     n = len(positions)
     distance = np.full(n, np.nan)
     arc = np.r_[0.0, np.cumsum(lengths)]
-    scratch = (np.empty((n, N_CABLES, 3)), np.zeros(n, dtype=np.bool_), np.empty(n), np.zeros(n, dtype=np.int64),
-               np.empty((n, 5, N_CABLES)))
+    scratch = K.Waypoints(np.empty((n, N_CABLES, 3)), np.zeros(n, dtype=np.bool_), np.empty(n),
+                          np.zeros(n, dtype=np.int64), np.empty((n, 5, N_CABLES)))
+    rules = K.Rules(SINGULAR_CONDITION, codes, limits_vector)
     event_y, counters = np.empty((N_CABLES, 3)), np.zeros(2, dtype=np.int64)
     start = 0
     while int(event[0]) != K.NO_EVENT:
@@ -467,9 +469,9 @@ def _distance(model, positions, rotations, turns, substeps, h_min, codes, limits
             break
         start = segment + 1 + int(back[0])
         event = np.empty(7)
-        K.follow(model, SINGULAR_CONDITION, positions[start:], rotations[start:], turns[start:],
-                 substeps[start:], h_min[start:], codes, limits_vector, y[start].copy(),
-                 *(a[:n - start] for a in scratch), event, event_y, counters, True)
+        K.follow(model, rules, K.Route(positions[start:], rotations[start:], turns[start:], substeps[start:],
+                                       h_min[start:]), y[start].copy(),
+                 K.Waypoints(*(a[:n - start] for a in scratch)), event, event_y, counters, True)
     return distance
 
 

@@ -292,9 +292,11 @@ class _SparseGrid:
         self.solution = _Field(self, "kept", -1)
         self.own = _Field(self, "own", False)
 
-    #: Per-slot arrays (``_<name>``), in the kernels' order of ``cells``, then the slot's cell id.
-    FIELDS = {"status": np.int8, "primary": np.int16, "mask": np.int64, "kept": np.int64, "own": np.bool_,
-              "examined": np.bool_, "padding": np.bool_, "mark": np.int64, "slot_cell": np.int64}
+    #: The per-slot arrays (``_<name>``) and their dtypes: the kernels' Cells
+    #: (named there, in that order), then the slot's cell key.
+    FIELDS = {**dict(zip(K.Cells._fields, (np.int8, np.int16, np.int64, np.int64, np.bool_, np.bool_, np.bool_,
+                                           np.int64), strict=True)),
+              "slot_cell": np.int64}
 
     def _allocate(self, capacity: int) -> None:
         for name, dtype in self.FIELDS.items():
