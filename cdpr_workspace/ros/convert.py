@@ -115,7 +115,8 @@ def limits_from_msg(req) -> Limits:
     try:
         return Limits(**values)
     except cond.ConditionError as error:
-        raise RequestError(f"{error}; 0 means the default") from None
+        negative = any(v is not None and v < 0 for v in values.values())  # (0 is the way to the default)
+        raise RequestError(f"{error}; 0 means the default" if negative else str(error)) from None
 
 
 def _check_cells(req) -> None:
