@@ -7,7 +7,6 @@ solutions (anchors)."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -20,7 +19,7 @@ from ..model.pose import rpy_to_matrix
 from ..model.robot import N_CABLES, Robot
 from .bounds import IN, OUT, UNDECIDED, classify
 from .krawczyk import CellCertificate, certify_cell
-from .poses import certify, stop_reason
+from .poses import Summary, certify, stop_reason
 
 #: Default bisection depth of undecided cells (a 5 cm grid cell down to 6.25 mm).
 DEFAULT_DEPTH = 3
@@ -331,7 +330,7 @@ def check_depth(depth) -> int:
 
 
 @dataclass(frozen=True)
-class CellSummary:
+class CellSummary(Summary):
     """What the cells of a section came to.  Areas in m^2: ``certified_area``
     (the certified in cells), ``undecided_area``, ``certified_out_area``, the
     ``largest_component_area`` of in cells joined by certified steps and the
@@ -361,9 +360,6 @@ class CellSummary:
     truncated: bool
     truncated_reason: str
     seconds: float
-
-    def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True)

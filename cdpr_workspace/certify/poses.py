@@ -340,8 +340,15 @@ def stop_reason(cancel, deadline: float | None) -> str:
     return ""
 
 
+class Summary:
+    """A certification's summary: its JSON is its fields, in their order."""
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
 @dataclass(frozen=True)
-class CertificateSummary:
+class CertificateSummary(Summary):
     """How many of a section's ``in_poses`` (in border poses with their own
     solution) and polygon ``vertices`` are certified, the largest r0 of a
     certified pose (None without one), ``truncated`` and its reason
@@ -355,9 +362,6 @@ class CertificateSummary:
     truncated: bool
     truncated_reason: str
     seconds: float
-
-    def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True)
