@@ -1,7 +1,7 @@
 """A fresh node's first answers: `cdpr-workspace serve` started as `make run`
 starts it (its 1 cm start-up section), then one client's first `solve_ik`,
-`check_pose` and `check_path`, and a first cross-section goal canceled 0.5 s
-in, each timed from the client; and the node's own log: its warm-up, the time
+`check_pose` and `check_path`, and a first cross-section goal (1 mm, a few
+seconds of work) canceled 0.5 s in, each timed from the client; and the node's own log: its warm-up, the time
 from "serving" to the start-up section's publication.
 
 Run: .venv/bin/python bench/bench_first_requests.py [RUNS]  (about 20 s a run
@@ -88,7 +88,7 @@ def one_run(lines_out: list) -> dict:
                               **action_services(CLIENT_QOS))
         assert action.wait_for_server(timeout_sec=30)
         time.sleep(0.2)
-        sent = action.send_goal_async(ComputeCrossSection.Goal(alpha=0.002))
+        sent = action.send_goal_async(ComputeCrossSection.Goal(alpha=0.001))
         executor.spin_until_future_complete(sent, timeout_sec=30)
         handle = sent.result()
         t_goal = time.monotonic()
