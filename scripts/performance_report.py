@@ -51,8 +51,10 @@ def commit() -> str:
     """The commit measured, "+changes" when the tree differs from it."""
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
                           check=True).stdout.strip()
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True,
-                           text=True, check=True).stdout.strip()
+    # (the page itself, which this script is rewriting, does not count)
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                            f":!{PAGE.relative_to(ROOT)}"], cwd=ROOT, capture_output=True, text=True,
+                           check=True).stdout.strip()
     return head + ("+changes" if dirty else "")
 
 
