@@ -4,7 +4,8 @@ The node runs in-process (4-thread executor), the client in its own context;
 ROS traffic on loopback, in a domain reserved like the tests' (conftest.py).
 - feedback: the largest gap between two feedback messages of a 1 cm section;
 - cancel: time from sending the cancel request to receiving the (truncated)
-  result, for a 0.25 cm section (about 2 s) canceled 0.3 to 0.9 s after its start.
+  result, for a 0.25 cm section canceled 15 to 75 % into its uncanceled duration
+  (measured first: sections got faster than any fixed delay).
 Run: .venv/bin/python bench/bench_actions.py [RUNS]   (default 5)
 """
 
@@ -40,10 +41,13 @@ def main(runs: int) -> None:
             call.destroy()
         print(f"feedback, 1 cm section: {np.mean(counts):.1f} messages, largest gap "
               f"{np.median(gaps) * 1e3:.0f} ms median, {max(gaps) * 1e3:.0f} ms max over {runs} runs")
+        whole = ActionCall(running, goal(0.0025))
+        duration = whole.wait().result.seconds  # how long the goal runs here, uncanceled
+        whole.destroy()
         latencies, phases = [], []
         for k in range(runs):
             call = ActionCall(running, goal(0.0025))
-            running.wait_for(lambda: False, 0.3 + 0.6 * k / max(runs - 1, 1))
+            running.wait_for(lambda: False, (0.15 + 0.6 * k / max(runs - 1, 1)) * duration)
             phases.append(call.feedback[-1][1].phase if call.feedback else "none")
             t0 = time.monotonic()
             spin_until_done(running.client_executor, call.handle.cancel_goal_async(), 10.0)
@@ -51,7 +55,8 @@ def main(runs: int) -> None:
             latencies.append(time.monotonic() - t0)
             assert answer.result.truncated_reason == CANCELED, answer.result.truncated_reason
             call.destroy()
-        print(f"cancel, 0.25 cm section: cancel sent -> truncated result received in "
+        print(f"cancel, 0.25 cm section ({duration:.2f} s uncanceled), canceled 15 to 75 % into it: cancel sent -> "
+              f"truncated result received in "
               f"{np.median(latencies) * 1e3:.0f} ms median, {max(latencies) * 1e3:.0f} ms max over {runs} runs; "
               "phases at the cancel: "
               + ", ".join(f"{p} {phases.count(p)}" for p in sorted(set(phases))))
