@@ -10,7 +10,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..model.robot import Robot
-from .ik import DEGENERATE_DISTANCE, MAX_LOG_STEP, TOLERANCE, Scales
+from .ik import DEGENERATE_DISTANCE, MAX_LOG_STEP, TOLERANCE, Scales, distribution_limits
 
 #: Newton of a continuation step, as of the propagation: at most this many
 #: iterations, and given up from the STALL_AFTER-th on when the residual stops
@@ -24,8 +24,8 @@ class RobotData(NamedTuple):
     slot means the same in every kernel (numba reads a slot by its name at no
     cost: it is a tuple)."""
 
-    winches: np.ndarray  # (6, 3) cable exit points A_i, world frame [m]
-    attachments: np.ndarray  # (6, 3) attachment points b_i, platform frame [m]
+    winches: np.ndarray  # (n, 3) cable exit points A_i, world frame [m]
+    attachments: np.ndarray  # (n, 3) attachment points b_i, platform frame [m]
     platform_weight: float  # [N]
     cable_weight: float  # w, per unit of unstrained length [N/m]
     stiffness: float  # EA [N]
@@ -39,6 +39,8 @@ class RobotData(NamedTuple):
     degenerate_distance: float  # a platform point this close below its winch: no pose [m]
     escape_rest_ratio: float  # the escape bound (docs/method.md, section 4)
     escape_fx_fraction: float
+    max_tension: float  # the tension distribution's (n > 6 cables; ik.distribution_limits) [N]
+    fx_floor: float  # [N]
 
 
 _MODELS: dict[tuple[int, int, int], tuple[Robot, RobotData]] = {}
@@ -63,4 +65,15 @@ def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> RobotDat
     return RobotData(np.ascontiguousarray(robot.winches), np.ascontiguousarray(robot.attachments),
                      robot.platform_weight, robot.cable_weight, robot.stiffness, TOLERANCE, int(max_iterations),
                      int(stall_after), MAX_LOG_STEP, scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE,
-                     robot.escape_rest_ratio, robot.escape_fx_fraction)
+                     robot.escape_rest_ratio, robot.escape_fx_fraction, *distribution_limits(robot))
+
+
+def with_limits(model: RobotData, robot: Robot, max_tension: float | None, min_tension: float | None) -> RobotData:
+    """``model`` whose tension distribution (n > 6 cables) keeps the cables
+    between a request's limits [N]: its ``max_tension`` (None: the robot's) and
+    ``min_tension`` (None: the escape bound's fx floor), so that "in" is decided
+    over the family with the request's tension limits (docs/method.md, section
+    11).  Six-cable kernels do not read these slots."""
+    t_max, floor = distribution_limits(robot)
+    return model._replace(max_tension=float(t_max if max_tension is None else max_tension),
+                          fx_floor=float(floor if min_tension is None else min_tension))

@@ -133,7 +133,7 @@ def geometry_at(model, position, rotation, geo, lever):
     """Fill ``geo`` = (x_b, z_b, m_fx, m_fz) and ``lever`` (6, 3) = R b_i at the
     pose; True when a platform point is straight below its winch."""
     attachments = model.attachments
-    for i in range(6):
+    for i in range(attachments.shape[0]):
         for a in range(3):
             lever[i, a] = (rotation[a, 0] * attachments[i, 0] + rotation[a, 1] * attachments[i, 1]
                            + rotation[a, 2] * attachments[i, 2])
@@ -150,7 +150,7 @@ def solve_at(model, position, rotation, y, geo, lever, ws, counters):
     counters[N_TRIED] += 1
     if geometry_at(model, position, rotation, geo, lever):
         return False, math.inf, 0.0, math.nan
-    for i in range(6):
+    for i in range(y.shape[0]):
         if not (y[i, 0] > 0.0 and y[i, 2] > 0.0):
             return False, math.inf, 0.0, math.nan
     converged, it, residual, condition, sign = newton_pose(
@@ -177,7 +177,7 @@ def cable_terms(model, y, z_b, residual, out):
     smallest tension along the cable [N], the world altitude of its lowest
     point [m]; out[4, 0] = the largest scaled residual of the 18 equations."""
     winches, w, ea = model.winches, model.cable_weight, model.stiffness
-    for i in range(6):
+    for i in range(y.shape[0]):
         fx, fz, l0 = y[i, 0], y[i, 1], y[i, 2]
         out[0, i] = math.hypot(fx, fz - w * l0)
         out[1, i] = math.hypot(fx, fz)
@@ -192,10 +192,11 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
     place) at the pose (position, rotation).  Returns (reached, condition number,
     bits of the built-in conditions ``codes`` violated); ``terms`` (5, 6) filled as
     :func:`cable_terms` does when reached (a solution within the escape bound)."""
-    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
-    lever = np.empty((6, 3))
-    converged, condition, _, residual = solve_at(model, position, rotation, y, geo, lever, workspace(),
-                                                 counters)
+    nc = y.shape[0]
+    geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
+    lever = np.empty((nc, 3))
+    converged, condition, _, residual = solve_at(model, position, rotation, y, geo, lever,
+                                                 workspace(nc, model.max_tension, model.fx_floor), counters)
     if not converged:
         return False, condition, np.int64(0)
     cable_terms(model, y, geo[1], residual, terms)
@@ -228,12 +229,13 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
     singular_condition, codes, limits = rules
     h_min = route.h_min
     n = route.positions.shape[0]
-    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
-    ws = workspace()
-    lever = np.empty((6, 3))
+    nc = y0.shape[0]
+    geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
+    ws = workspace(nc, model.max_tension, model.fx_floor)
+    lever = np.empty((nc, 3))
     position, rotation = np.empty(3), np.empty((3, 3))
     scratch = Scratch(geo, lever, ws, counters, position, rotation)
-    trial = np.empty((6, 3))
+    trial = np.empty((nc, 3))
     event[0] = NO_EVENT
     event[4] = -2
     # Waypoint 0.
@@ -252,7 +254,7 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
         event_y[:, :] = current
     # History for the fold test: the last two accepted (parameter, condition),
     # and the solution before the current one.
-    y_prev = np.empty((6, 3))
+    y_prev = np.empty((nc, 3))
     last = n - 1
     for k in range(n - 1):
         nominal = 1.0 / route.substeps[k]
@@ -347,7 +349,7 @@ def _locate(model, rules, route, k, lo, hi, y_lo_in, sign, hi_mask, event, event
     singular_condition, codes, limits = rules
     geo, lever, ws, counters, position, rotation = scratch
     y_lo = y_lo_in.copy()
-    trial = np.empty((6, 3))
+    trial = np.empty(y_lo.shape)
     while hi - lo > max(route.h_min[k], T_RESOLUTION):
         mid = 0.5 * (lo + hi)
         _pose(route, k, mid, position, rotation)
@@ -372,8 +374,8 @@ def _locate(model, rules, route, k, lo, hi, y_lo_in, sign, hi_mask, event, event
 def _margin(model, code, limits, y, z_b):
     """Margin of built-in condition ``code`` (> 0: violated) at solution y."""
     winches, w, ea = model.winches, model.cable_weight, model.stiffness
-    lowest = np.empty(6)
-    for i in range(6):
+    lowest = np.empty(y.shape[0])
+    for i in range(y.shape[0]):
         lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
     return margin_of(code, y, lowest, w, limits)
 
@@ -387,7 +389,7 @@ def _refine(model, rules, route, k, lo, hi, y_lo, sign, code, scratch):
     located pose stays an inside one, within h_min of where bisection left it."""
     singular_condition, limits, h_min = rules.singular_condition, rules.limits, route.h_min[k]
     geo, lever, ws, counters, position, rotation = scratch
-    trial = np.empty((6, 3))
+    trial = np.empty(y_lo.shape)
     _pose(route, k, lo, position, rotation)
     geometry_at(model, position, rotation, geo, lever)
     m_lo = _margin(model, code, limits, y_lo, geo[1])
@@ -426,7 +428,7 @@ def _refine(model, rules, route, k, lo, hi, y_lo, sign, code, scratch):
 def _extrapolated_bits(sq, model, rules, route, k, t_fold, u_f, slope, y, scratch):
     """Conditions violated by the solution extrapolated to s = ``sq`` before the
     fold (into ``y``), at the pose t_fold - sq² of segment k."""
-    for i in range(6):
+    for i in range(y.shape[0]):
         for j in range(3):
             u = u_f[i, j] + slope[i, j] * sq
             y[i, j] = u if j == 1 else math.exp(u)
@@ -456,16 +458,16 @@ def _fold_crossing(model, rules, route, k, t_prev, y_prev, t, y_cur, t_fold, sig
     geo, lever, ws, counters, position, rotation = scratch
     h_min = route.h_min[k]
     s_cur, s_prev = math.sqrt(t_fold - t), math.sqrt(t_fold - t_prev)
-    u_f = np.empty((6, 3))
-    slope = np.empty((6, 3))
-    for i in range(6):
+    u_f = np.empty(y_cur.shape)
+    slope = np.empty(y_cur.shape)
+    for i in range(y_cur.shape[0]):
         for j in range(3):
             a, b = y_cur[i, j], y_prev[i, j]
             if j != 1:
                 a, b = math.log(a), math.log(b)
             slope[i, j] = (b - a) / (s_prev - s_cur)
             u_f[i, j] = a - slope[i, j] * s_cur
-    y = np.empty((6, 3))
+    y = np.empty(y_cur.shape)
     args = (model, rules, route, k, t_fold, u_f, slope, y, scratch)
     bits = _extrapolated_bits(0.0, *args)
     if bits == 0:
@@ -580,11 +582,12 @@ def _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, 
     h = np.empty(1)
     route = Route(positions, rotations, np.zeros((1, 3)), np.ones(1, dtype=np.int64), h)
     rules = Rules(singular_condition, codes, limits)
-    out = Waypoints(np.empty((2, 6, 3)), np.zeros(2, dtype=np.bool_), np.empty(2), np.zeros(2, dtype=np.int64),
-                    np.empty((2, 5, 6)))
+    nc = y_in.shape[1]
+    out = Waypoints(np.empty((2, nc, 3)), np.zeros(2, dtype=np.bool_), np.empty(2), np.zeros(2, dtype=np.int64),
+                    np.empty((2, 5, nc)))
     event = np.empty(7)
-    event_y = np.empty((6, 3))
-    y0 = np.empty((6, 3))
+    event_y = np.empty((nc, 3))
+    y0 = np.empty((nc, 3))
     while True:
         e = claim(next_edge)
         if e >= a.shape[0]:

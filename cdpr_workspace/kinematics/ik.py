@@ -24,7 +24,7 @@ import numpy as np
 
 from ..model import cable
 from ..model.pose import PoseError, as_position, as_rotation
-from ..model.robot import N_CABLES, Robot
+from ..model.robot import Robot
 from . import ik_kernel as _kernel
 
 # Convergence: largest scaled residual (closure in metres, forces in units of the
@@ -71,11 +71,11 @@ def pose_geometry(robot: Robot, positions, rotations=None) -> Geometry:
     """Geometry of poses with G at ``positions`` (n, 3) [m], rotations (n, 3, 3) or (3, 3)."""
     positions = np.atleast_2d(np.asarray(positions, dtype=float))
     if rotations is None:
-        lever = np.broadcast_to(robot.attachments, (positions.shape[0], N_CABLES, 3))
+        lever = np.broadcast_to(robot.attachments, (positions.shape[0], robot.n_cables, 3))
     else:
         rotations = np.asarray(rotations, dtype=float)
         lever = np.einsum("...jk,ik->...ij", rotations, robot.attachments)
-        lever = np.broadcast_to(lever, (positions.shape[0], N_CABLES, 3))
+        lever = np.broadcast_to(lever, (positions.shape[0], robot.n_cables, 3))
     b_world = positions[:, None, :] + lever
     d = b_world - robot.winches[None, :, :]
     x_b = np.hypot(d[..., 0], d[..., 1])
@@ -95,9 +95,9 @@ def wrench_columns(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
     """
     ux, uy = geometry.u[..., 0], geometry.u[..., 1]
     rx, ry, rz = geometry.lever[..., 0], geometry.lever[..., 1], geometry.lever[..., 2]
-    n = ux.shape[0]
-    m_fx = np.empty((n, 6, N_CABLES))
-    m_fz = np.zeros((n, 6, N_CABLES))  # contiguous: the kernel reads them
+    n, n_cables = ux.shape
+    m_fx = np.empty((n, 6, n_cables))
+    m_fz = np.zeros((n, 6, n_cables))  # contiguous: the kernel reads them
     # -(u, r x u) with u = (ux, uy, 0);  -(e_z, r x e_z)
     m_fx[:, 0], m_fx[:, 1], m_fx[:, 2] = -ux, -uy, 0.0
     m_fx[:, 3], m_fx[:, 4], m_fx[:, 5] = rz * uy, -rz * ux, ry * ux - rx * uy
@@ -148,19 +148,21 @@ def scaled_residual(robot: Robot, closure_residual, equilibrium) -> np.ndarray:
 
 
 def jacobian(robot: Robot, geometry: Geometry, y: np.ndarray, w=None, ea=None) -> np.ndarray:
-    """Full 18x18 Jacobian, shape (n, 18, 18), rows (x_1, z_1, ..., x_6, z_6, 6 wrench
-    components), columns (fx_1, fz_1, L0_1, ..., fx_6, fz_6, L0_6)."""
+    """Full Jacobian of the 2c + 6 equations in the 3c unknowns of c cables,
+    shape (n, 2c + 6, 3c) (18 x 18 for six cables), rows (x_1, z_1, ..., x_c,
+    z_c, 6 wrench components), columns (fx_1, fz_1, L0_1, ..., fx_c, fz_c, L0_c)."""
     w = robot.cable_weight if w is None else w
     ea = robot.stiffness if ea is None else ea
     c = cable.closure(y[..., FX], y[..., FZ], y[..., L0], w, ea)
     dx, dz = c.dx, c.dz
     m_fx, m_fz = wrench_columns(geometry)
-    jac = np.zeros((y.shape[0], 18, 18))
-    for i in range(N_CABLES):
+    c_n = robot.n_cables
+    jac = np.zeros((y.shape[0], 2 * c_n + 6, 3 * c_n))
+    for i in range(c_n):
         jac[:, 2 * i, 3 * i : 3 * i + 3] = dx[:, i]
         jac[:, 2 * i + 1, 3 * i : 3 * i + 3] = dz[:, i]
-        jac[:, 12:, 3 * i] = m_fx[:, :, i]
-        jac[:, 12:, 3 * i + 1] = m_fz[:, :, i]
+        jac[:, 2 * c_n:, 3 * i] = m_fx[:, :, i]
+        jac[:, 2 * c_n:, 3 * i + 1] = m_fz[:, :, i]
     return jac
 
 
@@ -176,7 +178,7 @@ def condition_number(robot: Robot, geometry: Geometry, y: np.ndarray):
     """
     scales = Scales.of(robot)
     m_fx, m_fz = wrench_columns(geometry)
-    y = np.ascontiguousarray(y, dtype=float).reshape(-1, N_CABLES, 3)
+    y = np.ascontiguousarray(y, dtype=float).reshape(-1, robot.n_cables, 3)
     cond, sign = np.empty(len(y)), np.empty(len(y))
     _kernel.condition_batch(m_fx, m_fz, y, robot.cable_weight, robot.stiffness,
                             scales.force, scales.moment, scales.length, cond, sign)
@@ -247,7 +249,7 @@ def newton(
     scales = Scales.of(robot)
     w = robot.cable_weight if w is None else float(w)
     ea = robot.stiffness if ea is None else float(ea)
-    y = np.array(y0, dtype=float).reshape(-1, N_CABLES, 3)
+    y = np.array(y0, dtype=float).reshape(-1, robot.n_cables, 3)
     n = y.shape[0]
     m_fx, m_fz = wrench_columns(geometry)
     active = ~geometry.degenerate & np.all(y[..., FX] > 0, axis=1) & np.all(y[..., L0] > 0, axis=1)
@@ -258,7 +260,8 @@ def newton(
         np.ascontiguousarray(geometry.x_b), np.ascontiguousarray(geometry.z_b), m_fx, m_fz,
         robot.platform_weight, y, active, w, ea, tolerance, int(max_iterations),
         -1 if stall_after is None else int(stall_after), int(backtracks), MAX_LOG_STEP,
-        scales.force, scales.moment, scales.length, converged, iterations, res, condition, sign,
+        scales.force, scales.moment, scales.length, *distribution_limits(robot), converged, iterations, res,
+        condition, sign,
     )
     return NewtonResult(y, converged, iterations, res, condition, sign)
 
@@ -279,16 +282,54 @@ def rigid_statics(robot: Robot, geometry: Geometry) -> tuple[np.ndarray, np.ndar
     per_tension = (m_fx * geometry.x_b[:, None, :] + m_fz * geometry.z_b[:, None, :]) / chord[:, None, :]
     rhs = np.zeros((len(geometry), 6))
     rhs[:, 2] = robot.platform_weight
+    if robot.redundant:
+        return _rigid_distribution(robot, per_tension, rhs)
     try:  # all at once; one singular matrix makes numpy refuse the batch
         tensions = np.linalg.solve(per_tension, rhs[..., None])[..., 0]
     except np.linalg.LinAlgError:
-        tensions = np.full((len(geometry), N_CABLES), np.nan)
+        tensions = np.full((len(geometry), robot.n_cables), np.nan)
         for j in range(len(geometry)):
             try:
                 tensions[j] = np.linalg.solve(per_tension[j], rhs[j])
             except np.linalg.LinAlgError:
                 pass
     feasible = np.all(np.isfinite(tensions), axis=1) & np.all(tensions > 0, axis=1)
+    return tensions, feasible
+
+
+def distribution_limits(robot: Robot) -> tuple[float, float]:
+    """(largest tension, floor of fx) [N] between which the tension distribution
+    of a redundant robot centres its cables (docs/method.md, section 11): the
+    cables' max_tension and the escape bound's fx."""
+    return robot.max_tension, robot.escape_fx_fraction * robot.platform_weight
+
+
+def _rigid_distribution(robot: Robot, per_tension: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rigid massless statics of a redundant robot: the tensions that maximise the
+    smallest normalised margin s (tau_i - floor >= s t_max, t_max - tau_i >= s
+    t_max) among those that hold the platform, a linear program per pose
+    (scipy's HiGHS), the rigid limit of the distribution.  Feasible when s > 0."""
+    from scipy.optimize import linprog
+
+    t_max, floor = distribution_limits(robot)
+    n_c = robot.n_cables
+    tensions = np.full((len(rhs), n_c), np.nan)
+    feasible = np.zeros(len(rhs), dtype=bool)
+    # Unknowns (tau / t_max, s); maximise s.
+    cost = np.zeros(n_c + 1)
+    cost[-1] = -1.0
+    eye = np.eye(n_c)
+    upper = np.vstack([np.hstack([-eye, np.ones((n_c, 1))]), np.hstack([eye, np.ones((n_c, 1))])])
+    bound = np.concatenate([np.full(n_c, -floor / t_max), np.ones(n_c)])
+    for p in range(len(rhs)):
+        equal = np.hstack([per_tension[p], np.zeros((6, 1))])
+        if not np.all(np.isfinite(equal)):
+            continue
+        lp = linprog(cost, A_ub=upper, b_ub=bound, A_eq=equal, b_eq=rhs[p] / t_max,
+                     bounds=[(None, None)] * n_c + [(None, 1.0)], method="highs")
+        if lp.status == 0:
+            tensions[p] = lp.x[:n_c] * t_max
+            feasible[p] = lp.x[-1] > 0.0
     return tensions, feasible
 
 
@@ -382,13 +423,14 @@ def search_solutions(
         floor = 0.1 * robot.platform_weight
         tensions = np.where(np.isfinite(tensions), np.maximum(tensions, floor), floor)
         known = straight_guess(geometry, tensions)
-    base = np.asarray(known, dtype=float).reshape(1, N_CABLES, 3)
+    n_c = robot.n_cables
+    base = np.asarray(known, dtype=float).reshape(1, n_c, 3)
     seeds = np.repeat(base, n_seeds, axis=0)
-    chosen = rng.random((n_seeds, N_CABLES)) < rng.uniform(0.15, 0.85, (n_seeds, 1))
-    stretch = np.exp(rng.uniform(np.log(1.001), np.log(100.0), (n_seeds, N_CABLES)))
+    chosen = rng.random((n_seeds, n_c)) < rng.uniform(0.15, 0.85, (n_seeds, 1))
+    stretch = np.exp(rng.uniform(np.log(1.001), np.log(100.0), (n_seeds, n_c)))
     seeds[..., L0] = np.where(chosen, base[..., L0] * stretch, base[..., L0])
-    seeds[..., FX] *= np.exp(rng.uniform(np.log(0.05), np.log(3.0), (n_seeds, N_CABLES)))
-    seeds[..., FZ] *= np.exp(rng.uniform(np.log(0.05), np.log(3.0), (n_seeds, N_CABLES)))
+    seeds[..., FX] *= np.exp(rng.uniform(np.log(0.05), np.log(3.0), (n_seeds, n_c)))
+    seeds[..., FZ] *= np.exp(rng.uniform(np.log(0.05), np.log(3.0), (n_seeds, n_c)))
     seeds[0] = base[0]
     geo = geometry.take(np.zeros(n_seeds, dtype=int))
     result = newton(robot, geo, seeds, max_iterations=max_iterations, backtracks=FAR_BACKTRACKS)
@@ -463,7 +505,7 @@ def escape_margin(robot: Robot, geometry: Geometry, y: np.ndarray) -> np.ndarray
     cable's rest length exceeds the robot's escape ratio times its chord or its fx
     is below its escape fraction of the platform weight: ik_kernel.escape_margin,
     the kernels' own formula, per pose."""
-    y = np.ascontiguousarray(y, dtype=float).reshape(-1, N_CABLES, 3)
+    y = np.ascontiguousarray(y, dtype=float).reshape(-1, robot.n_cables, 3)
     x_b, z_b = np.ascontiguousarray(geometry.x_b), np.ascontiguousarray(geometry.z_b)
     return np.array([_kernel.escape_margin(y[p], x_b[p], z_b[p], robot.platform_weight, robot.escape_rest_ratio,
                                            robot.escape_fx_fraction) for p in range(len(y))])
@@ -532,7 +574,7 @@ def solve_ik(
     if geometry.degenerate[0]:
         raise PoseError("position: a platform point is straight below its winch (degenerate pose)")
     if initial_guess is not None:
-        guess = np.asarray(initial_guess, dtype=float).reshape(1, N_CABLES, 3)
+        guess = np.asarray(initial_guess, dtype=float).reshape(1, robot.n_cables, 3)
         result = newton(robot, geometry, guess)
         if not result.converged[0]:
             result, _ = first_solution(robot, geometry)

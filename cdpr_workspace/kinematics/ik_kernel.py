@@ -69,10 +69,11 @@ def lu_solve6(a, piv, b):
 
 @kernel(refcounts=False)
 def _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq):
-    """Closure values and derivatives into ``cl`` (7, 6), wrench residual into
+    """Closure values and derivatives into ``cl`` (7, n), wrench residual into
     ``eq`` (6,); returns the largest scaled residual (nan if not finite)."""
     worst = 0.0
-    for i in range(6):
+    n = fx.shape[0]
+    for i in range(n):
         r = closure_scalar(fx[i], fz[i], l0[i], w, ea)
         for j in range(7):
             cl[j, i] = r[j]
@@ -81,7 +82,7 @@ def _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl
             worst = e  # also catches nan
     for k in range(6):
         s = 0.0
-        for i in range(6):
+        for i in range(n):
             s += m_fx[k, i] * fx[i] + m_fz[k, i] * fz[i]
         eq[k] = s
     eq[2] -= weight
@@ -96,8 +97,8 @@ def _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl
 
 @kernel(refcounts=False)
 def _null_vectors(cl, n_fx, n_fz, n_l):
-    """n_i = grad x_i  x  grad z_i for the 6 cables."""
-    for i in range(6):
+    """n_i = grad x_i  x  grad z_i for the n cables."""
+    for i in range(n_fx.shape[0]):
         a1, b, a3, c2, c3 = cl[2, i], cl[3, i], cl[4, i], cl[5, i], cl[6, i]
         n_fx[i] = b * c3 - a3 * c2
         n_fz[i] = a3 * b - a1 * c3
@@ -105,10 +106,11 @@ def _null_vectors(cl, n_fx, n_fz, n_l):
 
 
 @kernel(refcounts=False)
-def _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
-    """Exact Newton step through the reduced 6x6 system; False if it is singular."""
-    _null_vectors(cl, n_fx, n_fz, n_l)
-    for i in range(6):
+def closure_corrections(cl, x_b, z_b, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
+    """The least-norm closure correction p_i of every cable into ``s_*`` (where
+    the step is built), with the null vectors ``n_*`` already computed; False
+    when a closure block has lost its rank."""
+    for i in range(n_fx.shape[0]):
         a1, b, a3, c2, c3 = cl[2, i], cl[3, i], cl[4, i], cl[5, i], cl[6, i]
         r_x = cl[0, i] - x_b[i]
         r_z = cl[1, i] - z_b[i]
@@ -124,6 +126,15 @@ def _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz
         s_fx[i] = -(lam1 * a1 + lam2 * b)
         s_fz[i] = -(lam1 * b + lam2 * c2)
         s_l[i] = -(lam1 * a3 + lam2 * c3)
+    return True
+
+
+@kernel(refcounts=False)
+def _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
+    """Exact Newton step through the reduced 6x6 system; False if it is singular."""
+    _null_vectors(cl, n_fx, n_fz, n_l)
+    if not closure_corrections(cl, x_b, z_b, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
+        return False
     for r in range(6):
         acc = -eq[r]
         for i in range(6):
@@ -188,7 +199,7 @@ def escape_margin(y, x_b, z_b, weight, rest_ratio, fx_fraction):
     cables of log(L0 / (rest_ratio chord)) and log(fx_fraction weight / fx);
     positive exactly when the solution has escaped (-inf with no bound)."""
     margin = -math.inf
-    for i in range(6):
+    for i in range(y.shape[0]):
         if rest_ratio < math.inf:
             margin = max(margin, math.log(y[i, 2] / (rest_ratio * math.hypot(x_b[i], z_b[i]))))
         if fx_fraction > 0.0:
@@ -196,13 +207,343 @@ def escape_margin(y, x_b, z_b, weight, rest_ratio, fx_fraction):
     return margin
 
 
+@kernel(refcounts=False)
+def lu(a, piv):
+    """In-place LU with partial pivoting of an m x m matrix; returns the sign of
+    det (0.0 when a pivot vanishes): :func:`lu6` for any size."""
+    m = a.shape[0]
+    sign = 1.0
+    for k in range(m):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, m):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                p = i
+        if not big > 0.0 or not math.isfinite(big):
+            return 0.0
+        piv[k] = p
+        if p != k:
+            sign = -sign
+            for j in range(m):
+                t = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = t
+        for i in range(k + 1, m):
+            f = a[i, k] / a[k, k]
+            a[i, k] = f
+            for j in range(k + 1, m):
+                a[i, j] -= f * a[k, j]
+        if a[k, k] < 0.0:
+            sign = -sign
+    return sign
+
+
+@kernel(refcounts=False)
+def lu_solve(a, piv, b):
+    """Solve in place with the factors of :func:`lu`."""
+    m = a.shape[0]
+    for k in range(m):
+        p = piv[k]
+        if p != k:
+            t = b[k]
+            b[k] = b[p]
+            b[p] = t
+    for i in range(m):
+        for j in range(i):
+            b[i] -= a[i, j] * b[j]
+    for i in range(m - 1, -1, -1):
+        for j in range(i + 1, m):
+            b[i] -= a[i, j] * b[j]
+        b[i] /= a[i, i]
+
+
+# --------------------------------------------------------------------------------
+# The tension distribution of a redundant robot, n > 6 cables (docs/method.md,
+# section 11).  The solutions of a pose form an (n - 6)-dimensional family; the
+# one reported maximises the soft minimum Phi of the cables' normalised tension
+# margins over it, and decides "in": Phi <= M <= Phi + log(3n) / kappa, with M
+# their true minimum.
+
+#: Sharpness of the soft minimum at the start, its growth when the pose is not
+#: decided yet, and its largest value (the band left: log(3n) / KAPPA_MAX of the
+#: largest tension, 1.8e-4 for 12 cables).
+KAPPA_START = 20.0
+KAPPA_GROWTH = 4.0
+KAPPA_MAX = 20480.0
+#: The Hessian of Phi along the family is the soft minimum's covariance, which
+#: vanishes where one margin dominates; this fraction of each cable's own
+#: curvature is added so that every step is a bounded ascent.
+REGULARISATION = 0.05
+#: Stationary when the step along the family is below this, in units of the
+#: force scale (the platform weight) per cable.
+FAMILY_TOLERANCE = 1e-9
+#: Iterations of the optimisation allowed beyond the equations' budget, for each
+#: sharpening of the soft minimum.
+DISTRIBUTION_ITERATIONS = 12
+#: Once the equations hold, a step that raises Phi may leave a residual up to
+#: this many times the tolerance, which the next steps remove (a step along the
+#: family is exact to first order only).
+RESTORE = 1e4
+#: Step halvings of the distribution's Newton.
+BACKTRACKS_DISTRIBUTION = 8
+#: Slots of the distribution's parameters (``ws[-1][4]``).
+P_MAX_TENSION, P_FX_FLOOR, P_KAPPA = 0, 1, 2
+
+
+@kernel(refcounts=False)
+def cable_margins(fx, fz, l0, w, t_max, f_lo, g, row):
+    """The three normalised tension margins of one cable, positive inside: its
+    smallest tension (fx where the cable's lowest point lies between its ends,
+    else the smaller end tension) above the floor, the tensions at the platform
+    and at the winch below t_max, each divided by t_max (in the rigid limit all
+    three are the LP's tau bounds); their gradients in (fx, fz, L0) into rows
+    row..row+2 of ``g`` (3n, 3)."""
+    va = fz - w * l0
+    tb = math.hypot(fx, fz)
+    ta = math.hypot(fx, va)
+    g[row + 1, 0], g[row + 1, 1], g[row + 1, 2] = -fx / (tb * t_max), -fz / (tb * t_max), 0.0
+    g[row + 2, 0], g[row + 2, 1], g[row + 2, 2] = -fx / (ta * t_max), -va / (ta * t_max), w * va / (ta * t_max)
+    if 0.0 <= fz <= w * l0:
+        low = fx
+        g[row, 0], g[row, 1], g[row, 2] = 1.0 / t_max, 0.0, 0.0
+    elif tb <= ta:
+        low = tb
+        g[row, 0], g[row, 1], g[row, 2] = -g[row + 1, 0], -g[row + 1, 1], 0.0
+    else:
+        low = ta
+        g[row, 0], g[row, 1], g[row, 2] = -g[row + 2, 0], -g[row + 2, 1], -g[row + 2, 2]
+    return (low - f_lo) / t_max, (t_max - tb) / t_max, (t_max - ta) / t_max
+
+
+@kernel(refcounts=False)
+def soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m):
+    """(Phi, M) of the n cables' margins: the soft minimum
+    -(1/kappa) log sum exp(-kappa m_j) and the true minimum; ``m`` (3n,) and
+    ``g`` (3n, 3) receive the margins and their gradients."""
+    low = math.inf
+    for i in range(fx.shape[0]):
+        a, b, c = cable_margins(fx[i], fz[i], l0[i], w, t_max, f_lo, g, 3 * i)
+        m[3 * i], m[3 * i + 1], m[3 * i + 2] = a, b, c
+        low = min(low, a, b, c)
+    total = 0.0
+    for j in range(m.shape[0]):
+        total += math.exp(-kappa * (m[j] - low))
+    return low - math.log(total) / kappa, low
+
+
+@kernel(refcounts=False)
+def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, kappa, rd, n_v, s_v):
+    """One Newton step of max Phi subject to the 2n + 6 equations, in the reduced
+    coordinates: s_i = p_i + t_i n_i (n_i scaled to unit size), with t the
+    solution of the n + 6 KKT system [H K^T; K 0] [t; mu] = [-grad Phi; b] of
+    the margins linearised after the closure corrections.  Returns the largest
+    |t_i| (the step along the family, force scale units), nan if singular."""
+    fx, fz, l0 = y_now
+    n_fx, n_fz, n_l = n_v
+    s_fx, s_fz, s_l = s_v
+    kkt, z, piv, g, m, _, params = rd
+    n = fx.shape[0]
+    t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
+    _null_vectors(cl, n_fx, n_fz, n_l)
+    if not closure_corrections(cl, x_b, z_b, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
+        return math.nan
+    for i in range(n):
+        norm = math.sqrt((n_fx[i] ** 2 + n_fz[i] ** 2) / f_s**2 + (n_l[i] / l_s) ** 2)
+        if not norm > 0.0:
+            return math.nan
+        n_fx[i] /= norm / f_s
+        n_fz[i] /= norm / f_s
+        n_l[i] /= norm / f_s
+    soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
+    # Linearised margins c_j + a_j t_i after the closure corrections; the soft
+    # minimum's weights at t = 0.
+    low = math.inf
+    for j in range(3 * n):
+        i = j // 3
+        m[j] += g[j, 0] * s_fx[i] + g[j, 1] * s_fz[i] + g[j, 2] * s_l[i]
+        low = min(low, m[j])
+    total = 0.0
+    for j in range(3 * n):
+        m[j] = math.exp(-kappa * (m[j] - low))
+        total += m[j]
+    size = n + 6
+    for a in range(size):
+        z[a] = 0.0
+        for b in range(size):
+            kkt[a, b] = 0.0
+    for i in range(n):
+        grad, curv, own = 0.0, 0.0, 0.0
+        for j in range(3 * i, 3 * i + 3):
+            slope = (g[j, 0] * n_fx[i] + g[j, 1] * n_fz[i] + g[j, 2] * n_l[i])
+            weight = m[j] / total
+            grad += weight * slope
+            curv += weight * slope * slope
+            own += slope * slope / 3.0
+        z[i] = -grad  # -dPhi/dt_i
+        kkt[i, i] = -kappa * (curv + REGULARISATION * own)
+        for r in range(6):
+            scale = f_s if r < 3 else m_s
+            v = (m_fx[r, i] * n_fx[i] + m_fz[r, i] * n_fz[i]) / scale
+            kkt[n + r, i] = v
+            kkt[i, n + r] = v
+    for i in range(n):  # + kappa grad grad^T: the covariance's rank-one part
+        for k in range(n):
+            kkt[i, k] += kappa * z[i] * z[k]
+    for r in range(6):
+        acc = -eq[r]
+        for i in range(n):
+            acc -= m_fx[r, i] * s_fx[i] + m_fz[r, i] * s_fz[i]
+        z[n + r] = acc / (f_s if r < 3 else m_s)
+    if lu(kkt, piv) == 0.0:
+        return math.nan
+    lu_solve(kkt, piv, z)
+    largest = 0.0
+    for i in range(n):
+        s_fx[i] += z[i] * n_fx[i]
+        s_fz[i] += z[i] * n_fz[i]
+        s_l[i] += z[i] * n_l[i]
+        if not (math.isfinite(s_fx[i]) and math.isfinite(s_fz[i]) and math.isfinite(s_l[i])):
+            return math.nan
+        largest = max(largest, abs(z[i]))
+    return largest
+
+
+@kernel(refcounts=False)
+def distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l, col):
+    """(Frobenius condition number, 1.0) of the scaled reduced matrix K (6 x n) of
+    a redundant robot: |K| |K^+| with |K^+|^2 = trace((K K^T)^-1); infinite where
+    K has lost its rank (a singularity of the family)."""
+    _null_vectors(cl, n_fx, n_fz, n_l)
+    gram, piv = rd[5], rd[2]
+    n = n_fx.shape[0]
+    frob = 0.0
+    for i in range(n):
+        norm = math.sqrt((n_fx[i] ** 2 + n_fz[i] ** 2) / f_s**2 + (n_l[i] / l_s) ** 2)
+        if not norm > 0.0:
+            return math.inf, 0.0
+        for r in range(6):
+            v = (m_fx[r, i] * n_fx[i] + m_fz[r, i] * n_fz[i]) / norm / (f_s if r < 3 else m_s)
+            k[r, i] = v
+            frob += v * v
+    for a in range(6):
+        for b in range(6):
+            acc = 0.0
+            for i in range(n):
+                acc += k[a, i] * k[b, i]
+            gram[a, b] = acc
+    if lu(gram, piv) == 0.0:
+        return math.inf, 0.0
+    inv = 0.0
+    for j in range(6):
+        for r in range(6):
+            col[r] = 1.0 if r == j else 0.0
+        lu_solve(gram, piv, col)
+        inv += col[j]
+    cond = math.sqrt(frob * inv)
+    if not math.isfinite(cond):
+        return math.inf, 1.0
+    return cond, 1.0
+
+
+@kernel(refcounts=False)
+def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s,
+                         ws):
+    """:func:`newton_pose` of a redundant robot: Newton on the equations and on
+    max Phi at once (:func:`_distribution_step`).  A step is accepted when it
+    lowers the residual or, once the equations hold, raises Phi within RESTORE
+    times the tolerance (halved up to BACKTRACKS_DISTRIBUTION times).  At a stationary point the pose is decided
+    when M > 0 (the solution meets the margins) or Phi + log(3n) / kappa <= 0
+    (no solution of the family does); otherwise kappa grows and Newton goes on."""
+    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, rd = ws
+    kkt, z, piv_r, g, m, gram, params = rd
+    n = y.shape[0]
+    t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
+    kappa = KAPPA_START
+    band = math.log(3.0 * n)
+    for i in range(n):
+        fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
+    r = _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
+    phi, _ = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
+    previous = math.inf
+    it = 0
+    budget = max_it + DISTRIBUTION_ITERATIONS
+    converged = False
+    while math.isfinite(r) and it < budget:
+        if r > tol and stall_after >= 0 and it >= stall_after and r > 0.5 * previous:
+            break
+        if r > tol and it >= max_it:
+            break
+        family = _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, (fx, fz, l0), w, f_s, m_s, l_s, kappa, rd,
+                                    (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))
+        if not math.isfinite(family):
+            break
+        if r <= tol and family <= FAMILY_TOLERANCE:
+            phi, low = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
+            if low > 0.0 or phi + band / kappa <= 0.0 or kappa >= KAPPA_MAX:
+                converged = True
+                break
+            kappa *= KAPPA_GROWTH
+            budget += DISTRIBUTION_ITERATIONS
+            phi, _ = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
+            continue
+        lam = 1.0
+        r_t, phi_t = math.nan, math.nan
+        accepted = False
+        for b in range(BACKTRACKS_DISTRIBUTION + 1):
+            for i in range(n):
+                t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
+                t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
+                t_fz[i] = fz[i] + lam * s_fz[i]
+            r_t = _evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
+            phi_t, _ = soft_min(t_fx, t_fz, t_l, w, t_max, f_lo, kappa, g, m)
+            if r > tol:
+                accepted = r_t < r or r_t <= tol
+            else:
+                accepted = r_t <= RESTORE * tol and phi_t >= phi
+            if accepted:
+                break
+            lam *= 0.5
+        if not accepted:
+            if r <= tol:  # no ascent left at this precision: stationary
+                phi, low = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
+                converged = True
+                break
+            if stall_after >= 0:
+                break
+        for i in range(n):
+            fx[i], fz[i], l0[i] = t_fx[i], t_fz[i], t_l[i]
+            for j in range(7):
+                cl[j, i] = t_cl[j, i]
+        for i in range(6):
+            eq[i] = t_eq[i]
+        previous = r
+        r, phi = r_t, phi_t
+        it += 1
+    if not converged and r <= tol:
+        converged = True  # the equations hold; the distribution is not the optimum
+    condition, sign = math.inf, 0.0
+    if converged:
+        condition, sign = distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l, col)
+    for i in range(n):
+        y[i, 0], y[i, 1], y[i, 2] = fx[i], fz[i], l0[i]
+    return converged, it, r, condition, sign
+
+
 @kernel
-def workspace():
-    """Scratch arrays of :func:`newton_pose`, allocated once per batch."""
-    return (np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6),
-            np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6),
-            np.empty((7, 6)), np.empty((7, 6)), np.empty(6), np.empty(6),
-            np.empty((6, 6)), np.empty(6), np.empty(6), np.empty(6, dtype=np.int64))
+def workspace(n, max_tension, fx_floor):
+    """Scratch arrays of :func:`newton_pose` for ``n`` cables, allocated once per
+    batch; the last item holds the tension distribution's (n > 6): its KKT system,
+    margins and parameters (the largest tension [N] and the floor of fx [N])."""
+    params = np.empty(3)
+    params[P_MAX_TENSION], params[P_FX_FLOOR], params[P_KAPPA] = max_tension, fx_floor, KAPPA_START
+    size = n + 6
+    distribution = (np.empty((size, size)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
+                    np.empty(3 * n), np.empty((6, 6)), params)
+    return (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
+            np.empty((7, n)), np.empty((7, n)), np.empty(6), np.empty(6),
+            np.empty((6, n)), np.empty(6), np.empty(6), np.empty(6, dtype=np.int64), distribution)
 
 
 @kernel(refcounts=False)
@@ -214,7 +555,10 @@ def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after
     condition number and sign of the scaled reduced Jacobian at converged poses
     (inf and 0 otherwise).  ``stall_after`` < 0 disables stall detection.
     """
-    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv = ws
+    if y.shape[0] != 6:
+        return _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, max_log, f_s,
+                                    m_s, l_s, ws)
+    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, _ = ws
     for i in range(6):
         fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
     r = _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
@@ -262,11 +606,12 @@ def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after
 @kernel
 def newton_batch(
     x_b, z_b, m_fx, m_fz, weight, y, active, w, ea, tol, max_it, stall_after, backtracks,
-    max_log, f_s, m_s, l_s, converged, iterations, residual, condition, sign,
+    max_log, f_s, m_s, l_s, max_tension, fx_floor, converged, iterations, residual, condition, sign,
 ):
-    """:func:`newton_pose` on each active pose of the batch; ``y`` (n, 6, 3) is
-    updated in place; outputs (n,) as newton_pose returns them."""
-    ws = workspace()
+    """:func:`newton_pose` on each active pose of the batch; ``y`` (poses, n, 3)
+    is updated in place; outputs (poses,) as newton_pose returns them;
+    ``max_tension``, ``fx_floor`` [N] those of a redundant robot's distribution."""
+    ws = workspace(y.shape[1], max_tension, fx_floor)
     for p in range(y.shape[0]):
         if not active[p]:
             continue
@@ -277,12 +622,12 @@ def newton_batch(
 
 @kernel(refcounts=False)
 def pose_geometry_scalar(px, py, pz, lever, winches, degenerate_distance, x_b, z_b, m_fx, m_fz):
-    """Geometry of one pose with G at (px, py, pz) and levers R b_i (6, 3): x_b, z_b
-    (6,) and the wrench columns m_fx, m_fz (6, 6) filled in; returns True when some
+    """Geometry of one pose with G at (px, py, pz) and levers R b_i (n, 3): x_b, z_b
+    (n,) and the wrench columns m_fx, m_fz (6, n) filled in; returns True when some
     B_i is straight below its A_i.  The compiled twin of ik.pose_geometry and
     ik.wrench_columns (test_ik checks they agree)."""
     degenerate = False
-    for i in range(6):
+    for i in range(lever.shape[0]):
         rx, ry, rz = lever[i, 0], lever[i, 1], lever[i, 2]
         dx = (px + rx) - winches[i, 0]
         dy = (py + ry) - winches[i, 1]
@@ -302,14 +647,19 @@ def pose_geometry_scalar(px, py, pz, lever, winches, degenerate_distance, x_b, z
 
 @kernel
 def condition_batch(m_fx, m_fz, y, w, ea, f_s, m_s, l_s, condition, sign):
-    """Condition number and det sign of the scaled reduced Jacobian at each y."""
-    n_fx, n_fz, n_l = np.empty(6), np.empty(6), np.empty(6)
-    cl = np.empty((7, 6))
-    k, col = np.empty((6, 6)), np.empty(6)
-    piv = np.empty(6, dtype=np.int64)
+    """Condition number and det sign of the scaled reduced Jacobian at each y
+    (poses, n, 3)."""
+    n = y.shape[1]
+    ws = workspace(n, 1.0, 0.0)
+    n_fx, n_fz, n_l, cl, k, col, piv, rd = ws[9], ws[10], ws[11], ws[12], ws[16], ws[18], ws[19], ws[20]
     for p in range(y.shape[0]):
-        for i in range(6):
+        for i in range(n):
             r = closure_scalar(y[p, i, 0], y[p, i, 1], y[p, i, 2], w, ea)
             for j in range(7):
                 cl[j, i] = r[j]
-        condition[p], sign[p] = reduced_condition(cl, m_fx[p], m_fz[p], f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col)
+        if n == 6:
+            condition[p], sign[p] = reduced_condition(cl, m_fx[p], m_fz[p], f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l,
+                                                      col)
+        else:
+            condition[p], sign[p] = distribution_condition(cl, m_fx[p], m_fz[p], f_s, m_s, l_s, k, rd, n_fx, n_fz,
+                                                           n_l, col)

@@ -143,30 +143,30 @@ MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4}
 
 @kernel(refcounts=False)
 def margin_of(code, y, lowest_z, w, limits):
-    """Margin of built-in condition ``code`` at one pose: ``y`` (6, 3) unknowns,
-    ``lowest_z`` (6,) world altitude of each cable's lowest point [m], ``w`` [N/m],
+    """Margin of built-in condition ``code`` at one pose: ``y`` (n, 3) unknowns,
+    ``lowest_z`` (n,) world altitude of each cable's lowest point [m], ``w`` [N/m],
     ``limits`` (5,) = (max tension [N], ground altitude [m], min tension [N] or nan,
     min rest length [m] or nan, max rest length [m] or nan)."""
     if code == 1:  # largest tension over the limit, as a fraction of the limit
         worst = 0.0
-        for i in range(6):
+        for i in range(y.shape[0]):
             worst = max(worst, max_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w))
         return worst / limits[0] - 1.0
     if code == 2:  # depth of the lowest cable point below the ground [m]
         lowest = math.inf
-        for i in range(6):
+        for i in range(y.shape[0]):
             lowest = min(lowest, lowest_z[i])
         return limits[1] - lowest
     if code == 3:  # smallest tension under the minimum, as a fraction of it
         if not limits[2] > 0.0:
             return -math.inf
         least = math.inf
-        for i in range(6):
+        for i in range(y.shape[0]):
             least = min(least, min_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w))
         return 1.0 - least / limits[2]
     if code == 4:  # largest excursion of a rest length out of its bounds [m]
         margin = -math.inf
-        for i in range(6):
+        for i in range(y.shape[0]):
             if not math.isnan(limits[3]):
                 margin = max(margin, limits[3] - y[i, 2])
             if not math.isnan(limits[4]):
@@ -177,8 +177,8 @@ def margin_of(code, y, lowest_z, w, limits):
 
 @kernel(refcounts=False)
 def violated_bits(codes, limits, y, winches, w, ea, z_b):
-    """Bit mask of the built-in optional conditions violated by ``y`` (6, 3) at a
-    pose with the cables' z_b (6,): bit k set when ``codes[k]`` > 0 and its
+    """Bit mask of the built-in optional conditions violated by ``y`` (n, 3) at a
+    pose with the cables' z_b (n,): bit k set when ``codes[k]`` > 0 and its
     margin is positive (``codes[k]`` = 0: not a built-in).  The ground's margin
     is :func:`margin_of`'s, from the lowest of the cables' lowest points,
     computed only when the ground is a condition (and without an array: this
@@ -187,7 +187,7 @@ def violated_bits(codes, limits, y, winches, w, ea, z_b):
     for k in range(codes.size):
         if codes[k] == 2:
             lowest = math.inf
-            for i in range(6):
+            for i in range(y.shape[0]):
                 lowest = min(lowest, winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i]))
             margin = limits[1] - lowest
         else:  # (margin_of reads lowest_z for the ground alone)
@@ -237,9 +237,9 @@ def _margin(name: str):
     code = MARGIN_CODES[name]
 
     def margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
-        y = np.ascontiguousarray(s.y, dtype=float).reshape(-1, 6, 3)
+        y = np.ascontiguousarray(s.y, dtype=float).reshape(-1, robot.n_cables, 3)
         out = np.empty(len(y))
-        _margins_many(code, y, np.ascontiguousarray(s.lowest_point_z, dtype=float).reshape(-1, 6),
+        _margins_many(code, y, np.ascontiguousarray(s.lowest_point_z, dtype=float).reshape(-1, robot.n_cables),
                       robot.cable_weight, limits_vector(robot, limits), out)
         return out
 

@@ -20,7 +20,11 @@ import numpy as np
 from .config_file import ConfigError, check_keys, parse_yaml, read_text, short
 from .pose import MAX_COORDINATE
 
+#: The six-cable robots every part of the product handles; redundant robots
+#: (up to MAX_CABLES) go through the tension distribution (docs/method.md,
+#: section 11).
 N_CABLES = 6
+MIN_CABLES, MAX_CABLES = 6, 12
 GRAVITY = 9.81  # m/s^2
 
 LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -88,10 +92,10 @@ def default_robot_path() -> Path:
 
 @dataclass(frozen=True)
 class Robot:
-    """A 6-cable robot with sagging cables, SI units.
+    """A robot of n cables (6 to 12) with sagging cables, SI units.
 
-    ``winches``: (6, 3) winch points A_i, world frame [m].
-    ``attachments``: (6, 3) attachment points b_i, platform frame [m].
+    ``winches``: (n, 3) winch points A_i, world frame [m].
+    ``attachments``: (n, 3) attachment points b_i, platform frame [m].
     """
 
     name: str
@@ -135,6 +139,17 @@ class Robot:
             return "no escape bound"
         return (f"a rest length above {self.escape_rest_ratio:g} times its chord, or fx below "
                 f"{self.escape_fx_fraction:g} times the platform weight")
+
+    @property
+    def n_cables(self) -> int:
+        """Number of cables n."""
+        return int(self.winches.shape[0])
+
+    @property
+    def redundant(self) -> bool:
+        """More cables than the platform's six degrees of freedom: the solutions
+        of a pose form a family (the tension distribution)."""
+        return self.n_cables > 6
 
     @property
     def cable_area(self) -> float:
@@ -215,12 +230,18 @@ def _escape_bound(data: dict) -> tuple[float, float]:
     return ratio, fraction
 
 
-def _points(data: dict, key: str, field: str, count: int) -> np.ndarray:
+def _points(data: dict, key: str, field: str, count: int | None) -> np.ndarray:
+    """The points of ``key``: ``count`` of them, or (None) from MIN_CABLES to
+    MAX_CABLES."""
     value = data.get(key)
     if not isinstance(value, list):
-        _fail(field, value, f"a list of {count} points [x, y, z]")
-    if len(value) != count:
-        _fail(field, f"{len(value)} points", f"exactly {count} points (one per cable)")
+        _fail(field, value, f"a list of {count or f'{MIN_CABLES} to {MAX_CABLES}'} points [x, y, z]")
+    if count is None and not MIN_CABLES <= len(value) <= MAX_CABLES:
+        why = (" (robots of fewer than 6 cables, whose platform tilts freely, are not supported yet)"
+               if 0 < len(value) < MIN_CABLES else "")
+        _fail(field, f"{len(value)} points", f"{MIN_CABLES} to {MAX_CABLES} points, one per cable{why}")
+    if count is not None and len(value) != count:
+        _fail(field, f"{len(value)} points", f"exactly {count} points (one per cable, as many as winches)")
     rows = []
     for i, point in enumerate(value):
         if not isinstance(point, list) or len(point) != 3:
@@ -260,14 +281,14 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
         _fail("length_unit", unit_name, "one of " + ", ".join(LENGTH_UNITS))
     unit = LENGTH_UNITS[unit_name]
 
-    winches = _points(data, "winches", "winches", N_CABLES) * unit
-    attachments = _points(data, "attachments", "attachments", N_CABLES) * unit
+    winches = _points(data, "winches", "winches", None) * unit
+    attachments = _points(data, "attachments", "attachments", len(winches)) * unit
     for name, points in (("winches", winches), ("attachments", attachments)):
         k = int(np.argmax(np.abs(points).max(axis=1)))
         if np.abs(points[k]).max() > MAX_COORDINATE:
             _fail(f"{name}[{k}]", points[k].tolist(), f"coordinates within {MAX_COORDINATE:g} m")
-    for i in range(N_CABLES):
-        for j in range(i + 1, N_CABLES):
+    for i in range(len(winches)):
+        for j in range(i + 1, len(winches)):
             if np.allclose(winches[i], winches[j], rtol=0.0, atol=1e-9):
                 _fail(f"winches[{j}]", winches[j].tolist(), f"a point distinct from winches[{i}]")
 

@@ -29,13 +29,13 @@ import numpy as np
 
 from ..compiled import jit, threads
 from ..errors import InputError
-from ..kinematics.continuation import MAX_ITERATIONS, STALL_AFTER, kernel_model
+from ..kinematics.continuation import MAX_ITERATIONS, STALL_AFTER, kernel_model, with_limits
 from ..kinematics.ik import SINGULAR_CONDITION, condition_number, pose_geometry, solve_ik
 from ..model import conditions as cond
 from ..model.cable import tension_at_winch
 from ..model.conditions import Condition, Limits, Solutions
 from ..model.pose import MAX_COORDINATE, PoseError, matrix_to_rpy
-from ..model.robot import ESCAPE_FX_FRACTION, ESCAPE_REST_RATIO, N_CABLES, Robot
+from ..model.robot import ESCAPE_FX_FRACTION, ESCAPE_REST_RATIO, Robot
 from . import propagation_kernel as K
 from .polygons import PolygonalBorder, polygonal_border
 
@@ -352,9 +352,9 @@ class _Solutions:
     """Growable store of the IK solutions poses keep; its count is shared with the
     kernels (``counters[N_SOLUTIONS]``)."""
 
-    def __init__(self, counters: np.ndarray):
+    def __init__(self, counters: np.ndarray, n_cables: int):
         self.counters = counters
-        self.y = np.empty((1024, N_CABLES, 3))
+        self.y = np.empty((1024, n_cables, 3))
         self.xy = np.empty((1024, 2))
         self.sign = np.empty(1024)
         self.condition = np.empty(1024)
@@ -413,7 +413,7 @@ class _Propagation:
         self.i_no_solution = self.names.index("no_solution")
         self.optional = [(k, c) for k, c in enumerate(self.conditions) if not c.solver]
         self.grid = _SparseGrid(request, region, len(self.conditions))
-        self.store = _Solutions(self.grid.counters)
+        self.store = _Solutions(self.grid.counters, robot.n_cables)
         self.counters = self.grid.counters
         builtin = {c.name for c in cond.TABLE}
         self.codes = np.array([cond.MARGIN_CODES.get(c.name, 0) if c.name in builtin else 0
@@ -421,7 +421,9 @@ class _Propagation:
         self.custom = [(k, c) for k, c in self.optional if c.name not in builtin]
         self.limits = cond.limits_vector(robot, request.limits)
         lever = np.ascontiguousarray(np.einsum("jk,ik->ij", self.rotation, robot.attachments))
-        self.model = K.SectionData(*kernel_model(robot, MAX_ITERATIONS, STALL_AFTER), float(request.altitude), lever)
+        model = with_limits(kernel_model(robot, MAX_ITERATIONS, STALL_AFTER), robot, request.limits.max_tension,
+                            request.limits.min_tension)
+        self.model = K.SectionData(*model, float(request.altitude), lever)
         self.labels = K.Labels(int(self.i_singular), int(self.i_no_solution), RETRY_SUBSTEPS, float(FOLD_GROWTH),
                                float(SINGULAR_CONDITION))
         self.threads = threads.default_threads() if request.threads is None else int(request.threads)
@@ -462,7 +464,7 @@ class _Propagation:
         these poses lie on no line of solved poses); returns (fine, y, sign,
         condition, failed_label) over the poses."""
         n = len(xy)
-        y = np.empty((n, N_CABLES, 3))
+        y = np.empty((n, self.robot.n_cables, 3))
         fine, sign, condition = np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n)
         label = np.full(n, -1, dtype=np.int64)
         K.solve_points(self.model, self.labels, np.ascontiguousarray(xy, dtype=float),
@@ -658,12 +660,12 @@ class _Propagation:
         violated = [named[m] for m in masks]
         kept = g._kept[border]
         has = kept >= 0  # region cells have none
-        solutions = np.full((border.size, N_CABLES, 3), np.nan)
+        solutions = np.full((border.size, self.robot.n_cables, 3), np.nan)
         solutions[has] = store.y[kept[has]]
         solution_xy = np.full((border.size, 2), np.nan)
         solution_xy[has] = store.xy[kept[has]]
-        max_t = np.zeros(N_CABLES)
-        max_l = np.zeros(N_CABLES)
+        max_t = np.zeros(self.robot.n_cables)
+        max_l = np.zeros(self.robot.n_cables)
         if np.any(inside):
             s = solutions[inside]
             w = self.robot.cable_weight

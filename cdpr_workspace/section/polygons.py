@@ -33,11 +33,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics import continuation_kernel as PK
-from ..kinematics.continuation import kernel_model
+from ..kinematics.continuation import kernel_model, with_limits
 from ..kinematics.ik import SINGULAR_CONDITION, pose_geometry
 from ..model import conditions as cond
 from ..model.conditions import Solutions
-from ..model.robot import N_CABLES
 from . import propagation_kernel as K
 
 IN, OUT = K.IN, K.OUT
@@ -356,7 +355,8 @@ def locate_events(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: 
     z = prop.request.altitude
     todo = np.flatnonzero(~region)
     counters = np.zeros(2, dtype=np.int64)
-    model = kernel_model(prop.robot)
+    limits = prop.request.limits
+    model = with_limits(kernel_model(prop.robot), prop.robot, limits.max_tension, limits.min_tension)
     start = 0
     while start < todo.size:
         # Each edge reserves EDGE_RESERVE poses of the budget (an edge takes
@@ -442,7 +442,7 @@ def polygonal_border(prop, border: np.ndarray, tolerance: float = TOLERANCE) -> 
         area=float(sum(c.signed_area for c in chains)),
         perimeter=perimeter,
         tolerance=tolerance,
-        vertex_solutions=y[order_all] if len(order_all) else np.empty((0, N_CABLES, 3)),
+        vertex_solutions=y[order_all] if len(order_all) else np.empty((0, prop.robot.n_cables, 3)),
         vertex_margin=margin[order_all] if len(order_all) else np.empty(0),
         stats=stats,
     )

@@ -231,7 +231,7 @@ def _newton_at(model, px, py, y, geo, ws, counters):
     if pose_geometry_scalar(px, py, model.altitude, model.lever, model.winches, model.degenerate_distance,
                             x_b, z_b, m_fx, m_fz):
         return False, math.inf, 0.0
-    for i in range(6):
+    for i in range(y.shape[0]):
         if not (y[i, 0] > 0.0 and y[i, 2] > 0.0):
             return False, math.inf, 0.0
     converged, it, _, condition, sign = newton_pose(
@@ -250,7 +250,7 @@ def predict(seed_y, far_y, guess):
     """First-order prediction at a pose from the seed's solution ``seed_y`` one
     step away and ``far_y`` two steps away on the same line: linear
     extrapolation in (log fx, fz, log L0), the variables of Newton's steps."""
-    for i in range(6):
+    for i in range(guess.shape[0]):
         guess[i, 0] = seed_y[i, 0] * seed_y[i, 0] / far_y[i, 0]
         guess[i, 1] = 2.0 * seed_y[i, 1] - far_y[i, 1]
         guess[i, 2] = seed_y[i, 2] * seed_y[i, 2] / far_y[i, 2]
@@ -261,7 +261,7 @@ def distance(a, b, force_scale):
     """Largest difference between two solutions (6, 3) in Newton's variables:
     |log fx ratio|, |fz difference| / force_scale, |log L0 ratio|."""
     d = 0.0
-    for i in range(6):
+    for i in range(a.shape[0]):
         d = max(d, abs(math.log(a[i, 0] / b[i, 0])), abs(a[i, 1] - b[i, 1]) / force_scale,
                 abs(math.log(a[i, 2] / b[i, 2])))
     return d
@@ -271,7 +271,7 @@ def distance(a, b, force_scale):
 def _copy(src, dst):
     """dst[:, :] = src for two solutions (6, 3), without the temporary copy
     numba makes for a slice assignment (an allocation)."""
-    for i in range(6):
+    for i in range(src.shape[0]):
         for j in range(3):
             dst[i, j] = src[i, j]
 
@@ -351,9 +351,10 @@ def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, conditio
     """:func:`solve_pose` at each (x, y) of ``xy`` (n, 2) from stored solutions
     ``seed_ids``; ``store`` = (y, xy, sign, condition) of the kept solutions."""
     store_y, store_xy, store_sign, store_condition = store
-    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
-    ws = workspace()
-    trial = np.empty((6, 3))
+    nc = model.winches.shape[0]
+    geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
+    ws = workspace(nc, model.max_tension, model.fx_floor)
+    trial = np.empty((nc, 3))
     for n in range(xy.shape[0]):
         s = seed_ids[n]
         fine[n], sign[n], condition[n], label[n] = solve_pose(
@@ -372,9 +373,10 @@ def _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, f
     (:func:`jit.claim`) until none is left, each from its kept seed solution
     ``seeds[m]``, predicted with ``far[m]`` when that is not -1."""
     store_y, store_xy, store_sign, store_condition = store
-    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
-    ws = workspace()
-    guess, trial = np.empty((6, 3)), np.empty((6, 3))
+    nc = model.winches.shape[0]
+    geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
+    ws = workspace(nc, model.max_tension, model.fx_floor)
+    guess, trial = np.empty((nc, 3)), np.empty((nc, 3))
     while True:
         m = claim(next_pose)
         if m >= xy.shape[0]:
@@ -440,7 +442,7 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
             if beyond != EMPTY and own[beyond] and store_sign[kept[beyond]] == store_sign[kept[best]]:
                 far[n] = kept[beyond]
         xy[n, 0], xy[n, 1] = cell_xy(frame, key)
-    out_y = np.empty((n_todo, 6, 3))
+    out_y = np.empty((n_todo, model.winches.shape[0], 3))
     fine = np.zeros(n_todo, dtype=np.bool_)
     sign, condition = np.empty(n_todo), np.empty(n_todo)
     label, mask = np.empty(n_todo, dtype=np.int64), np.zeros(n_todo, dtype=np.int64)

@@ -1,0 +1,159 @@
+"""Redundant robots (n > 6 cables): the tension distribution of docs/method.md,
+section 11, against independent evidence: the 2n + 6 equations' residuals, the
+rigid limit's linear program (scipy's linprog, written here), a family that
+cannot do better, and a solution that moves continuously along a path."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from scipy.linalg import null_space
+from scipy.optimize import linprog
+
+from cdpr_workspace import solve_ik
+from cdpr_workspace.kinematics import ik
+from cdpr_workspace.model.conditions import Limits
+from cdpr_workspace.model.config_file import ConfigError
+from cdpr_workspace.model.robot import load_robot, robot_from_dict, share_file
+from cdpr_workspace.section.border import SectionRequest, cross_section
+
+Z = 2.5
+T_MIN, T_MAX = 100.0, 2000.0  # N, the limits of the weightless comparison
+
+
+def _cogiro(**cable):
+    import yaml
+
+    data = yaml.safe_load(share_file("config", "cogiro_8.yaml").read_text())
+    data["cable"].update(cable)
+    return robot_from_dict(data, source="cogiro_8.yaml")
+
+
+@pytest.fixture(scope="module")
+def cogiro():
+    return load_robot(share_file("config", "cogiro_8.yaml"))
+
+
+def test_robot_files_take_6_to_12_cables_and_refuse_others():
+    import yaml
+
+    data = yaml.safe_load(share_file("config", "cogiro_8.yaml").read_text())
+    assert robot_from_dict(data).n_cables == 8
+    for count, reason in ((13, "6 to 12 points"), (4, "not supported yet")):
+        bad = dict(data, winches=[[float(k), 0.0, 6.0] for k in range(count)],
+                   attachments=[[0.0, 0.0, 0.0]] * count)
+        with pytest.raises(ConfigError, match=rf"winches: .*{reason}"):
+            robot_from_dict(bad)
+    with pytest.raises(ConfigError, match="attachments: .*exactly 8 points"):
+        robot_from_dict(dict(data, attachments=data["attachments"][:7]))
+
+
+@pytest.mark.parametrize("position", [(7.5, 5.5, 2.5), (3.0, 3.0, 2.5), (11.0, 8.0, 4.0), (7.5, 5.5, 5.0)])
+def test_the_reported_solution_solves_the_2n_plus_6_equations(cogiro, position):
+    """Residuals by ik.residual (numpy, not the kernel) of all 22 equations."""
+    (sol,) = solve_ik(cogiro, position)
+    geometry = ik.pose_geometry(cogiro, [position])
+    closure, equilibrium = ik.residual(cogiro, geometry, sol.unknowns[None])
+    assert closure.shape == (1, 8, 2)
+    assert np.abs(closure).max() < 1e-8  # m
+    assert np.abs(equilibrium[0, :3]).max() < 1e-6 * cogiro.platform_weight
+    assert np.all(sol.fx > 0) and not sol.flags
+
+
+def _soft_min(robot, y, kappa=20.0):
+    t_max, floor = ik.distribution_limits(robot)
+    w = robot.cable_weight
+    fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
+    ta, tb = np.hypot(fx, fz - w * l0), np.hypot(fx, fz)
+    sags = (fz >= 0) & (fz <= w * l0)
+    low = np.where(sags, fx, np.minimum(ta, tb))
+    m = np.concatenate([(low - floor) / t_max, (t_max - tb) / t_max, (t_max - ta) / t_max])
+    return m.min() - math.log(np.exp(-kappa * (m - m.min())).sum()) / kappa
+
+
+def test_no_solution_of_the_family_near_the_reported_one_has_a_larger_soft_minimum(cogiro):
+    """The reported solution maximises Phi over the family: moving along the
+    family's tangent (the null space of the full 22 x 24 Jacobian, by SVD) and
+    back onto the equations (the product's Newton with the family frozen is not
+    used: MINPACK-free projection by Gauss-Newton on ik.residual) never raises
+    Phi by more than rounding."""
+    position = (3.0, 3.0, 2.5)
+    (sol,) = solve_ik(cogiro, position)
+    geometry = ik.pose_geometry(cogiro, [position])
+    y0 = sol.unknowns
+    phi0 = _soft_min(cogiro, y0)
+    scale = np.tile([cogiro.platform_weight, cogiro.platform_weight, 1.0], 8)
+    jac = ik.jacobian(cogiro, geometry, y0[None])[0] * scale  # columns in scaled unknowns
+    tangent = null_space(jac)
+    assert tangent.shape[1] == 2  # n - 6 directions
+    for k in range(2):
+        for sign in (1.0, -1.0):
+            u = y0.ravel() / scale + sign * 1e-3 * tangent[:, k]
+            for _ in range(8):  # Gauss-Newton back onto the 22 equations
+                closure, eq = ik.residual(cogiro, geometry, (u * scale).reshape(1, 8, 3))
+                f = np.r_[closure.ravel(), eq[0]]
+                j = ik.jacobian(cogiro, geometry, (u * scale).reshape(1, 8, 3))[0] * scale
+                u = u - np.linalg.lstsq(j, f, rcond=None)[0]
+            assert np.abs(f).max() < 1e-9
+            assert _soft_min(cogiro, (u * scale).reshape(8, 3)) <= phi0 + 1e-9
+
+
+def _rigid_feasible(robot, x, y):
+    """Some tensions in [T_MIN, T_MAX] of straight cables hold the platform at
+    (x, y, Z), identity orientation: a linear program (feasibility)."""
+    b = np.array([x, y, Z]) + robot.attachments
+    u = robot.winches - b
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    wrench = np.vstack([u.T, np.cross(robot.attachments, u).T])
+    weight = np.array([0.0, 0.0, robot.platform_weight, 0.0, 0.0, 0.0])
+    lp = linprog(np.zeros(robot.n_cables), A_eq=wrench, b_eq=weight, bounds=[(T_MIN, T_MAX)] * robot.n_cables,
+                 method="highs")
+    return lp.status == 0
+
+
+@pytest.fixture(scope="module")
+def weightless_section():
+    """CoGiRo-size-8 with cables 10^4 times lighter, its section at 10 cm with
+    tensions between T_MIN and T_MAX."""
+    robot = _cogiro(linear_density=0.079e-4)
+    limits = Limits(min_tension=T_MIN, max_tension=T_MAX)
+    section = cross_section(robot, SectionRequest(altitude=Z, alpha=0.1, start=(7.5, 5.5),
+                                                  conditions=("tension", "min_tension"), limits=limits))
+    return robot, section
+
+
+def test_the_weightless_8_cable_section_is_the_linear_program_workspace(weightless_section):
+    """Away from the border (farther than 2 alpha), the section's inside (its
+    closed chains, holes subtracted) and the LP's wrench-feasible poses agree
+    on at least 99.5 % of a 0.25 m grid."""
+    robot, section = weightless_section
+    chains = [c for c in section.polygons.chains if c.closed and len(c.vertices) >= 3]
+    assert chains and section.polygons.area > 1.0
+    shapes = [(shapely.Polygon(c.vertices), 1 if c.signed_area > 0 else -1) for c in chains]
+    outline = shapely.MultiLineString([np.vstack([c.vertices, c.vertices[:1]]) for c in chains])
+    agree = total = 0
+    for x in np.arange(0.25, 15.0, 0.25):
+        for y in np.arange(0.25, 11.0, 0.25):
+            point = shapely.Point(x, y)
+            if outline.distance(point) <= 2 * section.alpha:
+                continue
+            inside = sum(s for p, s in shapes if p.contains(point)) > 0
+            total += 1
+            agree += inside == _rigid_feasible(robot, x, y)
+    assert total > 500
+    assert agree / total >= 0.995, f"{agree} of {total} grid points agree"
+
+
+def test_the_reported_rest_lengths_move_continuously_along_a_path(cogiro):
+    """5 m along a line at 1 cm steps, each solve seeded by the previous one (as
+    a controller streams them): no rest length jumps by 1 cm or more."""
+    previous, jumps = None, []
+    for x in np.arange(5.0, 10.0001, 0.01):
+        (sol,) = solve_ik(cogiro, (x, 4.0, 2.5), initial_guess=previous)
+        if previous is not None:
+            jumps.append(np.abs(sol.rest_length - previous[:, 2]).max())
+        previous = sol.unknowns
+    assert max(jumps) < 0.01
