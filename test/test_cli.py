@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from cdpr_workspace.cli import main
+from cdpr_workspace.model.robot import share_file
 
 
 def run(capsys, *argv):
@@ -327,11 +328,18 @@ def test_the_readme_check_path_and_section_examples_give_sensible_answers(capsys
     monkeypatch.chdir(tmp_path)
     (tmp_path / "path.csv").write_text("x,y,z\n3,8,2\n2,8,2\n0.5,8,2\n")
     commands = _readme_commands("check", "path", "section")
-    assert [argv[0] for argv in commands] == ["section", "check", "path", "section", "section"], commands
+    assert [argv[0] for argv in commands] == ["section", "section", "check", "path", "section", "section"], commands
     for argv in commands:
+        if "--robot" in argv:  # the README's robot files are the checkout's
+            k = argv.index("--robot") + 1
+            argv = argv[:k] + [str(share_file(*argv[k].split("/")))] + argv[k + 1:]
         code, out, err = run(capsys, *argv)
         assert code == 0, " ".join(argv) + err
-        if argv[0] == "check":
+        if "--robot" in argv:  # the 8-cable robot's section, its border where min_tension binds
+            section = json.loads(out)
+            assert section["robot"] == "CoGiRo-size-8" and section["area"] > 50.0, err
+            assert set(section["perimeter"]) == {"min_tension"} and (tmp_path / "cogiro.png").stat().st_size > 0
+        elif argv[0] == "check":
             assert json.loads(out)["condition"] == "ground"
         elif argv[0] == "path":
             answer = json.loads(out)

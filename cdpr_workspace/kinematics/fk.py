@@ -30,7 +30,7 @@ from scipy.spatial.transform import Rotation
 from ..errors import InputError
 from ..model import cable
 from ..model.pose import PoseError, as_position, as_rotation, matrix_to_rpy
-from ..model.robot import N_CABLES, Robot
+from ..model.robot import Robot
 from . import fk_kernel
 from .continuation import kernel_model
 from .ik import (
@@ -69,10 +69,10 @@ class FKSolution:
 
     position: np.ndarray  # (3,) m, G in the world frame
     rotation: np.ndarray  # (3, 3)
-    fx: np.ndarray  # (6,) N
-    fz: np.ndarray  # (6,) N
-    rest_length: np.ndarray  # (6,) m, as given
-    tension_at_winch: np.ndarray  # (6,) N
+    fx: np.ndarray  # (n,) N
+    fz: np.ndarray  # (n,) N
+    rest_length: np.ndarray  # (n,) m, as given
+    tension_at_winch: np.ndarray  # (n,) N
     residual: float  # largest scaled residual of the 18 equations
     condition_number: float  # of the scaled reduced IK Jacobian at this pose
     #: Workspace conditions this pose violates (as the IK's flags):
@@ -99,11 +99,12 @@ class FKSolution:
 
 
 def _residuals(robot: Robot, scales: Scales, base: np.ndarray, l0: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """The 18 scaled residuals at scaled unknowns z = (G [m], theta [rad], fx, fz [weights])."""
+    """The 2n + 6 scaled residuals at scaled unknowns z = (G [m], theta [rad], fx, fz [weights])."""
+    n = l0.shape[0]
     position = z[:3]
     rotation = Rotation.from_rotvec(z[3:6]).as_matrix() @ base
-    fx = z[6:12] * scales.force
-    fz = z[12:18] * scales.force
+    fx = z[6:6 + n] * scales.force
+    fz = z[6 + n:6 + 2 * n] * scales.force
     geometry = pose_geometry(robot, position[None], rotation)
     c = cable.closure(fx, fz, l0, robot.cable_weight, robot.stiffness)
     m_fx, m_fz = wrench_columns(geometry)
@@ -121,7 +122,7 @@ def _compiled(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.n
     position = np.array(position, dtype=float)
     rotation = np.array(rotation, dtype=float)
     if forces is None:
-        forces = np.zeros((N_CABLES, 2))
+        forces = np.zeros((robot.n_cables, 2))
         if not fk_kernel.straight_forces(model, position, rotation, forces):
             return None
     else:
@@ -151,10 +152,11 @@ def _solve(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.ndar
         if not found.success:  # Levenberg-Marquardt where Powell's dogleg stalls
             found = root(equations, z0, method="lm", options={"xtol": 1e-13, "ftol": 1e-15, "maxiter": 2000})
     z = found.x
-    if not np.all(np.isfinite(z)) or not np.all(z[6:12] > 0):
+    n = robot.n_cables
+    if not np.all(np.isfinite(z)) or not np.all(z[6:6 + n] > 0):
         return None
     new_rotation = Rotation.from_rotvec(z[3:6]).as_matrix() @ rotation
-    y = np.stack([z[6:12] * scales.force, z[12:18] * scales.force, l0], axis=-1)
+    y = np.stack([z[6:6 + n] * scales.force, z[6 + n:6 + 2 * n] * scales.force, l0], axis=-1)
     geometry = pose_geometry(robot, z[:3][None], new_rotation)
     if geometry.degenerate[0]:
         return None
@@ -212,10 +214,10 @@ def _from_guess(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np
     return None
 
 
-def _check(rest_lengths, guess_position, guess_orientation):
+def _check(robot: Robot, rest_lengths, guess_position, guess_orientation):
     l0 = np.asarray(rest_lengths, dtype=float).reshape(-1)
-    if l0.shape != (N_CABLES,):
-        raise FKError(f"rest_length: got {l0.size} values, expected {N_CABLES} (one per cable, m)")
+    if l0.shape != (robot.n_cables,):
+        raise FKError(f"rest_length: got {l0.size} values, expected {robot.n_cables} (one per cable, m)")
     if not (np.all(np.isfinite(l0)) and np.all(l0 > 0)):
         raise FKError(f"rest_length: got {l0.tolist()}, expected positive finite lengths (m)")
     try:
@@ -236,7 +238,7 @@ def solve_fk(robot: Robot, rest_lengths, guess_position=None, guess_orientation=
     a clear answer, never a hang), or with ``all_solutions`` every distinct one
     found, the one nearest the guess first.
     """
-    l0, position, rotation = _check(rest_lengths, guess_position, guess_orientation)
+    l0, position, rotation = _check(robot, rest_lengths, guess_position, guess_orientation)
     if position is None:
         position = np.array([*robot.start_xy, robot.section_altitude])
     if not all_solutions:

@@ -2,8 +2,8 @@
 lengths given (docs/method.md, section 9).
 
 Unknowns: G (3) [m], a rotation vector theta (3) [rad] about the current
-orientation (R <- exp([theta]) R after each step, in the world frame), fx (6)
-and fz (6) [N].  Equations, scaled as the IK's: the 12 closures
+orientation (R <- exp([theta]) R after each step, in the world frame), fx (n)
+and fz (n) [N] of the n cables.  Equations, scaled as the IK's: the 2n closures
 X(fx, fz, L0) - x_b(pose), Z(fx, fz, L0) - z_b(pose) [m] and the 6 equilibrium
 rows [platform weights, weight x platform size].
 
@@ -11,7 +11,8 @@ The Jacobian's force columns are exact (the closures' derivatives of
 :func:`cable.closure_scalar`, the wrench matrix); its pose columns are forward
 differences of the pose terms (x_b, z_b and the wrench of the current forces),
 which involve no cable formula and cost a few hundred nanoseconds each.  The
-18 x 18 system is solved by LU with partial pivoting.  A step that does not
+(2n + 6)-square system (18 x 18 for six cables) is solved by LU with partial
+pivoting.  A step that does not
 lower the largest scaled residual, or makes some fx non-positive, is halved (up
 to BACKTRACKS times).  The forces of the start come from straight rigid cables
 at the guess (:func:`straight_forces`) unless given.
@@ -26,59 +27,13 @@ from ..compiled import jit
 from ..compiled.jit import kernel
 from ..model.cable import closure_scalar
 from .continuation_kernel import geometry_at, rotation_at
-from .ik_kernel import lu6, lu_solve6, reduced_condition
+from .ik_kernel import distribution_condition, lu, lu6, lu_solve, lu_solve6, reduced_condition, workspace
 
 jit.materialize()  # this module's kernels call the IK's: numba's dispatchers, not the lazy kernels
 
-N = 18
 BACKTRACKS = 10
 #: Forward-difference step of the pose columns [m, rad].
 H = 1e-7
-
-
-@kernel
-def _lu(a, piv):
-    """In-place LU with partial pivoting of an n x n matrix; False when singular."""
-    n = a.shape[0]
-    for k in range(n):
-        p = k
-        big = abs(a[k, k])
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > big:
-                big = abs(a[i, k])
-                p = i
-        if not big > 0.0 or not math.isfinite(big):
-            return False
-        piv[k] = p
-        if p != k:
-            for j in range(n):
-                t = a[k, j]
-                a[k, j] = a[p, j]
-                a[p, j] = t
-        for i in range(k + 1, n):
-            f = a[i, k] / a[k, k]
-            a[i, k] = f
-            for j in range(k + 1, n):
-                a[i, j] -= f * a[k, j]
-    return True
-
-
-@kernel
-def _lu_solve(a, piv, b):
-    n = a.shape[0]
-    for k in range(n):
-        p = piv[k]
-        if p != k:
-            t = b[k]
-            b[k] = b[p]
-            b[p] = t
-    for i in range(n):
-        for j in range(i):
-            b[i] -= a[i, j] * b[j]
-    for i in range(n - 1, -1, -1):
-        for j in range(i + 1, n):
-            b[i] -= a[i, j] * b[j]
-        b[i] /= a[i, i]
 
 
 @kernel
@@ -93,42 +48,45 @@ def _turned(e, rotation, out):
 
 @kernel
 def _pose_terms(model, position, rotation, fx, fz, out, geo, lever):
-    """The pose's part of the 18 scaled residuals: -x_b, -z_b [m] and the wrench
-    of the forces; False for a degenerate pose."""
+    """The pose's part of the 2n + 6 scaled residuals: -x_b, -z_b [m] and the
+    wrench of the forces; False for a degenerate pose."""
     weight, f_s, m_s, l_s = model.platform_weight, model.force_scale, model.moment_scale, model.length_scale
     if geometry_at(model, position, rotation, geo, lever):
         return False
     x_b, z_b, m_fx, m_fz = geo
-    for i in range(6):
+    n = x_b.shape[0]
+    for i in range(n):
         out[i] = -x_b[i] / l_s
-        out[6 + i] = -z_b[i] / l_s
+        out[n + i] = -z_b[i] / l_s
     for r in range(6):
         s = 0.0
-        for i in range(6):
+        for i in range(n):
             s += m_fx[r, i] * fx[i] + m_fz[r, i] * fz[i]
         if r == 2:
             s -= weight
-        out[12 + r] = s / (f_s if r < 3 else m_s)
+        out[2 * n + r] = s / (f_s if r < 3 else m_s)
     return True
 
 
 @kernel
 def _residual(model, l0, position, rotation, fx, fz, f, cl, geo, lever):
-    """The 18 scaled residuals into ``f``, closures' values and derivatives into
-    ``cl`` (7, 6); returns the largest |f| (nan when not finite or degenerate)."""
+    """The 2n + 6 scaled residuals into ``f``, closures' values and derivatives
+    into ``cl`` (7, n); returns the largest |f| (nan when not finite or
+    degenerate)."""
     w, ea, l_s = model.cable_weight, model.stiffness, model.length_scale
     if not _pose_terms(model, position, rotation, fx, fz, f, geo, lever):
         return math.nan
     worst = 0.0
-    for i in range(6):
+    n = fx.shape[0]
+    for i in range(n):
         if not fx[i] > 0.0:
             return math.nan
         r = closure_scalar(fx[i], fz[i], l0[i], w, ea)
         for j in range(7):
             cl[j, i] = r[j]
         f[i] += r[0] / l_s
-        f[6 + i] += r[1] / l_s
-    for k in range(N):
+        f[n + i] += r[1] / l_s
+    for k in range(f.shape[0]):
         if not abs(f[k]) <= worst:
             worst = abs(f[k])
     if not math.isfinite(worst):
@@ -138,27 +96,44 @@ def _residual(model, l0, position, rotation, fx, fz, f, cl, geo, lever):
 
 @kernel
 def straight_forces(model, position, rotation, forces):
-    """(fx, fz) (6, 2) of straight rigid massless cables holding the platform at the
-    pose (the 6x6 statics); False when the matrix is singular or a tension is not
-    positive."""
-    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
-    lever = np.empty((6, 3))
+    """(fx, fz) (n, 2) of straight rigid massless cables holding the platform at
+    the pose (the 6x6 statics; for n > 6 its least-norm tensions W^T (W W^T)^-1
+    w); False when the matrix is singular or a tension is not positive."""
+    n = forces.shape[0]
+    geo = (np.empty(n), np.empty(n), np.empty((6, n)), np.empty((6, n)))
+    lever = np.empty((n, 3))
     if geometry_at(model, position, rotation, geo, lever):
         return False
     x_b, z_b, m_fx, m_fz = geo
-    a = np.empty((6, 6))
-    chord = np.empty(6)
-    for i in range(6):
+    a = np.empty((6, n))
+    chord = np.empty(n)
+    for i in range(n):
         chord[i] = math.hypot(x_b[i], z_b[i])
         for r in range(6):
             a[r, i] = (m_fx[r, i] * x_b[i] + m_fz[r, i] * z_b[i]) / chord[i]
     piv = np.empty(6, dtype=np.int64)
-    if lu6(a, piv) == 0.0:
-        return False
-    t = np.zeros(6)
-    t[2] = model.platform_weight
-    lu_solve6(a, piv, t)
-    for i in range(6):
+    t = np.zeros(n)
+    if n == 6:
+        if lu6(a, piv) == 0.0:
+            return False
+        t[2] = model.platform_weight
+        lu_solve6(a, piv, t)
+    else:
+        gram, mu = np.empty((6, 6)), np.zeros(6)
+        for r in range(6):
+            for c in range(6):
+                acc = 0.0
+                for i in range(n):
+                    acc += a[r, i] * a[c, i]
+                gram[r, c] = acc
+        mu[2] = model.platform_weight
+        if lu(gram, piv) == 0.0:
+            return False
+        lu_solve(gram, piv, mu)
+        for i in range(n):
+            for r in range(6):
+                t[i] += a[r, i] * mu[r]
+    for i in range(n):
         if not t[i] > 0.0:
             return False
         forces[i, 0] = t[i] * x_b[i] / chord[i]
@@ -168,25 +143,27 @@ def straight_forces(model, position, rotation, forces):
 
 @kernel
 def _jacobian(model, position, rotation, fx, fz, cl, geo, lever, jac, plus, minus, p_t, r_t, e):
-    """The scaled 18 x 18 Jacobian at the pose whose closures' derivatives ``cl``
+    """The scaled (2n + 6) x (2n + 6) Jacobian at the pose whose closures' derivatives ``cl``
     and geometry ``geo`` the last residual left: its force columns exact, its
     pose columns forward differences of the pose terms (their rounding error,
     about 1e-10 relative, only slows Newton's last digits).  False where a pose
     term is not finite."""
     f_s, m_s, l_s = model.force_scale, model.moment_scale, model.length_scale
-    for row in range(N):
-        for col in range(N):
+    size = jac.shape[0]
+    for row in range(size):
+        for col in range(size):
             jac[row, col] = 0.0
     x_b, z_b, m_fx, m_fz = geo
-    for i in range(6):
+    n = x_b.shape[0]
+    for i in range(n):
         jac[i, 6 + i] = cl[2, i] * f_s / l_s  # dX/dfx, unknowns fx / f_s
-        jac[i, 12 + i] = cl[3, i] * f_s / l_s
-        jac[6 + i, 6 + i] = cl[3, i] * f_s / l_s
-        jac[6 + i, 12 + i] = cl[5, i] * f_s / l_s
+        jac[i, 6 + n + i] = cl[3, i] * f_s / l_s
+        jac[n + i, 6 + i] = cl[3, i] * f_s / l_s
+        jac[n + i, 6 + n + i] = cl[5, i] * f_s / l_s
         for row in range(6):
             scale = f_s / (f_s if row < 3 else m_s)
-            jac[12 + row, 6 + i] = m_fx[row, i] * scale
-            jac[12 + row, 12 + i] = m_fz[row, i] * scale
+            jac[2 * n + row, 6 + i] = m_fx[row, i] * scale
+            jac[2 * n + row, 6 + n + i] = m_fz[row, i] * scale
     if not _pose_terms(model, position, rotation, fx, fz, minus, geo, lever):
         return False
     for j in range(6):
@@ -201,30 +178,32 @@ def _jacobian(model, position, rotation, fx, fz, cl, geo, lever, jac, plus, minu
             ok = _pose_terms(model, position, r_t, fx, fz, plus, geo, lever)
         if not ok:
             return False
-        for row in range(N):
+        for row in range(size):
             jac[row, j] = (plus[row] - minus[row]) / H
     return True
 
 
 @kernel
 def fk_newton(model, l0, position, rotation, forces, tol, max_it):
-    """Newton from (position, rotation, forces (6, 2)), all updated in place.
+    """Newton from (position, rotation, forces (n, 2)), all updated in place.
 
     Returns (converged, iterations, residual, condition number, sign of det) with
     the condition number of the scaled reduced IK Jacobian at a converged pose.
     """
     f_s, m_s, l_s = model.force_scale, model.moment_scale, model.length_scale
-    geo = (np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)))
-    lever = np.empty((6, 3))
+    n = l0.shape[0]
+    size = 2 * n + 6
+    geo = (np.empty(n), np.empty(n), np.empty((6, n)), np.empty((6, n)))
+    lever = np.empty((n, 3))
     fx, fz = forces[:, 0].copy(), forces[:, 1].copy()
-    f, f_t = np.empty(N), np.empty(N)
-    cl = np.empty((7, 6))
-    jac = np.empty((N, N))
-    piv = np.empty(N, dtype=np.int64)
-    plus, minus = np.empty(N), np.empty(N)
+    f, f_t = np.empty(size), np.empty(size)
+    cl = np.empty((7, n))
+    jac = np.empty((size, size))
+    piv = np.empty(size, dtype=np.int64)
+    plus, minus = np.empty(size), np.empty(size)
     p_t, r_t = np.empty(3), np.empty((3, 3))
-    fx_t, fz_t = np.empty(6), np.empty(6)
-    step = np.empty(N)
+    fx_t, fz_t = np.empty(n), np.empty(n)
+    step = np.empty(size)
     e = np.zeros(3)
     r = _residual(model, l0, position, rotation, fx, fz, f, cl, geo, lever)
     it = 0
@@ -235,11 +214,11 @@ def fk_newton(model, l0, position, rotation, forces, tol, max_it):
             break
         if not _jacobian(model, position, rotation, fx, fz, cl, geo, lever, jac, plus, minus, p_t, r_t, e):
             return False, it, r, math.inf, 0.0
-        if not _lu(jac, piv):
+        if lu(jac, piv) == 0.0:
             break
-        for k in range(N):
+        for k in range(size):
             step[k] = -f[k]
-        _lu_solve(jac, piv, step)
+        lu_solve(jac, piv, step)
         lam = 1.0
         r_new = math.nan
         for _ in range(BACKTRACKS + 1):
@@ -247,9 +226,9 @@ def fk_newton(model, l0, position, rotation, forces, tol, max_it):
                 p_t[a] = position[a] + lam * step[a]
                 e[a] = lam * step[3 + a]
             _turned(e, rotation, r_t)
-            for i in range(6):
+            for i in range(n):
                 fx_t[i] = fx[i] + lam * step[6 + i] * f_s
-                fz_t[i] = fz[i] + lam * step[12 + i] * f_s
+                fz_t[i] = fz[i] + lam * step[6 + n + i] * f_s
             r_new = _residual(model, l0, p_t, r_t, fx_t, fz_t, f_t, cl, geo, lever)
             if r_new < r:
                 break
@@ -273,8 +252,13 @@ def fk_newton(model, l0, position, rotation, forces, tol, max_it):
     # last accepted evaluation (the pose columns are only differenced while the
     # residual is above the tolerance).
     x_b, z_b, m_fx, m_fz = geo
-    k6, col = np.empty((6, 6)), np.empty(6)
+    k6, col = np.empty((6, n)), np.empty(6)
     piv6 = np.empty(6, dtype=np.int64)
-    condition, sign = reduced_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k6, piv6, np.empty(6), np.empty(6), np.empty(6),
-                                 col)
+    if n == 6:
+        condition, sign = reduced_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k6, piv6, np.empty(6), np.empty(6),
+                                            np.empty(6), col)
+    else:
+        rd = workspace(n, model.max_tension, model.fx_floor)[20]
+        condition, sign = distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k6, rd, np.empty(n), np.empty(n),
+                                                 np.empty(n), col)
     return True, it, r, condition, sign

@@ -268,23 +268,23 @@ def lu_solve(a, piv, b):
 #: Sharpness of the soft minimum at the start, its growth when the pose is not
 #: decided yet, and its largest value (the band left: log(3n) / KAPPA_MAX of the
 #: largest tension, 1.8e-4 for 12 cables).
-KAPPA_START = 20.0
+KAPPA_START = 200.0
 KAPPA_GROWTH = 4.0
-KAPPA_MAX = 20480.0
+KAPPA_MAX = 12800.0
 #: The Hessian of Phi along the family is the soft minimum's covariance, which
 #: vanishes where one margin dominates; this fraction of each cable's own
 #: curvature is added so that every step is a bounded ascent.
-REGULARISATION = 0.05
+REGULARISATION = 1e-3
 #: Stationary when the step along the family is below this, in units of the
 #: force scale (the platform weight) per cable.
-FAMILY_TOLERANCE = 1e-9
+FAMILY_TOLERANCE = 1e-7
 #: Iterations of the optimisation allowed beyond the equations' budget, for each
 #: sharpening of the soft minimum.
 DISTRIBUTION_ITERATIONS = 12
 #: Once the equations hold, a step that raises Phi may leave a residual up to
 #: this many times the tolerance, which the next steps remove (a step along the
 #: family is exact to first order only).
-RESTORE = 1e4
+RESTORE = 1e6
 #: Step halvings of the distribution's Newton.
 BACKTRACKS_DISTRIBUTION = 8
 #: Slots of the distribution's parameters (``ws[-1][4]``).
@@ -333,16 +333,18 @@ def soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m):
 
 
 @kernel(refcounts=False)
-def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, kappa, rd, n_v, s_v):
+def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, kappa, optimise, rd, n_v, s_v):
     """One Newton step of max Phi subject to the 2n + 6 equations, in the reduced
     coordinates: s_i = p_i + t_i n_i (n_i scaled to unit size), with t the
     solution of the n + 6 KKT system [H K^T; K 0] [t; mu] = [-grad Phi; b] of
-    the margins linearised after the closure corrections.  Returns the largest
-    |t_i| (the step along the family, force scale units), nan if singular."""
+    the margins linearised after the closure corrections; without
+    ``optimise``, the restoration step onto the equations (grad Phi taken as 0:
+    the correction of least H-norm).  Returns the largest |t_i| (the step along
+    the family, force scale units), nan if singular."""
     fx, fz, l0 = y_now
     n_fx, n_fz, n_l = n_v
     s_fx, s_fz, s_l = s_v
-    kkt, z, piv, g, m, _, params = rd
+    kkt, z, piv, g, m, _, params, _ = rd
     n = fx.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
     _null_vectors(cl, n_fx, n_fz, n_l)
@@ -352,9 +354,9 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
         norm = math.sqrt((n_fx[i] ** 2 + n_fz[i] ** 2) / f_s**2 + (n_l[i] / l_s) ** 2)
         if not norm > 0.0:
             return math.nan
-        n_fx[i] /= norm / f_s
-        n_fz[i] /= norm / f_s
-        n_l[i] /= norm / f_s
+        n_fx[i] /= norm
+        n_fz[i] /= norm
+        n_l[i] /= norm
     soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
     # Linearised margins c_j + a_j t_i after the closure corrections; the soft
     # minimum's weights at t = 0.
@@ -390,6 +392,9 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
     for i in range(n):  # + kappa grad grad^T: the covariance's rank-one part
         for k in range(n):
             kkt[i, k] += kappa * z[i] * z[k]
+    if not optimise:
+        for i in range(n):
+            z[i] = 0.0
     for r in range(6):
         acc = -eq[r]
         for i in range(n):
@@ -450,13 +455,16 @@ def distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l
 def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s,
                          ws):
     """:func:`newton_pose` of a redundant robot: Newton on the equations and on
-    max Phi at once (:func:`_distribution_step`).  A step is accepted when it
-    lowers the residual or, once the equations hold, raises Phi within RESTORE
-    times the tolerance (halved up to BACKTRACKS_DISTRIBUTION times).  At a stationary point the pose is decided
+    max Phi (:func:`_distribution_step`): restoration steps onto the equations
+    while the residual is above the tolerance, accepted when they lower it;
+    once the equations hold, ascent steps of Phi, accepted when they raise it
+    and keep the residual within RESTORE times the tolerance (both halved up to
+    BACKTRACKS_DISTRIBUTION times).  At a stationary point the pose is decided
     when M > 0 (the solution meets the margins) or Phi + log(3n) / kappa <= 0
     (no solution of the family does); otherwise kappa grows and Newton goes on."""
     fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, rd = ws
-    kkt, z, piv_r, g, m, gram, params = rd
+    kkt, z, piv_r, g, m, gram, params, kept = rd
+    have_kept = False  # kept: the last iterate that solved the equations
     n = y.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
     kappa = KAPPA_START
@@ -474,10 +482,14 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
             break
         if r > tol and it >= max_it:
             break
-        family = _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, (fx, fz, l0), w, f_s, m_s, l_s, kappa, rd,
-                                    (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))
+        family = _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, (fx, fz, l0), w, f_s, m_s, l_s, kappa, r <= tol,
+                                    rd, (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))
         if not math.isfinite(family):
             break
+        if r <= tol:
+            have_kept = True
+            for i in range(n):
+                kept[0, i], kept[1, i], kept[2, i] = fx[i], fz[i], l0[i]
         if r <= tol and family <= FAMILY_TOLERANCE:
             phi, low = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
             if low > 0.0 or phi + band / kappa <= 0.0 or kappa >= KAPPA_MAX:
@@ -492,8 +504,12 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
         accepted = False
         for b in range(BACKTRACKS_DISTRIBUTION + 1):
             for i in range(n):
-                t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
-                t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
+                if r > tol:  # restoration: Newton in (log fx, fz, log L0), as for six cables
+                    t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
+                    t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
+                else:  # ascent along the family: the equilibrium is linear in the forces
+                    t_fx[i] = max(fx[i] + lam * s_fx[i], 0.5 * fx[i])
+                    t_l[i] = max(l0[i] + lam * s_l[i], 0.5 * l0[i])
                 t_fz[i] = fz[i] + lam * s_fz[i]
             r_t = _evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
             phi_t, _ = soft_min(t_fx, t_fz, t_l, w, t_max, f_lo, kappa, g, m)
@@ -517,11 +533,19 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
                 cl[j, i] = t_cl[j, i]
         for i in range(6):
             eq[i] = t_eq[i]
-        previous = r
+        previous = r if r > tol else math.inf  # stalls are those of the restoration steps
         r, phi = r_t, phi_t
         it += 1
     if not converged and r <= tol:
         converged = True  # the equations hold; the distribution is not the optimum
+    elif not converged and have_kept:
+        # Sharpening the soft minimum lost the equations (within the band where
+        # the pose is not decided yet): the last solution of the equations is
+        # reported, its margins decide.
+        converged = True
+        for i in range(n):
+            fx[i], fz[i], l0[i] = kept[0, i], kept[1, i], kept[2, i]
+        r = _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
     condition, sign = math.inf, 0.0
     if converged:
         condition, sign = distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l, col)
@@ -539,7 +563,7 @@ def workspace(n, max_tension, fx_floor):
     params[P_MAX_TENSION], params[P_FX_FLOOR], params[P_KAPPA] = max_tension, fx_floor, KAPPA_START
     size = n + 6
     distribution = (np.empty((size, size)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
-                    np.empty(3 * n), np.empty((6, 6)), params)
+                    np.empty(3 * n), np.empty((6, 6)), params, np.empty((3, n)))
     return (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
             np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
             np.empty((7, n)), np.empty((7, n)), np.empty(6), np.empty(6),

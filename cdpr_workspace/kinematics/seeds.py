@@ -4,15 +4,16 @@ with solve_ik's budget in one compiled call."""
 
 from __future__ import annotations
 
+import math
 import threading
 from collections import OrderedDict
 
 import numpy as np
 
 from ..model.pose import PoseError
-from ..model.robot import N_CABLES, Robot
+from ..model.robot import Robot
 from . import continuation_kernel
-from .continuation import kernel_model
+from .continuation import kernel_model, with_limits
 from .ik import newton, pose_geometry, solve_ik
 
 #: Seeds of the multi-start search when neither the seed nor the straight-cable
@@ -95,9 +96,13 @@ def compiled_newton(robot: Robot, position, rotation, y, codes=_NO_CODES, limits
     budget, in one compiled call (continuation_kernel.check_from_seed); (reached within
     the escape bound, condition number, bits of ``codes`` violated, cable terms
     (5, 6), iterations)."""
-    terms, counters = np.empty((5, N_CABLES)), np.zeros(2, dtype=np.int64)
-    limits = np.zeros(5) if limits is None else limits
+    terms, counters = np.empty((5, robot.n_cables)), np.zeros(2, dtype=np.int64)
+    model = kernel_model(robot, NEWTON_ITERATIONS, -1)
+    if limits is None:
+        limits = np.zeros(5)
+    else:  # a redundant robot's distribution within the request's tension limits
+        model = with_limits(model, robot, float(limits[0]), None if math.isnan(limits[2]) else float(limits[2]))
     reached, condition, bits = continuation_kernel.check_from_seed(
-        kernel_model(robot, NEWTON_ITERATIONS, -1), codes, limits, np.ascontiguousarray(position, dtype=float),
+        model, codes, limits, np.ascontiguousarray(position, dtype=float),
         np.ascontiguousarray(rotation, dtype=float), y, terms, counters)
     return bool(reached), float(condition), int(bits), terms, int(counters[continuation_kernel.N_ITERATIONS])

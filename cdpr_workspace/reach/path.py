@@ -36,14 +36,14 @@ import numpy as np
 
 from ..errors import InputError
 from ..kinematics import continuation_kernel as K
-from ..kinematics.continuation import kernel_model
+from ..kinematics.continuation import kernel_model, with_limits
 from ..kinematics.ik import SINGULAR_CONDITION, IKSolution, pose_geometry, solution_flags, solve_ik
 from ..kinematics.seeds import SEARCH_SEEDS, SeedTable
 from ..model import conditions as cond
 from ..model.conditions import Condition, Limits
 from ..model.config_file import ConfigError, check_keys, parse_yaml, read_text, short
 from ..model.pose import MAX_COORDINATE, PoseError, as_position, as_rotation, matrix_to_rpy
-from ..model.robot import N_CABLES, Robot
+from ..model.robot import Robot
 
 #: Default largest sub-step: translation [m] and rotation [rad].
 STEP = 0.01
@@ -266,9 +266,9 @@ def _start_seed(robot: Robot, start_solution, position, rotation, table: SeedTab
         raise PathError("positions[0]: a platform point is straight below its winch (degenerate pose)")
     if start_solution is not None:
         seed = np.asarray(start_solution, dtype=float)
-        if seed.shape != (N_CABLES, 3) or not np.all(np.isfinite(seed)):
-            raise PathError(f"start_solution: got shape {seed.shape}, expected (6, 3) finite fx [N], fz [N], "
-                            "rest length [m]")
+        if seed.shape != (robot.n_cables, 3) or not np.all(np.isfinite(seed)):
+            raise PathError(f"start_solution: got shape {seed.shape}, expected ({robot.n_cables}, 3) finite fx [N], "
+                            "fz [N], rest length [m]")
         if np.any(seed[:, 0] <= 0) or np.any(seed[:, 2] <= 0):
             raise PathError("start_solution: fx and rest lengths must be positive (N, m)")
         return seed.copy()
@@ -320,7 +320,8 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
     optional, codes, step, angle_step = _settings(request.conditions, request.step,
                                                   request.angle_step)
     seed = _start_seed(robot, request.start_solution, positions[0], rotations[0], table)
-    return _run(robot, kernel_model(robot), positions, rotations, optional, codes, request.limits,
+    model = with_limits(kernel_model(robot), robot, request.limits.max_tension, request.limits.min_tension)
+    return _run(robot, model, positions, rotations, optional, codes, request.limits,
                 cond.limits_vector(robot, request.limits), step, angle_step, seed,
                 request.start_solution is not None, t0)
 
@@ -377,13 +378,14 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
                                                       np.ones_like(lengths)]))
     names = tuple(c.name for c in optional)
 
-    y = np.full((n, N_CABLES, 3), np.nan)
+    n_c = robot.n_cables
+    y = np.full((n, n_c, 3), np.nan)
     reached = np.zeros(n, dtype=np.bool_)
     condition = np.full(n, np.nan)
     mask = np.zeros(n, dtype=np.int64)
-    terms = np.full((n, 5, N_CABLES), np.nan)
+    terms = np.full((n, 5, n_c), np.nan)
     event = np.zeros(7)
-    event_y = np.full((N_CABLES, 3), np.nan)
+    event_y = np.full((n_c, 3), np.nan)
     counters = np.zeros(2, dtype=np.int64)
     last = -1
     if seed is not None:
@@ -453,10 +455,11 @@ def _distance(model, positions, rotations, turns, substeps, h_min, codes, limits
     n = len(positions)
     distance = np.full(n, np.nan)
     arc = np.r_[0.0, np.cumsum(lengths)]
-    scratch = K.Waypoints(np.empty((n, N_CABLES, 3)), np.zeros(n, dtype=np.bool_), np.empty(n),
-                          np.zeros(n, dtype=np.int64), np.empty((n, 5, N_CABLES)))
+    n_c = y.shape[1]
+    scratch = K.Waypoints(np.empty((n, n_c, 3)), np.zeros(n, dtype=np.bool_), np.empty(n),
+                          np.zeros(n, dtype=np.int64), np.empty((n, 5, n_c)))
     rules = K.Rules(SINGULAR_CONDITION, codes, limits_vector)
-    event_y, counters = np.empty((N_CABLES, 3)), np.zeros(2, dtype=np.int64)
+    event_y, counters = np.empty((n_c, 3)), np.zeros(2, dtype=np.int64)
     start = 0
     while int(event[0]) != K.NO_EVENT:
         segment = start + int(event[1])  # the exit's segment; start - 1: at waypoint start itself

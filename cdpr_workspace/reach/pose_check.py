@@ -17,7 +17,7 @@ from ..kinematics.seeds import SEARCH_SEEDS, SeedTable, compiled_newton
 from ..model import conditions as cond
 from ..model.conditions import Limits, Solutions
 from ..model.pose import PoseError, as_position, as_rotation
-from ..model.robot import N_CABLES, Robot
+from ..model.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -96,7 +96,7 @@ def _check_from_seed(robot: Robot, position, rotation, chosen, limits: Limits, s
     if any(n not in cond.MARGIN_CODES for n in names):
         return None
     y = np.array(seed, dtype=float)
-    if y.shape != (N_CABLES, 3):
+    if y.shape != (robot.n_cables, 3):
         return None
     codes = np.array([cond.MARGIN_CODES[n] for n in names], dtype=np.int64)
     reached, condition, bits, terms, iterations = compiled_newton(robot, position, rotation, y, codes,

@@ -162,9 +162,10 @@ def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:
     w = robot.cable_weight
     header = ["x_m", "y_m", "status", "condition", "violated"]
     for name, unit in (("fx", "N"), ("fz", "N"), ("rest_length", "m"), ("tension_at_winch", "N")):
-        header += [f"{name}_{i + 1}_{unit}" for i in range(6)]
+        header += [f"{name}_{i + 1}_{unit}" for i in range(robot.n_cables)]
     s = section.solutions
-    tension = tension_at_winch(s[..., 0], s[..., 1], s[..., 2], w) if len(s) else np.empty((0, 6))
+    tension = (tension_at_winch(s[..., 0], s[..., 1], s[..., 2], w) if len(s)
+               else np.empty((0, robot.n_cables)))
     lines = [",".join(header)]
     for k in range(len(section.x)):
         row = [f"{section.x[k]:.6f}", f"{section.y[k]:.6f}", "in" if section.inside[k] else "out",

@@ -14,7 +14,7 @@ from scipy.linalg import null_space
 from scipy.optimize import linprog
 
 from cdpr_workspace import solve_ik
-from cdpr_workspace.kinematics import ik
+from cdpr_workspace.kinematics import ik, ik_kernel
 from cdpr_workspace.model.conditions import Limits
 from cdpr_workspace.model.config_file import ConfigError
 from cdpr_workspace.model.robot import load_robot, robot_from_dict, share_file
@@ -63,7 +63,7 @@ def test_the_reported_solution_solves_the_2n_plus_6_equations(cogiro, position):
     assert np.all(sol.fx > 0) and not sol.flags
 
 
-def _soft_min(robot, y, kappa=20.0):
+def _soft_min(robot, y, kappa=ik_kernel.KAPPA_START):
     t_max, floor = ik.distribution_limits(robot)
     w = robot.cable_weight
     fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
