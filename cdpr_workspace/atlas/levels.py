@@ -177,8 +177,8 @@ class Level:
     border_y: np.ndarray
     border_inside: np.ndarray
     border_condition: np.ndarray  # condition names
-    max_tension_at_winch: np.ndarray  # (6,) N, over the components' in border poses
-    max_rest_length: np.ndarray  # (6,) m
+    max_tension_at_winch: np.ndarray  # (n,) N, over the components' in border poses
+    max_rest_length: np.ndarray  # (n,) m
     seeds: int  # scan nodes that were in
     sections: int  # cross-sections computed
     truncated: bool
@@ -306,9 +306,9 @@ def _grow(robot, request, z, rotation, seeds_xy, seeds_y, state) -> None:
         pending &= ~_covered(state["polygon"], seeds_xy, request.alpha)
 
 
-def _new_state() -> dict:
+def _new_state(n_cables: int) -> dict:
     return {"polygon": _empty(), "perimeter": {}, "x": [], "y": [], "inside": [], "condition": [], "sections": 0,
-            "truncated": False, "tension": np.zeros(6), "rest": np.zeros(6)}
+            "truncated": False, "tension": np.zeros(n_cables), "rest": np.zeros(n_cables)}
 
 
 def _level(z, rpy, state, seeds, seconds) -> Level:
@@ -326,7 +326,7 @@ def compute_level(robot: Robot, request: AtlasRequest, z: float, rpy) -> Level:
     t0 = time.perf_counter()
     rotation = rpy_to_matrix(rpy)
     seeds_xy, seeds_y = scan_seeds(robot, request, z, rotation)
-    state = _new_state()
+    state = _new_state(robot.n_cables)
     _grow(robot, request, z, rotation, seeds_xy, seeds_y, state)
     return _level(z, rpy, state, len(seeds_xy), time.perf_counter() - t0)
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from ..certify.cells import SectionCells, certify_section_cells, default_depth
 from ..certify.poses import SectionCertificates, certify_section
+from ..errors import InputError
 from ..model.robot import Robot
 from ..section.border import CANCELED, CrossSection, SectionRequest, cross_section
 from .documents import section_document
@@ -63,6 +64,10 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
     certifications too); ``on_section`` and ``on_certificates`` are called as
     each phase ends, ``certify_progress`` and ``cells_progress`` with (done,
     total) as the certifications go."""
+    if (certify or cells) and robot.n_cables != 6:
+        raise InputError(f"certify: not available yet for a robot of {robot.n_cables} cables ({robot.name}); the "
+                         "certificates cover six-cable robots (docs/method.md, section 11): ask for the section "
+                         "without certify")
     started = time.monotonic()
     deadline = None if request.time_budget is None else started + request.time_budget
     section = cross_section(robot, request, progress=progress, cancel=cancel)

@@ -73,7 +73,7 @@ def ik_solution_msg(solution, msg: IKSolution | None = None) -> IKSolution:
     msg = IKSolution() if msg is None else msg
     if solution is None:
         return msg
-    # float64[6] fields take float64 arrays as they are (lists are checked value by
+    # float64[] fields take float64 arrays as they are (lists are checked value by
     # value); copies, so that the message never shares the solution's memory.
     msg.fx = np.array(solution.fx, dtype=np.float64)
     msg.fz = np.array(solution.fz, dtype=np.float64)
@@ -87,12 +87,18 @@ def ik_solution_msg(solution, msg: IKSolution | None = None) -> IKSolution:
     return msg
 
 
-def seed_from_msg(msg, field: str = "seed") -> np.ndarray:
-    """(6, 3) unknowns (fx, fz, rest length) of an IKSolution given as a seed."""
+def seed_from_msg(msg, n_cables: int, field: str = "seed") -> np.ndarray:
+    """(n, 3) unknowns (fx, fz, rest length) of an IKSolution given as a seed
+    for a robot of ``n_cables`` cables."""
+    counts = (len(msg.fx), len(msg.fz), len(msg.rest_length))
+    if counts != (n_cables,) * 3:
+        raise RequestError(f"{field}: got {counts[0]} fx, {counts[1]} fz and {counts[2]} rest_length values, "
+                           f"expected {n_cables} of each (one per cable of the robot)")
     y = np.array((msg.fx, msg.fz, msg.rest_length), dtype=float)
     fx, fz, rest = y.tolist()  # checked on floats, as pose.as_position checks a position
     if not all(map(math.isfinite, fx + fz + rest)):
-        raise RequestError(f"{field}: got non-finite values, expected fx, fz [N] and rest_length [m] of 6 cables")
+        raise RequestError(f"{field}: got non-finite values, expected fx, fz [N] and rest_length [m] of "
+                           f"{n_cables} cables")
     if not (min(fx) > 0 and min(rest) > 0):
         raise RequestError(f"{field}: fx and rest_length must be positive (N, m); use_seed false for no seed")
     return y.T.copy()
@@ -358,7 +364,7 @@ def pose_msg(position, rotation) -> Pose:
     return msg
 
 
-def path_request_from_msg(req, default_conditions):
+def path_request_from_msg(req, default_conditions, n_cables: int):
     """PathRequest of a CheckPath request: its poses, or its nav_msgs/Path's."""
     from ..reach.path import ANGLE_STEP, MAX_WAYPOINTS, STEP, PathRequest
 
@@ -377,7 +383,7 @@ def path_request_from_msg(req, default_conditions):
             pose_from_msg(pose, f"{field}[{k}]")
     step = _finite(req.step, "step", "m")
     angle_step = _finite(req.angle_step, "angle_step", "rad")
-    start = seed_from_msg(req.start_solution, "start_solution") if req.use_start_solution else None
+    start = seed_from_msg(req.start_solution, n_cables, "start_solution") if req.use_start_solution else None
     return PathRequest(values[:, :3].copy(), rotations, condition_names(req.conditions, default_conditions),
                        limits_from_msg(req), step if step != 0 else STEP, angle_step if angle_step != 0 else ANGLE_STEP,
                        start)
@@ -402,17 +408,18 @@ def _doubles(values) -> array.array:
 def margins_msg(result, k: int) -> Margins:
     """Margins of waypoint k of a PathResult (NaN where they do not apply)."""
     msg = Margins()
+    n_cables = result.y.shape[1]
     if not result.reached[k]:
         nan = math.nan
         msg.tension = msg.min_tension = msg.condition_number = msg.distance_to_border = nan
-        msg.ground_clearance = [nan] * 6
-        msg.rest_length = [nan] * 6
+        msg.ground_clearance = [nan] * n_cables
+        msg.rest_length = [nan] * n_cables
         return msg
     m = result.margins
     msg.tension = float(m["tension"][k])
     msg.min_tension = float(m["min_tension"][k]) if "min_tension" in m else math.nan
     msg.ground_clearance = m["ground_clearance"][k].tolist()
-    msg.rest_length = m["rest_length"][k].tolist() if "rest_length" in m else [math.nan] * 6
+    msg.rest_length = m["rest_length"][k].tolist() if "rest_length" in m else [math.nan] * n_cables
     msg.condition_number = float(m["condition_number"][k])
     msg.distance_to_border = float(m["distance_to_border"][k])
     return msg
@@ -420,7 +427,7 @@ def margins_msg(result, k: int) -> Margins:
 
 def fill_path_response(response, result):
     n = len(result.positions)
-    nan6 = np.full((n, 6), np.nan)
+    nan_cables = np.full((n, result.y.shape[1]), np.nan)
     m = result.margins
     response.success = True
     response.reachable = result.ok
@@ -433,7 +440,7 @@ def fill_path_response(response, result):
                          ("condition_number", m["condition_number"]), ("tension_margin", m["tension"]),
                          ("min_tension_margin", m.get("min_tension", np.full(n, np.nan))),
                          ("ground_clearance", m["ground_clearance"]),
-                         ("rest_length_margin", m.get("rest_length", nan6)),
+                         ("rest_length_margin", m.get("rest_length", nan_cables)),
                          ("distance_to_border", m["distance_to_border"])):
         setattr(response, name, _doubles(values))
     first = result.first_violation

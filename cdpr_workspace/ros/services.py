@@ -78,7 +78,7 @@ class Services:
         try:
             position, rotation = convert.pose_from_msg(request.pose)
             names = convert.condition_names(request.conditions, settings.default_conditions)
-            seed = convert.seed_from_msg(request.seed) if request.use_seed else None
+            seed = convert.seed_from_msg(request.seed, settings.robot.n_cables) if request.use_seed else None
             result = check_pose(settings.robot, position, rotation, names, seed=seed, table=settings.seeds)
         except InputError as error:
             self.node.count("refused")
@@ -102,7 +102,7 @@ class Services:
         all-solutions FK, on the long-work pool so that fast services keep answering."""
         settings = self.node.settings
         try:
-            path_request = convert.path_request_from_msg(request, settings.default_conditions)
+            path_request = convert.path_request_from_msg(request, settings.default_conditions, settings.robot.n_cables)
         except InputError as error:
             return self.node.refuse(response, error)
 

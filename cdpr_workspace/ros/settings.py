@@ -20,7 +20,7 @@ from ..kinematics.seeds import SeedTable
 from ..model import conditions as cond
 from ..model.config_file import ConfigError as FileError
 from ..model.config_file import check_keys, parse_yaml, read_text, short
-from ..model.robot import N_CABLES, ConfigError, Robot, load_robot
+from ..model.robot import ConfigError, Robot, load_robot
 from .convert import RequestError, condition_names
 
 
@@ -129,11 +129,6 @@ def settings_from(values: dict, current: Settings | None = None, reload_robot: b
             robot = load_robot(robot_file or None)
         except ConfigError as error:
             raise SettingsError(f"parameter robot_file: {error}") from None
-        if robot.n_cables != N_CABLES:
-            raise SettingsError(
-                f"parameter robot_file: {robot.name!r} has {robot.n_cables} cables; the node's interfaces carry "
-                f"{N_CABLES} (float64[{N_CABLES}] arrays) until their unbounded version: use the command line "
-                "(cdpr-workspace ik/check/fk/path/section --robot FILE) for this robot")
         seeds = SeedTable(robot)
     frame_id = str(values["frame_id"]).strip()
     if not FRAME_ID.fullmatch(frame_id):

@@ -16,7 +16,7 @@ answer does not wait behind them (nor behind a long request on the main
 executor).
 
 ``~/cable_setpoints`` (sensor_msgs/JointState, the form ros2_control consumes):
-names cable_1 ... cable_6, position = rest length [m], effort = tension at the
+names cable_1 ... cable_n, position = rest length [m], effort = tension at the
 winch [N], the query's header.  It is published only when the query's pose was
 reached on the branch: a setpoint for a pose with no solution would be a
 command no winch should follow.  An invalid query (non-finite numbers, a
@@ -50,7 +50,9 @@ STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH, reli
 UNKNOWN = -1
 #: Largest | |q| - 1 | of a query's orientation.
 QUATERNION_TOLERANCE = 1e-3
-CABLE_NAMES = [f"cable_{i + 1}" for i in range(6)]
+def cable_names(n_cables: int) -> list[str]:
+    """The JointState names of the robot's cables: cable_1 ... cable_n."""
+    return [f"cable_{i + 1}" for i in range(n_cables)]
 
 
 class Stream:
@@ -149,7 +151,7 @@ class Stream:
         answer.solution = convert.ik_solution_msg(solution)
         if solution is not None:
             answer.message = "reachable" if answer.reachable else "out: " + ", ".join(result.violated[last])
-            self.setpoints_pub.publish(JointState(header=msg.header, name=CABLE_NAMES,
+            self.setpoints_pub.publish(JointState(header=msg.header, name=cable_names(len(solution.rest_length)),
                                                   position=solution.rest_length.tolist(),
                                                   effort=solution.tension_at_winch.tolist()))
             return

@@ -1,22 +1,23 @@
-# One solution of the inverse kinematics of a 6-cable robot with sagging
-# (Irvine elastic catenary) cables.  SI units throughout; index i = cable i+1.
+# One solution of the inverse kinematics of a robot of c cables (6 to 12) with sagging
+# (Irvine elastic catenary) cables.  SI units throughout; index i = cable i+1; every
+# per-cable array has c values (interface version 0.2.0: they had 6).
 
 # Horizontal component of the force applied on cable i at its platform end B_i,
 # in the cable's vertical plane (pointing from winch A_i towards B_i) [N], > 0.
-float64[6] fx
+float64[] fx
 # Vertical component (z up) of the force applied on cable i at B_i [N].
-float64[6] fz
+float64[] fz
 # Unstrained (rest) length of cable i [m].
-float64[6] rest_length
+float64[] rest_length
 # Tension of cable i at its winch A_i [N].
-float64[6] tension_at_winch
+float64[] tension_at_winch
 # Tension of cable i at the platform B_i [N].
-float64[6] tension_at_platform
+float64[] tension_at_platform
 # Altitude (world z) of the lowest point of cable i [m].
-float64[6] lowest_point_z
-# Largest scaled residual of the 18 IK equations (dimensionless).
+float64[] lowest_point_z
+# Largest scaled residual of the 2c + 6 IK equations (dimensionless).
 float64 residual
-# Condition number of the scaled reduced 6x6 IK Jacobian (dimensionless);
+# Condition number of the scaled reduced 6 x c IK Jacobian (dimensionless);
 # large values mean the pose is close to a singularity.
 float64 condition_number
 # Newton iterations used to reach this solution.

@@ -6,9 +6,9 @@ float64 tension
 # Smallest tension along any cable minus the min_tension limit [N]; NaN when no limit.
 float64 min_tension
 # Altitude of each cable's lowest point above the ground [m].
-float64[6] ground_clearance
+float64[] ground_clearance
 # Distance of each rest length to its nearest bound [m]; NaN when no bound is set.
-float64[6] rest_length
+float64[] rest_length
 # Condition number of the scaled reduced IK Jacobian (dimensionless; the
 # singular limit is 1e8).
 float64 condition_number

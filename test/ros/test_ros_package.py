@@ -29,7 +29,6 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 
-from cdpr_workspace.model.robot import share_file  # noqa: E402
 from cdpr_workspace.section.border import CANCELED  # noqa: E402
 from cdpr_workspace.ros.qos import CLIENT_QOS, action_services  # noqa: E402
 from cdpr_workspace_msgs.action import ComputeCrossSection  # noqa: E402
@@ -179,9 +178,6 @@ def test_live_robot_change_and_refused_bad_robot_file(live):
     assert not result.successful and "robot_file" in result.reason and "young_modulus" in result.reason
     [result] = set_parameters(running, robot_file=str(tmp / "missing.yaml"))
     assert not result.successful and "does not exist" in result.reason
-    # An 8-cable robot: refused with the reason (the interfaces carry 6 cables).
-    [result] = set_parameters(running, robot_file=str(share_file("config", "cogiro_8.yaml")))
-    assert not result.successful and "8 cables" in result.reason and "--robot" in result.reason
     still = ik(running)
     assert still.robot == "OTHER-CRANE" and still.success  # the old robot keeps serving
     assert running.node.get_parameter("robot_file").value == str(other)
