@@ -11,7 +11,6 @@ from test.ros.test_ros_paths import _stream, pose, stamped
 from test.support.ros_fixtures import Running
 
 from cdpr_workspace import solve_ik  # noqa: E402
-from cdpr_workspace.kinematics.fk import solve_fk  # noqa: E402
 from cdpr_workspace.model.conditions import Limits  # noqa: E402
 from cdpr_workspace.model.robot import load_robot, share_file  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
