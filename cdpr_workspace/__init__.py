@@ -9,7 +9,8 @@ imports no ROS module.  SI units everywhere.
 """
 
 from .errors import InputError, OperationError
-from .kinematics.ik import IKSolution, NewtonResult, newton, pose_geometry, solve_ik
+from .kinematics.crane import solve_ik
+from .kinematics.ik import IKSolution, NewtonResult, newton, pose_geometry
 from .model.pose import PoseError
 from .model.robot import ConfigError, Robot, load_robot
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, OperationError
-from .kinematics.ik import solve_ik
+from .kinematics.crane import solve_ik
 from .model import conditions as cond
 from .model.conditions import Limits
 from .model.pose import rpy_to_matrix
@@ -95,7 +95,8 @@ def _add_ik(sub) -> None:
 def _add_fk(sub) -> None:
     """The ``fk`` command: forward kinematics."""
     fk = sub.add_parser("fk", help="forward kinematics: the pose from the 6 rest lengths, JSON on stdout")
-    fk.add_argument("--rest-length", nargs=6, type=float, required=True, metavar="L", help="rest lengths [m]")
+    fk.add_argument("--rest-length", nargs="+", type=float, required=True, metavar="L",
+                    help="rest lengths [m], one per cable")
     fk.add_argument("--guess", nargs=6, type=float, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
                     help="a pose near the answer [m, rad] (default: the robot file's section start)")
     fk.add_argument("--all", action="store_true", help="search for every pose (slower)")
@@ -219,7 +220,8 @@ def _add_call(sub) -> None:
                            "(default: the node's default_conditions)")
             add_limit_arguments(k)
         elif kind == "fk":
-            k.add_argument("--rest-length", nargs=6, type=float, required=True, metavar="L", help="rest lengths [m]")
+            k.add_argument("--rest-length", nargs="+", type=float, required=True, metavar="L",
+                           help="rest lengths [m], one per cable")
             k.add_argument("--guess", nargs=6, type=float, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
                            help="a pose near the answer [m, rad] (default: the robot file's section start)")
             k.add_argument("--all", action="store_true", help="search for every pose (slower)")

@@ -112,6 +112,8 @@ class AtlasRequest:
         return float(self.scan_spacing) if self.scan_spacing is not None else max(SCAN_SPACING, 5 * self.alpha)
 
     def check(self, robot: Robot) -> None:
+        robot.require_constrained("atlas")
+
         def number(value, name, unit, positive=False):
             if not isinstance(value, (int, float, np.floating)) or not math.isfinite(value):
                 raise AtlasError(f"{name}: got {value!r}, expected a finite number ({unit})")

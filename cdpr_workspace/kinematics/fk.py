@@ -238,6 +238,7 @@ def solve_fk(robot: Robot, rest_lengths, guess_position=None, guess_orientation=
     a clear answer, never a hang), or with ``all_solutions`` every distinct one
     found, the one nearest the guess first.
     """
+    robot.require_constrained("fk")
     l0, position, rotation = _check(robot, rest_lengths, guess_position, guess_orientation)
     if position is None:
         position = np.array([*robot.start_xy, robot.section_altitude])

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model import cable
+from ..model.config_file import ConfigError
 from ..model.pose import PoseError, as_position, as_rotation
 from ..model.robot import Robot
 from . import ik_kernel as _kernel
@@ -468,6 +469,10 @@ class IKSolution:
     condition_number: float  # of the scaled reduced Jacobian
     iterations: int
     flags: tuple[str, ...]  # e.g. "tension_above_limit", "below_ground", "near_singular", "escaped"
+    #: A robot of fewer than six cables (kinematics.crane): the orientation
+    #: solved (roll, pitch, yaw) [rad] and the names of its free angles.
+    rpy: tuple[float, float, float] | None = None
+    free_angles: tuple[str, ...] = ()
 
     @property
     def unknowns(self) -> np.ndarray:
@@ -486,7 +491,7 @@ class IKSolution:
             "condition_number": float(self.condition_number),
             "iterations": int(self.iterations),
             "flags": list(self.flags),
-        }
+        } | ({} if self.rpy is None else {"rpy": list(self.rpy), "free_angles": list(self.free_angles)})
 
 
 def cable_quantities(robot: Robot, geometry: Geometry, y: np.ndarray) -> dict[str, np.ndarray]:
@@ -570,6 +575,9 @@ def solve_ik(
     """
     position = as_position(position)
     rotation = as_rotation(orientation)
+    if robot.n_cables < 6:
+        raise ConfigError(f"robot: {robot.name} has {robot.n_cables} cables, whose free angles this IK does not "
+                          "solve: kinematics.crane.solve_ik does (cdpr_workspace.solve_ik is that one)")
     geometry = pose_geometry(robot, position[None, :], rotation)
     if geometry.degenerate[0]:
         raise PoseError("position: a platform point is straight below its winch (degenerate pose)")

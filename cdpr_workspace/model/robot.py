@@ -21,10 +21,10 @@ from .config_file import ConfigError, check_keys, parse_yaml, read_text, short
 from .pose import MAX_COORDINATE
 
 #: The six-cable robots every part of the product handles; redundant robots
-#: (up to MAX_CABLES) go through the tension distribution (docs/method.md,
-#: section 11).
+#: (up to MAX_CABLES) go through the tension distribution, under-constrained
+#: ones (from MIN_CABLES) have free angles (docs/method.md, section 11).
 N_CABLES = 6
-MIN_CABLES, MAX_CABLES = 6, 12
+MIN_CABLES, MAX_CABLES = 3, 12
 GRAVITY = 9.81  # m/s^2
 
 LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -145,6 +145,14 @@ class Robot:
         """Number of cables n."""
         return int(self.winches.shape[0])
 
+    def require_constrained(self, what: str) -> None:
+        """ConfigError naming ``what`` for a robot of fewer than six cables: of
+        the answers, only the IK (kinematics.crane) handles its free angles yet."""
+        if self.n_cables < 6:
+            raise ConfigError(f"robot: {self.name} has {self.n_cables} cables (an under-constrained crane, its "
+                              f"platform's orientation is free): {what} is not available yet for it, its IK is "
+                              "(cdpr-workspace ik, solve_ik)")
+
     @property
     def redundant(self) -> bool:
         """More cables than the platform's six degrees of freedom: the solutions
@@ -237,9 +245,7 @@ def _points(data: dict, key: str, field: str, count: int | None) -> np.ndarray:
     if not isinstance(value, list):
         _fail(field, value, f"a list of {count or f'{MIN_CABLES} to {MAX_CABLES}'} points [x, y, z]")
     if count is None and not MIN_CABLES <= len(value) <= MAX_CABLES:
-        why = (" (robots of fewer than 6 cables, whose platform tilts freely, are not supported yet)"
-               if 0 < len(value) < MIN_CABLES else "")
-        _fail(field, f"{len(value)} points", f"{MIN_CABLES} to {MAX_CABLES} points, one per cable{why}")
+        _fail(field, f"{len(value)} points", f"{MIN_CABLES} to {MAX_CABLES} points, one per cable")
     if count is not None and len(value) != count:
         _fail(field, f"{len(value)} points", f"exactly {count} points (one per cable, as many as winches)")
     rows = []
@@ -353,10 +359,11 @@ def _check_physical(robot: Robot) -> None:
     size = max(robot.platform_size, 1e-3)
     wrench = np.vstack([u.T, np.cross(robot.attachments, u).T / size])
     sigma = np.linalg.svd(wrench, compute_uv=False)
-    if not sigma[-1] > MIN_WRENCH_RANK_RATIO * sigma[0]:
+    needed = min(6, robot.n_cables)  # fewer cables: each must pull in a direction of its own
+    if not sigma[needed - 1] > MIN_WRENCH_RANK_RATIO * sigma[0]:
         rank = int(np.sum(sigma > MIN_WRENCH_RANK_RATIO * sigma[0]))
         raise ConfigError(
-            f"winches, attachments: the cables' wrench matrix has rank {rank} < 6 at G = "
+            f"winches, attachments: the cables' wrench matrix has rank {rank} < {needed} at G = "
             f"({g[0]:.3g}, {g[1]:.3g}, {g[2]:.3g}) m: some motion of the platform is held by no cable "
             "(collinear or coincident winches, or attachment points all at G?)")
 

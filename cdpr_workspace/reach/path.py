@@ -314,6 +314,7 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
 
     Raises :class:`PathError` for a malformed request (naming the field).
     """
+    robot.require_constrained("path")
     t0 = time.perf_counter()
     positions = _positions(request.positions)
     rotations = _rotations(request.orientations, len(positions))
@@ -488,6 +489,7 @@ class Follower:
 
     def __init__(self, robot: Robot, conditions=(), limits: Limits = Limits(), step: float = STEP,
                  angle_step: float = ANGLE_STEP, table: SeedTable | None = None):
+        robot.require_constrained("stream")
         self.robot, self.limits, self.table = robot, limits, table
         self.optional, self.codes, self.step, self.angle_step = _settings(conditions, step, angle_step)
         self.model = kernel_model(robot)

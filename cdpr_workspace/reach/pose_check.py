@@ -53,6 +53,7 @@ def check_pose(
     :class:`PoseError` for a malformed pose and :class:`conditions.ConditionError`
     for an unknown condition name.
     """
+    robot.require_constrained("check")
     chosen = cond.resolve(conditions)
     position = as_position(position)
     rotation = as_rotation(orientation)

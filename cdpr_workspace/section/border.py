@@ -172,6 +172,7 @@ def default_region(robot: Robot) -> tuple[float, float, float, float]:
 
 
 def check_request(robot: Robot, request: SectionRequest) -> tuple[float, float, float, float]:
+    robot.require_constrained("section")
     def finite(value, name, unit):
         if not isinstance(value, (int, float, np.floating)) or not math.isfinite(value):
             raise SectionError(f"{name}: got {value!r}, expected a finite number ({unit})")

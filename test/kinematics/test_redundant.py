@@ -37,12 +37,12 @@ def cogiro():
     return load_robot(share_file("config", "cogiro_8.yaml"))
 
 
-def test_robot_files_take_6_to_12_cables_and_refuse_others():
+def test_robot_files_take_3_to_12_cables_and_refuse_others():
     import yaml
 
     data = yaml.safe_load(share_file("config", "cogiro_8.yaml").read_text())
     assert robot_from_dict(data).n_cables == 8
-    for count, reason in ((13, "6 to 12 points"), (4, "not supported yet")):
+    for count, reason in ((13, "3 to 12 points"), (2, "3 to 12 points")):
         bad = dict(data, winches=[[float(k), 0.0, 6.0] for k in range(count)],
                    attachments=[[0.0, 0.0, 0.0]] * count)
         with pytest.raises(ConfigError, match=rf"winches: .*{reason}"):

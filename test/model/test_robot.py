@@ -43,7 +43,7 @@ def _cable(**changes):
 
 
 BAD = {
-    "five winches": (dict(winches=robot_dict()["winches"][:5]), "winches: got '5 points'"),
+    "two winches": (dict(winches=robot_dict()["winches"][:2]), "winches: got '2 points', expected 3 to 12"),
     "seven attachments": (dict(attachments=robot_dict()["attachments"] + [[0, 0, 0]]), "attachments"),
     "point with two coordinates": (dict(winches=[[0, 0]] + robot_dict()["winches"][1:]), r"winches\[0\]"),
     "coincident winches": (dict(winches=[robot_dict()["winches"][0]] * 2 + robot_dict()["winches"][2:]),
