@@ -27,7 +27,7 @@ from ..compiled import jit
 from ..compiled.jit import kernel
 from ..model.cable import closure_scalar
 from .continuation_kernel import geometry_at, rotation_at
-from .ik_kernel import distribution_condition, lu, lu6, lu_solve, lu_solve6, reduced_condition, workspace
+from .ik_kernel import distribution_condition, gram_matrix, lu, lu6, lu_solve, lu_solve6, reduced_condition, workspace
 
 jit.materialize()  # this module's kernels call the IK's: numba's dispatchers, not the lazy kernels
 
@@ -120,12 +120,7 @@ def straight_forces(model, position, rotation, forces):
         lu_solve6(a, piv, t)
     else:
         gram, mu = np.empty((6, 6)), np.zeros(6)
-        for r in range(6):
-            for c in range(6):
-                acc = 0.0
-                for i in range(n):
-                    acc += a[r, i] * a[c, i]
-                gram[r, c] = acc
+        gram_matrix(a, gram)
         mu[2] = model.platform_weight
         if lu(gram, piv) == 0.0:
             return False

@@ -210,7 +210,9 @@ def escape_margin(y, x_b, z_b, weight, rest_ratio, fx_fraction):
 @kernel(refcounts=False)
 def lu(a, piv):
     """In-place LU with partial pivoting of an m x m matrix; returns the sign of
-    det (0.0 when a pivot vanishes): :func:`lu6` for any size."""
+    det (0.0 when a pivot vanishes): :func:`lu6` for any size (the KKT system of
+    a redundant robot, the FK's 2n + 6).  lu6 stays for the six-cable Newton,
+    whose results and speed the n-cable change leaves as they were."""
     m = a.shape[0]
     sign = 1.0
     for k in range(m):
@@ -415,6 +417,17 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
 
 
 @kernel(refcounts=False)
+def gram_matrix(a, out):
+    """out (6, 6) = a a^T of a wrench matrix a (6, n)."""
+    for r in range(6):
+        for c in range(6):
+            acc = 0.0
+            for i in range(a.shape[1]):
+                acc += a[r, i] * a[c, i]
+            out[r, c] = acc
+
+
+@kernel(refcounts=False)
 def distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l, col):
     """(Frobenius condition number, 1.0) of the scaled reduced matrix K (6 x n) of
     a redundant robot: |K| |K^+| with |K^+|^2 = trace((K K^T)^-1); infinite where
@@ -431,12 +444,7 @@ def distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l
             v = (m_fx[r, i] * n_fx[i] + m_fz[r, i] * n_fz[i]) / norm / (f_s if r < 3 else m_s)
             k[r, i] = v
             frob += v * v
-    for a in range(6):
-        for b in range(6):
-            acc = 0.0
-            for i in range(n):
-                acc += k[a, i] * k[b, i]
-            gram[a, b] = acc
+    gram_matrix(k, gram)
     if lu(gram, piv) == 0.0:
         return math.inf, 0.0
     inv = 0.0
