@@ -44,15 +44,12 @@ def _rigid_start(robot: Robot, position: np.ndarray, rpy0: np.ndarray, free: tup
     from scipy.optimize import root  # here: importing scipy.optimize takes 0.35 s (measured), not every command's
 
     n = robot.n_cables
-    weight = np.array([0.0, 0.0, robot.platform_weight, 0.0, 0.0, 0.0])
+    rows = np.r_[1.0, 1.0, 1.0, [robot.platform_size] * 3] * robot.platform_weight  # forces, moments scaled
+    weight = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]) * robot.platform_weight
 
     def statics(z):
-        lever = _rotation(rpy0, free, z[:len(free)]) @ robot.attachments.T
-        b = position[:, None] + lever
-        u = robot.winches.T - b
-        u /= np.linalg.norm(u, axis=0)
-        wrench = np.vstack([u, np.cross(lever.T, u.T).T / robot.platform_size])
-        return (wrench @ (z[len(free):] * robot.platform_weight) - weight) / robot.platform_weight
+        geometry = ik.pose_geometry(robot, position[None], _rotation(rpy0, free, z[:len(free)]))
+        return (ik.straight_wrench(geometry)[0] @ (z[len(free):] * robot.platform_weight) - weight) / rows
 
     z0 = np.r_[rpy0[list(free)], np.full(n, 1.0 / n)]
     found = root(statics, z0, method="hybr", options={"xtol": XTOL})
@@ -61,12 +58,12 @@ def _rigid_start(robot: Robot, position: np.ndarray, rpy0: np.ndarray, free: tup
     return found.x[:len(free)], found.x[len(free):] * robot.platform_weight
 
 
-def solve_crane_ik(robot: Robot, position, rpy=(0.0, 0.0, 0.0)) -> list[tuple[np.ndarray, ik.IKSolution]]:
+def solve_crane_ik(robot: Robot, position, rpy=(0.0, 0.0, 0.0)) -> list[ik.IKSolution]:
     """IK of a robot of 3 to 5 cables at G = ``position`` [m], the imposed angles
     of ``rpy`` (roll, pitch, yaw) [rad] kept and the free ones (FREE_ANGLES)
-    solved from their values there.  A list of (rpy of the solution,
-    IKSolution), empty when no solution was reached; the solution's flags are
-    those of solve_ik."""
+    solved from their values there (the solution's ``rpy`` says where they
+    went).  An empty list when no solution was reached; the solution's flags
+    are those of solve_ik."""
     from scipy.optimize import root
 
     n = robot.n_cables
@@ -115,8 +112,7 @@ def solve_crane_ik(robot: Robot, position, rpy=(0.0, 0.0, 0.0)) -> list[tuple[np
                              condition_number=condition, iterations=int(found.nfev), flags=tuple(flags),
                              free_angles=tuple(ANGLE_NAMES[a] for a in free),
                              rpy=tuple(float(v) for v in matrix_to_rpy(rotation)), **quantities)
-    return [(np.asarray(solution.rpy), solution)]
-
+    return [solution]
 
 
 def solve_ik(robot: Robot, position, orientation=None, **options) -> list[ik.IKSolution]:
@@ -127,4 +123,4 @@ def solve_ik(robot: Robot, position, orientation=None, **options) -> list[ik.IKS
     if robot.n_cables >= 6:
         return ik.solve_ik(robot, position, orientation, **options)
     rpy = matrix_to_rpy(as_rotation(orientation))
-    return [solution for _, solution in solve_crane_ik(robot, as_position(position), rpy)]
+    return solve_crane_ik(robot, as_position(position), rpy)

@@ -27,7 +27,7 @@ from ..compiled import jit
 from ..compiled.jit import kernel
 from ..model.cable import closure_scalar
 from .continuation_kernel import geometry_at, rotation_at
-from .ik_kernel import distribution_condition, gram_matrix, lu, lu6, lu_solve, lu_solve6, reduced_condition, workspace
+from .ik_kernel import condition_of, gram_matrix, lu, lu6, lu_solve, lu_solve6, workspace
 
 jit.materialize()  # this module's kernels call the IK's: numba's dispatchers, not the lazy kernels
 
@@ -247,13 +247,5 @@ def fk_newton(model, l0, position, rotation, forces, tol, max_it):
     # last accepted evaluation (the pose columns are only differenced while the
     # residual is above the tolerance).
     x_b, z_b, m_fx, m_fz = geo
-    k6, col = np.empty((6, n)), np.empty(6)
-    piv6 = np.empty(6, dtype=np.int64)
-    if n == 6:
-        condition, sign = reduced_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k6, piv6, np.empty(6), np.empty(6),
-                                            np.empty(6), col)
-    else:
-        rd = workspace(n, model.max_tension, model.fx_floor)[20]
-        condition, sign = distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k6, rd, np.empty(n), np.empty(n),
-                                                 np.empty(n), col)
+    condition, sign = condition_of(cl, m_fx, m_fz, f_s, m_s, l_s, workspace(n, model.max_tension, model.fx_floor))
     return True, it, r, condition, sign

@@ -271,16 +271,21 @@ def newton(
 # A first solution at a pose with no neighbour, and the search for all solutions.
 
 
+def straight_wrench(geometry: Geometry) -> np.ndarray:
+    """(poses, 6, n) wrench on the platform per newton of tension of each
+    straight cable (fx = tau x_b / chord, fz = tau z_b / chord)."""
+    chord = np.sqrt(geometry.x_b**2 + geometry.z_b**2)
+    m_fx, m_fz = wrench_columns(geometry)
+    return (m_fx * geometry.x_b[:, None, :] + m_fz * geometry.z_b[:, None, :]) / chord[:, None, :]
+
+
 def rigid_statics(robot: Robot, geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
     """Tensions of rigid massless cables, from the 6x6 wrench matrix.
 
     Returns (tensions (n, 6) [N], feasible (n,)): feasible when the wrench matrix is
     invertible and every tension is positive.
     """
-    chord = np.sqrt(geometry.x_b**2 + geometry.z_b**2)  # (n, 6)
-    # Straight cable: fx = tau x_b / chord, fz = tau z_b / chord; wrench per unit tau.
-    m_fx, m_fz = wrench_columns(geometry)
-    per_tension = (m_fx * geometry.x_b[:, None, :] + m_fz * geometry.z_b[:, None, :]) / chord[:, None, :]
+    per_tension = straight_wrench(geometry)
     rhs = np.zeros((len(geometry), 6))
     rhs[:, 2] = robot.platform_weight
     if robot.redundant:

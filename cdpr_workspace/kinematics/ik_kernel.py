@@ -154,18 +154,29 @@ def _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz
 
 
 @kernel(refcounts=False)
-def reduced_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col):
-    """(Frobenius condition number, sign of det) of the scaled reduced Jacobian."""
+def scaled_reduced(cl, m_fx, m_fz, f_s, m_s, l_s, k, n_fx, n_fz, n_l):
+    """The scaled reduced matrix K (6, n) into ``k``: rows in force and moment
+    scales, null vectors of unit size in (fx/force, fz/force, L0/length); returns
+    |K|_F^2, nan where a null vector vanishes."""
     _null_vectors(cl, n_fx, n_fz, n_l)
     frob = 0.0
-    for i in range(6):
+    for i in range(n_fx.shape[0]):
         norm = math.sqrt((n_fx[i] ** 2 + n_fz[i] ** 2) / f_s**2 + (n_l[i] / l_s) ** 2)
         if not norm > 0.0:
-            return math.inf, 0.0
+            return math.nan
         for r in range(6):
             v = (m_fx[r, i] * n_fx[i] + m_fz[r, i] * n_fz[i]) / norm / (f_s if r < 3 else m_s)
             k[r, i] = v
             frob += v * v
+    return frob
+
+
+@kernel(refcounts=False)
+def reduced_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col):
+    """(Frobenius condition number, sign of det) of the scaled reduced Jacobian."""
+    frob = scaled_reduced(cl, m_fx, m_fz, f_s, m_s, l_s, k, n_fx, n_fz, n_l)
+    if math.isnan(frob):
+        return math.inf, 0.0
     sign = lu6(k, piv)
     if sign == 0.0:
         return math.inf, 0.0
@@ -289,8 +300,8 @@ DISTRIBUTION_ITERATIONS = 12
 RESTORE = 1e6
 #: Step halvings of the distribution's Newton.
 BACKTRACKS_DISTRIBUTION = 8
-#: Slots of the distribution's parameters (``ws[-1][4]``).
-P_MAX_TENSION, P_FX_FLOOR, P_KAPPA = 0, 1, 2
+#: Slots of the distribution's parameters (``ws[-1][6]``).
+P_MAX_TENSION, P_FX_FLOOR = 0, 1
 
 
 @kernel(refcounts=False)
@@ -432,18 +443,10 @@ def distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l
     """(Frobenius condition number, 1.0) of the scaled reduced matrix K (6 x n) of
     a redundant robot: |K| |K^+| with |K^+|^2 = trace((K K^T)^-1); infinite where
     K has lost its rank (a singularity of the family)."""
-    _null_vectors(cl, n_fx, n_fz, n_l)
     gram, piv = rd[5], rd[2]
-    n = n_fx.shape[0]
-    frob = 0.0
-    for i in range(n):
-        norm = math.sqrt((n_fx[i] ** 2 + n_fz[i] ** 2) / f_s**2 + (n_l[i] / l_s) ** 2)
-        if not norm > 0.0:
-            return math.inf, 0.0
-        for r in range(6):
-            v = (m_fx[r, i] * n_fx[i] + m_fz[r, i] * n_fz[i]) / norm / (f_s if r < 3 else m_s)
-            k[r, i] = v
-            frob += v * v
+    frob = scaled_reduced(cl, m_fx, m_fz, f_s, m_s, l_s, k, n_fx, n_fz, n_l)
+    if math.isnan(frob):
+        return math.inf, 0.0
     gram_matrix(k, gram)
     if lu(gram, piv) == 0.0:
         return math.inf, 0.0
@@ -457,6 +460,17 @@ def distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l
     if not math.isfinite(cond):
         return math.inf, 1.0
     return cond, 1.0
+
+
+@kernel(refcounts=False)
+def condition_of(cl, m_fx, m_fz, f_s, m_s, l_s, ws):
+    """(condition number, sign) of the scaled reduced matrix of any n > 5 with the
+    closures' ``cl`` (7, n), from a :func:`workspace` of n: reduced_condition
+    for six cables, distribution_condition for more."""
+    n_fx, n_fz, n_l, k, col, piv, rd = ws[9], ws[10], ws[11], ws[16], ws[18], ws[19], ws[20]
+    if n_fx.shape[0] == 6:
+        return reduced_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col)
+    return distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l, col)
 
 
 @kernel(refcounts=False)
@@ -520,10 +534,10 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
                     t_l[i] = max(l0[i] + lam * s_l[i], 0.5 * l0[i])
                 t_fz[i] = fz[i] + lam * s_fz[i]
             r_t = _evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
-            phi_t, _ = soft_min(t_fx, t_fz, t_l, w, t_max, f_lo, kappa, g, m)
             if r > tol:
                 accepted = r_t < r or r_t <= tol
-            else:
+            else:  # (Phi is compared in the ascent only; a restoration leaves it to the next one)
+                phi_t, _ = soft_min(t_fx, t_fz, t_l, w, t_max, f_lo, kappa, g, m)
                 accepted = r_t <= RESTORE * tol and phi_t >= phi
             if accepted:
                 break
@@ -542,6 +556,8 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
         for i in range(6):
             eq[i] = t_eq[i]
         previous = r if r > tol else math.inf  # stalls are those of the restoration steps
+        if r > tol and r_t <= tol:  # the equations hold: the ascent compares with this Phi
+            phi_t, _ = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
         r, phi = r_t, phi_t
         it += 1
     if not converged and r <= tol:
@@ -567,8 +583,8 @@ def workspace(n, max_tension, fx_floor):
     """Scratch arrays of :func:`newton_pose` for ``n`` cables, allocated once per
     batch; the last item holds the tension distribution's (n > 6): its KKT system,
     margins and parameters (the largest tension [N] and the floor of fx [N])."""
-    params = np.empty(3)
-    params[P_MAX_TENSION], params[P_FX_FLOOR], params[P_KAPPA] = max_tension, fx_floor, KAPPA_START
+    params = np.empty(2)
+    params[P_MAX_TENSION], params[P_FX_FLOOR] = max_tension, fx_floor
     size = n + 6
     distribution = (np.empty((size, size)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
                     np.empty(3 * n), np.empty((6, 6)), params, np.empty((3, n)))
@@ -683,15 +699,10 @@ def condition_batch(m_fx, m_fz, y, w, ea, f_s, m_s, l_s, condition, sign):
     (poses, n, 3)."""
     n = y.shape[1]
     ws = workspace(n, 1.0, 0.0)
-    n_fx, n_fz, n_l, cl, k, col, piv, rd = ws[9], ws[10], ws[11], ws[12], ws[16], ws[18], ws[19], ws[20]
+    cl = ws[12]
     for p in range(y.shape[0]):
         for i in range(n):
             r = closure_scalar(y[p, i, 0], y[p, i, 1], y[p, i, 2], w, ea)
             for j in range(7):
                 cl[j, i] = r[j]
-        if n == 6:
-            condition[p], sign[p] = reduced_condition(cl, m_fx[p], m_fz[p], f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l,
-                                                      col)
-        else:
-            condition[p], sign[p] = distribution_condition(cl, m_fx[p], m_fz[p], f_s, m_s, l_s, k, rd, n_fx, n_fz,
-                                                           n_l, col)
+        condition[p], sign[p] = condition_of(cl, m_fx[p], m_fz[p], f_s, m_s, l_s, ws)

@@ -92,7 +92,7 @@ def default_robot_path() -> Path:
 
 @dataclass(frozen=True)
 class Robot:
-    """A robot of n cables (6 to 12) with sagging cables, SI units.
+    """A robot of n cables (MIN_CABLES to MAX_CABLES) with sagging cables, SI units.
 
     ``winches``: (n, 3) winch points A_i, world frame [m].
     ``attachments``: (n, 3) attachment points b_i, platform frame [m].

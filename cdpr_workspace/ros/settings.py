@@ -127,12 +127,9 @@ def settings_from(values: dict, current: Settings | None = None, reload_robot: b
     else:
         try:
             robot = load_robot(robot_file or None)
+            robot.require_constrained("the node")
         except ConfigError as error:
             raise SettingsError(f"parameter robot_file: {error}") from None
-        if robot.n_cables < 6:
-            raise SettingsError(f"parameter robot_file: {robot.name!r} has {robot.n_cables} cables; the node serves "
-                                "robots of 6 to 12 cables (an under-constrained crane's free angles are answered by "
-                                "cdpr-workspace ik --robot FILE for now)")
         seeds = SeedTable(robot)
     frame_id = str(values["frame_id"]).strip()
     if not FRAME_ID.fullmatch(frame_id):

@@ -422,9 +422,11 @@ class _Propagation:
         self.custom = [(k, c) for k, c in self.optional if c.name not in builtin]
         self.limits = cond.limits_vector(robot, request.limits)
         lever = np.ascontiguousarray(np.einsum("jk,ik->ij", self.rotation, robot.attachments))
-        model = with_limits(kernel_model(robot, MAX_ITERATIONS, STALL_AFTER), robot, request.limits.max_tension,
-                            request.limits.min_tension)
-        self.model = K.SectionData(*model, float(request.altitude), lever)
+        #: The robot as the continuation kernels take it (the polygons' edge
+        #: events), the tension distribution within the request's limits.
+        self.robot_model = with_limits(kernel_model(robot, MAX_ITERATIONS, STALL_AFTER), robot,
+                                       request.limits.max_tension, request.limits.min_tension)
+        self.model = K.SectionData(*self.robot_model, float(request.altitude), lever)
         self.labels = K.Labels(int(self.i_singular), int(self.i_no_solution), RETRY_SUBSTEPS, float(FOLD_GROWTH),
                                float(SINGULAR_CONDITION))
         self.threads = threads.default_threads() if request.threads is None else int(request.threads)

@@ -33,7 +33,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics import continuation_kernel as PK
-from ..kinematics.continuation import kernel_model, with_limits
 from ..kinematics.ik import SINGULAR_CONDITION, pose_geometry
 from ..model import conditions as cond
 from ..model.conditions import Solutions
@@ -355,8 +354,7 @@ def locate_events(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: 
     z = prop.request.altitude
     todo = np.flatnonzero(~region)
     counters = np.zeros(2, dtype=np.int64)
-    limits = prop.request.limits
-    model = with_limits(kernel_model(prop.robot), prop.robot, limits.max_tension, limits.min_tension)
+    model = prop.robot_model
     start = 0
     while start < todo.size:
         # Each edge reserves EDGE_RESERVE poses of the budget (an edge takes
