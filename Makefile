@@ -39,8 +39,9 @@ $(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_def
 # (the command line's `ik` and one-thread `section` start without numba);
 # rebuilt when their sources change (cdpr_workspace ignores a stale one).
 $(AOT): $(STAMP) cdpr_workspace/model/cable.py cdpr_workspace/model/conditions.py \
-        cdpr_workspace/kinematics/ik_kernel.py cdpr_workspace/kinematics/continuation_kernel.py \
-        cdpr_workspace/section/propagation_kernel.py cdpr_workspace/compiled/jit.py scripts/build_aot.py
+        cdpr_workspace/kinematics/ik_kernel.py cdpr_workspace/kinematics/crane_kernel.py \
+        cdpr_workspace/kinematics/continuation_kernel.py cdpr_workspace/section/propagation_kernel.py \
+        cdpr_workspace/compiled/jit.py scripts/build_aot.py
 	$(PY) scripts/build_aot.py
 
 # The certification formulas derived by sympy once (30-60 s), not at a request.

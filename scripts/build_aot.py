@@ -5,7 +5,7 @@ polygons compiled ahead of time (numba.pycc).
 default), then start without loading numba (cdpr_workspace/compiled/jit.py): their
 kernels come from this extension module, which needs only numpy at run time.
 The kernels of jit.AOT_MODULES (model/cable.py, model/conditions.py,
-kinematics/ik_kernel.py, kinematics/continuation_kernel.py,
+kinematics/ik_kernel.py, kinematics/crane_kernel.py, kinematics/continuation_kernel.py,
 section/propagation_kernel.py) are exported for every signature numba compiled for them while
 the TRAINING commands ran (start pose, a slack cable and its multi-start search,
 a turned platform, every solution; sections with and without polygons and

@@ -41,6 +41,7 @@ class RobotData(NamedTuple):
     escape_fx_fraction: float
     max_tension: float  # the tension distribution's (n > 6 cables; ik.distribution_limits) [N]
     fx_floor: float  # [N]
+    free: np.ndarray  # int64: a crane's free angles (Robot.free_angles; crane_kernel), empty from six cables on
 
 
 _MODELS: dict[tuple[int, int, int], tuple[Robot, RobotData]] = {}
@@ -65,7 +66,8 @@ def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> RobotDat
     return RobotData(np.ascontiguousarray(robot.winches), np.ascontiguousarray(robot.attachments),
                      robot.platform_weight, robot.cable_weight, robot.stiffness, TOLERANCE, int(max_iterations),
                      int(stall_after), MAX_LOG_STEP, scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE,
-                     robot.escape_rest_ratio, robot.escape_fx_fraction, *distribution_limits(robot))
+                     robot.escape_rest_ratio, robot.escape_fx_fraction, *distribution_limits(robot),
+                     np.array(robot.free_angles, dtype=np.int64))
 
 
 def with_limits(model: RobotData, robot: Robot, max_tension: float | None, min_tension: float | None) -> RobotData:

@@ -42,6 +42,7 @@ import numpy as np
 from ..compiled.jit import claim, kernel, prange
 from ..model.cable import lowest_point_scalar, min_tension_scalar
 from ..model.conditions import lowest_set_bit, margin_of, violated_bits
+from .crane_kernel import crane_geometry, impose_angles, newton_crane
 from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
 
 #: Labels of the end of a branch (condition bits >= 0 are optional conditions).
@@ -88,11 +89,11 @@ class Rules(NamedTuple):
 class Waypoints(NamedTuple):
     """What :func:`follow` fills per waypoint."""
 
-    y: np.ndarray  # (n, 6, 3) the solution on the followed branch
+    y: np.ndarray  # (n, rows, 3) the solution on the followed branch (a crane: its orientation row last)
     reached: np.ndarray  # (n,) bool
     condition: np.ndarray  # (n,) condition number
     mask: np.ndarray  # (n,) int64 bits of the violated conditions
-    terms: np.ndarray  # (n, 5, 6) cable_terms
+    terms: np.ndarray  # (n, 5, cables) cable_terms
 
 
 class Scratch(NamedTuple):
@@ -143,20 +144,37 @@ def geometry_at(model, position, rotation, geo, lever):
 
 
 @kernel(refcounts=False)
+def solution_geometry(model, position, rotation, y, geo, lever, ws):
+    """:func:`geometry_at` of the pose a solution ``y`` stands at: a crane's
+    rotation is that of its orientation row (crane_kernel), not ``rotation``."""
+    if model.free.shape[0] > 0:
+        return crane_geometry(model, position[0], position[1], position[2], y[model.winches.shape[0]], geo, lever,
+                              ws[21][0])
+    return geometry_at(model, position, rotation, geo, lever)
+
+
+@kernel(refcounts=False)
 def solve_at(model, position, rotation, y, geo, lever, ws, counters):
-    """Newton at the pose (position, rotation) from ``y`` (6, 3), in place;
-    (converged, condition, sign of det); ``model`` a continuation.RobotData."""
+    """Newton at the pose (position, rotation) from ``y`` (n, 3), in place;
+    (converged, condition, sign of det); ``model`` a continuation.RobotData.
+    For a crane, ``y`` (n + 1, 3) ends with its orientation row: the imposed
+    angles are taken from ``rotation``, the free ones solved from the row's."""
     x_b, z_b, m_fx, m_fz = geo
     counters[N_TRIED] += 1
-    if geometry_at(model, position, rotation, geo, lever):
-        return False, math.inf, 0.0, math.nan
-    for i in range(y.shape[0]):
+    for i in range(model.winches.shape[0]):
         if not (y[i, 0] > 0.0 and y[i, 2] > 0.0):
             return False, math.inf, 0.0, math.nan
-    converged, it, residual, condition, sign = newton_pose(
-        x_b, z_b, m_fx, m_fz, model.platform_weight, y, model.cable_weight, model.stiffness, model.tolerance,
-        model.max_iterations, model.stall_after, 0, model.max_log_step, model.force_scale, model.moment_scale,
-        model.length_scale, ws)
+    if model.free.shape[0] > 0:
+        impose_angles(model, rotation, y)
+        converged, it, residual, condition, sign = newton_crane(
+            model, position[0], position[1], position[2], y, geo, ws, model.max_iterations, model.stall_after, 0)
+    else:
+        if geometry_at(model, position, rotation, geo, lever):
+            return False, math.inf, 0.0, math.nan
+        converged, it, residual, condition, sign = newton_pose(
+            x_b, z_b, m_fx, m_fz, model.platform_weight, y, model.cable_weight, model.stiffness, model.tolerance,
+            model.max_iterations, model.stall_after, 0, model.max_log_step, model.force_scale, model.moment_scale,
+            model.length_scale, ws)
     counters[N_ITERATIONS] += it
     if converged and escape_margin(y, x_b, z_b, model.platform_weight, model.escape_rest_ratio,
                                    model.escape_fx_fraction) > 0.0:
@@ -177,7 +195,7 @@ def cable_terms(model, y, z_b, residual, out):
     smallest tension along the cable [N], the world altitude of its lowest
     point [m]; out[4, 0] = the largest scaled residual of the 18 equations."""
     winches, w, ea = model.winches, model.cable_weight, model.stiffness
-    for i in range(y.shape[0]):
+    for i in range(winches.shape[0]):
         fx, fz, l0 = y[i, 0], y[i, 1], y[i, 2]
         out[0, i] = math.hypot(fx, fz - w * l0)
         out[1, i] = math.hypot(fx, fz)
@@ -192,7 +210,7 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
     place) at the pose (position, rotation).  Returns (reached, condition number,
     bits of the built-in conditions ``codes`` violated); ``terms`` (5, 6) filled as
     :func:`cable_terms` does when reached (a solution within the escape bound)."""
-    nc = y.shape[0]
+    nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
     lever = np.empty((nc, 3))
     converged, condition, _, residual = solve_at(model, position, rotation, y, geo, lever,
@@ -229,13 +247,13 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
     singular_condition, codes, limits = rules
     h_min = route.h_min
     n = route.positions.shape[0]
-    nc = y0.shape[0]
+    nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
     ws = workspace(nc, model.max_tension, model.fx_floor)
     lever = np.empty((nc, 3))
     position, rotation = np.empty(3), np.empty((3, 3))
     scratch = Scratch(geo, lever, ws, counters, position, rotation)
-    trial = np.empty((nc, 3))
+    trial = np.empty(y0.shape)
     event[0] = NO_EVENT
     event[4] = -2
     # Waypoint 0.
@@ -254,7 +272,7 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
         event_y[:, :] = current
     # History for the fold test: the last two accepted (parameter, condition),
     # and the solution before the current one.
-    y_prev = np.empty((nc, 3))
+    y_prev = np.empty(y0.shape)
     last = n - 1
     for k in range(n - 1):
         nominal = 1.0 / route.substeps[k]
@@ -374,8 +392,8 @@ def _locate(model, rules, route, k, lo, hi, y_lo_in, sign, hi_mask, event, event
 def _margin(model, code, limits, y, z_b):
     """Margin of built-in condition ``code`` (> 0: violated) at solution y."""
     winches, w, ea = model.winches, model.cable_weight, model.stiffness
-    lowest = np.empty(y.shape[0])
-    for i in range(y.shape[0]):
+    lowest = np.empty(winches.shape[0])
+    for i in range(winches.shape[0]):
         lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
     return margin_of(code, y, lowest, w, limits)
 
@@ -391,7 +409,7 @@ def _refine(model, rules, route, k, lo, hi, y_lo, sign, code, scratch):
     geo, lever, ws, counters, position, rotation = scratch
     trial = np.empty(y_lo.shape)
     _pose(route, k, lo, position, rotation)
-    geometry_at(model, position, rotation, geo, lever)
+    solution_geometry(model, position, rotation, y_lo, geo, lever, ws)
     m_lo = _margin(model, code, limits, y_lo, geo[1])
     m_hi = math.nan
     side = 0
@@ -431,10 +449,10 @@ def _extrapolated_bits(sq, model, rules, route, k, t_fold, u_f, slope, y, scratc
     for i in range(y.shape[0]):
         for j in range(3):
             u = u_f[i, j] + slope[i, j] * sq
-            y[i, j] = u if j == 1 else math.exp(u)
+            y[i, j] = u if (j == 1 or i >= model.winches.shape[0]) else math.exp(u)
     geo, position, rotation = scratch.geo, scratch.position, scratch.rotation
     _pose(route, k, t_fold - sq * sq, position, rotation)
-    if geometry_at(model, position, rotation, geo, scratch.lever):
+    if solution_geometry(model, position, rotation, y, geo, scratch.lever, scratch.ws):
         return np.int64(0)
     return condition_bits(model, rules.codes, rules.limits, y, geo[1])
 
@@ -463,7 +481,7 @@ def _fold_crossing(model, rules, route, k, t_prev, y_prev, t, y_cur, t_fold, sig
     for i in range(y_cur.shape[0]):
         for j in range(3):
             a, b = y_cur[i, j], y_prev[i, j]
-            if j != 1:
+            if j != 1 and i < model.winches.shape[0]:  # (a crane's angles: linear)
                 a, b = math.log(a), math.log(b)
             slope[i, j] = (b - a) / (s_prev - s_cur)
             u_f[i, j] = a - slope[i, j] * s_cur
@@ -582,12 +600,12 @@ def _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, 
     h = np.empty(1)
     route = Route(positions, rotations, np.zeros((1, 3)), np.ones(1, dtype=np.int64), h)
     rules = Rules(singular_condition, codes, limits)
-    nc = y_in.shape[1]
-    out = Waypoints(np.empty((2, nc, 3)), np.zeros(2, dtype=np.bool_), np.empty(2), np.zeros(2, dtype=np.int64),
+    rows, nc = y_in.shape[1], model.winches.shape[0]
+    out = Waypoints(np.empty((2, rows, 3)), np.zeros(2, dtype=np.bool_), np.empty(2), np.zeros(2, dtype=np.int64),
                     np.empty((2, 5, nc)))
     event = np.empty(7)
-    event_y = np.empty((nc, 3))
-    y0 = np.empty((nc, 3))
+    event_y = np.empty((rows, 3))
+    y0 = np.empty((rows, 3))
     while True:
         e = claim(next_edge)
         if e >= a.shape[0]:

@@ -3,13 +3,12 @@ on some of its winches), docs/method.md, section 11.
 
 Only n of the platform's six coordinates can be imposed; the others follow from
 equilibrium.  The imposed coordinates are the position of G and, for n = 4, the
-yaw, for n = 5 the yaw and the pitch (FREE_ANGLES lists the free ones).  The
+yaw, for n = 5 the yaw and the pitch (robot.FREE_ANGLES lists the free ones).  The
 2n + 6 unknowns (the free angles, fx, fz and L0 of each cable) solve the 2n
-closure and 6 equilibrium equations: a square system, solved by MINPACK's
-hybrid Powell method (scipy.optimize.root) on the residuals of :mod:`.ik`,
-scaled as the IK's, from the rigid massless statics (6 equations in the free
-angles and the n tensions, solved first).  One pose costs milliseconds: this
-is the IK of a crane's pose, not yet a section's kernel.
+closure and 6 equilibrium equations: a square system, solved by the compiled
+Newton of :mod:`.crane_kernel` (the one the cross-sections and paths
+continue) from the rigid massless statics (6 equations in the free angles and
+the n tensions, solved first by MINPACK's hybrid Powell method).
 
 Of the equilibria at a position (a crane's platform also balances upside
 down), the one found is the one continued from the start orientation (the
@@ -24,11 +23,11 @@ from ..model.pose import as_position, as_rotation, matrix_to_rpy, rpy_to_matrix
 from ..model.robot import Robot
 from . import ik
 
-#: The free angles (indices into (roll, pitch, yaw)) of a robot of n cables.
-FREE_ANGLES = {3: (0, 1, 2), 4: (0, 1), 5: (0,)}
 ANGLE_NAMES = ("roll", "pitch", "yaw")
-#: MINPACK's tolerance on the scaled unknowns.
+#: MINPACK's tolerance on the scaled unknowns of the rigid statics.
 XTOL = 1e-13
+#: Newton iterations (with ik.FAR_BACKTRACKS halvings) from the rigid start.
+NEWTON_ITERATIONS = 40
 
 
 def _rotation(rpy0: np.ndarray, free: tuple, angles: np.ndarray) -> np.ndarray:
@@ -60,14 +59,12 @@ def _rigid_start(robot: Robot, position: np.ndarray, rpy0: np.ndarray, free: tup
 
 def solve_crane_ik(robot: Robot, position, rpy=(0.0, 0.0, 0.0)) -> list[ik.IKSolution]:
     """IK of a robot of 3 to 5 cables at G = ``position`` [m], the imposed angles
-    of ``rpy`` (roll, pitch, yaw) [rad] kept and the free ones (FREE_ANGLES)
-    solved from their values there (the solution's ``rpy`` says where they
-    went).  An empty list when no solution was reached; the solution's flags
-    are those of solve_ik."""
-    from scipy.optimize import root
-
+    of ``rpy`` (roll, pitch, yaw) [rad] kept and the free ones
+    (Robot.free_angles) solved from their values there (the solution's ``rpy``
+    says where they went).  An empty list when no solution was reached; the
+    solution's flags are those of solve_ik."""
     n = robot.n_cables
-    free = FREE_ANGLES[n]
+    free = robot.free_angles
     position = np.asarray(position, dtype=float)
     rpy0 = np.asarray(rpy, dtype=float)
     start = _rigid_start(robot, position, rpy0, free)
@@ -75,44 +72,67 @@ def solve_crane_ik(robot: Robot, position, rpy=(0.0, 0.0, 0.0)) -> list[ik.IKSol
         return []
     angles, tensions = start
     geometry = ik.pose_geometry(robot, position[None], _rotation(rpy0, free, angles))
-    y0 = ik.straight_guess(geometry, tensions[None])[0]
-    scales = ik.Scales.of(robot)
-    column = np.tile([scales.force, scales.force, scales.length], n)
-    k = len(free)
-
-    def equations(z):
-        geo = ik.pose_geometry(robot, position[None], _rotation(rpy0, free, z[:k]))
-        closure, eq = ik.residual(robot, geo, (z[k:] * column).reshape(1, n, 3))
-        return np.r_[closure.ravel() / scales.length, eq[0, :3] / scales.force, eq[0, 3:] / scales.moment]
-
-    with np.errstate(all="ignore"):
-        found = root(equations, np.r_[angles, y0.ravel() / column], method="hybr", options={"xtol": XTOL})
-    z = found.x
-    y = (z[k:] * column).reshape(n, 3)
-    if not (np.all(np.isfinite(z)) and np.all(y[:, 0] > 0) and np.all(y[:, 2] > 0)):
+    y = np.empty((n + 1, 3))
+    y[:n] = ik.straight_guess(geometry, tensions[None])[0]
+    y[n] = rpy0
+    y[n, list(free)] = angles
+    found = newton(robot, position, y, max_iterations=NEWTON_ITERATIONS, backtracks=ik.FAR_BACKTRACKS)
+    if found is None:
         return []
-    rotation = _rotation(rpy0, free, z[:k])
+    iterations, residual, condition, _ = found
+    rotation = rpy_to_matrix(y[n])
     geometry = ik.pose_geometry(robot, position[None], rotation)
-    closure, equilibrium = ik.residual(robot, geometry, y[None])
-    residual = float(ik.scaled_residual(robot, closure, equilibrium)[0])
-    if not residual <= ik.TOLERANCE:
-        return []
-    # Condition number of the square system's scaled Jacobian (the free angles
-    # among its unknowns), by central differences of the residuals.
-    jac = np.empty((2 * n + 6, 2 * n + 6))
-    for j in range(2 * n + 6):
-        h = np.zeros(2 * n + 6)
-        h[j] = 1e-6 * max(1.0, abs(z[j]))
-        jac[:, j] = (equations(z + h) - equations(z - h)) / (2 * h[j])
-    condition = float(np.linalg.cond(jac))
-    quantities = {key: value[0] for key, value in ik.cable_quantities(robot, geometry, y[None]).items()}
-    escaped = bool(ik.escape_margin(robot, geometry, y[None])[0] > 0.0)
+    cables = y[None, :n]
+    quantities = {key: value[0] for key, value in ik.cable_quantities(robot, geometry, cables).items()}
+    escaped = bool(ik.escape_margin(robot, geometry, cables)[0] > 0.0)
     flags = ik.solution_flags(robot, quantities, condition, escaped)
-    solution = ik.IKSolution(fx=y[:, 0].copy(), fz=y[:, 1].copy(), rest_length=y[:, 2].copy(), residual=residual,
-                             condition_number=condition, iterations=int(found.nfev), flags=tuple(flags),
-                             free_angles=tuple(ANGLE_NAMES[a] for a in free),
+    solution = ik.IKSolution(fx=y[:n, 0].copy(), fz=y[:n, 1].copy(), rest_length=y[:n, 2].copy(),
+                             residual=residual, condition_number=condition, iterations=iterations,
+                             flags=tuple(flags), free_angles=tuple(ANGLE_NAMES[a] for a in free),
                              rpy=tuple(float(v) for v in matrix_to_rpy(rotation)), **quantities)
     return [solution]
+
+
+def newton(robot: Robot, position, y: np.ndarray, max_iterations: int, backtracks: int):
+    """crane_kernel.newton_crane at G = ``position`` from ``y`` (n + 1, 3),
+    updated in place: (iterations, residual, condition number, sign of det),
+    None when it did not converge to positive fx and L0."""
+    from .continuation import kernel_model
+    from .crane_kernel import newton_crane
+    from .ik_kernel import workspace
+
+    n = robot.n_cables
+    model = kernel_model(robot)
+    geo = (np.empty(n), np.empty(n), np.empty((6, n)), np.empty((6, n)))
+    ws = workspace(n, model.max_tension, model.fx_floor)
+    px, py, pz = (float(v) for v in position)
+    converged, iterations, residual, condition, sign = newton_crane(model, px, py, pz, y, geo, ws,
+                                                                    int(max_iterations), -1, int(backtracks))
+    if not (converged and np.all(y[:n, 0] > 0) and np.all(y[:n, 2] > 0)):
+        return None
+    return int(iterations), float(residual), float(condition), float(sign)
+
+
+def solution_rows(robot: Robot) -> int:
+    """Rows of a solution as the kernels keep it: one per cable, and a crane's
+    orientation row (its (roll, pitch, yaw) [rad], crane_kernel)."""
+    return robot.n_cables + (1 if robot.free_angles else 0)
+
+
+def kernel_solution(robot: Robot, solution: ik.IKSolution) -> np.ndarray:
+    """An IK solution as the kernels keep it: (solution_rows, 3)."""
+    if not robot.free_angles:
+        return solution.unknowns
+    return np.vstack([solution.unknowns, solution.rpy])
+
+
+def rotations_of(robot: Robot, y: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """The rotations (p, 3, 3) solutions ``y`` (p, solution_rows, 3) stand at: a
+    crane's from its orientation row, ``rotation`` for every other robot."""
+    y = np.asarray(y, dtype=float)
+    if not robot.free_angles:
+        return np.broadcast_to(rotation, (len(y), 3, 3))
+    return np.array([rpy_to_matrix(row) for row in y[:, robot.n_cables]]).reshape(-1, 3, 3)
 
 
 def solve_ik(robot: Robot, position, orientation=None, **options) -> list[ik.IKSolution]:

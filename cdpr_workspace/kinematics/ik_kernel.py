@@ -68,7 +68,7 @@ def lu_solve6(a, piv, b):
 
 
 @kernel(refcounts=False)
-def _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq):
+def evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq):
     """Closure values and derivatives into ``cl`` (7, n), wrench residual into
     ``eq`` (6,); returns the largest scaled residual (nan if not finite)."""
     worst = 0.0
@@ -96,7 +96,7 @@ def _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl
 
 
 @kernel(refcounts=False)
-def _null_vectors(cl, n_fx, n_fz, n_l):
+def null_vectors(cl, n_fx, n_fz, n_l):
     """n_i = grad x_i  x  grad z_i for the n cables."""
     for i in range(n_fx.shape[0]):
         a1, b, a3, c2, c3 = cl[2, i], cl[3, i], cl[4, i], cl[5, i], cl[6, i]
@@ -132,7 +132,7 @@ def closure_corrections(cl, x_b, z_b, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
 @kernel(refcounts=False)
 def _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
     """Exact Newton step through the reduced 6x6 system; False if it is singular."""
-    _null_vectors(cl, n_fx, n_fz, n_l)
+    null_vectors(cl, n_fx, n_fz, n_l)
     if not closure_corrections(cl, x_b, z_b, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
         return False
     for r in range(6):
@@ -158,7 +158,7 @@ def scaled_reduced(cl, m_fx, m_fz, f_s, m_s, l_s, k, n_fx, n_fz, n_l):
     """The scaled reduced matrix K (6, n) into ``k``: rows in force and moment
     scales, null vectors of unit size in (fx/force, fz/force, L0/length); returns
     |K|_F^2, nan where a null vector vanishes."""
-    _null_vectors(cl, n_fx, n_fz, n_l)
+    null_vectors(cl, n_fx, n_fz, n_l)
     frob = 0.0
     for i in range(n_fx.shape[0]):
         norm = math.sqrt((n_fx[i] ** 2 + n_fz[i] ** 2) / f_s**2 + (n_l[i] / l_s) ** 2)
@@ -177,6 +177,13 @@ def reduced_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, co
     frob = scaled_reduced(cl, m_fx, m_fz, f_s, m_s, l_s, k, n_fx, n_fz, n_l)
     if math.isnan(frob):
         return math.inf, 0.0
+    return frobenius_condition(k, frob, piv, col)
+
+
+@kernel(refcounts=False)
+def frobenius_condition(k, frob, piv, col):
+    """(|K|_F |K^-1|_F, sign of det) of a 6x6 matrix ``k`` with |K|_F^2 = ``frob``
+    (``k`` is factored in place)."""
     sign = lu6(k, piv)
     if sign == 0.0:
         return math.inf, 0.0
@@ -210,7 +217,7 @@ def escape_margin(y, x_b, z_b, weight, rest_ratio, fx_fraction):
     cables of log(L0 / (rest_ratio chord)) and log(fx_fraction weight / fx);
     positive exactly when the solution has escaped (-inf with no bound)."""
     margin = -math.inf
-    for i in range(y.shape[0]):
+    for i in range(x_b.shape[0]):  # (a crane's y has its orientation row below the cables)
         if rest_ratio < math.inf:
             margin = max(margin, math.log(y[i, 2] / (rest_ratio * math.hypot(x_b[i], z_b[i]))))
         if fx_fraction > 0.0:
@@ -360,7 +367,7 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
     kkt, z, piv, g, m, _, params, _ = rd
     n = fx.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
-    _null_vectors(cl, n_fx, n_fz, n_l)
+    null_vectors(cl, n_fx, n_fz, n_l)
     if not closure_corrections(cl, x_b, z_b, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
         return math.nan
     for i in range(n):
@@ -484,7 +491,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     BACKTRACKS_DISTRIBUTION times).  At a stationary point the pose is decided
     when M > 0 (the solution meets the margins) or Phi + log(3n) / kappa <= 0
     (no solution of the family does); otherwise kappa grows and Newton goes on."""
-    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, rd = ws
+    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, rd, _ = ws
     kkt, z, piv_r, g, m, gram, params, kept = rd
     have_kept = False  # kept: the last iterate that solved the equations
     n = y.shape[0]
@@ -493,7 +500,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     band = math.log(3.0 * n)
     for i in range(n):
         fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
-    r = _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
+    r = evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
     phi, _ = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
     previous = math.inf
     it = 0
@@ -533,7 +540,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
                     t_fx[i] = max(fx[i] + lam * s_fx[i], 0.5 * fx[i])
                     t_l[i] = max(l0[i] + lam * s_l[i], 0.5 * l0[i])
                 t_fz[i] = fz[i] + lam * s_fz[i]
-            r_t = _evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
+            r_t = evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
             if r > tol:
                 accepted = r_t < r or r_t <= tol
             else:  # (Phi is compared in the ascent only; a restoration leaves it to the next one)
@@ -569,7 +576,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
         converged = True
         for i in range(n):
             fx[i], fz[i], l0[i] = kept[0, i], kept[1, i], kept[2, i]
-        r = _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
+        r = evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
     condition, sign = math.inf, 0.0
     if converged:
         condition, sign = distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l, col)
@@ -588,10 +595,17 @@ def workspace(n, max_tension, fx_floor):
     size = n + 6
     distribution = (np.empty((size, size)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
                     np.empty(3 * n), np.empty((6, 6)), params, np.empty((3, n)))
+    # A crane's (crane_kernel.newton_crane): the rotation, a trial and the
+    # current orientation, the geometry's angle derivatives (dx_b, dz_b (3, n),
+    # of the cables' wrench (3, 6)), the closure-compatible directions q
+    # (3, 3, n), the levers, a scratch geometry and the reduced 6x6 matrix.
+    crane = (np.empty((3, 3)), np.empty(3), np.empty(3), np.empty((3, n)), np.empty((3, n)), np.empty((3, 6)),
+             np.empty((3, 3, n)), np.empty((n, 3)), (np.empty(n), np.empty(n), np.empty((6, n)), np.empty((6, n))),
+             np.empty((6, 6)))
     return (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
             np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
             np.empty((7, n)), np.empty((7, n)), np.empty(6), np.empty(6),
-            np.empty((6, n)), np.empty(6), np.empty(6), np.empty(6, dtype=np.int64), distribution)
+            np.empty((6, n)), np.empty(6), np.empty(6), np.empty(6, dtype=np.int64), distribution, crane)
 
 
 @kernel(refcounts=False)
@@ -606,10 +620,10 @@ def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after
     if y.shape[0] != 6:
         return _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, max_log, f_s,
                                     m_s, l_s, ws)
-    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, _ = ws
+    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, _, _ = ws
     for i in range(6):
         fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
-    r = _evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
+    r = evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
     previous = math.inf
     it = 0
     converged = False
@@ -634,7 +648,7 @@ def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after
                 t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
                 t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
                 t_fz[i] = fz[i] + lam * s_fz[i]
-            r_t = _evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
+            r_t = evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
             if r_t < r or r_t <= tol:
                 break
             lam *= 0.5

@@ -143,30 +143,31 @@ MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4}
 
 @kernel(refcounts=False)
 def margin_of(code, y, lowest_z, w, limits):
-    """Margin of built-in condition ``code`` at one pose: ``y`` (n, 3) unknowns,
+    """Margin of built-in condition ``code`` at one pose: ``y`` (n, 3) unknowns
+    (a crane's orientation row below them is not read),
     ``lowest_z`` (n,) world altitude of each cable's lowest point [m], ``w`` [N/m],
     ``limits`` (5,) = (max tension [N], ground altitude [m], min tension [N] or nan,
     min rest length [m] or nan, max rest length [m] or nan)."""
     if code == 1:  # largest tension over the limit, as a fraction of the limit
         worst = 0.0
-        for i in range(y.shape[0]):
+        for i in range(lowest_z.shape[0]):
             worst = max(worst, max_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w))
         return worst / limits[0] - 1.0
     if code == 2:  # depth of the lowest cable point below the ground [m]
         lowest = math.inf
-        for i in range(y.shape[0]):
+        for i in range(lowest_z.shape[0]):
             lowest = min(lowest, lowest_z[i])
         return limits[1] - lowest
     if code == 3:  # smallest tension under the minimum, as a fraction of it
         if not limits[2] > 0.0:
             return -math.inf
         least = math.inf
-        for i in range(y.shape[0]):
+        for i in range(lowest_z.shape[0]):
             least = min(least, min_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w))
         return 1.0 - least / limits[2]
     if code == 4:  # largest excursion of a rest length out of its bounds [m]
         margin = -math.inf
-        for i in range(y.shape[0]):
+        for i in range(lowest_z.shape[0]):
             if not math.isnan(limits[3]):
                 margin = max(margin, limits[3] - y[i, 2])
             if not math.isnan(limits[4]):
@@ -187,7 +188,7 @@ def violated_bits(codes, limits, y, winches, w, ea, z_b):
     for k in range(codes.size):
         if codes[k] == 2:
             lowest = math.inf
-            for i in range(y.shape[0]):
+            for i in range(winches.shape[0]):
                 lowest = min(lowest, winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i]))
             margin = limits[1] - lowest
         else:  # (margin_of reads lowest_z for the ground alone)

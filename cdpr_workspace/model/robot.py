@@ -25,6 +25,9 @@ from .pose import MAX_COORDINATE
 #: ones (from MIN_CABLES) have free angles (docs/method.md, section 11).
 N_CABLES = 6
 MIN_CABLES, MAX_CABLES = 3, 12
+#: The free angles (indices into (roll, pitch, yaw)) of an under-constrained
+#: robot of n cables: what equilibrium decides, the other coordinates imposed.
+FREE_ANGLES = {3: (0, 1, 2), 4: (0, 1), 5: (0,)}
 GRAVITY = 9.81  # m/s^2
 
 LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
@@ -144,6 +147,12 @@ class Robot:
     def n_cables(self) -> int:
         """Number of cables n."""
         return int(self.winches.shape[0])
+
+    @property
+    def free_angles(self) -> tuple[int, ...]:
+        """The angles (indices into (roll, pitch, yaw)) equilibrium decides: none
+        from six cables on (FREE_ANGLES)."""
+        return FREE_ANGLES.get(self.n_cables, ())
 
     def require_constrained(self, what: str) -> None:
         """ConfigError naming ``what`` for a robot of fewer than six cables: of

@@ -37,6 +37,7 @@ import numpy as np
 from ..errors import InputError
 from ..kinematics import continuation_kernel as K
 from ..kinematics.continuation import kernel_model, with_limits
+from ..kinematics.crane import ANGLE_NAMES, kernel_solution, rotations_of, solution_rows, solve_crane_ik
 from ..kinematics.ik import SINGULAR_CONDITION, IKSolution, pose_geometry, solution_flags, solve_ik
 from ..kinematics.seeds import SEARCH_SEEDS, SeedTable
 from ..model import conditions as cond
@@ -131,9 +132,12 @@ class PathResult:
         t = self.terms[k]
         q = {"tension_at_winch": t[0].copy(), "tension_at_platform": t[1].copy(), "lowest_point_z": t[3].copy()}
         condition = float(self.margins["condition_number"][k])
+        angles = self.robot.free_angles
+        crane = {} if not angles else {"rpy": matrix_to_rpy(self.rotations[k]),
+                                       "free_angles": tuple(ANGLE_NAMES[a] for a in angles)}
         return IKSolution(fx=self.y[k, :, 0].copy(), fz=self.y[k, :, 1].copy(), rest_length=self.y[k, :, 2].copy(),
                           residual=float(t[4, 0]), condition_number=condition, iterations=0,
-                          flags=tuple(solution_flags(self.robot, q, condition)), **q)
+                          flags=tuple(solution_flags(self.robot, q, condition)), **q, **crane)
 
     @property
     def ok(self) -> bool:
@@ -261,9 +265,13 @@ def _resolve_builtin(conditions) -> tuple[tuple[Condition, ...], np.ndarray]:
 
 def _start_seed(robot: Robot, start_solution, position, rotation, table: SeedTable | None):
     """(6, 3) unknowns from which Newton starts at waypoint 0 (the given start
-    solution, checked, else solve_ik's first), or None (no solution)."""
+    solution, checked, else solve_ik's first), or None (no solution); a crane's
+    (n + 1, 3) with its orientation row (crane.kernel_solution)."""
     if pose_geometry(robot, position[None], rotation).degenerate[0]:
         raise PathError("positions[0]: a platform point is straight below its winch (degenerate pose)")
+    if start_solution is not None and robot.free_angles:
+        raise PathError(f"start_solution: a start solution is not taken for a robot of {robot.n_cables} cables "
+                        "(its free angles are solved at waypoint 0)")
     if start_solution is not None:
         seed = np.asarray(start_solution, dtype=float)
         if seed.shape != (robot.n_cables, 3) or not np.all(np.isfinite(seed)):
@@ -272,6 +280,9 @@ def _start_seed(robot: Robot, start_solution, position, rotation, table: SeedTab
         if np.any(seed[:, 0] <= 0) or np.any(seed[:, 2] <= 0):
             raise PathError("start_solution: fx and rest lengths must be positive (N, m)")
         return seed.copy()
+    if robot.free_angles:
+        found = solve_crane_ik(robot, position, matrix_to_rpy(rotation))
+        return kernel_solution(robot, found[0]) if found else None
     seed = table.guess(position, rotation) if table is not None else None
     found = solve_ik(robot, position, rotation, initial_guess=seed, search_seeds=SEARCH_SEEDS)
     return found[0].unknowns.copy() if found else None
@@ -314,7 +325,6 @@ def check_path(robot: Robot, request: PathRequest, table: SeedTable | None = Non
 
     Raises :class:`PathError` for a malformed request (naming the field).
     """
-    robot.require_constrained("path")
     t0 = time.perf_counter()
     positions = _positions(request.positions)
     rotations = _rotations(request.orientations, len(positions))
@@ -380,13 +390,13 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
     names = tuple(c.name for c in optional)
 
     n_c = robot.n_cables
-    y = np.full((n, n_c, 3), np.nan)
+    y = np.full((n, solution_rows(robot), 3), np.nan)  # a crane's orientation rows too, until the result
     reached = np.zeros(n, dtype=np.bool_)
     condition = np.full(n, np.nan)
     mask = np.zeros(n, dtype=np.int64)
     terms = np.full((n, 5, n_c), np.nan)
     event = np.zeros(7)
-    event_y = np.full((n_c, 3), np.nan)
+    event_y = np.full((y.shape[1], 3), np.nan)
     counters = np.zeros(2, dtype=np.int64)
     last = -1
     if seed is not None:
@@ -406,12 +416,15 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
         return "singular" if code == K.SINGULAR else "no_solution" if code == K.NO_SOLUTION else names[code]
 
     def violation(k: int, t: float, label: str, solution) -> Violation:
+        # A crane's platform stands as its solution's orientation row says.
+        own = None if solution is None or not robot.free_angles else rotations_of(robot, solution[None], None)[0]
+        solution = None if solution is None else solution[:n_c]
         if k < 0:
-            return Violation(k, positions[0], rotations[0], label, 0.0, solution)
+            return Violation(k, positions[0], rotations[0] if own is None else own, label, 0.0, solution)
         from scipy.spatial.transform import Rotation  # 0.18 s to import: not for the commands without paths
 
         p = positions[k] + t * (positions[k + 1] - positions[k])
-        r = rotations[k] @ Rotation.from_rotvec(t * turns[k]).as_matrix()
+        r = rotations[k] @ Rotation.from_rotvec(t * turns[k]).as_matrix() if own is None else own
         return Violation(k, p, r, label, float(lengths[:k].sum() + t * lengths[k]), solution)
 
     kind = int(event[0])
@@ -424,10 +437,14 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
         k_end = int(event[4])
         branch_end = violation(k_end, float(event[5]), label_name(int(event[6])),
                                y[k_end].copy() if last >= 0 else None)
-    margins = _margins(limits, limits_vector, y, terms, condition)
+    margins = _margins(limits, limits_vector, y[:, :n_c], terms, condition)
     reachable = reached & (mask == 0)
     margins["distance_to_border"] = np.full(n, np.nan) if last < 0 else _distance(
         model, positions, rotations, turns, substeps, h_min, codes, limits_vector, y, reachable, event, lengths)
+    if robot.free_angles:  # a crane: the waypoints' orientations are its solutions'
+        rotations = rotations.copy()
+        rotations[reached] = rotations_of(robot, y[reached], None)
+    y = np.ascontiguousarray(y[:, :n_c])
 
     labels = {}  # by mask
     violated, primary = [], []
@@ -456,11 +473,11 @@ def _distance(model, positions, rotations, turns, substeps, h_min, codes, limits
     n = len(positions)
     distance = np.full(n, np.nan)
     arc = np.r_[0.0, np.cumsum(lengths)]
-    n_c = y.shape[1]
-    scratch = K.Waypoints(np.empty((n, n_c, 3)), np.zeros(n, dtype=np.bool_), np.empty(n),
+    rows, n_c = y.shape[1], model.winches.shape[0]
+    scratch = K.Waypoints(np.empty((n, rows, 3)), np.zeros(n, dtype=np.bool_), np.empty(n),
                           np.zeros(n, dtype=np.int64), np.empty((n, 5, n_c)))
     rules = K.Rules(SINGULAR_CONDITION, codes, limits_vector)
-    event_y, counters = np.empty((n_c, 3)), np.zeros(2, dtype=np.int64)
+    event_y, counters = np.empty((rows, 3)), np.zeros(2, dtype=np.int64)
     start = 0
     while int(event[0]) != K.NO_EVENT:
         segment = start + int(event[1])  # the exit's segment; start - 1: at waypoint start itself

@@ -158,11 +158,15 @@ def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:
     """One row per border pose: x, y [m], status, condition, violated, then its
     IK solution: fx, fz [N], rest length [m], tension at the winch [N]; empty
     cells for a pose without a solution of its own (singular, no_solution: the
-    solution it was tried from is a neighbour's, not its own)."""
+    solution it was tried from is a neighbour's, not its own); a crane's
+    (3 to 5 cables) then the platform's roll, pitch, yaw [rad] there."""
     w = robot.cable_weight
     header = ["x_m", "y_m", "status", "condition", "violated"]
     for name, unit in (("fx", "N"), ("fz", "N"), ("rest_length", "m"), ("tension_at_winch", "N")):
         header += [f"{name}_{i + 1}_{unit}" for i in range(robot.n_cables)]
+    orientation = section.orientation
+    if orientation is not None:
+        header += ["roll_rad", "pitch_rad", "yaw_rad"]
     s = section.solutions
     tension = (tension_at_winch(s[..., 0], s[..., 1], s[..., 2], w) if len(s)
                else np.empty((0, robot.n_cables)))
@@ -170,10 +174,11 @@ def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:
     for k in range(len(section.x)):
         row = [f"{section.x[k]:.6f}", f"{section.y[k]:.6f}", "in" if section.inside[k] else "out",
                str(section.condition[k]), "|".join(section.violated[k])]
+        values = [s[k, :, 0], s[k, :, 1], s[k, :, 2], tension[k]] + ([] if orientation is None else [orientation[k]])
         if section.own_solution[k]:
-            row += [f"{v:.9g}" for v in np.concatenate([s[k, :, 0], s[k, :, 1], s[k, :, 2], tension[k]])]
+            row += [f"{v:.9g}" for v in np.concatenate(values)]
         else:
-            row += [""] * 24
+            row += [""] * sum(len(v) for v in values)
         lines.append(",".join(row))
     path = Path(path)
     path.write_text("\n".join(lines) + "\n")

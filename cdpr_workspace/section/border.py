@@ -30,7 +30,9 @@ import numpy as np
 from ..compiled import jit, threads
 from ..errors import InputError
 from ..kinematics.continuation import MAX_ITERATIONS, STALL_AFTER, kernel_model, with_limits
-from ..kinematics.ik import SINGULAR_CONDITION, condition_number, pose_geometry, solve_ik
+from ..kinematics.crane import kernel_solution, rotations_of, solution_rows, solve_ik
+from ..kinematics.crane import newton as crane_newton
+from ..kinematics.ik import SINGULAR_CONDITION, condition_number, pose_geometry
 from ..model import conditions as cond
 from ..model.cable import tension_at_winch
 from ..model.conditions import Condition, Limits, Solutions
@@ -131,6 +133,10 @@ class CrossSection:
     #: The escape bound the section was computed with: rest-length ratio
     #: (inf: none) and fx fraction of the platform weight (0: none).
     escape_bound: tuple[float, float] = (ESCAPE_REST_RATIO, ESCAPE_FX_FRACTION)
+    #: A crane's (3 to 5 cables) orientation per border pose, (n, 3) (roll,
+    #: pitch, yaw) [rad]: that of the solution the pose keeps, its free angles
+    #: solved (docs/method.md, section 11); None for every other robot.
+    orientation: np.ndarray | None = None
 
     @property
     def truncated(self) -> bool:
@@ -151,7 +157,9 @@ class CrossSection:
             "conditions": list(self.conditions),
             "points": [
                 {"x": float(x), "y": float(y), "status": "in" if i else "out", "condition": str(c)}
-                for x, y, i, c in zip(self.x, self.y, self.inside, self.condition)
+                | ({"rpy": [float(v) for v in self.orientation[k]]} if self.orientation is not None and own else {})
+                for k, (x, y, i, c, own) in enumerate(zip(self.x, self.y, self.inside, self.condition,
+                                                          self.own_solution))
             ],
             "stats": dict(self.stats),
             "max_tension_at_winch": self.max_tension_at_winch.tolist(),
@@ -172,7 +180,9 @@ def default_region(robot: Robot) -> tuple[float, float, float, float]:
 
 
 def check_request(robot: Robot, request: SectionRequest) -> tuple[float, float, float, float]:
-    robot.require_constrained("section")
+    if robot.free_angles and request.start_solution is not None:
+        raise SectionError(f"start_solution: a start solution is not taken for a robot of {robot.n_cables} cables "
+                           "(its free angles are solved at the start pose)")
     def finite(value, name, unit):
         if not isinstance(value, (int, float, np.floating)) or not math.isfinite(value):
             raise SectionError(f"{name}: got {value!r}, expected a finite number ({unit})")
@@ -414,7 +424,7 @@ class _Propagation:
         self.i_no_solution = self.names.index("no_solution")
         self.optional = [(k, c) for k, c in enumerate(self.conditions) if not c.solver]
         self.grid = _SparseGrid(request, region, len(self.conditions))
-        self.store = _Solutions(self.grid.counters, robot.n_cables)
+        self.store = _Solutions(self.grid.counters, solution_rows(robot))
         self.counters = self.grid.counters
         builtin = {c.name for c in cond.TABLE}
         self.codes = np.array([cond.MARGIN_CODES.get(c.name, 0) if c.name in builtin else 0
@@ -451,11 +461,15 @@ class _Propagation:
     def _positions(self, xy: np.ndarray) -> np.ndarray:
         return np.c_[xy, np.full(len(xy), self.request.altitude)]
 
+    def solutions_at(self, xy: np.ndarray, y: np.ndarray) -> Solutions:
+        """The conditions' view of the kernels' solutions ``y`` at ``xy``."""
+        positions = self._positions(xy)
+        geometry = pose_geometry(self.robot, positions, rotations_of(self.robot, y, self.rotation))
+        return Solutions.of(self.robot, positions, y[:, : self.robot.n_cables], geometry.z_b)
+
     def _condition_mask(self, xy: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, Solutions]:
         """Bit mask of the optional conditions violated by solutions y at xy."""
-        positions = self._positions(xy)
-        geometry = pose_geometry(self.robot, positions, self.rotation)
-        sols = Solutions.of(self.robot, positions, y, geometry.z_b)
+        sols = self.solutions_at(xy, y)
         mask = np.zeros(len(xy), dtype=np.int64)
         for k, c in self.optional:
             mask |= np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool).astype(np.int64) << k
@@ -467,7 +481,7 @@ class _Propagation:
         these poses lie on no line of solved poses); returns (fine, y, sign,
         condition, failed_label) over the poses."""
         n = len(xy)
-        y = np.empty((n, self.robot.n_cables, 3))
+        y = np.empty((n, solution_rows(self.robot), 3))
         fine, sign, condition = np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n)
         label = np.full(n, -1, dtype=np.int64)
         K.solve_points(self.model, self.labels, np.ascontiguousarray(xy, dtype=float),
@@ -527,9 +541,7 @@ class _Propagation:
         g = self.grid
         slots = g._pending[: int(self.counters[K.N_PENDING])]
         xy = g.xy(g._slot_cell[slots])
-        y = self.store.y[g._kept[slots]]
-        positions = self._positions(xy)
-        sols = Solutions.of(self.robot, positions, y, pose_geometry(self.robot, positions, self.rotation).z_b)
+        sols = self.solutions_at(xy, self.store.y[g._kept[slots]])
         for k, c in self.custom:
             hit = np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool)
             g._mask[slots[hit]] |= np.int64(1) << k
@@ -551,9 +563,14 @@ class _Propagation:
         self._solved_in_python += 1
         if not solutions:
             raise SectionError(f"start: no IK solution reached at {where}")
-        y = solutions[0].unknowns[None]
+        y = kernel_solution(self.robot, solutions[0])[None]
         self._iterations_in_python += solutions[0].iterations
-        condition, sign = condition_number(self.robot, pose_geometry(self.robot, position[None], self.rotation), y)
+        if self.robot.free_angles:  # the crane's own Newton, converged: its branch
+            _, _, c, s = crane_newton(self.robot, position, y[0], max_iterations=0, backtracks=0)
+            condition, sign = np.array([c]), np.array([s])
+        else:
+            condition, sign = condition_number(self.robot, pose_geometry(self.robot, position[None], self.rotation),
+                                               y)
         if not condition[0] < SINGULAR_CONDITION:
             raise SectionError(f"start: the pose {where} is singular")
         if "escaped" in solutions[0].flags:
@@ -663,8 +680,11 @@ class _Propagation:
         violated = [named[m] for m in masks]
         kept = g._kept[border]
         has = kept >= 0  # region cells have none
-        solutions = np.full((border.size, self.robot.n_cables, 3), np.nan)
-        solutions[has] = store.y[kept[has]]
+        kept_y = np.full((border.size, solution_rows(self.robot), 3), np.nan)
+        kept_y[has] = store.y[kept[has]]
+        n = self.robot.n_cables
+        solutions = np.ascontiguousarray(kept_y[:, :n])
+        orientation = np.ascontiguousarray(kept_y[:, n]) if self.robot.free_angles else None
         solution_xy = np.full((border.size, 2), np.nan)
         solution_xy[has] = store.xy[kept[has]]
         max_t = np.zeros(self.robot.n_cables)
@@ -711,6 +731,7 @@ class _Propagation:
             max_tension_at_winch=max_t,
             max_rest_length=max_l,
             escape_bound=(self.robot.escape_rest_ratio, self.robot.escape_fx_fraction),
+            orientation=orientation,
         )
 
 

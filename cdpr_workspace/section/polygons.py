@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics import continuation_kernel as PK
-from ..kinematics.ik import SINGULAR_CONDITION, pose_geometry
+from ..kinematics.ik import SINGULAR_CONDITION
 from ..model import conditions as cond
 from ..model.conditions import Solutions
 from . import propagation_kernel as K
@@ -128,7 +128,9 @@ class PolygonalBorder:
 
     ``vertex_solutions`` (n, 6, 3): the IK solution at each vertex, in the order
     of ``np.concatenate([c.vertices for c in chains])``; ``vertex_margin`` the
-    margin of its condition there (nan where it has none).
+    margin of its condition there (nan where it has none); a crane's
+    ``vertex_orientation`` (n, 3): the (roll, pitch, yaw) [rad] there (None
+    for every other robot).
     """
 
     chains: tuple[BorderChain, ...]
@@ -139,6 +141,7 @@ class PolygonalBorder:
     vertex_solutions: np.ndarray
     vertex_margin: np.ndarray
     stats: dict
+    vertex_orientation: np.ndarray | None = None
 
     def as_dict(self) -> dict:
         return {
@@ -401,9 +404,7 @@ def _margins(prop, margin_fns, label, xy, y, sols: Solutions | None = None) -> n
         if pick.size == 0:
             continue
         if sols is None:
-            positions = prop._positions(xy)
-            geometry = pose_geometry(prop.robot, positions, prop.rotation)
-            sols = Solutions.of(prop.robot, positions, y, geometry.z_b)
+            sols = prop.solutions_at(xy, y)
         out[pick] = np.asarray(fn(prop.robot, prop.request.limits, sols))[pick]
     return out
 
@@ -440,7 +441,10 @@ def polygonal_border(prop, border: np.ndarray, tolerance: float = TOLERANCE) -> 
         area=float(sum(c.signed_area for c in chains)),
         perimeter=perimeter,
         tolerance=tolerance,
-        vertex_solutions=y[order_all] if len(order_all) else np.empty((0, prop.robot.n_cables, 3)),
+        vertex_solutions=(y[order_all, : prop.robot.n_cables] if len(order_all)
+                          else np.empty((0, prop.robot.n_cables, 3))),
+        vertex_orientation=(None if not prop.robot.free_angles
+                            else y[order_all, prop.robot.n_cables] if len(order_all) else np.empty((0, 3))),
         vertex_margin=margin[order_all] if len(order_all) else np.empty(0),
         stats=stats,
     )

@@ -52,6 +52,7 @@ import numpy as np
 
 from ..compiled.jit import claim, kernel, prange
 from ..kinematics.continuation import RobotData
+from ..kinematics.crane_kernel import crane_geometry, newton_crane, solution_rows
 from ..kinematics.ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
 from ..model.conditions import violated_bits
 
@@ -98,7 +99,7 @@ class Table(NamedTuple):
 class Store(NamedTuple):
     """The IK solutions the propagation keeps (border._Solutions grows them)."""
 
-    y: np.ndarray  # (n, 6, 3) fx [N], fz [N], L0 [m]
+    y: np.ndarray  # (slots, rows, 3): per cable fx [N], fz [N], L0 [m]; a crane's orientation row (rad) last
     xy: np.ndarray  # (n, 2) the pose each was computed at [m]
     sign: np.ndarray  # (n,) sign of the reduced Jacobian's determinant: the branch
     condition: np.ndarray  # (n,) condition number
@@ -226,18 +227,23 @@ def cell_xy(frame, key):
 
 @kernel(refcounts=False)
 def _newton_at(model, px, py, y, geo, ws, counters):
-    """Newton at (px, py) from ``y`` (6, 3), in place; (converged, condition, sign)."""
+    """Newton at (px, py) from ``y`` (n, 3), in place; (converged, condition, sign).
+    A crane's ``y`` (n + 1, 3) carries its orientation row (crane_kernel)."""
     x_b, z_b, m_fx, m_fz = geo
-    if pose_geometry_scalar(px, py, model.altitude, model.lever, model.winches, model.degenerate_distance,
-                            x_b, z_b, m_fx, m_fz):
-        return False, math.inf, 0.0
-    for i in range(y.shape[0]):
+    for i in range(model.winches.shape[0]):
         if not (y[i, 0] > 0.0 and y[i, 2] > 0.0):
             return False, math.inf, 0.0
-    converged, it, _, condition, sign = newton_pose(
-        x_b, z_b, m_fx, m_fz, model.platform_weight, y, model.cable_weight, model.stiffness, model.tolerance,
-        model.max_iterations, model.stall_after, 0, model.max_log_step, model.force_scale, model.moment_scale,
-        model.length_scale, ws)
+    if model.free.shape[0] > 0:
+        converged, it, _, condition, sign = newton_crane(model, px, py, model.altitude, y, geo, ws,
+                                                         model.max_iterations, model.stall_after, 0)
+    else:
+        if pose_geometry_scalar(px, py, model.altitude, model.lever, model.winches, model.degenerate_distance,
+                                x_b, z_b, m_fx, m_fz):
+            return False, math.inf, 0.0
+        converged, it, _, condition, sign = newton_pose(
+            x_b, z_b, m_fx, m_fz, model.platform_weight, y, model.cable_weight, model.stiffness, model.tolerance,
+            model.max_iterations, model.stall_after, 0, model.max_log_step, model.force_scale, model.moment_scale,
+            model.length_scale, ws)
     counters[ITERATIONS] += it
     if converged and escape_margin(y, x_b, z_b, model.platform_weight, model.escape_rest_ratio,
                                    model.escape_fx_fraction) > 0.0:
@@ -246,22 +252,32 @@ def _newton_at(model, px, py, y, geo, ws, counters):
 
 
 @kernel(refcounts=False)
-def predict(seed_y, far_y, guess):
+def predict(seed_y, far_y, guess, cables):
     """First-order prediction at a pose from the seed's solution ``seed_y`` one
     step away and ``far_y`` two steps away on the same line: linear
-    extrapolation in (log fx, fz, log L0), the variables of Newton's steps."""
+    extrapolation in (log fx, fz, log L0), the variables of Newton's steps, and
+    in the angles of a crane's orientation row (row ``cables``)."""
     for i in range(guess.shape[0]):
+        if i == cables:
+            for a in range(3):
+                guess[i, a] = 2.0 * seed_y[i, a] - far_y[i, a]
+            continue
         guess[i, 0] = seed_y[i, 0] * seed_y[i, 0] / far_y[i, 0]
         guess[i, 1] = 2.0 * seed_y[i, 1] - far_y[i, 1]
         guess[i, 2] = seed_y[i, 2] * seed_y[i, 2] / far_y[i, 2]
 
 
 @kernel(refcounts=False)
-def distance(a, b, force_scale):
-    """Largest difference between two solutions (6, 3) in Newton's variables:
-    |log fx ratio|, |fz difference| / force_scale, |log L0 ratio|."""
+def distance(a, b, force_scale, cables):
+    """Largest difference between two solutions (n, 3) in Newton's variables:
+    |log fx ratio|, |fz difference| / force_scale, |log L0 ratio|, and for a
+    crane's orientation row (row ``cables``) the angles' differences [rad]."""
     d = 0.0
     for i in range(a.shape[0]):
+        if i == cables:
+            for c in range(3):
+                d = max(d, abs(a[i, c] - b[i, c]))
+            continue
         d = max(d, abs(math.log(a[i, 0] / b[i, 0])), abs(a[i, 1] - b[i, 1]) / force_scale,
                 abs(math.log(a[i, 2] / b[i, 2])))
     return d
@@ -295,6 +311,7 @@ def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_si
     condition)).
     """
     i_singular, i_no_solution = labels.singular, labels.no_solution
+    nc = model.winches.shape[0]
     substeps, fold_growth, singular_condition = labels.retry_substeps, labels.fold_growth, labels.singular_condition
     counters[SOLVED] += 1
     good = False
@@ -302,7 +319,7 @@ def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_si
         _copy(guess, y)
         converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
         good = (converged and sign == seed_sign
-                and distance(y, guess, model.force_scale) <= distance(guess, seed_y, model.force_scale))
+                and distance(y, guess, model.force_scale, nc) <= distance(guess, seed_y, model.force_scale, nc))
     if not good:
         _copy(seed_y, y)
         converged, condition, sign = _newton_at(model, px, py, y, geo, ws, counters)
@@ -337,12 +354,16 @@ def solve_pose(model, labels, px, py, guess, predicted, seed_y, seed_xy, seed_si
 
 
 @kernel(refcounts=False)
-def condition_mask(model, codes, limits, px, py, y, geo):
+def condition_mask(model, codes, limits, px, py, y, geo, ws):
     """Bit mask of the built-in optional conditions violated by solution ``y`` at
     (px, py); ``codes[k]`` is the margin code of bit k (0: not a built-in)."""
     x_b, z_b, m_fx, m_fz = geo
-    pose_geometry_scalar(px, py, model.altitude, model.lever, model.winches, model.degenerate_distance,
-                         x_b, z_b, m_fx, m_fz)
+    if model.free.shape[0] > 0:  # the pose's own orientation (the crane's lever is per pose)
+        crane = ws[21]
+        crane_geometry(model, px, py, model.altitude, y[model.winches.shape[0]], geo, crane[7], crane[0])
+    else:
+        pose_geometry_scalar(px, py, model.altitude, model.lever, model.winches, model.degenerate_distance,
+                             x_b, z_b, m_fx, m_fz)
     return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, z_b)
 
 
@@ -354,7 +375,7 @@ def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, conditio
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
     ws = workspace(nc, model.max_tension, model.fx_floor)
-    trial = np.empty((nc, 3))
+    trial = np.empty((solution_rows(model), 3))
     for n in range(xy.shape[0]):
         s = seed_ids[n]
         fine[n], sign[n], condition[n], label[n] = solve_pose(
@@ -376,19 +397,19 @@ def _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, f
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
     ws = workspace(nc, model.max_tension, model.fx_floor)
-    guess, trial = np.empty((nc, 3)), np.empty((nc, 3))
+    guess, trial = np.empty((solution_rows(model), 3)), np.empty((solution_rows(model), 3))
     while True:
         m = claim(next_pose)
         if m >= xy.shape[0]:
             break
         s = seeds[m]
         if far[m] >= 0:
-            predict(store_y[s], store_y[far[m]], guess)
+            predict(store_y[s], store_y[far[m]], guess, nc)
         fine[m], sign[m], condition[m], label[m] = solve_pose(
             model, labels, xy[m, 0], xy[m, 1], guess, far[m] >= 0, store_y[s], store_xy[s], store_sign[s],
             store_condition[s], out_y[m], geo, ws, trial, counters)
         if fine[m]:
-            mask[m] = condition_mask(model, codes, limits, xy[m, 0], xy[m, 1], out_y[m], geo)
+            mask[m] = condition_mask(model, codes, limits, xy[m, 0], xy[m, 1], out_y[m], geo, ws)
 
 
 @kernel(parallel=True)
@@ -442,7 +463,7 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
             if beyond != EMPTY and own[beyond] and store_sign[kept[beyond]] == store_sign[kept[best]]:
                 far[n] = kept[beyond]
         xy[n, 0], xy[n, 1] = cell_xy(frame, key)
-    out_y = np.empty((n_todo, model.winches.shape[0], 3))
+    out_y = np.empty((n_todo, solution_rows(model), 3))
     fine = np.zeros(n_todo, dtype=np.bool_)
     sign, condition = np.empty(n_todo), np.empty(n_todo)
     label, mask = np.empty(n_todo, dtype=np.int64), np.zeros(n_todo, dtype=np.int64)

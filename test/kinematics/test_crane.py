@@ -17,7 +17,8 @@ from cdpr_workspace.model.config_file import ConfigError
 from cdpr_workspace.model.pose import rpy_to_matrix
 from cdpr_workspace.model.robot import load_robot, robot_from_dict, share_file
 from cdpr_workspace.reach.path import PathRequest, check_path
-from cdpr_workspace.section.border import SectionRequest, cross_section
+from cdpr_workspace.kinematics.fk import solve_fk
+from cdpr_workspace.section.border import SectionError, SectionRequest, cross_section
 
 CRANES = {3: ("marionet_crane_3.yaml", (0.0, 0.0, 0.0)), 4: ("marionet_crane_4.yaml", (0.0, 0.0, -0.5))}
 
@@ -72,9 +73,92 @@ def test_the_free_orientation_minimises_the_potential_energy(n):
     assert angle < 2e-3
 
 
+def _section(n, alpha=0.1, robot=None, conditions=()):
+    name, rpy = CRANES[n]
+    robot = robot or load_robot(share_file("config", name))
+    request = SectionRequest(altitude=2.0, alpha=alpha, start=(3.0, 8.0), rotation=rpy_to_matrix(rpy),
+                             conditions=conditions, polygon_tolerance=1e-3, threads=1)
+    return robot, cross_section(robot, request)
+
+
+@pytest.mark.parametrize("n", [3, 4])
+def test_a_crane_section_solves_every_pose_with_its_own_orientation(n):
+    """Every in border pose's kept solution, at the orientation the section
+    reports for it, solves the 2n + 6 equations (numpy's residuals, not the
+    kernel's); the imposed yaw of the 4-cable crane is kept; the orientation
+    varies over the section (it is solved per pose, not copied)."""
+    robot, section = _section(n)
+    assert section.polygons.area > 10.0 and not section.truncated
+    inside = section.inside & section.own_solution
+    assert inside.sum() > 300
+    rpy = section.orientation[inside]
+    positions = np.c_[section.x[inside], section.y[inside], np.full(inside.sum(), 2.0)]
+    rotations = np.array([rpy_to_matrix(r) for r in rpy])
+    closure, equilibrium = ik.residual(robot, ik.pose_geometry(robot, positions, rotations), section.solutions[inside])
+    assert np.abs(closure).max() < 1e-8 and np.abs(equilibrium).max() < 1e-6 * robot.platform_weight
+    if n == 4:
+        np.testing.assert_array_equal(rpy[:, 2], -0.5)
+    assert np.ptp(rpy[:, 0]) > 0.1 and np.ptp(rpy[:, 1]) > 0.1
+    points = section.to_dict()["points"]
+    assert all(("rpy" in p) == bool(own) for p, own in zip(points, section.own_solution))
+
+
+def test_a_weightless_3_cable_section_is_where_rigid_statics_hold_the_platform():
+    """Cables 10^4 times lighter: the section's in region (its polygons) against
+    an independent criterion on a 25 cm grid, farther than 2 alpha from the
+    border: the 6 rigid-statics equations in the 3 free angles and the 3
+    tensions (straight cables, MINPACK from the level platform) have a root
+    with positive tensions, that the crane IK then continues to the sagging
+    cables."""
+    from shapely.geometry import Point, Polygon
+
+    from cdpr_workspace.kinematics.crane import _rigid_start
+
+    alpha = 0.05
+    robot, section = _section(3, alpha, robot=_weightless(CRANES[3][0]))
+    (chain,) = section.polygons.chains
+    shape = Polygon(chain.vertices)
+    agree = total = 0
+    for x in np.arange(-4.0, 10.0, 0.25):
+        for y in np.arange(-1.0, 18.0, 0.25):
+            if shape.exterior.distance(Point(x, y)) <= 2 * alpha:
+                continue
+            held = _rigid_start(robot, np.array([x, y, 2.0]), np.zeros(3), robot.free_angles) is not None
+            total += 1
+            agree += held == shape.contains(Point(x, y))
+    assert total > 1500 and agree / total >= 0.995, (agree, total)
+
+
+@pytest.mark.parametrize("n", [3, 4])
+def test_a_crane_path_follows_the_ik_of_every_waypoint_to_the_section_border(n):
+    """Along y = 8 m from the start toward the -x border: each reached
+    waypoint's solution (continued, with its orientation) equals the crane IK
+    solved afresh there from the rigid statics; the branch ends where the
+    section's polygonal border crosses the line (to 2 cm)."""
+    from shapely.geometry import LineString, Polygon
+
+    robot, section = _section(n)
+    rpy = CRANES[n][1]
+    xs = np.linspace(3.0, -4.0, 8)
+    positions = np.c_[xs, np.full(8, 8.0), np.full(8, 2.0)]
+    result = check_path(robot, PathRequest(positions, np.array([rpy_to_matrix(rpy)] * 8)))
+    assert result.reached[:3].all() and not result.reached[-1]
+    for k in np.flatnonzero(result.reached):
+        (fresh,) = solve_ik(robot, positions[k], rpy)
+        np.testing.assert_allclose(result.y[k], fresh.unknowns, rtol=1e-7)
+        np.testing.assert_allclose(result.solution(k).rpy, fresh.rpy, atol=1e-8)
+    line = LineString([positions[0, :2], positions[-1, :2]])
+    crossings = [line.intersection(Polygon(c.vertices).exterior) for c in section.polygons.chains]
+    end = result.branch_end or result.first_violation
+    x_end = end.position[0]
+    nearest = min(abs(p.x - x_end) for c in crossings for p in getattr(c, "geoms", [c]) if not c.is_empty)
+    assert nearest < 0.02, (x_end, crossings)
+
+
 def test_other_answers_are_refused_for_a_crane_with_the_reason():
     robot = load_robot(share_file("config", "marionet_crane_3.yaml"))
-    with pytest.raises(ConfigError, match="robot: MARIONET-CRANE-3 has 3 cables .*: section is not available yet"):
-        cross_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0)))
-    with pytest.raises(ConfigError, match="path is not available yet"):
-        check_path(robot, PathRequest(np.array([[3.0, 8.0, 2.0], [2.0, 8.0, 2.0]])))
+    with pytest.raises(ConfigError, match="robot: MARIONET-CRANE-3 has 3 cables .*: fk is not available yet"):
+        solve_fk(robot, np.full(3, 12.0), (3.0, 8.0, 2.0))
+    with pytest.raises(SectionError, match="start_solution: a start solution is not taken for a robot of 3 cables"):
+        cross_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0),
+                                            start_solution=np.ones((3, 3))))

@@ -191,7 +191,7 @@ class _Propagation:
             mask |= np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool).astype(np.int64) << k
         return mask, sols
 
-    def _evaluate(self, cells, xy, y, ids):
+    def evaluate(self, cells, xy, y, ids):
         """Status of converged, non-singular poses from the optional conditions."""
         g = self.grid
         mask, _ = self._condition_mask(xy, y)
@@ -217,7 +217,8 @@ class _Propagation:
         if idx.size:
             result = self._newton(xy[idx], guess[idx])
             f_s = Scales.of(self.robot).force
-            small = np.array([K.distance(result.y[m], guess[i], f_s) <= K.distance(guess[i], store.y[seed_ids[i]], f_s)
+            small = np.array([K.distance(result.y[m], guess[i], f_s, N_CABLES)
+                              <= K.distance(guess[i], store.y[seed_ids[i]], f_s, N_CABLES)
                               for m, i in enumerate(idx)], dtype=bool)
             ok = result.converged & (result.determinant_sign == store.sign[seed_ids[idx]]) & small
             good[idx] = ok
@@ -268,7 +269,7 @@ class _Propagation:
         if np.any(fine):
             idx = np.flatnonzero(fine)
             ids = store.add(y[idx], xy[idx], sign[idx], condition[idx])
-            self._evaluate(cells[idx], xy[idx], y[idx], ids)
+            self.evaluate(cells[idx], xy[idx], y[idx], ids)
         bad = np.flatnonzero(~fine)
         if bad.size:
             c = cells[bad]
@@ -362,7 +363,7 @@ class _Propagation:
         if not condition[0] < SINGULAR_CONDITION:
             raise SectionError(f"start: the pose {where} is singular")
         ids = self.store.add(y, xy, sign, condition)
-        self._evaluate(np.array([c0]), xy, y, ids)
+        self.evaluate(np.array([c0]), xy, y, ids)
         if g.status[c0] != IN:
             names = [n for k, n in enumerate(self.names) if g.mask[c0] >> k & 1]
             raise SectionError(f"start: the pose {where} is out of the workspace ({', '.join(names)})")
