@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..kinematics.crane import solve_crane_ik
 from ..kinematics.ik import (
     FAR_BACKTRACKS,
     SINGULAR_CONDITION,
@@ -53,7 +54,7 @@ from ..kinematics.ik import (
 from ..model import conditions as cond
 from ..model.conditions import Limits, Solutions
 from ..model.config_file import short
-from ..model.pose import rpy_to_matrix
+from ..model.pose import matrix_to_rpy, rpy_to_matrix
 from ..model.robot import Robot
 from ..section.border import SectionError, SectionRequest, check_request, cross_section, default_region
 
@@ -112,7 +113,6 @@ class AtlasRequest:
         return float(self.scan_spacing) if self.scan_spacing is not None else max(SCAN_SPACING, 5 * self.alpha)
 
     def check(self, robot: Robot) -> None:
-        robot.require_constrained("atlas")
 
         def number(value, name, unit, positive=False):
             if not isinstance(value, (int, float, np.floating)) or not math.isfinite(value):
@@ -245,7 +245,10 @@ def in_poses(robot: Robot, request: AtlasRequest, xy: np.ndarray, z: float, rota
     """The poses of ``xy`` (n, 2) at altitude z that are in, with their solutions:
     where rigid massless cables could hold the platform (every straight-cable
     tension positive), Newton from those tensions reaches a regular sagging
-    solution that meets the request's conditions."""
+    solution that meets the request's conditions.  A crane's (3 to 5 cables):
+    where its IK (the rigid statics in its free angles, then Newton) does."""
+    if robot.free_angles:
+        return _crane_in_poses(robot, request, xy, z, rotation)
     positions = np.c_[xy, np.full(len(xy), z)]
     geometry = pose_geometry(robot, positions, rotation)
     tensions, feasible = rigid_statics(robot, geometry)
@@ -265,9 +268,33 @@ def in_poses(robot: Robot, request: AtlasRequest, xy: np.ndarray, z: float, rota
     return xy[idx], result.y[idx]
 
 
+def _crane_in_poses(robot: Robot, request: AtlasRequest, xy: np.ndarray, z: float, rotation: np.ndarray):
+    """:func:`in_poses` of a crane, one IK per pose (solve_crane_ik)."""
+    rpy = matrix_to_rpy(rotation)
+    keep, ys = [], []
+    for k, (x, y) in enumerate(xy):
+        found = solve_crane_ik(robot, (x, y, z), rpy)
+        if found and "escaped" not in found[0].flags and found[0].condition_number < SINGULAR_CONDITION:
+            keep.append(k)
+            ys.append(found[0])
+    if not keep:
+        return xy[:0], np.empty((0, robot.n_cables, 3))
+    positions = np.c_[xy[keep], np.full(len(keep), z)]
+    geometry = pose_geometry(robot, positions, np.array([rpy_to_matrix(s.rpy) for s in ys]))
+    y = np.array([s.unknowns for s in ys])
+    sols = Solutions.of(robot, positions, y, geometry.z_b)
+    inside = np.ones(len(keep), dtype=bool)
+    for c in cond.resolve(request.conditions):
+        if not c.solver:
+            inside &= ~np.asarray(c.violated(robot, request.limits, sols), dtype=bool)
+    return xy[keep][inside], y[inside]
+
+
 def _add_component(robot, request, z, rotation, start, solution, state) -> bool:
     """Cross-section from one seed; its component joins ``state``; False when it
     gave nothing (the seed's section has no closed chain)."""
+    if robot.free_angles:
+        solution = None  # a crane's section solves its start as the scan did (crane.solve_crane_ik)
     try:
         section = cross_section(robot, request._section(z, rotation, start, solution))
     except SectionError:

@@ -32,6 +32,8 @@ from ..model import cable
 from ..model.pose import PoseError, as_position, as_rotation, matrix_to_rpy
 from ..model.robot import Robot
 from . import fk_kernel
+from .crane import newton as crane_newton
+from .crane import solve_crane_ik
 from .continuation import kernel_model
 from .ik import (
     SINGULAR_CONDITION,
@@ -131,7 +133,19 @@ def _compiled(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.n
                                                                TOLERANCE, MAX_ITERATIONS)
     if not converged:
         return None
-    return position, rotation, np.stack([forces[:, 0], forces[:, 1], l0], axis=-1), residual, condition
+    y = np.stack([forces[:, 0], forces[:, 1], l0], axis=-1)
+    if robot.free_angles:
+        condition = _crane_condition(robot, position, rotation, y)
+    return position, rotation, y, residual, condition
+
+
+def _crane_condition(robot: Robot, position, rotation, y) -> float:
+    """A crane's condition number at a solution: that of its IK's reduced
+    matrix (crane_kernel, the free angles among its unknowns), as its IK and
+    sections report it; inf where that Newton does not hold the solution."""
+    kernel_y = np.vstack([y, matrix_to_rpy(rotation)])
+    found = crane_newton(robot, position, kernel_y, max_iterations=0, backtracks=0)
+    return math.inf if found is None else found[2]
 
 
 def _solve(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.ndarray,
@@ -169,7 +183,8 @@ def _solve(robot: Robot, l0: np.ndarray, position: np.ndarray, rotation: np.ndar
 def _start_forces(robot: Robot, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """(forces (6, 2), IK rest lengths (6,)) of the IK solution at a start pose."""
     try:
-        found = solve_ik(robot, position, rotation, search_seeds=100)
+        found = (solve_ik(robot, position, rotation, search_seeds=100) if not robot.free_angles
+                 else solve_crane_ik(robot, position, matrix_to_rpy(rotation)))
     except PoseError:
         return None
     if not found:
@@ -238,7 +253,6 @@ def solve_fk(robot: Robot, rest_lengths, guess_position=None, guess_orientation=
     a clear answer, never a hang), or with ``all_solutions`` every distinct one
     found, the one nearest the guess first.
     """
-    robot.require_constrained("fk")
     l0, position, rotation = _check(robot, rest_lengths, guess_position, guess_orientation)
     if position is None:
         position = np.array([*robot.start_xy, robot.section_altitude])
@@ -281,6 +295,8 @@ def _solution(robot: Robot, position, rotation, y) -> FKSolution:
     geometry = pose_geometry(robot, position[None], rotation)
     closure, equilibrium = ik_residual(robot, geometry, y[None])
     condition, _ = condition_number(robot, geometry, y[None])
+    if robot.free_angles:
+        condition = np.array([_crane_condition(robot, position, rotation, y)])
     q = {k: v[0] for k, v in cable_quantities(robot, geometry, y[None]).items()}
     flags = solution_flags(robot, q, condition[0], bool(escape_margin(robot, geometry, y[None])[0] > 0.0))
     return FKSolution(

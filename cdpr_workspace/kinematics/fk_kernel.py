@@ -98,7 +98,8 @@ def _residual(model, l0, position, rotation, fx, fz, f, cl, geo, lever):
 def straight_forces(model, position, rotation, forces):
     """(fx, fz) (n, 2) of straight rigid massless cables holding the platform at
     the pose (the 6x6 statics; for n > 6 its least-norm tensions W^T (W W^T)^-1
-    w); False when the matrix is singular or a tension is not positive."""
+    w, for n < 6 its least-squares ones); False when the matrix is singular or
+    a tension is not positive."""
     n = forces.shape[0]
     geo = (np.empty(n), np.empty(n), np.empty((6, n)), np.empty((6, n)))
     lever = np.empty((n, 3))
@@ -118,6 +119,17 @@ def straight_forces(model, position, rotation, forces):
             return False
         t[2] = model.platform_weight
         lu_solve6(a, piv, t)
+    elif n < 6:  # a crane at a guessed orientation: the least-squares tensions (W^T W)^-1 W^T w
+        normal, p_n = np.empty((n, n)), np.empty(n, dtype=np.int64)
+        for i in range(n):
+            t[i] = a[2, i] * model.platform_weight
+            for j in range(n):
+                normal[i, j] = 0.0
+                for r in range(6):
+                    normal[i, j] += a[r, i] * a[r, j]
+        if lu(normal, p_n) == 0.0:
+            return False
+        lu_solve(normal, p_n, t)
     else:
         gram, mu = np.empty((6, 6)), np.zeros(6)
         gram_matrix(a, gram)

@@ -506,7 +506,6 @@ class Follower:
 
     def __init__(self, robot: Robot, conditions=(), limits: Limits = Limits(), step: float = STEP,
                  angle_step: float = ANGLE_STEP, table: SeedTable | None = None):
-        robot.require_constrained("stream")
         self.robot, self.limits, self.table = robot, limits, table
         self.optional, self.codes, self.step, self.angle_step = _settings(conditions, step, angle_step)
         self.model = kernel_model(robot)
@@ -529,7 +528,12 @@ class Follower:
         result = _run(self.robot, self.model, positions, rotations, self.optional, self.codes, self.limits,
                       self.limits_vector, self.step, self.angle_step, seed, state is not None, t0)
         last = len(positions) - 1
-        self._state = (positions[last], rotations[last], result.y[last].copy()) if result.reached[last] else None
+        self._state = None
+        if result.reached[last]:  # (a crane's seed carries the orientation its solution stands at)
+            y = result.y[last].copy()
+            if self.robot.free_angles:
+                y = np.vstack([y, matrix_to_rpy(result.rotations[last])])
+            self._state = (positions[last], result.rotations[last], y)
         return result, state is not None
 
 

@@ -12,11 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kinematics.ik import SINGULAR_CONDITION, IKSolution, pose_geometry, solution_flags, solve_ik
+from ..kinematics.crane import solve_ik
+from ..kinematics.ik import SINGULAR_CONDITION, IKSolution, pose_geometry, solution_flags
 from ..kinematics.seeds import SEARCH_SEEDS, SeedTable, compiled_newton
 from ..model import conditions as cond
 from ..model.conditions import Limits, Solutions
-from ..model.pose import PoseError, as_position, as_rotation
+from ..model.pose import PoseError, as_position, as_rotation, rpy_to_matrix
 from ..model.robot import Robot
 
 
@@ -48,15 +49,20 @@ def check_pose(
     """Check one pose against the always-on and the named outside conditions.
 
     ``seed``: (6, 3) unknowns of a nearby solution (the caller's current state),
-    tried first.  Else ``table``'s guess for this pose; else solve_ik's first
+    tried first (not for a crane of 3 to 5 cables: ``orientation`` gives its
+    imposed angles and the start of its free ones).  Else ``table``'s guess for this pose; else solve_ik's first
     solution.  Either way the answer depends on the arguments only.  Raises
     :class:`PoseError` for a malformed pose and :class:`conditions.ConditionError`
     for an unknown condition name.
     """
-    robot.require_constrained("check")
     chosen = cond.resolve(conditions)
     position = as_position(position)
     rotation = as_rotation(orientation)
+    if robot.free_angles:  # a crane: its IK from the rigid statics, the free angles solved
+        if seed is not None:
+            raise PoseError(f"seed: a seed is not taken for a robot of {robot.n_cables} cables (its free angles "
+                            "are solved from the rigid statics)")
+        return _check_solved(robot, position, rotation, chosen, limits, None)
     if seed is None and table is not None:
         seed = table.guess(position, rotation)
     if seed is not None:
@@ -77,6 +83,8 @@ def _check_solved(robot: Robot, position, rotation, chosen, limits: Limits, seed
         return PoseCheck(False, "no_solution", ("no_solution",), None)
     if not solution.condition_number < SINGULAR_CONDITION:
         return PoseCheck(False, "singular", ("singular",), solution)
+    if solution.rpy is not None:  # a crane stands as its solution says
+        rotation = rpy_to_matrix(solution.rpy)
     geometry = pose_geometry(robot, position[None], rotation)
     quantities = Solutions.of(robot, position[None], solution.unknowns[None], geometry.z_b)
     violated = tuple(

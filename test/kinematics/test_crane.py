@@ -1,7 +1,8 @@
 """Under-constrained cranes (3 and 4 cables, kinematics/crane.py): the IK with
 free angles against independent evidence: the 2n + 6 residuals, and the
-orientation a direct minimisation of the potential energy gives; the other
-answers refused with the reason."""
+orientation a direct minimisation of the potential energy gives; sections,
+paths, FK, pose checks, the stream and the atlas with an orientation per
+pose; a start solution and the certificates refused with the reason."""
 
 from __future__ import annotations
 
@@ -13,11 +14,15 @@ from scipy.spatial.transform import Rotation
 
 from cdpr_workspace import solve_ik
 from cdpr_workspace.kinematics import ik
-from cdpr_workspace.model.config_file import ConfigError
 from cdpr_workspace.model.pose import rpy_to_matrix
 from cdpr_workspace.model.robot import load_robot, robot_from_dict, share_file
-from cdpr_workspace.reach.path import PathRequest, check_path
+from cdpr_workspace.reach.path import Follower, PathRequest, check_path
+from cdpr_workspace.atlas.levels import AtlasRequest, atlas
+from cdpr_workspace.errors import InputError
 from cdpr_workspace.kinematics.fk import solve_fk
+from cdpr_workspace.model.pose import PoseError
+from cdpr_workspace.reach.pose_check import check_pose
+from cdpr_workspace.report.pipeline import run_section
 from cdpr_workspace.section.border import SectionError, SectionRequest, cross_section
 
 CRANES = {3: ("marionet_crane_3.yaml", (0.0, 0.0, 0.0)), 4: ("marionet_crane_4.yaml", (0.0, 0.0, -0.5))}
@@ -155,10 +160,77 @@ def test_a_crane_path_follows_the_ik_of_every_waypoint_to_the_section_border(n):
     assert nearest < 0.02, (x_end, crossings)
 
 
-def test_other_answers_are_refused_for_a_crane_with_the_reason():
+@pytest.mark.parametrize("n", [3, 4])
+def test_the_crane_fk_returns_the_pose_and_orientation_its_ik_rest_lengths_hold(n):
+    """FK is square for every n (2n forces and 6 pose unknowns): from a guess
+    30 cm and the level orientation away, the IK's rest lengths give back the
+    IK's position and solved orientation, the 2n + 6 residuals vanish (numpy's),
+    and the condition number is the IK's."""
+    name, rpy = CRANES[n]
+    robot = load_robot(share_file("config", name))
+    position = np.array([2.0, 6.0, 4.0])
+    (sol,) = solve_ik(robot, position, rpy)
+    (pose,) = solve_fk(robot, sol.rest_length, position + [0.3, -0.2, 0.1], rpy)
+    np.testing.assert_allclose(pose.position, position, atol=1e-9)
+    np.testing.assert_allclose(pose.rotation, rpy_to_matrix(sol.rpy), atol=1e-9)
+    geometry = ik.pose_geometry(robot, [pose.position], pose.rotation)
+    y = np.stack([pose.fx, pose.fz, pose.rest_length], axis=-1)
+    closure, equilibrium = ik.residual(robot, geometry, y[None])
+    assert np.abs(closure).max() < 1e-8 and np.abs(equilibrium).max() < 1e-6 * robot.platform_weight
+    assert pose.condition_number == pytest.approx(sol.condition_number, rel=1e-6)
+
+
+def test_a_crane_pose_check_and_stream_answer_with_the_solved_orientation():
+    """check_pose at the start: reachable, its solution the IK's (orientation
+    included); 20 m away: no solution.  The stream's follower continues along
+    y = 8 m, each answer the IK afresh at that pose (to 1e-7), until the
+    branch is lost."""
+    name, rpy = CRANES[4]
+    robot = load_robot(share_file("config", name))
+    check = check_pose(robot, (3.0, 8.0, 2.0), rpy, ("tension", "ground"))
+    (fresh,) = solve_ik(robot, (3.0, 8.0, 2.0), rpy)
+    assert check.reachable and check.solution.rpy == pytest.approx(fresh.rpy, abs=1e-12)
+    assert check_pose(robot, (30.0, 8.0, 2.0), rpy).condition == "no_solution"
+    with pytest.raises(PoseError, match="seed: a seed is not taken for a robot of 4 cables"):
+        check_pose(robot, (3.0, 8.0, 2.0), rpy, seed=fresh.unknowns)
+    follower = Follower(robot, ("tension", "ground"))
+    answers = []
+    for x in (3.0, 2.9, 2.5, 1.0, -1.0):
+        result, continued = follower.query(np.array([x, 8.0, 2.0]), rpy_to_matrix(rpy))
+        answers.append(bool(result.reached[-1]))
+        if result.reached[-1]:
+            (fresh,) = solve_ik(robot, (x, 8.0, 2.0), rpy)
+            np.testing.assert_allclose(result.y[-1], fresh.unknowns, rtol=1e-7)
+            np.testing.assert_allclose(result.solution(len(result.positions) - 1).rpy, fresh.rpy, atol=1e-8)
+    assert answers == [True, True, True, True, False]
+
+
+def test_a_crane_atlas_level_covers_the_section_from_its_start():
+    """The atlas of the 3-cable crane (its scan: the crane IK at every node):
+    one level at z = 2 m, one component (the triangle of the winches), the
+    section from (3, 8) to the precision of its slack-cable border."""
+    from shapely.geometry import Polygon
+
+    robot, section = _section(3, alpha=0.2)
+    result = atlas(robot, AtlasRequest(2.0, 2.0, 1.0, alpha=0.2))
+    ((level,),) = result.levels  # one orientation, one altitude
+    ours = Polygon(section.polygons.chains[0].vertices)
+    # The two grids differ (the level starts from a scan node), and a
+    # no_solution border (a cable going slack, its rest length growing to the
+    # escape bound) is where Newton stops following along each grid edge: the
+    # two agree to 2 % of the area and 2.5 alpha in Hausdorff distance (0.33 m
+    # measured, on the A2-A3 side where cable 1 goes slack).
+    assert level.sections == 1 and level.polygon.area == pytest.approx(ours.area, rel=0.02)
+    assert ours.hausdorff_distance(level.polygon) < 0.5
+
+
+def test_a_start_solution_and_certificates_are_refused_for_a_crane_with_the_reason():
     robot = load_robot(share_file("config", "marionet_crane_3.yaml"))
-    with pytest.raises(ConfigError, match="robot: MARIONET-CRANE-3 has 3 cables .*: fk is not available yet"):
-        solve_fk(robot, np.full(3, 12.0), (3.0, 8.0, 2.0))
     with pytest.raises(SectionError, match="start_solution: a start solution is not taken for a robot of 3 cables"):
         cross_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0),
                                             start_solution=np.ones((3, 3))))
+    calls = []
+    with pytest.raises(InputError, match="certify: not available yet for a robot of 3 cables"):
+        run_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0)), certify=True,
+                    progress=lambda *a: calls.append(a))
+    assert calls == []
