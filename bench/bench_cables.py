@@ -4,7 +4,8 @@ MARIONET-CRANE (6 cables, the paper's case 3: tension + ground at z = 2 m
 from (3, 8)) against the two built-in 8-cable robots of a similar size
 (docs/method.md, section 11): CoGiRo-size-8 (suspended, 15 m x 11 m x 6 m, at
 z = 2.5 m) and frame-8-fully-constrained (the same frame, at z = 3 m), both
-with tension + ground.  Each section is computed once to compile and warm up,
+with tension + ground, and the cranes MARIONET-CRANE-4 (yaw -0.5 rad imposed)
+and -3 on the same frame and section as the six-cable one.  Each section is computed once to compile and warm up,
 then timed (best of REPEATS) on one thread and on numba's pool; the poses
 solved, the Newton iterations per pose and the time per pose say where an
 8-cable pose costs more (the tension distribution's KKT system of n + 6
@@ -23,13 +24,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from cdpr_workspace.compiled import jit  # noqa: E402
+from cdpr_workspace.model.pose import rpy_to_matrix  # noqa: E402
 from cdpr_workspace.model.robot import load_robot, share_file  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 
 CASES = (
-    ("marionet_crane.yaml", 2.0, (3.0, 8.0)),
-    ("cogiro_8.yaml", 2.5, (7.5, 5.5)),
-    ("frame_8_fully_constrained.yaml", 3.0, (7.5, 5.5)),
+    ("marionet_crane.yaml", 2.0, (3.0, 8.0), (0.0, 0.0, 0.0)),
+    ("cogiro_8.yaml", 2.5, (7.5, 5.5), (0.0, 0.0, 0.0)),
+    ("frame_8_fully_constrained.yaml", 3.0, (7.5, 5.5), (0.0, 0.0, 0.0)),
+    ("marionet_crane_4.yaml", 2.0, (3.0, 8.0), (0.0, 0.0, -0.5)),
+    ("marionet_crane_3.yaml", 2.0, (3.0, 8.0), (0.0, 0.0, 0.0)),
 )
 
 
@@ -41,11 +45,11 @@ def main() -> None:
           f"alpha {alpha * 100:g} cm, polygons at 1 mm, best of {repeats}")
     print(" robot                      cables | threads        s    poses  it/pose  us/pose     area m2")
     base = {}
-    for name, z, start in CASES:
+    for name, z, start, rpy in CASES:
         robot = load_robot(share_file("config", name))
         for threads in (1, None):
             request = SectionRequest(altitude=z, alpha=alpha, start=start, conditions=("tension", "ground"),
-                                     threads=threads)
+                                     rotation=rpy_to_matrix(rpy), threads=threads)
             section = cross_section(robot, request)  # compile, warm
             best = float("inf")
             for _ in range(repeats):
