@@ -8,9 +8,9 @@ The algorithm, in the paper's words, as the functions below implement it:
    maps its id (i - i_lo) * ny + (j - j_lo) to a slot of flat arrays (status,
    primary condition, condition mask, kept solution, own-solution and examined
    flags), so memory follows the border's length, not the section's area.
-2. Solving a pose (:func:`solve_pose`): Newton from the kept solution of an
-   adjacent pose; it must converge on the seed's branch (same sign of the
-   determinant of the reduced Jacobian).  When the pose beyond the seed on the
+2. Solving a pose (:func:`solve_pose`): Newton from the solution of its own
+   of an adjacent pose (a failed pose hands none on); it must converge on the
+   seed's branch (same sign of the determinant of the reduced Jacobian).  When the pose beyond the seed on the
    same line has a solution of its own on that branch, Newton first starts from
    the linear extrapolation of the two (:func:`predict`), whose solution is kept
    when Newton corrected the prediction by less than the prediction moved from
@@ -21,7 +21,9 @@ The algorithm, in the paper's words, as the functions below implement it:
    labelled ``singular`` when the branch folded on the way (a sign change, or
    the condition number grew FOLD_GROWTH times), else ``no_solution``.  A
    converged pose with a condition number above SINGULAR_CONDITION is
-   ``singular``.
+   ``singular``.  A pose that fails is retried from its other in neighbours'
+   solutions on other branches (SEED_DISTINCT) before it is declared out; a
+   pose with no solved neighbour waits (:func:`_solve_cells`).
 3. A solved pose is *in* when no optional condition holds (built-in margins from
    :func:`conditions.margin_of`; custom conditions are evaluated by the caller
    between the two halves of a wave).
@@ -30,10 +32,10 @@ The algorithm, in the paper's words, as the functions below implement it:
    to the work list L.
 5. Propagation, in waves (:func:`run_waves`): the unexamined poses of L form a
    wave; every unknown pose of their alpha sets (8 neighbours) is solved, each
-   seeded by a neighbour's solution chosen before the wave starts (own
-   solutions first, orthogonal neighbours first), so a wave's result does not
-   depend on the order of its poses, nor on the number of threads that solve
-   them (:func:`_solve_parallel`).  The wave's *alpha parts of the border*
+   seeded by a neighbour's own solution chosen before its round of the wave
+   starts (orthogonal neighbours first), so a wave's result does not depend on
+   the order of its poses, nor on the number of threads that solve them
+   (:func:`_solve_parallel`).  The wave's *alpha parts of the border*
    (poses whose alpha set holds both in and out poses) are stored, and their
    unexamined alpha sets make the next wave.  Padding cells met there are
    reported (condition ``region``), never solved.
@@ -119,6 +121,11 @@ class Frame(NamedTuple):
 
 #: Batches of fewer poses are solved on the calling thread alone.
 PARALLEL_MIN = 8
+#: A pose that fails from its seed is retried from each further neighbour's own
+#: solution that differs from every earlier candidate's by more than this in
+#: :func:`distance` (Newton's variables): another branch, e.g. a slack sheet
+#: over the taut one (docs/method.md, section 5).
+SEED_DISTINCT = 0.5
 
 UNKNOWN, IN, OUT = 0, 1, 2
 EMPTY = -1
@@ -387,12 +394,16 @@ def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, conditio
 
 
 @kernel
-def _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
-                   counters, next_pose):
+def _solve_claimed(model, labels, codes, limits, xy, seeds, first_in, far, store, out_y, fine, sign, condition, label,
+                   mask, counters, next_pose):
     """:func:`solve_pose` and the built-in conditions' mask at the poses of
     ``xy`` (n, 2) this thread claims from the shared ``next_pose``
-    (:func:`jit.claim`) until none is left, each from its kept seed solution
-    ``seeds[m]``, predicted with ``far[m]`` when that is not -1."""
+    (:func:`jit.claim`) until none is left, each from its first seed
+    ``seeds[m, 1]`` (``seeds[m, 0]`` candidates: a neighbour's own solution,
+    then those of its in neighbours), predicted with ``far[m]`` when that is
+    not -1; where that fails, from each further candidate that differs from
+    the in candidates before it (SEED_DISTINCT; the first seed counts when it
+    is in), the first failure's label kept when every one fails."""
     store_y, store_xy, store_sign, store_condition = store
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
@@ -402,19 +413,34 @@ def _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, f
         m = claim(next_pose)
         if m >= xy.shape[0]:
             break
-        s = seeds[m]
+        if seeds[m, 0] == 0:
+            continue
+        s = seeds[m, 1]
         if far[m] >= 0:
             predict(store_y[s], store_y[far[m]], guess, nc)
         fine[m], sign[m], condition[m], label[m] = solve_pose(
             model, labels, xy[m, 0], xy[m, 1], guess, far[m] >= 0, store_y[s], store_xy[s], store_sign[s],
             store_condition[s], out_y[m], geo, ws, trial, counters)
+        for c in range(2, seeds[m, 0] + 1):
+            if fine[m]:
+                break
+            s = seeds[m, c]
+            distinct = True  # from the in candidates tried before it (the first seed when it is in)
+            for d in range(1 if first_in[m] else 2, c):
+                distinct = distinct and distance(store_y[s], store_y[seeds[m, d]], model.force_scale, nc) > SEED_DISTINCT
+            if not distinct:
+                continue
+            ok, sg, cd, _ = solve_pose(model, labels, xy[m, 0], xy[m, 1], guess, False, store_y[s], store_xy[s],
+                                       store_sign[s], store_condition[s], out_y[m], geo, ws, trial, counters)
+            if ok:
+                fine[m], sign[m], condition[m], label[m] = ok, sg, cd, np.int64(-1)
         if fine[m]:
             mask[m] = condition_mask(model, codes, limits, xy[m, 0], xy[m, 1], out_y[m], geo, ws)
 
 
 @kernel(parallel=True)
-def _solve_parallel(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label, mask,
-                    local, next_pose):
+def _solve_parallel(model, labels, codes, limits, xy, seeds, first_in, far, store, out_y, fine, sign, condition, label,
+                    mask, local, next_pose):
     """:func:`_solve_claimed` on local.shape[0] threads: each takes the next
     unsolved pose when it is free (poses where Newton fails cost ten times
     more) and counts into its row of ``local``.  A pose's result depends on its
@@ -423,63 +449,100 @@ def _solve_parallel(model, labels, codes, limits, xy, seeds, far, store, out_y, 
     Its arrays come from the caller: allocated here, numba would make parallel
     regions of them (and may read the shared counter before the loop's claims)."""
     for t in prange(local.shape[0]):
-        _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label,
-                       mask, local[t], next_pose)
+        _solve_claimed(model, labels, codes, limits, xy, seeds, first_in, far, store, out_y, fine, sign, condition,
+                       label, mask, local[t], next_pose)
 
 
 @kernel
 def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store, counters, todo, n_todo,
                  pending, check_custom, threads):
-    """Solve the ``n_todo`` unknown slots in ``todo``, each from an adjacent solved
-    pose's solution, seeds chosen before any is solved; the poses are solved on
-    ``threads`` threads (:func:`_solve_parallel`, from PARALLEL_MIN poses on), then
+    """Solve the ``n_todo`` unknown slots in ``todo``, each from the own
+    solutions of its neighbours (:func:`_solve_round`), in rounds: a pose with
+    no such neighbour waits for the next round (the poses just solved may be
+    its neighbours), and stays unknown when a round solves nothing.  With
+    ``check_custom``, a fine pose is left out of the status decision and listed
+    in ``pending`` (the caller adds the custom conditions' bits to its mask,
+    then calls :func:`decide_pending`)."""
+    counters[N_PENDING] = 0
+    n = n_todo
+    while n > 0:
+        left = _solve_round(model, labels, codes, limits, frame, cells, table, store, counters, todo, n, pending,
+                            check_custom, threads)
+        if left == n:
+            break
+        n = left
+
+
+@kernel
+def _solve_round(model, labels, codes, limits, frame, cells, table, store, counters, todo, n_todo, pending,
+                 check_custom, threads):
+    """One round of :func:`_solve_cells`: every slot of ``todo[:n_todo]`` with a
+    neighbour that has a solution of its own is solved from it (seeds chosen
+    before any is solved, the further candidates for a retry), on ``threads``
+    threads (:func:`_solve_parallel`, from PARALLEL_MIN poses on), then
     committed in the order of ``todo``, so the stored solutions and statuses do
-    not depend on the number of threads.  With ``check_custom``, a fine pose is
-    left out of the status decision and listed in ``pending`` (the caller adds
-    the custom conditions' bits to its mask, then calls :func:`decide_pending`)."""
+    not depend on the number of threads.  The others are moved to the front of
+    ``todo``; returns their number."""
     status, primary, condition_mask_, kept, own, examined, padding, mark = cells
     table_keys, table_slots, slot_cell = table
     store_y, store_xy, store_sign, store_condition = store
     ny = frame.ny
     offsets = np.array([ny, -ny, 1, -1, ny + 1, ny - 1, -ny + 1, -ny - 1], dtype=np.int64)
-    seeds, far = np.empty(n_todo, dtype=np.int64), np.empty(n_todo, dtype=np.int64)
+    # Per pose: its candidates' count, then the own solution of its first
+    # neighbour that has one (orthogonal first; never a failed neighbour's
+    # inherited seed), then those of its other in neighbours (for a retry).
+    seeds, far = np.zeros((n_todo, 9), dtype=np.int64), np.empty(n_todo, dtype=np.int64)
     xy = np.empty((n_todo, 2))
+    slots = np.empty(n_todo, dtype=np.int64)
+    first_in = np.zeros(n_todo, dtype=np.bool_)
+    n_solve, n_left = 0, 0
     for n in range(n_todo):
         key = slot_cell[todo[n]]
-        best, best_score, best_k = EMPTY, -1, 0
+        best, best_k = EMPTY, 0
+        m = n_solve
+        seeds[m, 0] = 0
         for k in range(8):
             nb = lookup(table_keys, table_slots, key + offsets[k])
-            if nb == EMPTY:
+            if nb == EMPTY or not own[nb] or not (best == EMPTY or status[nb] == IN):
                 continue
-            score = 2 if own[nb] else (1 if kept[nb] >= 0 else 0)
-            if score > best_score:
-                best, best_score, best_k = nb, score, k
-        seeds[n] = kept[best]
+            if best == EMPTY:
+                best, best_k = nb, k
+                first_in[m] = status[nb] == IN
+            seeds[m, 0] += 1
+            seeds[m, seeds[m, 0]] = kept[nb]
+        if best == EMPTY:  # waits for a neighbour with a solution of its own
+            todo[n_left] = todo[n]
+            n_left += 1
+            continue
+        slots[m] = todo[n]
+        n_solve += 1
         # The pose beyond the seed on the same line, when it has a solution of
         # its own on the seed's branch: the prediction's second point.
-        far[n] = -1
-        if own[best]:
-            beyond = lookup(table_keys, table_slots, key + 2 * offsets[best_k])
-            if beyond != EMPTY and own[beyond] and store_sign[kept[beyond]] == store_sign[kept[best]]:
-                far[n] = kept[beyond]
-        xy[n, 0], xy[n, 1] = cell_xy(frame, key)
-    out_y = np.empty((n_todo, solution_rows(model), 3))
-    fine = np.zeros(n_todo, dtype=np.bool_)
-    sign, condition = np.empty(n_todo), np.empty(n_todo)
-    label, mask = np.empty(n_todo, dtype=np.int64), np.zeros(n_todo, dtype=np.int64)
-    local = np.zeros((threads if n_todo >= PARALLEL_MIN else 1, N_COUNTERS), dtype=np.int64)
+        far[m] = -1
+        beyond = lookup(table_keys, table_slots, key + 2 * offsets[best_k])
+        if beyond != EMPTY and own[beyond] and store_sign[kept[beyond]] == store_sign[kept[best]]:
+            far[m] = kept[beyond]
+        xy[m, 0], xy[m, 1] = cell_xy(frame, key)
+    if n_solve == 0:
+        return n_left
+    seeds, far, xy, first_in = seeds[:n_solve], far[:n_solve], xy[:n_solve], first_in[:n_solve]
+    out_y = np.empty((n_solve, solution_rows(model), 3))
+    fine = np.zeros(n_solve, dtype=np.bool_)
+    sign, condition = np.empty(n_solve), np.empty(n_solve)
+    label, mask = np.empty(n_solve, dtype=np.int64), np.zeros(n_solve, dtype=np.int64)
+    local = np.zeros((threads if n_solve >= PARALLEL_MIN else 1, N_COUNTERS), dtype=np.int64)
     if local.shape[0] > 1:
-        _solve_parallel(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label,
-                        mask, local, np.zeros(1, dtype=np.int64))
+        _solve_parallel(model, labels, codes, limits, xy, seeds, first_in, far, store, out_y, fine, sign, condition,
+                        label, mask, local, np.zeros(1, dtype=np.int64))
     else:
-        _solve_claimed(model, labels, codes, limits, xy, seeds, far, store, out_y, fine, sign, condition, label,
-                       mask, local[0], np.zeros(1, dtype=np.int64))
+        _solve_claimed(model, labels, codes, limits, xy, seeds, first_in, far, store, out_y, fine, sign, condition,
+                       label, mask, local[0], np.zeros(1, dtype=np.int64))
     for k in (SOLVED, ITERATIONS, RETRIES):
         for t in range(local.shape[0]):
             counters[k] += local[t, k]
-    n_pending = 0
-    for n in range(n_todo):
-        slot = todo[n]
+    n_pending = counters[N_PENDING]
+    for n in range(n_solve):
+        slot = slots[n]
         if fine[n]:
             sid = counters[N_SOLUTIONS]
             counters[N_SOLUTIONS] += 1
@@ -498,9 +561,10 @@ def _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store,
             status[slot] = OUT
             primary[slot] = label[n]
             condition_mask_[slot] = np.int64(1) << label[n]
-            kept[slot] = seeds[n]
+            kept[slot] = -1  # a failed pose hands no seed on
             own[slot] = False
     counters[N_PENDING] = n_pending
+    return n_left
 
 
 @kernel(refcounts=False)
@@ -624,6 +688,8 @@ def _wave_border(cells, counters, work, n_wave, wave_nb, border, next_work):
     n_next = 0
     for n in range(n_wave):
         c = work[n]
+        if status[c] == UNKNOWN:
+            continue  # unsolved (no neighbour had a solution of its own): not a border pose
         any_in = status[c] == IN
         all_in = any_in
         for k in range(8):
@@ -700,8 +766,6 @@ def run_waves(model, labels, codes, limits, frame, grid, cells, table, store, co
                         n_todo += 1
             if counters[SOLVED] + n_todo > max_poses:
                 return BUDGET
-            for n in range(n_wave):
-                examined[work[n]] = True
             counters[WAVES] += 1
             _solve_cells(model, labels, codes, limits, frame, grid, cells, table, store, counters, todo, n_todo,
                          pending, check_custom, threads)
@@ -712,6 +776,9 @@ def run_waves(model, labels, codes, limits, frame, grid, cells, table, store, co
             decide_pending(cells, pending, counters[N_PENDING])
             counters[N_PENDING] = 0
             counters[WAVE_STAGE] = 0
+        for n in range(n_wave):
+            if status[work[n]] != UNKNOWN:  # (an unsolved one is examined once it is solved)
+                examined[work[n]] = True
         n_next = _wave_border(cells, counters, work, n_wave, wave_nb, border, next_work)
         for n in range(n_next):
             work[n] = next_work[n]

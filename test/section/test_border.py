@@ -62,33 +62,18 @@ def test_every_in_out_pair_brackets_its_condition(robot, case3):
             assert s.max_tension.max() <= robot.max_tension
             assert s.lowest_point_z.min() >= robot.ground_altitude
         name = case3.condition[j]
+        if name in ("singular", "no_solution"):
+            # A failed pose keeps no solution: it hands no seed on (the
+            # propagation's rule, docs/method.md section 5).
+            assert not case3.own_solution[j] and np.all(np.isnan(case3.solutions[j]))
+            assert np.all(np.isnan(case3.solution_xy[j]))
+            continue
         s, geometry = quantities(robot, case3.x[j], case3.y[j], case3.solutions[j])
         if name == "ground":
             assert case3.own_solution[j]
             assert s.lowest_point_z.min() < robot.ground_altitude
-        elif name == "tension":
-            assert s.max_tension.max() > robot.max_tension
         else:
-            assert name in ("singular", "no_solution")
-            # Plain Newton from the solution the pose keeps (its seed's) does not
-            # reach a regular solution on the same branch.
-            again = ik.newton(robot, geometry, case3.solutions[j][None], max_iterations=12, stall_after=4)
-            seed_sign = ik.condition_number(robot, *_seed_geometry(robot, case3, j))[1][0]
-            regular = again.converged[0] and again.determinant_sign[0] == seed_sign and (
-                again.condition[0] < ik.SINGULAR_CONDITION
-            )
-            assert not regular
-
-
-def _seed_geometry(robot, section, j):
-    """Geometry of the pose whose solution out pose j keeps, and that solution."""
-    x, y = section.solution_xy[j]
-    # Usually a neighbour's; a pose with no neighbour holding a solution of its own
-    # is seeded through one that failed, and keeps the solution that one kept.
-    geometry = ik.pose_geometry(robot, [[x, y, Z]])
-    r_c, eq = ik.residual(robot, geometry, section.solutions[j][None])
-    assert ik.scaled_residual(robot, r_c, eq)[0] < 1e-8  # it is a solution there
-    return geometry, section.solutions[j][None]
+            assert name == "tension" and s.max_tension.max() > robot.max_tension
 
 
 def test_labels_of_case_3(case3):

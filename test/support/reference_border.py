@@ -242,17 +242,25 @@ class _Propagation:
         return good & ~singular, y, sign, condition, failed_label
 
     def solve(self, cells: np.ndarray) -> None:
-        """Solve unknown, non-padding ``cells``, each from an adjacent pose's solution."""
-        if cells.size == 0:
-            return
+        """Solve unknown, non-padding ``cells``, each from the own solution of a
+        neighbour, in rounds: a pose without one waits for the next round, and
+        stays unknown once a round solves nothing (a failed neighbour hands no
+        seed on)."""
+        while cells.size:
+            ready = self.grid.own[self.grid.neighbours(cells)].any(axis=1)
+            if not ready.any():
+                return
+            self._solve_round(cells[ready])
+            cells = cells[~ready]
+
+    def _solve_round(self, cells: np.ndarray) -> None:
         g, store = self.grid, self.store
         nb = g.neighbours(cells)
-        # Seed preference: own solution, orthogonal first; then any kept solution.
-        score = np.where(g.own[nb], 2, np.where(g.solution[nb] >= 0, 1, 0))
-        choice = np.argmax(score * 16 - np.arange(8)[None, :], axis=1)
+        # Seeds: the neighbours' own solutions, orthogonal first.
+        has = g.own[nb]
+        choice = np.argmax(has * 16 - np.arange(8)[None, :], axis=1)
         seed_cells = nb[np.arange(len(cells)), choice]
         seed_ids = g.solution[seed_cells]
-        assert np.all(seed_ids >= 0), "a pose to solve has no solved neighbour"
         # First-order prediction from the seed and the pose beyond it on the same
         # line, when both have solutions of their own on one branch: linear in
         # (log fx, fz, log L0).
@@ -266,6 +274,24 @@ class _Propagation:
         guess[line, :, 2] = near[..., 2] * near[..., 2] / far[..., 2]
         xy = g.xy(cells)
         fine, y, sign, condition, failed_label = self.solve_from(xy, seed_ids, guess, line)
+        # A failure is retried from the own solutions of its other in
+        # neighbours on another branch (K.SEED_DISTINCT from every earlier
+        # candidate's).
+        f_s = Scales.of(self.robot).force
+        for i in np.flatnonzero(~fine):
+            others = nb[i][has[i] & (g.status[nb[i]] == IN)]
+            candidates = np.r_[seed_ids[i], g.solution[others[others != seed_cells[i]]]]
+            for c in range(1, len(candidates)):
+                if fine[i]:
+                    break
+                first_in = g.status[seed_cells[i]] == IN
+                if not all(K.distance(store.y[candidates[c]], store.y[candidates[d]], f_s, N_CABLES) > K.SEED_DISTINCT
+                           for d in range(0 if first_in else 1, c)):
+                    continue
+                ok, y_c, sign_c, condition_c, _ = self.solve_from(xy[i:i + 1], candidates[c:c + 1], guess[i:i + 1],
+                                                                  np.zeros(1, dtype=bool))
+                if ok[0]:
+                    fine[i], y[i], sign[i], condition[i] = True, y_c[0], sign_c[0], condition_c[0]
         if np.any(fine):
             idx = np.flatnonzero(fine)
             ids = store.add(y[idx], xy[idx], sign[idx], condition[idx])
@@ -276,7 +302,7 @@ class _Propagation:
             g.status[c] = OUT
             g.primary[c] = failed_label[bad]
             g.mask[c] = np.int32(1) << failed_label[bad].astype(np.int32)
-            g.solution[c] = seed_ids[bad]
+            g.solution[c] = -1
             g.own[c] = False
 
     def _continue(self, xy_target: np.ndarray, seed_ids: np.ndarray):
@@ -403,11 +429,11 @@ class _Propagation:
             need = np.unique(nb[g.status[nb] == UNKNOWN])
             if not self._budget_left(need.size):
                 break
-            g.examined[wave] = True
             self.waves += 1
             self.solve(need)
+            g.examined[wave[g.status[wave] != UNKNOWN]] = True
             inside = g.status[np.c_[wave, nb]] == IN
-            is_border = inside.any(axis=1) & ~inside.all(axis=1)
+            is_border = inside.any(axis=1) & ~inside.all(axis=1) & (g.status[wave] != UNKNOWN)
             border.append(wave[is_border])
             self.border_poses += int(is_border.sum())
             self.report("propagation")
