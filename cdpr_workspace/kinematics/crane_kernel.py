@@ -28,8 +28,8 @@ from __future__ import annotations
 import math
 
 from ..compiled.jit import kernel
-from .ik_kernel import (evaluate, null_vectors, closure_corrections, frobenius_condition, lu6, lu_solve6,
-                        pose_geometry_scalar)
+from .ik_kernel import (closure_corrections, evaluate, frobenius_condition, gave_up, log_trial, lu6, lu_solve6,
+                        null_vectors, pose_geometry_scalar, take_trial)
 
 #: Central-difference step of the geometry's derivatives in the free angles [rad].
 ANGLE_STEP = 1e-6
@@ -199,9 +199,7 @@ def newton_crane(model, px, py, pz, y, geo, ws, max_it, stall_after, backtracks)
             converged = True
             condition, sign = _condition(model, px, py, pz, rpy, fx, fz, cl, m_fx, m_fz, ws, cr)
             break
-        if not math.isfinite(r) or it >= max_it:
-            break
-        if stall_after >= 0 and it >= stall_after and r > 0.5 * previous:
+        if gave_up(r, it, max_it, stall_after, previous):
             break
         if not _reduced_matrix(model, px, py, pz, rpy, fx, fz, cl, m_fx, m_fz, kmat, n_fx, n_fz, n_l, cr):
             break
@@ -231,10 +229,7 @@ def newton_crane(model, px, py, pz, y, geo, ws, max_it, stall_after, backtracks)
         lam = 1.0
         r_t = math.nan
         for b in range(backtracks + 1):
-            for i in range(n):
-                t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
-                t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
-                t_fz[i] = fz[i] + lam * s_fz[i]
+            log_trial(fx, fz, l0, s_fx, s_fz, s_l, lam, max_log, t_fx, t_fz, t_l)
             for a in range(3):
                 trial[a] = rpy[a]
             for j in range(free.shape[0]):
@@ -245,12 +240,7 @@ def newton_crane(model, px, py, pz, y, geo, ws, max_it, stall_after, backtracks)
             if r_t < r or r_t <= tol:
                 break
             lam *= 0.5
-        for i in range(n):
-            fx[i], fz[i], l0[i] = t_fx[i], t_fz[i], t_l[i]
-            for j in range(7):
-                cl[j, i] = t_cl[j, i]
-        for k in range(6):
-            eq[k] = t_eq[k]
+        take_trial(fx, fz, l0, t_fx, t_fz, t_l, cl, t_cl, eq, t_eq)
         for a in range(3):
             rpy[a] = trial[a]
         previous = r

@@ -96,6 +96,36 @@ def evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl,
 
 
 @kernel(refcounts=False)
+def log_trial(fx, fz, l0, s_fx, s_fz, s_l, lam, max_log, t_fx, t_fz, t_l):
+    """The trial point of ``lam`` times a Newton step taken in (log fx, fz,
+    log L0): the step in log fx is s_fx / fx (the linear solve is that of J
+    with its fx and L0 columns scaled by fx and L0), clipped to ``max_log``."""
+    for i in range(fx.shape[0]):
+        t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
+        t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
+        t_fz[i] = fz[i] + lam * s_fz[i]
+
+
+@kernel(refcounts=False)
+def take_trial(fx, fz, l0, t_fx, t_fz, t_l, cl, t_cl, eq, t_eq):
+    """The trial point (and its closures and wrench residual) becomes the iterate."""
+    for i in range(fx.shape[0]):
+        fx[i], fz[i], l0[i] = t_fx[i], t_fz[i], t_l[i]
+        for j in range(7):
+            cl[j, i] = t_cl[j, i]
+    for k in range(6):
+        eq[k] = t_eq[k]
+
+
+@kernel(refcounts=False)
+def gave_up(r, it, max_it, stall_after, previous):
+    """Newton stops without converging: a residual that is not finite, the
+    iteration budget spent, or (from ``stall_after`` on, when >= 0) a residual
+    that did not halve in the last iteration."""
+    return not math.isfinite(r) or it >= max_it or (stall_after >= 0 and it >= stall_after and r > 0.5 * previous)
+
+
+@kernel(refcounts=False)
 def null_vectors(cl, n_fx, n_fz, n_l):
     """n_i = grad x_i  x  grad z_i for the n cables."""
     for i in range(n_fx.shape[0]):
@@ -556,12 +586,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
                 break
             if stall_after >= 0:
                 break
-        for i in range(n):
-            fx[i], fz[i], l0[i] = t_fx[i], t_fz[i], t_l[i]
-            for j in range(7):
-                cl[j, i] = t_cl[j, i]
-        for i in range(6):
-            eq[i] = t_eq[i]
+        take_trial(fx, fz, l0, t_fx, t_fz, t_l, cl, t_cl, eq, t_eq)
         previous = r if r > tol else math.inf  # stalls are those of the restoration steps
         if r > tol and r_t <= tol:  # the equations hold: the ascent compares with this Phi
             phi_t, _ = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
@@ -633,30 +658,19 @@ def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after
             converged = True
             condition, sign = reduced_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, piv, n_fx, n_fz, n_l, col)
             break
-        if not math.isfinite(r) or it >= max_it:
-            break
-        if stall_after >= 0 and it >= stall_after and r > 0.5 * previous:
+        if gave_up(r, it, max_it, stall_after, previous):
             break
         if not _step(cl, eq, x_b, z_b, m_fx, m_fz, k, rhs, piv, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
             break
-        # Newton in (log fx, fz, log L0): the linear solve is that of J with its
-        # fx and L0 columns scaled by fx and L0, so the step in log fx is s_fx/fx.
         lam = 1.0
         r_t = math.nan
         for b in range(backtracks + 1):
-            for i in range(6):
-                t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
-                t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
-                t_fz[i] = fz[i] + lam * s_fz[i]
+            log_trial(fx, fz, l0, s_fx, s_fz, s_l, lam, max_log, t_fx, t_fz, t_l)
             r_t = evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
             if r_t < r or r_t <= tol:
                 break
             lam *= 0.5
-        for i in range(6):
-            fx[i], fz[i], l0[i] = t_fx[i], t_fz[i], t_l[i]
-            eq[i] = t_eq[i]
-            for j in range(7):
-                cl[j, i] = t_cl[j, i]
+        take_trial(fx, fz, l0, t_fx, t_fz, t_l, cl, t_cl, eq, t_eq)
         previous = r
         r = r_t
         it += 1
