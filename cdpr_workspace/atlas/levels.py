@@ -259,13 +259,18 @@ def in_poses(robot: Robot, request: AtlasRequest, xy: np.ndarray, z: float, rota
     regular = result.converged & (result.condition < SINGULAR_CONDITION)
     idx = np.flatnonzero(regular & ~(escape_margin(robot, geometry, result.y) > 0.0))
     if idx.size:
-        sols = Solutions.of(robot, positions[idx], result.y[idx], geometry.z_b[idx])
-        inside = np.ones(idx.size, dtype=bool)
-        for c in cond.resolve(request.conditions):
-            if not c.solver:
-                inside &= ~np.asarray(c.violated(robot, request.limits, sols), dtype=bool)
-        idx = idx[inside]
+        idx = idx[_meet_conditions(robot, request, Solutions.of(robot, positions[idx], result.y[idx],
+                                                                  geometry.z_b[idx]))]
     return xy[idx], result.y[idx]
+
+
+def _meet_conditions(robot: Robot, request: AtlasRequest, sols: Solutions) -> np.ndarray:
+    """Which of the solutions ``sols`` violate none of the request's optional conditions."""
+    inside = np.ones(len(sols.positions), dtype=bool)
+    for c in cond.resolve(request.conditions):
+        if not c.solver:
+            inside &= ~np.asarray(c.violated(robot, request.limits, sols), dtype=bool)
+    return inside
 
 
 def _crane_in_poses(robot: Robot, request: AtlasRequest, xy: np.ndarray, z: float, rotation: np.ndarray):
@@ -282,11 +287,7 @@ def _crane_in_poses(robot: Robot, request: AtlasRequest, xy: np.ndarray, z: floa
     positions = np.c_[xy[keep], np.full(len(keep), z)]
     geometry = pose_geometry(robot, positions, np.array([rpy_to_matrix(s.rpy) for s in ys]))
     y = np.array([s.unknowns for s in ys])
-    sols = Solutions.of(robot, positions, y, geometry.z_b)
-    inside = np.ones(len(keep), dtype=bool)
-    for c in cond.resolve(request.conditions):
-        if not c.solver:
-            inside &= ~np.asarray(c.violated(robot, request.limits, sols), dtype=bool)
+    inside = _meet_conditions(robot, request, Solutions.of(robot, positions, y, geometry.z_b))
     return xy[keep][inside], y[inside]
 
 

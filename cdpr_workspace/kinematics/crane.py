@@ -119,11 +119,12 @@ def solution_rows(robot: Robot) -> int:
     return robot.n_cables + (1 if robot.free_angles else 0)
 
 
-def kernel_solution(robot: Robot, solution: ik.IKSolution) -> np.ndarray:
-    """An IK solution as the kernels keep it: (solution_rows, 3)."""
+def kernel_solution(robot: Robot, cables: np.ndarray, rpy) -> np.ndarray:
+    """A solution as the kernels keep it, (solution_rows, 3): the cables' (n, 3)
+    unknowns and, for a crane, the orientation row ``rpy`` [rad] below them."""
     if not robot.free_angles:
-        return solution.unknowns
-    return np.vstack([solution.unknowns, solution.rpy])
+        return cables
+    return np.vstack([cables, rpy])
 
 
 def rotations_of(robot: Robot, y: np.ndarray, rotation: np.ndarray) -> np.ndarray:

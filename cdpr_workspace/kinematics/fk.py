@@ -33,7 +33,7 @@ from ..model.pose import PoseError, as_position, as_rotation, matrix_to_rpy
 from ..model.robot import Robot
 from . import fk_kernel
 from .crane import newton as crane_newton
-from .crane import solve_crane_ik
+from .crane import kernel_solution, solve_crane_ik
 from .continuation import kernel_model
 from .ik import (
     SINGULAR_CONDITION,
@@ -143,7 +143,7 @@ def _crane_condition(robot: Robot, position, rotation, y) -> float:
     """A crane's condition number at a solution: that of its IK's reduced
     matrix (crane_kernel, the free angles among its unknowns), as its IK and
     sections report it; inf where that Newton does not hold the solution."""
-    kernel_y = np.vstack([y, matrix_to_rpy(rotation)])
+    kernel_y = kernel_solution(robot, y, matrix_to_rpy(rotation))
     found = crane_newton(robot, position, kernel_y, max_iterations=0, backtracks=0)
     return math.inf if found is None else found[2]
 

@@ -282,7 +282,7 @@ def _start_seed(robot: Robot, start_solution, position, rotation, table: SeedTab
         return seed.copy()
     if robot.free_angles:
         found = solve_crane_ik(robot, position, matrix_to_rpy(rotation))
-        return kernel_solution(robot, found[0]) if found else None
+        return kernel_solution(robot, found[0].unknowns, found[0].rpy) if found else None
     seed = table.guess(position, rotation) if table is not None else None
     found = solve_ik(robot, position, rotation, initial_guess=seed, search_seeds=SEARCH_SEEDS)
     return found[0].unknowns.copy() if found else None
@@ -530,9 +530,7 @@ class Follower:
         last = len(positions) - 1
         self._state = None
         if result.reached[last]:  # (a crane's seed carries the orientation its solution stands at)
-            y = result.y[last].copy()
-            if self.robot.free_angles:
-                y = np.vstack([y, matrix_to_rpy(result.rotations[last])])
+            y = kernel_solution(self.robot, result.y[last].copy(), matrix_to_rpy(result.rotations[last]))
             self._state = (positions[last], result.rotations[last], y)
         return result, state is not None
 

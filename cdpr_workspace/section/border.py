@@ -563,7 +563,7 @@ class _Propagation:
         self._solved_in_python += 1
         if not solutions:
             raise SectionError(f"start: no IK solution reached at {where}")
-        y = kernel_solution(self.robot, solutions[0])[None]
+        y = kernel_solution(self.robot, solutions[0].unknowns, solutions[0].rpy)[None]
         self._iterations_in_python += solutions[0].iterations
         if self.robot.free_angles:  # the crane's own Newton, converged: its branch
             _, _, c, s = crane_newton(self.robot, position, y[0], max_iterations=0, backtracks=0)
