@@ -138,7 +138,8 @@ def _add_atlas(sub) -> None:
                      help="altitudes of G [m]: Z_MIN, Z_MIN + DZ, ... up to Z_MAX")
     atl.add_argument("--alpha", type=float, default=0.02, help="grid step of each level [m] (default 0.02)")
     atl.add_argument("--rpy", nargs=3, type=float, action="append", metavar=("ROLL", "PITCH", "YAW"),
-                     help="a platform orientation [rad]; repeat for a set (default: identity)")
+                     help="a platform orientation [rad]; repeat for a set (default: the robot file's "
+                          "cross_section rpy)")
     atl.add_argument("--yaw-range", nargs=3, metavar=("YAW_MIN", "YAW_MAX", "COUNT"),
                      help="COUNT yaws from YAW_MIN to YAW_MAX [rad] (roll = pitch = 0), added to --rpy")
     atl.add_argument("--conditions", default="", help="optional outside conditions, comma-separated: "
@@ -447,7 +448,7 @@ def _run_atlas(args) -> int:
     limits = limits_of(args)
     z_min, z_max, dz = _finite(args.z, "--z")
     request = AtlasRequest(z_min, z_max, dz, alpha=_finite([args.alpha], "--alpha")[0],
-                           orientations=tuple(orientations) or ((0.0, 0.0, 0.0),),
+                           orientations=tuple(orientations) or (robot.section_rpy,),
                            conditions=tuple(cond.parse_names(args.conditions)), limits=limits,
                            scan_spacing=args.scan_spacing, refine=not args.no_refine)
     request.check(robot)  # before starting any worker

@@ -56,7 +56,7 @@ def warm_up(robot: Robot, seeds=None, conditions=("tension", "ground"), threads:
     from .atlas.levels import AtlasRequest, scan_seeds
     from .compiled import threads as thread_pool
     from .kinematics.fk import solve_fk
-    from .kinematics.ik import solve_ik
+    from .kinematics.crane import solve_ik
     from .kinematics.seeds import SeedTable
     from .model.pose import rpy_to_matrix
     from .reach.path import Follower, PathRequest, check_path
@@ -70,7 +70,7 @@ def warm_up(robot: Robot, seeds=None, conditions=("tension", "ground"), threads:
     steps = []
     z = robot.section_altitude
     x, y = robot.start_xy
-    identity = np.eye(3)
+    level = rpy_to_matrix(robot.section_rpy)  # the robot file's (a crane's imposed yaw)
     start = np.array([x, y, z])
 
     def step(name, function):
@@ -79,38 +79,52 @@ def warm_up(robot: Robot, seeds=None, conditions=("tension", "ground"), threads:
         steps.append((name, time.perf_counter() - s0))
 
     solutions = []
-    step("solve_ik", lambda: solutions.extend(solve_ik(robot, start, identity)))
-    step("solve_ik all", lambda: solve_ik(robot, start, rpy_to_matrix((0.0, 0.0, 0.1)), all_solutions=True))
-    step("check_pose", lambda: check_pose(robot, start, identity, conditions, table=seeds))
-    if solutions:
-        step("check_pose seeded", lambda: check_pose(robot, start + 0.01, identity, conditions,
+    step("solve_ik", lambda: solutions.extend(solve_ik(robot, start, level)))
+    crane = bool(robot.free_angles)  # (its IK takes no seed and has no multi-start search)
+    if not crane:
+        step("solve_ik all", lambda: solve_ik(robot, start, rpy_to_matrix((0.0, 0.0, 0.1)), all_solutions=True))
+    step("check_pose", lambda: check_pose(robot, start, level, conditions, table=seeds))
+    if solutions and not crane:
+        step("check_pose seeded", lambda: check_pose(robot, start + 0.01, level, conditions,
                                                      seed=solutions[0].unknowns, table=seeds))
+    if solutions:
         rest = solutions[0].rest_length
-        step("solve_fk", lambda: solve_fk(robot, rest, start + 0.005, identity))
+        step("solve_fk", lambda: solve_fk(robot, rest, start + 0.005, level))
     path = np.array([start, start + [0.5, 0.0, 0.0], start + [1.0, 0.3, 0.0]])
-    step("check_path", lambda: check_path(robot, PathRequest(positions=path, conditions=conditions), table=seeds))
+    step("check_path", lambda: check_path(robot, PathRequest(positions=path, orientations=level,
+                                                             conditions=conditions), table=seeds))
     follower = Follower(robot, conditions, table=seeds)
-    step("stream", lambda: [follower.query(p, identity) for p in (start, start + 0.02)])
+    step("stream", lambda: [follower.query(p, level) for p in (start, start + 0.02)])
     for n in threads:
         if thread_pool.check(n) is None:
             step(f"section on {n} thread(s)", lambda n=n: cross_section(robot, SectionRequest(
-                altitude=z, start=(x, y), alpha=0.25, conditions=conditions, threads=n)))
+                altitude=z, start=(x, y), rotation=level, alpha=0.25, conditions=conditions, threads=n)))
     step("atlas scan", lambda: scan_seeds(robot, AtlasRequest(z, z, 1.0, alpha=0.25, conditions=conditions),
-                                          z, identity))
+                                          z, level))
     after = _counts()
     return WarmUp(time.perf_counter() - t0, after[0] - before[0], after[1] - before[1], tuple(steps))
 
 
+#: The built-in robots whose compiled paths ``make setup`` fills numba's cache
+#: with: six cables, a redundant robot (the tension distribution's kernels) and
+#: a crane (its free angles'); any other robot of the same kind uses the same.
+BUILT_IN = ("marionet_crane.yaml", "cogiro_8.yaml", "marionet_crane_4.yaml")
+
+
 def main() -> None:
-    """``python -m cdpr_workspace.warmup [ROBOT_FILE]``: fill numba's cache."""
+    """``python -m cdpr_workspace.warmup [ROBOT_FILE]``: fill numba's cache
+    (for the built-in robots of each kind without an argument)."""
     import sys
 
-    from .model.robot import load_robot
+    from .model.robot import load_robot, share_file
 
-    robot = load_robot(sys.argv[1] if len(sys.argv) > 1 else None)
-    done = warm_up(robot)
-    print(f"cdpr_workspace.warmup: every compiled path of a serving node run in {done.seconds:.1f} s "
-          f"({done.compiled} compiled, {done.loaded} from the cache); numba's cache holds them now")
+    files = sys.argv[1:] or [share_file("config", name) for name in BUILT_IN]
+    for file in files:
+        robot = load_robot(file)
+        done = warm_up(robot)
+        print(f"cdpr_workspace.warmup: every compiled path of a node serving {robot.name} run in "
+              f"{done.seconds:.1f} s ({done.compiled} compiled, {done.loaded} from the cache); numba's cache holds "
+              "them now")
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter Development NumPy)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/IKSolution.msg"
-  "msg/BorderPoint.msg"
+  "msg/Border.msg"
   "msg/Polyline.msg"
   "msg/Margins.msg"
   "msg/PathViolation.msg"

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError
 from ..model.pose import as_position, as_rotation, matrix_to_rpy, rpy_to_matrix
 from ..model.robot import Robot
 from . import ik
@@ -143,5 +144,9 @@ def solve_ik(robot: Robot, position, orientation=None, **options) -> list[ik.IKS
     say where they went).  What the package exports as ``solve_ik``."""
     if robot.n_cables >= 6:
         return ik.solve_ik(robot, position, orientation, **options)
+    if options.get("all_solutions"):
+        raise InputError(f"all_solutions: {robot.name} has {robot.n_cables} cables, and the multi-start search "
+                         "for every solution is not available for a crane (3 to 5 cables) yet; ask for the "
+                         "first solution (the equilibrium continued from the orientation given)")
     rpy = matrix_to_rpy(as_rotation(orientation))
     return solve_crane_ik(robot, as_position(position), rpy)

@@ -154,14 +154,6 @@ class Robot:
         from six cables on (FREE_ANGLES)."""
         return FREE_ANGLES.get(self.n_cables, ())
 
-    def require_constrained(self, what: str) -> None:
-        """ConfigError naming ``what`` for a robot of fewer than six cables: of
-        the answers, only the IK (kinematics.crane) handles its free angles yet."""
-        if self.n_cables < 6:
-            raise ConfigError(f"robot: {self.name} has {self.n_cables} cables (an under-constrained crane, its "
-                              f"platform's orientation is free): {what} is not available yet for it, its IK is "
-                              "(cdpr-workspace ik, solve_ik)")
-
     @property
     def redundant(self) -> bool:
         """More cables than the platform's six degrees of freedom: the solutions

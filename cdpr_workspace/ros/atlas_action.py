@@ -30,7 +30,7 @@ def atlas_request_from_msg(goal, settings) -> AtlasRequest:
     if len(goal.orientations) > MAX_LEVELS:  # counted before any is converted
         raise AtlasError(f"orientations: got {len(goal.orientations)}, expected at most {MAX_LEVELS} levels in all")
     orientations = tuple(matrix_to_rpy(convert.rotation_from_msg(q, f"orientations[{k}]"))
-                         for k, q in enumerate(goal.orientations)) or ((0.0, 0.0, 0.0),)
+                         for k, q in enumerate(goal.orientations)) or (settings.robot.section_rpy,)
     values = {name: convert._finite(getattr(goal, name), name, "m") for name in ("z_min", "z_max", "dz", "alpha",
                                                                                  "scan_spacing")}
     return AtlasRequest(values["z_min"], values["z_max"], values["dz"], alpha=values["alpha"] or settings.default_alpha,

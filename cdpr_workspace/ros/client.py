@@ -117,6 +117,7 @@ def _request(kind: str, args):
     request.altitude = 0.0 if args.z is None else float(args.z)
     request.use_robot_start = args.start is None
     request.start_x, request.start_y = (0.0, 0.0) if args.start is None else map(float, args.start)
+    request.use_robot_orientation = args.rpy is None
     request.orientation = quaternion(args.rpy if args.rpy is not None else (0.0, 0.0, 0.0))
     request.alpha = 0.0 if args.alpha is None else float(args.alpha)
     request.conditions = cond.parse_names(args.conditions)

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Duration
-from cdpr_workspace_msgs.msg import BorderPoint, FKSolution, IKSolution, Margins, PathViolation, Polyline
+from cdpr_workspace_msgs.msg import Border, FKSolution, IKSolution, Margins, PathViolation, Polyline
 from geometry_msgs.msg import Point, Pose
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
@@ -20,7 +20,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from ..errors import InputError
 from ..model import conditions as cond
 from ..model.conditions import Limits
-from ..model.pose import PoseError, quaternion_to_matrix, quaternions_to_matrices
+from ..model.pose import PoseError, matrix_to_rpy, quaternion_to_matrix, quaternions_to_matrices, rpy_to_matrix
 from ..model.robot import ConfigError
 from ..section.border import CrossSection, SectionRequest
 from ..section.polygons import TOLERANCE as POLYGON_TOLERANCE
@@ -67,12 +67,14 @@ def rotation_from_msg(q, field: str = "orientation") -> np.ndarray:
         raise RequestError(str(error).replace("orientation", field, 1)) from None
 
 
-def ik_solution_msg(solution, msg: IKSolution | None = None) -> IKSolution:
+def ik_solution_msg(solution, rotation, msg: IKSolution | None = None) -> IKSolution:
     """The IKSolution message of a solution (an empty one for None), filled into
-    ``msg`` when given (a response's own field: one message fewer to build)."""
+    ``msg`` when given (a response's own field: one message fewer to build);
+    ``rotation`` (3, 3): the requested orientation, a crane's solution has its own."""
     msg = IKSolution() if msg is None else msg
     if solution is None:
         return msg
+    msg.rpy = [float(v) for v in (solution.rpy if solution.rpy is not None else matrix_to_rpy(rotation))]
     # float64[] fields take float64 arrays as they are (lists are checked value by
     # value); copies, so that the message never shares the solution's memory.
     msg.fx = np.array(solution.fx, dtype=np.float64)
@@ -170,6 +172,15 @@ def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses:
         start = robot.start_xy
     else:
         start = (_finite(req.start_x, "start_x", "m"), _finite(req.start_y, "start_y", "m"))
+    if req.use_robot_orientation:
+        q = req.orientation
+        if (q.x, q.y, q.z, q.w) != (0.0, 0.0, 0.0, 1.0):
+            raise RequestError(f"orientation: got ({q.x!r}, {q.y!r}, {q.z!r}, {q.w!r}) while use_robot_orientation "
+                               f"is true (the robot file's rpy {list(robot.section_rpy)} rad would be used); set "
+                               "use_robot_orientation to false to use it")
+        rotation = rpy_to_matrix(robot.section_rpy)
+    else:
+        rotation = rotation_from_msg(req.orientation, "orientation")
     step = _finite(req.alpha, "alpha", "m")
     if step < 0:
         raise RequestError(f"alpha: got {step!r}, expected a positive grid step (m; 0 means the default)")
@@ -184,7 +195,7 @@ def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses:
         altitude=float(altitude),
         alpha=step if step > 0 else alpha,
         start=(float(start[0]), float(start[1])),
-        rotation=rotation_from_msg(req.orientation, "orientation"),
+        rotation=rotation,
         conditions=condition_names(req.conditions, conditions),
         limits=limits_from_msg(req),
         max_poses=int(req.max_poses) if req.max_poses > 0 else max_poses,
@@ -194,24 +205,34 @@ def section_request_from_msg(req, robot, *, alpha: float, conditions, max_poses:
     )
 
 
-def border_points(section: CrossSection, certificates=None) -> list[BorderPoint]:
-    """``certificates``: certify.certify_section's, or None."""
-    points = [
-        BorderPoint(x=float(x), y=float(y), inside=bool(i), condition=str(c), violated=list(v),
-                    certificate_h=math.nan, certificate_r0=math.nan, certificate_r1=math.nan)
-        for x, y, i, c, v in zip(section.x, section.y, section.inside, section.condition, section.violated)
-    ]
-    for point, c in zip(points, certificates.poses if certificates else ()):
-        if c is not None:
-            point.certified = c.certified
-            point.certificate_h, point.certificate_r0, point.certificate_r1 = float(c.h), float(c.r0), float(c.r1)
-    return points
+def border_msg(section: CrossSection, certificates=None) -> Border:
+    """The Border message of a section: one array per field, copied at C speed
+    (``certificates``: certify.certify_section's, or None)."""
+    msg = Border()
+    msg.x, msg.y = _doubles(section.x), _doubles(section.y)
+    msg.inside = section.inside.tolist()
+    msg.condition = [str(c) for c in section.condition]
+    msg.violated = [",".join(v) for v in section.violated]
+    if section.orientation is not None:  # a crane: its poses' own orientations
+        rpy = np.where(section.own_solution[:, None], section.orientation, np.nan)
+        msg.roll, msg.pitch, msg.yaw = (_doubles(rpy[:, k]) for k in range(3))
+    if certificates is not None:
+        n = len(section.x)
+        values = np.full((n, 3), np.nan)
+        certified = [False] * n
+        for k, c in enumerate(certificates.poses):
+            if c is not None:
+                certified[k] = bool(c.certified)
+                values[k] = c.h, c.r0, c.r1
+        msg.certified = certified
+        msg.certificate_h, msg.certificate_r0, msg.certificate_r1 = (_doubles(values[:, k]) for k in range(3))
+    return msg
 
 
 def fill_section_response(response, section: CrossSection, certificates=None, cells=None):
     """``cells``: certify.cells.SectionCells, or None."""
     response.success = True
-    response.points = border_points(section, certificates)
+    response.border = border_msg(section, certificates)
     if certificates:
         response.poses_certified = certificates.summary.in_poses_certified
         response.poses_certifiable = certificates.summary.in_poses
@@ -443,6 +464,10 @@ def fill_path_response(response, result):
                          ("rest_length_margin", m.get("rest_length", nan_cables)),
                          ("distance_to_border", m["distance_to_border"])):
         setattr(response, name, _doubles(values))
+    if result.robot.free_angles:  # a crane: the orientations its waypoints' solutions stand at
+        rpy = np.full((n, 3), np.nan)
+        rpy[result.reached] = [matrix_to_rpy(r) for r in result.rotations[result.reached]]
+        response.roll, response.pitch, response.yaw = (_doubles(rpy[:, k]) for k in range(3))
     first = result.first_violation
     response.has_violation = first is not None
     if first is not None:

@@ -14,7 +14,7 @@ from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, S
 
 from ..errors import InputError
 from ..kinematics.fk import solve_fk
-from ..kinematics.ik import solve_ik
+from ..kinematics.crane import solve_ik
 from ..model.pose import matrix_to_rpy
 from ..reach.path import check_path
 from ..reach.pose_check import check_pose
@@ -65,7 +65,7 @@ class Services:
             return self.node.internal(response, error)
         self.node.count("served")
         response.success = True
-        response.solutions = [convert.ik_solution_msg(s) for s in solutions]
+        response.solutions = [convert.ik_solution_msg(s, rotation) for s in solutions]
         response.flags = [",".join(s.flags) for s in solutions]
         response.message = f"{len(solutions)} solution(s)" if solutions else "no IK solution reached"
         if request.with_json:
@@ -92,7 +92,7 @@ class Services:
         response.reachable = result.reachable
         response.condition = result.condition
         response.message = result.message
-        convert.ik_solution_msg(result.solution, response.solution)
+        convert.ik_solution_msg(result.solution, rotation, response.solution)
         if request.with_json:
             response.json = documents.dumps(documents.check_document(position, matrix_to_rpy(rotation), result))
         return response

@@ -127,7 +127,6 @@ def settings_from(values: dict, current: Settings | None = None, reload_robot: b
     else:
         try:
             robot = load_robot(robot_file or None)
-            robot.require_constrained("the node")
         except ConfigError as error:
             raise SettingsError(f"parameter robot_file: {error}") from None
         seeds = SeedTable(robot)

@@ -148,7 +148,7 @@ class Stream:
         answer.condition = result.condition[last]
         answer.margins = convert.margins_msg(result, last)
         solution = result.solution(last)
-        answer.solution = convert.ik_solution_msg(solution)
+        answer.solution = convert.ik_solution_msg(solution, rotation)
         if solution is not None:
             answer.message = "reachable" if answer.reachable else "out: " + ", ".join(result.violated[last])
             self.setpoints_pub.publish(JointState(header=msg.header, name=cable_names(len(solution.rest_length)),

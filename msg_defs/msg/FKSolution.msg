@@ -1,5 +1,5 @@
 # One solution of the forward kinematics: a pose of the platform held by its c
-# sagging cables (6 to 12) of the given rest lengths.  SI units; index i = cable i+1;
+# sagging cables (3 to 12) of the given rest lengths.  SI units; index i = cable i+1;
 # every per-cable array has c values.
 
 # Position of G [m] and orientation (unit quaternion) in the world frame.

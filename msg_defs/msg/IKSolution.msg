@@ -1,6 +1,12 @@
-# One solution of the inverse kinematics of a robot of c cables (6 to 12) with sagging
+# One solution of the inverse kinematics of a robot of c cables (3 to 12) with sagging
 # (Irvine elastic catenary) cables.  SI units throughout; index i = cable i+1; every
-# per-cable array has c values (interface version 0.2.0: they had 6).
+# per-cable array has c values (interface version 0.1.0: they had 6).
+
+# Orientation of the platform in this solution, roll, pitch, yaw [rad]
+# (R = Rz(yaw) Ry(pitch) Rx(roll)): the request's for 6 or more cables; for a
+# crane (3 to 5 cables) its imposed angles with the free ones solved (from
+# interface version 0.3.0; ignored where an IKSolution is a seed).
+float64[3] rpy
 
 # Horizontal component of the force applied on cable i at its platform end B_i,
 # in the cable's vertical plane (pointing from winch A_i towards B_i) [N], > 0.

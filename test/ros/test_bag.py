@@ -170,7 +170,7 @@ def test_signal_leaves_a_readable_bag_with_every_cloud(tmp_path, robot, sig):
         for points, s in zip(got, expected):
             np.testing.assert_allclose(points["x"], s.x, atol=1e-6)
             np.testing.assert_allclose(points["y"], s.y, atol=1e-6)
-    np.testing.assert_allclose(got[1]["x"], [p.x for p in response.points], atol=1e-6)
+    np.testing.assert_allclose(got[1]["x"], response.border.x, atol=1e-6)
     # Indexed as rosbag2 writes it: the seeking reader finds every message
     # through the summary's chunk and message indexes (what Foxglove opens).
     from mcap.reader import SeekingReader

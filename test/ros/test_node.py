@@ -14,6 +14,7 @@ import pytest
 from test.support.processes import cli_json
 from test.support.ros_fixtures import Running, pose, rclpy
 
+from geometry_msgs.msg import Quaternion  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
@@ -86,9 +87,15 @@ def test_cross_section_matches_the_core_and_is_latched(running, robot):
     assert response.applied_conditions == ["singular", "no_solution", "tension", "ground"]
     core = cross_section(robot, SectionRequest(altitude=2.0, alpha=0.05, start=(3.0, 8.0),
                                                conditions=("tension", "ground")))
-    assert len(response.points) == len(core.x)
-    np.testing.assert_allclose([p.x for p in response.points], core.x)
-    assert [p.condition for p in response.points] == list(core.condition)
+    border = response.border
+    assert len(border.x) == len(border.y) == len(border.inside) == len(core.x)
+    np.testing.assert_array_equal(border.x, core.x)
+    np.testing.assert_array_equal(border.y, core.y)
+    assert list(border.inside) == list(core.inside)
+    assert list(border.condition) == list(core.condition)
+    assert list(border.violated) == [",".join(v) for v in core.violated]
+    # Six cables: the orientation is the request's; no certificates were asked.
+    assert not (border.roll or border.pitch or border.yaw or border.certified or border.certificate_h)
     np.testing.assert_allclose(response.max_rest_length, core.max_rest_length)
 
     # A subscriber that arrives after the publication still gets the cloud.
@@ -103,7 +110,7 @@ def test_cross_section_matches_the_core_and_is_latched(running, robot):
         running.client_node.destroy_subscription(sub)
         running.client_node.destroy_subscription(sub_m)
     cloud = received[-1]
-    assert cloud.header.frame_id == "world" and cloud.width == len(response.points)
+    assert cloud.header.frame_id == "world" and cloud.width == len(border.x)
     points = cloud_to_array(cloud)
     np.testing.assert_allclose(points["x"], core.x, atol=1e-6)  # float32
     np.testing.assert_allclose(points["z"], 2.0)
@@ -123,6 +130,9 @@ def test_cross_section_matches_the_core_and_is_latched(running, robot):
         # A value the robot-section flags would override is refused, never ignored.
         (dict(altitude=3.0), "altitude: got 3.0 m while use_robot_altitude is true"),
         (dict(start_x=1.0), "start_x: got 1.0 m while use_robot_start is true"),
+        (dict(orientation=Quaternion(z=0.1, w=0.995)), "orientation: got (0.0, 0.0, 0.1, 0.995) while "
+         "use_robot_orientation is true (the robot file's rpy [0.0, 0.0, 0.0] rad would be used)"),
+        (dict(use_robot_orientation=False, orientation=Quaternion(w=0.0)), "orientation"),
         (dict(alpha=1e-5), "alpha: 1e-05 m over the region"),
         (dict(max_tension=-3.0), "max_tension"),
     ],
@@ -260,19 +270,22 @@ def test_cross_section_certify_matches_the_core(running, robot):
     req = section_request(alpha=0.1)
     req.certify = True
     response = running.call(ComputeCrossSection, "compute_cross_section", req)
-    assert response.success and response.poses_certifiable == sum(p.inside for p in response.points)
+    border = response.border
+    assert response.success and response.poses_certifiable == sum(border.inside)
+    assert len(border.certified) == len(border.certificate_h) == len(border.certificate_r1) == len(border.x)
     assert response.poses_certified > 0.8 * response.poses_certifiable
     core = cross_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0),
                                                conditions=("tension", "ground")))
     checked = 0
-    for k, point in enumerate(response.points):
-        if not point.inside:
-            assert not point.certified and math.isnan(point.certificate_h)
+    for k, inside in enumerate(border.inside):
+        if not inside:
+            assert not border.certified[k] and math.isnan(border.certificate_h[k])
             continue
-        assert point.certified == (point.certificate_h <= 0.5)
+        assert border.certified[k] == (border.certificate_h[k] <= 0.5)
         if checked < 5 and core.own_solution[k]:
             c = certify(robot, (core.x[k], core.y[k], 2.0), rpy_to_matrix(core.rpy), core.solutions[k])
-            assert c.certified == point.certified and c.h == pytest.approx(point.certificate_h, rel=1e-9)
+            assert c.certified == border.certified[k] and c.h == pytest.approx(border.certificate_h[k], rel=1e-9)
+            assert c.r0 == pytest.approx(border.certificate_r0[k], rel=1e-9)
             checked += 1
     assert checked == 5
 

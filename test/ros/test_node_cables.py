@@ -1,6 +1,7 @@
 """The node on an 8-cable robot (interface version 0.2.0: per-cable arrays of the
-robot's n values): solve_ik, check_pose with a seed, check_path, solve_fk, a
-cross-section and the stream's JointState, each against the core."""
+robot's n values) and on a 4-cable crane (0.3.0: the orientations its free
+angles reach): solve_ik, check_pose, check_path, solve_fk, a cross-section and
+the stream's JointState, each against the core."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from test.support.ros_fixtures import Running
 
 from cdpr_workspace import solve_ik  # noqa: E402
 from cdpr_workspace.model.conditions import Limits  # noqa: E402
+from cdpr_workspace.model.pose import rpy_to_matrix  # noqa: E402
 from cdpr_workspace.model.robot import load_robot, share_file  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 from cdpr_workspace_msgs.msg import IKSolution  # noqa: E402
@@ -81,3 +83,116 @@ def test_stream_setpoints_name_eight_cables(running, cogiro):
     assert len(answers) == 5 and all(a.reachable for a in answers)
     assert setpoints and setpoints[0].name == [f"cable_{i}" for i in range(1, 9)]
     assert len(setpoints[-1].position) == 8
+
+
+# -- a crane: MARIONET-CRANE on 4 of its winches (interface 0.3.0: orientations) --
+
+CRANE = share_file("config", "marionet_crane_4.yaml")
+YAW = -0.5  # rad, the crane file's imposed yaw
+
+
+def _yaw(angle):
+    return (0.0, 0.0, float(np.sin(angle / 2)), float(np.cos(angle / 2)))
+
+
+@pytest.fixture(scope="module")
+def crane():
+    return load_robot(CRANE)
+
+
+@pytest.fixture(scope="module")
+def crane_node():
+    r = Running({"compute_on_start": False, "robot_file": str(CRANE)}, name="cdpr_crane")
+    yield r
+    r.stop()
+
+
+def test_a_crane_node_answers_the_ik_with_the_free_angles_solved(crane_node, crane):
+    response = crane_node.call(SolveIK, "solve_ik", SolveIK.Request(pose=pose(3.0, 8.0, 2.0, _yaw(YAW))))
+    assert response.success and response.robot == crane.name
+    (sol,) = response.solutions
+    (core,) = solve_ik(crane, [3.0, 8.0, 2.0], (0.0, 0.0, YAW))
+    assert len(sol.rest_length) == 4
+    np.testing.assert_allclose(sol.rest_length, core.rest_length, rtol=1e-12)
+    np.testing.assert_allclose(sol.rpy, core.rpy, atol=1e-12)
+    assert sol.rpy[2] == pytest.approx(YAW, abs=1e-12) and abs(sol.rpy[0]) + abs(sol.rpy[1]) > 1e-4
+    check = crane_node.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(3.0, 8.0, 2.0, _yaw(YAW))))
+    assert check.reachable and list(check.solution.rpy) == list(sol.rpy)
+    every = crane_node.call(SolveIK, "solve_ik", SolveIK.Request(pose=pose(3.0, 8.0, 2.0, _yaw(YAW)),
+                                                                  all_solutions=True))
+    assert not every.success and every.message.startswith("all_solutions: ") and "crane" in every.message
+
+
+def test_a_crane_node_path_reports_the_orientation_of_each_waypoint(crane_node, crane):
+    from cdpr_workspace.reach.path import PathRequest, check_path
+
+    xs = [3.0, 2.0, 1.0]
+    response = crane_node.call(CheckPath, "check_path", CheckPath.Request(
+        poses=[pose(x, 8.0, 2.0, _yaw(YAW)) for x in xs], conditions=["tension", "ground"]))
+    assert response.success and response.reachable, response.message
+    core = check_path(crane, PathRequest(np.c_[xs, [8.0] * 3, [2.0] * 3], np.array([rpy_to_matrix((0, 0, YAW))] * 3),
+                                         conditions=("tension", "ground")))
+    for k in range(3):
+        np.testing.assert_allclose([response.roll[k], response.pitch[k], response.yaw[k]], core.solution(k).rpy,
+                                   atol=1e-12)
+        np.testing.assert_allclose(response.rest_length[4 * k:4 * k + 4], core.y[k, :, 2], rtol=1e-12)
+    assert response.yaw[2] == pytest.approx(YAW, abs=1e-12)
+
+
+def test_a_crane_node_section_carries_each_poses_orientation(crane_node, crane):
+    """The node's default orientation is the robot file's (its yaw -0.5 rad):
+    the same section as offline, each pose's orientation where it has a
+    solution of its own and NaN elsewhere; certify is refused with the reason."""
+    response = crane_node.call(ComputeCrossSection, "compute_cross_section",
+                               ComputeCrossSection.Request(alpha=0.1, conditions=["tension", "ground"]),
+                               timeout=120.0)
+    assert response.success, response.message
+    assert response.rpy[2] == pytest.approx(YAW)
+    core = cross_section(crane, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0),
+                                               rotation=rpy_to_matrix((0.0, 0.0, YAW)), conditions=("tension", "ground")))
+    border = response.border
+    np.testing.assert_array_equal(border.x, core.x)
+    assert list(border.condition) == list(core.condition)
+    got = np.c_[border.roll, border.pitch, border.yaw]
+    own = core.own_solution
+    assert own.sum() > 50 and np.isnan(got[~own]).all()
+    np.testing.assert_array_equal(got[own], core.orientation[own])
+    assert response.area == pytest.approx(core.polygons.area, rel=1e-12)
+    refused = crane_node.call(ComputeCrossSection, "compute_cross_section",
+                              ComputeCrossSection.Request(alpha=0.1, certify=True))
+    assert not refused.success and refused.message.startswith("certify: not available yet for a robot of 4")
+
+
+def test_a_crane_node_streams_setpoints_and_solves_its_fk(crane_node, crane):
+    answers, setpoints = _stream(crane_node, [stamped(3.0 - 0.05 * k, 8.0, 2.0, _yaw(YAW)) for k in range(4)])
+    assert len(answers) == 4 and all(a.reachable for a in answers)
+    assert setpoints[0].name == [f"cable_{i}" for i in range(1, 5)]
+    (core,) = solve_ik(crane, [3.0 - 0.05 * 3, 8.0, 2.0], (0.0, 0.0, YAW))
+    np.testing.assert_allclose(answers[-1].solution.rpy, core.rpy, atol=1e-7)
+    np.testing.assert_allclose(answers[-1].solution.rest_length, core.rest_length, rtol=1e-7)
+    fk = crane_node.call(SolveFK, "solve_fk", SolveFK.Request(rest_length=core.rest_length.tolist()))
+    assert fk.success, fk.message
+    got = fk.solutions[0]
+    np.testing.assert_allclose([got.pose.position.x, got.pose.position.y, got.pose.position.z],
+                               [2.85, 8.0, 2.0], atol=1e-8)
+    np.testing.assert_allclose(got.rpy, core.rpy, atol=1e-8)
+
+
+@pytest.mark.parametrize("argv", [["ik", "--position", "3", "8", "2", "--rpy", "0", "0", str(YAW)],
+                                  ["section", "--alpha", "0.1", "--conditions", "tension,ground"]])
+def test_call_on_a_crane_prints_the_offline_json(crane_node, argv):
+    """``call`` to the crane's node prints what the offline command on its robot
+    file prints (the section with the file's orientation on both sides), with
+    each pose's and solution's rpy."""
+    from test.ros.test_node import _differences
+    from test.support.processes import cli_json
+
+    code, online, err = cli_json("call", *argv, "--node", f"/{crane_node.name}")
+    assert code == 0, err
+    code, offline, err = cli_json(*argv, "--robot", str(CRANE))
+    assert code == 0, err
+    differences = _differences(online, offline)
+    assert not differences, "\n".join(differences[:40])
+    rpys = [s["rpy"] for s in offline.get("solutions", [])] + [p["rpy"] for p in offline.get("points", [])
+                                                                if "rpy" in p]
+    assert len(rpys) >= 1 and all(r[2] == pytest.approx(YAW, abs=1e-9) for r in rpys)

@@ -65,7 +65,7 @@ def test_action_gives_feedback_during_a_1cm_section(running, robot):
     # feedback messages during the computation (0.5 s margin for a loaded machine).
     times = [t for t, _ in call.feedback]
     assert max(b - a for a, b in zip(times, times[1:])) < 1.0
-    assert len(result.points) == call.feedback[-1][1].border_poses
+    assert len(result.border.x) == call.feedback[-1][1].border_poses
 
 
 def test_action_certify_reports_its_phase(running):
@@ -78,7 +78,7 @@ def test_action_certify_reports_its_phase(running):
         call.destroy()
     result = answer.result
     assert answer.status == 4 and result.success
-    assert result.poses_certifiable == sum(p.inside for p in result.points) and result.poses_certified > 0
+    assert result.poses_certifiable == sum(result.border.inside) and result.poses_certified > 0
     phases = [f.phase for _, f in call.feedback]
     assert "certify" in phases and phases.index("certify") > phases.index("done")
 
@@ -98,7 +98,7 @@ def test_cancel_stops_the_section_and_returns_what_was_computed(running):
     result = answer.result
     assert answer.status == 5  # STATUS_CANCELED
     assert result.success and result.truncated and result.truncated_reason == CANCELED
-    assert len(result.points) > 0 and result.poses_solved > 0
+    assert len(result.border.x) > 0 and result.poses_solved > 0
     assert result.seconds < 5.0, "the propagation ran on after the cancel"
     # The requirement is 0.2 s for the propagation to stop (bench/bench_actions.py
     # measures it: 79 ms median).  Here the latency also holds converting the
@@ -132,7 +132,7 @@ def test_service_and_action_give_the_same_border(running):
         by_action = call.wait().result
     finally:
         call.destroy()
-    assert [(p.x, p.y, p.condition) for p in by_service.points] == [(p.x, p.y, p.condition) for p in by_action.points]
+    assert by_service.border == by_action.border
     assert by_service.area == pytest.approx(by_action.area, rel=1e-12)
 
 
@@ -219,7 +219,7 @@ def test_section_threads_is_a_live_parameter_checked_against_numba_pool(live):
         finally:
             call.destroy()
         assert done.success, done.message
-        borders.append(sorted((p.x, p.y, p.inside, p.condition) for p in done.points))
+        borders.append(sorted(zip(done.border.x, done.border.y, done.border.inside, done.border.condition)))
     assert running.node.settings.section_threads == numba.config.NUMBA_NUM_THREADS
     assert borders[0] == borders[1]
     [bad] = set_parameters(running, section_threads=numba.config.NUMBA_NUM_THREADS + 1)

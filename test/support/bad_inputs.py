@@ -281,6 +281,7 @@ def service_request(entry: BadInput) -> tuple[type, object]:
         req.use_robot_altitude = False
         req.altitude = float(r["altitude"])
     if "orientation" in r:
+        req.use_robot_orientation = False
         req.orientation.x, req.orientation.y, req.orientation.z, req.orientation.w = map(float, r["orientation"])
     for name in ("max_tension", "time_budget", "min_rest_length", "max_rest_length"):
         if name in r:

@@ -59,6 +59,7 @@ def section_request(draw):
     req.altitude = draw(st.one_of(st.floats(-5.0, 8.0), st.floats(1.0, 4.0), nasty))
     req.start_x, req.start_y = draw(st.tuples(st.one_of(st.floats(0.0, 4.0), nasty),
                                               st.one_of(st.floats(4.0, 12.0), nasty)))
+    req.use_robot_orientation = draw(st.sampled_from([True, False, False]))
     req.orientation.x, req.orientation.y, req.orientation.z, req.orientation.w = draw(
         st.one_of(st.just((0.0, 0.0, 0.0, 1.0)), st.just((0.0, 0.0, 0.0, 1.0)), quaternion))
     req.alpha = draw(st.one_of(st.sampled_from([0.0, 0.05, 0.1, 0.2, 0.5]), st.sampled_from([0.02, 0.1]),
@@ -95,5 +96,5 @@ def check_answer(service: str, response) -> str:
             assert s.residual < 1e-8 and min(s.fx) > 0 and min(s.rest_length) > 0
         return "solved" if response.solutions else "no_solution"
     assert response.poses_solved <= 3001  # the fuzzing node's pose budget (+ the start pose)
-    assert all(p.condition in set(NAMES) | {"none"} for p in response.points)
+    assert all(c in set(NAMES) | {"none"} for c in response.border.condition)
     return "truncated" if response.truncated else "computed"
