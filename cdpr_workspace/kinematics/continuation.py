@@ -27,8 +27,8 @@ class RobotData(NamedTuple):
     winches: np.ndarray  # (n, 3) cable exit points A_i, world frame [m]
     attachments: np.ndarray  # (n, 3) attachment points b_i, platform frame [m]
     platform_weight: float  # [N]
-    cable_weight: float  # w, per unit of unstrained length [N/m]
-    stiffness: float  # EA [N]
+    cable_weight: np.ndarray  # (n,) w_i, per unit of unstrained length [N/m]
+    stiffness: np.ndarray  # (n,) E_i A_i [N]
     tolerance: float  # Newton's stop: largest scaled residual
     max_iterations: int
     stall_after: int  # give up from this iteration on when the residual stops halving (< 0: never)
@@ -64,7 +64,7 @@ def kernel_model(robot: Robot, max_iterations: int = MAX_ITERATIONS, stall_after
 def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> RobotData:
     scales = Scales.of(robot)
     return RobotData(np.ascontiguousarray(robot.winches), np.ascontiguousarray(robot.attachments),
-                     robot.platform_weight, robot.cable_weight, robot.stiffness, TOLERANCE, int(max_iterations),
+                     robot.platform_weight, robot.cable_weights, robot.stiffnesses, TOLERANCE, int(max_iterations),
                      int(stall_after), MAX_LOG_STEP, scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE,
                      robot.escape_rest_ratio, robot.escape_fx_fraction, *distribution_limits(robot),
                      np.array(robot.free_angles, dtype=np.int64))

@@ -197,10 +197,10 @@ def cable_terms(model, y, z_b, residual, out):
     winches, w, ea = model.winches, model.cable_weight, model.stiffness
     for i in range(winches.shape[0]):
         fx, fz, l0 = y[i, 0], y[i, 1], y[i, 2]
-        out[0, i] = math.hypot(fx, fz - w * l0)
+        out[0, i] = math.hypot(fx, fz - w[i] * l0)
         out[1, i] = math.hypot(fx, fz)
-        out[2, i] = min_tension_scalar(fx, fz, l0, w)
-        out[3, i] = winches[i, 2] + lowest_point_scalar(fx, fz, l0, w, ea, z_b[i])
+        out[2, i] = min_tension_scalar(fx, fz, l0, w[i])
+        out[3, i] = winches[i, 2] + lowest_point_scalar(fx, fz, l0, w[i], ea[i], z_b[i])
         out[4, i] = residual
 
 
@@ -394,7 +394,7 @@ def _margin(model, code, limits, y, z_b):
     winches, w, ea = model.winches, model.cable_weight, model.stiffness
     lowest = np.empty(winches.shape[0])
     for i in range(winches.shape[0]):
-        lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i])
+        lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w[i], ea[i], z_b[i])
     return margin_of(code, y, lowest, w, limits)
 
 

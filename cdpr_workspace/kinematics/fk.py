@@ -108,7 +108,7 @@ def _residuals(robot: Robot, scales: Scales, base: np.ndarray, l0: np.ndarray, z
     fx = z[6:6 + n] * scales.force
     fz = z[6 + n:6 + 2 * n] * scales.force
     geometry = pose_geometry(robot, position[None], rotation)
-    c = cable.closure(fx, fz, l0, robot.cable_weight, robot.stiffness)
+    c = cable.closure(fx, fz, l0, robot.cable_weights, robot.stiffnesses)
     m_fx, m_fz = wrench_columns(geometry)
     eq = m_fx[0] @ fx + m_fz[0] @ fz
     eq[2] -= robot.platform_weight
@@ -280,11 +280,11 @@ def solve_fk(robot: Robot, rest_lengths, guess_position=None, guess_orientation=
 def _fast_solution(robot: Robot, position, rotation, y, residual, condition) -> FKSolution:
     """An FKSolution from the compiled Newton's own residual and condition number."""
     fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
-    w = robot.cable_weight
+    w = robot.cable_weights
     z_b = position[2] + (rotation @ robot.attachments.T)[2] - robot.winches[:, 2]
     q = {"tension_at_winch": cable.tension_at_winch(fx, fz, l0, w),
          "tension_at_platform": cable.tension_at_platform(fx, fz),
-         "lowest_point_z": robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, robot.stiffness, z_b)}
+         "lowest_point_z": robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, robot.stiffnesses, z_b)}
     escaped = bool(escape_margin(robot, pose_geometry(robot, position[None], rotation), y[None])[0] > 0.0)
     return FKSolution(position=position, rotation=rotation, fx=fx.copy(), fz=fz.copy(), rest_length=l0.copy(),
                       tension_at_winch=q["tension_at_winch"], residual=float(residual),
@@ -301,7 +301,7 @@ def _solution(robot: Robot, position, rotation, y) -> FKSolution:
     flags = solution_flags(robot, q, condition[0], bool(escape_margin(robot, geometry, y[None])[0] > 0.0))
     return FKSolution(
         position=position, rotation=rotation, fx=y[:, 0].copy(), fz=y[:, 1].copy(), rest_length=y[:, 2].copy(),
-        tension_at_winch=cable.tension_at_winch(y[:, 0], y[:, 1], y[:, 2], robot.cable_weight),
+        tension_at_winch=cable.tension_at_winch(y[:, 0], y[:, 1], y[:, 2], robot.cable_weights),
         residual=float(scaled_residual(robot, closure, equilibrium)[0]),
         condition_number=float(condition[0]), flags=tuple(flags),
     )

@@ -81,7 +81,7 @@ def _residual(model, l0, position, rotation, fx, fz, f, cl, geo, lever):
     for i in range(n):
         if not fx[i] > 0.0:
             return math.nan
-        r = closure_scalar(fx[i], fz[i], l0[i], w, ea)
+        r = closure_scalar(fx[i], fz[i], l0[i], w[i], ea[i])
         for j in range(7):
             cl[j, i] = r[j]
         f[i] += r[0] / l_s

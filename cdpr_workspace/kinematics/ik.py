@@ -130,8 +130,8 @@ def residual(robot: Robot, geometry: Geometry, y: np.ndarray, w=None, ea=None):
 
     Returns (closure (n, 6, 2) [m], equilibrium (n, 6) [N, N m]).
     """
-    w = robot.cable_weight if w is None else w
-    ea = robot.stiffness if ea is None else ea
+    w = robot.cable_weights if w is None else w
+    ea = robot.stiffnesses if ea is None else ea
     c = cable.closure(y[..., FX], y[..., FZ], y[..., L0], w, ea)
     m_fx, m_fz = wrench_columns(geometry)
     closure_residual = np.stack([c.x - geometry.x_b, c.z - geometry.z_b], axis=-1)
@@ -152,8 +152,8 @@ def jacobian(robot: Robot, geometry: Geometry, y: np.ndarray, w=None, ea=None) -
     """Full Jacobian of the 2c + 6 equations in the 3c unknowns of c cables,
     shape (n, 2c + 6, 3c) (18 x 18 for six cables), rows (x_1, z_1, ..., x_c,
     z_c, 6 wrench components), columns (fx_1, fz_1, L0_1, ..., fx_c, fz_c, L0_c)."""
-    w = robot.cable_weight if w is None else w
-    ea = robot.stiffness if ea is None else ea
+    w = robot.cable_weights if w is None else w
+    ea = robot.stiffnesses if ea is None else ea
     c = cable.closure(y[..., FX], y[..., FZ], y[..., L0], w, ea)
     dx, dz = c.dx, c.dz
     m_fx, m_fz = wrench_columns(geometry)
@@ -181,7 +181,7 @@ def condition_number(robot: Robot, geometry: Geometry, y: np.ndarray):
     m_fx, m_fz = wrench_columns(geometry)
     y = np.ascontiguousarray(y, dtype=float).reshape(-1, robot.n_cables, 3)
     cond, sign = np.empty(len(y)), np.empty(len(y))
-    _kernel.condition_batch(m_fx, m_fz, y, robot.cable_weight, robot.stiffness,
+    _kernel.condition_batch(m_fx, m_fz, y, robot.cable_weights, robot.stiffnesses,
                             scales.force, scales.moment, scales.length, cond, sign)
     return cond, sign
 
@@ -226,8 +226,8 @@ def newton(
     *,
     max_iterations: int = 25,
     tolerance: float = TOLERANCE,
-    w: float | None = None,
-    ea: float | None = None,
+    w: float | np.ndarray | None = None,
+    ea: float | np.ndarray | None = None,
     stall_after: int | None = None,
     backtracks: int = 0,
 ) -> NewtonResult:
@@ -241,15 +241,15 @@ def newton(
     ``backtracks`` > 0 (for seeds far from a solution), a step that does not lower
     the largest scaled residual is halved, up to that many times; seeded by a
     close neighbour, full steps are what follows a slack cable onto its long
-    branch, so the default is 0.  ``w``, ``ea`` override the robot's cable weight
-    per metre [N/m] and stiffness [N] (continuation).  ``stall_after``: from that
+    branch, so the default is 0.  ``w``, ``ea`` override the robot's cable weights
+    per metre [N/m] and stiffnesses [N], one for all or one per cable (continuation).  ``stall_after``: from that
     iteration on, a pose whose residual did not at least halve in the last
     iteration is given up (Newton seeded by a close neighbour converges
     quadratically or not at all).
     """
     scales = Scales.of(robot)
-    w = robot.cable_weight if w is None else float(w)
-    ea = robot.stiffness if ea is None else float(ea)
+    w = robot.cable_weights if w is None else np.broadcast_to(np.asarray(w, dtype=float), (robot.n_cables,)).copy()
+    ea = robot.stiffnesses if ea is None else np.broadcast_to(np.asarray(ea, dtype=float), (robot.n_cables,)).copy()
     y = np.array(y0, dtype=float).reshape(-1, robot.n_cables, 3)
     n = y.shape[0]
     m_fx, m_fz = wrench_columns(geometry)
@@ -361,7 +361,7 @@ def continuation(
     spent in total).  ``start`` is not smaller because dx/dfx loses its digits
     to cancellation when w L0 / fx drops below about 1e-6.
     """
-    w, ea = robot.cable_weight, robot.stiffness
+    w, ea = robot.cable_weights, robot.stiffnesses
     lam, factor = start, 10.0
     y = y_start.copy()
     total = 0
@@ -501,7 +501,7 @@ class IKSolution:
 
 def cable_quantities(robot: Robot, geometry: Geometry, y: np.ndarray) -> dict[str, np.ndarray]:
     """Tensions at both ends and lowest-point altitudes (world) of solutions y (n, 6, 3)."""
-    w, ea = robot.cable_weight, robot.stiffness
+    w, ea = robot.cable_weights, robot.stiffnesses
     fx, fz, l0 = y[..., FX], y[..., FZ], y[..., L0]
     return {
         "tension_at_winch": cable.tension_at_winch(fx, fz, l0, w),

@@ -74,7 +74,7 @@ def evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl,
     worst = 0.0
     n = fx.shape[0]
     for i in range(n):
-        r = closure_scalar(fx[i], fz[i], l0[i], w, ea)
+        r = closure_scalar(fx[i], fz[i], l0[i], w[i], ea[i])
         for j in range(7):
             cl[j, i] = r[j]
         e = max(abs(r[0] - x_b[i]), abs(r[1] - z_b[i])) / l_s
@@ -373,7 +373,7 @@ def soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m):
     ``g`` (3n, 3) receive the margins and their gradients."""
     low = math.inf
     for i in range(fx.shape[0]):
-        a, b, c = cable_margins(fx[i], fz[i], l0[i], w, t_max, f_lo, g, 3 * i)
+        a, b, c = cable_margins(fx[i], fz[i], l0[i], w[i], t_max, f_lo, g, 3 * i)
         m[3 * i], m[3 * i + 1], m[3 * i + 2] = a, b, c
         low = min(low, a, b, c)
     total = 0.0
@@ -730,7 +730,7 @@ def condition_batch(m_fx, m_fz, y, w, ea, f_s, m_s, l_s, condition, sign):
     cl = ws[12]
     for p in range(y.shape[0]):
         for i in range(n):
-            r = closure_scalar(y[p, i, 0], y[p, i, 1], y[p, i, 2], w, ea)
+            r = closure_scalar(y[p, i, 0], y[p, i, 1], y[p, i, 2], w[i], ea[i])
             for j in range(7):
                 cl[j, i] = r[j]
         condition[p], sign[p] = condition_of(cl, m_fx[p], m_fz[p], f_s, m_s, l_s, ws)

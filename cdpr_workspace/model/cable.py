@@ -150,7 +150,9 @@ def _lowest_many(fx, fz, l0, w, ea, z_b, out):
 
 def _flat(*values):
     arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values))
-    return arrays[0].shape, [np.ascontiguousarray(a).ravel() for a in arrays]
+    # Copies: a broadcast array is a read-only view (per-cable weights, (n,),
+    # broadcast against (poses, n)), which the kernels must not be handed.
+    return arrays[0].shape, [np.array(a, order="C").ravel() for a in arrays]
 
 
 def closure(fx, fz, rest_length, w, ea) -> Closure:

@@ -96,7 +96,7 @@ class Solutions:
 
     @classmethod
     def of(cls, robot: Robot, positions: np.ndarray, y: np.ndarray, z_b: np.ndarray) -> "Solutions":
-        w, ea = robot.cable_weight, robot.stiffness
+        w, ea = robot.cable_weights, robot.stiffnesses
         fx, fz, l0 = y[..., 0], y[..., 1], y[..., 2]
         return cls(
             positions,
@@ -151,7 +151,7 @@ def margin_of(code, y, lowest_z, w, limits):
     if code == 1:  # largest tension over the limit, as a fraction of the limit
         worst = 0.0
         for i in range(lowest_z.shape[0]):
-            worst = max(worst, max_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w))
+            worst = max(worst, max_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w[i]))
         return worst / limits[0] - 1.0
     if code == 2:  # depth of the lowest cable point below the ground [m]
         lowest = math.inf
@@ -163,7 +163,7 @@ def margin_of(code, y, lowest_z, w, limits):
             return -math.inf
         least = math.inf
         for i in range(lowest_z.shape[0]):
-            least = min(least, min_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w))
+            least = min(least, min_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w[i]))
         return 1.0 - least / limits[2]
     if code == 4:  # largest excursion of a rest length out of its bounds [m]
         margin = -math.inf
@@ -189,7 +189,8 @@ def violated_bits(codes, limits, y, winches, w, ea, z_b):
         if codes[k] == 2:
             lowest = math.inf
             for i in range(winches.shape[0]):
-                lowest = min(lowest, winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w, ea, z_b[i]))
+                lowest = min(lowest, winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w[i], ea[i],
+                                                                         z_b[i]))
             margin = limits[1] - lowest
         else:  # (margin_of reads lowest_z for the ground alone)
             margin = margin_of(codes[k], y, z_b, w, limits) if codes[k] > 0 else -math.inf
@@ -241,7 +242,7 @@ def _margin(name: str):
         y = np.ascontiguousarray(s.y, dtype=float).reshape(-1, robot.n_cables, 3)
         out = np.empty(len(y))
         _margins_many(code, y, np.ascontiguousarray(s.lowest_point_z, dtype=float).reshape(-1, robot.n_cables),
-                      robot.cable_weight, limits_vector(robot, limits), out)
+                      robot.cable_weights, limits_vector(robot, limits), out)
         return out
 
     margin.__name__ = f"_{name}_margin"

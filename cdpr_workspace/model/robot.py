@@ -38,8 +38,10 @@ _PACKAGE_DIR = Path(__file__).resolve().parents[1]  # cdpr_workspace/
 #: Keys of a robot file, per mapping.
 KEYS = {
     "": ("name", "length_unit", "winches", "attachments", "cable", "platform", "ground_altitude", "gravity",
-         "cross_section", "escape_bound"),
+         "cross_section", "escape_bound", "cables"),
     "cable": ("young_modulus", "diameter", "linear_density", "max_tension"),
+    #: One entry per cable (optional), each key overriding the cable block's.
+    "cables": ("young_modulus", "diameter", "linear_density"),
     "platform": ("mass",),
     "cross_section": ("altitude", "rpy", "start"),
     "escape_bound": ("rest_length_ratio", "fx_fraction"),
@@ -118,12 +120,18 @@ class Robot:
     escape_rest_ratio: float = ESCAPE_REST_RATIO
     escape_fx_fraction: float = ESCAPE_FX_FRACTION
     source: str = ""
+    #: Per-cable (n, 3) young_modulus [Pa], diameter [m], linear_density
+    #: [kg/m] when the file's ``cables`` gives them (a cable the list does not
+    #: change keeps the cable block's); None: every cable is the cable block's.
+    per_cable: np.ndarray | None = None
     #: Whether the file gave a cross_section (else altitude 0 and start (0, 0)
     #: are placeholders, which a section must not use silently).
     has_section: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("winches", "attachments"):
+        for name in ("winches", "attachments", "per_cable"):
+            if getattr(self, name) is None:
+                continue
             array = np.array(getattr(self, name), dtype=float)
             array.setflags(write=False)
             object.__setattr__(self, name, array)
@@ -162,7 +170,8 @@ class Robot:
 
     @property
     def cable_area(self) -> float:
-        """Cross-section area A0 of a cable [m^2]."""
+        """Cross-section area A0 of a cable of the cable block [m^2] (its
+        properties: per cable, cable_weights and stiffnesses)."""
         return math.pi * self.diameter**2 / 4.0
 
     @property
@@ -174,6 +183,29 @@ class Robot:
     def cable_weight(self) -> float:
         """Weight per unit unstrained length w = mu g [N/m]."""
         return self.linear_density * self.gravity
+
+    @property
+    def uniform_cables(self) -> bool:
+        """Every cable of the cable block's properties (no per-cable ones)."""
+        return self.per_cable is None
+
+    def _per_cable(self, k: int, uniform: float) -> np.ndarray:
+        if self.per_cable is None:
+            return np.full(self.n_cables, float(uniform))
+        return self.per_cable[:, k].copy()
+
+    @property
+    def cable_weights(self) -> np.ndarray:
+        """(n,) weight per unit unstrained length of each cable w_i = mu_i g [N/m]:
+        what every formula and kernel takes (cable_weight when uniform)."""
+        return self._per_cable(2, self.linear_density) * self.gravity
+
+    @property
+    def stiffnesses(self) -> np.ndarray:
+        """(n,) axial stiffness E_i A_i of each cable [N] (stiffness when uniform)."""
+        if self.per_cable is None:
+            return np.full(self.n_cables, self.stiffness)
+        return self.per_cable[:, 0] * (math.pi * self.per_cable[:, 1] ** 2 / 4.0)
 
     @property
     def platform_weight(self) -> float:
@@ -307,6 +339,7 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
         _fail("platform", platform, "a mapping with mass")
     altitude, rpy, start = _section(data, unit)
     escape = _escape_bound(data)
+    per_cable = _per_cable(data, cable, len(winches), unit, unit_name, source)
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str) or not name:
         _fail("name", name, "a non-empty string")
@@ -329,10 +362,41 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
         escape_rest_ratio=escape[0],
         escape_fx_fraction=escape[1],
         source=source,
+        per_cable=per_cable,
         has_section=isinstance(data.get("cross_section"), dict),
     )
     _check_physical(robot)
     return robot
+
+
+def _per_cable(data: dict, cable: dict, n: int, unit: float, unit_name: str, source: str) -> np.ndarray | None:
+    """(n, 3) young_modulus, diameter [m], linear_density of the file's
+    ``cables`` list (each key optional, the cable block's otherwise), or None."""
+    entries = data.get("cables")
+    if entries is None:
+        return None
+    if not isinstance(entries, list) or len(entries) != n:
+        _fail("cables", f"{len(entries)} entries" if isinstance(entries, list) else entries,
+              f"a list of {n} mappings (one per winch, in order; {{}} keeps the cable block's), each with some of "
+              f"{', '.join(KEYS['cables'])}")
+    rows = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            _fail(f"cables[{i}]", entry, f"a mapping with some of {', '.join(KEYS['cables'])} ({{}}: the cable "
+                  "block's)")
+        if "max_tension" in entry:
+            _fail(f"cables[{i}].max_tension", entry["max_tension"], "no per-cable tension limit: the tension "
+                  "condition has one limit, cable.max_tension (or a request's max_tension)")
+        check_keys(entry, KEYS["cables"], f"cables[{i}]", source)
+        merged = {**{k: cable[k] for k in KEYS["cables"] if k in cable}, **entry}
+        rows.append([_number(merged, "young_modulus", f"cables[{i}].young_modulus (Pa)", positive=True),
+                     _number(merged, "diameter", f"cables[{i}].diameter ({unit_name})", positive=True) * unit,
+                     _number(merged, "linear_density", f"cables[{i}].linear_density (kg/m)", positive=True)])
+    rows = np.array(rows)
+    block = [rows[:, 0] == _number(cable, "young_modulus", "cable.young_modulus (Pa)"),
+             rows[:, 1] == _number(cable, "diameter", "cable.diameter") * unit,
+             rows[:, 2] == _number(cable, "linear_density", "cable.linear_density (kg/m)")]
+    return None if np.all(block) else rows
 
 
 def _check_physical(robot: Robot) -> None:
@@ -345,6 +409,11 @@ def _check_physical(robot: Robot) -> None:
     for field, (lo, hi) in RANGES.items():
         if not lo <= values[field] <= hi:
             _fail(field, values[field], f"a value between {lo:g} and {hi:g} for a cable robot")
+    for i, row in enumerate(robot.per_cable if robot.per_cable is not None else ()):
+        for k, name in enumerate(("young_modulus (Pa)", "diameter (m)", "linear_density (kg/m)")):
+            lo, hi = RANGES[f"cable.{name}"]
+            if not lo <= row[k] <= hi:
+                _fail(f"cables[{i}].{name}", float(row[k]), f"a value between {lo:g} and {hi:g} for a cable robot")
     if robot.winches[:, 2].max() <= robot.ground_altitude:
         _fail("winches", "every winch at or below the ground", "a winch above the ground: cables pull towards "
               "their winches and the weight pulls down, so nothing could hold the platform up")

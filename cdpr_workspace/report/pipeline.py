@@ -68,6 +68,10 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
         raise InputError(f"certify: not available yet for a robot of {robot.n_cables} cables ({robot.name}); the "
                          "certificates cover six-cable robots (docs/method.md, section 11): ask for the section "
                          "without certify")
+    if (certify or cells) and not robot.uniform_cables:
+        raise InputError(f"certify: not available yet for a robot whose cables differ ({robot.name}'s robot file "
+                         "gives per-cable properties in cables): the certificates' enclosures take one cable "
+                         "weight and stiffness; ask for the section without certify")
     started = time.monotonic()
     deadline = None if request.time_budget is None else started + request.time_budget
     section = cross_section(robot, request, progress=progress, cancel=cancel)

@@ -160,7 +160,7 @@ def write_csv(section: CrossSection, robot: Robot, path: str | Path) -> Path:
     cells for a pose without a solution of its own (singular, no_solution: the
     solution it was tried from is a neighbour's, not its own); a crane's
     (3 to 5 cables) then the platform's roll, pitch, yaw [rad] there."""
-    w = robot.cable_weight
+    w = robot.cable_weights
     header = ["x_m", "y_m", "status", "condition", "violated"]
     for name, unit in (("fx", "N"), ("fz", "N"), ("rest_length", "m"), ("tension_at_winch", "N")):
         header += [f"{name}_{i + 1}_{unit}" for i in range(robot.n_cables)]

@@ -691,7 +691,7 @@ class _Propagation:
         max_l = np.zeros(self.robot.n_cables)
         if np.any(inside):
             s = solutions[inside]
-            w = self.robot.cable_weight
+            w = self.robot.cable_weights
             max_t = tension_at_winch(s[..., 0], s[..., 1], s[..., 2], w).max(axis=0)
             max_l = s[..., 2].max(axis=0)
         # Poses at the bounding region mean the border was cut there.
