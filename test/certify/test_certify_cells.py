@@ -87,8 +87,8 @@ def test_a_cell_at_a_fold_is_not_certified(robot):
 
 
 def _lowest(robot, y, z_b):
-    return robot.winches[:, 2] + cable.lowest_point(y[:, 0], y[:, 1], y[:, 2], robot.cable_weight,
-                                                    robot.stiffness, z_b)
+    return robot.winches[:, 2] + cable.lowest_point(y[:, 0], y[:, 1], y[:, 2], robot.cable_weights,
+                                                    robot.stiffnesses, z_b)
 
 
 @pytest.mark.parametrize("code", [1, 2, 3, 4])
@@ -112,7 +112,7 @@ def test_margin_bounds_enclose_every_margin_in_the_box(robot, code):
             assert bounds[0] <= bounds[1]
             for _ in range(200):
                 y = rng.uniform(low, high)
-                m = margin_of(code, y, _lowest(robot, y, z_b), robot.cable_weight, limits)
+                m = margin_of(code, y, _lowest(robot, y, z_b), robot.cable_weights, limits)
                 assert bounds[0] <= m <= bounds[1], (code, width, m, bounds)
             decided += bounds[0] > 0 or bounds[1] < 0
     assert decided >= 1  # the bounds can decide a sign, not only contain
