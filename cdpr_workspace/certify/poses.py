@@ -20,6 +20,14 @@ R is the largest of 1e-2, 1e-3, ..., 1e-8 (and finally 2.5 eta) for which h <= 1
 holds.  The pose's geometry (cable chords, wrench matrix) is taken as computed
 in double precision: the certificate is for those 18 equations, whose
 coefficients carry a relative rounding of about 1e-16.
+
+A redundant robot (n > 6 cables) has 2n + 6 equations in 3n unknowns: its
+solutions at a pose form an (n - 6)-dimensional family.  The certified system
+is made square by n - 6 linear rows N^T (u - u0) = 0, N an orthonormal basis of
+the null space of J(u0) (family_basis): a true solution of the 2n + 6 equations
+lies within r0 of the reported one, which is what "in" needs, and it is the
+only one within r1 on that slice of the family.  The added rows are zero at u0
+and linear, so they add nothing to G(u0) nor to gamma.
 """
 
 from __future__ import annotations
@@ -33,7 +41,7 @@ import numpy as np
 
 from ..kinematics.ik import Scales, pose_geometry, wrench_columns
 from ..model.pose import rpy_to_matrix
-from ..model.robot import N_CABLES, Robot
+from ..model.robot import Robot
 
 #: Trial radii of the uniqueness ball, in scaled unknowns (largest first).
 RADII = tuple(10.0 ** -k for k in range(2, 9))
@@ -212,13 +220,16 @@ def closure_functions(third: bool = False, same_sign: bool = False, fast: bool =
 
 
 def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
-    """Kantorovich's certificate of the IK solution ``y0`` (6, 3) at the pose
-    (``position`` [m], ``rotation`` 3x3); see the module docstring."""
+    """Kantorovich's certificate of the IK solution ``y0`` (n, 3) at the pose
+    (``position`` [m], ``rotation`` 3x3); see the module docstring.  For a
+    redundant robot (n > 6) the system is made square by n - 6 rows fixing the
+    tension distribution: N^T (u - u0) = 0 (:func:`family_basis`)."""
     return _kantorovich(robot, *_system(robot, position, rotation, y0))
 
 
 def _system(robot: Robot, position, rotation, y0: np.ndarray):
-    """(y0, unknown scales, J(u0) as arb_mat, G(u0) as arb_mat), scaled."""
+    """(y0, unknown scales, J(u0) as arb_mat, G(u0) as arb_mat), scaled: the
+    2n + 6 equations, then for n > 6 the n - 6 rows of family_basis."""
     from flint import arb_mat
 
     arb, values, gradients, hessians = closure_functions()
@@ -231,9 +242,10 @@ def _system(robot: Robot, position, rotation, y0: np.ndarray):
     y0 = np.asarray(y0, dtype=float)
 
     # G(u0) and J(u0), scaled, in ball arithmetic.
-    g = arb_mat(18, 1)
-    jac = arb_mat(18, 18)
-    for i in range(N_CABLES):
+    n = robot.n_cables
+    g = arb_mat(3 * n, 1)
+    jac = arb_mat(3 * n, 3 * n)
+    for i in range(n):
         fx, fz, l0 = (arb(float(v)) for v in y0[i])
         x, z = values(fx, fz, l0, w, ea)
         g[2 * i, 0] = (x - arb(float(geometry.x_b[0, i]))) / l_s
@@ -245,13 +257,29 @@ def _system(robot: Robot, position, rotation, y0: np.ndarray):
     for k in range(6):
         row_scale = f_s if k < 3 else m_s
         total = arb(-robot.platform_weight) if k == 2 else arb(0)
-        for i in range(N_CABLES):
+        for i in range(n):
             a, b = arb(float(m_fx[k, i])), arb(float(m_fz[k, i]))
             total += a * arb(float(y0[i, 0])) + b * arb(float(y0[i, 1]))
-            jac[12 + k, 3 * i] = a * f_s / row_scale
-            jac[12 + k, 3 * i + 1] = b * f_s / row_scale
-        g[12 + k, 0] = total / row_scale
+            jac[2 * n + k, 3 * i] = a * f_s / row_scale
+            jac[2 * n + k, 3 * i + 1] = b * f_s / row_scale
+        g[2 * n + k, 0] = total / row_scale
+    if n > 6:  # rows N^T (u - u0) = 0: zero at u0, linear (no term in the Lipschitz bound)
+        basis = family_basis(np.array([[float(jac[r, c].mid()) for c in range(3 * n)] for r in range(2 * n + 6)]))
+        for r in range(n - 6):
+            for c in range(3 * n):
+                jac[2 * n + 6 + r, c] = arb(float(basis[c, r]))
     return y0, col, jac, g
+
+
+def family_basis(jacobian: np.ndarray) -> np.ndarray:
+    """(3n, n - 6) orthonormal basis N of the null space of the scaled (2n + 6)
+    x 3n Jacobian (floating point, from its SVD): the directions of the tension
+    distribution's family at u0.  The rows N^T (u - u0) = 0 fix the family
+    member; any fixed N works (their coefficients are exact numbers), and this
+    one makes the square Jacobian [J; N^T] as regular as J allows."""
+    rows, size = jacobian.shape
+    _, _, vt = np.linalg.svd(jacobian)
+    return vt[rows:].T.copy()
 
 
 def _norm(matrix) -> float:
@@ -295,7 +323,7 @@ def _hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius: float):
     about y0; None when the ball reaches fx <= 0 or L0 <= 0 or a derivative has
     no finite enclosure there."""
     blocks = []
-    for i in range(N_CABLES):
+    for i in range(len(y0)):
         balls = []
         for j in range(3):
             half = radius * float(col[j].mid())

@@ -64,10 +64,14 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
     certifications too); ``on_section`` and ``on_certificates`` are called as
     each phase ends, ``certify_progress`` and ``cells_progress`` with (done,
     total) as the certifications go."""
-    if (certify or cells) and robot.n_cables != 6:
+    if (certify or cells) and robot.n_cables < 6:
         raise InputError(f"certify: not available yet for a robot of {robot.n_cables} cables ({robot.name}); the "
-                         "certificates cover six-cable robots (docs/method.md, section 11): ask for the section "
-                         "without certify")
+                         "certificates cover robots of 6 to 12 cables (docs/method.md, section 11): ask for the "
+                         "section without certify")
+    if cells and robot.n_cables != 6:
+        raise InputError(f"certify_depth: the certified cells are not available yet for {robot.n_cables} cables "
+                         f"({robot.name}): the cells' Krawczyk test covers six-cable robots; certify the border "
+                         "poses alone (certify without certify_cells, --certify without --certify-depth)")
     if (certify or cells) and not robot.uniform_cables:
         raise InputError(f"certify: not available yet for a robot whose cables differ ({robot.name}'s robot file "
                          "gives per-cable properties in cables): the certificates' enclosures take one cable "

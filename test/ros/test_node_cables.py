@@ -78,6 +78,21 @@ def test_cross_section_service_matches_the_core(running, cogiro):
     assert len(response.max_tension_at_winch) == 8
 
 
+def test_the_node_certifies_the_border_poses_of_an_eight_cable_section(running, cogiro):
+    """certify on 8 cables (the tension distribution fixed by n - 6 rows,
+    docs/method.md, section 11): the core's certificates, pose for pose."""
+    from cdpr_workspace.report.pipeline import run_section
+
+    request = ComputeCrossSection.Request(alpha=0.2, conditions=["tension"], certify=True)
+    response = running.call(ComputeCrossSection, "compute_cross_section", request, timeout=120.0)
+    assert response.success, response.message
+    core = run_section(cogiro, SectionRequest(altitude=2.5, alpha=0.2, start=(7.5, 5.5), conditions=("tension",)),
+                       certify=True).certificates
+    assert response.poses_certifiable == core.summary.in_poses > 50
+    assert response.poses_certified == core.summary.in_poses_certified > 0.9 * core.summary.in_poses
+    assert list(response.border.certified) == [c is not None and c.certified for c in core.poses]
+
+
 def test_stream_setpoints_name_eight_cables(running, cogiro):
     answers, setpoints = _stream(running, [stamped(5.0 + 0.01 * k, 4.0, 2.5) for k in range(5)])
     assert len(answers) == 5 and all(a.reachable for a in answers)
