@@ -22,6 +22,13 @@ from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, S
 ROBOT = share_file("config", "cogiro_8.yaml")
 
 
+def _serving(robot_file, name):
+    """A node of its own serving ``robot_file`` (no start-up section)."""
+    r = Running({"compute_on_start": False, "robot_file": str(robot_file)}, name=name)
+    yield r
+    r.stop()
+
+
 @pytest.fixture(scope="module")
 def cogiro():
     return load_robot(ROBOT)
@@ -29,9 +36,7 @@ def cogiro():
 
 @pytest.fixture(scope="module")
 def running():
-    r = Running({"compute_on_start": False, "robot_file": str(ROBOT)}, name="cdpr_cables")
-    yield r
-    r.stop()
+    yield from _serving(ROBOT, "cdpr_cables")
 
 
 def test_solve_ik_and_check_pose_carry_eight_cables(running, cogiro):
@@ -117,9 +122,7 @@ def crane():
 
 @pytest.fixture(scope="module")
 def crane_node():
-    r = Running({"compute_on_start": False, "robot_file": str(CRANE)}, name="cdpr_crane")
-    yield r
-    r.stop()
+    yield from _serving(CRANE, "cdpr_crane")
 
 
 def test_a_crane_node_answers_the_ik_with_the_free_angles_solved(crane_node, crane):
