@@ -466,7 +466,8 @@ def fill_path_response(response, result):
         setattr(response, name, _doubles(values))
     if result.robot.free_angles:  # a crane: the orientations its waypoints' solutions stand at
         rpy = np.full((n, 3), np.nan)
-        rpy[result.reached] = [matrix_to_rpy(r) for r in result.rotations[result.reached]]
+        for k in np.flatnonzero(result.reached):
+            rpy[k] = matrix_to_rpy(result.rotations[k])
         response.roll, response.pitch, response.yaw = (_doubles(rpy[:, k]) for k in range(3))
     first = result.first_violation
     response.has_violation = first is not None

@@ -155,6 +155,11 @@ def test_a_crane_node_path_reports_the_orientation_of_each_waypoint(crane_node, 
                                    atol=1e-12)
         np.testing.assert_allclose(response.rest_length[4 * k:4 * k + 4], core.y[k, :, 2], rtol=1e-12)
     assert response.yaw[2] == pytest.approx(YAW, abs=1e-12)
+    # A path whose first waypoint has no solution: answered, each orientation absent.
+    far = crane_node.call(CheckPath, "check_path", CheckPath.Request(
+        poses=[pose(60.0, 8.0, 2.0, _yaw(YAW)), pose(61.0, 8.0, 2.0, _yaw(YAW))]))
+    assert far.success and not far.reachable and list(far.waypoint_reachable) == [False, False], far.message
+    assert len(far.roll) == 2 and np.isnan(far.roll).all() and np.isnan(far.yaw).all()
 
 
 def test_a_crane_node_section_carries_each_poses_orientation(crane_node, crane):
