@@ -394,7 +394,7 @@ def _per_cable(data: dict, cable: dict, n: int, unit: float, unit_name: str, sou
                      _number(merged, "linear_density", f"cables[{i}].linear_density (kg/m)", positive=True)])
     rows = np.array(rows)
     block = [rows[:, 0] == _number(cable, "young_modulus", "cable.young_modulus (Pa)"),
-             rows[:, 1] == _number(cable, "diameter", "cable.diameter") * unit,
+             rows[:, 1] == _number(cable, "diameter", f"cable.diameter ({unit_name})") * unit,
              rows[:, 2] == _number(cable, "linear_density", "cable.linear_density (kg/m)")]
     return None if np.all(block) else rows
 
