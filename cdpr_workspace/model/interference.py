@@ -8,8 +8,9 @@ A_i, L0_i at the platform point B_i) is
     P_i(s) = A_i + x_i(s) u_i + z_i(s) e_z,
 
 u_i the horizontal unit vector from A_i towards B_i, (x_i(s), z_i(s)) the
-closed-form profile of :func:`.cable.profile`, whose tangent is
-(fx, V(s)) (1/EA + 1/T(s)) with V(s) = fz + w (s - L0) and T = |(fx, V)|.
+closed-form profile of :func:`.cable.profile`, whose tangent
+(fx, V(s)) (1/EA + 1/T(s)), V(s) = fz + w (s - L0), T = |(fx, V)|, comes from
+the same closure's derivatives.
 
 The distance between two cables is min |P_i(s) - P_j(t)| over the rectangle
 [0, L0_i] x [0, L0_j]: the squared distance is sampled on a coarse grid of
@@ -48,18 +49,26 @@ class CableCurve:
     w: float
     ea: float
 
+    def at(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """(points (k, 3), tangents dP/ds (k, 3)) at unstrained arc coordinates
+        ``s`` (k,) [m], from one closure evaluation: the arc from A to s is a
+        cable of rest length s with vertical end force V(s) = fz + w (s - L0)
+        (cable.profile), so dP/ds = w d/dfz + d/dL0 of that closure."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        c = cable.closure(self.fx, self.fz + self.w * (s - self.rest_length), s, self.w, self.ea)
+        u = np.array([self.direction[0], self.direction[1], 0.0])
+        up = np.array([0.0, 0.0, 1.0])
+        points = self.winch + np.outer(c.x, u) + np.outer(c.z, up)
+        tangents = np.outer(self.w * c.x_fz + c.x_l, u) + np.outer(self.w * c.z_fz + c.z_l, up)
+        return points, tangents
+
     def points(self, s) -> np.ndarray:
         """(k, 3) points at unstrained arc coordinates ``s`` (k,) [m]."""
-        s = np.atleast_1d(np.asarray(s, dtype=float))
-        x, z = cable.profile(self.fx, self.fz, self.rest_length, self.w, self.ea, s)
-        return self.winch + np.outer(x, [self.direction[0], self.direction[1], 0.0]) + np.outer(z, [0.0, 0.0, 1.0])
+        return self.at(s)[0]
 
     def tangents(self, s) -> np.ndarray:
-        """(k, 3) dP/ds at ``s`` (k,): (fx u, V(s)) (1/EA + 1/T(s))."""
-        s = np.atleast_1d(np.asarray(s, dtype=float))
-        v = self.fz + self.w * (s - self.rest_length)
-        factor = 1.0 / self.ea + 1.0 / np.hypot(self.fx, v)
-        return np.c_[self.fx * factor * self.direction[0], self.fx * factor * self.direction[1], v * factor]
+        """(k, 3) dP/ds at ``s`` (k,)."""
+        return self.at(s)[1]
 
 
 def cable_curves(robot, position, rotation, y) -> list[CableCurve]:
@@ -106,8 +115,9 @@ def closest_points(a: CableCurve, b: CableCurve, samples: int = SAMPLES) -> Clos
     order = np.argsort(np.where(local, d2, np.inf), axis=None)[:CANDIDATES]
 
     def squared(q):
-        d = a.points(q[0])[0] - b.points(q[1])[0]
-        return float(d @ d), np.array([2.0 * d @ a.tangents(q[0])[0], -2.0 * d @ b.tangents(q[1])[0]])
+        (p, dp), (r, dr) = a.at(q[0]), b.at(q[1])
+        d = p[0] - r[0]
+        return float(d @ d), np.array([2.0 * d @ dp[0], -2.0 * d @ dr[0]])
 
     best = (np.inf, 0.0, 0.0)
     for flat in order:
