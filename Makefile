@@ -11,6 +11,7 @@ ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 CLOSURES := $(CURDIR)/cdpr_workspace/certify/_closure_cache.json
 WARM     := $(VENV)/.cdpr_numba_warm
 KERNELS  := $(wildcard cdpr_workspace/*/*kernel*.py) cdpr_workspace/model/cable.py cdpr_workspace/model/conditions.py \
+            cdpr_workspace/model/interference.py \
             cdpr_workspace/compiled/jit.py cdpr_workspace/warmup.py
 
 setup: $(STAMP) $(AOT) $(CLOSURES) $(WARM)
@@ -38,7 +39,7 @@ $(STAMP): requirements.txt setup.py package.xml $(wildcard msg_defs/*/*) msg_def
 # The kernels of the IK, the propagation and the polygons compiled ahead of time
 # (the command line's `ik` and one-thread `section` start without numba);
 # rebuilt when their sources change (cdpr_workspace ignores a stale one).
-$(AOT): $(STAMP) cdpr_workspace/model/cable.py cdpr_workspace/model/conditions.py \
+$(AOT): $(STAMP) cdpr_workspace/model/cable.py cdpr_workspace/model/conditions.py cdpr_workspace/model/interference.py \
         cdpr_workspace/kinematics/ik_kernel.py cdpr_workspace/kinematics/crane_kernel.py \
         cdpr_workspace/kinematics/continuation_kernel.py cdpr_workspace/section/propagation_kernel.py \
         cdpr_workspace/compiled/jit.py scripts/build_aot.py
@@ -52,7 +53,11 @@ $(CLOSURES): $(STAMP) cdpr_workspace/certify/poses.py
 
 # numba's on-disk cache filled with every signature a serving node uses (its
 # warm-up then loads them in about 2 s instead of compiling for 100 s).
+# The old cache goes first: its index checks each kernel's own source file,
+# not those of the kernels it calls from other modules (conditions.py calls
+# interference.py, the IK calls cable.py), so an edited callee would be stale.
 $(WARM): $(STAMP) $(KERNELS)
+	find $(CURDIR)/cdpr_workspace -name '*.nbi' -delete -o -name '*.nbc' -delete
 	$(PY) -m cdpr_workspace.warmup
 	touch $(WARM)
 

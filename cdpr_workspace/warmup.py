@@ -64,6 +64,10 @@ def warm_up(robot: Robot, seeds=None, conditions=("tension", "ground"), threads:
     from .section.border import SectionRequest, cross_section
 
     jit.materialize()
+    # Pose and path checks with interference too, whatever the node's defaults:
+    # its margin's batch kernel serves those that ask for it.  (Not the
+    # sections: the start pose may be out by interference, as on CoGiRo-size-8.)
+    checks = tuple(dict.fromkeys([*conditions, "interference"]))
     seeds = seeds if seeds is not None else SeedTable(robot)
     t0 = time.perf_counter()
     before = _counts()
@@ -83,17 +87,17 @@ def warm_up(robot: Robot, seeds=None, conditions=("tension", "ground"), threads:
     crane = bool(robot.free_angles)  # (its IK takes no seed and has no multi-start search)
     if not crane:
         step("solve_ik all", lambda: solve_ik(robot, start, rpy_to_matrix((0.0, 0.0, 0.1)), all_solutions=True))
-    step("check_pose", lambda: check_pose(robot, start, level, conditions, table=seeds))
+    step("check_pose", lambda: check_pose(robot, start, level, checks, table=seeds))
     if solutions and not crane:
-        step("check_pose seeded", lambda: check_pose(robot, start + 0.01, level, conditions,
+        step("check_pose seeded", lambda: check_pose(robot, start + 0.01, level, checks,
                                                      seed=solutions[0].unknowns, table=seeds))
     if solutions:
         rest = solutions[0].rest_length
         step("solve_fk", lambda: solve_fk(robot, rest, start + 0.005, level))
     path = np.array([start, start + [0.5, 0.0, 0.0], start + [1.0, 0.3, 0.0]])
     step("check_path", lambda: check_path(robot, PathRequest(positions=path, orientations=level,
-                                                             conditions=conditions), table=seeds))
-    follower = Follower(robot, conditions, table=seeds)
+                                                             conditions=checks), table=seeds))
+    follower = Follower(robot, checks, table=seeds)
     step("stream", lambda: [follower.query(p, level) for p in (start, start + 0.02)])
     for n in threads:
         if thread_pool.check(n) is None:

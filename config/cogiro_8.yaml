@@ -8,8 +8,15 @@
 # sides; the platform is a 1 m x 1 m x 0.5 m box whose two cables from each post
 # cross, one to a top corner and one to a bottom corner, as in CoGiRo's
 # "crossed" suspended arrangement, which holds the platform's orientation
-# better than cables to the nearest corners.  The cable is MARIONET-CRANE's (a
-# 4 mm steel rope) so that both robots compare cable for cable.
+# better than cables to the nearest corners.  Along each side of the frame the
+# two cables that cross each other (1 and 3, 4 and 6, 5 and 7, 8 and 2) go one
+# to a top and one to a bottom corner: the nearest pair is then 0.25-0.28 m
+# apart in the middle of the frame, and cables touch only on thin lines of
+# poses near the posts (the interference condition, docs/method.md section 12).
+# With both to top corners (this file before interface 0.4.0) they passed
+# within millimetres of each other at nearly every pose, and touched at the
+# symmetric ones.  The cable is MARIONET-CRANE's (a 4 mm steel rope) so that
+# both robots compare cable for cable.
 #
 # Units: every length in this file is in `length_unit`; other quantities SI.
 name: CoGiRo-size-8
@@ -28,12 +35,12 @@ winches:
 attachments:
   - [0.5, -0.5, 0.25]
   - [-0.5, 0.5, -0.25]
-  - [-0.5, -0.5, 0.25]
-  - [0.5, 0.5, -0.25]
+  - [-0.5, -0.5, -0.25]
+  - [0.5, 0.5, 0.25]
   - [-0.5, 0.5, 0.25]
   - [0.5, -0.5, -0.25]
-  - [0.5, 0.5, 0.25]
-  - [-0.5, -0.5, -0.25]
+  - [0.5, 0.5, -0.25]
+  - [-0.5, -0.5, 0.25]
 
 cable:
   young_modulus: 100.0e9    # Pa

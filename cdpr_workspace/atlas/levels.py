@@ -260,7 +260,7 @@ def in_poses(robot: Robot, request: AtlasRequest, xy: np.ndarray, z: float, rota
     idx = np.flatnonzero(regular & ~(escape_margin(robot, geometry, result.y) > 0.0))
     if idx.size:
         idx = idx[_meet_conditions(robot, request, Solutions.of(robot, positions[idx], result.y[idx],
-                                                                  geometry.z_b[idx]))]
+                                                                  geometry.take(idx)))]
     return xy[idx], result.y[idx]
 
 
@@ -287,7 +287,7 @@ def _crane_in_poses(robot: Robot, request: AtlasRequest, xy: np.ndarray, z: floa
     positions = np.c_[xy[keep], np.full(len(keep), z)]
     geometry = pose_geometry(robot, positions, np.array([rpy_to_matrix(s.rpy) for s in ys]))
     y = np.array([s.unknowns for s in ys])
-    inside = _meet_conditions(robot, request, Solutions.of(robot, positions, y, geometry.z_b))
+    inside = _meet_conditions(robot, request, Solutions.of(robot, positions, y, geometry))
     return xy[keep][inside], y[inside]
 
 

@@ -41,7 +41,8 @@ import numpy as np
 
 from ..compiled.jit import claim, kernel, prange
 from ..model.cable import lowest_point_scalar, min_tension_scalar
-from ..model.conditions import lowest_set_bit, margin_of, violated_bits
+from ..model.conditions import INTERFERENCE_CODE, lowest_set_bit, margin_of, violated_bits
+from ..model.interference import worst_pair
 from .crane_kernel import crane_geometry, impose_angles, newton_crane
 from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
 
@@ -183,10 +184,11 @@ def solve_at(model, position, rotation, y, geo, lever, ws, counters):
 
 
 @kernel(refcounts=False)
-def condition_bits(model, codes, limits, y, z_b):
+def condition_bits(model, codes, limits, y, geo):
     """Bit mask of the built-in optional conditions violated by ``y`` (bit k:
-    margin code ``codes[k]``), with the pose's z_b (6,) from :func:`solve_at`."""
-    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, z_b)
+    margin code ``codes[k]``), with the pose's geometry ``geo`` from :func:`solve_at`."""
+    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, geo[0], geo[1], geo[2],
+                         model.pairs, model.pair_clearance)
 
 
 @kernel(refcounts=False)
@@ -218,7 +220,7 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
     if not converged:
         return False, condition, np.int64(0)
     cable_terms(model, y, geo[1], residual, terms)
-    return True, condition, condition_bits(model, codes, limits, y, geo[1])
+    return True, condition, condition_bits(model, codes, limits, y, geo)
 
 
 @kernel(refcounts=False)
@@ -264,7 +266,7 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
     if not condition < singular_condition:
         return -2
     current = y0.copy()
-    mask = condition_bits(model, codes, limits, current, geo[1])
+    mask = condition_bits(model, codes, limits, current, geo)
     cable_terms(model, current, geo[1], residual, out.terms[0])
     _reached(0, current, condition, mask, out)
     if mask != 0:
@@ -287,7 +289,7 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
             trial[:, :] = current
             ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
             if ok and s == sign and c < singular_condition:
-                new_mask = condition_bits(model, codes, limits, trial, geo[1])
+                new_mask = condition_bits(model, codes, limits, trial, geo)
                 if new_mask != 0 and mask == 0 and event[0] == NO_EVENT:
                     _locate(model, rules, route, k, t, t_new, current, sign, new_mask, event, event_y, scratch)
                     if first_event_only:
@@ -376,7 +378,7 @@ def _locate(model, rules, route, k, lo, hi, y_lo_in, sign, hi_mask, event, event
         if not (ok and s == sign and c < singular_condition):
             hi = mid
             continue
-        m = condition_bits(model, codes, limits, trial, geo[1])
+        m = condition_bits(model, codes, limits, trial, geo)
         if m != 0:
             hi, hi_mask = mid, m
         else:
@@ -389,9 +391,13 @@ def _locate(model, rules, route, k, lo, hi, y_lo_in, sign, hi_mask, event, event
 
 
 @kernel
-def _margin(model, code, limits, y, z_b):
-    """Margin of built-in condition ``code`` (> 0: violated) at solution y."""
+def _margin(model, code, limits, y, geo):
+    """Margin of built-in condition ``code`` (> 0: violated) at solution y, at
+    the pose of geometry ``geo``."""
     winches, w, ea = model.winches, model.cable_weight, model.stiffness
+    if code == INTERFERENCE_CODE:
+        return worst_pair(y, winches, w, ea, geo[0], geo[1], geo[2], -1.0, model.pairs, model.pair_clearance)[0]
+    z_b = geo[1]
     lowest = np.empty(winches.shape[0])
     for i in range(winches.shape[0]):
         lowest[i] = winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w[i], ea[i], z_b[i])
@@ -410,7 +416,7 @@ def _refine(model, rules, route, k, lo, hi, y_lo, sign, code, scratch):
     trial = np.empty(y_lo.shape)
     _pose(route, k, lo, position, rotation)
     solution_geometry(model, position, rotation, y_lo, geo, lever, ws)
-    m_lo = _margin(model, code, limits, y_lo, geo[1])
+    m_lo = _margin(model, code, limits, y_lo, geo)
     m_hi = math.nan
     side = 0
     for _ in range(40):
@@ -427,7 +433,7 @@ def _refine(model, rules, route, k, lo, hi, y_lo, sign, code, scratch):
         if not (ok and s == sign and c < singular_condition):
             hi, m_hi, side = mid, math.nan, 0
             continue
-        m = _margin(model, code, limits, trial, geo[1])
+        m = _margin(model, code, limits, trial, geo)
         if m > 0.0:
             hi, m_hi = mid, m
             if side == 2:
@@ -454,7 +460,7 @@ def _extrapolated_bits(sq, model, rules, route, k, t_fold, u_f, slope, y, scratc
     _pose(route, k, t_fold - sq * sq, position, rotation)
     if solution_geometry(model, position, rotation, y, geo, scratch.lever, scratch.ws):
         return np.int64(0)
-    return condition_bits(model, rules.codes, rules.limits, y, geo[1])
+    return condition_bits(model, rules.codes, rules.limits, y, geo)
 
 
 @kernel
@@ -506,7 +512,7 @@ def _fold_crossing(model, rules, route, k, t_prev, y_prev, t, y_cur, t_fold, sig
     _pose(route, k, t_star, position, rotation)
     ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
     bit = lowest_set_bit(bits)
-    if ok and s == sign and c < singular_condition and condition_bits(model, codes, limits, trial, geo[1]) == 0:
+    if ok and s == sign and c < singular_condition and condition_bits(model, codes, limits, trial, geo) == 0:
         t_star = _refine(model, rules, route, k, t_star, t_fold - lo * lo, trial, sign, codes[bit], scratch)
         event_y[:, :] = trial
     else:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,6 +22,7 @@ from ..compiled.jit import kernel
 from ..errors import InputError
 from . import cable
 from .cable import lowest_point_scalar, max_tension_scalar, min_tension_scalar
+from .interference import worst_pair, worst_pairs
 from .config_file import short
 from .robot import Robot
 
@@ -70,7 +72,11 @@ class Solutions:
 
     ``positions`` (n, 3) of G [m]; ``y`` (n, 6, 3) fx, fz [N], rest length [m];
     cable quantities (n, 6): tensions [N] at both ends, minimal tension [N],
-    lowest point altitude [m].
+    lowest point altitude [m]; the poses' geometry (ik.pose_geometry): each
+    platform point's horizontal distance ``x_b`` and height ``z_b`` from its
+    winch [m] (n, 6) and the horizontal unit vectors ``directions`` (n, 6, 2)
+    from the winches towards them (None when the caller has no geometry: the
+    interference condition then cannot be evaluated).
     """
 
     positions: np.ndarray
@@ -79,6 +85,9 @@ class Solutions:
     tension_at_platform: np.ndarray
     min_tension: np.ndarray
     lowest_point_z: np.ndarray
+    x_b: np.ndarray | None = None
+    z_b: np.ndarray | None = None
+    directions: np.ndarray | None = None
 
     @property
     def rest_length(self) -> np.ndarray:
@@ -91,11 +100,13 @@ class Solutions:
 
     def take(self, index) -> "Solutions":
         """The same quantities for a subset of the poses."""
-        return Solutions(self.positions[index], self.y[index], self.tension_at_winch[index],
-                         self.tension_at_platform[index], self.min_tension[index], self.lowest_point_z[index])
+        return Solutions(*(None if getattr(self, f.name) is None else getattr(self, f.name)[index]
+                           for f in dataclasses.fields(self)))
 
     @classmethod
-    def of(cls, robot: Robot, positions: np.ndarray, y: np.ndarray, z_b: np.ndarray) -> "Solutions":
+    def of(cls, robot: Robot, positions: np.ndarray, y: np.ndarray, geometry) -> "Solutions":
+        """The quantities of solutions ``y`` (n, 6, 3) at ``positions`` (n, 3),
+        whose ``geometry`` is ik.pose_geometry's."""
         w, ea = robot.cable_weights, robot.stiffnesses
         fx, fz, l0 = y[..., 0], y[..., 1], y[..., 2]
         return cls(
@@ -104,7 +115,10 @@ class Solutions:
             cable.tension_at_winch(fx, fz, l0, w),
             cable.tension_at_platform(fx, fz),
             cable.min_tension(fx, fz, l0, w),
-            robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, ea, z_b),
+            robot.winches[:, 2] + cable.lowest_point(fx, fz, l0, w, ea, geometry.z_b),
+            geometry.x_b,
+            geometry.z_b,
+            geometry.u,
         )
 
 
@@ -138,7 +152,10 @@ class Condition:
 # directly and the functions below batch them over poses.
 
 #: Codes of the built-in optional conditions in the compiled kernels.
-MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4}
+MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4, "interference": 5}
+#: The code whose margin needs the pose's geometry (violated_bits computes it;
+#: margin_of, which has no geometry, answers nan).
+INTERFERENCE_CODE = 5
 
 
 @kernel(refcounts=False)
@@ -177,16 +194,21 @@ def margin_of(code, y, lowest_z, w, limits):
 
 
 @kernel(refcounts=False)
-def violated_bits(codes, limits, y, winches, w, ea, z_b):
+def violated_bits(codes, limits, y, winches, w, ea, x_b, z_b, m_fx, pairs, clearance):
     """Bit mask of the built-in optional conditions violated by ``y`` (n, 3) at a
-    pose with the cables' z_b (n,): bit k set when ``codes[k]`` > 0 and its
+    pose with the cables' x_b, z_b (n,) and wrench columns m_fx (6, n) (its
+    rows 0 and 1 hold -u_i): bit k set when ``codes[k]`` > 0 and its
     margin is positive (``codes[k]`` = 0: not a built-in).  The ground's margin
     is :func:`margin_of`'s, from the lowest of the cables' lowest points,
     computed only when the ground is a condition (and without an array: this
-    runs at every solved pose)."""
+    runs at every solved pose); the interference margin is
+    interference.worst_pair's over the robot's ``pairs`` (m, 2) and their
+    ``clearance`` (m,)."""
     mask = np.int64(0)
     for k in range(codes.size):
-        if codes[k] == 2:
+        if codes[k] == 5:
+            margin = worst_pair(y, winches, w, ea, x_b, z_b, m_fx, -1.0, pairs, clearance)[0]
+        elif codes[k] == 2:
             lowest = math.inf
             for i in range(winches.shape[0]):
                 lowest = min(lowest, winches[i, 2] + lowest_point_scalar(y[i, 0], y[i, 1], y[i, 2], w[i], ea[i],
@@ -249,6 +271,13 @@ def _margin(name: str):
     return margin
 
 
+def _interference_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
+    """Largest clearance - distance over the checked pairs of cables [m]."""
+    if s.directions is None:
+        raise ValueError("the interference condition needs the poses' geometry (Solutions.of)")
+    return worst_pairs(robot, s.y, s.x_b, s.z_b, s.directions).margin
+
+
 _tension_margin = _margin("tension")
 _ground_margin = _margin("ground")
 _min_tension_margin = _margin("min_tension")
@@ -269,10 +298,15 @@ MIN_TENSION = Condition("min_tension", "a cable tension below the minimal tensio
                         _positive(_min_tension_margin), colour="#CC79A7", margin=_min_tension_margin)
 REST_LENGTH = Condition("rest_length", "a rest length outside its bounds (m)", _positive(_rest_length_margin),
                         colour="#56B4E9", margin=_rest_length_margin)
+#: Paul Tol's wine (colour-blind safe; the Okabe-Ito palette is used up).
+INTERFERENCE = Condition("interference", "two cables closer than their radii plus the robot's clearance (m)",
+                         _positive(_interference_margin), colour="#882255", margin=_interference_margin)
 REGION = Condition("region", "outside the bounding region of the request (not solved)", colour="#999999")
 
-#: Every built-in condition, in primary-condition order.
-TABLE: tuple[Condition, ...] = (SINGULAR, NO_SOLUTION, TENSION, GROUND, MIN_TENSION, REST_LENGTH, REGION)
+#: Every built-in condition, in primary-condition order (interference came
+#: after region, whose message code it keeps).
+TABLE: tuple[Condition, ...] = (SINGULAR, NO_SOLUTION, TENSION, GROUND, MIN_TENSION, REST_LENGTH, REGION,
+                                INTERFERENCE)
 #: Each condition's code in messages and bags (uint8, BorderPoint.msg, the
 #: point clouds): 0 for none, then the table's order.
 MESSAGE_CODES = {"none": 0, **{c.name: k + 1 for k, c in enumerate(TABLE)}}

@@ -1,5 +1,5 @@
-"""Distances between sagging cables: the geometry of issue 27's interference
-condition (docs/method.md, section 12).  Pure core: no ROS.
+"""Distances between sagging cables and the interference condition's margin
+(docs/method.md, section 12).  Pure core: no ROS.
 
 Each cable is an Irvine catenary in its own vertical plane (section 2): the
 point of cable i at unstrained arc coordinate s in [0, L0_i] (0 at the winch
@@ -8,31 +8,256 @@ A_i, L0_i at the platform point B_i) is
     P_i(s) = A_i + x_i(s) u_i + z_i(s) e_z,
 
 u_i the horizontal unit vector from A_i towards B_i, (x_i(s), z_i(s)) the
-closed-form profile of :func:`.cable.profile`, whose tangent
-(fx, V(s)) (1/EA + 1/T(s)), V(s) = fz + w (s - L0), T = |(fx, V)|, comes from
-the same closure's derivatives.
+closed-form profile of :func:`.cable.profile` (the arc from A to s is a cable
+of rest length s with vertical end force V(s) = fz + w (s - L0)), whose
+tangent dP/ds comes from the same closure's derivatives (w d/dfz + d/dL0).
 
 The distance between two cables is min |P_i(s) - P_j(t)| over the rectangle
-[0, L0_i] x [0, L0_j]: the squared distance is sampled on a coarse grid of
-arc coordinates, and each local minimum of the samples brackets a bounded
-2-D minimisation (L-BFGS-B with the analytic gradient) in the cell around it;
-the smallest of those, and of the four corners, is the answer.  Two curves
-that bend slowly (sag of a cable metres long) have few local minima, so a
-16 x 16 grid brackets them; the test checks against a dense search.
+[0, L0_i] x [0, L0_j], found by Gauss-Newton with an active set on the
+rectangle's sides (:func:`pair_distance`), started from the closest points of
+the two chords and, for each side of the rectangle, from the projection of
+that end on the other chord.  A cable's profile is convex (its slope V(s) / fx
+grows with s), so it lies within xb w L0 / (4 fx) of its chord
+(:func:`sag_bound`): the chords' distance minus both bounds is a lower bound of
+the cables' distance, which lets the margin skip the pairs that cannot bind.
+The kernels allocate nothing: they run at every solved pose of a section.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..compiled.jit import kernel
 from . import cable
+from .cable import closure_scalar
 
-#: Arc-coordinate samples per cable of the bracketing grid.
-SAMPLES = 16
-#: Local minima of the grid refined by the 2-D minimisation (smallest first).
-CANDIDATES = 4
+#: Gauss-Newton steps of one descent (each halves its step up to HALVINGS times).
+MAX_STEPS = 60
+HALVINGS = 40
+#: Added to the pruning bound: the chords' ends come from the pose geometry,
+#: the curves' from the closure, which agree to Newton's tolerance [m].
+BOUND_SLACK = 1e-6
+
+
+@kernel(refcounts=False)
+def _at(c, s):
+    """Point and tangent dP/ds of cable ``c`` = (ax, ay, az, ux, uy, fx, fz, L0,
+    w, EA, xb, zb) at arc coordinate ``s`` [m]: (px, py, pz, tx, ty, tz)."""
+    x, z, _, x_fz, x_l, z_fz, z_l = closure_scalar(c[5], c[6] + c[8] * (s - c[7]), s, c[8], c[9])
+    dx = c[8] * x_fz + x_l
+    dz = c[8] * z_fz + z_l
+    return c[0] + x * c[3], c[1] + x * c[4], c[2] + z, dx * c[3], dx * c[4], dz
+
+
+@kernel(refcounts=False)
+def _local(a, b, s, t):
+    """Half the squared distance of P_a(s) and P_b(t), its gradient and its
+    Gauss-Newton matrix: (f, g_s, g_t, h_ss, h_st, h_tt)."""
+    p = _at(a, s)
+    q = _at(b, t)
+    dx, dy, dz = p[0] - q[0], p[1] - q[1], p[2] - q[2]
+    return (0.5 * (dx * dx + dy * dy + dz * dz), dx * p[3] + dy * p[4] + dz * p[5],
+            -(dx * q[3] + dy * q[4] + dz * q[5]), p[3] * p[3] + p[4] * p[4] + p[5] * p[5],
+            -(p[3] * q[3] + p[4] * q[4] + p[5] * q[5]), q[3] * q[3] + q[4] * q[4] + q[5] * q[5])
+
+
+@kernel(refcounts=False)
+def _descend(a, b, s, t, fix_s, fix_t):
+    """Gauss-Newton on half the squared distance from (s, t), inside the
+    rectangle: a coordinate at a side whose gradient points out (or fixed) is
+    held there.  Returns (f, s, t) at the local minimum reached."""
+    la, lb = a[7], b[7]
+    f, gs, gt, hss, hst, htt = _local(a, b, s, t)
+    for _ in range(MAX_STEPS):
+        free_s = not fix_s and not ((s <= 0.0 and gs > 0.0) or (s >= la and gs < 0.0))
+        free_t = not fix_t and not ((t <= 0.0 and gt > 0.0) or (t >= lb and gt < 0.0))
+        ds = 0.0
+        dt = 0.0
+        if free_s and free_t:
+            damp = 1e-12 * (hss + htt)  # (parallel tangents: a line of minima)
+            det = (hss + damp) * (htt + damp) - hst * hst
+            ds = -((htt + damp) * gs - hst * gt) / det
+            dt = -((hss + damp) * gt - hst * gs) / det
+        elif free_s:
+            ds = -gs / hss
+        elif free_t:
+            dt = -gt / htt
+        else:
+            break
+        step = 1.0
+        accepted = False
+        s1, t1 = s, t
+        local = (f, gs, gt, hss, hst, htt)
+        for _ in range(HALVINGS):
+            s1 = min(max(s + step * ds, 0.0), la)
+            t1 = min(max(t + step * dt, 0.0), lb)
+            local = _local(a, b, s1, t1)
+            if local[0] <= f:
+                accepted = True
+                break
+            step *= 0.5
+        if not accepted:
+            break
+        moved = abs(s1 - s) + abs(t1 - t)
+        s, t = s1, t1
+        f, gs, gt, hss, hst, htt = local
+        if moved <= 1e-13 * (la + lb):
+            break
+    return f, s, t
+
+
+@kernel(refcounts=False)
+def _chords(a, b):
+    """Closest points of the chords A_a B_a and A_b B_b (segments): their
+    parameters (sigma, tau) in [0, 1] and their distance [m]."""
+    bax, bay, baz = a[0] + a[10] * a[3], a[1] + a[10] * a[4], a[2] + a[11]
+    bbx, bby, bbz = b[0] + b[10] * b[3], b[1] + b[10] * b[4], b[2] + b[11]
+    d1 = (bax - a[0], bay - a[1], baz - a[2])
+    d2 = (bbx - b[0], bby - b[1], bbz - b[2])
+    r = (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+    aa = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
+    ee = d2[0] * d2[0] + d2[1] * d2[1] + d2[2] * d2[2]
+    ff = d2[0] * r[0] + d2[1] * r[1] + d2[2] * r[2]
+    cc = d1[0] * r[0] + d1[1] * r[1] + d1[2] * r[2]
+    bb = d1[0] * d2[0] + d1[1] * d2[1] + d1[2] * d2[2]
+    denom = aa * ee - bb * bb
+    sigma = min(max((bb * ff - cc * ee) / denom, 0.0), 1.0) if denom > 1e-14 * aa * ee else 0.0
+    tau = (bb * sigma + ff) / ee
+    if tau < 0.0:
+        tau = 0.0
+        sigma = min(max(-cc / aa, 0.0), 1.0)
+    elif tau > 1.0:
+        tau = 1.0
+        sigma = min(max((bb - cc) / aa, 0.0), 1.0)
+    gx = r[0] + sigma * d1[0] - tau * d2[0]
+    gy = r[1] + sigma * d1[1] - tau * d2[1]
+    gz = r[2] + sigma * d1[2] - tau * d2[2]
+    return sigma, tau, math.sqrt(gx * gx + gy * gy + gz * gz)
+
+
+@kernel(refcounts=False)
+def _projection(px, py, pz, c):
+    """Parameter in [0, 1] of the point of chord A_c B_c closest to p."""
+    dx, dy, dz = c[10] * c[3], c[10] * c[4], c[11]
+    along = ((px - c[0]) * dx + (py - c[1]) * dy + (pz - c[2]) * dz) / (dx * dx + dy * dy + dz * dz)
+    return min(max(along, 0.0), 1.0)
+
+
+@kernel(refcounts=False)
+def sag_bound(c):
+    """Largest distance of cable ``c``'s curve from its chord [m], bounded: the
+    curve is convex, between the chord and its end tangents, whose slopes
+    k0 = V(0) / fx and k1 = fz / fx bracket the chord's; the triangle's apex is
+    at most xb (k1 - k0) / 4 = xb w L0 / (4 fx) below the chord."""
+    return c[10] * c[8] * c[7] / (4.0 * c[5])
+
+
+@kernel(refcounts=False)
+def pair_distance(a, b):
+    """Distance [m] of cables ``a`` and ``b`` (tuples as :func:`_at` takes) and
+    its arc coordinates: (distance, s, t).  Gauss-Newton from the chords'
+    closest points, then along each side of the rectangle from the projection
+    of that end on the other chord; the smallest local minimum."""
+    la, lb = a[7], b[7]
+    sigma, tau, _ = _chords(a, b)
+    best, bs, bt = _descend(a, b, sigma * la, tau * lb, False, False)
+    for side in range(4):
+        if side == 0:  # s = 0: the winch A_a against cable b
+            s, t = 0.0, _projection(a[0], a[1], a[2], b) * lb
+        elif side == 1:  # s = L0_a: the platform point B_a
+            s = la
+            t = _projection(a[0] + a[10] * a[3], a[1] + a[10] * a[4], a[2] + a[11], b) * lb
+        elif side == 2:
+            s, t = _projection(b[0], b[1], b[2], a) * la, 0.0
+        else:
+            s = _projection(b[0] + b[10] * b[3], b[1] + b[10] * b[4], b[2] + b[11], a) * la
+            t = lb
+        f, s, t = _descend(a, b, s, t, side < 2, side >= 2)
+        if f < best:
+            best, bs, bt = f, s, t
+    return math.sqrt(2.0 * best), bs, bt
+
+
+@kernel(refcounts=False)
+def _cable(y, winches, x_b, z_b, dirs, sign, w, ea, i):
+    """Cable i's tuple for :func:`_at`: ``dirs`` (2, n) holds sign * u_i (the
+    wrench columns m_fx hold -u_i in their first two rows)."""
+    return (winches[i, 0], winches[i, 1], winches[i, 2], sign * dirs[0, i], sign * dirs[1, i], y[i, 0], y[i, 1],
+            y[i, 2], w[i], ea[i], x_b[i], z_b[i])
+
+
+@kernel(refcounts=False)
+def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, pairs, clearance):
+    """The interference margin of one pose: max over the checked ``pairs``
+    (m, 2) of clearance_k - distance_k [m] (positive: two cables closer than
+    their clearance), and the pair k and arc coordinates (s, t) where it is
+    reached; (-inf, -1, nan, nan) without pairs.  A pair whose chords' distance
+    minus the sag bounds leaves it below the margin found so far is skipped
+    (it cannot bind); the pair most likely to bind is measured first."""
+    m = pairs.shape[0]
+    first = -1
+    upper = -math.inf
+    for k in range(m):
+        a = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, pairs[k, 0])
+        b = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, pairs[k, 1])
+        bound = clearance[k] - (_chords(a, b)[2] - sag_bound(a) - sag_bound(b) - BOUND_SLACK)
+        if bound > upper:
+            upper, first = bound, k
+    best, where, bs, bt = -math.inf, -1, math.nan, math.nan
+    for step in range(m):
+        k = first if step == 0 else (step - 1 if step - 1 < first else step)
+        if k < 0:
+            break
+        a = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, pairs[k, 0])
+        b = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, pairs[k, 1])
+        if step > 0 and clearance[k] - (_chords(a, b)[2] - sag_bound(a) - sag_bound(b) - BOUND_SLACK) <= best:
+            continue
+        d, s, t = pair_distance(a, b)
+        if clearance[k] - d > best:
+            best, where, bs, bt = clearance[k] - d, k, s, t
+    return best, where, bs, bt
+
+
+@kernel
+def _worst_many(y, winches, w, ea, x_b, z_b, u, pairs, clearance, out, where, at):
+    for p in range(y.shape[0]):
+        margin, k, s, t = worst_pair(y[p], winches, w, ea, x_b[p], z_b[p], u[p], 1.0, pairs, clearance)
+        out[p], where[p], at[p, 0], at[p, 1] = margin, k, s, t
+
+
+@dataclass(frozen=True)
+class Worst:
+    """The interference margin of poses: ``margin`` (k,) [m], max over the
+    checked pairs of clearance - distance (> 0: violated; -inf without pairs),
+    the pair (k, 2) of cable indices where it is reached (-1 without), and
+    their arc coordinates (k, 2) [m] from each winch."""
+
+    margin: np.ndarray
+    pair: np.ndarray
+    arc: np.ndarray
+
+
+def worst_pairs(robot, y, x_b, z_b, u) -> Worst:
+    """:func:`worst_pair` for poses: ``y`` (k, n, 3) solutions, ``x_b``,
+    ``z_b`` (k, n) and ``u`` (k, n, 2) their geometry (ik.pose_geometry)."""
+    pairs, clearance = robot.interference_pairs
+    y = np.ascontiguousarray(y, dtype=float).reshape(-1, robot.n_cables, 3)
+    k = len(y)
+    out, where, at = np.empty(k), np.empty(k, dtype=np.int64), np.empty((k, 2))
+    n = robot.n_cables
+    dirs = np.ascontiguousarray(np.swapaxes(np.asarray(u, dtype=float).reshape(k, n, 2), 1, 2))
+    x_b, z_b = (np.ascontiguousarray(v, dtype=float).reshape(k, n) for v in (x_b, z_b))
+    _worst_many(y, np.ascontiguousarray(robot.winches), robot.cable_weights, robot.stiffnesses, x_b, z_b, dirs, pairs,
+                clearance, out, where, at)
+    pair = np.full((k, 2), -1, dtype=np.int64)
+    pair[where >= 0] = pairs[where[where >= 0]]
+    return Worst(out, pair, at)
+
+
+# -- curves for plots and tests ------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -51,9 +276,7 @@ class CableCurve:
 
     def at(self, s) -> tuple[np.ndarray, np.ndarray]:
         """(points (k, 3), tangents dP/ds (k, 3)) at unstrained arc coordinates
-        ``s`` (k,) [m], from one closure evaluation: the arc from A to s is a
-        cable of rest length s with vertical end force V(s) = fz + w (s - L0)
-        (cable.profile), so dP/ds = w d/dfz + d/dL0 of that closure."""
+        ``s`` (k,) [m], from one closure evaluation (module docstring)."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
         c = cable.closure(self.fx, self.fz + self.w * (s - self.rest_length), s, self.w, self.ea)
         u = np.array([self.direction[0], self.direction[1], 0.0])
@@ -69,6 +292,12 @@ class CableCurve:
     def tangents(self, s) -> np.ndarray:
         """(k, 3) dP/ds at ``s`` (k,)."""
         return self.at(s)[1]
+
+    def as_tuple(self) -> tuple:
+        """The kernels' tuple of this cable (its chord's end from its own closure)."""
+        end = cable.closure(self.fx, self.fz, self.rest_length, self.w, self.ea)
+        return (*(float(v) for v in self.winch), float(self.direction[0]), float(self.direction[1]), self.fx,
+                self.fz, self.rest_length, self.w, self.ea, float(end.x), float(end.z))
 
 
 def cable_curves(robot, position, rotation, y) -> list[CableCurve]:
@@ -97,41 +326,7 @@ class Closest:
     point_b: np.ndarray
 
 
-def closest_points(a: CableCurve, b: CableCurve, samples: int = SAMPLES) -> Closest:
-    """The closest points of cables ``a`` and ``b`` (module docstring)."""
-    from scipy.optimize import minimize
-
-    s_grid = np.linspace(0.0, a.rest_length, samples)
-    t_grid = np.linspace(0.0, b.rest_length, samples)
-    pa, pb = a.points(s_grid), b.points(t_grid)
-    d2 = ((pa[:, None, :] - pb[None, :, :]) ** 2).sum(axis=2)
-    padded = np.pad(d2, 1, constant_values=np.inf)
-    centre = padded[1:-1, 1:-1]
-    local = np.ones_like(d2, dtype=bool)
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            if di or dj:
-                local &= centre <= padded[1 + di:samples + 1 + di, 1 + dj:samples + 1 + dj]
-    order = np.argsort(np.where(local, d2, np.inf), axis=None)[:CANDIDATES]
-
-    def squared(q):
-        (p, dp), (r, dr) = a.at(q[0]), b.at(q[1])
-        d = p[0] - r[0]
-        return float(d @ d), np.array([2.0 * d @ dp[0], -2.0 * d @ dr[0]])
-
-    best = (np.inf, 0.0, 0.0)
-    for flat in order:
-        i, j = np.unravel_index(flat, d2.shape)
-        if not np.isfinite(d2[i, j]):
-            break
-        bounds = [(s_grid[max(i - 1, 0)], s_grid[min(i + 1, samples - 1)]),
-                  (t_grid[max(j - 1, 0)], t_grid[min(j + 1, samples - 1)])]
-        found = minimize(squared, [s_grid[i], t_grid[j]], jac=True, method="L-BFGS-B", bounds=bounds,
-                         options={"ftol": 1e-15, "gtol": 1e-14, "maxiter": 200})
-        value = min(float(found.fun), float(d2[i, j]))
-        q = found.x if found.fun <= d2[i, j] else (s_grid[i], t_grid[j])
-        if value < best[0]:
-            best = (value, float(q[0]), float(q[1]))
-    _, s, t = best
-    point_a, point_b = a.points(s)[0], b.points(t)[0]
-    return Closest(float(np.linalg.norm(point_a - point_b)), s, t, point_a, point_b)
+def closest_points(a: CableCurve, b: CableCurve) -> Closest:
+    """The closest points of cables ``a`` and ``b`` (:func:`pair_distance`)."""
+    distance, s, t = pair_distance(a.as_tuple(), b.as_tuple())
+    return Closest(float(distance), float(s), float(t), a.points(s)[0], b.points(t)[0])

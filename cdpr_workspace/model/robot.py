@@ -38,7 +38,7 @@ _PACKAGE_DIR = Path(__file__).resolve().parents[1]  # cdpr_workspace/
 #: Keys of a robot file, per mapping.
 KEYS = {
     "": ("name", "length_unit", "winches", "attachments", "cable", "platform", "ground_altitude", "gravity",
-         "cross_section", "escape_bound", "cables"),
+         "cross_section", "escape_bound", "cables", "clearance"),
     "cable": ("young_modulus", "diameter", "linear_density", "max_tension"),
     #: One entry per cable (optional), each key overriding the cable block's.
     "cables": ("young_modulus", "diameter", "linear_density"),
@@ -127,6 +127,9 @@ class Robot:
     #: Whether the file gave a cross_section (else altitude 0 and start (0, 0)
     #: are placeholders, which a section must not use silently).
     has_section: bool = True
+    #: The interference condition's clearance between two cables beyond their
+    #: radii [m] (docs/method.md, section 12).
+    clearance: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("winches", "attachments", "per_cable"):
@@ -206,6 +209,36 @@ class Robot:
         if self.per_cable is None:
             return np.full(self.n_cables, self.stiffness)
         return self.per_cable[:, 0] * (math.pi * self.per_cable[:, 1] ** 2 / 4.0)
+
+    @property
+    def diameters(self) -> np.ndarray:
+        """(n,) diameter of each cable [m]."""
+        return self._per_cable(1, self.diameter)
+
+    @property
+    def interference_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs of cables the interference condition checks, (m, 2) int64
+        cable indices i < j, and their clearances (m,) [m]: the sum of the two
+        radii plus ``clearance``.  Two cables attached at one platform point
+        are not a pair: they meet there by design, and, each in its own
+        vertical plane through that point, nowhere else unless the two planes
+        coincide (docs/method.md, section 12).  (Two winches at one point are
+        refused by the loader.)"""
+        cached = self.__dict__.get("_pairs")
+        if cached is None:
+            radii = self.diameters / 2.0
+            pairs, clearances = [], []
+            for i in range(self.n_cables):
+                for j in range(i + 1, self.n_cables):
+                    if np.allclose(self.attachments[i], self.attachments[j], rtol=0.0, atol=1e-9):
+                        continue
+                    pairs.append((i, j))
+                    clearances.append(radii[i] + radii[j] + self.clearance)
+            cached = (np.array(pairs, dtype=np.int64).reshape(-1, 2), np.array(clearances, dtype=float))
+            for array in cached:
+                array.setflags(write=False)
+            object.__setattr__(self, "_pairs", cached)
+        return cached
 
     @property
     def platform_weight(self) -> float:
@@ -364,9 +397,18 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
         source=source,
         per_cable=per_cable,
         has_section=isinstance(data.get("cross_section"), dict),
+        clearance=_clearance(data, unit, unit_name),
     )
     _check_physical(robot)
     return robot
+
+
+def _clearance(data: dict, unit: float, unit_name: str) -> float:
+    """The file's interference clearance [m]: a non-negative length, 0 by default."""
+    value = _number(data, "clearance", f"clearance ({unit_name})", default=0.0)
+    if value < 0.0:
+        _fail(f"clearance ({unit_name})", value, "a non-negative length between cables beyond their radii")
+    return value * unit
 
 
 def _per_cable(data: dict, cable: dict, n: int, unit: float, unit_name: str, source: str) -> np.ndarray | None:

@@ -42,6 +42,7 @@ from ..kinematics.ik import SINGULAR_CONDITION, IKSolution, pose_geometry, solut
 from ..kinematics.seeds import SEARCH_SEEDS, SeedTable
 from ..model import conditions as cond
 from ..model.conditions import Condition, Limits
+from ..model.interference import worst_pairs
 from ..model.config_file import ConfigError, check_keys, parse_yaml, read_text, short
 from ..model.pose import MAX_COORDINATE, PoseError, as_position, as_rotation, matrix_to_rpy
 from ..model.robot import Robot
@@ -445,6 +446,11 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
         rotations = rotations.copy()
         rotations[reached] = rotations_of(robot, y[reached], None)
     y = np.ascontiguousarray(y[:, :n_c])
+    if "interference" in names:  # distance - clearance of the pair of cables nearest its clearance [m]
+        margins["cable_clearance"] = np.full(n, np.nan)
+        if reached.any():
+            g = pose_geometry(robot, positions[reached], rotations[reached])
+            margins["cable_clearance"][reached] = -worst_pairs(robot, y[reached], g.x_b, g.z_b, g.u).margin
 
     labels = {}  # by mask
     violated, primary = [], []

@@ -8,6 +8,7 @@ that follows a path passes its current solution as the seed, explicitly.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +18,7 @@ from ..kinematics.ik import SINGULAR_CONDITION, IKSolution, pose_geometry, solut
 from ..kinematics.seeds import SEARCH_SEEDS, SeedTable, compiled_newton
 from ..model import conditions as cond
 from ..model.conditions import Limits, Solutions
+from ..model.interference import worst_pairs
 from ..model.pose import PoseError, as_position, as_rotation, rpy_to_matrix
 from ..model.robot import Robot
 
@@ -31,10 +33,40 @@ class PoseCheck:
     condition: str
     violated: tuple[str, ...]
     solution: IKSolution | None
+    #: With the interference condition and a solution: the closest pair of
+    #: checked cables, {"cables": [i, j] (numbered from 1), "distance": [m],
+    #: "clearance": [m] (their radii plus the robot's clearance), "margin":
+    #: distance - clearance [m], positive inside}; None otherwise.
+    cable_clearance: dict | None = None
 
     @property
     def message(self) -> str:
-        return "reachable" if self.reachable else "out: " + ", ".join(self.violated)
+        if self.reachable:
+            return "reachable"
+        words = []
+        for name in self.violated:
+            c = self.cable_clearance
+            if name == "interference" and c is not None:
+                name += (f" (cables {c['cables'][0]} and {c['cables'][1]} are {c['distance']:.4g} m apart, "
+                         f"{c['clearance']:.4g} m needed)")
+            words.append(name)
+        return "out: " + ", ".join(words)
+
+
+def cable_clearance(robot: Robot, position, rotation, solution: IKSolution) -> dict | None:
+    """:attr:`PoseCheck.cable_clearance` of ``solution`` at the pose (None when
+    the robot has no pair of cables to check)."""
+    if solution.rpy is not None:  # a crane stands as its solution says
+        rotation = rpy_to_matrix(solution.rpy)
+    geometry = pose_geometry(robot, np.asarray(position, dtype=float)[None], rotation)
+    worst = worst_pairs(robot, solution.unknowns[None], geometry.x_b, geometry.z_b, geometry.u)
+    if worst.pair[0, 0] < 0:
+        return None
+    i, j = (int(v) for v in worst.pair[0])
+    pairs, clearances = robot.interference_pairs
+    needed = float(clearances[int(np.flatnonzero((pairs[:, 0] == i) & (pairs[:, 1] == j))[0])])
+    return {"cables": [i + 1, j + 1], "distance": needed - float(worst.margin[0]), "clearance": needed,
+            "margin": -float(worst.margin[0])}
 
 
 def check_pose(
@@ -62,14 +94,23 @@ def check_pose(
         if seed is not None:
             raise PoseError(f"seed: a seed is not taken for a robot of {robot.n_cables} cables (its free angles "
                             "are solved from the rigid statics)")
-        return _check_solved(robot, position, rotation, chosen, limits, None)
+        return _with_clearance(robot, position, rotation, chosen,
+                               _check_solved(robot, position, rotation, chosen, limits, None))
     if seed is None and table is not None:
         seed = table.guess(position, rotation)
+    found = None
     if seed is not None:
-        fast = _check_from_seed(robot, position, rotation, chosen, limits, seed)
-        if fast is not None:
-            return fast
-    return _check_solved(robot, position, rotation, chosen, limits, seed)
+        found = _check_from_seed(robot, position, rotation, chosen, limits, seed)
+    if found is None:
+        found = _check_solved(robot, position, rotation, chosen, limits, seed)
+    return _with_clearance(robot, position, rotation, chosen, found)
+
+
+def _with_clearance(robot: Robot, position, rotation, chosen, found: PoseCheck) -> PoseCheck:
+    """``found`` with its cable_clearance when interference is a condition."""
+    if found.solution is None or not any(c.name == "interference" for c in chosen):
+        return found
+    return dataclasses.replace(found, cable_clearance=cable_clearance(robot, position, rotation, found.solution))
 
 
 def _check_solved(robot: Robot, position, rotation, chosen, limits: Limits, seed) -> PoseCheck:
@@ -86,7 +127,7 @@ def _check_solved(robot: Robot, position, rotation, chosen, limits: Limits, seed
     if solution.rpy is not None:  # a crane stands as its solution says
         rotation = rpy_to_matrix(solution.rpy)
     geometry = pose_geometry(robot, position[None], rotation)
-    quantities = Solutions.of(robot, position[None], solution.unknowns[None], geometry.z_b)
+    quantities = Solutions.of(robot, position[None], solution.unknowns[None], geometry)
     violated = tuple(
         c.name for c in chosen if not c.solver and bool(np.asarray(c.violated(robot, limits, quantities))[0])
     )

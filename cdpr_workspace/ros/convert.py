@@ -432,7 +432,7 @@ def margins_msg(result, k: int) -> Margins:
     n_cables = result.y.shape[1]
     if not result.reached[k]:
         nan = math.nan
-        msg.tension = msg.min_tension = msg.condition_number = msg.distance_to_border = nan
+        msg.tension = msg.min_tension = msg.condition_number = msg.distance_to_border = msg.cable_clearance = nan
         msg.ground_clearance = [nan] * n_cables
         msg.rest_length = [nan] * n_cables
         return msg
@@ -443,6 +443,7 @@ def margins_msg(result, k: int) -> Margins:
     msg.rest_length = m["rest_length"][k].tolist() if "rest_length" in m else [math.nan] * n_cables
     msg.condition_number = float(m["condition_number"][k])
     msg.distance_to_border = float(m["distance_to_border"][k])
+    msg.cable_clearance = float(m["cable_clearance"][k]) if "cable_clearance" in m else math.nan
     return msg
 
 
@@ -462,7 +463,8 @@ def fill_path_response(response, result):
                          ("min_tension_margin", m.get("min_tension", np.full(n, np.nan))),
                          ("ground_clearance", m["ground_clearance"]),
                          ("rest_length_margin", m.get("rest_length", nan_cables)),
-                         ("distance_to_border", m["distance_to_border"])):
+                         ("distance_to_border", m["distance_to_border"]),
+                         ("cable_clearance", m.get("cable_clearance", np.full(n, np.nan)))):
         setattr(response, name, _doubles(values))
     if result.robot.free_angles:  # a crane: the orientations its waypoints' solutions stand at
         rpy = np.full((n, 3), np.nan)

@@ -9,6 +9,8 @@ check_pose) with a message naming the field.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, SolveFK, SolveIK
 
@@ -93,6 +95,9 @@ class Services:
         response.condition = result.condition
         response.message = result.message
         convert.ik_solution_msg(result.solution, rotation, response.solution)
+        clearance = result.cable_clearance
+        response.cable_clearance = math.nan if clearance is None else clearance["margin"]
+        response.clearance_cables = [] if clearance is None else clearance["cables"]
         if request.with_json:
             response.json = documents.dumps(documents.check_document(position, matrix_to_rpy(rotation), result))
         return response

@@ -465,7 +465,7 @@ class _Propagation:
         """The conditions' view of the kernels' solutions ``y`` at ``xy``."""
         positions = self._positions(xy)
         geometry = pose_geometry(self.robot, positions, rotations_of(self.robot, y, self.rotation))
-        return Solutions.of(self.robot, positions, y[:, : self.robot.n_cables], geometry.z_b)
+        return Solutions.of(self.robot, positions, y[:, : self.robot.n_cables], geometry)
 
     def _condition_mask(self, xy: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, Solutions]:
         """Bit mask of the optional conditions violated by solutions y at xy."""

@@ -9,7 +9,8 @@ float64[] y
 # True when the pose is in the workspace (no outside condition holds).
 bool[] inside
 # Primary outside condition making the pose out: "none" for in poses, else one of
-# singular, no_solution, tension, ground, min_tension, rest_length, region
+# singular, no_solution, tension, ground, min_tension, rest_length, interference,
+# region
 # (just outside the bounding region, not solved).
 string[] condition
 # Every outside condition that holds at the pose, comma-separated ("" for in

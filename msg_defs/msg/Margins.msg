@@ -9,6 +9,10 @@ float64 min_tension
 float64[] ground_clearance
 # Distance of each rest length to its nearest bound [m]; NaN when no bound is set.
 float64[] rest_length
+# With the interference condition: the distance between the two checked cables
+# nearest their clearance (their radii plus the robot file's clearance) minus that
+# clearance [m]; NaN without it (cables sharing a platform point are not checked).
+float64 cable_clearance
 # Condition number of the scaled reduced IK Jacobian (dimensionless; the
 # singular limit is 1e8).
 float64 condition_number

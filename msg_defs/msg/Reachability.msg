@@ -14,7 +14,7 @@ std_msgs/Header header
 # True when the pose was reached on the followed branch and no condition holds.
 bool reachable
 # Primary condition ("none" when reachable): singular, no_solution, tension,
-# ground, min_tension, rest_length, or "invalid_query".
+# ground, min_tension, rest_length, interference, or "invalid_query".
 string condition
 # Why, in words (the field for an invalid query).
 string message

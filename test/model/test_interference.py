@@ -11,7 +11,14 @@ import pytest
 from scipy.spatial import cKDTree
 
 from cdpr_workspace import solve_ik
-from cdpr_workspace.model.interference import cable_curves, closest_points
+from cdpr_workspace.kinematics.ik import pose_geometry
+from cdpr_workspace.model.config_file import ConfigError
+from cdpr_workspace.model.interference import cable_curves, closest_points, sag_bound, worst_pairs
+from cdpr_workspace.model.pose import rpy_to_matrix
+from cdpr_workspace.model.robot import load_robot, robot_from_dict, share_file
+from cdpr_workspace.reach.pose_check import check_pose
+
+from test.support.robots import robot_dict
 
 POSES = [(3.0, 8.0, 2.0), (1.0, 6.0, 4.0), (2.0, 10.0, 2.5)]
 
@@ -77,3 +84,102 @@ def test_cables_sharing_a_platform_point_touch_there(robot, curves):
         assert found.distance < 1e-8
         assert found.s == pytest.approx(curves[0][a].rest_length, rel=1e-6)
         assert found.t == pytest.approx(curves[0][b].rest_length, rel=1e-6)
+
+
+def test_heavy_sagging_cables_against_a_dense_search():
+    """Cables 30 times heavier than MARIONET-CRANE's sag by metres: the
+    distance of every checked pair still equals the dense search's to 1e-6 m
+    (the descents start from the chords, which such cables leave far behind)."""
+    heavy = robot_from_dict(robot_dict(cable={"young_modulus": 1e11, "diameter": 0.004, "linear_density": 2.37,
+                                              "max_tension": 1e5}))
+    position = (3.0, 8.0, 2.0)
+    (sol,) = solve_ik(heavy, position)
+    curves = cable_curves(heavy, position, np.eye(3), sol.unknowns)
+    sags = [sag_bound(c.as_tuple()) for c in curves]
+    assert max(sags) > 1.0  # metres: the case this test is for
+    pairs, _ = heavy.interference_pairs
+    for i, j in pairs:
+        found = closest_points(curves[i], curves[j])
+        dense, _, _ = _dense(curves[i], curves[j], found.distance + 1e-3)
+        assert found.distance <= dense + 1e-9 and found.distance == pytest.approx(dense, abs=1e-6), (i, j)
+
+
+def _margin_by_pairs(robot, position, rotation, y):
+    """clearance - distance of every checked pair, each by closest_points
+    (no pruning), as {pair: value}."""
+    curves = cable_curves(robot, position, rotation, y)
+    pairs, clearances = robot.interference_pairs
+    return {(int(i), int(j)): float(c - closest_points(curves[i], curves[j]).distance)
+            for (i, j), c in zip(pairs, clearances)}
+
+
+@pytest.mark.parametrize("robot_file,box,z", [("marionet_crane.yaml", ((1.5, 6.5), (4.5, 10.5)), 2.0),
+                                             ("cogiro_8.yaml", ((2.0, 2.0), (13.0, 9.0)), 2.5)])
+def test_the_margin_is_the_largest_over_the_pairs(robot_file, box, z):
+    """worst_pairs (one compiled call per pose, the pairs that cannot bind
+    skipped by the chords' bound) equals the largest clearance - distance over
+    every checked pair measured one by one, and names that pair: the poses of
+    40 drawn in a section plane with a solution, every fourth with a turned platform.  On CoGiRo-size-8
+    several pairs cross within centimetres of each other, so the skip is put
+    to the test."""
+    robot = load_robot(share_file("config", robot_file))
+    rng = np.random.default_rng(3)
+    checked = 0
+    for k, (x, y_) in enumerate(rng.uniform(*box, (40, 2))):
+        position = np.array([x, y_, z])
+        rotation = rpy_to_matrix((0.05, -0.03, 0.1)) if k % 4 == 3 else np.eye(3)
+        found = solve_ik(robot, position, rotation)
+        if not found or "escaped" in found[0].flags:
+            continue
+        y = found[0].unknowns
+        g = pose_geometry(robot, position[None], rotation)
+        worst = worst_pairs(robot, y[None], g.x_b, g.z_b, g.u)
+        by_pair = _margin_by_pairs(robot, position, rotation, y)
+        best = max(by_pair.values())
+        assert worst.margin[0] == pytest.approx(best, abs=1e-9)
+        assert by_pair[tuple(worst.pair[0])] == pytest.approx(best, abs=1e-9)
+        checked += 1
+    assert checked >= 12
+
+
+def test_pairs_and_clearances_of_the_robot_file():
+    """Cables sharing a platform point are no pair; each pair needs both radii
+    plus the file's clearance (in its length unit); a negative one is refused."""
+    robot = robot_from_dict(robot_dict(clearance=0.02))
+    pairs, clearances = robot.interference_pairs
+    assert (2, 3) not in map(tuple, pairs) and (4, 5) not in map(tuple, pairs) and len(pairs) == 13
+    np.testing.assert_allclose(clearances, 0.004 + 0.02)
+    with pytest.raises(ConfigError, match="clearance"):
+        robot_from_dict(robot_dict(clearance=-1.0))
+
+
+def _crossed(crossed: bool):
+    """MARIONET-CRANE with a clearance of 10 cm (``crossed``: the platform
+    points of cables 1 and 2 exchanged: the two cables, from winches on either
+    side, then cross just above the platform)."""
+    data = robot_dict(clearance=0.1)
+    if crossed:
+        a = data["attachments"]
+        a[0], a[1] = a[1], a[0]
+    return robot_from_dict(data)
+
+
+def test_crossed_cables_are_out_with_the_pair_named():
+    """check_pose with interference: the robot as built is reachable at (3, 8,
+    2) (cables 1 and 2 are 0.2 m apart at the platform, the nearest pair);
+    the crossed one is out there, the pair (1, 2) named with a distance that a
+    dense search confirms; without the condition it is reachable."""
+    position = (3.0, 8.0, 2.0)
+    built = check_pose(_crossed(False), position, None, ["tension", "ground", "interference"])
+    assert built.reachable and built.cable_clearance["cables"] == [1, 2]
+    assert built.cable_clearance["distance"] == pytest.approx(0.2, abs=1e-6)
+    robot = _crossed(True)
+    assert check_pose(robot, position, None, ["tension", "ground"]).reachable
+    check = check_pose(robot, position, None, ["tension", "ground", "interference"])
+    assert not check.reachable and check.violated == ("interference",)
+    c = check.cable_clearance
+    assert c["cables"] == [1, 2] and c["margin"] < 0 and "cables 1 and 2" in check.message
+    assert c["clearance"] == pytest.approx(0.104)
+    curves = cable_curves(robot, position, np.eye(3), check.solution.unknowns)
+    dense, _, _ = _dense(curves[0], curves[1], c["distance"] + 1e-3)
+    assert c["distance"] == pytest.approx(dense, abs=1e-6)

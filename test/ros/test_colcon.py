@@ -1,5 +1,5 @@
-"""The repository as a ROS 2 user gets it: cloned into a workspace's src/,
-built by colcon, run from install/ with nothing but install/setup.bash sourced.
+"""The repository as a ROS 2 user gets it: in a workspace's src/, built by
+colcon, run from install/ with nothing but install/setup.bash sourced.
 
 colcon (colcon-common-extensions, in requirements.txt) builds with the
 project's venv as the ROS underlay (the ros-jazzy-* wheels); the interface
@@ -9,67 +9,42 @@ at a package), hence the two base paths the README gives.
 
 from __future__ import annotations
 
-import os
-import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
+from test.support.colcon_ws import BASE_PATHS, VENV_BIN, clean_env, colcon_build, copy_checkout, in_underlay
 from test.support.ros_fixtures import Running
 
 from geometry_msgs.msg import Pose  # noqa: E402
 
 from cdpr_workspace_msgs.srv import SolveIK  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[2]
-VENV_BIN = Path(sys.executable).parent
-BASE_PATHS = ["src", "src/cdpr_workspace/msg_defs"]
-
-
-def _clean_env(**extra) -> dict:
-    """No ROS variable but discovery: install/setup.bash must bring the rest."""
-    env = {"HOME": os.environ.get("HOME", "/tmp"), "PATH": "/usr/bin:/bin",
-           "ROS_DOMAIN_ID": os.environ["ROS_DOMAIN_ID"], "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    env.update(extra)
-    return env
-
-
 @pytest.fixture(scope="module")
 def workspace(tmp_path_factory):
-    colcon = VENV_BIN / "colcon"
-    assert colcon.is_file(), "colcon is missing: `make setup` installs colcon-common-extensions"
+    """The repository in a workspace's src/, built by colcon.  The copy holds
+    what `make setup` built in this checkout (numba's cache, the ahead-of-time
+    module, the certification formulas), as a workspace whose src/ holds a
+    set-up checkout has them: the install step's warm-up then loads every
+    kernel from the cache (seconds) instead of compiling it (about three
+    minutes).  Compiling from nothing is what `make setup` runs (the same
+    cdpr_workspace.warmup); bench/bench_colcon.py times the recipe's build
+    from a fresh clone."""
+    assert (VENV_BIN / "colcon").is_file(), "colcon is missing: `make setup` installs colcon-common-extensions"
     ws = tmp_path_factory.mktemp("ws")
-    src = ws / "src" / "cdpr_workspace"
-    files = subprocess.run(["git", "-C", str(ROOT), "ls-files", "-z"], capture_output=True, check=True).stdout
-    for name in files.decode().split("\0"):
-        if name and (ROOT / name).is_file():
-            (src / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(ROOT / name, src / name)
-    # The README's recipe for a machine with the ROS wheels only: the venv's
-    # local_setup.bash (`make setup`) is the underlay, as /opt/ros/jazzy's would be.
-    underlay = VENV_BIN.parent / "local_setup.bash"
-    assert underlay.is_file(), "the venv's local_setup.bash is missing: `make setup` writes it"
-    env = _clean_env(PATH=os.environ["PATH"])
-
-    def in_underlay(command, timeout):
-        return subprocess.run(["bash", "-c", f"source {underlay} && {command}"], cwd=ws, env=env,
-                              capture_output=True, text=True, timeout=timeout)
-
-    listed = in_underlay(f"colcon list --names-only --base-paths {' '.join(BASE_PATHS)}", 120)
+    copy_checkout(ws / "src" / "cdpr_workspace", with_setup_builds=True)
+    listed = in_underlay(ws, f"colcon list --names-only --base-paths {' '.join(BASE_PATHS)}", 120)
     assert listed.stdout.split() == ["cdpr_workspace", "cdpr_workspace_msgs"], listed.stdout + listed.stderr
-    started = time.monotonic()
-    built = in_underlay(f"colcon build --base-paths {' '.join(BASE_PATHS)} --cmake-args "
-                        "-DPython3_EXECUTABLE=$(command -v python3) -DBUILD_TESTING=OFF", 900)
+    built, seconds = colcon_build(ws)
     assert built.returncode == 0, built.stdout[-3000:] + built.stderr[-3000:]
-    print(f"colcon build: {time.monotonic() - started:.0f} s")
+    print(f"colcon build: {seconds:.0f} s")
     return ws
 
 
 def _sourced(ws: Path, command: str, **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run(["bash", "-c", f"source {ws}/install/setup.bash && {command}"], env=_clean_env(),
+    return subprocess.run(["bash", "-c", f"source {ws}/install/setup.bash && {command}"], env=clean_env(),
                           capture_output=True, text=True, cwd="/", **kwargs)
 
 
@@ -114,7 +89,7 @@ def test_installed_node_serves_in_its_namespace(workspace):
     exe = workspace / "install/cdpr_workspace/lib/cdpr_workspace/workspace_node"
     node = subprocess.Popen(
         ["bash", "-c", f"source {workspace}/install/setup.bash && exec {exe} --ros-args -r __ns:=/crane1 "
-         f"-p robot_file:={share}"], env=_clean_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+         f"-p robot_file:={share}"], env=clean_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     client = Running.client_only()
     try:
         pose = Pose()

@@ -20,6 +20,7 @@ from sensor_msgs.msg import PointCloud2  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from cdpr_workspace import solve_ik  # noqa: E402
+from cdpr_workspace.reach.pose_check import check_pose  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 from cdpr_workspace.ros.convert import CONDITION_CODES, cloud_to_array  # noqa: E402
 from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection, SolveIK  # noqa: E402
@@ -67,7 +68,7 @@ def test_solve_ik_refuses_bad_poses(running, request_pose, needle):
     assert not response.success and needle in response.message
 
 
-def test_check_pose(running):
+def test_check_pose(running, robot):
     inside = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(3.0, 8.0, 2.0)))
     assert inside.reachable and inside.condition == "none" and min(inside.solution.fx) > 0
     ground = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(1.0, 7.9, 2.0)))
@@ -79,6 +80,13 @@ def test_check_pose(running):
     assert not far.reachable and far.condition == "no_solution"
     bad = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(3.0, 8.0, 2.0), conditions=["wind"]))
     assert bad.condition == "invalid_request" and "unknown condition 'wind'" in bad.message
+    # The interference margin: NaN unless asked for; then the core's pair and margin.
+    assert math.isnan(inside.cable_clearance) and len(inside.clearance_cables) == 0
+    apart = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(3.0, 8.0, 2.0),
+                                                                    conditions=["interference"]))
+    core = check_pose(robot, (3.0, 8.0, 2.0), None, ["interference"]).cable_clearance
+    assert apart.reachable and list(apart.clearance_cables) == core["cables"] == [1, 2]
+    assert apart.cable_clearance == core["margin"] and core["margin"] > 0
 
 
 def test_cross_section_matches_the_core_and_is_latched(running, robot):
@@ -337,6 +345,7 @@ CALLED = {
     "ik-none": ["ik", "--position", "3.2", "7.5", "2.5", "--rpy", "0.1", "-0.05", "0.3"],
     "check": ["check", "--position", "1.0", "7.9", "2", "--conditions", "ground"],
     "check-in": ["check", "--position", "3", "8", "2", "--conditions", "tension,ground"],
+    "check-interference": ["check", "--position", "3", "8", "2", "--conditions", "tension,interference"],
     "fk": ["fk", "--rest-length", "11.9103", "15.5888", "12.3916", "13.8991", "11.8943", "9.2452"],
     "section": ["section", "--alpha", "0.1", "--conditions", "ground"],
     "section-points": ["section", "--alpha", "0.1", "--conditions", "tension,ground", "--polygon-tolerance", "0",
@@ -355,7 +364,7 @@ def test_call_prints_the_offline_json(running, tmp_path, name):
     if argv is None:
         waypoints = tmp_path / "path.csv"
         waypoints.write_text("x,y,z,roll,pitch,yaw\n3,8,2,0,0,0\n2,8,2,0,0,0.02\n0.5,8,2,0,0,0.02\n")
-        argv = ["path", "--file", str(waypoints), "--conditions", "tension,ground", "--min-tension", "5"]
+        argv = ["path", "--file", str(waypoints), "--conditions", "tension,ground,interference", "--min-tension", "5"]
     # section-points by the service (--quiet), the other sections by the action.
     code, online, err = cli_json("call", *argv, *(["--quiet"] if name == "section-points" else []))
     assert code == 0, err

@@ -34,7 +34,7 @@ def case3_coarse(robot):
 def quantities(robot, x, y, solution):
     positions = np.array([[x, y, Z]])
     geometry = ik.pose_geometry(robot, positions)
-    return Solutions.of(robot, positions, solution[None], geometry.z_b), geometry
+    return Solutions.of(robot, positions, solution[None], geometry), geometry
 
 
 def neighbour_pairs(section):

@@ -185,7 +185,7 @@ class _Propagation:
         """Bit mask of the optional conditions violated by solutions y at xy."""
         positions = self._positions(xy)
         geometry = pose_geometry(self.robot, positions, self.rotation)
-        sols = Solutions.of(self.robot, positions, y, geometry.z_b)
+        sols = Solutions.of(self.robot, positions, y, geometry)
         mask = np.zeros(len(xy), dtype=np.int64)
         for k, c in self.optional:
             mask |= np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool).astype(np.int64) << k
