@@ -5,7 +5,7 @@ with and without it, polygons off, one thread, best of 3 after a warm-up.
 - MARIONET-CRANE, case 3 (tension, ground) at z = 2 m, 2 and 1 cm: 13 pairs,
   the nearest always cables 1 and 2 at the platform (the condition never binds);
 - CoGiRo-size-8 (tension) at z = 2.5 m, 5 cm, in x 0.35-2.5 m, y 2-7 m, where
-  cables 2 and 8 cross and the condition cuts a line (26 pairs).
+  cables 2 and 8 cross and the condition cuts a line (28 pairs).
 
 Run: .venv/bin/python bench/bench_interference.py
 """

@@ -23,6 +23,7 @@ from ..errors import InputError
 from . import cable
 from .cable import lowest_point_scalar, max_tension_scalar, min_tension_scalar
 from .interference import worst_pair, worst_pairs
+from .stability import margins_of, stiffness_of
 from .config_file import short
 from .robot import Robot
 
@@ -74,9 +75,10 @@ class Solutions:
     cable quantities (n, 6): tensions [N] at both ends, minimal tension [N],
     lowest point altitude [m]; the poses' geometry (ik.pose_geometry): each
     platform point's horizontal distance ``x_b`` and height ``z_b`` from its
-    winch [m] (n, 6) and the horizontal unit vectors ``directions`` (n, 6, 2)
-    from the winches towards them (None when the caller has no geometry: the
-    interference condition then cannot be evaluated).
+    winch [m] (n, 6), the horizontal unit vectors ``directions`` (n, 6, 2)
+    from the winches towards them and the ``levers`` R b_i (n, 6, 3) [m] (None
+    when the caller has no geometry: interference and stability then cannot
+    be evaluated).
     """
 
     positions: np.ndarray
@@ -88,6 +90,7 @@ class Solutions:
     x_b: np.ndarray | None = None
     z_b: np.ndarray | None = None
     directions: np.ndarray | None = None
+    levers: np.ndarray | None = None  # (n, 6, 3) R b_i [m]
 
     @property
     def rest_length(self) -> np.ndarray:
@@ -119,6 +122,7 @@ class Solutions:
             geometry.x_b,
             geometry.z_b,
             geometry.u,
+            geometry.lever,
         )
 
 
@@ -278,6 +282,18 @@ def _interference_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarr
     return worst_pairs(robot, s.y, s.x_b, s.z_b, s.directions).margin
 
 
+def _stability_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:
+    """Minus the smallest eigenvalue of the scaled stiffness at fixed rest
+    lengths, over m g / l (stability.margins_of; positive: unstable)."""
+    if s.levers is None:
+        raise ValueError("the stability condition needs the poses' geometry (Solutions.of)")
+    n = len(s.positions)
+    k = stiffness_of(robot, np.reshape(s.y, (n, robot.n_cables, 3)), np.reshape(s.x_b, (n, -1)),
+                     np.reshape(s.z_b, (n, -1)), np.reshape(s.directions, (n, -1, 2)),
+                     np.reshape(s.levers, (n, -1, 3)))
+    return margins_of(robot, k)
+
+
 _tension_margin = _margin("tension")
 _ground_margin = _margin("ground")
 _min_tension_margin = _margin("min_tension")
@@ -301,12 +317,15 @@ REST_LENGTH = Condition("rest_length", "a rest length outside its bounds (m)", _
 #: Paul Tol's wine (colour-blind safe; the Okabe-Ito palette is used up).
 INTERFERENCE = Condition("interference", "two cables closer than their radii plus the robot's clearance (m)",
                          _positive(_interference_margin), colour="#882255", margin=_interference_margin)
+#: Paul Tol's indigo.  Evaluated in numpy, not in the kernels (no margin code).
+STABILITY = Condition("stability", "the equilibrium is unstable at fixed rest lengths (its stiffness is not "
+                      "positive definite)", _positive(_stability_margin), colour="#332288", margin=_stability_margin)
 REGION = Condition("region", "outside the bounding region of the request (not solved)", colour="#999999")
 
-#: Every built-in condition, in primary-condition order (interference came
-#: after region, whose message code it keeps).
+#: Every built-in condition, in primary-condition order (interference and
+#: stability came after region, whose message code they keep).
 TABLE: tuple[Condition, ...] = (SINGULAR, NO_SOLUTION, TENSION, GROUND, MIN_TENSION, REST_LENGTH, REGION,
-                                INTERFERENCE)
+                                INTERFERENCE, STABILITY)
 #: Each condition's code in messages and bags (uint8, BorderPoint.msg, the
 #: point clouds): 0 for none, then the table's order.
 MESSAGE_CODES = {"none": 0, **{c.name: k + 1 for k, c in enumerate(TABLE)}}

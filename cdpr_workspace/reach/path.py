@@ -258,6 +258,10 @@ def _resolve_builtin(conditions) -> tuple[tuple[Condition, ...], np.ndarray]:
         raise PathError(str(error)) from None
     optional = [c for c in chosen if not c.solver]
     for c in optional:
+        if c.name == "stability":
+            raise PathError("conditions: stability is not available for paths yet (its margin is not in the "
+                            f"compiled continuation); a path check takes {', '.join(cond.MARGIN_CODES)}, and "
+                            "check_pose and section take stability")
         if c.name not in cond.MARGIN_CODES:
             raise PathError(f"conditions: {c.name!r} is not built in; a path check takes "
                             f"{', '.join(cond.MARGIN_CODES)}")

@@ -21,6 +21,7 @@ from ..model.conditions import Limits, Solutions
 from ..model.interference import worst_pairs
 from ..model.pose import PoseError, as_position, as_rotation, rpy_to_matrix
 from ..model.robot import Robot
+from ..model.stability import stability_margin
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,10 @@ class PoseCheck:
     #: "clearance": [m] (their radii plus the robot's clearance), "margin":
     #: distance - clearance [m], positive inside}; None otherwise.
     cable_clearance: dict | None = None
+    #: With the stability condition and a solution: {"smallest_eigenvalue":
+    #: of the scaled stiffness at fixed rest lengths [N/m], "margin": minus it
+    #: over m g / l, positive when unstable} (docs/method.md, section 13).
+    stability: dict | None = None
 
     @property
     def message(self) -> str:
@@ -49,6 +54,8 @@ class PoseCheck:
             if name == "interference" and c is not None:
                 name += (f" (cables {c['cables'][0]} and {c['cables'][1]} are {c['distance']:.4g} m apart, "
                          f"{c['clearance']:.4g} m needed)")
+            if name == "stability" and self.stability is not None:
+                name += f" (smallest stiffness eigenvalue {self.stability['smallest_eigenvalue']:.4g} N/m)"
             words.append(name)
         return "out: " + ", ".join(words)
 
@@ -107,10 +114,19 @@ def check_pose(
 
 
 def _with_clearance(robot: Robot, position, rotation, chosen, found: PoseCheck) -> PoseCheck:
-    """``found`` with its cable_clearance when interference is a condition."""
-    if found.solution is None or not any(c.name == "interference" for c in chosen):
+    """``found`` with its cable_clearance and stability when they are conditions."""
+    names = {c.name for c in chosen}
+    if found.solution is None or not names & {"interference", "stability"}:
         return found
-    return dataclasses.replace(found, cable_clearance=cable_clearance(robot, position, rotation, found.solution))
+    extra = {}
+    if "interference" in names:
+        extra["cable_clearance"] = cable_clearance(robot, position, rotation, found.solution)
+    if "stability" in names:
+        turned = rpy_to_matrix(found.solution.rpy) if found.solution.rpy is not None else rotation
+        margin = stability_margin(robot, position, turned, found.solution.unknowns)
+        extra["stability"] = {"smallest_eigenvalue": -margin * robot.platform_weight / robot.platform_size,
+                              "margin": margin}
+    return dataclasses.replace(found, **extra)
 
 
 def _check_solved(robot: Robot, position, rotation, chosen, limits: Limits, seed) -> PoseCheck:

@@ -28,7 +28,8 @@ def check_document(position, rpy, check) -> dict:
     return {"position": [float(v) for v in position], "rpy": [float(v) for v in rpy],
             "reachable": bool(check.reachable), "condition": check.condition, "message": check.message,
             "solution": check.solution.as_dict() if check.solution is not None else None,
-            **({"cable_clearance": check.cable_clearance} if check.cable_clearance is not None else {})}
+            **({"cable_clearance": check.cable_clearance} if check.cable_clearance is not None else {}),
+            **({"stability": check.stability} if check.stability is not None else {})}
 
 
 def fk_document(robot, rest_length, found) -> dict:

@@ -72,10 +72,11 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
         raise InputError(f"certify_depth: the certified cells are not available yet for {robot.n_cables} cables "
                          f"({robot.name}): the cells' Krawczyk test covers six-cable robots; certify the border "
                          "poses alone (certify without certify_cells, --certify without --certify-depth)")
-    if cells and any(getattr(c, "name", c) == "interference" for c in request.conditions):
-        raise InputError("certify_depth: the certified cells have no enclosure of the interference condition's "
-                         "margin yet (a lower bound of the cables' distance over a cell); certify the border poses "
-                         "alone, or the cells without interference in conditions")
+    for name in ("interference", "stability"):
+        if cells and any(getattr(c, "name", c) == name for c in request.conditions):
+            raise InputError(f"certify_depth: the certified cells have no enclosure of the {name} condition's "
+                             f"margin yet; certify the border poses alone, or the cells without {name} in "
+                             "conditions")
     if (certify or cells) and not robot.uniform_cables:
         raise InputError(f"certify: not available yet for a robot whose cables differ ({robot.name}'s robot file "
                          "gives per-cable properties in cables): the certificates' enclosures take one cable "

@@ -10,7 +10,7 @@ float64[] y
 bool[] inside
 # Primary outside condition making the pose out: "none" for in poses, else one of
 # singular, no_solution, tension, ground, min_tension, rest_length, interference,
-# region
+# stability, region
 # (just outside the bounding region, not solved).
 string[] condition
 # Every outside condition that holds at the pose, comma-separated ("" for in

@@ -1,8 +1,8 @@
 # Part of the polygonal border of a cross-section bounded by one outside condition.
 
 # The condition bounding the workspace along this polyline (singular, no_solution,
-# tension, ground, min_tension, rest_length, interference, region, or a custom
-# one).
+# tension, ground, min_tension, rest_length, interference, stability, region, or
+# a custom one).
 string condition
 # True when the polyline closes on itself (its last vertex joins the first).
 bool closed

@@ -87,6 +87,10 @@ def test_check_pose(running, robot):
     core = check_pose(robot, (3.0, 8.0, 2.0), None, ["interference"]).cable_clearance
     assert apart.reachable and list(apart.clearance_cables) == core["cables"] == [1, 2]
     assert apart.cable_clearance == core["margin"] and core["margin"] > 0
+    assert math.isnan(apart.smallest_stiffness)
+    held = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(3.0, 8.0, 2.0), conditions=["stability"]))
+    core = check_pose(robot, (3.0, 8.0, 2.0), None, ["stability"]).stability
+    assert held.reachable and held.smallest_stiffness == core["smallest_eigenvalue"] > 0
 
 
 def test_cross_section_matches_the_core_and_is_latched(running, robot):
@@ -345,7 +349,7 @@ CALLED = {
     "ik-none": ["ik", "--position", "3.2", "7.5", "2.5", "--rpy", "0.1", "-0.05", "0.3"],
     "check": ["check", "--position", "1.0", "7.9", "2", "--conditions", "ground"],
     "check-in": ["check", "--position", "3", "8", "2", "--conditions", "tension,ground"],
-    "check-interference": ["check", "--position", "3", "8", "2", "--conditions", "tension,interference"],
+    "check-interference": ["check", "--position", "3", "8", "2", "--conditions", "tension,interference,stability"],
     "fk": ["fk", "--rest-length", "11.9103", "15.5888", "12.3916", "13.8991", "11.8943", "9.2452"],
     "section": ["section", "--alpha", "0.1", "--conditions", "ground"],
     "section-points": ["section", "--alpha", "0.1", "--conditions", "tension,ground", "--polygon-tolerance", "0",

@@ -1,0 +1,203 @@
+"""The platform's stiffness at fixed rest lengths (model/stability.py, the
+stability condition; docs/method.md, section 13) against independent evidence:
+central differences of the wrench with each cable's forces re-solved from its
+two closure equations at its rest length, the symmetry of K at an equilibrium
+(the forces are conservative), and a release: a pose perturbed by 1 mm and let
+go under its own wrench (an implicit gradient flow whose Jacobian is a finite
+difference) comes back when K says stable, and runs away to another
+equilibrium when K says unstable."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from cdpr_workspace import solve_ik
+from cdpr_workspace.kinematics.crane import solve_ik as solve_crane_ik
+from cdpr_workspace.model import cable
+from cdpr_workspace.model.pose import rpy_to_matrix
+from cdpr_workspace.model.robot import robot_from_dict
+from cdpr_workspace.model.stability import scaled_stiffness, stability_margin, stiffness
+
+
+def _wrench(robot, position, rotation, y):
+    """The wrench on the platform (force [N], moment about G [N m]) of forces ``y``."""
+    fx, fz = y[:, 0], y[:, 1]
+    r = robot.attachments @ rotation.T
+    d = position + r - robot.winches
+    u = np.c_[d[:, :2] / np.hypot(d[:, 0], d[:, 1])[:, None], np.zeros(len(d))]
+    f = -(fx[:, None] * u + fz[:, None] * np.array([0.0, 0.0, 1.0]))
+    return np.r_[f.sum(axis=0) + [0.0, 0.0, -robot.platform_weight], np.cross(r, f).sum(axis=0)]
+
+
+def _forces(robot, position, rotation, y):
+    """``y`` with each cable's (fx, fz) re-solved (2-D Newton on its closure)
+    for the pose, at its rest length."""
+    y = y.copy()
+    d = position + robot.attachments @ rotation.T - robot.winches
+    target = np.c_[np.hypot(d[:, 0], d[:, 1]), d[:, 2]]
+    for _ in range(60):
+        c = cable.closure(y[:, 0], y[:, 1], y[:, 2], robot.cable_weights, robot.stiffnesses)
+        residual = np.c_[c.x, c.z] - target
+        if np.abs(residual).max() < 1e-13:
+            break
+        m = np.stack([np.c_[c.x_fx, c.x_fz], np.c_[c.x_fz, c.z_fz]], axis=1)
+        y[:, :2] -= np.linalg.solve(m, residual[..., None])[..., 0]
+    assert np.abs(residual).max() < 1e-11
+    return y
+
+
+def _moved(position, rotation, dx):
+    return position + dx[:3], Rotation.from_rotvec(dx[3:]).as_matrix() @ rotation
+
+
+def _difference(robot, position, rotation, y, h=1e-6):
+    """-dW/dX by central differences (the forces re-solved at each side)."""
+    k = np.zeros((6, 6))
+    for j in range(6):
+        e = np.zeros(6)
+        e[j] = h
+        sides = []
+        for sign in (1.0, -1.0):
+            p, r = _moved(position, rotation, sign * e)
+            sides.append(_wrench(robot, p, r, _forces(robot, p, r, y)))
+        k[:, j] = -(sides[0] - sides[1]) / (2 * h)
+    return k
+
+
+def _tripod(attachment_z: float):
+    """Three cables from winches 3 m from the axis, 10 m up, to a platform
+    whose attachment points are 0.5 m from its axis and ``attachment_z`` from
+    G: below G (-0.8 m) the equilibrium under the centre is unstable."""
+    angles = np.deg2rad([90.0, 210.0, 330.0])
+    return robot_from_dict({
+        "name": "tripod", "length_unit": "m",
+        "winches": [[3.0 * np.cos(a), 3.0 * np.sin(a), 10.0] for a in angles],
+        "attachments": [[0.5 * np.cos(a), 0.5 * np.sin(a), attachment_z] for a in angles],
+        "cable": {"young_modulus": 1e11, "diameter": 0.004, "linear_density": 0.079, "max_tension": 13734.0},
+        "platform": {"mass": 100.0},
+        "cross_section": {"altitude": 5.0, "rpy": [0.0, 0.0, 0.0], "start": [0.0, 0.0]}})
+
+
+@pytest.mark.parametrize("position,rpy", [((3.0, 8.0, 2.0), (0.0, 0.0, 0.0)), ((1.5, 10.0, 2.5), (0.0, 0.0, 0.0)),
+                                          ((2.5, 9.0, 1.5), (0.05, -0.03, 0.2))])
+def test_the_stiffness_is_the_derivative_of_the_wrench(robot, position, rpy):
+    """K equals the central difference of the wrench at fixed rest lengths to
+    1e-6 of its largest entry, and is symmetric (to 1e-12) at the equilibrium."""
+    position, rotation = np.array(position), rpy_to_matrix(rpy)
+    (sol, *_) = solve_ik(robot, position, rotation)
+    k = stiffness(robot, position, rotation, sol.unknowns)
+    scale = np.abs(k).max()
+    np.testing.assert_allclose(k, _difference(robot, position, rotation, sol.unknowns), atol=1e-6 * scale)
+    np.testing.assert_allclose(k, k.T, atol=1e-12 * scale)
+    assert stability_margin(robot, position, rotation, sol.unknowns) < 0  # MARIONET-CRANE hangs stably there
+
+
+def _release(robot, position, rotation, y, push, steps=400):
+    """Let the pose moved by ``push`` (6,) go: implicit gradient-flow steps
+    (K_fd + mu I) dX = D^2 W in the scaled coordinates (rotations times the
+    platform's size), K_fd by central differences, mu twice the largest
+    negative eigenvalue (or 1 N/m), each step at most 1 cm, until the wrench
+    vanishes.  Returns the
+    pose reached, the forces and the wrench's size [N]."""
+    d = np.r_[np.ones(3), np.full(3, 1.0 / robot.platform_size)]
+    position, rotation = _moved(position, rotation, push)
+    y = _forces(robot, position, rotation, y)
+    for _ in range(steps):
+        w = _wrench(robot, position, rotation, y)
+        if np.abs(d * w).max() < 1e-9 * robot.platform_weight:
+            break
+        ks = d[:, None] * _difference(robot, position, rotation, y) * d[None, :]
+        ks = 0.5 * (ks + ks.T)
+        mu = max(1.0, -2.0 * np.linalg.eigvalsh(ks)[0])
+        step = np.linalg.solve(ks + mu * np.eye(6), d * w)
+        step = d * step * min(1.0, 0.01 / np.abs(step).max())  # at most 1 cm (scaled) a step
+        position, rotation = _moved(position, rotation, step)
+        y = _forces(robot, position, rotation, y)
+    return position, rotation, y, float(np.abs(d * _wrench(robot, position, rotation, y)).max())
+
+
+@pytest.mark.parametrize("attachment_z,stable", [(0.8, True), (-0.8, False)])
+def test_a_released_pose_returns_exactly_when_it_is_stable(attachment_z, stable):
+    """A tripod crane hangs at its symmetric equilibrium under the centre; K
+    says stable with the attachment points above G and unstable below.
+    Pushed 1 mm along K's softest direction and released, the stable one comes
+    back within 1e-6 m, the unstable one leaves for another equilibrium more
+    than 10 cm away (where K says stable)."""
+    robot = _tripod(attachment_z)
+    position = np.array([0.0, 0.0, 5.0])
+    (sol,) = solve_crane_ik(robot, position, (0.0, 0.0, 0.0))
+    rotation = rpy_to_matrix(sol.rpy)
+    margin = stability_margin(robot, position, rotation, sol.unknowns)
+    assert (margin < 0) == stable
+    ks = scaled_stiffness(robot, stiffness(robot, position, rotation, sol.unknowns))
+    softest = np.linalg.eigh(0.5 * (ks + ks.T))[1][:, 0]
+    push = 1e-3 * softest / np.abs(softest).max() * np.r_[np.ones(3), np.full(3, 1.0 / robot.platform_size)]
+    end, turned, y, wrench = _release(robot, position, rotation, sol.unknowns, push)
+    assert wrench < 1e-6 * robot.platform_weight  # an equilibrium
+    moved = np.linalg.norm(end - position) + robot.platform_size * Rotation.from_matrix(
+        turned @ rotation.T).magnitude()
+    if stable:
+        assert moved < 1e-6
+    else:
+        assert moved > 0.1
+        assert stability_margin(robot, end, turned, y) < 0
+
+
+def test_the_stability_condition_in_check_pose_and_its_refusals(robot):
+    """check_pose with stability: the unstable tripod is out by stability,
+    its message giving the eigenvalue; the stable one and MARIONET-CRANE's
+    start are reachable with a positive smallest eigenvalue.  Paths refuse the
+    condition, naming it, and so do the certified cells."""
+    from cdpr_workspace.errors import InputError
+    from cdpr_workspace.reach.path import PathError, PathRequest, check_path
+    from cdpr_workspace.reach.pose_check import check_pose
+    from cdpr_workspace.report.pipeline import run_section
+    from cdpr_workspace.section.border import SectionRequest
+
+    unstable = check_pose(_tripod(-0.8), (0.0, 0.0, 5.0), None, ["stability"])
+    assert not unstable.reachable and unstable.violated == ("stability",)
+    assert unstable.stability["smallest_eigenvalue"] == pytest.approx(-91.04, abs=0.05)
+    assert "smallest stiffness eigenvalue -91.04 N/m" in unstable.message
+    for r, position in ((_tripod(0.8), (0.0, 0.0, 5.0)), (robot, (3.0, 8.0, 2.0))):
+        c = check_pose(r, position, None, ["tension", "stability"])
+        assert c.reachable and c.stability["smallest_eigenvalue"] > 0 and c.stability["margin"] < 0
+    with pytest.raises(PathError, match="stability is not available for paths"):
+        check_path(robot, PathRequest(positions=np.array([[3.0, 8.0, 2.0], [2.0, 8.0, 2.0]]),
+                                      conditions=("stability",)))
+    request = SectionRequest(altitude=2.0, alpha=0.2, start=(3.0, 8.0), conditions=("stability",))
+    with pytest.raises(InputError, match="no enclosure of the stability condition"):
+        run_section(robot, request, certify=True, cells=True)
+
+
+def test_a_section_bounded_by_stability():
+    """The tripod with its attachment points 0.2 m below G is stable on an
+    island about its centre (0.40 m^2 at 2 cm, measured) and unstable around
+    it: the section from the centre is bounded by stability alone.  At the
+    polygon's vertices the finite-difference stiffness (forces re-solved, not
+    the formula) of the crane's IK solution there has its smallest scaled
+    eigenvalue within 1e-4 m g / l of 0, and at the out border poses it is
+    negative."""
+    from cdpr_workspace.section.border import SectionRequest, cross_section
+
+    tripod = _tripod(-0.2)
+    z = 5.0
+    section = cross_section(tripod, SectionRequest(altitude=z, alpha=0.02, start=(0.0, 0.0),
+                                                   conditions=("stability",)))
+    assert set(section.polygons.perimeter) == {"stability"} and 0.2 < section.polygons.area < 0.6
+    scale = tripod.platform_weight / tripod.platform_size
+    d = np.r_[np.ones(3), np.full(3, 1.0 / tripod.platform_size)]
+
+    def smallest(x, y):
+        (sol,) = solve_crane_ik(tripod, (x, y, z), (0.0, 0.0, 0.0))
+        ks = d[:, None] * _difference(tripod, np.array([x, y, z]), rpy_to_matrix(sol.rpy), sol.unknowns) * d[None, :]
+        return np.linalg.eigvalsh(0.5 * (ks + ks.T))[0] / scale
+
+    vertices = np.concatenate([chain.vertices for chain in section.polygons.chains])
+    for k in np.linspace(0, len(vertices) - 1, 12).astype(int):
+        assert abs(smallest(*vertices[k])) < 1e-4
+    out = np.flatnonzero(section.condition == "stability")
+    assert len(out) > 50
+    for k in out[:: len(out) // 8]:
+        assert smallest(section.x[k], section.y[k]) < 0
