@@ -532,7 +532,8 @@ def _run_section(args) -> int:
         depth, workers = _certify_options(args)
     robot = _load_robot(args)
     request = section_request(args, robot)
-    from .report.pipeline import run_section  # numba's compiler only for the commands that propagate
+    # (numba's compiler only for the commands that propagate)
+    from .report.pipeline import cells_unavailable, run_section
     from .section.border import check_request
 
     with _options_named({"altitude": "--z"}):  # (before any work; cross_section checks it again)
@@ -550,8 +551,16 @@ def _run_section(args) -> int:
         bar.total = total
         bar.update(done - bar.n)
 
+    # --certify certifies the cells too where they can be; where not (8 cables,
+    # interference, stability), the border poses alone, saying so, unless
+    # --certify-depth asked for the cells (then the refusal says why).
+    cells = bool(args.certify)
+    reason = cells_unavailable(robot, request) if cells and args.certify_depth is None else ""
+    if reason:
+        cells = False
+        print(f"cdpr-workspace: {reason}: the border poses are certified, the cells are not", file=sys.stderr)
     try:
-        run = run_section(robot, request, certify=args.certify, cells=args.certify, depth=depth,
+        run = run_section(robot, request, certify=args.certify, cells=cells, depth=depth,
                           workers=workers or 1, on_section=_print_section, on_certificates=_print_certificates,
                           cells_progress=cells_progress)
     finally:

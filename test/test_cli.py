@@ -123,6 +123,21 @@ def test_section_writes_json_csv_and_plot(tmp_path, capsys):
     assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_certify_where_cells_cannot_be_certifies_the_border_poses(tmp_path, capsys):
+    """--certify on an 8-cable robot, or with the interference condition:
+    the border poses are certified and the cells are not, as stderr says;
+    --certify-depth asking for those cells is refused with the reason."""
+    cogiro = str(share_file("config", "cogiro_8.yaml"))
+    for extra in (["--robot", cogiro, "--conditions", "tension"], ["--conditions", "tension,interference"]):
+        code, _, err = run(capsys, "section", "--alpha", "0.25", *extra, "--certify", "--json",
+                           str(tmp_path / "c.json"))
+        assert code == 0 and "the border poses are certified, the cells are not" in err, err
+        data = json.loads((tmp_path / "c.json").read_text())
+        assert data["certificates"]["in_poses_certified"] > 0 and "cells" not in data
+        code, _, err = run(capsys, "section", "--alpha", "0.25", *extra, "--certify", "--certify-depth", "0")
+        assert code == 2 and "certify_depth:" in err and "--certify without --certify-depth" in err, err
+
+
 def test_section_certify_adds_certificates(tmp_path, capsys):
     code, _, err = run(capsys, "section", "--alpha", "0.1", "--conditions", "tension,ground", "--certify",
                        "--certify-depth", "1", "--workers", "1", "--json", str(tmp_path / "c.json"))

@@ -42,8 +42,6 @@ class RobotData(NamedTuple):
     max_tension: float  # the tension distribution's (n > 6 cables; ik.distribution_limits) [N]
     fx_floor: float  # [N]
     free: np.ndarray  # int64: a crane's free angles (Robot.free_angles; crane_kernel), empty from six cables on
-    pairs: np.ndarray  # (m, 2) int64: the pairs of cables the interference condition checks (Robot.interference_pairs)
-    pair_clearance: np.ndarray  # (m,) their clearances [m]
 
 
 _MODELS: dict[tuple[int, int, int], tuple[Robot, RobotData]] = {}
@@ -69,7 +67,7 @@ def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> RobotDat
                      robot.platform_weight, robot.cable_weights, robot.stiffnesses, TOLERANCE, int(max_iterations),
                      int(stall_after), MAX_LOG_STEP, scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE,
                      robot.escape_rest_ratio, robot.escape_fx_fraction, *distribution_limits(robot),
-                     np.array(robot.free_angles, dtype=np.int64), *robot.interference_pairs)
+                     np.array(robot.free_angles, dtype=np.int64))
 
 
 def with_limits(model: RobotData, robot: Robot, max_tension: float | None, min_tension: float | None) -> RobotData:

@@ -187,8 +187,7 @@ def solve_at(model, position, rotation, y, geo, lever, ws, counters):
 def condition_bits(model, codes, limits, y, geo):
     """Bit mask of the built-in optional conditions violated by ``y`` (bit k:
     margin code ``codes[k]``), with the pose's geometry ``geo`` from :func:`solve_at`."""
-    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, geo[0], geo[1], geo[2],
-                         model.pairs, model.pair_clearance)
+    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, geo[0], geo[1], geo[2])
 
 
 @kernel(refcounts=False)
@@ -396,7 +395,7 @@ def _margin(model, code, limits, y, geo):
     the pose of geometry ``geo``."""
     winches, w, ea = model.winches, model.cable_weight, model.stiffness
     if code == INTERFERENCE_CODE:
-        return worst_pair(y, winches, w, ea, geo[0], geo[1], geo[2], -1.0, model.pairs, model.pair_clearance)[0]
+        return worst_pair(y, winches, w, ea, geo[0], geo[1], geo[2], -1.0, limits)[0]
     z_b = geo[1]
     lowest = np.empty(winches.shape[0])
     for i in range(winches.shape[0]):

@@ -22,7 +22,7 @@ from ..compiled.jit import kernel
 from ..errors import InputError
 from . import cable
 from .cable import lowest_point_scalar, max_tension_scalar, min_tension_scalar
-from .interference import worst_pair, worst_pairs
+from .interference import pair_table, worst_pair, worst_pairs
 from .stability import margins_of, stiffness_of
 from .config_file import short
 from .robot import Robot
@@ -198,7 +198,7 @@ def margin_of(code, y, lowest_z, w, limits):
 
 
 @kernel(refcounts=False)
-def violated_bits(codes, limits, y, winches, w, ea, x_b, z_b, m_fx, pairs, clearance):
+def violated_bits(codes, limits, y, winches, w, ea, x_b, z_b, m_fx):
     """Bit mask of the built-in optional conditions violated by ``y`` (n, 3) at a
     pose with the cables' x_b, z_b (n,) and wrench columns m_fx (6, n) (its
     rows 0 and 1 hold -u_i): bit k set when ``codes[k]`` > 0 and its
@@ -206,12 +206,12 @@ def violated_bits(codes, limits, y, winches, w, ea, x_b, z_b, m_fx, pairs, clear
     is :func:`margin_of`'s, from the lowest of the cables' lowest points,
     computed only when the ground is a condition (and without an array: this
     runs at every solved pose); the interference margin is
-    interference.worst_pair's over the robot's ``pairs`` (m, 2) and their
-    ``clearance`` (m,)."""
+    interference.worst_pair's over the pairs that ``limits`` lists after its
+    five limits (:func:`limits_vector`)."""
     mask = np.int64(0)
     for k in range(codes.size):
         if codes[k] == 5:
-            margin = worst_pair(y, winches, w, ea, x_b, z_b, m_fx, -1.0, pairs, clearance)[0]
+            margin = worst_pair(y, winches, w, ea, x_b, z_b, m_fx, -1.0, limits)[0]
         elif codes[k] == 2:
             lowest = math.inf
             for i in range(winches.shape[0]):
@@ -250,15 +250,20 @@ def lowest_bit(mask: np.ndarray) -> np.ndarray:
 
 
 def limits_vector(robot: Robot, limits: Limits) -> np.ndarray:
-    """The (5,) limits of :func:`margin_of`, the robot's values filled in."""
+    """The limits the kernels take: the (5,) of :func:`margin_of`, the robot's
+    values filled in, then the interference condition's pair table
+    (interference.pair_table: m, then i, j, clearance [m] of each checked
+    pair).  The pairs ride in this array rather than in RobotData: two more
+    arrays in that tuple, passed to every kernel, slowed a six-cable section
+    by 13 %."""
     nan = math.nan
-    return np.array([
+    return np.concatenate([[
         robot.max_tension if limits.max_tension is None else limits.max_tension,
         robot.ground_altitude if limits.ground_altitude is None else limits.ground_altitude,
         nan if limits.min_tension is None else limits.min_tension,
         nan if limits.min_rest_length is None else limits.min_rest_length,
         nan if limits.max_rest_length is None else limits.max_rest_length,
-    ])
+    ], pair_table(robot)])
 
 
 def _margin(name: str):

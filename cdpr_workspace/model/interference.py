@@ -189,21 +189,34 @@ def _cable(y, winches, x_b, z_b, dirs, sign, w, ea, i):
             y[i, 2], w[i], ea[i], x_b[i], z_b[i])
 
 
+#: Where the pair table starts in conditions.limits_vector (after its five limits).
+TABLE_START = 5
+
+
+def pair_table(robot) -> np.ndarray:
+    """The checked pairs as the kernels take them: (1 + 3 m,) floats, m then
+    (i, j, clearance [m]) of each pair (Robot.interference_pairs)."""
+    pairs, clearances = robot.interference_pairs
+    return np.r_[float(len(pairs)), np.c_[pairs.astype(float), clearances].ravel()]
+
+
 @kernel(refcounts=False)
-def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, pairs, clearance):
-    """The interference margin of one pose: max over the checked ``pairs``
-    (m, 2) of clearance_k - distance_k [m] (positive: two cables closer than
-    their clearance), and the pair k and arc coordinates (s, t) where it is
-    reached; (-inf, -1, nan, nan) without pairs.  A pair whose chords' distance
-    minus the sag bounds leaves it below the margin found so far is skipped
-    (it cannot bind); the pair most likely to bind is measured first."""
-    m = pairs.shape[0]
+def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, limits):
+    """The interference margin of one pose: max over the checked pairs (the
+    pair table of conditions.limits_vector, from TABLE_START) of clearance_k -
+    distance_k [m] (positive: two cables closer than their clearance), and the
+    pair k and arc coordinates (s, t) where it is reached; (-inf, -1, nan, nan)
+    without pairs.  A pair whose chords' distance minus the sag bounds leaves
+    it below the margin found so far is skipped (it cannot bind); the pair
+    most likely to bind is measured first."""
+    m = int(limits[TABLE_START])
     first = -1
     upper = -math.inf
     for k in range(m):
-        a = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, pairs[k, 0])
-        b = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, pairs[k, 1])
-        bound = clearance[k] - (_chords(a, b)[2] - sag_bound(a) - sag_bound(b) - BOUND_SLACK)
+        row = TABLE_START + 1 + 3 * k
+        a = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, int(limits[row]))
+        b = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, int(limits[row + 1]))
+        bound = limits[row + 2] - (_chords(a, b)[2] - sag_bound(a) - sag_bound(b) - BOUND_SLACK)
         if bound > upper:
             upper, first = bound, k
     best, where, bs, bt = -math.inf, -1, math.nan, math.nan
@@ -211,20 +224,22 @@ def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, pairs, clearance):
         k = first if step == 0 else (step - 1 if step - 1 < first else step)
         if k < 0:
             break
-        a = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, pairs[k, 0])
-        b = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, pairs[k, 1])
-        if step > 0 and clearance[k] - (_chords(a, b)[2] - sag_bound(a) - sag_bound(b) - BOUND_SLACK) <= best:
+        row = TABLE_START + 1 + 3 * k
+        a = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, int(limits[row]))
+        b = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, int(limits[row + 1]))
+        clearance = limits[row + 2]
+        if step > 0 and clearance - (_chords(a, b)[2] - sag_bound(a) - sag_bound(b) - BOUND_SLACK) <= best:
             continue
         d, s, t = pair_distance(a, b)
-        if clearance[k] - d > best:
-            best, where, bs, bt = clearance[k] - d, k, s, t
+        if clearance - d > best:
+            best, where, bs, bt = clearance - d, k, s, t
     return best, where, bs, bt
 
 
 @kernel
-def _worst_many(y, winches, w, ea, x_b, z_b, u, pairs, clearance, out, where, at):
+def _worst_many(y, winches, w, ea, x_b, z_b, u, limits, out, where, at):
     for p in range(y.shape[0]):
-        margin, k, s, t = worst_pair(y[p], winches, w, ea, x_b[p], z_b[p], u[p], 1.0, pairs, clearance)
+        margin, k, s, t = worst_pair(y[p], winches, w, ea, x_b[p], z_b[p], u[p], 1.0, limits)
         out[p], where[p], at[p, 0], at[p, 1] = margin, k, s, t
 
 
@@ -243,15 +258,16 @@ class Worst:
 def worst_pairs(robot, y, x_b, z_b, u) -> Worst:
     """:func:`worst_pair` for poses: ``y`` (k, n, 3) solutions, ``x_b``,
     ``z_b`` (k, n) and ``u`` (k, n, 2) their geometry (ik.pose_geometry)."""
-    pairs, clearance = robot.interference_pairs
+    pairs, _ = robot.interference_pairs
+    limits = np.r_[np.zeros(TABLE_START), pair_table(robot)]
     y = np.ascontiguousarray(y, dtype=float).reshape(-1, robot.n_cables, 3)
     k = len(y)
     out, where, at = np.empty(k), np.empty(k, dtype=np.int64), np.empty((k, 2))
     n = robot.n_cables
     dirs = np.ascontiguousarray(np.swapaxes(np.asarray(u, dtype=float).reshape(k, n, 2), 1, 2))
     x_b, z_b = (np.ascontiguousarray(v, dtype=float).reshape(k, n) for v in (x_b, z_b))
-    _worst_many(y, np.ascontiguousarray(robot.winches), robot.cable_weights, robot.stiffnesses, x_b, z_b, dirs, pairs,
-                clearance, out, where, at)
+    _worst_many(y, np.ascontiguousarray(robot.winches), robot.cable_weights, robot.stiffnesses, x_b, z_b, dirs, limits,
+                out, where, at)
     pair = np.full((k, 2), -1, dtype=np.int64)
     pair[where >= 0] = pairs[where[where >= 0]]
     return Worst(out, pair, at)

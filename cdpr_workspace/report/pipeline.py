@@ -46,6 +46,18 @@ class SectionRun:
         return section_document(self.section, self.certificates, self.cells)
 
 
+def cells_unavailable(robot: Robot, request: SectionRequest) -> str:
+    """Why the certified cells cannot be computed for this robot and request
+    ("" when they can)."""
+    if robot.n_cables != 6:
+        return (f"the certified cells are not available yet for {robot.n_cables} cables ({robot.name}): the "
+                "cells' Krawczyk test covers six-cable robots")
+    for name in ("interference", "stability"):
+        if any(getattr(c, "name", c) == name for c in request.conditions):
+            return f"the certified cells have no enclosure of the {name} condition's margin yet"
+    return ""
+
+
 def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False, cells: bool = False,
                 depth: int | None = None, workers: int = 1, vertices: bool = True,
                 progress: Callable | None = None, cancel: Callable[[], bool] | None = None,
@@ -68,15 +80,10 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
         raise InputError(f"certify: not available yet for a robot of {robot.n_cables} cables ({robot.name}); the "
                          "certificates cover robots of 6 to 12 cables (docs/method.md, section 11): ask for the "
                          "section without certify")
-    if cells and robot.n_cables != 6:
-        raise InputError(f"certify_depth: the certified cells are not available yet for {robot.n_cables} cables "
-                         f"({robot.name}): the cells' Krawczyk test covers six-cable robots; certify the border "
-                         "poses alone (certify without certify_cells, --certify without --certify-depth)")
-    for name in ("interference", "stability"):
-        if cells and any(getattr(c, "name", c) == name for c in request.conditions):
-            raise InputError(f"certify_depth: the certified cells have no enclosure of the {name} condition's "
-                             f"margin yet; certify the border poses alone, or the cells without {name} in "
-                             "conditions")
+    reason = cells_unavailable(robot, request)
+    if cells and reason:
+        raise InputError(f"certify_depth: {reason}; certify the border poses alone (certify without "
+                         "certify_cells, --certify without --certify-depth)")
     if (certify or cells) and not robot.uniform_cables:
         raise InputError(f"certify: not available yet for a robot whose cables differ ({robot.name}'s robot file "
                          "gives per-cable properties in cables): the certificates' enclosures take one cable "

@@ -371,8 +371,7 @@ def condition_mask(model, codes, limits, px, py, y, geo, ws):
     else:
         pose_geometry_scalar(px, py, model.altitude, model.lever, model.winches, model.degenerate_distance,
                              x_b, z_b, m_fx, m_fz)
-    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, x_b, z_b, m_fx,
-                         model.pairs, model.pair_clearance)
+    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, x_b, z_b, m_fx)
 
 
 @kernel
