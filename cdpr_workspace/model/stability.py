@@ -70,10 +70,11 @@ def stiffness_of(robot, y, x_b, z_b, u, lever) -> np.ndarray:
 def stiffness(robot, position, rotation, y) -> np.ndarray:
     """K (6, 6) at one pose: G at ``position`` [m], ``rotation`` (3, 3), the
     IK solution ``y`` (n, 3) (:func:`stiffness_of`)."""
-    from ..kinematics.ik import pose_geometry
-
-    g = pose_geometry(robot, np.asarray(position, dtype=float)[None], np.asarray(rotation, dtype=float))
-    return stiffness_of(robot, np.asarray(y, dtype=float)[None], g.x_b, g.z_b, g.u, g.lever)[0]
+    lever = np.asarray(robot.attachments, dtype=float) @ np.asarray(rotation, dtype=float).T
+    d = np.asarray(position, dtype=float) + lever - robot.winches
+    x_b = np.hypot(d[:, 0], d[:, 1])
+    return stiffness_of(robot, np.asarray(y, dtype=float)[None], x_b[None], d[None, :, 2],
+                        (d[:, :2] / x_b[:, None])[None], lever[None])[0]
 
 
 def scaled_stiffness(robot, k: np.ndarray) -> np.ndarray:
