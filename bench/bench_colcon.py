@@ -29,7 +29,7 @@ def main() -> None:
         if built.returncode != 0:
             sys.exit(f"colcon build failed:\n{built.stdout[-3000:]}\n{built.stderr[-3000:]}")
         print(f"colcon build from a fresh clone: {seconds:.0f} s")
-        for name, taken in re.findall(r"Finished <<< (\S+) \[([0-9.]+\w*)\]", built.stdout):
+        for name, taken in re.findall(r"Finished <<< (\S+) \[([^\]]+)\]", built.stdout + built.stderr):
             print(f"  {name}: {taken}")
 
 
