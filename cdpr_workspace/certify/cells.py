@@ -441,8 +441,11 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
     check_depth(depth)
     t0 = time.perf_counter()
     limits = Limits() if limits is None else limits
-    codes = [MARGIN_CODES[n] for n in section.conditions if n in MARGIN_CODES]
-    custom = any(n not in MARGIN_CODES and n not in ("singular", "no_solution") for n in section.conditions)
+    # Interference has a code but no enclosure over a cell: it leaves a cell
+    # undecided, as custom conditions (and stability) do.
+    enclosed = [n for n in section.conditions if n in MARGIN_CODES and n != "interference"]
+    codes = [MARGIN_CODES[n] for n in enclosed]
+    custom = any(n not in enclosed and n not in ("singular", "no_solution") for n in section.conditions)
     rotation = rpy_to_matrix(section.rpy)
     lever = (rotation @ robot.attachments.T).T
     z_b = section.altitude + lever[:, 2] - robot.winches[:, 2]
