@@ -183,7 +183,10 @@ def _add_section(sub) -> None:
                      "arithmetic: h, r0, r1 per pose in the JSON) and the section's cells (a Krawczyk test over "
                      "each cell: certified_area, undecided_area in the JSON); docs/method.md, section 7")
     sec.add_argument("--certify-depth", type=int, default=None, metavar="N",
-                     help="bisect undecided cells N times (0 to 8; default: down to cells of 2.5 cm)")
+                     help="bisect undecided cells at most N times (0 to 8; default: down to cells of 6.25 mm)")
+    sec.add_argument("--certify-budget", type=int, default=None, metavar="N",
+                     help="at most N cell tests (about 3 to 6 ms each on one core), spent level by level: the "
+                     "cells left are undecided (default: no limit)")
     sec.add_argument("--workers", type=int, default=None, metavar="N",
                      help="processes that certify the cells (default: one per core)")
     sec.add_argument("--threads", type=int, default=1, metavar="N",
@@ -503,14 +506,18 @@ def _run_atlas_query(args) -> int:
 
 
 def _certify_options(args) -> tuple[int | None, int]:
-    """--certify-depth and --workers, checked (before any work)."""
-    from .certify.cells import check_depth
+    """--certify-depth, --certify-budget and --workers, checked (before any work)."""
+    from .certify.cells import check_budget, check_depth
 
+    budget = getattr(args, "certify_budget", None)  # (the offline section's only)
     if not args.certify:
-        raise UsageError(f"{'--certify-depth' if args.certify_depth is not None else '--workers'}: only with --certify")
-    if args.certify_depth is not None:
-        with _options_named():
+        given = next(o for o, v in (("--certify-depth", args.certify_depth), ("--certify-budget", budget),
+                                    ("--workers", getattr(args, "workers", None))) if v is not None)
+        raise UsageError(f"{given}: only with --certify")
+    with _options_named():
+        if args.certify_depth is not None:
             check_depth(args.certify_depth)
+        check_budget(budget)
     workers = getattr(args, "workers", None)
     workers = (os.cpu_count() or 1) if workers is None else workers
     if not 1 <= workers <= 256:
@@ -528,7 +535,7 @@ def _run_section(args) -> int:
     if not 20 <= args.dpi <= 1200:
         raise UsageError(f"--dpi: got {args.dpi}, expected 20 to 1200 (dots per inch)")
     depth = workers = None
-    if args.certify or args.certify_depth is not None or args.workers is not None:
+    if args.certify or any(v is not None for v in (args.certify_depth, args.certify_budget, args.workers)):
         depth, workers = _certify_options(args)
     robot = _load_robot(args)
     request = section_request(args, robot)
@@ -560,7 +567,7 @@ def _run_section(args) -> int:
         cells = False
         print(f"cdpr-workspace: {reason}: the border poses are certified, the cells are not", file=sys.stderr)
     try:
-        run = run_section(robot, request, certify=args.certify, cells=cells, depth=depth,
+        run = run_section(robot, request, certify=args.certify, cells=cells, depth=depth, budget=args.certify_budget,
                           workers=workers or 1, on_section=_print_section, on_certificates=_print_certificates,
                           cells_progress=cells_progress)
     finally:

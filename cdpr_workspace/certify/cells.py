@@ -215,110 +215,170 @@ class _Task:
     deadline: float | None = None
 
 
-def _tree(task: _Task, cell, cancel=None) -> tuple[list[Leaf], int]:
-    """The leaves of one grid cell (depth, x, y, half-width, solution or None,
-    seed), bisected depth first while undecided, and the number of cells tested."""
-    stack, leaves, tested = [cell], [], 0
-    while stack:
-        why = stop_reason(cancel, task.deadline)
-        if why:
-            leaves.extend(Leaf(cx, cy, hw, d, UNDECIDED, why, None) for d, cx, cy, hw, _, _ in stack)
+def _test(task: _Task, item) -> tuple[str, str, CellCertificate | None, np.ndarray | None]:
+    """One cell (an item of :func:`_run`): its centre's IK solution (Newton from
+    the seed when not known), its Krawczyk test and its classification.
+    Returns (status, why, certificate or None, solution at the centre or None)."""
+    _, d, cx, cy, hw, y, seed = item
+    if y is None:
+        solved = newton(task.robot, pose_geometry(task.robot, [[cx, cy, task.z]], task.rotation), seed[None])
+        y = solved.y[0] if solved.converged[0] else None
+    if y is None:
+        return UNDECIDED, "no IK solution at the centre", None, None
+    cert = certify_cell(task.robot, (cx, cy, task.z), task.rotation, y, hw)
+    if not cert.certified:
+        return UNDECIDED, "Krawczyk test failed", cert, y
+    status, why = classify(task.robot, task.codes, task.custom, task.limits, cert, task.z_b, task.rotation)
+    return status, why, cert, y
+
+
+def _tests(task: _Task, items) -> list:
+    """A worker's share of one level: the tests of several cells, stopping (None
+    for the cells left) when the request is canceled or its deadline passes."""
+    out = []
+    for item in items:
+        if stop_reason(None, task.deadline):
+            out.extend([None] * (len(items) - len(out)))
             break
-        d, cx, cy, hw, y, seed = stack.pop()
-        if y is None:
-            solved = newton(task.robot, pose_geometry(task.robot, [[cx, cy, task.z]], task.rotation), seed[None])
-            y = solved.y[0] if solved.converged[0] else None
-        cert = None
-        if y is None:
-            status, why = UNDECIDED, "no IK solution at the centre"
-        else:
-            cert = certify_cell(task.robot, (cx, cy, task.z), task.rotation, y, hw)
-            if cert.certified:
-                status, why = classify(task.robot, task.codes, task.custom, task.limits, cert, task.z_b,
-                                       task.rotation)
-            else:
-                status, why = UNDECIDED, "Krawczyk test failed"
-        tested += 1
-        if status == UNDECIDED and d < task.depth:
-            q = hw / 2
-            start = y if y is not None else seed
-            stack.extend((d + 1, cx + sx * q, cy + sy * q, q, None, start) for sx in (1, -1) for sy in (1, -1))
-        else:
-            leaves.append(Leaf(float(cx), float(cy), float(hw), d, status, why, cert))
-    return leaves, tested
+        out.append(_test(task, item))
+    return out
 
 
-def _trees(task: _Task, cells) -> list[tuple[list[Leaf], int]]:
-    """A worker's share: the trees of several grid cells."""
-    return [_tree(task, cell) for cell in cells]
+#: Children of a bisected cell, in the order their leaves are listed.
+_CHILDREN = ((-1, -1), (-1, 1), (1, -1), (1, 1))
+#: The largest half-width that certifies is at most this fraction of the
+#: cell's slack scale (CellCertificate.slack_scale; measured on MARIONET-CRANE,
+#: 168 poses 0.01 to 0.5 m inside the case-3 border: 0.017 to 0.079, times 2
+#: for the halving steps).  A failed cell is split straight down to the depth
+#: where its cells are at most this size, and not at all when that is below the
+#: depth allowed (docs/method.md, section 7).
+SLACK_FRACTION = 0.16
+#: Why a failed cell is not bisected further.
+SLACK_REASON = "Krawczyk test failed; a cable near slack needs cells below the depth allowed"
 
 
-def _run(task: _Task, cells: list, workers: int, progress, cancel):
-    """The trees of every grid cell, inline or on ``workers`` processes (spawned:
-    safe from a process that runs ROS threads).  Returns (leaves, cells tested,
-    truncated); grid cells left by a cancel are undecided leaves."""
+def _bisections(task: _Task, d: int, hw: float, reason: str, cert) -> int:
+    """How many levels an undecided cell of depth ``d`` and half-width ``hw``
+    is bisected down at once (0: it is a leaf).  A failed Krawczyk test goes
+    straight to the depth where the half-width is at most SLACK_FRACTION times
+    the cell's slack scale, the levels above being sure to fail, and stops
+    when that depth is past ``task.depth``; any other undecided cell (a
+    condition's border across it, no solution at its centre) one level."""
+    if d >= task.depth:
+        return 0
+    scale = math.nan if cert is None else cert.slack_scale
+    if reason != "Krawczyk test failed" or not math.isfinite(scale):
+        return 1
+    largest = SLACK_FRACTION * scale
+    levels = max(1, math.ceil(math.log2(hw / largest))) if largest > 0 else task.depth + 1
+    return levels if d + levels <= task.depth else 0
+
+
+def _descendants(item, levels: int, seed) -> list:
+    """The cells ``levels`` bisections below ``item``, each seeded with
+    ``seed``, keyed (and so listed) as nested bisections would be."""
+    out = [item[:5] + (None, seed)]
+    for _ in range(levels):
+        out = [(key + (k,), d + 1, cx + sx * hw / 2, cy + sy * hw / 2, hw / 2, None, seed)
+               for key, d, cx, cy, hw, _, _ in out for k, (sx, sy) in enumerate(_CHILDREN)]
+    return out
+
+
+def _level(task: _Task, items: list, pool, progress, cancel, done: int, total: int) -> tuple[list, str]:
+    """The tests of one level's ``items`` (None for those a stop left), inline
+    or on ``pool``, and why it stopped ("" when it did not)."""
+    import concurrent.futures as cf
+
+    if pool is None or len(items) < PARALLEL_MIN:
+        results, why = [], ""
+        for item in items:
+            why = why or stop_reason(cancel, task.deadline)
+            results.append(None if why else _test(task, item))
+            if progress is not None and not why:
+                progress(done + len(results), total)
+        return results, why
+    chunks = [items[k:k + PARALLEL_CHUNK] for k in range(0, len(items), PARALLEL_CHUNK)]
+    by_chunk: list = [[None] * len(c) for c in chunks]
+    futures = {pool.submit(_tests, task, chunk): k for k, chunk in enumerate(chunks)}
+    pending, finished, why = set(futures), 0, ""
+    while pending:
+        ready, pending = cf.wait(pending, timeout=0.25, return_when=cf.FIRST_COMPLETED)
+        for future in ready:
+            by_chunk[futures[future]] = future.result()
+            finished += len(chunks[futures[future]])
+        if progress is not None and ready:
+            progress(done + finished, total)
+        why = why or stop_reason(cancel, task.deadline)
+        if why and pending:
+            # Chunks not started are dropped; running ones stop at their next
+            # cell (the deadline) or are waited for (a cancel).
+            pending = {f for f in pending if not f.cancel()}
+            for future in cf.as_completed(pending):
+                by_chunk[futures[future]] = future.result()
+            break
+    return [r for chunk in by_chunk for r in chunk], why
+
+
+def _run(task: _Task, cells: list, workers: int, progress, cancel, budget: int | None = None):
+    """The leaves of every grid cell, bisected level by level: all cells of
+    one size are tested (inline or on ``workers`` spawned processes: safe from
+    a process that runs ROS threads) before any smaller one, so that a stop or
+    the ``budget`` of cell tests leaves a uniform result, and the undecided
+    ones are split into four for the next level, down to ``task.depth``.
+    Returns (leaves in the grid cells' order, each cell's leaves in the order
+    of its bisection tree, whatever the number of workers; cells tested, in
+    all and per depth; why it stopped: "", "canceled", "time budget" or "cell
+    budget")."""
     import concurrent.futures as cf
     import multiprocessing
 
-    leaves: list[Leaf] = []
-    tested, why = 0, ""
+    items = [((n,), d, cx, cy, hw, y, seed) for n, (d, cx, cy, hw, y, seed) in enumerate(cells)]
+    leaves: list[tuple[tuple, Leaf]] = []
+    tested, why, pool, per_depth = 0, "", None, {}
 
-    def left(cell, reason):
-        d, cx, cy, hw, _, _ = cell
-        return Leaf(float(cx), float(cy), float(hw), d, UNDECIDED, reason, None)
+    def leaf(item, status, reason, cert=None):
+        key, d, cx, cy, hw, _, _ = item
+        leaves.append((key, Leaf(float(cx), float(cy), float(hw), d, status, reason, cert)))
 
-    def stopped(found) -> str:
-        return next((leaf.why for leaf in found if leaf.why in ("canceled", "time budget")), "")
-
-    if workers <= 1 or len(cells) < PARALLEL_MIN:
-        for n, cell in enumerate(cells):
+    try:
+        while items:
             why = why or stop_reason(cancel, task.deadline)
-            if why:
-                leaves.extend(left(c, why) for c in cells[n:])
+            if not why and budget is not None and tested + len(items) > budget:
+                for item in items[budget - tested:]:
+                    leaf(item, UNDECIDED, "cell budget")
+                items, why = items[:budget - tested], "cell budget"
+            if why in ("canceled", "time budget"):
+                for item in items:
+                    leaf(item, UNDECIDED, why)
                 break
-            found, count = _tree(task, cell, cancel)
-            leaves.extend(found)
-            tested += count
-            why = stopped(found)
-            if progress is not None:
-                progress(n + 1, len(cells))
-        return leaves, tested, why
-    chunks = [cells[k:k + PARALLEL_CHUNK] for k in range(0, len(cells), PARALLEL_CHUNK)]
-    # Leaves in the grid cells' order whatever order the chunks finish in: the
-    # result does not depend on the number of workers.
-    by_chunk: list[list[Leaf]] = [[] for _ in chunks]
-
-    def take(k: int, trees) -> None:
-        nonlocal tested, why
-        for found, count in trees:
-            by_chunk[k].extend(found)
-            tested += count
-            why = why or stopped(found)
-
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(_trees, task, chunk): k for k, chunk in enumerate(chunks)}
-        finished = 0
-        pending = set(futures)
-        while pending:
-            done, pending = cf.wait(pending, timeout=0.25, return_when=cf.FIRST_COMPLETED)
-            for future in done:
-                take(futures[future], future.result())
-                finished += len(chunks[futures[future]])
-            if progress is not None and done:
-                progress(finished, len(cells))
-            why = why or stop_reason(cancel, task.deadline)
-            if why and pending:
-                # Chunks not started are dropped; running ones stop at their
-                # next cell (the deadline) or are waited for (a cancel).
-                for future in pending:
-                    if future.cancel():
-                        by_chunk[futures[future]] = [left(c, why) for c in chunks[futures[future]]]
-                pending = {f for f in pending if not f.cancelled()}
-                for future in cf.as_completed(pending):
-                    take(futures[future], future.result())
-                break
-    leaves = [leaf for found in by_chunk for leaf in found]
-    return leaves, tested, why
+            if pool is None and workers > 1 and len(items) >= PARALLEL_MIN:
+                pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+            results, stopped = _level(task, items, pool, progress, cancel, tested, tested + len(items))
+            why = why if why else stopped
+            following = []
+            for item, result in zip(items, results):
+                if result is None:
+                    leaf(item, UNDECIDED, why)
+                    continue
+                tested += 1
+                status, reason, cert, y = result
+                key, d, cx, cy, hw, _, seed = item
+                per_depth[d] = per_depth.get(d, 0) + 1
+                levels = _bisections(task, d, hw, reason, cert) if status == UNDECIDED else 0
+                if levels and not why:
+                    following.extend(_descendants(item, levels, y if y is not None else seed))
+                elif levels:
+                    leaf(item, status, why, cert)  # not bisected: the stop
+                elif status == UNDECIDED and d < task.depth:
+                    leaf(item, status, SLACK_REASON, cert)
+                else:
+                    leaf(item, status, reason, cert)
+            items = following
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    leaves.sort(key=lambda pair: pair[0])
+    return [found for _, found in leaves], tested, per_depth, why
 
 
 def check_depth(depth) -> int:
@@ -327,6 +387,16 @@ def check_depth(depth) -> int:
     if isinstance(depth, bool) or not (isinstance(depth, (int, np.integer)) and 0 <= depth <= MAX_DEPTH):
         raise InputError(f"certify_depth: got {depth!r}, expected 0 to {MAX_DEPTH} (bisections of a cell)")
     return int(depth)
+
+
+def check_budget(budget) -> int | None:
+    """The cell-test budget of a request (None: none), checked (InputError
+    naming ``certify_budget`` otherwise)."""
+    if budget is None:
+        return None
+    if isinstance(budget, bool) or not (isinstance(budget, (int, np.integer)) and budget >= 1):
+        raise InputError(f"certify_budget: got {budget!r}, expected a whole number of cell tests, at least 1")
+    return int(budget)
 
 
 @dataclass(frozen=True)
@@ -339,7 +409,8 @@ class CellSummary(Summary):
     ``steps_certified`` (one branch across their shared side, see
     :func:`continuous`), leaf ``cells`` by status, ``cells_tested``, the
     bisection ``depth`` and the ``interior_poses`` solved; ``truncated`` and
-    its reason ("canceled", "time budget") and the ``seconds`` taken."""
+    its reason ("canceled", "time budget", "cell budget"), the ``seconds``
+    taken and the ``levels`` of the bisection."""
 
     certified_area: float
     undecided_area: float
@@ -360,6 +431,9 @@ class CellSummary(Summary):
     truncated: bool
     truncated_reason: str
     seconds: float
+    #: Per bisection depth: {depth, half_width [m], tested, in, out, undecided}
+    #: (the leaves of that depth by status).
+    levels: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -397,6 +471,18 @@ def _grid_cells(robot: Robot, section, rotation, cancel, deadline) -> tuple[list
     return cells, len(interior)
 
 
+def _levels(leaves: list[Leaf], per_depth: dict, alpha: float) -> tuple:
+    """The bisection's levels: per depth, the cells tested and the leaves of
+    that depth by status (CellSummary.levels)."""
+    depths = sorted(set(per_depth) | {leaf.depth for leaf in leaves})
+    out = []
+    for d in depths:
+        here = [leaf.status for leaf in leaves if leaf.depth == d]
+        out.append({"depth": d, "half_width": alpha / 2 ** (d + 1), "tested": per_depth.get(d, 0),
+                    "in": here.count(IN), "out": here.count(OUT), "undecided": here.count(UNDECIDED)})
+    return tuple(out)
+
+
 def _components(leaves: list[Leaf], pairs) -> tuple[dict[int, int], int, int]:
     """The in leaves joined by certified steps: {leaf: its component's root},
     and the numbers of steps between adjacent in leaves and of certified ones."""
@@ -426,7 +512,7 @@ def _components(leaves: list[Leaf], pairs) -> tuple[dict[int, int], int, int]:
 
 def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAULT_DEPTH,
                           progress=None, cancel=None, pose_certificates=None, workers: int = 1,
-                          deadline: float | None = None) -> SectionCells:
+                          deadline: float | None = None, budget: int | None = None) -> SectionCells:
     """Certified cells of a cross-section (module docstring; docs/method.md,
     section 7).  The grid cells (alpha x alpha about each grid pose) of the in
     poses, of the interior poses inside the closed chains and of the out border
@@ -435,10 +521,12 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
     ``workers`` > 1 runs the grid cells on that many processes.  ``progress(done,
     total)`` is called as it goes; a true ``cancel()`` or the ``deadline``
     (time.monotonic()) passed stops: the cells left count as undecided and the
-    summary's ``truncated`` and ``truncated_reason`` say so."""
+    summary's ``truncated`` and ``truncated_reason`` say so; so does a
+    ``budget`` of cell tests, spent level by level (docs/method.md, section 7)."""
     import time
 
     check_depth(depth)
+    check_budget(budget)
     t0 = time.perf_counter()
     limits = Limits() if limits is None else limits
     # Interference has a code but no enclosure over a cell: it leaves a cell
@@ -452,7 +540,7 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
     cells, interior = _grid_cells(robot, section, rotation, cancel, deadline)
     task = _Task(robot, rotation, section.altitude, depth, tuple(codes), custom, limits_vector(robot, limits), z_b,
                  deadline)
-    leaves, done, why = _run(task, cells[::-1], workers, progress, cancel)
+    leaves, done, per_depth, why = _run(task, cells[::-1], workers, progress, cancel, budget)
 
     index = _LeafIndex(leaves, section.start, section.alpha, depth)
     component, steps, certified_steps = _components(leaves, index.adjacent_pairs())
@@ -474,12 +562,14 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
         components=len(sizes), anchors=len(anchors), steps=steps, steps_certified=certified_steps,
         cells=len(leaves), cells_in=len(component), cells_out=sum(leaf.status == OUT for leaf in leaves),
         cells_undecided=sum(leaf.status == UNDECIDED for leaf in leaves), cells_tested=done, depth=int(depth),
-        interior_poses=interior, truncated=bool(why), truncated_reason=why, seconds=time.perf_counter() - t0)
+        interior_poses=interior, truncated=bool(why), truncated_reason=why, seconds=time.perf_counter() - t0,
+        levels=_levels(leaves, per_depth, section.alpha))
     return SectionCells(leaves, summary)
 
 
-#: Cells are bisected by default down to this side [m] (the default depth).
-DEFAULT_CELL = 0.025
+#: Cells are bisected by default down to this side [m] (the default depth; at
+#: 5 cm: 92 % of case 3 certified in, docs/method.md, section 7).
+DEFAULT_CELL = 0.00625
 
 
 def default_depth(alpha: float) -> int:

@@ -29,7 +29,10 @@ form).  The two enclosures keep the signs that make the test tight:
   closure Hessians times V, all over the cell's box.
 
 The radii start at twice the bound of |A Phi(0, Xi)| and are inflated by 1.5 up
-to :data:`ITERATIONS` times.  Every quantity, geometry included, is a ball of
+to :data:`ITERATIONS` times (a trial whose |K| / r passes :data:`HOPELESS` ends
+the test).  The closure's Hessians and third derivatives over a box are the
+intersection of both forms of x where both hold (poses.closure_meets).  Every
+quantity, geometry included, is a ball of
 python-flint's arb (outward rounding); only A and S are floats, which the
 theorem allows.
 """
@@ -44,11 +47,16 @@ import numpy as np
 from ..kinematics.ik import Scales
 from ..model.robot import N_CABLES, Robot
 from .balls import Geometry, down, lever_map, up
-from .poses import closure_functions
+from .poses import closure_functions, closure_meets
 
 #: Krawczyk iterations (radius inflations) per cell: on MARIONET-CRANE every
 #: success came at the first or second (150 random poses, 3 half-widths).
 ITERATIONS = 3
+#: A trial whose contraction |K| / r exceeds this ends the test: measured on 40
+#: cells of case 3 at and at twice the largest half-width that certifies,
+#: every success came after a first trial of at most 2.54, and no trial above
+#: 3 was followed by one.
+HOPELESS = 3.0
 #: Inflation factor of the radii between iterations.
 INFLATION = 1.5
 #: A certified cell's solution is then shown unique over a box this many times
@@ -78,13 +86,19 @@ class CellCertificate:
     unique_radius: np.ndarray | None = None
     #: Krawczyk iterations (trial radii) used.
     iterations: int = 0
+    #: min over cables of fx / (|dfx/dx| + |dfx/dy|) at the centre [m], from
+    #: the tangent: how far the slackest cable's horizontal tension would
+    #: vanish at its present rate; the half-widths that certify are 2 to 8 %
+    #: of it (docs/method.md, section 7).  nan where the tangent is unknown.
+    slack_scale: float = math.nan
 
 
 def _hessian_enclosure(hessians, box, at_centre, third, moves, w, ea):
     """The closure Hessians (2 x 3 x 3) over ``box`` (fx, fz, L0 balls about a
     centre c where they are ``at_centre``), the intersection of their direct
-    enclosure and the centred form H(c) + sum_m T_m (u - c)_m, with ``third``
-    the third derivatives T enclosed over the box (or a box holding it).
+    enclosure (``hessians``, a function of the box) and the centred form
+    H(c) + sum_m T_m (u - c)_m, with ``third`` the third derivatives T enclosed
+    over the box (or a box holding it).
 
     ``moves`` = (a, b, v): u - c = a xi_x + b xi_y + v, with a, b (3,) real
     directions (the tangent's) and xi_x, xi_y, v (3,) balls; the centred form is
@@ -92,28 +106,23 @@ def _hessian_enclosure(hessians, box, at_centre, third, moves, w, ea):
     keeps the three unknowns moving together along the tangent (an interval per
     unknown would let each move alone).  On small boxes it is much narrower than
     the direct enclosure, which loses the dependencies of the Irvine formulas."""
-    from flint import arb
+    from flint import arb_mat
 
     direct = hessians(*box, w, ea)
     (a, b, v), (xi_x, xi_y) = moves
-    out = []
-    for r in range(2):
-        plane = []
-        for j in range(3):
-            line = []
-            for k in range(3):
-                t = third[r][j][k]
-                along_x = sum((t[m] * a[m] for m in range(3)), arb(0))
-                along_y = sum((t[m] * b[m] for m in range(3)), arb(0))
-                centred = (at_centre[r][j][k] + along_x * xi_x + along_y * xi_y
-                           + sum((t[m] * v[m] for m in range(3)), arb(0)))
-                d = direct[r][j][k]
-                # Either may be unbounded on a wide box (an interval divisor
-                # holding 0 gives nan): keep the one that is finite.
-                line.append(d.intersection(centred) if d.is_finite() and centred.is_finite()
-                            else (d if d.is_finite() else centred))
-            plane.append(line)
-        out.append(plane)
+    # The derivatives along a, b and v of the 12 distinct entries (r, j <= k),
+    # as one ball-matrix product: rows (r, j, k), columns m, times (a b v).
+    rows = [(r, j, k) for r in range(2) for j in range(3) for k in range(j, 3)]
+    t = arb_mat([[third[r][j][k][m] for m in range(3)] for r, j, k in rows])
+    along = t * arb_mat([[a[m], b[m], v[m]] for m in range(3)])
+    out = [[[None] * 3 for _ in range(3)] for _ in range(2)]
+    for n, (r, j, k) in enumerate(rows):
+        centred = at_centre[r][j][k] + along[n, 0] * xi_x + along[n, 1] * xi_y + along[n, 2]
+        d = direct[r][j][k]
+        # Either may be unbounded on a wide box (an interval divisor holding 0
+        # gives nan): keep the one that is finite.
+        out[r][j][k] = out[r][k][j] = (d.intersection(centred) if d.is_finite() and centred.is_finite()
+                                       else (d if d.is_finite() else centred))
     return out
 
 
@@ -126,7 +135,7 @@ class _CellTest:
         from flint import arb
 
         _, self.values, self.gradients, self.hessians, self.thirds = closure_functions(third=True, fast=True)
-        self.one_sign = closure_functions(third=True, same_sign=True, fast=True)
+        self.both = closure_meets(fast=True)  # both forms of x, intersected
         scales = Scales.of(robot)
         self.f_s, self.l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
         self.col = (self.f_s, self.f_s, self.l_s)
@@ -151,9 +160,10 @@ class _CellTest:
         self.third_cache: dict = {}  # per cable, the third derivatives over the current wider box
 
     def failed(self, contraction=math.inf, tangent=None, iterations=0) -> CellCertificate:
+        scale = math.nan if tangent is None else self.slack_scale
         tangent = np.zeros((18, 2)) if tangent is None else tangent
         return CellCertificate((float(self.position[0]), float(self.position[1])), self.hw, False, self.u0, tangent,
-                               np.full(18, np.nan), None, contraction, iterations=iterations)
+                               np.full(18, np.nan), None, contraction, iterations=iterations, slack_scale=scale)
 
     def centre_system(self):
         """G(u0, p0), J0 = G_u(u0, p0) and G_p(u0, p0), scaled, as arb_mat: the
@@ -214,16 +224,21 @@ class _CellTest:
             outer = [outer_box[3 * i + j] * col[j] for j in range(3)]
             if outer[0].lower() <= 0 or outer[2].lower() <= 0:
                 return None
-            form_h, form_t = self.hessians, self.thirds
+            forms_h, forms_t = self.hessians, self.thirds
             va = outer[1] - w * outer[2]
-            if (outer[1] < 0 and va < 0) or (outer[1] > 0 and va > 0):  # x without the asinh difference
-                form_h, form_t = self.one_sign[3], self.one_sign[4]
+            if (outer[1] < 0 and va < 0) or (outer[1] > 0 and va > 0):  # x without the asinh difference too
+                # Each form is tighter somewhere: the one-sign form for light
+                # cables (the difference loses about (box width) / w), the
+                # difference for a heavy sagging one (measured: 1.5 to 30 times
+                # narrower Hessians for a cable of fx 4.7 N under 6.7 N of its
+                # weight); both enclose, so their intersection does.
+                forms_h, forms_t = self.both
             moves = ([s[3 * i + j][0] * col[j] for j in range(3)], [s[3 * i + j][1] * col[j] for j in range(3)],
                      [arb(0, float(radius[3 * i + j])) * col[j] for j in range(3)])
             try:
                 if wider is None or i not in self.third_cache:
-                    self.third_cache[i] = form_t(*outer, w, ea)
-                h = _hessian_enclosure(form_h, phys, self.at_centres[i], self.third_cache[i], (moves, self.xi), w, ea)
+                    self.third_cache[i] = forms_t(*outer, w, ea)
+                h = _hessian_enclosure(forms_h, phys, self.at_centres[i], self.third_cache[i], (moves, self.xi), w, ea)
             except (ZeroDivisionError, ValueError):
                 return None
             block = [[[h[r][j][k] * col[j] * col[k] / self.l_s for k in range(3)] for j in range(3)] for r in range(2)]
@@ -320,6 +335,8 @@ class _CellTest:
         self.tangent = -a_f @ np.array([[float(g_p[r, c].mid()) for c in range(2)] for r in range(18)])
         if not (np.all(np.isfinite(a_f)) and np.all(np.isfinite(self.tangent))):
             return self.failed()
+        rate = np.abs(self.tangent[0::3]).sum(axis=1) * float(self.f_s.mid())  # |grad fx| [N/m] per cable
+        self.slack_scale = float(np.min(self.y0[:, 0] / np.maximum(rate, 1e-300)))
         self.a = arb_mat(a_f.tolist())
         self.s = [[arb(float(self.tangent[m, c])) for c in range(2)] for m in range(18)]
         d = j0 * arb_mat(self.tangent.tolist()) + g_p
@@ -356,11 +373,13 @@ class _CellTest:
         lower = np.array([down(b * self.col[m % 3]) for m, b in enumerate(box)]).reshape(6, 3)
         upper = np.array([up(b * self.col[m % 3]) for m, b in enumerate(box)]).reshape(6, 3)
         return CellCertificate((float(self.position[0]), float(self.position[1])), self.hw, True, self.u0,
-                               self.tangent, radius, (lower, upper), contraction, size, unique, iterations)
+                               self.tangent, radius, (lower, upper), contraction, size, unique, iterations,
+                               self.slack_scale)
 
     def run(self) -> CellCertificate:
         """Radii from twice the residual's bound, inflated by INFLATION up to
-        ITERATIONS times until K lies inside them."""
+        ITERATIONS times until K lies inside them (or a trial's contraction
+        passes HOPELESS)."""
         from flint import arb_mat
 
         failed = self.prepare()
@@ -381,6 +400,8 @@ class _CellTest:
             contraction = float(np.max(size / radius))
             if np.all(size < radius):
                 return self.certificate(radius, size, contraction, iteration + 1)
+            if contraction > HOPELESS:
+                return self.failed(contraction, self.tangent, iteration + 1)
             radius = np.maximum(radius, INFLATION * size)
         return self.failed(contraction, self.tangent, ITERATIONS)
 

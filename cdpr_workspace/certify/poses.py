@@ -208,7 +208,12 @@ def closure_functions(third: bool = False, same_sign: bool = False, fast: bool =
     hessians = _nest(_function(sources["hessians"]), 2, 3, 3)
     if not third:
         return arb, values, gradients, hessians
-    distinct = _nest(_function(sources["thirds"]), 2, len(_TRIPLES))
+    return arb, values, gradients, hessians, _full_thirds(_nest(_function(sources["thirds"]), 2, len(_TRIPLES)))
+
+
+def _full_thirds(distinct):
+    """The full 2 x 3 x 3 x 3 third derivatives from a function of the
+    distinct ones (2 x len(_TRIPLES)), by symmetry."""
     where = {tuple(sorted((j, k, m))): n for n, (j, k, m) in enumerate(_TRIPLES)}
     layout = [[[where[tuple(sorted((j, k, m)))] for m in range(3)] for k in range(3)] for j in range(3)]
 
@@ -216,7 +221,30 @@ def closure_functions(third: bool = False, same_sign: bool = False, fast: bool =
         d = distinct(*args)
         return [[[[d[r][n] for n in line] for line in plane] for plane in layout] for r in range(2)]
 
-    return arb, values, gradients, hessians, thirds
+    return thirds
+
+
+def _meet(first: list, second: list) -> list:
+    """Two enclosures (flat lists of arb balls) of the same values intersected
+    entry by entry; an entry that is not finite in one (an interval divisor
+    holding 0 gives nan) is taken from the other."""
+    return [a.intersection(b) if a.is_finite() and b.is_finite() else (a if a.is_finite() else b)
+            for a, b in zip(first, second)]
+
+
+@lru_cache(maxsize=2)
+def closure_meets(fast: bool = True):
+    """The closure's Hessians and third derivatives (as closure_functions'
+    fourth and fifth functions) enclosed by both forms of x, the general one
+    and the one for fz and va of one sign, intersected: each is the tighter
+    somewhere (docs/method.md, section 7).  Valid where the one-sign form is,
+    fz and va = fz - w L0 of one sign over the balls."""
+    general, one = closure_sources(True, False, fast), closure_sources(True, True, fast)
+    h = [_function(general["hessians"]), _function(one["hessians"])]
+    t = [_function(general["thirds"]), _function(one["thirds"])]
+    hessians = _nest(lambda *args: _meet(h[0](*args), h[1](*args)), 2, 3, 3)
+    distinct = _nest(lambda *args: _meet(t[0](*args), t[1](*args)), 2, len(_TRIPLES))
+    return hessians, _full_thirds(distinct)
 
 
 def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:

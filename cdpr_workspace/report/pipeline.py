@@ -59,7 +59,7 @@ def cells_unavailable(robot: Robot, request: SectionRequest) -> str:
 
 
 def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False, cells: bool = False,
-                depth: int | None = None, workers: int = 1, vertices: bool = True,
+                depth: int | None = None, workers: int = 1, vertices: bool = True, budget: int | None = None,
                 progress: Callable | None = None, cancel: Callable[[], bool] | None = None,
                 on_section: Callable[[CrossSection], None] | None = None,
                 on_certificates: Callable[[SectionCertificates], None] | None = None,
@@ -67,8 +67,9 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
                 cells_progress: Callable[[int, int], None] | None = None) -> SectionRun:
     """The section of ``request``; with ``certify``, the certificates of its in
     border poses (and of its polygon vertices when ``vertices``); with
-    ``cells`` too, its cells tested down to ``depth`` bisections (None: cells of
-    about 2.5 cm) on ``workers`` processes.  The request's time budget covers
+    ``cells`` too, its cells tested down to ``depth`` bisections (None:
+    certify.cells.default_depth) on ``workers`` processes, at most ``budget``
+    cell tests (None: no limit but the time budget).  The request's time budget covers
     the whole run: the certifications stop at what is left of it.  A canceled
     section is not certified; cells are certified only over a closed border and
     after a complete pose certification (``cells_skipped`` says which failed).
@@ -107,7 +108,8 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
         return SectionRun(section, certificates, cells_skipped=NO_CLOSED_BORDER)
     found = certify_section_cells(robot, section, request.limits, depth=default_depth(section.alpha)
                                   if depth is None else depth, progress=cells_progress, cancel=cancel,
-                                  pose_certificates=certificates.poses, workers=workers, deadline=deadline)
+                                  pose_certificates=certificates.poses, workers=workers, deadline=deadline,
+                                  budget=budget)
     return SectionRun(section, certificates, found)
 
 

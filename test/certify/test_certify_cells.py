@@ -224,7 +224,7 @@ def test_the_weightless_limit_certified_area_nears_the_known_area(weightless):
 
     _, section, cells, known, coarse = weightless
     s = cells.summary.as_dict()
-    # Finer cells certify more: 5 cm cells nothing (measured), 2.5 cm cells 94 %.
+    # Finer cells certify more: 5 cm cells 0.31 m^2 (measured), 2.5 cm cells 94 %.
     assert coarse["certified_area"] < s["certified_area"]
     slack = section.polygons.tolerance * sum(section.polygons.perimeter.values()) + 1e-9
     assert s["certified_area"] <= known + slack
@@ -250,8 +250,8 @@ def test_the_weightless_limit_certified_area_nears_the_known_area(weightless):
 @pytest.fixture(scope="module")
 def case3_cells(robot_module):
     """Case 3 (tension, ground) at 5 cm with cells down to 2.5 cm, and at 3 cm
-    with the grid cells only (3 cm), on two processes (66 s for the 3 cm one;
-    it was 2 cm, 2.3 times the cells, for the same checks)."""
+    with the grid cells only (3 cm), on two processes (measured: 48 s and 28 s;
+    the default depth, 6.25 mm cells, takes 4.5 min: bench_certify_cells.py)."""
     out = {}
     for alpha, depth in ((0.05, 1), (0.03, 0)):
         section = cross_section(robot_module, SectionRequest(altitude=Z, alpha=alpha, start=(3.0, 8.0),
@@ -271,7 +271,7 @@ def robot_module():
 def test_case_3_certified_area_is_an_inner_approximation(case3_cells, alpha):
     """certified in <= approximate <= certified in + undecided (up to the polygon
     tolerance along the perimeter); the certified area is not vacuous (measured:
-    5.1 m^2 of 10.6 at 5 cm, cells of 2.5 cm; 4.09 m^2 with 3 cm cells) and is one branch: nearly every
+    6.07 m^2 of 10.6 at 5 cm, cells down to 2.5 cm; 5.03 m^2 with 3 cm cells) and is one branch: nearly every
     step between in cells is certified, and one component holds nearly all."""
     section, cells = case3_cells[alpha]
     s = cells.summary.as_dict()
@@ -282,6 +282,87 @@ def test_case_3_certified_area_is_an_inner_approximation(case3_cells, alpha):
     assert s["certified_area"] >= 0.3 * approximate
     assert s["steps_certified"] >= 0.99 * s["steps"]
     assert s["largest_component_area"] >= 0.95 * s["certified_area"]
+
+
+def test_poses_drawn_inside_certified_cells_are_in_the_workspace(robot_module, case3_cells):
+    """Soundness of the whole section's cells: 80 poses drawn at random inside
+    certified in cells of case 3 at 5 cm (half of them in the smallest cells
+    the bisection reached, the nearest the border), each solved independently
+    (MINPACK) from its cell's centre solution: the solution lies inside the
+    cell's enclosure and box, and meets every condition of the section
+    (tensions under the limit, cables above the ground)."""
+    section, cells = case3_cells[0.05]
+    robot = robot_module
+    inside = [leaf for leaf in cells.leaves if leaf.status == IN]
+    smallest = min(leaf.half_width for leaf in inside)
+    fine = [leaf for leaf in inside if leaf.half_width == smallest]
+    assert smallest < section.alpha / 2 and len(fine) >= 40  # the bisection went below the grid cells
+    rng = np.random.default_rng(29)
+    scales = ik.Scales.of(robot)
+    col = np.tile([scales.force, scales.force, scales.length], 6)
+    limits = limits_vector(robot, Limits())
+    z_b = Z + robot.attachments[:, 2] - robot.winches[:, 2]
+    drawn = [fine[k] for k in rng.choice(len(fine), 40, replace=False)]
+    drawn += [inside[k] for k in rng.choice(len(inside), 40, replace=False)]
+    for leaf in drawn:
+        c = leaf.certificate
+        xi = rng.uniform(-leaf.half_width, leaf.half_width, 2)
+        u = _independent_solve(robot, [leaf.x + xi[0], leaf.y + xi[1], Z], (c.u0 * col).reshape(6, 3))
+        assert np.all(np.abs(u - c.u0 - c.tangent @ xi) <= c.enclosure), (leaf, xi)
+        y = (u * col).reshape(6, 3)
+        assert np.all(y >= c.box[0]) and np.all(y <= c.box[1])
+        for code in (1, 2):  # tension, ground
+            assert margin_of(code, y, _lowest(robot, y, z_b), robot.cable_weights, limits) < 0, (leaf, code)
+
+
+def test_a_cell_budget_stops_level_by_level(robot):
+    """A budget of cell tests cuts the bisection at a level: exactly that many
+    tests, the result says why, the leaves still tile the same cells, and no
+    cell was tested below a level left unfinished."""
+    section = cross_section(robot, SectionRequest(altitude=Z, alpha=0.25, start=(3.0, 8.0),
+                                                  conditions=("tension", "ground")))
+    full = certify_section_cells(robot, section, depth=2)
+    budget = full.summary.cells_tested // 2
+    cut = certify_section_cells(robot, section, depth=2, budget=budget)
+    s = cut.summary
+    assert s.truncated and s.truncated_reason == "cell budget" and s.cells_tested == budget
+    assert not full.summary.truncated
+
+    def area(cells):
+        return sum((2 * leaf.half_width) ** 2 for leaf in cells.leaves)
+
+    assert area(cut) == pytest.approx(area(full), rel=1e-12)
+    assert s.certified_area <= full.summary.certified_area
+    tested = {level["depth"]: level["tested"] for level in s.levels}
+    complete = {level["depth"]: level["tested"] for level in full.summary.levels}
+    unfinished = [d for d in sorted(complete) if tested.get(d, 0) < complete[d]]
+    assert unfinished and all(tested.get(d, 0) == 0 for d in complete if d > unfinished[0])
+    assert any(leaf.why == "cell budget" for leaf in cut.leaves)
+
+
+def test_a_failed_cell_is_split_to_the_size_its_slack_scale_allows():
+    """_bisections: a failed Krawczyk test goes straight to the depth whose
+    half-width is at most SLACK_FRACTION times the slack scale, not at all when
+    that is past the depth allowed; other undecided cells one level."""
+    from types import SimpleNamespace
+
+    from cdpr_workspace.certify import cells
+
+    task = SimpleNamespace(depth=3)
+    failed = "Krawczyk test failed"
+    scale = 0.025 / cells.SLACK_FRACTION / 8  # the half-width that can certify: 0.025 / 8
+    cert = SimpleNamespace(slack_scale=scale)
+    assert cells._bisections(task, 0, 0.025, failed, cert) == 3
+    assert cells._bisections(task, 1, 0.0125, failed, cert) == 2
+    assert cells._bisections(task, 0, 0.025, failed, SimpleNamespace(slack_scale=scale / 2)) == 0
+    assert cells._bisections(task, 0, 0.025, failed, SimpleNamespace(slack_scale=10.0)) == 1
+    assert cells._bisections(task, 0, 0.025, "no IK solution at the centre", None) == 1
+    assert cells._bisections(task, 3, 0.003, failed, cert) == 0
+    children = cells._descendants(((0,), 0, 1.0, 2.0, 0.25, None, "seed"), 2, "seed")
+    assert len(children) == 16 and {c[1] for c in children} == {2} and {c[4] for c in children} == {0.0625}
+    assert sorted(c[0] for c in children) == [c[0] for c in children]  # listed as nested bisections
+    xs = sorted({c[2] for c in children})
+    assert xs == pytest.approx([1.0 - 0.1875, 1.0 - 0.0625, 1.0 + 0.0625, 1.0 + 0.1875])
 
 
 def test_the_figure_shades_the_cells(weightless, tmp_path):
