@@ -1,15 +1,13 @@
 """Certification cost and reach on the paper's case 3 (MARIONET-CRANE, z = 2 m,
 tension and ground): the certificate of every in border pose and polygon vertex
-(certify.certify_section) at 5 cm and 2 cm; the largest certified cell
-half-width at five poses (certify.krawczyk.certify_cell); and the certified cells
-of the 5 cm section at the default depth (certify.cells.certify_section_cells,
-on WORKERS processes, default 2).
-Run: .venv/bin/python bench/bench_certify.py [--no-cells]
+(certify.certify_section) at 5 cm and 2 cm, and the largest certified cell
+half-width at five poses (certify.krawczyk.certify_cell).  The certified cells of
+a whole section: bench_certify_cells.py.
+Run: .venv/bin/python bench/bench_certify.py
 """
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from pathlib import Path
@@ -22,7 +20,6 @@ from bench_ik import machine  # noqa: E402
 from cdpr_workspace import load_robot, solve_ik  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 from cdpr_workspace.certify.poses import certify_section  # noqa: E402
-from cdpr_workspace.certify.cells import certify_section_cells, default_depth  # noqa: E402
 from cdpr_workspace.certify.krawczyk import certify_cell  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,17 +53,6 @@ def main() -> None:
         ms = 1e3 * (time.perf_counter() - t0) / tests
         found = f"{c.half_width * 1e3:g} mm, contraction {c.contraction:.3f}" if c.certified else "none"
         print(f"  at {position}: {found} ({ms:.1f} ms a test)")
-    if "--no-cells" in sys.argv:
-        return
-    workers = int(os.environ.get("WORKERS", "2"))
-    section = sections[0.05]
-    depth = default_depth(section.alpha)
-    s = certify_section_cells(robot, section, depth=depth, workers=workers).summary.as_dict()
-    print(f"cells of case 3 at 5 cm, depth {depth}, {workers} workers: certified in {s['certified_area']:.3f} m^2, "
-          f"out {s['certified_out_area']:.3f} m^2, undecided {s['undecided_area']:.3f} m^2 of the approximate "
-          f"{section.polygons.area:.3f} m^2; {s['cells_tested']} cells tested in {s['seconds']:.1f} s; "
-          f"{s['steps_certified']} of {s['steps']} steps of one branch, {s['components']} component(s), "
-          f"anchored {s['anchored_area']:.3f} m^2")
 
 
 def _solution(robot, position):
