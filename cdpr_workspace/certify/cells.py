@@ -246,13 +246,14 @@ def _tests(task: _Task, items) -> list:
 
 #: Children of a bisected cell, in the order their leaves are listed.
 _CHILDREN = ((-1, -1), (-1, 1), (1, -1), (1, 1))
-#: The largest half-width that certifies is at most this fraction of the
-#: cell's slack scale (CellCertificate.slack_scale; measured on MARIONET-CRANE,
-#: 168 poses 0.01 to 0.5 m inside the case-3 border: 0.017 to 0.079, times 2
-#: for the halving steps).  A failed cell is split straight down to the depth
-#: where its cells are at most this size, and not at all when that is below the
-#: depth allowed (docs/method.md, section 7).
-SLACK_FRACTION = 0.16
+#: A failed cell is split straight down to the depth where its half-width is
+#: at most this fraction of its slack scale (CellCertificate.slack_scale), and
+#: not at all when that is below the depth allowed (docs/method.md, section 7).
+#: Measured on MARIONET-CRANE, 168 poses 0.01 to 0.5 m inside the case-3
+#: border: the largest half-width that certifies is 2.2 to 7.9 % of it (by
+#: halvings, so below twice that).  0.1 rather than 0.16: case 3 at 5 cm then
+#: certifies 9.784 m^2 instead of 9.790 m^2 with 10 % fewer tests.
+SLACK_FRACTION = 0.1
 #: Why a failed cell is not bisected further.
 SLACK_REASON = "Krawczyk test failed; a cable near slack needs cells below the depth allowed"
 
@@ -270,7 +271,7 @@ def _bisections(task: _Task, d: int, hw: float, reason: str, cert) -> int:
     if reason != "Krawczyk test failed" or not math.isfinite(scale):
         return 1
     largest = SLACK_FRACTION * scale
-    levels = max(1, math.ceil(math.log2(hw / largest))) if largest > 0 else task.depth + 1
+    levels = max(1, math.ceil(math.log2(hw / largest) - 1e-9)) if largest > 0 else task.depth + 1
     return levels if d + levels <= task.depth else 0
 
 
