@@ -27,8 +27,8 @@ DEFAULT_DEPTH = 3
 MAX_DEPTH = 8
 #: Poses solved per batched Newton call while the section's interior is solved.
 INTERIOR_BATCH = 2000
-#: With workers, grid cells go to the processes in chunks of this many; below
-#: PARALLEL_MIN grid cells no process is started.
+#: With workers, the cells of a level go to the processes in chunks of this
+#: many; a level of fewer than PARALLEL_MIN cells is tested inline.
 PARALLEL_CHUNK = 64
 PARALLEL_MIN = 256
 
