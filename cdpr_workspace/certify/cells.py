@@ -325,7 +325,8 @@ def _run(task: _Task, cells: list, workers: int, progress, cancel, budget: int |
     one size are tested (inline or on ``workers`` spawned processes: safe from
     a process that runs ROS threads) before any smaller one, so that a stop or
     the ``budget`` of cell tests leaves a uniform result, and the undecided
-    ones are split into four for the next level, down to ``task.depth``.
+    ones are split (:func:`_bisections`) into the queue of a deeper level,
+    down to ``task.depth``.
     Returns (leaves in the grid cells' order, each cell's leaves in the order
     of its bisection tree, whatever the number of workers; cells tested, in
     all and per depth; why it stopped: "", "canceled", "time budget" or "cell
@@ -333,7 +334,9 @@ def _run(task: _Task, cells: list, workers: int, progress, cancel, budget: int |
     import concurrent.futures as cf
     import multiprocessing
 
-    items = [((n,), d, cx, cy, hw, y, seed) for n, (d, cx, cy, hw, y, seed) in enumerate(cells)]
+    queue: dict[int, list] = {}  # the cells to test, by depth
+    for n, (d, cx, cy, hw, y, seed) in enumerate(cells):
+        queue.setdefault(d, []).append(((n,), d, cx, cy, hw, y, seed))
     leaves: list[tuple[tuple, Leaf]] = []
     tested, why, pool, per_depth = 0, "", None, {}
 
@@ -342,21 +345,22 @@ def _run(task: _Task, cells: list, workers: int, progress, cancel, budget: int |
         leaves.append((key, Leaf(float(cx), float(cy), float(hw), d, status, reason, cert)))
 
     try:
-        while items:
+        while queue:
+            items = queue.pop(min(queue))
             why = why or stop_reason(cancel, task.deadline)
-            if not why and budget is not None and tested + len(items) > budget:
+            if why:  # a stop: every cell still queued is an untested leaf
+                for item in items + [item for rest in queue.values() for item in rest]:
+                    leaf(item, UNDECIDED, why)
+                break
+            if budget is not None and tested + len(items) > budget:
                 for item in items[budget - tested:]:
                     leaf(item, UNDECIDED, "cell budget")
                 items, why = items[:budget - tested], "cell budget"
-            if why in ("canceled", "time budget"):
-                for item in items:
-                    leaf(item, UNDECIDED, why)
-                break
             if pool is None and workers > 1 and len(items) >= PARALLEL_MIN:
                 pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
-            results, stopped = _level(task, items, pool, progress, cancel, tested, tested + len(items))
+            results, stopped = _level(task, items, pool, progress, cancel, tested,
+                                      tested + sum(map(len, queue.values()), len(items)))
             why = why if why else stopped
-            following = []
             for item, result in zip(items, results):
                 if result is None:
                     leaf(item, UNDECIDED, why)
@@ -367,14 +371,13 @@ def _run(task: _Task, cells: list, workers: int, progress, cancel, budget: int |
                 per_depth[d] = per_depth.get(d, 0) + 1
                 levels = _bisections(task, d, hw, reason, cert) if status == UNDECIDED else 0
                 if levels and not why:
-                    following.extend(_descendants(item, levels, y if y is not None else seed))
+                    queue.setdefault(d + levels, []).extend(_descendants(item, levels, y if y is not None else seed))
                 elif levels:
                     leaf(item, status, why, cert)  # not bisected: the stop
                 elif status == UNDECIDED and d < task.depth:
                     leaf(item, status, SLACK_REASON, cert)
                 else:
                     leaf(item, status, reason, cert)
-            items = following
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
