@@ -26,20 +26,10 @@ import numpy as np  # noqa: E402
 from bench_ik import machine  # noqa: E402
 from cdpr_workspace import load_robot  # noqa: E402
 from cdpr_workspace.certify.bounds import UNDECIDED  # noqa: E402
-from cdpr_workspace.certify.cells import certify_section_cells, default_depth  # noqa: E402
+from cdpr_workspace.certify.cells import border_region, certify_section_cells, default_depth  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _region(section):
-    import shapely
-
-    region = None
-    for chain in (c for c in section.polygons.chains if c.closed and len(c.vertices) >= 3):
-        polygon = shapely.Polygon(chain.vertices).buffer(0)
-        region = polygon if region is None else region.symmetric_difference(polygon)
-    return region
 
 
 def band(section, cells) -> str:
@@ -47,7 +37,7 @@ def band(section, cells) -> str:
     (inside it) and of the failed ones' slack scale."""
     import shapely
 
-    region = _region(section)
+    region = border_region(section)
     undecided = [leaf for leaf in cells.leaves if leaf.status == UNDECIDED]
     inside = [leaf for leaf in undecided if region.contains(shapely.Point(leaf.x, leaf.y))]
     distance = np.array([region.exterior.distance(shapely.Point(leaf.x, leaf.y)) for leaf in inside])
@@ -78,7 +68,7 @@ def band_figure(section, cells, path, window=((0.9, 1.7), (10.6, 11.5))) -> None
 
     from cdpr_workspace.certify.bounds import IN, OUT
 
-    region = _region(section)
+    region = border_region(section)
     colour = {IN: "#009E73", OUT: "#555555", UNDECIDED: "#E69F00"}  # colour-blind safe (Okabe-Ito)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.8))
     (x0, x1), (y0, y1) = window

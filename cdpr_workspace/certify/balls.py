@@ -28,6 +28,13 @@ def ends(value) -> tuple[float, float]:
     return (-math.inf, math.inf) if math.isnan(low) or math.isnan(high) else (low, high)
 
 
+def meet(a, b):
+    """The intersection of two enclosures (arb balls) of one value; one that
+    is not finite (an interval divisor holding 0 gives nan) gives way to the
+    other."""
+    return a.intersection(b) if a.is_finite() and b.is_finite() else (a if a.is_finite() else b)
+
+
 def interval(lower: float, upper: float):
     """The arb ball holding [lower, upper]."""
     from flint import arb

@@ -53,18 +53,27 @@ class Leaf:
                 "status": self.status, "why": self.why}
 
 
+def border_region(section):
+    """The region inside the section's closed chains (holes excluded), as a
+    shapely geometry; None without a closed chain."""
+    import shapely
+
+    chains = [c for c in section.polygons.chains if c.closed and len(c.vertices) >= 3] if section.polygons else []
+    region = None
+    for c in chains:
+        polygon = shapely.Polygon(c.vertices).buffer(0)
+        region = polygon if region is None else region.symmetric_difference(polygon)
+    return region
+
+
 def _interior(section, alpha: float) -> list[tuple[int, int]]:
     """Grid poses strictly inside the closed chains (holes excluded), that are
     not border poses: (i, j) grid indices from the start pose."""
     import shapely
 
-    chains = [c for c in section.polygons.chains if c.closed and len(c.vertices) >= 3] if section.polygons else []
-    if not chains:
+    region = border_region(section)
+    if region is None:
         return []
-    region = None
-    for c in chains:
-        polygon = shapely.Polygon(c.vertices).buffer(0)
-        region = polygon if region is None else region.symmetric_difference(polygon)
     x0, y0 = section.start
     x_min, y_min, x_max, y_max = region.bounds
     i = np.arange(math.floor((x_min - x0) / alpha), math.ceil((x_max - x0) / alpha) + 1)
@@ -227,7 +236,7 @@ def _test(task: _Task, item) -> tuple[str, str, CellCertificate | None, np.ndarr
         return UNDECIDED, "no IK solution at the centre", None, None
     cert = certify_cell(task.robot, (cx, cy, task.z), task.rotation, y, hw)
     if not cert.certified:
-        return UNDECIDED, "Krawczyk test failed", cert, y
+        return UNDECIDED, FAILED_REASON, cert, y
     status, why = classify(task.robot, task.codes, task.custom, task.limits, cert, task.z_b, task.rotation)
     return status, why, cert, y
 
@@ -254,8 +263,10 @@ _CHILDREN = ((-1, -1), (-1, 1), (1, -1), (1, 1))
 #: halvings, so below twice that).  0.1 rather than 0.16: case 3 at 5 cm then
 #: certifies 9.784 m^2 instead of 9.790 m^2 with 10 % fewer tests.
 SLACK_FRACTION = 0.1
-#: Why a failed cell is not bisected further.
-SLACK_REASON = "Krawczyk test failed; a cable near slack needs cells below the depth allowed"
+#: Why a cell whose Krawczyk test failed is undecided, and why it is not
+#: bisected further when its slack scale says so.
+FAILED_REASON = "Krawczyk test failed"
+SLACK_REASON = f"{FAILED_REASON}; a cable near slack needs cells below the depth allowed"
 
 
 def _bisections(task: _Task, d: int, hw: float, reason: str, cert) -> int:
@@ -268,7 +279,7 @@ def _bisections(task: _Task, d: int, hw: float, reason: str, cert) -> int:
     if d >= task.depth:
         return 0
     scale = math.nan if cert is None else cert.slack_scale
-    if reason != "Krawczyk test failed" or not math.isfinite(scale):
+    if reason != FAILED_REASON or not math.isfinite(scale):
         return 1
     largest = SLACK_FRACTION * scale
     levels = max(1, math.ceil(math.log2(hw / largest) - 1e-9)) if largest > 0 else task.depth + 1
@@ -360,7 +371,7 @@ def _run(task: _Task, cells: list, workers: int, progress, cancel, budget: int |
                 pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
             results, stopped = _level(task, items, pool, progress, cancel, tested,
                                       tested + sum(map(len, queue.values()), len(items)))
-            why = why if why else stopped
+            why = why or stopped
             for item, result in zip(items, results):
                 if result is None:
                     leaf(item, UNDECIDED, why)

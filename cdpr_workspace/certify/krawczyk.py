@@ -46,7 +46,7 @@ import numpy as np
 
 from ..kinematics.ik import Scales
 from ..model.robot import N_CABLES, Robot
-from .balls import Geometry, down, lever_map, up
+from .balls import Geometry, down, lever_map, meet, up
 from .poses import closure_functions, closure_meets
 
 #: Krawczyk iterations (radius inflations) per cell: on MARIONET-CRANE every
@@ -118,11 +118,8 @@ def _hessian_enclosure(hessians, box, at_centre, third, moves, w, ea):
     out = [[[None] * 3 for _ in range(3)] for _ in range(2)]
     for n, (r, j, k) in enumerate(rows):
         centred = at_centre[r][j][k] + along[n, 0] * xi_x + along[n, 1] * xi_y + along[n, 2]
-        d = direct[r][j][k]
-        # Either may be unbounded on a wide box (an interval divisor holding 0
-        # gives nan): keep the one that is finite.
-        out[r][j][k] = out[r][k][j] = (d.intersection(centred) if d.is_finite() and centred.is_finite()
-                                       else (d if d.is_finite() else centred))
+        # (either may be unbounded on a wide box: the finite one is kept)
+        out[r][j][k] = out[r][k][j] = meet(direct[r][j][k], centred)
     return out
 
 

@@ -42,6 +42,7 @@ import numpy as np
 from ..kinematics.ik import Scales, pose_geometry, wrench_columns
 from ..model.pose import rpy_to_matrix
 from ..model.robot import Robot
+from .balls import meet
 
 #: Trial radii of the uniqueness ball, in scaled unknowns (largest first).
 RADII = tuple(10.0 ** -k for k in range(2, 9))
@@ -226,10 +227,8 @@ def _full_thirds(distinct):
 
 def _meet(first: list, second: list) -> list:
     """Two enclosures (flat lists of arb balls) of the same values intersected
-    entry by entry; an entry that is not finite in one (an interval divisor
-    holding 0 gives nan) is taken from the other."""
-    return [a.intersection(b) if a.is_finite() and b.is_finite() else (a if a.is_finite() else b)
-            for a, b in zip(first, second)]
+    entry by entry (balls.meet)."""
+    return [meet(a, b) for a, b in zip(first, second)]
 
 
 @lru_cache(maxsize=2)
