@@ -13,6 +13,7 @@ Executables: ``workspace_node`` (``ros2 run cdpr_workspace workspace_node
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -443,6 +444,20 @@ def make_executor(context):
     return SingleThreadedExecutor(context=context)
 
 
+def _freeze_start_up_objects() -> None:
+    """Exempt what start-up built from the cyclic garbage collector.
+
+    numba's compiler, the loaded kernels, rclpy's and the messages' modules and
+    the seed table live as long as the node.  Python's full collection walks every
+    tracked object with the GIL held: with all of these, 60 ms, which a first
+    ``solve_ik`` waited for when the start-up section's markers set one off
+    (bench/bench_first_requests.py).  Frozen (``gc.freeze``), a full collection
+    walks only the objects made since.
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def serve(params_file: str | None = None, record_directory: str | None = None,
           ros_arguments: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM; the bag is closed on the way out.
@@ -473,6 +488,7 @@ def serve(params_file: str | None = None, record_directory: str | None = None,
     executor = make_executor(context)
     try:
         node = WorkspaceNode(record_directory=record_directory, context=context)
+        _freeze_start_up_objects()
         executor.add_node(node)
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
