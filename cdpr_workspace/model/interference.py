@@ -189,26 +189,124 @@ def _cable(y, winches, x_b, z_b, dirs, sign, w, ea, i):
             y[i, 2], w[i], ea[i], x_b[i], z_b[i])
 
 
+# -- obstacles -------------------------------------------------------------------
+
+#: Obstacle kinds in the kernels' table (Robot.obstacles): an axis-aligned box
+#: (x_min, y_min, z_min, x_max, y_max, z_max) and a vertical cylinder
+#: (centre x, centre y, radius, z_min, z_max, 0), in metres.
+BOX, CYLINDER = 1, 2
+#: Samples of a cable's arc that bracket its closest approach to an obstacle,
+#: then golden-section steps inside the bracket (0.618^50: 3e-11 of it).
+OBSTACLE_SAMPLES = 24
+GOLDEN_STEPS = 50
+_GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
+
+
+@kernel(refcounts=False)
+def obstacle_sdf(kind, o, r, px, py, pz):
+    """Signed distance [m] of point p to the obstacle of ``kind`` whose six
+    numbers are ``o[r:r + 6]``: its distance outside, minus its depth inside."""
+    if kind == BOX:
+        qx = max(o[r] - px, px - o[r + 3])
+        qy = max(o[r + 1] - py, py - o[r + 4])
+        qz = max(o[r + 2] - pz, pz - o[r + 5])
+        ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+        return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
+    dr = math.hypot(px - o[r], py - o[r + 1]) - o[r + 2]
+    dz = max(o[r + 3] - pz, pz - o[r + 4])
+    return math.hypot(max(dr, 0.0), max(dz, 0.0)) + min(max(dr, dz), 0.0)
+
+
+@kernel(refcounts=False)
+def obstacle_lower(c, kind, o, r):
+    """A lower bound [m] of the distance of cable ``c`` to the obstacle: that of
+    the box holding the cable, the bounding box of its chord extended down by
+    its sag bound (the curve is convex, below its chord by at most that)."""
+    bx, by, bz = c[0] + c[10] * c[3], c[1] + c[10] * c[4], c[2] + c[11]
+    lx, hx = min(c[0], bx), max(c[0], bx)
+    ly, hy = min(c[1], by), max(c[1], by)
+    lz, hz = min(c[2], bz) - sag_bound(c) - BOUND_SLACK, max(c[2], bz)
+    if kind == BOX:
+        gx = max(o[r] - hx, lx - o[r + 3], 0.0)
+        gy = max(o[r + 1] - hy, ly - o[r + 4], 0.0)
+        gz = max(o[r + 2] - hz, lz - o[r + 5], 0.0)
+        return math.sqrt(gx * gx + gy * gy + gz * gz)
+    nx, ny = min(max(o[r], lx), hx), min(max(o[r + 1], ly), hy)
+    dr = max(math.hypot(nx - o[r], ny - o[r + 1]) - o[r + 2], 0.0)
+    gz = max(o[r + 3] - hz, lz - o[r + 4], 0.0)
+    return math.hypot(dr, gz)
+
+
+@kernel(refcounts=False)
+def _obstacle_at(c, kind, o, r, s):
+    p = _at(c, s)
+    return obstacle_sdf(kind, o, r, p[0], p[1], p[2])
+
+
+@kernel(refcounts=False)
+def obstacle_distance(c, kind, o, r):
+    """Signed distance [m] of cable ``c`` to the obstacle (negative: the cable
+    goes through it) and the arc coordinate s [m] where it is reached: the
+    smallest of OBSTACLE_SAMPLES + 1 points evenly spaced in [0, L0] brackets
+    the minimum of sdf(P(s)) between its neighbours, where golden sections
+    find it.  Along a straight cable sdf(P(s)) is convex (the distance to a
+    convex set along a segment); a sag of a few per cent of the span keeps it
+    unimodal within the bracket (docs/method.md, section 12)."""
+    length = c[7]
+    best, best_k = math.inf, 0
+    for k in range(OBSTACLE_SAMPLES + 1):
+        d = _obstacle_at(c, kind, o, r, length * k / OBSTACLE_SAMPLES)
+        if d < best:
+            best, best_k = d, k
+    best_s = length * best_k / OBSTACLE_SAMPLES
+    lo = length * max(best_k - 1, 0) / OBSTACLE_SAMPLES
+    hi = length * min(best_k + 1, OBSTACLE_SAMPLES) / OBSTACLE_SAMPLES
+    s1, s2 = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
+    f1, f2 = _obstacle_at(c, kind, o, r, s1), _obstacle_at(c, kind, o, r, s2)
+    for _ in range(GOLDEN_STEPS):
+        if f1 < f2:
+            hi, s2, f2 = s2, s1, f1
+            s1 = hi - _GOLDEN * (hi - lo)
+            f1 = _obstacle_at(c, kind, o, r, s1)
+        else:
+            lo, s1, f1 = s1, s2, f2
+            s2 = lo + _GOLDEN * (hi - lo)
+            f2 = _obstacle_at(c, kind, o, r, s2)
+    if f1 < best:
+        best, best_s = f1, s1
+    if f2 < best:
+        best, best_s = f2, s2
+    return best, best_s
+
+
 #: Where the pair table starts in conditions.limits_vector (after its five limits).
 TABLE_START = 5
+#: Floats of one row of the obstacle table: cable i, kind, six numbers, clearance.
+OBSTACLE_ROW = 9
 
 
 def pair_table(robot) -> np.ndarray:
-    """The checked pairs as the kernels take them: (1 + 3 m,) floats, m then
-    (i, j, clearance [m]) of each pair (Robot.interference_pairs)."""
+    """The checked pairs and obstacles as the kernels take them: m, then
+    (i, j, clearance [m]) of each pair (Robot.interference_pairs); q, then
+    (i, kind, six numbers [m], clearance [m]) of each cable and obstacle
+    (Robot.obstacle_rows)."""
     pairs, clearances = robot.interference_pairs
-    return np.r_[float(len(pairs)), np.c_[pairs.astype(float), clearances].ravel()]
+    rows = robot.obstacle_rows
+    return np.r_[float(len(pairs)), np.c_[pairs.astype(float), clearances].ravel(), float(len(rows)), rows.ravel()]
 
 
 @kernel(refcounts=False)
 def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, limits):
     """The interference margin of one pose: max over the checked pairs (the
     pair table of conditions.limits_vector, from TABLE_START) of clearance_k -
-    distance_k [m] (positive: two cables closer than their clearance), and the
-    pair k and arc coordinates (s, t) where it is reached; (-inf, -1, nan, nan)
-    without pairs.  A pair whose chords' distance minus the sag bounds leaves
-    it below the margin found so far is skipped (it cannot bind); the pair
-    most likely to bind is measured first."""
+    distance_k [m] (positive: two cables closer than their clearance), then
+    over the obstacle rows after them (clearance - signed distance of the
+    cable to the obstacle), and the item k where it is reached (a pair's
+    index, or m + an obstacle row's) with its arc coordinates (s, t) (t nan
+    for an obstacle); (-inf, -1, nan, nan) with nothing to check.  A pair
+    whose chords' distance minus the sag bounds leaves it below the margin
+    found so far is skipped (it cannot bind), an obstacle row too by its lower
+    bound; the pair most likely to bind is measured first."""
     m = int(limits[TABLE_START])
     first = -1
     upper = -math.inf
@@ -233,6 +331,18 @@ def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, limits):
         d, s, t = pair_distance(a, b)
         if clearance - d > best:
             best, where, bs, bt = clearance - d, k, s, t
+    start = TABLE_START + 1 + 3 * m
+    for k in range(int(limits[start])):
+        row = start + 1 + OBSTACLE_ROW * k
+        a = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, int(limits[row]))
+        kind = int(limits[row + 1])
+        clearance = limits[row + 8]
+        lower = obstacle_lower(a, kind, limits, row + 2)
+        if lower > 0.0 and clearance - lower <= best:  # (0: the boxes meet, the cable may go through)
+            continue
+        d, s = obstacle_distance(a, kind, limits, row + 2)
+        if clearance - d > best:
+            best, where, bs, bt = clearance - d, m + k, s, math.nan
     return best, where, bs, bt
 
 
@@ -246,13 +356,16 @@ def _worst_many(y, winches, w, ea, x_b, z_b, u, limits, out, where, at):
 @dataclass(frozen=True)
 class Worst:
     """The interference margin of poses: ``margin`` (k,) [m], max over the
-    checked pairs of clearance - distance (> 0: violated; -inf without pairs),
-    the pair (k, 2) of cable indices where it is reached (-1 without), and
-    their arc coordinates (k, 2) [m] from each winch."""
+    checked pairs and obstacles of clearance - distance (> 0: violated; -inf
+    with nothing to check), the pair (k, 2) of cable indices where it is
+    reached (-1 without; (i, -1) for cable i against an obstacle), the
+    ``obstacle`` (k,) index into Robot.obstacles (-1 for a pair), and the arc
+    coordinates (k, 2) [m] from each winch (the second nan for an obstacle)."""
 
     margin: np.ndarray
     pair: np.ndarray
     arc: np.ndarray
+    obstacle: np.ndarray
 
 
 def worst_pairs(robot, y, x_b, z_b, u) -> Worst:
@@ -269,8 +382,14 @@ def worst_pairs(robot, y, x_b, z_b, u) -> Worst:
     _worst_many(y, np.ascontiguousarray(robot.winches), robot.cable_weights, robot.stiffnesses, x_b, z_b, dirs, limits,
                 out, where, at)
     pair = np.full((k, 2), -1, dtype=np.int64)
-    pair[where >= 0] = pairs[where[where >= 0]]
-    return Worst(out, pair, at)
+    obstacle = np.full(k, -1, dtype=np.int64)
+    m = len(pairs)
+    is_pair = (where >= 0) & (where < m)
+    pair[is_pair] = pairs[where[is_pair]]
+    rows = where[where >= m] - m
+    pair[where >= m, 0] = robot.obstacle_rows[rows, 0].astype(np.int64)
+    obstacle[where >= m] = rows // max(robot.n_cables, 1)
+    return Worst(out, pair, at, obstacle)
 
 
 # -- curves for plots and tests ------------------------------------------------

@@ -38,14 +38,21 @@ _PACKAGE_DIR = Path(__file__).resolve().parents[1]  # cdpr_workspace/
 #: Keys of a robot file, per mapping.
 KEYS = {
     "": ("name", "length_unit", "winches", "attachments", "cable", "platform", "ground_altitude", "gravity",
-         "cross_section", "escape_bound", "cables", "clearance"),
+         "cross_section", "escape_bound", "cables", "clearance", "obstacles"),
     "cable": ("young_modulus", "diameter", "linear_density", "max_tension"),
     #: One entry per cable (optional), each key overriding the cable block's.
     "cables": ("young_modulus", "diameter", "linear_density"),
     "platform": ("mass",),
     "cross_section": ("altitude", "rpy", "start"),
     "escape_bound": ("rest_length_ratio", "fx_fraction"),
+    #: One entry per obstacle, with one of the two shapes.
+    "obstacles": ("name", "box", "cylinder"),
+    "box": ("min", "max"),
+    "cylinder": ("center", "radius", "z"),
 }
+#: Most obstacles a robot file may list (each is checked against every cable
+#: at every solved pose of a section with the interference condition).
+MAX_OBSTACLES = 64
 #: The escape bound's defaults (docs/method.md, section 4): a solution with a
 #: rest length above REST_LENGTH_RATIO times its cable's chord, or an fx below
 #: FX_FRACTION times the platform weight, has escaped (no solution of the
@@ -96,6 +103,24 @@ def default_robot_path() -> Path:
 
 
 @dataclass(frozen=True)
+class Obstacle:
+    """A fixed obstacle the cables keep their clearance from (the interference
+    condition, docs/method.md section 12), SI units: a ``box`` (axis-aligned;
+    ``numbers`` = x_min, y_min, z_min, x_max, y_max, z_max) or a vertical
+    ``cylinder`` (``numbers`` = centre x, centre y, radius, z_min, z_max, 0)."""
+
+    name: str
+    shape: str
+    numbers: tuple[float, float, float, float, float, float]
+
+    def describe(self) -> str:
+        n = self.numbers
+        if self.shape == "box":
+            return (f"box x {n[0]:g}..{n[3]:g} m, y {n[1]:g}..{n[4]:g} m, z {n[2]:g}..{n[5]:g} m")
+        return f"cylinder at ({n[0]:g}, {n[1]:g}) m, radius {n[2]:g} m, z {n[3]:g}..{n[4]:g} m"
+
+
+@dataclass(frozen=True)
 class Robot:
     """A robot of n cables (MIN_CABLES to MAX_CABLES) with sagging cables, SI units.
 
@@ -130,6 +155,9 @@ class Robot:
     #: The interference condition's clearance between two cables beyond their
     #: radii [m] (docs/method.md, section 12).
     clearance: float = 0.0
+    #: Fixed obstacles (buildings, masts) every cable keeps its radius plus
+    #: ``clearance`` from, in the interference condition.
+    obstacles: tuple[Obstacle, ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("winches", "attachments", "per_cable"):
@@ -238,6 +266,22 @@ class Robot:
             for array in cached:
                 array.setflags(write=False)
             object.__setattr__(self, "_pairs", cached)
+        return cached
+
+    @property
+    def obstacle_rows(self) -> np.ndarray:
+        """The obstacle table of the interference kernels, (q n, 9): for each
+        obstacle, then each cable i, (i, kind, its six numbers [m], cable i's
+        radius plus ``clearance`` [m]); kind 1 for a box, 2 for a cylinder
+        (interference.BOX, CYLINDER)."""
+        cached = self.__dict__.get("_obstacle_rows")
+        if cached is None:
+            radii = self.diameters / 2.0
+            rows = [(i, 1.0 if o.shape == "box" else 2.0, *o.numbers, radii[i] + self.clearance)
+                    for o in self.obstacles for i in range(self.n_cables)]
+            cached = np.array(rows, dtype=float).reshape(-1, 9)
+            cached.setflags(write=False)
+            object.__setattr__(self, "_obstacle_rows", cached)
         return cached
 
     @property
@@ -398,9 +442,89 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
         per_cable=per_cable,
         has_section=isinstance(data.get("cross_section"), dict),
         clearance=_clearance(data, unit, unit_name),
+        obstacles=_obstacles(data, unit, unit_name, source),
     )
     _check_physical(robot)
+    _check_obstacles(robot)
     return robot
+
+
+def _coordinates(value: Any, count: int, field: str, what: str) -> list[float]:
+    if not isinstance(value, list) or len(value) != count:
+        _fail(field, value, what)
+    return [_number({"v": v}, "v", field) for v in value]
+
+
+def _obstacles(data: dict, unit: float, unit_name: str, source: str) -> tuple[Obstacle, ...]:
+    """The file's obstacles: a list of {name, box: {min, max}} or {name,
+    cylinder: {center, radius, z}}, in the file's length unit."""
+    value = data.get("obstacles", [])
+    if not isinstance(value, list):
+        _fail("obstacles", value, "a list of obstacles, each {name, box: {min, max}} or {name, cylinder: "
+              "{center, radius, z}}")
+    if len(value) > MAX_OBSTACLES:
+        _fail("obstacles", f"{len(value)} obstacles", f"at most {MAX_OBSTACLES}")
+    found: list[Obstacle] = []
+    for k, entry in enumerate(value):
+        field = f"obstacles[{k}]"
+        if not isinstance(entry, dict):
+            _fail(field, entry, "a mapping {name, box: {min, max}} or {name, cylinder: {center, radius, z}}")
+        check_keys(entry, KEYS["obstacles"], field, source)
+        name = entry.get("name")
+        if not isinstance(name, str) or not name.strip():
+            _fail(f"{field}.name", name, "a non-empty string (it names the obstacle in the interference margin)")
+        if any(o.name == name for o in found):
+            _fail(f"{field}.name", name, "a name no other obstacle has")
+        shapes = [key for key in ("box", "cylinder") if key in entry]
+        if len(shapes) != 1:
+            _fail(field, sorted(entry), "exactly one shape: box (with min, max) or cylinder (with center, radius, z)")
+        shape = shapes[0]
+        body = entry[shape]
+        if not isinstance(body, dict):
+            _fail(f"{field}.{shape}", body, "a mapping" + (" with min, max" if shape == "box" else
+                                                           " with center, radius, z"))
+        check_keys(body, KEYS[shape], f"{field}.{shape}", source)
+        if shape == "box":
+            low = _coordinates(body.get("min"), 3, f"{field}.box.min ({unit_name})", "a corner [x, y, z]")
+            high = _coordinates(body.get("max"), 3, f"{field}.box.max ({unit_name})", "a corner [x, y, z]")
+            for axis, a, b in zip("xyz", low, high):
+                if not a < b:
+                    _fail(f"{field}.box.max ({unit_name})", high, f"a corner above min in every axis ({axis}: "
+                          f"{b:g} is not above {a:g})")
+            numbers = tuple(v * unit for v in (*low, *high))
+        else:
+            centre = _coordinates(body.get("center"), 2, f"{field}.cylinder.center ({unit_name})",
+                                  "the axis' [x, y]")
+            radius = _number(body, "radius", f"{field}.cylinder.radius ({unit_name})", positive=True)
+            low, high = _coordinates(body.get("z"), 2, f"{field}.cylinder.z ({unit_name})",
+                                     "[z_min, z_max], its bottom and top")
+            if not low < high:
+                _fail(f"{field}.cylinder.z ({unit_name})", [low, high], "[z_min, z_max] with z_min below z_max")
+            numbers = tuple(v * unit for v in (*centre, radius, low, high)) + (0.0,)
+        for v in numbers:
+            if abs(v) > MAX_COORDINATE:
+                _fail(f"{field}.{shape}", list(numbers), f"coordinates within {MAX_COORDINATE:g} m")
+        found.append(Obstacle(name, shape, numbers))
+    return tuple(found)
+
+
+def _check_obstacles(robot: Robot) -> None:
+    """A winch within its cable's clearance of an obstacle would put every pose
+    out (the cable starts there): refused, naming both."""
+    from .interference import BOX, CYLINDER, obstacle_sdf
+
+    rows = robot.obstacle_rows
+    for k, o in enumerate(robot.obstacles):
+        for i in range(robot.n_cables):
+            row = rows[k * robot.n_cables + i]
+            a = robot.winches[i]
+            # (the kernel's Python function: loading a robot compiles nothing)
+            d = float(obstacle_sdf.py_func(BOX if o.shape == "box" else CYLINDER, row, 2, *a))
+            if d < row[8]:
+                raise ConfigError(
+                    f"obstacles[{k}] ({o.name}): winch {i + 1} at {a.tolist()} m is {d:.4g} m from this "
+                    f"{o.describe()}, within its cable's radius plus clearance ({row[8]:.4g} m), so every pose "
+                    "would be out; expected an obstacle clear of the winches (model a post up to below its pulley)")
 
 
 def _clearance(data: dict, unit: float, unit_name: str) -> float:

@@ -34,10 +34,13 @@ class PoseCheck:
     condition: str
     violated: tuple[str, ...]
     solution: IKSolution | None
-    #: With the interference condition and a solution: the closest pair of
-    #: checked cables, {"cables": [i, j] (numbered from 1), "distance": [m],
+    #: With the interference condition and a solution: where the cables come
+    #: nearest to violating it, {"cables": [i, j] (numbered from 1), "distance": [m],
     #: "clearance": [m] (their radii plus the robot's clearance), "margin":
-    #: distance - clearance [m], positive inside}; None otherwise.
+    #: distance - clearance [m], positive inside} for a pair of cables, or
+    #: {"cables": [i], "obstacle": its name, ...} for cable i against an
+    #: obstacle of the robot file (its distance negative when the cable goes
+    #: through it); None otherwise.
     cable_clearance: dict | None = None
     #: With the stability condition and a solution: {"smallest_eigenvalue":
     #: of the scaled stiffness at fixed rest lengths [N/m], "margin": minus it
@@ -51,7 +54,11 @@ class PoseCheck:
         words = []
         for name in self.violated:
             c = self.cable_clearance
-            if name == "interference" and c is not None:
+            if name == "interference" and c is not None and "obstacle" in c:
+                inside = " (through it)" if c["distance"] < 0 else ""
+                name += (f" (cable {c['cables'][0]} is {c['distance']:.4g} m from obstacle {c['obstacle']!r}"
+                         f"{inside}, {c['clearance']:.4g} m needed)")
+            elif name == "interference" and c is not None:
                 name += (f" (cables {c['cables'][0]} and {c['cables'][1]} are {c['distance']:.4g} m apart, "
                          f"{c['clearance']:.4g} m needed)")
             if name == "stability" and self.stability is not None:
@@ -70,10 +77,15 @@ def cable_clearance(robot: Robot, position, rotation, solution: IKSolution) -> d
     if worst.pair[0, 0] < 0:
         return None
     i, j = (int(v) for v in worst.pair[0])
+    margin = float(worst.margin[0])
+    if worst.obstacle[0] >= 0:
+        k = int(worst.obstacle[0])
+        needed = float(robot.obstacle_rows[k * robot.n_cables + i, 8])
+        return {"cables": [i + 1], "obstacle": robot.obstacles[k].name, "distance": needed - margin,
+                "clearance": needed, "margin": -margin}
     pairs, clearances = robot.interference_pairs
     needed = float(clearances[int(np.flatnonzero((pairs[:, 0] == i) & (pairs[:, 1] == j))[0])])
-    return {"cables": [i + 1, j + 1], "distance": needed - float(worst.margin[0]), "clearance": needed,
-            "margin": -float(worst.margin[0])}
+    return {"cables": [i + 1, j + 1], "distance": needed - margin, "clearance": needed, "margin": -margin}
 
 
 def check_pose(
