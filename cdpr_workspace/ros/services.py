@@ -98,6 +98,7 @@ class Services:
         clearance = result.cable_clearance
         response.cable_clearance = math.nan if clearance is None else clearance["margin"]
         response.clearance_cables = [] if clearance is None else clearance["cables"]
+        response.clearance_obstacle = "" if clearance is None else clearance.get("obstacle", "")
         response.smallest_stiffness = math.nan if result.stability is None else result.stability["smallest_eigenvalue"]
         if request.with_json:
             response.json = documents.dumps(documents.check_document(position, matrix_to_rpy(rotation), result))

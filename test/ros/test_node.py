@@ -439,3 +439,30 @@ def test_check_pose_follows_an_explicit_seed(running, robot):
     req.seed.fx = [-1.0] * 6
     bad = running.call(CheckPose, "check_pose", req)
     assert bad.condition == "invalid_request" and "seed: fx and rest_length must be positive" in bad.message
+
+
+def test_check_pose_names_the_obstacle_a_cable_goes_through(tmp_path):
+    """A node serving MARIONET-CRANE with a mast across its section: at (3.4,
+    7.3, 2) m cable 6 goes through the mast, and CheckPose says so (the cable,
+    the obstacle's name, the core's margin); at (3, 8, 2) the nearest is still
+    the pair (1, 2), and clearance_obstacle is empty."""
+    from cdpr_workspace.model.robot import load_robot, share_file
+
+    robot_file = tmp_path / "marionet_with_mast.yaml"
+    mast = "\nobstacles:\n  - name: mast\n    cylinder: {center: [190, 800], radius: 25, z: [0, 260]}\n"
+    robot_file.write_text(share_file("config", "marionet_crane.yaml").read_text() + mast)
+    core_robot = load_robot(robot_file)
+    r = Running({"compute_on_start": False, "robot_file": str(robot_file)}, name="cdpr_mast")
+    try:
+        hit = r.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(3.4, 7.3, 2.0),
+                                                                conditions=["tension", "interference"]))
+        core = check_pose(core_robot, (3.4, 7.3, 2.0), None, ["tension", "interference"]).cable_clearance
+        assert not hit.reachable and hit.condition == "interference" and "obstacle 'mast'" in hit.message
+        assert hit.clearance_obstacle == core["obstacle"] == "mast"
+        assert list(hit.clearance_cables) == core["cables"] and len(core["cables"]) == 1
+        assert hit.cable_clearance == pytest.approx(core["margin"], abs=1e-9) and core["margin"] < 0  # (its seed table)
+        apart = r.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(3.0, 8.0, 2.0),
+                                                                  conditions=["interference"]))
+        assert apart.reachable and list(apart.clearance_cables) == [1, 2] and apart.clearance_obstacle == ""
+    finally:
+        r.stop()
