@@ -43,7 +43,8 @@ import numpy as np
 OPTIONS = dict(cache=True, nogil=True, error_model="numpy")
 #: Modules whose kernels may come from the ahead-of-time module (the sources
 #: its hash covers).
-AOT_MODULES = ("cdpr_workspace.model.cable", "cdpr_workspace.model.interference", "cdpr_workspace.model.conditions",
+AOT_MODULES = ("cdpr_workspace.model.cable", "cdpr_workspace.model.interference", "cdpr_workspace.model.stability",
+               "cdpr_workspace.model.conditions",
                "cdpr_workspace.kinematics.ik_kernel",
                "cdpr_workspace.kinematics.crane_kernel", "cdpr_workspace.kinematics.continuation_kernel",
                "cdpr_workspace.section.propagation_kernel")

@@ -41,10 +41,12 @@ import numpy as np
 
 from ..compiled.jit import claim, kernel, prange
 from ..model.cable import lowest_point_scalar, min_tension_scalar
-from ..model.conditions import INTERFERENCE_CODE, lowest_set_bit, margin_of, violated_bits
+from ..model.conditions import (INTERFERENCE_CODE, SIZE_AT, STABILITY_CODE, WEIGHT_AT, lowest_set_bit, margin_of,
+                                violated_bits)
 from ..model.interference import worst_pair
+from ..model.stability import margin_scalar
 from .crane_kernel import crane_geometry, impose_angles, newton_crane
-from .ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
+from .ik_kernel import STIFFNESS, escape_margin, newton_pose, pose_geometry_scalar, workspace
 
 #: Labels of the end of a branch (condition bits >= 0 are optional conditions).
 SINGULAR, NO_SOLUTION = -1, -2
@@ -184,10 +186,12 @@ def solve_at(model, position, rotation, y, geo, lever, ws, counters):
 
 
 @kernel(refcounts=False)
-def condition_bits(model, codes, limits, y, geo):
+def condition_bits(model, codes, limits, y, geo, ws):
     """Bit mask of the built-in optional conditions violated by ``y`` (bit k:
-    margin code ``codes[k]``), with the pose's geometry ``geo`` from :func:`solve_at`."""
-    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, geo[0], geo[1], geo[2])
+    margin code ``codes[k]``), with the pose's geometry ``geo`` from :func:`solve_at`
+    (``ws``: its workspace, whose STIFFNESS matrix the stability margin uses)."""
+    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, geo[0], geo[1], geo[2],
+                         geo[3], ws[STIFFNESS])
 
 
 @kernel(refcounts=False)
@@ -214,12 +218,12 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
     lever = np.empty((nc, 3))
-    converged, condition, _, residual = solve_at(model, position, rotation, y, geo, lever,
-                                                 workspace(nc, model.max_tension, model.fx_floor), counters)
+    ws = workspace(nc, model.max_tension, model.fx_floor)
+    converged, condition, _, residual = solve_at(model, position, rotation, y, geo, lever, ws, counters)
     if not converged:
         return False, condition, np.int64(0)
     cable_terms(model, y, geo[1], residual, terms)
-    return True, condition, condition_bits(model, codes, limits, y, geo)
+    return True, condition, condition_bits(model, codes, limits, y, geo, ws)
 
 
 @kernel(refcounts=False)
@@ -265,7 +269,7 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
     if not condition < singular_condition:
         return -2
     current = y0.copy()
-    mask = condition_bits(model, codes, limits, current, geo)
+    mask = condition_bits(model, codes, limits, current, geo, ws)
     cable_terms(model, current, geo[1], residual, out.terms[0])
     _reached(0, current, condition, mask, out)
     if mask != 0:
@@ -288,7 +292,7 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
             trial[:, :] = current
             ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
             if ok and s == sign and c < singular_condition:
-                new_mask = condition_bits(model, codes, limits, trial, geo)
+                new_mask = condition_bits(model, codes, limits, trial, geo, ws)
                 if new_mask != 0 and mask == 0 and event[0] == NO_EVENT:
                     _locate(model, rules, route, k, t, t_new, current, sign, new_mask, event, event_y, scratch)
                     if first_event_only:
@@ -377,7 +381,7 @@ def _locate(model, rules, route, k, lo, hi, y_lo_in, sign, hi_mask, event, event
         if not (ok and s == sign and c < singular_condition):
             hi = mid
             continue
-        m = condition_bits(model, codes, limits, trial, geo)
+        m = condition_bits(model, codes, limits, trial, geo, ws)
         if m != 0:
             hi, hi_mask = mid, m
         else:
@@ -396,6 +400,9 @@ def _margin(model, code, limits, y, geo):
     winches, w, ea = model.winches, model.cable_weight, model.stiffness
     if code == INTERFERENCE_CODE:
         return worst_pair(y, winches, w, ea, geo[0], geo[1], geo[2], -1.0, limits)[0]
+    if code == STABILITY_CODE:
+        return margin_scalar(y, w, ea, geo[0], geo[1], geo[2], geo[3], limits[WEIGHT_AT], limits[SIZE_AT],
+                             np.empty((6, 6)))  # (this kernel allocates: its ground margin too)
     z_b = geo[1]
     lowest = np.empty(winches.shape[0])
     for i in range(winches.shape[0]):
@@ -459,7 +466,7 @@ def _extrapolated_bits(sq, model, rules, route, k, t_fold, u_f, slope, y, scratc
     _pose(route, k, t_fold - sq * sq, position, rotation)
     if solution_geometry(model, position, rotation, y, geo, scratch.lever, scratch.ws):
         return np.int64(0)
-    return condition_bits(model, rules.codes, rules.limits, y, geo)
+    return condition_bits(model, rules.codes, rules.limits, y, geo, scratch.ws)
 
 
 @kernel
@@ -511,7 +518,7 @@ def _fold_crossing(model, rules, route, k, t_prev, y_prev, t, y_cur, t_fold, sig
     _pose(route, k, t_star, position, rotation)
     ok, c, s, res = solve_at(model, position, rotation, trial, geo, lever, ws, counters)
     bit = lowest_set_bit(bits)
-    if ok and s == sign and c < singular_condition and condition_bits(model, codes, limits, trial, geo) == 0:
+    if ok and s == sign and c < singular_condition and condition_bits(model, codes, limits, trial, geo, ws) == 0:
         t_star = _refine(model, rules, route, k, t_star, t_fold - lo * lo, trial, sign, codes[bit], scratch)
         event_y[:, :] = trial
     else:

@@ -175,7 +175,7 @@ def newton_crane(model, px, py, pz, y, geo, ws, max_it, stall_after, backtracks)
     free ones' start; ``geo`` is left at the last iterate's geometry.  Returns
     (converged, iterations, residual, condition, sign of det), as
     ik_kernel.newton_pose."""
-    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, _, rhs, col, piv, _, cr = ws
+    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, _, rhs, col, piv, _, cr, _ = ws
     rotation, trial, rpy, lever, kmat = cr[0], cr[1], cr[2], cr[7], cr[9]
     q = cr[6]
     free = model.free

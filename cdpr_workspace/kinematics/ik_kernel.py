@@ -521,7 +521,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     BACKTRACKS_DISTRIBUTION times).  At a stationary point the pose is decided
     when M > 0 (the solution meets the margins) or Phi + log(3n) / kappa <= 0
     (no solution of the family does); otherwise kappa grows and Newton goes on."""
-    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, rd, _ = ws
+    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, rd, _, _ = ws
     kkt, z, piv_r, g, m, gram, params, kept = rd
     have_kept = False  # kept: the last iterate that solved the equations
     n = y.shape[0]
@@ -610,11 +610,17 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     return converged, it, r, condition, sign
 
 
+#: Index in :func:`workspace` of the stability margin's scratch matrix.
+STIFFNESS = 22
+
+
 @kernel
 def workspace(n, max_tension, fx_floor):
     """Scratch arrays of :func:`newton_pose` for ``n`` cables, allocated once per
-    batch; the last item holds the tension distribution's (n > 6): its KKT system,
-    margins and parameters (the largest tension [N] and the floor of fx [N])."""
+    batch; item 20 holds the tension distribution's (n > 6): its KKT system,
+    margins and parameters (the largest tension [N] and the floor of fx [N]);
+    item 21 a crane's; item 22 (STIFFNESS) the stability margin's 6 x 6 matrix
+    (conditions.violated_bits, at a solved pose)."""
     params = np.empty(2)
     params[P_MAX_TENSION], params[P_FX_FLOOR] = max_tension, fx_floor
     size = n + 6
@@ -630,7 +636,8 @@ def workspace(n, max_tension, fx_floor):
     return (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
             np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
             np.empty((7, n)), np.empty((7, n)), np.empty(6), np.empty(6),
-            np.empty((6, n)), np.empty(6), np.empty(6), np.empty(6, dtype=np.int64), distribution, crane)
+            np.empty((6, n)), np.empty(6), np.empty(6), np.empty(6, dtype=np.int64), distribution, crane,
+            np.empty((6, 6)))
 
 
 @kernel(refcounts=False)
@@ -645,7 +652,7 @@ def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after
     if y.shape[0] != 6:
         return _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, max_log, f_s,
                                     m_s, l_s, ws)
-    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, _, _ = ws
+    fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, _, _, _ = ws
     for i in range(6):
         fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
     r = evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)

@@ -23,7 +23,7 @@ from ..errors import InputError
 from . import cable
 from .cable import lowest_point_scalar, max_tension_scalar, min_tension_scalar
 from .interference import pair_table, worst_pair, worst_pairs
-from .stability import margins_of, stiffness_of
+from .stability import margin_scalar, margins_of, stiffness_of
 from .config_file import short
 from .robot import Robot
 
@@ -156,10 +156,14 @@ class Condition:
 # directly and the functions below batch them over poses.
 
 #: Codes of the built-in optional conditions in the compiled kernels.
-MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4, "interference": 5}
-#: The code whose margin needs the pose's geometry (violated_bits computes it;
+MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4, "interference": 5, "stability": 6}
+#: The codes whose margin needs the pose's geometry (violated_bits computes it;
 #: margin_of, which has no geometry, answers nan).
 INTERFERENCE_CODE = 5
+STABILITY_CODE = 6
+#: Where the platform's weight m g [N] and size l [m] sit in limits_vector
+#: (the stability margin's scale), after the five limits.
+WEIGHT_AT, SIZE_AT = 5, 6
 
 
 @kernel(refcounts=False)
@@ -167,8 +171,9 @@ def margin_of(code, y, lowest_z, w, limits):
     """Margin of built-in condition ``code`` at one pose: ``y`` (n, 3) unknowns
     (a crane's orientation row below them is not read),
     ``lowest_z`` (n,) world altitude of each cable's lowest point [m], ``w`` [N/m],
-    ``limits`` (5,) = (max tension [N], ground altitude [m], min tension [N] or nan,
-    min rest length [m] or nan, max rest length [m] or nan)."""
+    ``limits`` (7,) = (max tension [N], ground altitude [m], min tension [N] or nan,
+    min rest length [m] or nan, max rest length [m] or nan, the platform's
+    weight [N] and size [m]) (:func:`limits_vector`, whose tables follow)."""
     if code == 1:  # largest tension over the limit, as a fraction of the limit
         worst = 0.0
         for i in range(lowest_z.shape[0]):
@@ -198,20 +203,23 @@ def margin_of(code, y, lowest_z, w, limits):
 
 
 @kernel(refcounts=False)
-def violated_bits(codes, limits, y, winches, w, ea, x_b, z_b, m_fx):
+def violated_bits(codes, limits, y, winches, w, ea, x_b, z_b, m_fx, m_fz, scratch):
     """Bit mask of the built-in optional conditions violated by ``y`` (n, 3) at a
-    pose with the cables' x_b, z_b (n,) and wrench columns m_fx (6, n) (its
-    rows 0 and 1 hold -u_i): bit k set when ``codes[k]`` > 0 and its
+    pose with the cables' x_b, z_b (n,) and wrench columns m_fx, m_fz (6, n)
+    (m_fx's rows 0 and 1 hold -u_i): bit k set when ``codes[k]`` > 0 and its
     margin is positive (``codes[k]`` = 0: not a built-in).  The ground's margin
     is :func:`margin_of`'s, from the lowest of the cables' lowest points,
     computed only when the ground is a condition (and without an array: this
     runs at every solved pose); the interference margin is
-    interference.worst_pair's over the pairs that ``limits`` lists after its
-    five limits (:func:`limits_vector`)."""
+    interference.worst_pair's over the pairs and obstacles that ``limits``
+    lists after its seven numbers (:func:`limits_vector`); the stability
+    margin stability.margin_scalar's, in ``scratch`` (6, 6)."""
     mask = np.int64(0)
     for k in range(codes.size):
-        if codes[k] == 5:
+        if codes[k] == INTERFERENCE_CODE:
             margin = worst_pair(y, winches, w, ea, x_b, z_b, m_fx, -1.0, limits)[0]
+        elif codes[k] == STABILITY_CODE:
+            margin = margin_scalar(y, w, ea, x_b, z_b, m_fx, m_fz, limits[WEIGHT_AT], limits[SIZE_AT], scratch)
         elif codes[k] == 2:
             lowest = math.inf
             for i in range(winches.shape[0]):
@@ -250,12 +258,12 @@ def lowest_bit(mask: np.ndarray) -> np.ndarray:
 
 
 def limits_vector(robot: Robot, limits: Limits) -> np.ndarray:
-    """The limits the kernels take: the (5,) of :func:`margin_of`, the robot's
-    values filled in, then the interference condition's pair table
+    """The limits the kernels take: the (7,) of :func:`margin_of`, the robot's
+    values filled in, then the interference condition's tables
     (interference.pair_table: m, then i, j, clearance [m] of each checked
-    pair).  The pairs ride in this array rather than in RobotData: two more
-    arrays in that tuple, passed to every kernel, slowed a six-cable section
-    by 13 %."""
+    pair; the obstacle rows).  The tables ride in this array rather than in
+    RobotData: two more arrays in that tuple, passed to every kernel, slowed a
+    six-cable section by 13 %."""
     nan = math.nan
     return np.concatenate([[
         robot.max_tension if limits.max_tension is None else limits.max_tension,
@@ -263,6 +271,8 @@ def limits_vector(robot: Robot, limits: Limits) -> np.ndarray:
         nan if limits.min_tension is None else limits.min_tension,
         nan if limits.min_rest_length is None else limits.min_rest_length,
         nan if limits.max_rest_length is None else limits.max_rest_length,
+        robot.platform_weight,
+        robot.platform_size,
     ], pair_table(robot)])
 
 

@@ -279,8 +279,9 @@ def obstacle_distance(c, kind, o, r):
     return best, best_s
 
 
-#: Where the pair table starts in conditions.limits_vector (after its five limits).
-TABLE_START = 5
+#: Where the pair table starts in conditions.limits_vector (after its five
+#: limits and the platform's weight and size).
+TABLE_START = 7
 #: Floats of one row of the obstacle table: cable i, kind, six numbers, clearance.
 OBSTACLE_ROW = 9
 

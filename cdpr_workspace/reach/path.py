@@ -43,6 +43,7 @@ from ..kinematics.seeds import SEARCH_SEEDS, SeedTable
 from ..model import conditions as cond
 from ..model.conditions import Condition, Limits
 from ..model.interference import worst_pairs
+from ..model.stability import margins_of, stiffness_of
 from ..model.config_file import ConfigError, check_keys, parse_yaml, read_text, short
 from ..model.pose import MAX_COORDINATE, PoseError, as_position, as_rotation, matrix_to_rpy
 from ..model.robot import Robot
@@ -258,10 +259,6 @@ def _resolve_builtin(conditions) -> tuple[tuple[Condition, ...], np.ndarray]:
         raise PathError(str(error)) from None
     optional = [c for c in chosen if not c.solver]
     for c in optional:
-        if c.name == "stability":
-            raise PathError("conditions: stability is not available for paths yet (its margin is not in the "
-                            f"compiled continuation); a path check takes {', '.join(cond.MARGIN_CODES)}, and "
-                            "check_pose and section take stability")
         if c.name not in cond.MARGIN_CODES:
             raise PathError(f"conditions: {c.name!r} is not built in; a path check takes "
                             f"{', '.join(cond.MARGIN_CODES)}")
@@ -455,6 +452,12 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
         if reached.any():
             g = pose_geometry(robot, positions[reached], rotations[reached])
             margins["cable_clearance"][reached] = -worst_pairs(robot, y[reached], g.x_b, g.z_b, g.u).margin
+    if "stability" in names:  # the smallest eigenvalue of the scaled stiffness at fixed rest lengths [N/m]
+        margins["smallest_stiffness"] = np.full(n, np.nan)
+        if reached.any():
+            g = pose_geometry(robot, positions[reached], rotations[reached])
+            k = stiffness_of(robot, y[reached], g.x_b, g.z_b, g.u, g.lever)
+            margins["smallest_stiffness"][reached] = -margins_of(robot, k) * robot.platform_weight / robot.platform_size
 
     labels = {}  # by mask
     violated, primary = [], []

@@ -433,6 +433,7 @@ def margins_msg(result, k: int) -> Margins:
     if not result.reached[k]:
         nan = math.nan
         msg.tension = msg.min_tension = msg.condition_number = msg.distance_to_border = msg.cable_clearance = nan
+        msg.smallest_stiffness = nan
         msg.ground_clearance = [nan] * n_cables
         msg.rest_length = [nan] * n_cables
         return msg
@@ -444,6 +445,7 @@ def margins_msg(result, k: int) -> Margins:
     msg.condition_number = float(m["condition_number"][k])
     msg.distance_to_border = float(m["distance_to_border"][k])
     msg.cable_clearance = float(m["cable_clearance"][k]) if "cable_clearance" in m else math.nan
+    msg.smallest_stiffness = float(m["smallest_stiffness"][k]) if "smallest_stiffness" in m else math.nan
     return msg
 
 
@@ -464,7 +466,8 @@ def fill_path_response(response, result):
                          ("ground_clearance", m["ground_clearance"]),
                          ("rest_length_margin", m.get("rest_length", nan_cables)),
                          ("distance_to_border", m["distance_to_border"]),
-                         ("cable_clearance", m.get("cable_clearance", np.full(n, np.nan)))):
+                         ("cable_clearance", m.get("cable_clearance", np.full(n, np.nan))),
+                         ("smallest_stiffness", m.get("smallest_stiffness", np.full(n, np.nan)))):
         setattr(response, name, _doubles(values))
     if result.robot.free_angles:  # a crane: the orientations its waypoints' solutions stand at
         rpy = np.full((n, 3), np.nan)

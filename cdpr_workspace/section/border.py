@@ -429,8 +429,7 @@ class _Propagation:
         builtin = {c.name for c in cond.TABLE}
         self.codes = np.array([cond.MARGIN_CODES.get(c.name, 0) if c.name in builtin else 0
                                for c in self.conditions], dtype=np.int64)
-        # Evaluated by the caller (PENDING): custom conditions, and built-in ones
-        # without a margin code in the kernels (stability).
+        # Evaluated by the caller (PENDING): custom conditions.
         self.custom = [(k, c) for k, c in self.optional if self.codes[k] == 0]
         self.limits = cond.limits_vector(robot, request.limits)
         lever = np.ascontiguousarray(np.einsum("jk,ik->ij", self.rotation, robot.attachments))

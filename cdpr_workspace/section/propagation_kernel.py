@@ -55,7 +55,7 @@ import numpy as np
 from ..compiled.jit import claim, kernel, prange
 from ..kinematics.continuation import RobotData
 from ..kinematics.crane_kernel import crane_geometry, newton_crane, solution_rows
-from ..kinematics.ik_kernel import escape_margin, newton_pose, pose_geometry_scalar, workspace
+from ..kinematics.ik_kernel import STIFFNESS, escape_margin, newton_pose, pose_geometry_scalar, workspace
 from ..model.conditions import violated_bits
 
 #: The robot and the section's plane as the propagation's kernels take them:
@@ -371,7 +371,8 @@ def condition_mask(model, codes, limits, px, py, y, geo, ws):
     else:
         pose_geometry_scalar(px, py, model.altitude, model.lever, model.winches, model.degenerate_distance,
                              x_b, z_b, m_fx, m_fz)
-    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, x_b, z_b, m_fx)
+    return violated_bits(codes, limits, y, model.winches, model.cable_weight, model.stiffness, x_b, z_b, m_fx, m_fz,
+                         ws[STIFFNESS])
 
 
 @kernel

@@ -13,6 +13,11 @@ float64[] rest_length
 # nearest their clearance (their radii plus the robot file's clearance) minus that
 # clearance [m]; NaN without it (cables sharing a platform point are not checked).
 float64 cable_clearance
+# With the stability condition: the smallest eigenvalue of the platform's
+# stiffness at fixed rest lengths, rotations counted as the arc they move the
+# farthest attachment point through [N/m], positive where the equilibrium is
+# stable; NaN without it.
+float64 smallest_stiffness
 # Condition number of the scaled reduced IK Jacobian (dimensionless; the
 # singular limit is 1e8).
 float64 condition_number

@@ -148,10 +148,9 @@ def test_a_released_pose_returns_exactly_when_it_is_stable(attachment_z, stable)
 def test_the_stability_condition_in_check_pose_and_its_refusals(robot):
     """check_pose with stability: the unstable tripod is out by stability,
     its message giving the eigenvalue; the stable one and MARIONET-CRANE's
-    start are reachable with a positive smallest eigenvalue.  Paths refuse the
-    condition, naming it, and so do the certified cells."""
+    start are reachable with a positive smallest eigenvalue.  The certified
+    cells refuse the condition, naming it."""
     from cdpr_workspace.errors import InputError
-    from cdpr_workspace.reach.path import PathError, PathRequest, check_path
     from cdpr_workspace.reach.pose_check import check_pose
     from cdpr_workspace.report.pipeline import run_section
     from cdpr_workspace.section.border import SectionRequest
@@ -163,9 +162,6 @@ def test_the_stability_condition_in_check_pose_and_its_refusals(robot):
     for r, position in ((_tripod(0.8), (0.0, 0.0, 5.0)), (robot, (3.0, 8.0, 2.0))):
         c = check_pose(r, position, None, ["tension", "stability"])
         assert c.reachable and c.stability["smallest_eigenvalue"] > 0 and c.stability["margin"] < 0
-    with pytest.raises(PathError, match="stability is not available for paths"):
-        check_path(robot, PathRequest(positions=np.array([[3.0, 8.0, 2.0], [2.0, 8.0, 2.0]]),
-                                      conditions=("stability",)))
     request = SectionRequest(altitude=2.0, alpha=0.2, start=(3.0, 8.0), conditions=("stability",))
     with pytest.raises(InputError, match="no enclosure of the stability condition"):
         run_section(robot, request, certify=True, cells=True)
@@ -201,3 +197,78 @@ def test_a_section_bounded_by_stability():
     assert len(out) > 50
     for k in out[:: len(out) // 8]:
         assert smallest(section.x[k], section.y[k]) < 0
+
+
+def _geometry(robot, position, rotation):
+    """x_b, z_b and the wrench columns of a pose, as the compiled kernels take them."""
+    from cdpr_workspace.kinematics.ik_kernel import pose_geometry_scalar
+
+    n = robot.n_cables
+    x_b, z_b, m_fx, m_fz = np.empty(n), np.empty(n), np.empty((6, n)), np.empty((6, n))
+    pose_geometry_scalar(*(float(v) for v in position), np.ascontiguousarray(robot.attachments @ rotation.T),
+                         np.ascontiguousarray(robot.winches), 1e-9, x_b, z_b, m_fx, m_fz)
+    return x_b, z_b, m_fx, m_fz
+
+
+def test_the_compiled_margin_is_the_numpy_one(robot):
+    """stability.margin_scalar (the kernels' margin, code 6) equals margins_of
+    to 1e-10 of its size: MARIONET-CRANE at three poses (one turned), the
+    8-cable CoGiRo-size-8, and the tripod crane stable and unstable; and its
+    Jacobi eigenvalue equals LAPACK's (numpy's eigvalsh) on random symmetric
+    matrices of entries from 1e-3 to 1e6."""
+    from cdpr_workspace.model.robot import load_robot, share_file
+    from cdpr_workspace.model.stability import smallest_eigenvalue
+
+    rng = np.random.default_rng(27)
+    for _ in range(20):
+        a = rng.normal(size=(6, 6)) * 10.0 ** rng.uniform(-3, 6)
+        a = a + a.T
+        expected = np.linalg.eigvalsh(a)[0]
+        assert smallest_eigenvalue(a.copy()) == pytest.approx(expected, abs=1e-13 * np.abs(a).max())
+    cogiro = load_robot(share_file("config", "cogiro_8.yaml"))
+    cases = [(robot, (3.0, 8.0, 2.0), (0.0, 0.0, 0.0)), (robot, (1.5, 10.0, 2.5), (0.0, 0.0, 0.0)),
+             (robot, (2.5, 9.0, 1.5), (0.05, -0.03, 0.2)), (cogiro, (5.0, 4.0, 2.5), (0.0, 0.0, 0.0))]
+    for r, position, rpy in cases:
+        (sol, *_) = solve_ik(r, np.array(position), rpy_to_matrix(rpy))
+        cases_of = (r, position, rpy_to_matrix(rpy), sol.unknowns)
+        _compare(*cases_of)
+    for z in (0.8, -0.8):
+        tripod = _tripod(z)
+        (sol,) = solve_crane_ik(tripod, (0.2, -0.1, 5.0), (0.0, 0.0, 0.0))
+        _compare(tripod, (0.2, -0.1, 5.0), rpy_to_matrix(sol.rpy), sol.unknowns)
+
+
+def _compare(robot, position, rotation, y):
+    from cdpr_workspace.model.stability import margin_scalar
+
+    y = np.ascontiguousarray(y[: robot.n_cables])
+    expected = stability_margin(robot, position, rotation, y)
+    got = margin_scalar(y, robot.cable_weights, robot.stiffnesses, *_geometry(robot, position, rotation),
+                        robot.platform_weight, robot.platform_size, np.empty((6, 6)))
+    assert got == pytest.approx(expected, rel=1e-10, abs=1e-12), (robot.name, position)
+
+
+def test_a_path_leaves_the_stable_island_where_the_stiffness_vanishes():
+    """check_path from the centre of the tripod's stable island (attachment
+    points 0.2 m below G) outwards: its first violation is stability, located
+    to 1 mm (check_pose: in at the located pose, out by stability 2 mm
+    further), and each waypoint's smallest_stiffness is check_pose's smallest
+    eigenvalue there."""
+    from cdpr_workspace.reach.path import PathRequest, check_path
+    from cdpr_workspace.reach.pose_check import check_pose
+
+    tripod = _tripod(-0.2)
+    positions = np.array([[0.0, 0.0, 5.0], [0.3, 0.1, 5.0], [0.9, 0.3, 5.0]])
+    result = check_path(tripod, PathRequest(positions=positions, conditions=("stability",)))
+    first = result.first_violation
+    assert first is not None and first.condition == "stability"
+    direction = (positions[2] - positions[1]) / np.linalg.norm(positions[2] - positions[1])
+    assert check_pose(tripod, first.position, None, ["stability"]).reachable
+    ahead = check_pose(tripod, first.position + 0.002 * direction, None, ["stability"])
+    assert not ahead.reachable and ahead.condition == "stability"
+    for k in (0, 1):
+        c = check_pose(tripod, positions[k], None, ["stability"])
+        # (each solves the crane's free angles to its own Newton tolerance)
+        assert result.margins["smallest_stiffness"][k] == pytest.approx(c.stability["smallest_eigenvalue"],
+                                                                         rel=1e-6)
+    assert np.isnan(result.margins["smallest_stiffness"][2]) or not result.reachable[2]

@@ -234,3 +234,32 @@ def test_atlas_action_feedback_result_cloud_and_mesh(running, robot):
     assert "canceled after" in final.result().result.message
     assert cancel.done() or running.wait_for(cancel.done, 5.0)
     client.destroy()
+
+
+def test_stream_and_check_path_report_the_stiffness():
+    """A node whose default conditions include stability: the stream answers
+    each query with Margins.smallest_stiffness, check_path per waypoint with
+    CheckPath.smallest_stiffness, both equal to check_pose's smallest
+    eigenvalue of the core [N/m] (MARIONET-CRANE hangs stably there)."""
+    from cdpr_workspace.model.robot import load_robot
+    from cdpr_workspace.reach.pose_check import check_pose
+
+    robot = load_robot()
+    conditions = ["tension", "ground", "stability"]
+    r = Running({"compute_on_start": False, "default_conditions": conditions}, name="cdpr_stiff")
+    try:
+        xs = [3.0, 2.99, 2.98]
+        answers, _ = _stream(r, [stamped(x, 8.0, 2.0) for x in xs])
+        path = r.call(CheckPath, "check_path", CheckPath.Request(poses=[pose(x, 8.0, 2.0) for x in xs],
+                                                                 conditions=conditions))
+        assert path.success and path.reachable and len(path.smallest_stiffness) == 3
+        for k, x in enumerate(xs):
+            core = check_pose(robot, (x, 8.0, 2.0), None, conditions).stability["smallest_eigenvalue"]
+            assert answers[k].reachable and core > 0
+            assert answers[k].margins.smallest_stiffness == pytest.approx(core, rel=1e-8)
+            assert path.smallest_stiffness[k] == pytest.approx(core, rel=1e-8)
+        # Without stability among the conditions the margin is NaN.
+        plain = r.call(CheckPath, "check_path", CheckPath.Request(poses=[pose(3.0, 8.0, 2.0)], conditions=["tension"]))
+        assert all(math.isnan(v) for v in plain.smallest_stiffness)
+    finally:
+        r.stop()
