@@ -88,6 +88,7 @@ def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: 
                     label=label, zorder=1)
         ax.plot([], [], " ", label=f"area {section.polygons.area:.3f} m²")
     ax.plot(*section.start, marker="*", ms=12, c="gold", mec="k", ls="none", label="start pose", zorder=3)
+    _draw_obstacles(ax, robot, section.altitude)
     winches = robot.winches[:, :2]
     if extent == "robot" or len(section.x) == 0:
         _draw_winches(ax, winches)
@@ -122,6 +123,24 @@ def plot_section(section: CrossSection, robot: Robot, path: str | Path, *, dpi: 
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+def _draw_obstacles(ax, robot: Robot, altitude: float) -> None:
+    """The robot file's obstacles, seen from above: hatched where they reach the
+    section's altitude, dashed outlines where they lie wholly above or below it
+    (their cables may still pass through them)."""
+    import matplotlib.pyplot as plt
+
+    for o in robot.obstacles:
+        n = o.numbers
+        low, high = (n[2], n[5]) if o.shape == "box" else (n[3], n[4])
+        across = low <= altitude <= high
+        style = dict(fill=False, ec="#444444", lw=1.0, ls="-" if across else "--", hatch="///" if across else None,
+                     zorder=1, label=f"obstacle {o.name} (z {low:g} to {high:g} m)")
+        if o.shape == "box":
+            ax.add_patch(plt.Rectangle((n[0], n[1]), n[3] - n[0], n[4] - n[1], **style))
+        else:
+            ax.add_patch(plt.Circle((n[0], n[1]), n[2], **style))
 
 
 #: Shading of the certified cells: status -> (colour, opacity, legend text).

@@ -89,3 +89,16 @@ def test_out_poses_of_the_cut_are_out_for_check_pose(robots, sections):
         assert c.reachable == bool(section.inside[k]), (section.x[k], section.y[k], c.message)
         if not section.inside[k]:
             assert c.condition == "interference" and c.cable_clearance["obstacle"] == "mast"
+
+
+def test_the_figure_draws_the_mast_and_the_cut(robots, sections, tmp_path):
+    """The figure names the mast with its height and the interference border
+    (what a user sees in the legend)."""
+    from cdpr_workspace.report.plotting import plot_section
+
+    from test.support.figures import legend_texts
+
+    captured = legend_texts(lambda: plot_section(sections[1], robots[1], tmp_path / "mast.png"))
+    assert "obstacle mast (z 0 to 2.6 m)" in captured and "border: interference" in captured
+    assert not any(t.startswith("obstacle") for t in legend_texts(
+        lambda: plot_section(sections[0], robots[0], tmp_path / "plain.png")))
