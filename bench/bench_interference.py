@@ -5,7 +5,9 @@ with and without it, polygons off, one thread, best of 3 after a warm-up.
 - MARIONET-CRANE, case 3 (tension, ground) at z = 2 m, 2 and 1 cm: 13 pairs,
   the nearest always cables 1 and 2 at the platform (the condition never binds);
 - CoGiRo-size-8 (tension) at z = 2.5 m, 5 cm, in x 0.35-2.5 m, y 2-7 m, where
-  cables 2 and 8 cross and the condition cuts a line (28 pairs).
+  cables 2 and 8 cross and the condition cuts a line (28 pairs);
+- MARIONET-CRANE with a mast across case 3 (the obstacle of
+  test_obstacle_section.py: 13 pairs and 6 cables against the mast), 2 cm.
 
 Run: .venv/bin/python bench/bench_interference.py
 """
@@ -20,7 +22,7 @@ from bench_ik import machine
 from cdpr_workspace import load_robot, solve_ik
 from cdpr_workspace.kinematics.ik import pose_geometry
 from cdpr_workspace.model.interference import worst_pairs
-from cdpr_workspace.model.robot import share_file
+from cdpr_workspace.model.robot import robot_from_dict, share_file
 from cdpr_workspace.section.border import SectionRequest, cross_section
 
 
@@ -46,13 +48,21 @@ def _margin_cost(robot, position) -> float:
 
 def main() -> None:
     print(f"machine: {machine()}")
+    import yaml
+
     marionet = load_robot()
     cogiro = load_robot(share_file("config", "cogiro_8.yaml"))
-    for robot, position in ((marionet, (3.0, 8.0, 2.0)), (cogiro, (1.5, 4.5, 2.5))):
+    with open(share_file("config", "marionet_crane.yaml")) as f:
+        data = yaml.safe_load(f)
+    mast = {"name": "mast", "cylinder": {"center": [190.0, 800.0], "radius": 25.0, "z": [0.0, 260.0]}}
+    with_mast = robot_from_dict(dict(data, obstacles=[mast], name="with a mast"), "marionet_crane.yaml + a mast")
+    for robot, position in ((marionet, (3.0, 8.0, 2.0)), (cogiro, (1.5, 4.5, 2.5)), (with_mast, (3.0, 8.0, 2.0))):
         pairs = len(robot.interference_pairs[0])
-        print(f"{robot.name}: margin of one pose {_margin_cost(robot, position):.1f} us ({pairs} pairs)")
+        print(f"{robot.name}: margin of one pose {_margin_cost(robot, position):.1f} us ({pairs} pairs, "
+              f"{len(robot.obstacles)} obstacles)")
     cases = [(marionet, alpha, ("tension", "ground"), None) for alpha in (0.02, 0.01)]
     cases.append((cogiro, 0.05, ("tension",), (0.35, 2.5, 2.0, 7.0)))
+    cases.append((with_mast, 0.02, ("tension", "ground"), None))
     print(f"{'robot':>14} {'alpha_cm':>8} {'without_s':>9} {'with_s':>8} {'ratio':>6} {'solved':>7} {'out_interf':>10}")
     for robot, alpha, conditions, region in cases:
         start = robot.start_xy if region is None else (1.5, 4.5)
