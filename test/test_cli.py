@@ -257,6 +257,26 @@ def test_path_prints_the_documented_json(capsys, tmp_path):
     assert figure.stat().st_size > 10_000
     code, out, err = run(capsys, "path", "--file", str(waypoints), "--step", "nan")
     assert code == 2 and err.startswith("cdpr-workspace: error: step:")
+
+
+def test_path_with_interference_and_stability_reports_and_draws_both(capsys, tmp_path):
+    """The margins of both new conditions per waypoint (JSON), and a panel
+    each in the figure, the stiffness positive (MARIONET-CRANE hangs stably);
+    a path that never leaves the workspace says so in its distance panel."""
+    from test.support.figures import axis_labels
+
+    waypoints = tmp_path / "path.csv"
+    waypoints.write_text("x,y,z\n3,8,2\n2,8,2\n")
+    figure = tmp_path / "margins.png"
+    run_it = lambda: run(capsys, "path", "--file", str(waypoints), "--plot", str(figure),  # noqa: E731
+                         "--conditions", "tension,ground,stability,interference")
+    (code, out, err), captured = axis_labels(run_it)
+    assert code == 0 and "reachable" in err
+    w0 = json.loads(out)["waypoints"][0]
+    assert w0["margins"]["smallest_stiffness"] > 0 and w0["margins"]["cable_clearance"] > 0
+    assert "cable clearance [m]" in captured["ylabels"]
+    assert "smallest stiffness\neigenvalue [N/m]" in captured["ylabels"]
+    assert "the path does not leave the workspace after any waypoint" in captured["texts"]
     code, out, err = run(capsys, "path", "--file", str(tmp_path / "none.csv"))
     assert code == 2 and "does not exist" in err and out == ""
 

@@ -214,6 +214,10 @@ def _path_panels(result) -> list[tuple[str, np.ndarray]]:
         panels.insert(1, ("min tension margin [N]", m["min_tension"]))
     if "rest_length" in m:
         panels.insert(-2, ("rest-length margin [m]", m["rest_length"].min(axis=1)))
+    if "cable_clearance" in m:
+        panels.insert(-2, ("cable clearance [m]", m["cable_clearance"]))
+    if "smallest_stiffness" in m:
+        panels.insert(-2, ("smallest stiffness\neigenvalue [N/m]", m["smallest_stiffness"]))
     return panels
 
 
@@ -223,8 +227,10 @@ def _arc(positions: np.ndarray) -> np.ndarray:
 
 def plot_path(result, robot: Robot, path: str | Path, *, substeps=None, dpi: int = 90) -> Path:
     """Write a figure of a path check's margins along the arc length [m]: tension
-    margin [N], ground clearance [m] (lowest cable), condition number, distance to
-    the border along the path [m]; the first violation marked.  ``substeps``: the
+    margin [N], ground clearance [m] (lowest cable), with their conditions the
+    min-tension, rest-length and cable clearance margins and the smallest
+    stiffness eigenvalue [N/m], the condition number, the distance to the border
+    along the path [m]; the first violation marked.  ``substeps``: the
     same check at its sub-step poses (:func:`.path.check_substeps`), drawn as the
     line between the waypoints' markers.  Returns the path."""
     import matplotlib
@@ -248,6 +254,9 @@ def plot_path(result, robot: Robot, path: str | Path, *, substeps=None, dpi: int
             ax.set_yscale("log")
         elif not label.startswith("distance"):
             ax.axhline(0.0, color="black", linewidth=0.8)
+        elif not np.any(np.isfinite(values)):  # (an empty panel would say nothing)
+            ax.text(0.5, 0.5, "the path does not leave the workspace after any waypoint", transform=ax.transAxes,
+                    ha="center", va="center", fontsize=8)
         first = result.first_violation
         if first is not None:
             ax.axvline(first.arc_length, color="tab:red", linestyle="--", linewidth=1)

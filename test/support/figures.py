@@ -19,3 +19,25 @@ def legend_texts(draw) -> list[str]:
     finally:
         plt.Figure.savefig = original
     return captured
+
+
+def axis_labels(draw):
+    """(what ``draw()`` returns, {"ylabels": [...], "texts": [...]}): the y labels
+    and free texts of every axes of every figure saved while it runs."""
+    import matplotlib.pyplot as plt
+
+    captured = {"ylabels": [], "texts": []}
+    original = plt.Figure.savefig
+
+    def spy(fig, *args, **kwargs):
+        for ax in fig.axes:
+            captured["ylabels"].append(ax.get_ylabel())
+            captured["texts"].extend(t.get_text() for t in ax.texts)
+        return original(fig, *args, **kwargs)
+
+    plt.Figure.savefig = spy
+    try:
+        result = draw()
+    finally:
+        plt.Figure.savefig = original
+    return result, captured
