@@ -42,7 +42,7 @@ def _margin_cost(robot, position) -> float:
     positions = np.repeat(np.asarray(position, dtype=float)[None], 2000, axis=0)
     g = pose_geometry(robot, positions)
     ys = np.repeat(y[None], 2000, axis=0)
-    seconds, _ = _best(lambda: worst_pairs(robot, ys, g.x_b, g.z_b, g.u))
+    seconds, _ = _best(lambda: worst_pairs(robot, ys, g.x_b, g.z_b, g.u, g.lever))
     return seconds / 2000 * 1e6
 
 

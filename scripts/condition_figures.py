@@ -1,7 +1,8 @@
 """Where each condition binds on the built-in robots: a cross-section of each
 robot file in config/ at its own altitude and start, with tension, ground,
 stability and interference (docs/method.md, sections 12 and 13), CoGiRo-size-8
-again near its top pulleys (z = 5 m), and MARIONET-CRANE with a mast across its section (the robot-file obstacles of
+again near its top pulleys (z = 5 m, without interference), and MARIONET-CRANE
+with a mast across its section (the robot-file obstacles of
 docs/robot-files.md).  Writes docs/figures/conditions_<robot>.png and prints a
 markdown table: per robot the area and the border length each condition
 bounds.
@@ -32,32 +33,34 @@ MAST = {"name": "mast", "cylinder": {"center": [190.0, 800.0], "radius": 25.0, "
 
 
 def _robots():
-    """(figure name, robot, altitude [m]) of each case."""
+    """(figure name, robot, altitude [m], conditions) of each case."""
     for name in ROBOTS:
         robot = load_robot(share_file("config", f"{name}.yaml"))
-        yield name, robot, robot.section_altitude
+        yield name, robot, robot.section_altitude, CONDITIONS
     # Near its top pulleys (8 m up), CoGiRo-size-8's platform reaches poses
-    # whose equilibrium is unstable: stability binds at z = 5 m.
-    yield "cogiro_8_z5", load_robot(share_file("config", "cogiro_8.yaml")), 5.0
+    # whose equilibrium is unstable: stability binds at z = 5 m, in corners
+    # that the cables crossing the platform's body cut off first (so without
+    # interference here).
+    yield "cogiro_8_z5", load_robot(share_file("config", "cogiro_8.yaml")), 5.0, ("tension", "ground", "stability")
     with open(share_file("config", "marionet_crane.yaml")) as f:
         data = yaml.safe_load(f)
     yield ("marionet_crane_mast", robot_from_dict(dict(data, obstacles=[MAST], name="MARIONET-CRANE with a mast"),
-                                                  "marionet_crane.yaml + a mast"), 2.0)
+                                                  "marionet_crane.yaml + a mast"), 2.0, CONDITIONS)
 
 
 def main(alpha: float) -> None:
-    print("| robot | z [m] | area [m²] | border per condition [m] | poses solved | time [s] | figure |")
-    print("|---|---|---|---|---|---|---|")
-    for name, robot, altitude in _robots():
+    print("| robot | z [m] | conditions | area [m²] | border per condition [m] | poses solved | time [s] | figure |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, robot, altitude, conditions in _robots():
         request = SectionRequest(altitude=altitude, alpha=alpha, start=robot.start_xy,
-                                 rotation=_rotation(robot), conditions=CONDITIONS)
+                                 rotation=_rotation(robot), conditions=conditions)
         t0 = time.perf_counter()
         section = cross_section(robot, request)
         seconds = time.perf_counter() - t0
         figure = ROOT / "docs" / "figures" / f"conditions_{name}.png"
         plot_section(section, robot, figure)
         borders = ", ".join(f"{label} {length:.2f}" for label, length in sorted(section.polygons.perimeter.items()))
-        print(f"| {robot.name} | {altitude:g} | {section.polygons.area:.3f} | {borders} | "
+        print(f"| {robot.name} | {altitude:g} | {', '.join(conditions)} | {section.polygons.area:.3f} | {borders} | "
               f"{section.stats['poses_solved']} | {seconds:.1f} | [png](figures/{figure.name}) |")
 
 

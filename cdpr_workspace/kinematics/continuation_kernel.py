@@ -399,7 +399,7 @@ def _margin(model, code, limits, y, geo):
     the pose of geometry ``geo``."""
     winches, w, ea = model.winches, model.cable_weight, model.stiffness
     if code == INTERFERENCE_CODE:
-        return worst_pair(y, winches, w, ea, geo[0], geo[1], geo[2], -1.0, limits)[0]
+        return worst_pair(y, winches, w, ea, geo[0], geo[1], geo[2], -1.0, limits, geo[3])[0]
     if code == STABILITY_CODE:
         return margin_scalar(y, w, ea, geo[0], geo[1], geo[2], geo[3], limits[WEIGHT_AT], limits[SIZE_AT],
                              np.empty((6, 6)))  # (this kernel allocates: its ground margin too)

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..model import cable
 from ..model.config_file import ConfigError
-from ..model.pose import PoseError, as_position, as_rotation
+from ..model.pose import PoseError, as_position, as_rotation, wrench_rows
 from ..model.robot import Robot
 from . import ik_kernel as _kernel
 
@@ -92,18 +92,9 @@ def wrench_columns(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
     of fx_i, m_fz[:, :, i] per newton of fz_i.
 
     The force of cable i on the platform is f_i = -(fx_i u_i + fz_i e_z), applied
-    at B_i.
+    at B_i (model.pose.wrench_rows).
     """
-    ux, uy = geometry.u[..., 0], geometry.u[..., 1]
-    rx, ry, rz = geometry.lever[..., 0], geometry.lever[..., 1], geometry.lever[..., 2]
-    n, n_cables = ux.shape
-    m_fx = np.empty((n, 6, n_cables))
-    m_fz = np.zeros((n, 6, n_cables))  # contiguous: the kernel reads them
-    # -(u, r x u) with u = (ux, uy, 0);  -(e_z, r x e_z)
-    m_fx[:, 0], m_fx[:, 1], m_fx[:, 2] = -ux, -uy, 0.0
-    m_fx[:, 3], m_fx[:, 4], m_fx[:, 5] = rz * uy, -rz * ux, ry * ux - rx * uy
-    m_fz[:, 2], m_fz[:, 3], m_fz[:, 4] = -1.0, -ry, rx
-    return m_fx, m_fz
+    return wrench_rows(geometry.u, geometry.lever)
 
 
 @dataclass(frozen=True)

@@ -217,7 +217,7 @@ def violated_bits(codes, limits, y, winches, w, ea, x_b, z_b, m_fx, m_fz, scratc
     mask = np.int64(0)
     for k in range(codes.size):
         if codes[k] == INTERFERENCE_CODE:
-            margin = worst_pair(y, winches, w, ea, x_b, z_b, m_fx, -1.0, limits)[0]
+            margin = worst_pair(y, winches, w, ea, x_b, z_b, m_fx, -1.0, limits, m_fz)[0]
         elif codes[k] == STABILITY_CODE:
             margin = margin_scalar(y, w, ea, x_b, z_b, m_fx, m_fz, limits[WEIGHT_AT], limits[SIZE_AT], scratch)
         elif codes[k] == 2:
@@ -294,7 +294,7 @@ def _interference_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarr
     """Largest clearance - distance over the checked pairs of cables [m]."""
     if s.directions is None:
         raise ValueError("the interference condition needs the poses' geometry (Solutions.of)")
-    return worst_pairs(robot, s.y, s.x_b, s.z_b, s.directions).margin
+    return worst_pairs(robot, s.y, s.x_b, s.z_b, s.directions, s.levers).margin
 
 
 def _stability_margin(robot: Robot, limits: Limits, s: Solutions) -> np.ndarray:

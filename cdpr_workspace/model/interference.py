@@ -33,6 +33,8 @@ import numpy as np
 from ..compiled.jit import kernel
 from . import cable
 from .cable import closure_scalar
+from .pose import wrench_rows
+from .stability import lever_of
 
 #: Gauss-Newton steps of one descent (each halves its step up to HALVINGS times).
 MAX_STEPS = 60
@@ -287,24 +289,65 @@ OBSTACLE_ROW = 9
 
 
 def pair_table(robot) -> np.ndarray:
-    """The checked pairs and obstacles as the kernels take them: m, then
+    """The checked pairs, obstacles and body as the kernels take them: m, then
     (i, j, clearance [m]) of each pair (Robot.interference_pairs); q, then
     (i, kind, six numbers [m], clearance [m]) of each cable and obstacle
-    (Robot.obstacle_rows)."""
+    (Robot.obstacle_rows); then the body's block (Robot.body_table)."""
     pairs, clearances = robot.interference_pairs
     rows = robot.obstacle_rows
-    return np.r_[float(len(pairs)), np.c_[pairs.astype(float), clearances].ravel(), float(len(rows)), rows.ravel()]
+    return np.r_[float(len(pairs)), np.c_[pairs.astype(float), clearances].ravel(), float(len(rows)), rows.ravel(),
+                 robot.body_table]
 
 
 @kernel(refcounts=False)
-def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, limits):
+def body_departure(y, m_fx, m_fz, limits, start, i):
+    """Cable i's departure from the platform's body [m] (docs/method.md,
+    section 12): the body's size times the largest component, along the
+    outward normals of the faces through its attachment point, of the cable's
+    direction there (towards its winch, along its tension -(fx u + fz e_z)).
+    Positive: the cable leaves the body outwards.  ``limits[start:]`` is the
+    body's block (Robot.body_table); the faces turn with the platform, whose
+    rotation comes back from two levers: R = [r_a, r_b, r_a x r_b] B^-1."""
+    faces = int(limits[start])
+    a, b = int(limits[start + 2]), int(limits[start + 3])
+    ax_, ay_, az_ = lever_of(m_fx, m_fz, a)
+    bx_, by_, bz_ = lever_of(m_fx, m_fz, b)
+    cx_, cy_, cz_ = ay_ * bz_ - az_ * by_, az_ * bx_ - ax_ * bz_, ax_ * by_ - ay_ * bx_
+    inv = start + 4
+    fx, fz = y[i, 0], y[i, 1]
+    t = math.hypot(fx, fz)
+    dx, dy, dz = fx * m_fx[0, i] / t, fx * m_fx[1, i] / t, -fz / t  # -(fx u + fz e_z) / |.|, u = -m_fx[0:2]
+    mask = int(limits[start + 13 + 4 * faces + 2 * i])
+    best = -math.inf
+    for f in range(faces):
+        if not (mask >> f) & 1:
+            continue
+        row = start + 13 + 4 * f
+        along = 0.0
+        for p, (mp0, mp1, mp2) in enumerate(((ax_, bx_, cx_), (ay_, by_, cy_), (az_, bz_, cz_))):
+            # (R n)_p = sum_q R[p, q] n_q, R[p, q] = sum_k M[p, k] inv[k, q]
+            normal = 0.0
+            for q in range(3):
+                normal += (mp0 * limits[inv + q] + mp1 * limits[inv + 3 + q] + mp2 * limits[inv + 6 + q]) \
+                    * limits[row + q]
+            along += normal * (dx if p == 0 else (dy if p == 1 else dz))
+        best = max(best, along)
+    return limits[start + 1] * best
+
+
+@kernel(refcounts=False)
+def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, limits, m_fz):
     """The interference margin of one pose: max over the checked pairs (the
     pair table of conditions.limits_vector, from TABLE_START) of clearance_k -
     distance_k [m] (positive: two cables closer than their clearance), then
     over the obstacle rows after them (clearance - signed distance of the
-    cable to the obstacle), and the item k where it is reached (a pair's
-    index, or m + an obstacle row's) with its arc coordinates (s, t) (t nan
-    for an obstacle); (-inf, -1, nan, nan) with nothing to check.  A pair
+    cable to the obstacle), then over the cables' departures from the
+    platform's body (clearance - :func:`body_departure`), and the item k where
+    it is reached (a pair's index, m + an obstacle row's, or m + q + i for
+    cable i and the body, q the obstacle rows) with its arc coordinates (s, t)
+    (t nan for an obstacle, both nan for the body); (-inf, -1, nan, nan) with
+    nothing to check.  ``dirs``, ``sign``: sign * dirs[0:2] are the u_i
+    (dirs the wrench columns m_fx, sign -1), ``m_fz`` the other columns.  A pair
     whose chords' distance minus the sag bounds leaves it below the margin
     found so far is skipped (it cannot bind), an obstacle row too by its lower
     bound; the pair most likely to bind is measured first."""
@@ -333,7 +376,8 @@ def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, limits):
         if clearance - d > best:
             best, where, bs, bt = clearance - d, k, s, t
     start = TABLE_START + 1 + 3 * m
-    for k in range(int(limits[start])):
+    rows = int(limits[start])
+    for k in range(rows):
         row = start + 1 + OBSTACLE_ROW * k
         a = _cable(y, winches, x_b, z_b, dirs, sign, w, ea, int(limits[row]))
         kind = int(limits[row + 1])
@@ -344,24 +388,32 @@ def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, limits):
         d, s = obstacle_distance(a, kind, limits, row + 2)
         if clearance - d > best:
             best, where, bs, bt = clearance - d, m + k, s, math.nan
+    start += 1 + OBSTACLE_ROW * rows
+    if limits[start] > 0.0:
+        for i in range(winches.shape[0]):
+            margin = limits[start + 13 + 4 * int(limits[start]) + 2 * i + 1] - body_departure(y, dirs, m_fz, limits,
+                                                                                              start, i)
+            if margin > best:
+                best, where, bs, bt = margin, m + rows + i, math.nan, math.nan
     return best, where, bs, bt
 
 
 @kernel
-def _worst_many(y, winches, w, ea, x_b, z_b, u, limits, out, where, at):
+def _worst_many(y, winches, w, ea, x_b, z_b, m_fx, m_fz, limits, out, where, at):
     for p in range(y.shape[0]):
-        margin, k, s, t = worst_pair(y[p], winches, w, ea, x_b[p], z_b[p], u[p], 1.0, limits)
+        margin, k, s, t = worst_pair(y[p], winches, w, ea, x_b[p], z_b[p], m_fx[p], -1.0, limits, m_fz[p])
         out[p], where[p], at[p, 0], at[p, 1] = margin, k, s, t
 
 
 @dataclass(frozen=True)
 class Worst:
     """The interference margin of poses: ``margin`` (k,) [m], max over the
-    checked pairs and obstacles of clearance - distance (> 0: violated; -inf
-    with nothing to check), the pair (k, 2) of cable indices where it is
-    reached (-1 without; (i, -1) for cable i against an obstacle), the
-    ``obstacle`` (k,) index into Robot.obstacles (-1 for a pair), and the arc
-    coordinates (k, 2) [m] from each winch (the second nan for an obstacle)."""
+    checked pairs, obstacles and the body of clearance - distance (> 0:
+    violated; -inf with nothing to check), the pair (k, 2) of cable indices
+    where it is reached (-1 without; (i, -1) for cable i against an obstacle
+    or the body), the ``obstacle`` (k,) index into Robot.obstacles (-1 for a
+    pair, BODY for the platform's body), and the arc coordinates (k, 2) [m]
+    from each winch (the second nan for an obstacle, both for the body)."""
 
     margin: np.ndarray
     pair: np.ndarray
@@ -369,27 +421,37 @@ class Worst:
     obstacle: np.ndarray
 
 
-def worst_pairs(robot, y, x_b, z_b, u) -> Worst:
+#: Worst.obstacle of a cable leaving the platform's body.
+BODY = -2
+
+
+def worst_pairs(robot, y, x_b, z_b, u, lever) -> Worst:
     """:func:`worst_pair` for poses: ``y`` (k, n, 3) solutions, ``x_b``,
-    ``z_b`` (k, n) and ``u`` (k, n, 2) their geometry (ik.pose_geometry)."""
+    ``z_b`` (k, n), ``u`` (k, n, 2) and ``lever`` (k, n, 3) their geometry
+    (ik.pose_geometry)."""
     pairs, _ = robot.interference_pairs
     limits = np.r_[np.zeros(TABLE_START), pair_table(robot)]
     y = np.ascontiguousarray(y, dtype=float).reshape(-1, robot.n_cables, 3)
     k = len(y)
     out, where, at = np.empty(k), np.empty(k, dtype=np.int64), np.empty((k, 2))
     n = robot.n_cables
-    dirs = np.ascontiguousarray(np.swapaxes(np.asarray(u, dtype=float).reshape(k, n, 2), 1, 2))
+    m_fx, m_fz = wrench_rows(np.asarray(u, dtype=float).reshape(k, n, 2),
+                             np.asarray(lever, dtype=float).reshape(k, n, 3))
     x_b, z_b = (np.ascontiguousarray(v, dtype=float).reshape(k, n) for v in (x_b, z_b))
-    _worst_many(y, np.ascontiguousarray(robot.winches), robot.cable_weights, robot.stiffnesses, x_b, z_b, dirs, limits,
-                out, where, at)
+    _worst_many(y, np.ascontiguousarray(robot.winches), robot.cable_weights, robot.stiffnesses, x_b, z_b, m_fx, m_fz,
+                limits, out, where, at)
     pair = np.full((k, 2), -1, dtype=np.int64)
     obstacle = np.full(k, -1, dtype=np.int64)
-    m = len(pairs)
+    m, q = len(pairs), len(robot.obstacle_rows)
     is_pair = (where >= 0) & (where < m)
     pair[is_pair] = pairs[where[is_pair]]
-    rows = where[where >= m] - m
-    pair[where >= m, 0] = robot.obstacle_rows[rows, 0].astype(np.int64)
-    obstacle[where >= m] = rows // max(robot.n_cables, 1)
+    on_obstacle = (where >= m) & (where < m + q)
+    rows = where[on_obstacle] - m
+    pair[on_obstacle, 0] = robot.obstacle_rows[rows, 0].astype(np.int64)
+    obstacle[on_obstacle] = rows // max(robot.n_cables, 1)
+    on_body = where >= m + q
+    pair[on_body, 0] = where[on_body] - m - q
+    obstacle[on_body] = BODY
     return Worst(out, pair, at, obstacle)
 
 

@@ -113,3 +113,22 @@ def as_position(position, field: str = "position") -> np.ndarray:
     if max(map(abs, floats)) > MAX_COORDINATE:
         raise PoseError(f"{field}: got {floats!r}, expected coordinates within {MAX_COORDINATE:g} m")
     return array
+
+
+def wrench_rows(u: np.ndarray, lever: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The equilibrium matrix of poses, (m_fx, m_fz), each (k, 6, n) [row, cable]:
+    m_fx[:, :, i] is the wrench on the platform (force, moment about G) per
+    newton of fx_i, m_fz[:, :, i] per newton of fz_i, from the horizontal unit
+    vectors ``u`` (k, n, 2) from the winches towards the platform points and the
+    levers R b_i (k, n, 3) [m].  The force of cable i on the platform is
+    f_i = -(fx_i u_i + fz_i e_z), applied at B_i."""
+    ux, uy = u[..., 0], u[..., 1]
+    rx, ry, rz = lever[..., 0], lever[..., 1], lever[..., 2]
+    k, n_cables = ux.shape
+    m_fx = np.empty((k, 6, n_cables))
+    m_fz = np.zeros((k, 6, n_cables))  # contiguous: the kernels read them
+    # -(u, r x u) with u = (ux, uy, 0);  -(e_z, r x e_z)
+    m_fx[:, 0], m_fx[:, 1], m_fx[:, 2] = -ux, -uy, 0.0
+    m_fx[:, 3], m_fx[:, 4], m_fx[:, 5] = rz * uy, -rz * ux, ry * ux - rx * uy
+    m_fz[:, 2], m_fz[:, 3], m_fz[:, 4] = -1.0, -ry, rx
+    return m_fx, m_fz

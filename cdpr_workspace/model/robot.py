@@ -42,7 +42,9 @@ KEYS = {
     "cable": ("young_modulus", "diameter", "linear_density", "max_tension"),
     #: One entry per cable (optional), each key overriding the cable block's.
     "cables": ("young_modulus", "diameter", "linear_density"),
-    "platform": ("mass",),
+    "platform": ("mass", "body"),
+    #: The platform's body (platform frame): a box or the hull of points.
+    "body": ("box", "points"),
     "cross_section": ("altitude", "rpy", "start"),
     "escape_bound": ("rest_length_ratio", "fx_fraction"),
     #: One entry per obstacle, with one of the two shapes.
@@ -121,6 +123,29 @@ class Obstacle:
 
 
 @dataclass(frozen=True)
+class Body:
+    """The platform's body, a convex polytope in the platform frame [m]: its
+    faces' ``planes`` (F, 4), each (n, h) with n the outward unit normal, the
+    body being n . x <= h; its ``vertices`` (V, 3); ``given``: "box",
+    "points" or "attachments" (the default, the hull of the attachment points)."""
+
+    planes: np.ndarray
+    vertices: np.ndarray
+    given: str
+
+    @property
+    def size(self) -> float:
+        """Largest distance between two of its vertices [m] (the departure's scale)."""
+        d = self.vertices[:, None, :] - self.vertices[None, :, :]
+        return float(np.sqrt((d * d).sum(axis=2)).max())
+
+
+#: Most faces a body may have (each cable's faces at its attachment point are
+#: a bit mask of a float in the kernels' table).
+MAX_BODY_FACES = 48
+
+
+@dataclass(frozen=True)
 class Robot:
     """A robot of n cables (MIN_CABLES to MAX_CABLES) with sagging cables, SI units.
 
@@ -158,6 +183,9 @@ class Robot:
     #: Fixed obstacles (buildings, masts) every cable keeps its radius plus
     #: ``clearance`` from, in the interference condition.
     obstacles: tuple[Obstacle, ...] = ()
+    #: The platform's body, which every cable leaves outwards at its attachment
+    #: point (docs/method.md, section 12); None: no body (a flat or absent one).
+    body: Body | None = None
 
     def __post_init__(self) -> None:
         for name in ("winches", "attachments", "per_cable"):
@@ -282,6 +310,31 @@ class Robot:
             cached = np.array(rows, dtype=float).reshape(-1, 9)
             cached.setflags(write=False)
             object.__setattr__(self, "_obstacle_rows", cached)
+        return cached
+
+    @property
+    def body_table(self) -> np.ndarray:
+        """The body's block of the interference kernels' table: [0] without a
+        body; else F, its size [m], the indices a, b of two attachment points
+        whose levers give the rotation back, the inverse (row-major) of the
+        matrix [b_a, b_b, b_a x b_b] (columns), the F planes (n, h), then per
+        cable the bit mask of the faces through its attachment point and its
+        radius plus ``clearance`` [m]."""
+        cached = self.__dict__.get("_body_table")
+        if cached is None:
+            if self.body is None:
+                cached = np.zeros(1)
+            else:
+                a, b = _lever_pair(self.attachments)
+                basis = np.c_[self.attachments[a], self.attachments[b],
+                              np.cross(self.attachments[a], self.attachments[b])]
+                planes = self.body.planes
+                masks = [sum(1 << f for f in _faces_at(planes, p)) for p in self.attachments]
+                radii = self.diameters / 2.0 + self.clearance
+                cached = np.r_[float(len(planes)), self.body.size, float(a), float(b), np.linalg.inv(basis).ravel(),
+                               planes.ravel(), np.c_[np.array(masks, dtype=float), radii].ravel()]
+            cached.setflags(write=False)
+            object.__setattr__(self, "_body_table", cached)
         return cached
 
     @property
@@ -443,6 +496,7 @@ def robot_from_dict(data: Any, source: str = "<dict>") -> Robot:
         has_section=isinstance(data.get("cross_section"), dict),
         clearance=_clearance(data, unit, unit_name),
         obstacles=_obstacles(data, unit, unit_name, source),
+        body=_body(platform, attachments, unit, unit_name, source),
     )
     _check_physical(robot)
     _check_obstacles(robot)
@@ -475,6 +529,8 @@ def _obstacles(data: dict, unit: float, unit_name: str, source: str) -> tuple[Ob
             _fail(f"{field}.name", name, "a non-empty string (it names the obstacle in the interference margin)")
         if any(o.name == name for o in found):
             _fail(f"{field}.name", name, "a name no other obstacle has")
+        if name == "platform body":
+            _fail(f"{field}.name", name, "another name ('platform body' names the platform's body)")
         shapes = [key for key in ("box", "cylinder") if key in entry]
         if len(shapes) != 1:
             _fail(field, sorted(entry), "exactly one shape: box (with min, max) or cylinder (with center, radius, z)")
@@ -506,6 +562,106 @@ def _obstacles(data: dict, unit: float, unit_name: str, source: str) -> tuple[Ob
                 _fail(f"{field}.{shape}", list(numbers), f"coordinates within {MAX_COORDINATE:g} m")
         found.append(Obstacle(name, shape, numbers))
     return tuple(found)
+
+
+#: How far an attachment point may lie off its body's surface [m] (rounding of
+#: the file's numbers and of the hull).
+ON_SURFACE = 1e-6
+
+
+def _faces_at(planes: np.ndarray, point: np.ndarray) -> list[int]:
+    """The faces of ``planes`` through ``point`` (within ON_SURFACE)."""
+    return [f for f in range(len(planes)) if abs(planes[f, :3] @ point - planes[f, 3]) <= ON_SURFACE]
+
+
+def _lever_pair(attachments: np.ndarray) -> tuple[int, int]:
+    """Two attachment points whose vectors from G are the farthest from parallel."""
+    best, pair = -1.0, (0, 1)
+    for i in range(len(attachments)):
+        for j in range(i + 1, len(attachments)):
+            c = float(np.linalg.norm(np.cross(attachments[i], attachments[j])))
+            if c > best:
+                best, pair = c, (i, j)
+    return pair
+
+
+def _hull(points: np.ndarray):
+    """(planes (F, 4), vertices) of the convex hull of ``points``, coplanar
+    facets merged; None when the points span no volume."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    scale = max(float(np.abs(points).max()), 1e-3)
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError):
+        return None
+    if hull.volume <= 1e-9 * scale**3:
+        return None
+    planes = np.c_[hull.equations[:, :3], -hull.equations[:, 3]]  # n . x <= h
+    planes = planes[np.unique(np.round(planes / [1, 1, 1, scale], 9), axis=0, return_index=True)[1]]
+    return planes, points[hull.vertices]
+
+
+def _body(platform: dict, attachments: np.ndarray, unit: float, unit_name: str, source: str) -> Body | None:
+    """The platform's body: the file's box or hull of points ("none": no body),
+    else the hull of the attachment points (none when they span no volume, as
+    a flat platform's do, or when one of them lies inside the hull of the
+    others); every attachment point on its surface."""
+    value = platform.get("body")
+    if isinstance(value, str) and value.strip().lower() == "none":
+        return None
+    if value is None:
+        found = _hull(attachments)
+        given = "attachments"
+        if found is None:
+            return None
+    else:
+        if not isinstance(value, dict):
+            _fail("platform.body", value, "a mapping {box: {min, max}} or {points: [[x, y, z], ...]}, or none")
+        check_keys(value, KEYS["body"], "platform.body", source)
+        shapes = [k for k in ("box", "points") if k in value]
+        if len(shapes) != 1:
+            _fail("platform.body", sorted(value), "exactly one of box (with min, max) or points")
+        given = shapes[0]
+        if given == "box":
+            box = value["box"]
+            if not isinstance(box, dict):
+                _fail("platform.body.box", box, "a mapping with min, max")
+            check_keys(box, KEYS["box"], "platform.body.box", source)
+            low = _coordinates(box.get("min"), 3, f"platform.body.box.min ({unit_name})", "a corner [x, y, z]")
+            high = _coordinates(box.get("max"), 3, f"platform.body.box.max ({unit_name})", "a corner [x, y, z]")
+            for axis, a, b in zip("xyz", low, high):
+                if not a < b:
+                    _fail(f"platform.body.box.max ({unit_name})", high, f"a corner above min in every axis "
+                          f"({axis}: {b:g} is not above {a:g})")
+            corners = np.array([[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1])
+                                for z in (low[2], high[2])]) * unit
+            found = _hull(corners)
+        else:
+            points = value["points"]
+            if not isinstance(points, list) or len(points) < 4:
+                _fail(f"platform.body.points ({unit_name})", points, "at least 4 points [x, y, z]")
+            found = _hull(np.array([_coordinates(p, 3, f"platform.body.points[{k}] ({unit_name})", "a point "
+                                                 "[x, y, z]") for k, p in enumerate(points)]) * unit)
+            if found is None:
+                _fail(f"platform.body.points ({unit_name})", points, "points spanning a volume (these are flat)")
+    planes, vertices = found
+    if given == "attachments" and any(not _faces_at(planes, p) for p in attachments):
+        return None  # an attachment point inside the hull of the others: no default body
+    if len(planes) > MAX_BODY_FACES:
+        _fail("platform.body", f"a hull of {len(planes)} faces", f"at most {MAX_BODY_FACES} faces")
+    for i, p in enumerate(attachments):
+        off = float((planes[:, :3] @ p - planes[:, 3]).max())
+        if abs(off) > ON_SURFACE:
+            where = "inside" if off < 0 else "outside"
+            _fail(f"attachments[{i}]", (p / unit).tolist(), f"a point on the platform body's surface (it is "
+                  f"{abs(off):.3g} m {where} the {given} body; give platform.body so that every cable is "
+                  "attached on it)")
+    a, b = _lever_pair(attachments)
+    if np.linalg.norm(np.cross(attachments[a], attachments[b])) < 1e-9:
+        _fail("platform.body", given, "attachment points not all on one line through G (the body's "
+              "orientation is taken from them)")
+    return Body(planes, vertices, given)
 
 
 def _check_obstacles(robot: Robot) -> None:

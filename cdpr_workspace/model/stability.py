@@ -160,6 +160,14 @@ def _cross(rx, ry, rz, a, b):
 
 
 @kernel(refcounts=False)
+def lever_of(m_fx, m_fz, i):
+    """The lever r_i = R b_i [m] of cable i, from the wrench columns m_fx, m_fz
+    (6, n) of ik_kernel.pose_geometry_scalar: (m_fz[4], -m_fz[3], m_fx[3] u_y -
+    m_fx[4] u_x) with u_i = -m_fx[0:2]."""
+    return m_fz[4, i], -m_fz[3, i], m_fx[3, i] * -m_fx[1, i] - m_fx[4, i] * -m_fx[0, i]
+
+
+@kernel(refcounts=False)
 def stiffness_scalar(y, w, ea, x_b, z_b, m_fx, m_fz, k):
     """K = -dW/dX (6, 6) into ``k``, at fixed rest lengths (:func:`stiffness_of`,
     the same terms, per cable, without arrays): ``y`` (n, 3) the solution, the
@@ -172,8 +180,7 @@ def stiffness_scalar(y, w, ea, x_b, z_b, m_fx, m_fz, k):
     for i in range(x_b.shape[0]):
         fx, fz, l0 = y[i, 0], y[i, 1], y[i, 2]
         ux, uy = -m_fx[0, i], -m_fx[1, i]
-        rx, ry = m_fz[4, i], -m_fz[3, i]
-        rz = m_fx[3, i] * uy - m_fx[4, i] * ux
+        rx, ry, rz = lever_of(m_fx, m_fz, i)
         c = closure_scalar(fx, fz, l0, w[i], ea[i])
         x_fx, mixed, z_fz = c[2], c[3], c[5]
         det = x_fx * z_fz - mixed * mixed

@@ -451,7 +451,7 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
         margins["cable_clearance"] = np.full(n, np.nan)
         if reached.any():
             g = pose_geometry(robot, positions[reached], rotations[reached])
-            margins["cable_clearance"][reached] = -worst_pairs(robot, y[reached], g.x_b, g.z_b, g.u).margin
+            margins["cable_clearance"][reached] = -worst_pairs(robot, y[reached], g.x_b, g.z_b, g.u, g.lever).margin
     if "stability" in names:  # the smallest eigenvalue of the scaled stiffness at fixed rest lengths [N/m]
         margins["smallest_stiffness"] = np.full(n, np.nan)
         if reached.any():

@@ -18,7 +18,7 @@ from ..kinematics.ik import SINGULAR_CONDITION, IKSolution, pose_geometry, solut
 from ..kinematics.seeds import SEARCH_SEEDS, SeedTable, compiled_newton
 from ..model import conditions as cond
 from ..model.conditions import Limits, Solutions
-from ..model.interference import worst_pairs
+from ..model.interference import BODY, worst_pairs
 from ..model.pose import PoseError, as_position, as_rotation, rpy_to_matrix
 from ..model.robot import Robot
 from ..model.stability import stability_margin
@@ -40,7 +40,9 @@ class PoseCheck:
     #: distance - clearance [m], positive inside} for a pair of cables, or
     #: {"cables": [i], "obstacle": its name, ...} for cable i against an
     #: obstacle of the robot file (its distance negative when the cable goes
-    #: through it); None otherwise.
+    #: through it), or {"cables": [i], "obstacle": "platform body", ...} for
+    #: cable i leaving the platform's body, its "distance" then the departure
+    #: (interference.body_departure, negative inwards); None otherwise.
     cable_clearance: dict | None = None
     #: With the stability condition and a solution: {"smallest_eigenvalue":
     #: of the scaled stiffness at fixed rest lengths [N/m], "margin": minus it
@@ -54,7 +56,11 @@ class PoseCheck:
         words = []
         for name in self.violated:
             c = self.cable_clearance
-            if name == "interference" and c is not None and "obstacle" in c:
+            if name == "interference" and c is not None and c.get("obstacle") == PLATFORM_BODY:
+                name += (f" (cable {c['cables'][0]} leaves the platform's body "
+                         f"{'inwards' if c['distance'] < 0 else 'too close to its surface'}: its departure is "
+                         f"{c['distance']:.4g} m, {c['clearance']:.4g} m needed)")
+            elif name == "interference" and c is not None and "obstacle" in c:
                 inside = " (through it)" if c["distance"] < 0 else ""
                 name += (f" (cable {c['cables'][0]} is {c['distance']:.4g} m from obstacle {c['obstacle']!r}"
                          f"{inside}, {c['clearance']:.4g} m needed)")
@@ -67,17 +73,25 @@ class PoseCheck:
         return "out: " + ", ".join(words)
 
 
+#: How cable_clearance names the platform's body (no obstacle may take the name).
+PLATFORM_BODY = "platform body"
+
+
 def cable_clearance(robot: Robot, position, rotation, solution: IKSolution) -> dict | None:
     """:attr:`PoseCheck.cable_clearance` of ``solution`` at the pose (None when
     the robot has no pair of cables to check)."""
     if solution.rpy is not None:  # a crane stands as its solution says
         rotation = rpy_to_matrix(solution.rpy)
     geometry = pose_geometry(robot, np.asarray(position, dtype=float)[None], rotation)
-    worst = worst_pairs(robot, solution.unknowns[None], geometry.x_b, geometry.z_b, geometry.u)
+    worst = worst_pairs(robot, solution.unknowns[None], geometry.x_b, geometry.z_b, geometry.u, geometry.lever)
     if worst.pair[0, 0] < 0:
         return None
     i, j = (int(v) for v in worst.pair[0])
     margin = float(worst.margin[0])
+    if worst.obstacle[0] == BODY:
+        needed = float(robot.body_table[-2 * robot.n_cables + 2 * i + 1])
+        return {"cables": [i + 1], "obstacle": PLATFORM_BODY, "distance": needed - margin, "clearance": needed,
+                "margin": -margin}
     if worst.obstacle[0] >= 0:
         k = int(worst.obstacle[0])
         needed = float(robot.obstacle_rows[k * robot.n_cables + i, 8])

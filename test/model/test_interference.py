@@ -133,7 +133,7 @@ def test_the_margin_is_the_largest_over_the_pairs(robot_file, box, z):
             continue
         y = found[0].unknowns
         g = pose_geometry(robot, position[None], rotation)
-        worst = worst_pairs(robot, y[None], g.x_b, g.z_b, g.u)
+        worst = worst_pairs(robot, y[None], g.x_b, g.z_b, g.u, g.lever)
         by_pair = _margin_by_pairs(robot, position, rotation, y)
         best = max(by_pair.values())
         assert worst.margin[0] == pytest.approx(best, abs=1e-9)

@@ -114,7 +114,7 @@ def test_the_margin_is_the_worst_of_pairs_and_obstacles(robot):
     named = 0
     for position, rotation, solution, curves in _cases(robot):
         geometry = pose_geometry(robot, np.asarray(position)[None], rotation)
-        worst = worst_pairs(robot, solution.unknowns[None], geometry.x_b, geometry.z_b, geometry.u)
+        worst = worst_pairs(robot, solution.unknowns[None], geometry.x_b, geometry.z_b, geometry.u, geometry.lever)
         candidates = {}
         pairs, clearances = robot.interference_pairs
         for (i, j), c in zip(pairs, clearances):

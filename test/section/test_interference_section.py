@@ -41,11 +41,11 @@ def _margin(robot, xy, y):
 
 
 def test_the_interference_border_is_a_line_through_the_workspace(section):
-    """Interference bounds the section: a wall of out poses (10.0 m of
-    perimeter measured, both sides of a line about 5 m long) through poses
-    that are otherwise reachable."""
+    """Interference bounds the section along a line about 5 m long where
+    cables 2 and 8 touch (5.0 m of perimeter measured; beyond it, nearer the
+    posts, cables also cross the platform's body, test_body.py)."""
     assert "interference" in section.polygons.perimeter
-    assert section.polygons.perimeter["interference"] > 5.0
+    assert section.polygons.perimeter["interference"] > 4.5
     assert int(np.sum(section.condition == "interference")) > 50
 
 
