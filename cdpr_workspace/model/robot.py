@@ -509,6 +509,18 @@ def _coordinates(value: Any, count: int, field: str, what: str) -> list[float]:
     return [_number({"v": v}, "v", field) for v in value]
 
 
+def _box(box: dict, field: str, unit_name: str) -> tuple[list[float], list[float]]:
+    """The corners (min, max) of a box mapping, in the file's unit, max above
+    min on every axis."""
+    low = _coordinates(box.get("min"), 3, f"{field}.min ({unit_name})", "a corner [x, y, z]")
+    high = _coordinates(box.get("max"), 3, f"{field}.max ({unit_name})", "a corner [x, y, z]")
+    for axis, a, b in zip("xyz", low, high):
+        if not a < b:
+            _fail(f"{field}.max ({unit_name})", high, f"a corner above min in every axis ({axis}: {b:g} is not "
+                  f"above {a:g})")
+    return low, high
+
+
 def _obstacles(data: dict, unit: float, unit_name: str, source: str) -> tuple[Obstacle, ...]:
     """The file's obstacles: a list of {name, box: {min, max}} or {name,
     cylinder: {center, radius, z}}, in the file's length unit."""
@@ -541,12 +553,7 @@ def _obstacles(data: dict, unit: float, unit_name: str, source: str) -> tuple[Ob
                                                            " with center, radius, z"))
         check_keys(body, KEYS[shape], f"{field}.{shape}", source)
         if shape == "box":
-            low = _coordinates(body.get("min"), 3, f"{field}.box.min ({unit_name})", "a corner [x, y, z]")
-            high = _coordinates(body.get("max"), 3, f"{field}.box.max ({unit_name})", "a corner [x, y, z]")
-            for axis, a, b in zip("xyz", low, high):
-                if not a < b:
-                    _fail(f"{field}.box.max ({unit_name})", high, f"a corner above min in every axis ({axis}: "
-                          f"{b:g} is not above {a:g})")
+            low, high = _box(body, f"{field}.box", unit_name)
             numbers = tuple(v * unit for v in (*low, *high))
         else:
             centre = _coordinates(body.get("center"), 2, f"{field}.cylinder.center ({unit_name})",
@@ -628,12 +635,7 @@ def _body(platform: dict, attachments: np.ndarray, unit: float, unit_name: str, 
             if not isinstance(box, dict):
                 _fail("platform.body.box", box, "a mapping with min, max")
             check_keys(box, KEYS["box"], "platform.body.box", source)
-            low = _coordinates(box.get("min"), 3, f"platform.body.box.min ({unit_name})", "a corner [x, y, z]")
-            high = _coordinates(box.get("max"), 3, f"platform.body.box.max ({unit_name})", "a corner [x, y, z]")
-            for axis, a, b in zip("xyz", low, high):
-                if not a < b:
-                    _fail(f"platform.body.box.max ({unit_name})", high, f"a corner above min in every axis "
-                          f"({axis}: {b:g} is not above {a:g})")
+            low, high = _box(box, "platform.body.box", unit_name)
             corners = np.array([[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1])
                                 for z in (low[2], high[2])]) * unit
             found = _hull(corners)

@@ -18,6 +18,7 @@ from cdpr_workspace.model.pose import rpy_to_matrix
 from cdpr_workspace.model.robot import load_robot, robot_from_dict, share_file
 from cdpr_workspace.reach.pose_check import check_pose
 
+from test.support.figures import polygon_vertices
 from test.support.robots import robot_dict
 
 #: CoGiRo-size-8's platform: its attachment points are the corners of this box.
@@ -144,13 +145,8 @@ def test_the_section_border_lies_where_a_cable_grazes_the_body(cogiro):
     section = cross_section(cogiro, SectionRequest(altitude=2.5, alpha=0.1, start=cogiro.start_xy,
                                                    conditions=("tension", "interference")))
     assert set(section.polygons.perimeter) == {"interference"}
-    poly = section.polygons
-    labels = []
-    for chain in poly.chains:
-        labels += list(chain.labels) if chain.closed else list(chain.labels) + [chain.labels[-1]]
-    vertices = np.concatenate([chain.vertices for chain in poly.chains])
     checked = 0
-    for xy, y, label in zip(vertices, poly.vertex_solutions, labels):
+    for xy, y, label, _ in polygon_vertices(section):
         position = np.array([*xy, 2.5])
         g = pose_geometry(cogiro, position[None], np.eye(3))
         if worst_pairs(cogiro, y[None], g.x_b, g.z_b, g.u, g.lever).obstacle[0] != BODY:

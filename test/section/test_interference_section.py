@@ -13,6 +13,8 @@ from cdpr_workspace.model.robot import load_robot, share_file
 from cdpr_workspace.reach.pose_check import check_pose
 from cdpr_workspace.section.border import SectionRequest, cross_section
 
+from test.support.figures import polygon_vertices
+
 Z = 2.5
 #: Along the frame's side x = 0, where cables 2 and 8 cross (from x = 0.35 m:
 #: nearer the posts the no_solution border meets the line, and 16 of the 218
@@ -53,13 +55,8 @@ def test_interference_vertices_sit_on_the_clearance(cogiro, section):
     """Every polygon vertex on an interference segment is an in pose whose
     nearest pair is at its clearance: the largest clearance - distance over
     the pairs, each measured on its own, is within 1e-6 m below 0."""
-    poly = section.polygons
-    labels = []
-    for chain in poly.chains:
-        labels += list(chain.labels) if chain.closed else list(chain.labels) + [chain.labels[-1]]
-    vertices = np.concatenate([chain.vertices for chain in poly.chains])
     checked = 0
-    for xy, y, label, margin in zip(vertices, poly.vertex_solutions, labels, poly.vertex_margin):
+    for xy, y, label, margin in polygon_vertices(section):
         if label != "interference" or not np.isfinite(margin):
             continue
         assert -1e-6 <= _margin(cogiro, xy, y) <= 1e-9

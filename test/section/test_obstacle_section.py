@@ -16,6 +16,7 @@ from cdpr_workspace.model.robot import robot_from_dict, share_file
 from cdpr_workspace.reach.pose_check import check_pose
 from cdpr_workspace.section.border import SectionRequest, cross_section
 
+from test.support.figures import polygon_vertices
 from test.support.solids import dense_distance
 
 Z = 2.0
@@ -39,16 +40,6 @@ def sections(robots):
     return cross_section(plain, request), cross_section(mast, request)
 
 
-def _vertices(section):
-    """(vertex, its solution, the label of the segment it starts) of every chain."""
-    poly = section.polygons
-    labels = []
-    for chain in poly.chains:
-        labels += list(chain.labels) if chain.closed else list(chain.labels) + [chain.labels[-1]]
-    vertices = np.concatenate([chain.vertices for chain in poly.chains])
-    return zip(vertices, poly.vertex_solutions, labels, poly.vertex_margin)
-
-
 def test_the_mast_cuts_the_section(sections):
     """Without the mast no border is interference; with it, a border of
     several metres is, and the area shrinks."""
@@ -67,7 +58,7 @@ def test_the_cut_lies_on_the_mast_clearance(robots, sections):
     (mast,) = robot.obstacles
     needed = robot.diameters / 2.0 + robot.clearance
     checked = 0
-    for xy, y, label, margin in _vertices(sections[1]):
+    for xy, y, label, margin in polygon_vertices(sections[1]):
         if label != "interference" or not np.isfinite(margin):
             continue
         curves = cable_curves(robot, (*xy, Z), np.eye(3), y)

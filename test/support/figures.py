@@ -41,3 +41,16 @@ def axis_labels(draw):
     finally:
         plt.Figure.savefig = original
     return result, captured
+
+
+def polygon_vertices(section):
+    """(vertex, its solution, the label of the segment it starts, its margin)
+    of every chain of a section's polygons."""
+    import numpy as np
+
+    poly = section.polygons
+    labels = []
+    for chain in poly.chains:
+        labels += list(chain.labels) if chain.closed else list(chain.labels) + [chain.labels[-1]]
+    vertices = np.concatenate([chain.vertices for chain in poly.chains])
+    return zip(vertices, poly.vertex_solutions, labels, poly.vertex_margin)
