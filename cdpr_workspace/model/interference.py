@@ -300,38 +300,53 @@ def pair_table(robot) -> np.ndarray:
 
 
 @kernel(refcounts=False)
-def body_departure(y, m_fx, m_fz, limits, start, i):
-    """Cable i's departure from the platform's body [m] (docs/method.md,
-    section 12): the body's size times the largest component, along the
-    outward normals of the faces through its attachment point, of the cable's
-    direction there (towards its winch, along its tension -(fx u + fz e_z)).
-    Positive: the cable leaves the body outwards.  ``limits[start:]`` is the
-    body's block (Robot.body_table); the faces turn with the platform, whose
-    rotation comes back from two levers: R = [r_a, r_b, r_a x r_b] B^-1."""
-    faces = int(limits[start])
+def _rotation_entry(mp0, mp1, mp2, limits, inv, q):
+    """R[p, q] = sum_k M[p, k] B^-1[k, q], row p of M = [r_a, r_b, r_a x r_b]
+    being (mp0, mp1, mp2) and B^-1 row-major at ``limits[inv:]``."""
+    return mp0 * limits[inv + q] + mp1 * limits[inv + 3 + q] + mp2 * limits[inv + 6 + q]
+
+
+@kernel(refcounts=False)
+def body_rotation(m_fx, m_fz, limits, start):
+    """The platform's rotation R (9 floats, row-major) from two levers:
+    R = [r_a, r_b, r_a x r_b] B^-1, with a, b and B^-1 from the body's block
+    ``limits[start:]`` (Robot.body_table) and the levers from the wrench
+    columns (stability.lever_of)."""
     a, b = int(limits[start + 2]), int(limits[start + 3])
     ax_, ay_, az_ = lever_of(m_fx, m_fz, a)
     bx_, by_, bz_ = lever_of(m_fx, m_fz, b)
     cx_, cy_, cz_ = ay_ * bz_ - az_ * by_, az_ * bx_ - ax_ * bz_, ax_ * by_ - ay_ * bx_
     inv = start + 4
+    return (_rotation_entry(ax_, bx_, cx_, limits, inv, 0), _rotation_entry(ax_, bx_, cx_, limits, inv, 1),
+            _rotation_entry(ax_, bx_, cx_, limits, inv, 2), _rotation_entry(ay_, by_, cy_, limits, inv, 0),
+            _rotation_entry(ay_, by_, cy_, limits, inv, 1), _rotation_entry(ay_, by_, cy_, limits, inv, 2),
+            _rotation_entry(az_, bz_, cz_, limits, inv, 0), _rotation_entry(az_, bz_, cz_, limits, inv, 1),
+            _rotation_entry(az_, bz_, cz_, limits, inv, 2))
+
+
+@kernel(refcounts=False)
+def body_departure(y, m_fx, rotation, limits, start, i):
+    """Cable i's departure from the platform's body [m] (docs/method.md,
+    section 12): the body's size times the largest component, along the
+    outward normals of the faces through its attachment point, of the cable's
+    direction there (towards its winch, along its tension -(fx u + fz e_z)).
+    Positive: the cable leaves the body outwards.  ``limits[start:]`` is the
+    body's block (Robot.body_table), its normals in the platform frame, into
+    which the direction is turned by ``rotation`` (:func:`body_rotation`)."""
+    faces = int(limits[start])
     fx, fz = y[i, 0], y[i, 1]
     t = math.hypot(fx, fz)
     dx, dy, dz = fx * m_fx[0, i] / t, fx * m_fx[1, i] / t, -fz / t  # -(fx u + fz e_z) / |.|, u = -m_fx[0:2]
+    r = rotation  # d in the platform frame: R^T d
+    px = r[0] * dx + r[3] * dy + r[6] * dz
+    py = r[1] * dx + r[4] * dy + r[7] * dz
+    pz = r[2] * dx + r[5] * dy + r[8] * dz
     mask = int(limits[start + 13 + 4 * faces + 2 * i])
     best = -math.inf
     for f in range(faces):
-        if not (mask >> f) & 1:
-            continue
-        row = start + 13 + 4 * f
-        along = 0.0
-        for p, (mp0, mp1, mp2) in enumerate(((ax_, bx_, cx_), (ay_, by_, cy_), (az_, bz_, cz_))):
-            # (R n)_p = sum_q R[p, q] n_q, R[p, q] = sum_k M[p, k] inv[k, q]
-            normal = 0.0
-            for q in range(3):
-                normal += (mp0 * limits[inv + q] + mp1 * limits[inv + 3 + q] + mp2 * limits[inv + 6 + q]) \
-                    * limits[row + q]
-            along += normal * (dx if p == 0 else (dy if p == 1 else dz))
-        best = max(best, along)
+        if (mask >> f) & 1:
+            row = start + 13 + 4 * f
+            best = max(best, limits[row] * px + limits[row + 1] * py + limits[row + 2] * pz)
     return limits[start + 1] * best
 
 
@@ -390,8 +405,9 @@ def worst_pair(y, winches, w, ea, x_b, z_b, dirs, sign, limits, m_fz):
             best, where, bs, bt = clearance - d, m + k, s, math.nan
     start += 1 + OBSTACLE_ROW * rows
     if limits[start] > 0.0:
+        rotation = body_rotation(dirs, m_fz, limits, start)  # (once a pose, for every cable)
         for i in range(winches.shape[0]):
-            margin = limits[start + 13 + 4 * int(limits[start]) + 2 * i + 1] - body_departure(y, dirs, m_fz, limits,
+            margin = limits[start + 13 + 4 * int(limits[start]) + 2 * i + 1] - body_departure(y, dirs, rotation, limits,
                                                                                               start, i)
             if margin > best:
                 best, where, bs, bt = margin, m + rows + i, math.nan, math.nan

@@ -140,6 +140,9 @@ class Body:
         return float(np.sqrt((d * d).sum(axis=2)).max())
 
 
+#: How the interference margin names the platform's body (no obstacle may
+#: take the name).
+PLATFORM_BODY = "platform body"
 #: Most faces a body may have (each cable's faces at its attachment point are
 #: a bit mask of a float in the kernels' table).
 MAX_BODY_FACES = 48
@@ -541,8 +544,8 @@ def _obstacles(data: dict, unit: float, unit_name: str, source: str) -> tuple[Ob
             _fail(f"{field}.name", name, "a non-empty string (it names the obstacle in the interference margin)")
         if any(o.name == name for o in found):
             _fail(f"{field}.name", name, "a name no other obstacle has")
-        if name == "platform body":
-            _fail(f"{field}.name", name, "another name ('platform body' names the platform's body)")
+        if name == PLATFORM_BODY:
+            _fail(f"{field}.name", name, f"another name ({PLATFORM_BODY!r} names the platform's body)")
         shapes = [key for key in ("box", "cylinder") if key in entry]
         if len(shapes) != 1:
             _fail(field, sorted(entry), "exactly one shape: box (with min, max) or cylinder (with center, radius, z)")
@@ -594,10 +597,15 @@ def _lever_pair(attachments: np.ndarray) -> tuple[int, int]:
 
 def _hull(points: np.ndarray):
     """(planes (F, 4), vertices) of the convex hull of ``points``, coplanar
-    facets merged; None when the points span no volume."""
+    facets merged; None when the points span no volume.  Flat (or fewer than
+    four) points are told by their spread first: importing scipy.spatial costs
+    a loaded robot 0.16 s, which MARIONET-CRANE's coplanar points need not pay."""
+    scale = max(float(np.abs(points).max()), 1e-3)
+    centred = points - points.mean(axis=0)
+    if len(points) < 4 or np.linalg.svd(centred, compute_uv=False)[-1] <= 1e-9 * scale:
+        return None
     from scipy.spatial import ConvexHull, QhullError
 
-    scale = max(float(np.abs(points).max()), 1e-3)
     try:
         hull = ConvexHull(points)
     except (QhullError, ValueError):

@@ -20,7 +20,7 @@ from ..model import conditions as cond
 from ..model.conditions import Limits, Solutions
 from ..model.interference import BODY, worst_pairs
 from ..model.pose import PoseError, as_position, as_rotation, rpy_to_matrix
-from ..model.robot import Robot
+from ..model.robot import PLATFORM_BODY, Robot
 from ..model.stability import stability_margin
 
 
@@ -71,10 +71,6 @@ class PoseCheck:
                 name += f" (smallest stiffness eigenvalue {self.stability['smallest_eigenvalue']:.4g} N/m)"
             words.append(name)
         return "out: " + ", ".join(words)
-
-
-#: How cable_clearance names the platform's body (no obstacle may take the name).
-PLATFORM_BODY = "platform body"
 
 
 def cable_clearance(robot: Robot, position, rotation, solution: IKSolution) -> dict | None:
