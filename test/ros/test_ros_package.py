@@ -332,10 +332,13 @@ def test_shutdown_cancels_running_work_and_answers_its_client(tmp_path):
             time.sleep(0.1)
         # The client starts once the node is up, so its 10 s of discovery are not
         # spent on the node's start-up (a loaded machine took longer than that).
-        client = subprocess.Popen([*cli, "call", "section", "--node", "/stopping", "--alpha", "0.0002",
-                                   "--max-poses", "3000000", "--quiet", "--polygon-tolerance", "0"],
+        client = subprocess.Popen([*cli, "call", "section", "--node", "/stopping", "--alpha", "0.0001",
+                                   "--max-poses", "6000000", "--quiet", "--polygon-tolerance", "0"],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(4.0)  # the client found the node and the 0.2 mm section (about 6 s) runs
+        # The client found the node and the 0.1 mm section runs: 7 s offline,
+        # longer in the node.  (A 0.2 mm one, 3.3 s offline since the node
+        # freezes its start-up objects, could end before the signal.)
+        time.sleep(4.0)
         t0 = time.monotonic()
         node.send_signal(signal.SIGTERM)
         _, err = node.communicate(timeout=30)
