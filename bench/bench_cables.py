@@ -8,8 +8,9 @@ with tension + ground, and the cranes MARIONET-CRANE-4 (yaw -0.5 rad imposed)
 and -3 on the same frame and section as the six-cable one.  Each section is computed once to compile and warm up,
 then timed (best of REPEATS) on one thread and on numba's pool; the poses
 solved, the Newton iterations per pose and the time per pose say where an
-8-cable pose costs more (the tension distribution's KKT system of n + 6
-unknowns and its ascent steps, docs/method.md, section 11).
+8-cable pose costs more (the tension distribution's restoration and ascent
+steps, their 6 x 6 Schur complements and the steps along a slack cable's
+curve, docs/method.md, section 11).
 Run: .venv/bin/python bench/bench_cables.py [ALPHA] [REPEATS]
 """
 

@@ -337,8 +337,47 @@ DISTRIBUTION_ITERATIONS = 12
 RESTORE = 1e6
 #: Step halvings of the distribution's Newton.
 BACKTRACKS_DISTRIBUTION = 8
+#: A margin this many 1/kappa above the smallest has the weight exp(-60) =
+#: 9e-27 in the soft minimum: taken as 0 (its exponential is not computed).
+NEGLIGIBLE = 60.0
+#: A converged solution whose residual is above POLISH times the tolerance
+#: gets up to POLISH_STEPS restoration steps more.
+POLISH = 1e-3
+POLISH_STEPS = 2
+#: The curved ascent (where the family of a slack cable bends too much for a
+#: straight step): closure steps per cable, and their tolerance relative to
+#: the chord.
+CURVED_ITERATIONS = 8
+CURVED_TOLERANCE = 1e-13
+#: An ascent step along the family shorter than this (force scale units) is
+#: not retried along the curve.
+CURVED_MIN = 1e-5
 #: Slots of the distribution's parameters (``ws[-1][6]``).
 P_MAX_TENSION, P_FX_FLOOR = 0, 1
+
+
+@kernel(refcounts=False)
+def closure_at_fx(fx, fz, l0, w, ea, x_b, z_b):
+    """(fz, L0) of the cable whose horizontal force is ``fx`` [N] and whose
+    closure reaches (x_b, z_b) [m]: Newton on the two closure equations in
+    (fz, L0) from (``fz``, ``l0``), CURVED_ITERATIONS steps at most; nan when
+    it does not close to the tolerance (relative to the chord)."""
+    chord = math.hypot(x_b, z_b)
+    for _ in range(CURVED_ITERATIONS):
+        x, z, _, x_fz, x_l, z_fz, z_l = closure_scalar(fx, fz, l0, w, ea)
+        r_x, r_z = x - x_b, z - z_b
+        if not math.isfinite(r_x + r_z):
+            return math.nan, math.nan
+        if max(abs(r_x), abs(r_z)) <= CURVED_TOLERANCE * chord:
+            return fz, l0
+        det = x_fz * z_l - x_l * z_fz
+        if not abs(det) > 0.0:
+            return math.nan, math.nan
+        d_fz = -(z_l * r_x - x_l * r_z) / det
+        d_l = -(x_fz * r_z - z_fz * r_x) / det
+        fz += d_fz
+        l0 = max(l0 + d_l, 0.5 * l0)
+    return math.nan, math.nan
 
 
 @kernel(refcounts=False)
@@ -367,18 +406,28 @@ def cable_margins(fx, fz, l0, w, t_max, f_lo, g, row):
 
 
 @kernel(refcounts=False)
-def soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m):
-    """(Phi, M) of the n cables' margins: the soft minimum
-    -(1/kappa) log sum exp(-kappa m_j) and the true minimum; ``m`` (3n,) and
-    ``g`` (3n, 3) receive the margins and their gradients."""
+def margins_into(fx, fz, l0, w, t_max, f_lo, g, m):
+    """The n cables' 3n margins into ``m`` and their gradients into ``g`` (3n, 3);
+    returns their minimum."""
     low = math.inf
     for i in range(fx.shape[0]):
         a, b, c = cable_margins(fx[i], fz[i], l0[i], w[i], t_max, f_lo, g, 3 * i)
         m[3 * i], m[3 * i + 1], m[3 * i + 2] = a, b, c
         low = min(low, a, b, c)
+    return low
+
+
+@kernel(refcounts=False)
+def soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m):
+    """(Phi, M) of the n cables' margins: the soft minimum
+    -(1/kappa) log sum exp(-kappa m_j) and the true minimum; ``m`` (3n,) and
+    ``g`` (3n, 3) receive the margins and their gradients."""
+    low = margins_into(fx, fz, l0, w, t_max, f_lo, g, m)
     total = 0.0
     for j in range(m.shape[0]):
-        total += math.exp(-kappa * (m[j] - low))
+        e = kappa * (m[j] - low)
+        if e < NEGLIGIBLE:
+            total += math.exp(-e)
     return low - math.log(total) / kappa, low
 
 
@@ -386,15 +435,17 @@ def soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m):
 def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, kappa, optimise, rd, n_v, s_v):
     """One Newton step of max Phi subject to the 2n + 6 equations, in the reduced
     coordinates: s_i = p_i + t_i n_i (n_i scaled to unit size), with t the
-    solution of the n + 6 KKT system [H K^T; K 0] [t; mu] = [-grad Phi; b] of
+    solution of the n + 6 KKT system [H A^T; A 0] [t; mu] = [-grad Phi; b] of
     the margins linearised after the closure corrections; without
     ``optimise``, the restoration step onto the equations (grad Phi taken as 0:
-    the correction of least H-norm).  Returns the largest |t_i| (the step along
-    the family, force scale units), nan if singular."""
+    the correction of least H-norm).  H is diagonal plus rank one (the soft
+    minimum's covariance), so the system is solved through its 6 x 6 Schur
+    complement A H^-1 A^T, with H^-1 by Sherman-Morrison.  Returns the largest
+    |t_i| (the step along the family, force scale units), nan if singular."""
     fx, fz, l0 = y_now
     n_fx, n_fz, n_l = n_v
     s_fx, s_fz, s_l = s_v
-    kkt, z, piv, g, m, _, params, _ = rd
+    kkt, z, piv, g, m, schur, params, _ = rd
     n = fx.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
     null_vectors(cl, n_fx, n_fz, n_l)
@@ -407,7 +458,7 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
         n_fx[i] /= norm
         n_fz[i] /= norm
         n_l[i] /= norm
-    soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
+    margins_into(fx, fz, l0, w, t_max, f_lo, g, m)
     # Linearised margins c_j + a_j t_i after the closure corrections; the soft
     # minimum's weights at t = 0.
     low = math.inf
@@ -417,13 +468,12 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
         low = min(low, m[j])
     total = 0.0
     for j in range(3 * n):
-        m[j] = math.exp(-kappa * (m[j] - low))
+        e = kappa * (m[j] - low)
+        m[j] = math.exp(-e) if e < NEGLIGIBLE else 0.0
         total += m[j]
-    size = n + 6
-    for a in range(size):
-        z[a] = 0.0
-        for b in range(size):
-            kkt[a, b] = 0.0
+    # Row i of kkt: A^T (6 columns: the wrench of the family direction of cable
+    # i, scaled), then h_i (H's diagonal part), dPhi/dt_i and v_i = dPhi/dt_i / h_i.
+    gv = 0.0
     for i in range(n):
         grad, curv, own = 0.0, 0.0, 0.0
         for j in range(3 * i, 3 * i + 3):
@@ -432,35 +482,59 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
             grad += weight * slope
             curv += weight * slope * slope
             own += slope * slope / 3.0
-        z[i] = -grad  # -dPhi/dt_i
-        kkt[i, i] = -kappa * (curv + REGULARISATION * own)
+        h = -kappa * (curv + REGULARISATION * own)
+        if not h < 0.0:
+            return math.nan
         for r in range(6):
-            scale = f_s if r < 3 else m_s
-            v = (m_fx[r, i] * n_fx[i] + m_fz[r, i] * n_fz[i]) / scale
-            kkt[n + r, i] = v
-            kkt[i, n + r] = v
-    for i in range(n):  # + kappa grad grad^T: the covariance's rank-one part
-        for k in range(n):
-            kkt[i, k] += kappa * z[i] * z[k]
-    if not optimise:
-        for i in range(n):
-            z[i] = 0.0
-    for r in range(6):
-        acc = -eq[r]
-        for i in range(n):
-            acc -= m_fx[r, i] * s_fx[i] + m_fz[r, i] * s_fz[i]
-        z[n + r] = acc / (f_s if r < 3 else m_s)
-    if lu(kkt, piv) == 0.0:
+            kkt[i, r] = (m_fx[r, i] * n_fx[i] + m_fz[r, i] * n_fz[i]) / (f_s if r < 3 else m_s)
+        kkt[i, 6], kkt[i, 7], kkt[i, 8] = h, grad, grad / h
+        gv += grad * grad / h
+    # H = diag(h) + kappa grad grad^T: H^-1 = diag(1/h) - beta v v^T.
+    denominator = 1.0 + kappa * gv
+    if not denominator > 0.0:
         return math.nan
-    lu_solve(kkt, piv, z)
+    beta = kappa / denominator
+    # The Schur complement S = A H^-1 A^T and its right-hand side
+    # A H^-1 c - b, with c = -grad Phi (H^-1 c = -(1 - beta grad.v) v) or 0.
+    shrink = 1.0 - beta * gv
+    for r in range(6):
+        acc = 0.0
+        for i in range(n):
+            acc += kkt[i, r] * kkt[i, 8]
+        z[n + r] = acc  # (A v)_r
+    for r in range(6):
+        for c in range(r, 6):
+            acc = 0.0
+            for i in range(n):
+                acc += kkt[i, r] * kkt[i, c] / kkt[i, 6]
+            schur[r, c] = acc - beta * z[n + r] * z[n + c]
+            schur[c, r] = schur[r, c]
+    for r in range(6):
+        b = -eq[r]
+        for i in range(n):
+            b -= m_fx[r, i] * s_fx[i] + m_fz[r, i] * s_fz[i]
+        b /= (f_s if r < 3 else m_s)
+        z[r] = (-shrink * z[n + r] if optimise else 0.0) - b
+    if lu6(schur, piv) == 0.0:
+        return math.nan
+    lu_solve6(schur, piv, z)
+    # t = H^-1 (c - A^T mu).
+    vx = 0.0
+    for i in range(n):
+        x = -kkt[i, 7] if optimise else 0.0
+        for r in range(6):
+            x -= kkt[i, r] * z[r]
+        z[6 + i] = x
+        vx += kkt[i, 8] * x
     largest = 0.0
     for i in range(n):
-        s_fx[i] += z[i] * n_fx[i]
-        s_fz[i] += z[i] * n_fz[i]
-        s_l[i] += z[i] * n_l[i]
+        t = z[6 + i] / kkt[i, 6] - beta * kkt[i, 8] * vx
+        s_fx[i] += t * n_fx[i]
+        s_fz[i] += t * n_fz[i]
+        s_l[i] += t * n_l[i]
         if not (math.isfinite(s_fx[i]) and math.isfinite(s_fz[i]) and math.isfinite(s_l[i])):
             return math.nan
-        largest = max(largest, abs(z[i]))
+        largest = max(largest, abs(t))
     return largest
 
 
@@ -480,19 +554,36 @@ def distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l
     """(Frobenius condition number, 1.0) of the scaled reduced matrix K (6 x n) of
     a redundant robot: |K| |K^+| with |K^+|^2 = trace((K K^T)^-1); infinite where
     K has lost its rank (a singularity of the family)."""
-    gram, piv = rd[5], rd[2]
+    gram = rd[5]
     frob = scaled_reduced(cl, m_fx, m_fz, f_s, m_s, l_s, k, n_fx, n_fz, n_l)
     if math.isnan(frob):
         return math.inf, 0.0
     gram_matrix(k, gram)
-    if lu(gram, piv) == 0.0:
-        return math.inf, 0.0
+    # trace((K K^T)^-1) = |L^-1|_F^2 with K K^T = L L^T (Cholesky, in place).
+    for c in range(6):
+        d = gram[c, c]
+        for j in range(c):
+            d -= gram[c, j] * gram[c, j]
+        if not d > 0.0:
+            return math.inf, 0.0
+        d = math.sqrt(d)
+        gram[c, c] = d
+        for r in range(c + 1, 6):
+            acc = gram[r, c]
+            for j in range(c):
+                acc -= gram[r, j] * gram[c, j]
+            gram[r, c] = acc / d
     inv = 0.0
-    for j in range(6):
+    for j in range(6):  # column j of L^-1, by forward substitution
         for r in range(6):
-            col[r] = 1.0 if r == j else 0.0
-        lu_solve(gram, piv, col)
-        inv += col[j]
+            if r < j:
+                col[r] = 0.0
+                continue
+            acc = 1.0 if r == j else 0.0
+            for q in range(j, r):
+                acc -= gram[r, q] * col[q]
+            col[r] = acc / gram[r, r]
+            inv += col[r] * col[r]
     cond = math.sqrt(frob * inv)
     if not math.isfinite(cond):
         return math.inf, 1.0
@@ -558,27 +649,45 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
             budget += DISTRIBUTION_ITERATIONS
             phi, _ = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
             continue
-        lam = 1.0
         r_t, phi_t = math.nan, math.nan
         accepted = False
-        for b in range(BACKTRACKS_DISTRIBUTION + 1):
-            for i in range(n):
-                if r > tol:  # restoration: Newton in (log fx, fz, log L0), as for six cables
-                    t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
-                    t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
-                else:  # ascent along the family: the equilibrium is linear in the forces
-                    t_fx[i] = max(fx[i] + lam * s_fx[i], 0.5 * fx[i])
-                    t_l[i] = max(l0[i] + lam * s_l[i], 0.5 * l0[i])
-                t_fz[i] = fz[i] + lam * s_fz[i]
-            r_t = evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
-            if r > tol:
-                accepted = r_t < r or r_t <= tol
-            else:  # (Phi is compared in the ascent only; a restoration leaves it to the next one)
-                phi_t, _ = soft_min(t_fx, t_fz, t_l, w, t_max, f_lo, kappa, g, m)
-                accepted = r_t <= RESTORE * tol and phi_t >= phi
+        # A restoration steps in (log fx, fz, log L0), as for six cables; an
+        # ascent straight (the equilibrium is linear in the forces).  Where the
+        # family curves too much for that (a slack cable, whose rest length
+        # changes by metres for a newton of fx: its straight steps miss the
+        # equations), the step is taken along the curve: fx in its logarithm,
+        # each cable's closure solved again for (fz, L0) at that fx.  Order: a
+        # restoration tries its full straight step, then curved steps, then
+        # shorter straight ones; an ascent straight steps, then (unless the
+        # step is already below CURVED_MIN) curved ones.
+        for attempt in range(2 if (r > tol or family > CURVED_MIN) else 1):
+            curved = attempt == 0 and (r > tol or family > CURVED_MIN)
+            lam = 1.0
+            for b in range(BACKTRACKS_DISTRIBUTION + 1):
+                closed = True
+                for i in range(n):
+                    if r > tol or curved:
+                        t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
+                        t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
+                    else:
+                        t_fx[i] = max(fx[i] + lam * s_fx[i], 0.5 * fx[i])
+                        t_l[i] = max(l0[i] + lam * s_l[i], 0.5 * l0[i])
+                    t_fz[i] = fz[i] + lam * s_fz[i]
+                    if curved:
+                        t_fz[i], t_l[i] = closure_at_fx(t_fx[i], t_fz[i], t_l[i], w[i], ea[i], x_b[i], z_b[i])
+                        closed = closed and math.isfinite(t_fz[i])
+                if closed:
+                    r_t = evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
+                    if r > tol:
+                        accepted = r_t < r or r_t <= tol
+                    else:  # (Phi is compared in the ascent only; a restoration leaves it to the next one)
+                        phi_t, _ = soft_min(t_fx, t_fz, t_l, w, t_max, f_lo, kappa, g, m)
+                        accepted = r_t <= RESTORE * tol and phi_t >= phi
+                    if accepted or (r <= tol and family <= CURVED_MIN):
+                        break  # (a step this short that does not raise Phi: stationary to that precision)
+                lam *= 0.5
             if accepted:
                 break
-            lam *= 0.5
         if not accepted:
             if r <= tol:  # no ascent left at this precision: stationary
                 phi, low = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
@@ -602,6 +711,22 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
         for i in range(n):
             fx[i], fz[i], l0[i] = kept[0, i], kept[1, i], kept[2, i]
         r = evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
+    # The solution reported is polished onto the equations: a pose decided on
+    # an iterate that only just met the tolerance (its last ascent's residual
+    # restored once) gets up to POLISH_STEPS restoration steps more, each kept
+    # when it lowers the residual.
+    for _ in range(POLISH_STEPS if converged else 0):
+        if r <= POLISH * tol:
+            break
+        if not math.isfinite(_distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, (fx, fz, l0), w, f_s, m_s, l_s, kappa,
+                                                False, rd, (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))):
+            break
+        log_trial(fx, fz, l0, s_fx, s_fz, s_l, 1.0, max_log, t_fx, t_fz, t_l)
+        r_t = evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
+        if not r_t < r:
+            break
+        take_trial(fx, fz, l0, t_fx, t_fz, t_l, cl, t_cl, eq, t_eq)
+        r = r_t
     condition, sign = math.inf, 0.0
     if converged:
         condition, sign = distribution_condition(cl, m_fx, m_fz, f_s, m_s, l_s, k, rd, n_fx, n_fz, n_l, col)
