@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 import shapely
 from scipy.linalg import null_space
-from scipy.optimize import linprog
+from scipy.optimize import least_squares, linprog
 
 from cdpr_workspace import solve_ik
 from cdpr_workspace.kinematics import ik, ik_kernel
+from cdpr_workspace.model.cable import lowest_point
 from cdpr_workspace.model.conditions import Limits
 from cdpr_workspace.model.config_file import ConfigError
 from cdpr_workspace.model.robot import load_robot, robot_from_dict, share_file
@@ -112,6 +113,66 @@ def _rigid_feasible(robot, x, y):
     lp = linprog(np.zeros(robot.n_cables), A_eq=wrench, b_eq=weight, bounds=[(T_MIN, T_MAX)] * robot.n_cables,
                  method="highs")
     return lp.status == 0
+
+
+def _slack_member(robot, geometry, y, cable, fx):
+    """A solution of the 2n + 6 equations in the family of ``y`` with cable
+    ``cable``'s fx lowered to ``fx`` [N] (and cable 1's kept, fixing the second
+    redundancy): scipy's least squares on the equations, fx lowered in steps."""
+    v = y.ravel().copy()
+
+    def equations(v, target):
+        u = v.reshape(-1, 3).copy()
+        u[cable, 0] = target
+        closure, eq = ik.residual(robot, geometry, u[None])
+        return np.r_[closure[0].ravel(), eq[0] / 100.0, (u[0, 0] - y[0, 0]) / 100.0]
+
+    for target in np.geomspace(y[cable, 0], fx, 6)[1:]:
+        v = least_squares(equations, v, args=(target,), xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+        v[3 * cable] = target
+    return v.reshape(-1, 3)
+
+
+def test_a_cable_lying_on_the_ground_is_lifted_along_its_curve(cogiro):
+    """From a solution of the family whose cable 3 has 1 N of fx and lies on
+    the ground (its rest length 4 times its chord), straight steps of the
+    distribution all miss the equations (its rest length changes by metres for
+    a newton of fx); the steps along the curve climb: Newton ends on the
+    equations with that cable in the air and a larger smallest tension."""
+    position = np.array([10.99, 8.35, Z])
+    geometry = ik.pose_geometry(cogiro, position[None])
+    fresh = solve_ik(cogiro, position)[0].unknowns
+    seed = _slack_member(cogiro, geometry, fresh, 2, 1.0)
+    closure, eq = ik.residual(cogiro, geometry, seed[None])
+    assert max(np.abs(closure).max(), np.abs(eq).max()) < 1e-9
+    altitude = cogiro.winches[:, 2]
+    low = lowest_point(seed[:, 0], seed[:, 1], seed[:, 2], cogiro.cable_weights, cogiro.stiffnesses) + altitude
+    chord = math.hypot(geometry.x_b[0, 2], geometry.z_b[0, 2])
+    assert low[2] < cogiro.ground_altitude - 10.0 and seed[2, 2] > 4 * chord
+    result = ik.newton(cogiro, geometry, seed[None], stall_after=2)
+    y = result.y[0]
+    assert result.converged[0] and result.residual[0] < 1e-9
+    closure, eq = ik.residual(cogiro, geometry, y[None])
+    assert max(np.abs(closure).max(), np.abs(eq).max()) < 1e-6  # m and N
+    low = lowest_point(y[:, 0], y[:, 1], y[:, 2], cogiro.cable_weights, cogiro.stiffnesses) + altitude
+    assert np.all(low > cogiro.ground_altitude + 2.0)
+    assert y[2, 0] > 5.0 * seed[2, 0]
+
+
+def test_the_1_cm_section_of_an_8_cable_robot_is_bounded_only_round_its_frame(cogiro):
+    """CoGiRo-size-8 with tension + ground at 1 cm: its border runs round the
+    frame, within 1 m of its sides, and its area is the 2 cm section's to
+    0.5 %.  Before the distribution stepped along slack cables' curves, solutions
+    with a cable on the ground spread from the corners over a third of the frame
+    and in and out poses interleaved there (98 878 border poses; 11 180 now)."""
+    request = dict(altitude=Z, start=(7.5, 5.5), conditions=("tension", "ground"))
+    fine = cross_section(cogiro, SectionRequest(alpha=0.01, **request))
+    coarse = cross_section(cogiro, SectionRequest(alpha=0.02, **request))
+    frame = cogiro.winches[:, :2]
+    inset = np.minimum.reduce([fine.x - frame[:, 0].min(), frame[:, 0].max() - fine.x,
+                               fine.y - frame[:, 1].min(), frame[:, 1].max() - fine.y])
+    assert inset.max() < 1.0, f"a border pose {inset.max():.2f} m inside the frame"
+    assert fine.polygons.area == pytest.approx(coarse.polygons.area, rel=5e-3)
 
 
 @pytest.fixture(scope="module")
