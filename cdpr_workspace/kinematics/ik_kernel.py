@@ -656,10 +656,9 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
         # family curves too much for that (a slack cable, whose rest length
         # changes by metres for a newton of fx: its straight steps miss the
         # equations), the step is taken along the curve: fx in its logarithm,
-        # each cable's closure solved again for (fz, L0) at that fx.  Order: a
-        # restoration tries its full straight step, then curved steps, then
-        # shorter straight ones; an ascent straight steps, then (unless the
-        # step is already below CURVED_MIN) curved ones.
+        # each cable's closure solved again for (fz, L0) at that fx.  Order:
+        # restorations, and ascents longer than CURVED_MIN, try the curve first
+        # and straight steps when it fails; shorter ascents step straight only.
         for attempt in range(2 if (r > tol or family > CURVED_MIN) else 1):
             curved = attempt == 0 and (r > tol or family > CURVED_MIN)
             lam = 1.0
