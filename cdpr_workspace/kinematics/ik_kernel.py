@@ -258,9 +258,9 @@ def escape_margin(y, x_b, z_b, weight, rest_ratio, fx_fraction):
 @kernel(refcounts=False)
 def lu(a, piv):
     """In-place LU with partial pivoting of an m x m matrix; returns the sign of
-    det (0.0 when a pivot vanishes): :func:`lu6` for any size (the KKT system of
-    a redundant robot, the FK's 2n + 6).  lu6 stays for the six-cable Newton,
-    whose results and speed the n-cable change leaves as they were."""
+    det (0.0 when a pivot vanishes): :func:`lu6` for any size (the FK's
+    2n + 6).  lu6 stays for the six-cable Newton, whose results and speed the
+    n-cable change leaves as they were."""
     m = a.shape[0]
     sign = 1.0
     for k in range(m):
@@ -445,7 +445,7 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
     fx, fz, l0 = y_now
     n_fx, n_fz, n_l = n_v
     s_fx, s_fz, s_l = s_v
-    kkt, z, piv, g, m, schur, params, _ = rd
+    rows, z, piv, g, m, schur, params, _ = rd
     n = fx.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
     null_vectors(cl, n_fx, n_fz, n_l)
@@ -471,7 +471,7 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
         e = kappa * (m[j] - low)
         m[j] = math.exp(-e) if e < NEGLIGIBLE else 0.0
         total += m[j]
-    # Row i of kkt: A^T (6 columns: the wrench of the family direction of cable
+    # Row i of rows (n, 9): A^T (6 columns: the wrench of the family direction of cable
     # i, scaled), then h_i (H's diagonal part), dPhi/dt_i and v_i = dPhi/dt_i / h_i.
     gv = 0.0
     for i in range(n):
@@ -486,8 +486,8 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
         if not h < 0.0:
             return math.nan
         for r in range(6):
-            kkt[i, r] = (m_fx[r, i] * n_fx[i] + m_fz[r, i] * n_fz[i]) / (f_s if r < 3 else m_s)
-        kkt[i, 6], kkt[i, 7], kkt[i, 8] = h, grad, grad / h
+            rows[i, r] = (m_fx[r, i] * n_fx[i] + m_fz[r, i] * n_fz[i]) / (f_s if r < 3 else m_s)
+        rows[i, 6], rows[i, 7], rows[i, 8] = h, grad, grad / h
         gv += grad * grad / h
     # H = diag(h) + kappa grad grad^T: H^-1 = diag(1/h) - beta v v^T.
     denominator = 1.0 + kappa * gv
@@ -500,13 +500,13 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
     for r in range(6):
         acc = 0.0
         for i in range(n):
-            acc += kkt[i, r] * kkt[i, 8]
+            acc += rows[i, r] * rows[i, 8]
         z[n + r] = acc  # (A v)_r
     for r in range(6):
         for c in range(r, 6):
             acc = 0.0
             for i in range(n):
-                acc += kkt[i, r] * kkt[i, c] / kkt[i, 6]
+                acc += rows[i, r] * rows[i, c] / rows[i, 6]
             schur[r, c] = acc - beta * z[n + r] * z[n + c]
             schur[c, r] = schur[r, c]
     for r in range(6):
@@ -521,14 +521,14 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
     # t = H^-1 (c - A^T mu).
     vx = 0.0
     for i in range(n):
-        x = -kkt[i, 7] if optimise else 0.0
+        x = -rows[i, 7] if optimise else 0.0
         for r in range(6):
-            x -= kkt[i, r] * z[r]
+            x -= rows[i, r] * z[r]
         z[6 + i] = x
-        vx += kkt[i, 8] * x
+        vx += rows[i, 8] * x
     largest = 0.0
     for i in range(n):
-        t = z[6 + i] / kkt[i, 6] - beta * kkt[i, 8] * vx
+        t = z[6 + i] / rows[i, 6] - beta * rows[i, 8] * vx
         s_fx[i] += t * n_fx[i]
         s_fz[i] += t * n_fz[i]
         s_l[i] += t * n_l[i]
@@ -613,7 +613,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     when M > 0 (the solution meets the margins) or Phi + log(3n) / kappa <= 0
     (no solution of the family does); otherwise kappa grows and Newton goes on."""
     fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, rd, _, _ = ws
-    kkt, z, piv_r, g, m, gram, params, kept = rd
+    _, _, _, g, m, _, params, kept = rd
     have_kept = False  # kept: the last iterate that solved the equations
     n = y.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
@@ -741,14 +741,15 @@ STIFFNESS = 22
 @kernel
 def workspace(n, max_tension, fx_floor):
     """Scratch arrays of :func:`newton_pose` for ``n`` cables, allocated once per
-    batch; item 20 holds the tension distribution's (n > 6): its KKT system,
-    margins and parameters (the largest tension [N] and the floor of fx [N]);
+    batch; item 20 holds the tension distribution's (n > 6): its rows per cable
+    and vector of the KKT system's Schur solve, pivots, margins, the 6 x 6
+    Schur complement and parameters (the largest tension [N] and the floor of fx [N]);
     item 21 a crane's; item 22 (STIFFNESS) the stability margin's 6 x 6 matrix
     (conditions.violated_bits, at a solved pose)."""
     params = np.empty(2)
     params[P_MAX_TENSION], params[P_FX_FLOOR] = max_tension, fx_floor
     size = n + 6
-    distribution = (np.empty((size, size)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
+    distribution = (np.empty((n, 9)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
                     np.empty(3 * n), np.empty((6, 6)), params, np.empty((3, n)))
     # A crane's (crane_kernel.newton_crane): the rotation, a trial and the
     # current orientation, the geometry's angle derivatives (dx_b, dz_b (3, n),

@@ -85,7 +85,7 @@ def cable_clearance(robot: Robot, position, rotation, solution: IKSolution) -> d
     i, j = (int(v) for v in worst.pair[0])
     margin = float(worst.margin[0])
     if worst.obstacle[0] == BODY:
-        needed = float(robot.body_table[-2 * robot.n_cables + 2 * i + 1])
+        needed = float(robot.diameters[i] / 2.0 + robot.clearance)  # (Robot.body_table's: radius + clearance)
         return {"cables": [i + 1], "obstacle": PLATFORM_BODY, "distance": needed - margin, "clearance": needed,
                 "margin": -margin}
     if worst.obstacle[0] >= 0:
