@@ -352,6 +352,9 @@ CURVED_TOLERANCE = 1e-13
 #: An ascent step along the family shorter than this (force scale units) is
 #: not retried along the curve.
 CURVED_MIN = 1e-5
+#: Restoration steps an ascent's trial gets before it is judged, when it
+#: leaves the equations by more than RESTORE times the tolerance.
+PROJECT_STEPS = 3
 #: Slots of the distribution's parameters (``ws[-1][6]``).
 P_MAX_TENSION, P_FX_FLOOR = 0, 1
 
@@ -445,7 +448,7 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
     fx, fz, l0 = y_now
     n_fx, n_fz, n_l = n_v
     s_fx, s_fz, s_l = s_v
-    rows, z, piv, g, m, schur, params, _ = rd
+    rows, z, piv, g, m, schur, params = rd[0], rd[1], rd[2], rd[3], rd[4], rd[5], rd[6]
     n = fx.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
     null_vectors(cl, n_fx, n_fz, n_l)
@@ -602,6 +605,39 @@ def condition_of(cl, m_fx, m_fz, f_s, m_s, l_s, ws):
 
 
 @kernel(refcounts=False)
+def _project(t_fx, t_fz, t_l, t_cl, t_eq, r_t, u_v, u_cl, u_eq, x_b, z_b, m_fx, m_fz, weight, w, ea, target, max_log,
+             f_s, m_s, l_s, kappa, rd, n_v, s_v):
+    """An ascent's trial (t_*, its closures and wrench residual, updated in
+    place) brought back towards the equations until its residual is at most
+    ``target``: up to PROJECT_STEPS restoration steps along the curve (fx in its
+    logarithm, each cable's closure solved again), each kept when it lowers the
+    residual; returns the trial's residual."""
+    u_fx, u_fz, u_l = u_v[0], u_v[1], u_v[2]
+    s_fx, s_fz, s_l = s_v
+    n = t_fx.shape[0]
+    for _ in range(PROJECT_STEPS):
+        if r_t <= target:
+            break
+        if not math.isfinite(_distribution_step(t_cl, t_eq, x_b, z_b, m_fx, m_fz, (t_fx, t_fz, t_l), w, f_s, m_s, l_s,
+                                                kappa, False, rd, n_v, s_v)):
+            break
+        closed = True
+        for i in range(n):
+            u_fx[i] = t_fx[i] * math.exp(min(max(s_fx[i] / t_fx[i], -max_log), max_log))
+            start = t_l[i] * math.exp(min(max(s_l[i] / t_l[i], -max_log), max_log))
+            u_fz[i], u_l[i] = closure_at_fx(u_fx[i], t_fz[i] + s_fz[i], start, w[i], ea[i], x_b[i], z_b[i])
+            closed = closed and math.isfinite(u_fz[i])
+        if not closed:
+            break
+        r_u = evaluate(u_fx, u_fz, u_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, u_cl, u_eq)
+        if not r_u < r_t:
+            break
+        take_trial(t_fx, t_fz, t_l, u_fx, u_fz, u_l, t_cl, u_cl, t_eq, u_eq)
+        r_t = r_u
+    return r_t
+
+
+@kernel(refcounts=False)
 def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s,
                          ws):
     """:func:`newton_pose` of a redundant robot: Newton on the equations and on
@@ -613,7 +649,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     when M > 0 (the solution meets the margins) or Phi + log(3n) / kappa <= 0
     (no solution of the family does); otherwise kappa grows and Newton goes on."""
     fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, rd, _, _ = ws
-    _, _, _, g, m, _, params, kept = rd
+    g, m, params, kept, d_v, u_v, u_cl, u_eq = rd[3], rd[4], rd[6], rd[7], rd[8], rd[9], rd[10], rd[11]
     have_kept = False  # kept: the last iterate that solved the equations
     n = y.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
@@ -659,6 +695,11 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
         # each cable's closure solved again for (fz, L0) at that fx.  Order:
         # restorations, and ascents longer than CURVED_MIN, try the curve first
         # and straight steps when it fails; shorter ascents step straight only.
+        # (The step is kept in d: an ascent's projection computes restoration
+        # steps into s.)
+        d_fx, d_fz, d_l = d_v[0], d_v[1], d_v[2]
+        for i in range(n):
+            d_fx[i], d_fz[i], d_l[i] = s_fx[i], s_fz[i], s_l[i]
         for attempt in range(2 if (r > tol or family > CURVED_MIN) else 1):
             curved = attempt == 0 and (r > tol or family > CURVED_MIN)
             lam = 1.0
@@ -666,12 +707,12 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
                 closed = True
                 for i in range(n):
                     if r > tol or curved:
-                        t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
-                        t_l[i] = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
+                        t_fx[i] = fx[i] * math.exp(min(max(lam * d_fx[i] / fx[i], -max_log), max_log))
+                        t_l[i] = l0[i] * math.exp(min(max(lam * d_l[i] / l0[i], -max_log), max_log))
                     else:
-                        t_fx[i] = max(fx[i] + lam * s_fx[i], 0.5 * fx[i])
-                        t_l[i] = max(l0[i] + lam * s_l[i], 0.5 * l0[i])
-                    t_fz[i] = fz[i] + lam * s_fz[i]
+                        t_fx[i] = max(fx[i] + lam * d_fx[i], 0.5 * fx[i])
+                        t_l[i] = max(l0[i] + lam * d_l[i], 0.5 * l0[i])
+                    t_fz[i] = fz[i] + lam * d_fz[i]
                     if curved:
                         t_fz[i], t_l[i] = closure_at_fx(t_fx[i], t_fz[i], t_l[i], w[i], ea[i], x_b[i], z_b[i])
                         closed = closed and math.isfinite(t_fz[i])
@@ -680,6 +721,10 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
                     if r > tol:
                         accepted = r_t < r or r_t <= tol
                     else:  # (Phi is compared in the ascent only; a restoration leaves it to the next one)
+                        if r_t > RESTORE * tol:  # a long ascent: judged once projected back (_project)
+                            r_t = _project(t_fx, t_fz, t_l, t_cl, t_eq, r_t, u_v, u_cl, u_eq, x_b, z_b, m_fx, m_fz,
+                                           weight, w, ea, RESTORE * tol, max_log, f_s, m_s, l_s, kappa, rd,
+                                           (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))
                         phi_t, _ = soft_min(t_fx, t_fz, t_l, w, t_max, f_lo, kappa, g, m)
                         accepted = r_t <= RESTORE * tol and phi_t >= phi
                     if accepted or (r <= tol and family <= CURVED_MIN):
@@ -743,14 +788,17 @@ def workspace(n, max_tension, fx_floor):
     """Scratch arrays of :func:`newton_pose` for ``n`` cables, allocated once per
     batch; item 20 holds the tension distribution's (n > 6): its rows per cable
     and vector of the KKT system's Schur solve, pivots, margins, the 6 x 6
-    Schur complement and parameters (the largest tension [N] and the floor of fx [N]);
+    Schur complement, parameters (the largest tension [N] and the floor of fx
+    [N]), the last solution of the equations, an ascent's step (3, n) and the
+    projection's trial (3, n), its closures and wrench residual;
     item 21 a crane's; item 22 (STIFFNESS) the stability margin's 6 x 6 matrix
     (conditions.violated_bits, at a solved pose)."""
     params = np.empty(2)
     params[P_MAX_TENSION], params[P_FX_FLOOR] = max_tension, fx_floor
     size = n + 6
     distribution = (np.empty((n, 9)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
-                    np.empty(3 * n), np.empty((6, 6)), params, np.empty((3, n)))
+                    np.empty(3 * n), np.empty((6, 6)), params, np.empty((3, n)),
+                    np.empty((3, n)), np.empty((3, n)), np.empty((7, n)), np.empty(6))
     # A crane's (crane_kernel.newton_crane): the rotation, a trial and the
     # current orientation, the geometry's angle derivatives (dx_b, dz_b (3, n),
     # of the cables' wrench (3, 6)), the closure-compatible directions q

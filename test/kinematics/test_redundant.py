@@ -175,6 +175,74 @@ def test_the_1_cm_section_of_an_8_cable_robot_is_bounded_only_round_its_frame(co
     assert fine.polygons.area == pytest.approx(coarse.polygons.area, rel=5e-3)
 
 
+def _meets_the_tension_limits(robot, position, y):
+    """``y`` solves the 2n + 6 equations at ``position`` (ik.residual, numpy)
+    and keeps every tension within the distribution's limits: the tensions at
+    both ends (the largest along a cable) at most t_max, fx (at most the
+    smallest) at least the floor."""
+    geometry = ik.pose_geometry(robot, np.asarray(position, dtype=float)[None])
+    closure, equilibrium = ik.residual(robot, geometry, y[None])
+    t_max, floor = ik.distribution_limits(robot)
+    fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
+    ends = np.r_[np.hypot(fx, fz), np.hypot(fx, fz - robot.cable_weights * l0)]
+    return bool(np.abs(closure).max() < 1e-8 and np.abs(equilibrium).max() < 1e-6 * robot.platform_weight
+                and ends.max() <= t_max and fx.min() >= floor)
+
+
+@pytest.fixture(scope="module")
+def frame_8():
+    return load_robot(share_file("config", "frame_8_fully_constrained.yaml"))
+
+
+def test_an_over_tensioned_member_climbs_within_a_sections_budget(frame_8):
+    """frame-8-fully-constrained at (13.1, 7.2, 3) m, from a member of the
+    family with cable 2 above its 13.73 kN limit (scipy's least squares on the
+    equations, cable 2's fx raised to 13.05 kN: the solution a section's out
+    neighbour handed on).  With a section's budget (12 iterations, stall after
+    4), Newton ends on a member that meets every tension limit, checked in
+    numpy.  The tree before, whose long ascents were halved until they stayed
+    near the equations, stopped after 13 iterations with cable 2 at 13.82 kN:
+    the section called the pose out."""
+    position = np.array([13.1, 7.2, 3.0])
+    geometry = ik.pose_geometry(frame_8, position[None])
+    fresh = solve_ik(frame_8, position)[0].unknowns
+    assert _meets_the_tension_limits(frame_8, position, fresh)
+    seed = _slack_member(frame_8, geometry, fresh, 1, 13050.0)
+    closure, eq = ik.residual(frame_8, geometry, seed[None])
+    assert max(np.abs(closure).max(), np.abs(eq).max()) < 1e-9
+    assert np.hypot(seed[1, 0], seed[1, 1]) > frame_8.max_tension
+    result = ik.newton(frame_8, geometry, seed[None], max_iterations=12, stall_after=4)
+    assert result.converged[0]
+    assert _meets_the_tension_limits(frame_8, position, result.y[0])
+
+
+def test_a_section_calls_no_pose_out_where_check_pose_holds_a_witness(frame_8):
+    """Every out border pose of frame-8-fully-constrained's 10 cm section
+    (tension + ground) is checked alone by check_pose; where that says in, its
+    solution is verified in numpy (equations, tension limits, lowest points
+    above the ground).  No such witness may exist: the section would have called
+    a reachable pose out.  The tree before had 43 of 728 border poses so
+    (scripts/section_vs_check.py)."""
+    from cdpr_workspace.reach.pose_check import check_pose
+
+    conditions = ("tension", "ground")
+    section = cross_section(frame_8, SectionRequest(altitude=3.0, alpha=0.1, start=(7.5, 5.5),
+                                                    conditions=conditions))
+    altitude = frame_8.winches[:, 2]
+    witnesses = []
+    for k in np.flatnonzero(~section.inside):
+        position = (float(section.x[k]), float(section.y[k]), 3.0)
+        check = check_pose(frame_8, position, conditions=conditions)
+        if not check.reachable:
+            continue
+        y = check.solution.unknowns
+        low = lowest_point(y[:, 0], y[:, 1], y[:, 2], frame_8.cable_weights, frame_8.stiffnesses) + altitude
+        if _meets_the_tension_limits(frame_8, position, y) and low.min() >= frame_8.ground_altitude:
+            witnesses.append(position[:2])
+    assert (~section.inside).sum() > 200
+    assert witnesses == []
+
+
 @pytest.fixture(scope="module")
 def weightless_section():
     """CoGiRo-size-8 with cables 10^4 times lighter, its section at 10 cm with
