@@ -448,7 +448,7 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
     fx, fz, l0 = y_now
     n_fx, n_fz, n_l = n_v
     s_fx, s_fz, s_l = s_v
-    rows, z, piv, g, m, schur, params = rd[0], rd[1], rd[2], rd[3], rd[4], rd[5], rd[6]
+    rows, z, piv, g, m, schur, params, _ = rd
     n = fx.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
     null_vectors(cl, n_fx, n_fz, n_l)
@@ -649,7 +649,10 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     when M > 0 (the solution meets the margins) or Phi + log(3n) / kappa <= 0
     (no solution of the family does); otherwise kappa grows and Newton goes on."""
     fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, rd, _, _ = ws
-    g, m, params, kept, d_v, u_v, u_cl, u_eq = rd[3], rd[4], rd[6], rd[7], rd[8], rd[9], rd[10], rd[11]
+    g, m, params, spare = rd[3], rd[4], rd[6], rd[7]
+    # spare's rows: the last solution of the equations, an ascent's step, the
+    # projection's trial, its closures and (row 16, n > 6) its wrench residual
+    kept, d_v, u_v, u_cl, u_eq = spare[0:3], spare[3:6], spare[6:9], spare[9:16], spare[16, :6]
     have_kept = False  # kept: the last iterate that solved the equations
     n = y.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
@@ -789,16 +792,15 @@ def workspace(n, max_tension, fx_floor):
     batch; item 20 holds the tension distribution's (n > 6): its rows per cable
     and vector of the KKT system's Schur solve, pivots, margins, the 6 x 6
     Schur complement, parameters (the largest tension [N] and the floor of fx
-    [N]), the last solution of the equations, an ascent's step (3, n) and the
-    projection's trial (3, n), its closures and wrench residual;
+    [N]) and rows for the last solution of the equations, an ascent's step,
+    the projection's trial, its closures and wrench residual (:func:`_newton_distribution`);
     item 21 a crane's; item 22 (STIFFNESS) the stability margin's 6 x 6 matrix
     (conditions.violated_bits, at a solved pose)."""
     params = np.empty(2)
     params[P_MAX_TENSION], params[P_FX_FLOOR] = max_tension, fx_floor
     size = n + 6
     distribution = (np.empty((n, 9)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
-                    np.empty(3 * n), np.empty((6, 6)), params, np.empty((3, n)),
-                    np.empty((3, n)), np.empty((3, n)), np.empty((7, n)), np.empty(6))
+                    np.empty(3 * n), np.empty((6, 6)), params, np.empty((17, max(n, 6))))
     # A crane's (crane_kernel.newton_crane): the rotation, a trial and the
     # current orientation, the geometry's angle derivatives (dx_b, dz_b (3, n),
     # of the cables' wrench (3, 6)), the closure-compatible directions q
