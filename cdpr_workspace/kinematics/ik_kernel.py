@@ -384,6 +384,20 @@ def closure_at_fx(fx, fz, l0, w, ea, x_b, z_b):
 
 
 @kernel(refcounts=False)
+def curved_trial(fx, fz, l0, s_fx, s_fz, s_l, lam, max_log, w, ea, x_b, z_b, t_fx, t_fz, t_l):
+    """The step ``lam`` s taken along each cable's curve into t_*: fx in its
+    logarithm, then (fz, L0) from :func:`closure_at_fx`, started from the
+    step's own (fz, L0 in its logarithm); False when a closure fails."""
+    closed = True
+    for i in range(fx.shape[0]):
+        t_fx[i] = fx[i] * math.exp(min(max(lam * s_fx[i] / fx[i], -max_log), max_log))
+        start = l0[i] * math.exp(min(max(lam * s_l[i] / l0[i], -max_log), max_log))
+        t_fz[i], t_l[i] = closure_at_fx(t_fx[i], fz[i] + lam * s_fz[i], start, w[i], ea[i], x_b[i], z_b[i])
+        closed = closed and math.isfinite(t_fz[i])
+    return closed
+
+
+@kernel(refcounts=False)
 def cable_margins(fx, fz, l0, w, t_max, f_lo, g, row):
     """The three normalised tension margins of one cable, positive inside: its
     smallest tension (fx where the cable's lowest point lies between its ends,
@@ -614,20 +628,13 @@ def _project(t_fx, t_fz, t_l, t_cl, t_eq, r_t, u_v, u_cl, u_eq, x_b, z_b, m_fx, 
     residual; returns the trial's residual."""
     u_fx, u_fz, u_l = u_v[0], u_v[1], u_v[2]
     s_fx, s_fz, s_l = s_v
-    n = t_fx.shape[0]
     for _ in range(PROJECT_STEPS):
         if r_t <= target:
             break
         if not math.isfinite(_distribution_step(t_cl, t_eq, x_b, z_b, m_fx, m_fz, (t_fx, t_fz, t_l), w, f_s, m_s, l_s,
                                                 kappa, False, rd, n_v, s_v)):
             break
-        closed = True
-        for i in range(n):
-            u_fx[i] = t_fx[i] * math.exp(min(max(s_fx[i] / t_fx[i], -max_log), max_log))
-            start = t_l[i] * math.exp(min(max(s_l[i] / t_l[i], -max_log), max_log))
-            u_fz[i], u_l[i] = closure_at_fx(u_fx[i], t_fz[i] + s_fz[i], start, w[i], ea[i], x_b[i], z_b[i])
-            closed = closed and math.isfinite(u_fz[i])
-        if not closed:
+        if not curved_trial(t_fx, t_fz, t_l, s_fx, s_fz, s_l, 1.0, max_log, w, ea, x_b, z_b, u_fx, u_fz, u_l):
             break
         r_u = evaluate(u_fx, u_fz, u_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, u_cl, u_eq)
         if not r_u < r_t:
@@ -708,17 +715,15 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
             lam = 1.0
             for b in range(BACKTRACKS_DISTRIBUTION + 1):
                 closed = True
-                for i in range(n):
-                    if r > tol or curved:
-                        t_fx[i] = fx[i] * math.exp(min(max(lam * d_fx[i] / fx[i], -max_log), max_log))
-                        t_l[i] = l0[i] * math.exp(min(max(lam * d_l[i] / l0[i], -max_log), max_log))
-                    else:
+                if curved:
+                    closed = curved_trial(fx, fz, l0, d_fx, d_fz, d_l, lam, max_log, w, ea, x_b, z_b, t_fx, t_fz, t_l)
+                elif r > tol:
+                    log_trial(fx, fz, l0, d_fx, d_fz, d_l, lam, max_log, t_fx, t_fz, t_l)
+                else:
+                    for i in range(n):
                         t_fx[i] = max(fx[i] + lam * d_fx[i], 0.5 * fx[i])
                         t_l[i] = max(l0[i] + lam * d_l[i], 0.5 * l0[i])
-                    t_fz[i] = fz[i] + lam * d_fz[i]
-                    if curved:
-                        t_fz[i], t_l[i] = closure_at_fx(t_fx[i], t_fz[i], t_l[i], w[i], ea[i], x_b[i], z_b[i])
-                        closed = closed and math.isfinite(t_fz[i])
+                        t_fz[i] = fz[i] + lam * d_fz[i]
                 if closed:
                     r_t = evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
                     if r > tol:
