@@ -67,6 +67,12 @@ T_RESOLUTION = 1e-15
 #: A crossing is located when its margin at the inside end is within this of 0
 #: (metres, or a fraction of a limit).
 MARGIN_TOLERANCE = 1e-7
+#: :func:`_refine` stops when the bracket is this fraction of h_min wide for
+#: n > 6 cables, 1e-6 for the others.  A redundant robot's margin can jump
+#: across the crossing (the member the tension distribution reports changes
+#: there, by far more than MARGIN_TOLERANCE), so that its regula falsi ends on
+#: the bracket: a micrometre for a millimetre's h_min is what the polygons need.
+REDUNDANT_WIDTH = 1e-3
 #: Counters: sub-steps tried, Newton iterations.
 N_TRIED, N_ITERATIONS = 0, 1
 
@@ -415,8 +421,9 @@ def _refine(model, rules, route, k, lo, hi, y_lo, sign, code, scratch):
     """Move the inside end ``lo`` (solution ``y_lo``, updated) of a crossing's
     bracket [lo, hi] onto the crossing: regula falsi (Illinois) on the
     condition's margin, a bisection where a trial fails, until the margin at lo
-    is within MARGIN_TOLERANCE of zero or the bracket is 1e-6 h_min wide.  The
-    located pose stays an inside one, within h_min of where bisection left it."""
+    is within MARGIN_TOLERANCE of zero or the bracket is 1e-6 h_min wide
+    (REDUNDANT_WIDTH h_min for n > 6 cables).  The located pose stays an
+    inside one, within h_min of where bisection left it."""
     singular_condition, limits, h_min = rules.singular_condition, rules.limits, route.h_min[k]
     geo, lever, ws, counters, position, rotation = scratch
     trial = np.empty(y_lo.shape)
@@ -425,8 +432,9 @@ def _refine(model, rules, route, k, lo, hi, y_lo, sign, code, scratch):
     m_lo = _margin(model, code, limits, y_lo, geo)
     m_hi = math.nan
     side = 0
+    width = (REDUNDANT_WIDTH if model.winches.shape[0] > 6 else 1e-6) * h_min
     for _ in range(40):
-        if not (-m_lo > MARGIN_TOLERANCE) or hi - lo <= 1e-6 * h_min:
+        if not (-m_lo > MARGIN_TOLERANCE) or hi - lo <= width:
             break
         mid = 0.5 * (lo + hi)
         if math.isfinite(m_hi) and m_hi > m_lo:
