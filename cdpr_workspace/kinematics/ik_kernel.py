@@ -355,6 +355,12 @@ CURVED_MIN = 1e-5
 #: Restoration steps an ascent's trial gets before it is judged, when it
 #: leaves the equations by more than RESTORE times the tolerance.
 PROJECT_STEPS = 3
+#: Once the equations hold, an ascent whose full step is not accepted and
+#: changes Phi by less than this (a fraction of the largest tension, as the
+#: margins) is not halved: its shorter steps change Phi by less still, below
+#: what the restoration of the residual within the step moves it (Phi is
+#: stationary to that precision).
+PHI_TOLERANCE = 1e-9
 #: Slots of the distribution's parameters (``ws[-1][6]``).
 P_MAX_TENSION, P_FX_FLOOR = 0, 1
 
@@ -673,6 +679,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     it = 0
     budget = max_it + DISTRIBUTION_ITERATIONS
     converged = False
+    flat = False  # a full ascent step, not accepted, changed Phi by less than PHI_TOLERANCE
     while math.isfinite(r) and it < budget:
         if r > tol and stall_after >= 0 and it >= stall_after and r > 0.5 * previous:
             break
@@ -735,10 +742,11 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
                                            (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))
                         phi_t, _ = soft_min(t_fx, t_fz, t_l, w, t_max, f_lo, kappa, g, m)
                         accepted = r_t <= RESTORE * tol and phi_t >= phi
-                    if accepted or (r <= tol and family <= CURVED_MIN):
+                        flat = not accepted and lam == 1.0 and abs(phi_t - phi) <= PHI_TOLERANCE
+                    if accepted or flat or (r <= tol and family <= CURVED_MIN):
                         break  # (a step this short that does not raise Phi: stationary to that precision)
                 lam *= 0.5
-            if accepted:
+            if accepted or flat:
                 break
         if not accepted:
             if r <= tol:  # no ascent left at this precision: stationary
