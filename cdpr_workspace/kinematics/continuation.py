@@ -10,7 +10,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..model.robot import Robot
-from .ik import DEGENERATE_DISTANCE, MAX_LOG_STEP, TOLERANCE, Scales, distribution_limits
+from .ik import DEGENERATE_DISTANCE, MAX_LOG_STEP, TOLERANCE, Scales, distribution_limits, distribution_sharpness
 
 #: Newton of a continuation step, as of the propagation: at most this many
 #: iterations, and given up from the STALL_AFTER-th on when the residual stops
@@ -41,6 +41,7 @@ class RobotData(NamedTuple):
     escape_fx_fraction: float
     max_tension: float  # the tension distribution's (n > 6 cables; ik.distribution_limits) [N]
     fx_floor: float  # [N]
+    kappa: float  # the soft minimum's sharpness at the start (ik.distribution_sharpness)
     free: np.ndarray  # int64: a crane's free angles (Robot.free_angles; crane_kernel), empty from six cables on
 
 
@@ -67,7 +68,7 @@ def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> RobotDat
                      robot.platform_weight, robot.cable_weights, robot.stiffnesses, TOLERANCE, int(max_iterations),
                      int(stall_after), MAX_LOG_STEP, scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE,
                      robot.escape_rest_ratio, robot.escape_fx_fraction, *distribution_limits(robot),
-                     np.array(robot.free_angles, dtype=np.int64))
+                     distribution_sharpness(robot), np.array(robot.free_angles, dtype=np.int64))
 
 
 def with_limits(model: RobotData, robot: Robot, max_tension: float | None, min_tension: float | None) -> RobotData:
@@ -78,4 +79,5 @@ def with_limits(model: RobotData, robot: Robot, max_tension: float | None, min_t
     11).  Six-cable kernels do not read these slots."""
     t_max, floor = distribution_limits(robot)
     return model._replace(max_tension=float(t_max if max_tension is None else max_tension),
-                          fx_floor=float(floor if min_tension is None else min_tension))
+                          fx_floor=float(floor if min_tension is None else min_tension),
+                          kappa=distribution_sharpness(robot, max_tension, min_tension))

@@ -252,8 +252,8 @@ def newton(
         np.ascontiguousarray(geometry.x_b), np.ascontiguousarray(geometry.z_b), m_fx, m_fz,
         robot.platform_weight, y, active, w, ea, tolerance, int(max_iterations),
         -1 if stall_after is None else int(stall_after), int(backtracks), MAX_LOG_STEP,
-        scales.force, scales.moment, scales.length, *distribution_limits(robot), converged, iterations, res,
-        condition, sign,
+        scales.force, scales.moment, scales.length, *distribution_limits(robot), distribution_sharpness(robot),
+        converged, iterations, res, condition, sign,
     )
     return NewtonResult(y, converged, iterations, res, condition, sign)
 
@@ -306,28 +306,77 @@ def _rigid_distribution(robot: Robot, per_tension: np.ndarray, rhs: np.ndarray) 
     smallest normalised margin s (tau_i - floor >= s t_max, t_max - tau_i >= s
     t_max) among those that hold the platform, a linear program per pose
     (scipy's HiGHS), the rigid limit of the distribution.  Feasible when s > 0."""
+    t_max, floor = distribution_limits(robot)
+    tensions = np.full((len(rhs), robot.n_cables), np.nan)
+    feasible = np.zeros(len(rhs), dtype=bool)
+    for p in range(len(rhs)):
+        found = _max_min_tensions(per_tension[p], rhs[p], t_max, floor)
+        if found is not None:
+            tensions[p] = found[0]
+            feasible[p] = found[1] > 0.0
+    return tensions, feasible
+
+
+def _max_min_tensions(per_tension: np.ndarray, rhs: np.ndarray, t_max: float, floor: float):
+    """(tensions [N], s) of the linear program max s subject to per_tension tau =
+    rhs, tau_i - floor >= s t_max, t_max - tau_i >= s t_max (scipy's HiGHS);
+    None where it has no solution."""
     from scipy.optimize import linprog
 
-    t_max, floor = distribution_limits(robot)
-    n_c = robot.n_cables
-    tensions = np.full((len(rhs), n_c), np.nan)
-    feasible = np.zeros(len(rhs), dtype=bool)
+    n_c = per_tension.shape[1]
+    if not np.all(np.isfinite(per_tension)):
+        return None
     # Unknowns (tau / t_max, s); maximise s.
     cost = np.zeros(n_c + 1)
     cost[-1] = -1.0
     eye = np.eye(n_c)
     upper = np.vstack([np.hstack([-eye, np.ones((n_c, 1))]), np.hstack([eye, np.ones((n_c, 1))])])
     bound = np.concatenate([np.full(n_c, -floor / t_max), np.ones(n_c)])
-    for p in range(len(rhs)):
-        equal = np.hstack([per_tension[p], np.zeros((6, 1))])
-        if not np.all(np.isfinite(equal)):
-            continue
-        lp = linprog(cost, A_ub=upper, b_ub=bound, A_eq=equal, b_eq=rhs[p] / t_max,
-                     bounds=[(None, None)] * n_c + [(None, 1.0)], method="highs")
-        if lp.status == 0:
-            tensions[p] = lp.x[:n_c] * t_max
-            feasible[p] = lp.x[-1] > 0.0
-    return tensions, feasible
+    lp = linprog(cost, A_ub=upper, b_ub=bound, A_eq=np.hstack([per_tension, np.zeros((6, 1))]), b_eq=rhs / t_max,
+                 bounds=[(None, None)] * n_c + [(None, 1.0)], method="highs")
+    if lp.status != 0:
+        return None
+    return lp.x[:n_c] * t_max, float(lp.x[-1])
+
+
+#: The soft minimum's sharpness at the start of a redundant robot's tension
+#: distribution (docs/method.md, section 11): KAPPA_SCALE over the robot's best
+#: smallest margin s* at its reference pose (the rigid linear program), so that
+#: 1/kappa is 1 % of the margins the robot works with, within
+#: [ik_kernel.KAPPA_START, ik_kernel.KAPPA_MAX / KAPPA_GROWTH] (200 to 3200).
+KAPPA_SCALE = 100.0
+_SHARPNESS: dict[tuple[int, float, float], tuple[Robot, float]] = {}
+
+
+def distribution_sharpness(robot: Robot, max_tension: float | None = None, min_tension: float | None = None) -> float:
+    """The soft minimum's starting kappa of ``robot``'s tension distribution
+    with these limits [N] (None: the robot's, ik.distribution_limits):
+    KAPPA_SCALE / s*, s* the largest smallest normalised margin of rigid
+    massless cables at the robot's reference pose (its ``cross_section``
+    start and altitude, level), clipped to [200, 3200]; 200 where that pose has
+    no positive s* and for robots of 6 cables or fewer (whose kernels do not
+    read it).  Computed once per robot and limits."""
+    t_max, floor = distribution_limits(robot)
+    t_max = float(t_max if max_tension is None else max_tension)
+    floor = float(floor if min_tension is None else min_tension)
+    key = (id(robot), t_max, floor)
+    known = _SHARPNESS.get(key)
+    if known is not None and known[0] is robot:
+        return known[1]
+    low, high = _kernel.KAPPA_START, _kernel.KAPPA_MAX / _kernel.KAPPA_GROWTH
+    kappa = low
+    if robot.n_cables > 6 and t_max > 0.0:
+        x, y = robot.start_xy
+        geometry = pose_geometry(robot, np.array([[x, y, robot.section_altitude]]))
+        rhs = np.zeros(6)
+        rhs[2] = robot.platform_weight
+        found = _max_min_tensions(straight_wrench(geometry)[0], rhs, t_max, floor)
+        if found is not None and found[1] > 0.0:
+            kappa = float(np.clip(KAPPA_SCALE / found[1], low, high))
+    if len(_SHARPNESS) > 64:
+        _SHARPNESS.clear()
+    _SHARPNESS[key] = (robot, kappa)
+    return kappa
 
 
 def straight_guess(geometry: Geometry, tensions: np.ndarray) -> np.ndarray:

@@ -315,9 +315,10 @@ def lu_solve(a, piv, b):
 # margins over it, and decides "in": Phi <= M <= Phi + log(3n) / kappa, with M
 # their true minimum.
 
-#: Sharpness of the soft minimum at the start, its growth when the pose is not
-#: decided yet, and its largest value (the band left: log(3n) / KAPPA_MAX of the
-#: largest tension, 1.8e-4 for 12 cables).
+#: Sharpness of the soft minimum at the start (the smallest: each robot's is
+#: ik.distribution_sharpness, from 200 to KAPPA_MAX / KAPPA_GROWTH), its growth
+#: when the pose is not decided yet, and its largest value (the band left:
+#: log(3n) / KAPPA_MAX of the largest tension, 2.8e-4 for 12 cables).
 KAPPA_START = 200.0
 KAPPA_GROWTH = 4.0
 KAPPA_MAX = 12800.0
@@ -361,8 +362,8 @@ PROJECT_STEPS = 3
 #: what the restoration of the residual within the step moves it (Phi is
 #: stationary to that precision).
 PHI_TOLERANCE = 1e-9
-#: Slots of the distribution's parameters (``ws[-1][6]``).
-P_MAX_TENSION, P_FX_FLOOR = 0, 1
+#: Slots of the distribution's parameters (``ws[20][6]``).
+P_MAX_TENSION, P_FX_FLOOR, P_KAPPA = 0, 1, 2
 
 
 @kernel(refcounts=False)
@@ -669,7 +670,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     have_kept = False  # kept: the last iterate that solved the equations
     n = y.shape[0]
     t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
-    kappa = KAPPA_START
+    kappa = params[P_KAPPA]
     band = math.log(3.0 * n)
     for i in range(n):
         fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
@@ -800,17 +801,17 @@ STIFFNESS = 22
 
 
 @kernel
-def workspace(n, max_tension, fx_floor):
+def workspace(n, max_tension, fx_floor, kappa):
     """Scratch arrays of :func:`newton_pose` for ``n`` cables, allocated once per
     batch; item 20 holds the tension distribution's (n > 6): its rows per cable
     and vector of the KKT system's Schur solve, pivots, margins, the 6 x 6
-    Schur complement, parameters (the largest tension [N] and the floor of fx
-    [N]) and rows for the last solution of the equations, an ascent's step,
+    Schur complement, parameters (the largest tension [N], the floor of fx
+    [N] and the soft minimum's starting kappa) and rows for the last solution of the equations, an ascent's step,
     the projection's trial, its closures and wrench residual (:func:`_newton_distribution`);
     item 21 a crane's; item 22 (STIFFNESS) the stability margin's 6 x 6 matrix
     (conditions.violated_bits, at a solved pose)."""
-    params = np.empty(2)
-    params[P_MAX_TENSION], params[P_FX_FLOOR] = max_tension, fx_floor
+    params = np.empty(3)
+    params[P_MAX_TENSION], params[P_FX_FLOOR], params[P_KAPPA] = max_tension, fx_floor, kappa
     size = n + 6
     distribution = (np.empty((n, 9)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
                     np.empty(3 * n), np.empty((6, 6)), params, np.empty((17, max(n, 6))))
@@ -877,12 +878,13 @@ def newton_pose(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after
 @kernel
 def newton_batch(
     x_b, z_b, m_fx, m_fz, weight, y, active, w, ea, tol, max_it, stall_after, backtracks,
-    max_log, f_s, m_s, l_s, max_tension, fx_floor, converged, iterations, residual, condition, sign,
+    max_log, f_s, m_s, l_s, max_tension, fx_floor, kappa, converged, iterations, residual, condition, sign,
 ):
     """:func:`newton_pose` on each active pose of the batch; ``y`` (poses, n, 3)
     is updated in place; outputs (poses,) as newton_pose returns them;
-    ``max_tension``, ``fx_floor`` [N] those of a redundant robot's distribution."""
-    ws = workspace(y.shape[1], max_tension, fx_floor)
+    ``max_tension``, ``fx_floor`` [N] and ``kappa`` those of a redundant
+    robot's distribution."""
+    ws = workspace(y.shape[1], max_tension, fx_floor, kappa)
     for p in range(y.shape[0]):
         if not active[p]:
             continue
@@ -921,7 +923,7 @@ def condition_batch(m_fx, m_fz, y, w, ea, f_s, m_s, l_s, condition, sign):
     """Condition number and det sign of the scaled reduced Jacobian at each y
     (poses, n, 3)."""
     n = y.shape[1]
-    ws = workspace(n, 1.0, 0.0)
+    ws = workspace(n, 1.0, 0.0, KAPPA_START)
     cl = ws[12]
     for p in range(y.shape[0]):
         for i in range(n):

@@ -382,7 +382,7 @@ def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, conditio
     store_y, store_xy, store_sign, store_condition = store
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = workspace(nc, model.max_tension, model.fx_floor)
+    ws = workspace(nc, model.max_tension, model.fx_floor, model.kappa)
     trial = np.empty((solution_rows(model), 3))
     for n in range(xy.shape[0]):
         s = seed_ids[n]
@@ -408,7 +408,7 @@ def _solve_claimed(model, labels, codes, limits, xy, seeds, first_in, far, store
     store_y, store_xy, store_sign, store_condition = store
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = workspace(nc, model.max_tension, model.fx_floor)
+    ws = workspace(nc, model.max_tension, model.fx_floor, model.kappa)
     guess, trial = np.empty((solution_rows(model), 3)), np.empty((solution_rows(model), 3))
     while True:
         m = claim(next_pose)

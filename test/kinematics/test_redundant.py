@@ -14,7 +14,7 @@ from scipy.linalg import null_space
 from scipy.optimize import least_squares, linprog
 
 from cdpr_workspace import solve_ik
-from cdpr_workspace.kinematics import ik, ik_kernel
+from cdpr_workspace.kinematics import ik
 from cdpr_workspace.model.cable import lowest_point
 from cdpr_workspace.model.conditions import Limits
 from cdpr_workspace.model.config_file import ConfigError
@@ -64,7 +64,9 @@ def test_the_reported_solution_solves_the_2n_plus_6_equations(cogiro, position):
     assert np.all(sol.fx > 0) and not sol.flags
 
 
-def _soft_min(robot, y, kappa=ik_kernel.KAPPA_START):
+def _soft_min(robot, y):
+    """Phi of section 11 at the robot's starting sharpness."""
+    kappa = ik.distribution_sharpness(robot)
     t_max, floor = ik.distribution_limits(robot)
     w = robot.cable_weight
     fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
