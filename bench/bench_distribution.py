@@ -24,7 +24,6 @@ Run: .venv/bin/python bench/bench_distribution.py [SAMPLE]
 
 from __future__ import annotations
 
-import math
 import platform
 import sys
 import time
@@ -40,6 +39,7 @@ from bench_cables import six_of_cogiro  # noqa: E402
 
 from cdpr_workspace.kinematics import ik  # noqa: E402
 from cdpr_workspace.kinematics.ik_kernel import DISTRIBUTION_ITERATIONS  # noqa: E402
+from cdpr_workspace.kinematics.ik_kernel import soft_min as soft_min_kernel  # noqa: E402
 from cdpr_workspace.kinematics.continuation import MAX_ITERATIONS, STALL_AFTER  # noqa: E402
 from cdpr_workspace.model.robot import load_robot, share_file  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
@@ -50,15 +50,15 @@ STEPS = ((0.01, 0.0), (-0.01, 0.0), (0.0, 0.01), (0.0, -0.01))
 REFERENCE_ITERATIONS = 400
 
 
-def soft_min(robot, y, kappa=200.0):
-    """Phi of section 11's 3n tension margins (fractions of the largest tension)."""
+def soft_min(robot, y):
+    """Phi of section 11's 3n tension margins (fractions of the largest
+    tension) at the robot's starting sharpness: the kernel's own soft_min."""
     t_max, floor = ik.distribution_limits(robot)
-    w = robot.cable_weights
-    fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
-    ta, tb = np.hypot(fx, fz - w * l0), np.hypot(fx, fz)
-    low = np.where((fz >= 0) & (fz <= w * l0), fx, np.minimum(ta, tb))
-    m = np.concatenate([(low - floor) / t_max, (t_max - tb) / t_max, (t_max - ta) / t_max])
-    return m.min() - math.log(np.exp(-kappa * (m - m.min())).sum()) / kappa
+    m = np.empty(3 * robot.n_cables)
+    phi, _ = soft_min_kernel(np.ascontiguousarray(y[:, 0]), np.ascontiguousarray(y[:, 1]),
+                             np.ascontiguousarray(y[:, 2]), robot.cable_weights, t_max, floor,
+                             ik.distribution_sharpness(robot), np.empty((m.size, 3)), m)
+    return phi
 
 
 def main() -> None:
