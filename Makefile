@@ -46,9 +46,9 @@ $(AOT): $(STAMP) cdpr_workspace/model/cable.py cdpr_workspace/model/conditions.p
 	$(PY) scripts/build_aot.py
 
 # The certification formulas derived by sympy once (30-60 s), not at a request.
-$(CLOSURES): $(STAMP) cdpr_workspace/certify/poses.py
-	$(PY) -W ignore::RuntimeWarning -c "from cdpr_workspace.certify.poses import CLOSURE_VARIANTS, closure_sources; \
-	  [closure_sources(*v) for v in CLOSURE_VARIANTS]"
+$(CLOSURES): $(STAMP) cdpr_workspace/certify/formulas.py
+	$(PY) -W ignore::RuntimeWarning -c "from cdpr_workspace.certify.formulas import CLOSURE_VARIANTS, closure_sources, \
+	  geometry_sources; [closure_sources(*v) for v in CLOSURE_VARIANTS]; geometry_sources()"
 	test -s $(CLOSURES) && touch $(CLOSURES)
 
 # numba's on-disk cache filled with every signature a serving node uses (its

@@ -31,7 +31,7 @@ form).  The two enclosures keep the signs that make the test tight:
 The radii start at twice the bound of |A Phi(0, Xi)| and are inflated by 1.5 up
 to :data:`ITERATIONS` times (a trial whose |K| / r passes :data:`HOPELESS` ends
 the test).  The closure's Hessians and third derivatives over a box are the
-intersection of both forms of x where both hold (poses.closure_meets).  Every
+intersection of both forms of x where both hold (formulas.closure_meets).  Every
 quantity, geometry included, is a ball of
 python-flint's arb (outward rounding); only A and S are floats, which the
 theorem allows.
@@ -47,7 +47,7 @@ import numpy as np
 from ..kinematics.ik import Scales
 from ..model.robot import N_CABLES, Robot
 from .balls import Geometry, down, lever_map, meet, up
-from .poses import closure_functions, closure_meets
+from .formulas import closure_functions, closure_meets
 
 #: Krawczyk iterations (radius inflations) per cell: on MARIONET-CRANE every
 #: success came at the first or second (150 random poses, 3 half-widths).

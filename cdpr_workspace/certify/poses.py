@@ -34,224 +34,29 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
 from ..kinematics.ik import Scales, pose_geometry, wrench_columns
 from ..model.pose import rpy_to_matrix
 from ..model.robot import Robot
-from .balls import meet
-
-#: Trial radii of the uniqueness ball, in scaled unknowns (largest first).
-RADII = tuple(10.0 ** -k for k in range(2, 9))
-
-
-@dataclass(frozen=True)
-class Certificate:
-    """Kantorovich's numbers at one solution (scaled, infinity norm):
-    ``certified`` when h <= 1/2 (upper bound); then a unique solution lies within
-    ``r0`` of the computed one and no other within ``r1``; nan otherwise."""
-
-    h: float
-    r0: float
-    r1: float
-    beta: float
-    eta: float
-    gamma: float
-
-    @property
-    def certified(self) -> bool:
-        return bool(self.h <= 0.5)
-
-    def as_dict(self) -> dict:
-        def number(v):
-            return float(v) if np.isfinite(v) else None
-
-        return {"h": number(self.h), "r0": number(self.r0), "r1": number(self.r1), "certified": self.certified}
-
-
-#: The Python source of the closure functions, derived by sympy once per
-#: installation (``make setup`` runs :func:`closure_sources` for every variant
-#: in use) and kept beside the package: deriving them takes sympy 30 to 60 s,
-#: loading the source milliseconds.  Ignored once this module's derivation or
-#: sympy's version changes (its ``digest``).
-CLOSURE_CACHE = Path(__file__).with_name("_closure_cache.json")
-#: The variants (third, same_sign, fast) the product uses.
-CLOSURE_VARIANTS = ((False, False, False), (True, False, True), (True, True, True))
-
-
-def _derive_sources(third: bool, same_sign: bool, fast: bool) -> dict:
-    """The closure (x, z) of one cable, its gradient and Hessian in (fx, fz,
-    L0), and (``third``) its ten distinct third derivatives, as the Python
-    source of functions of (fx, fz, L0, w, EA) returning flat lists: sympy
-    differentiates the formulas of docs/method.md, section 2 (the
-    cancellation-free form of z) and writes the code (sympy.lambdify).
-
-    ``same_sign``: x in a form for fz and va = fz - w L0 of one sign (the
-    vertical force keeps its sign along the cable) without the difference of
-    two asinh: asinh(a) - asinh(b) = asinh(w L0 (fz + va) / (fz ta + va tb))
-    (a = fz / fx, b = va / fx, ta and tb the end tensions).  Over a box the
-    difference loses about (box width) / w, which light cables cannot afford.
-
-    ``fast``: common subexpressions eliminated, 5 to 25 times faster; its
-    enclosures of the Hessians over a ball are a little wider (measured: 93
-    instead of 108 of the 436 polygon vertices of case 3 at 5 cm certified), so
-    the certificate of a single pose does without."""
-    import inspect
-
-    import sympy as sp
-
-    fx, l0, w, ea = sp.symbols("fx l0 w ea", positive=True)
-    fz = sp.Symbol("fz", real=True)
-    va = fz - w * l0
-    if same_sign:
-        ta, tb = sp.sqrt(fx**2 + va**2), sp.sqrt(fx**2 + fz**2)
-        x = fx * l0 / ea + fx / w * sp.asinh(w * l0 * (fz + va) / (fz * ta + va * tb))
-    else:
-        x = fx * l0 / ea + fx / w * (sp.asinh(fz / fx) - sp.asinh(va / fx))
-    z = fz * l0 / ea - w * l0**2 / (2 * ea) + l0 * (2 * fz - w * l0) / (sp.sqrt(fx**2 + va**2) + sp.sqrt(fx**2 + fz**2))
-    unknowns = (fx, fz, l0)
-
-    def source(rows) -> str:
-        # sympy eliminates the common subexpressions (``fast``) of a flat list only.
-        modules = [{"asinh": lambda v: v.asinh(), "sqrt": lambda v: v.sqrt()}, "math"]
-        return inspect.getsource(sp.lambdify((fx, fz, l0, w, ea), rows, modules=modules, cse=fast))
-
-    pairs = [(j, k) for j in range(3) for k in range(3)]
-    out = {"values": source([x, z]),
-           "gradients": source([sp.diff(f, u) for f in (x, z) for u in unknowns]),
-           "hessians": source([sp.diff(f, unknowns[j], unknowns[k]) for f in (x, z) for j, k in pairs])}
-    if third:
-        out["thirds"] = source([sp.diff(f, unknowns[j], unknowns[k], unknowns[m]) for f in (x, z)
-                                for j, k, m in _TRIPLES])
-    return out
-
-
-#: The distinct third derivatives (j <= k <= m) of each of x, z.
-_TRIPLES = [(j, k, m) for j in range(3) for k in range(j, 3) for m in range(k, 3)]
-
-
-def _closure_digest() -> str:
-    """What the cached sources depend on: the derivation's code and sympy's version."""
-    import hashlib
-    import inspect
-    from importlib.metadata import version
-
-    text = inspect.getsource(_derive_sources) + repr(_TRIPLES) + version("sympy")
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def closure_sources(third: bool = False, same_sign: bool = False, fast: bool = False) -> dict:
-    """The sources of :func:`_derive_sources`, from CLOSURE_CACHE when it holds
-    them for this digest; otherwise derived now (a warning says so, once) and
-    added to the cache when its directory is writable."""
-    import json
-    import os
-    import warnings
-
-    key, digest = f"{int(third)}{int(same_sign)}{int(fast)}", _closure_digest()
-    try:
-        cache = json.loads(CLOSURE_CACHE.read_text())
-        if cache.get("digest") == digest and key in cache.get("variants", {}):
-            return cache["variants"][key]
-    except (OSError, ValueError, AttributeError):
-        cache = None
-    warnings.warn(f"deriving the certification formulas (variant {key}) with sympy, 30 to 60 s; "
-                  f"`make setup` keeps them in {CLOSURE_CACHE.name}", RuntimeWarning, stacklevel=2)
-    sources = _derive_sources(third, same_sign, fast)
-    if not (isinstance(cache, dict) and cache.get("digest") == digest):
-        cache = {"digest": digest, "variants": {}}
-    cache["variants"][key] = sources
-    try:
-        tmp = CLOSURE_CACHE.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(cache, indent=0))
-        os.replace(tmp, CLOSURE_CACHE)
-    except OSError:
-        pass  # a read-only installation: derived again by the next process
-    return sources
-
-
-def _function(source: str):
-    """The function a lambdify source defines, with lambdify's names: math's,
-    and asinh and sqrt as python-flint ball methods."""
-    import builtins
-    import math
-
-    namespace = dict(vars(math), builtins=builtins, asinh=lambda v: v.asinh(), sqrt=lambda v: v.sqrt())
-    exec(compile(source, "<certify closure>", "exec"), namespace)  # noqa: S102 -- our own generated source
-    return namespace["_lambdifygenerated"]
-
-
-def _nest(flat, *shape):
-    """``flat(*args)`` as nested lists of ``shape``."""
-    def nest(items, dims):
-        if len(dims) == 1:
-            return list(items)
-        step = len(items) // dims[0]
-        return [nest(items[k * step:(k + 1) * step], dims[1:]) for k in range(dims[0])]
-
-    return lambda *args: nest(flat(*args), shape)
-
-
-@lru_cache(maxsize=4)
-def closure_functions(third: bool = False, same_sign: bool = False, fast: bool = False):
-    """The closure (x, z) of one cable, its gradient and Hessian in (fx, fz, L0),
-    as functions of python-flint balls (fx, fz, L0, w, EA), from
-    :func:`closure_sources`; ``third``: the third derivatives too, as a fifth
-    function (the full 3 x 3 x 3 array of each of x, z, by symmetry)."""
-    from flint import arb
-
-    sources = closure_sources(third, same_sign, fast)
-    values = _function(sources["values"])
-    gradients = _nest(_function(sources["gradients"]), 2, 3)
-    hessians = _nest(_function(sources["hessians"]), 2, 3, 3)
-    if not third:
-        return arb, values, gradients, hessians
-    return arb, values, gradients, hessians, _full_thirds(_nest(_function(sources["thirds"]), 2, len(_TRIPLES)))
-
-
-def _full_thirds(distinct):
-    """The full 2 x 3 x 3 x 3 third derivatives from a function of the
-    distinct ones (2 x len(_TRIPLES)), by symmetry."""
-    where = {tuple(sorted((j, k, m))): n for n, (j, k, m) in enumerate(_TRIPLES)}
-    layout = [[[where[tuple(sorted((j, k, m)))] for m in range(3)] for k in range(3)] for j in range(3)]
-
-    def thirds(*args):
-        d = distinct(*args)
-        return [[[[d[r][n] for n in line] for line in plane] for plane in layout] for r in range(2)]
-
-    return thirds
-
-
-def _meet(first: list, second: list) -> list:
-    """Two enclosures (flat lists of arb balls) of the same values intersected
-    entry by entry (balls.meet)."""
-    return [meet(a, b) for a, b in zip(first, second)]
-
-
-@lru_cache(maxsize=2)
-def closure_meets(fast: bool = True):
-    """The closure's Hessians and third derivatives (as closure_functions'
-    fourth and fifth functions) enclosed by both forms of x, the general one
-    and the one for fz and va of one sign, intersected: each is the tighter
-    somewhere (docs/method.md, section 7).  Valid where the one-sign form is,
-    fz and va = fz - w L0 of one sign over the balls."""
-    general, one = closure_sources(True, False, fast), closure_sources(True, True, fast)
-    h = [_function(general["hessians"]), _function(one["hessians"])]
-    t = [_function(general["thirds"]), _function(one["thirds"])]
-    hessians = _nest(lambda *args: _meet(h[0](*args), h[1](*args)), 2, 3, 3)
-    distinct = _nest(lambda *args: _meet(t[0](*args), t[1](*args)), 2, len(_TRIPLES))
-    return hessians, _full_thirds(distinct)
-
+from .crane import certify_crane
+from .formulas import closure_functions
+from .kantorovich import Certificate, hessian_blocks, kantorovich
 
 def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
     """Kantorovich's certificate of the IK solution ``y0`` (n, 3) at the pose
     (``position`` [m], ``rotation`` 3x3); see the module docstring.  For a
     redundant robot (n > 6) the system is made square by n - 6 rows fixing the
-    tension distribution: N^T (u - u0) = 0 (:func:`family_basis`)."""
-    return _kantorovich(robot, *_system(robot, position, rotation, y0))
+    tension distribution: N^T (u - u0) = 0 (:func:`family_basis`).  For a crane
+    (n < 6) ``y0`` is (n + 1, 3) with its orientation row, whose angles the
+    certificate takes (``rotation`` is not read): certify.crane."""
+    if robot.n_cables < 6:
+        return certify_crane(robot, position, y0)
+    y0, col, jac, g = _system(robot, position, rotation, y0)
+    arb, _, _, hessians = closure_functions()
+    w, ea, l_s = arb(robot.cable_weight), arb(robot.stiffness), col[2]
+    return kantorovich(jac, g, lambda radius: _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius))
 
 
 def _system(robot: Robot, position, rotation, y0: np.ndarray):
@@ -309,68 +114,11 @@ def family_basis(jacobian: np.ndarray) -> np.ndarray:
     return vt[rows:].T.copy()
 
 
-def _norm(matrix) -> float:
-    """Upper bound of the infinity norm of an arb_mat."""
-    from flint import arb
-
-    return float(max(sum((abs(matrix[r, c]) for c in range(matrix.ncols())), arb(0)).upper()
-                     for r in range(matrix.nrows())))
-
-
-def _kantorovich(robot: Robot, y0, col, jac, g) -> Certificate:
-    """The certificate from J(u0) and G(u0) (module docstring)."""
-    arb, _, _, hessians = closure_functions()
-    w, ea, l_s = arb(robot.cable_weight), arb(robot.stiffness), col[2]
-    try:
-        inverse = jac.inv()
-    except ZeroDivisionError:  # J(u0) singular within its enclosure
-        return Certificate(np.inf, np.nan, np.nan, np.inf, np.nan, np.nan)
-    beta = _norm(inverse)
-    eta = _norm(inverse * g)
-
-    best = Certificate(np.inf, np.nan, np.nan, beta, eta, np.inf)
-    for radius in RADII + (2.5 * eta,):
-        gamma = _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius)
-        h = float((arb(beta) * arb(gamma) * arb(eta)).upper()) if np.isfinite(gamma) else np.inf
-        if h <= 0.5:
-            bg = arb(beta) * arb(gamma)  # a ball: the radii below are bounds, not roundings
-            root = (1 - 2 * arb(h)).sqrt()
-            r0 = float(((1 - root) / bg).upper()) if gamma > 0 else eta
-            r1 = min(radius, float(((1 + root) / bg).lower())) if gamma > 0 else radius
-            if r0 <= radius:
-                return Certificate(h, r0, r1, beta, eta, gamma)
-        if h < best.h:
-            best = Certificate(h, np.nan, np.nan, beta, eta, gamma)
-    return best
-
-
-def _hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius: float):
-    """Per cable, the scaled second derivatives of its two closure rows (2 x 3 x 3
-    balls) enclosed over the ball of ``radius`` (scaled unknowns, infinity norm)
-    about y0; None when the ball reaches fx <= 0 or L0 <= 0 or a derivative has
-    no finite enclosure there."""
-    blocks = []
-    for i in range(len(y0)):
-        balls = []
-        for j in range(3):
-            half = radius * float(col[j].mid())
-            if j != 1 and y0[i, j] - half <= 0.0:
-                return None
-            balls.append(arb(float(y0[i, j]), half))
-        try:
-            hess = hessians(*balls, w, ea)
-        except (ZeroDivisionError, ValueError):
-            return None
-        blocks.append([[[hess[r][j][k] * col[j] * col[k] / l_s for k in range(3)] for j in range(3)]
-                       for r in range(2)])
-    return blocks
-
-
 def _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius: float) -> float:
     """Upper bound of the Lipschitz constant of the scaled J over the ball of
     ``radius`` about y0: the largest closure row's sum of second derivatives
-    (the wrench rows are linear); inf where :func:`_hessian_blocks` gives none."""
-    blocks = _hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius)
+    (the wrench rows are linear); inf where :func:`hessian_blocks` gives none."""
+    blocks = hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius)
     if blocks is None:
         return np.inf
     worst = 0.0
@@ -447,15 +195,18 @@ def certify_section(robot: Robot, section, progress=None, cancel=None, vertices:
                 if vertices and section.polygons is not None and section.polygons.chains else np.empty((0, 2)))
     total = len(todo) + len(vertices)
     poses: list = [None] * len(section.x)
+    solutions = _full_solutions(section.solutions, section.orientation)
     for n, k in enumerate(todo):
         why = stop_reason(cancel, deadline)
         if why:
             break
-        poses[k] = certify(robot, (section.x[k], section.y[k], z), rotation, section.solutions[k])
+        poses[k] = certify(robot, (section.x[k], section.y[k], z), rotation, solutions[k])
         if progress is not None:
             progress(n + 1, total)
     vertex_certificates = []
-    for n, (xy, y) in enumerate(zip(vertices, section.polygons.vertex_solutions if len(vertices) else [])):
+    vertex_solutions = (_full_solutions(section.polygons.vertex_solutions, section.polygons.vertex_orientation)
+                        if len(vertices) else [])
+    for n, (xy, y) in enumerate(zip(vertices, vertex_solutions)):
         why = why or stop_reason(cancel, deadline)
         if why:
             break
@@ -469,6 +220,14 @@ def certify_section(robot: Robot, section, progress=None, cancel=None, vertices:
         largest_r0_certified=max((c.r0 for c in certified), default=None),
         truncated=bool(why), truncated_reason=why, seconds=time.perf_counter() - t0)
     return SectionCertificates(poses, vertex_certificates, summary)
+
+
+def _full_solutions(solutions: np.ndarray, orientation: np.ndarray | None) -> np.ndarray:
+    """The solutions as :func:`certify` takes them: a crane's (``orientation``
+    not None) with its orientation row appended, (k, n + 1, 3)."""
+    if orientation is None:
+        return solutions
+    return np.concatenate([solutions, np.asarray(orientation, dtype=float)[:, None, :]], axis=1)
 
 
 def add_to_json(data: dict, certificates: SectionCertificates) -> dict:

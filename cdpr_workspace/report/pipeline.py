@@ -77,10 +77,6 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
     certifications too); ``on_section`` and ``on_certificates`` are called as
     each phase ends, ``certify_progress`` and ``cells_progress`` with (done,
     total) as the certifications go."""
-    if (certify or cells) and robot.n_cables < 6:
-        raise InputError(f"certify: not available yet for a robot of {robot.n_cables} cables ({robot.name}); the "
-                         "certificates cover robots of 6 to 12 cables (docs/method.md, section 11): ask for the "
-                         "section without certify")
     reason = cells_unavailable(robot, request)
     if cells and reason:
         raise InputError(f"certify_depth: {reason}; certify the border poses alone (certify without "

@@ -11,7 +11,8 @@ from scipy.optimize import root
 from cdpr_workspace.kinematics import ik
 from cdpr_workspace import solve_ik
 from cdpr_workspace.section.border import SectionRequest, cross_section
-from cdpr_workspace.certify.poses import CLOSURE_VARIANTS, certify
+from cdpr_workspace.certify.formulas import CLOSURE_VARIANTS
+from cdpr_workspace.certify.poses import certify
 
 Z = 2.0
 
@@ -100,12 +101,14 @@ def test_the_cached_closure_sources_are_sympys_derivation():
     certification)."""
     import warnings
 
-    from cdpr_workspace.certify.poses import _derive_sources, closure_sources
+    from cdpr_workspace.certify.formulas import _derive_geometry, _derive_sources, closure_sources, geometry_sources
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a cache miss warns: it must not happen after make setup
         cached = closure_sources(False, False, False)
+        geometry = geometry_sources()
     assert cached == _derive_sources(False, False, False)
+    assert geometry == _derive_geometry()
 
 
 #: (fx, fz, L0) per cable: taut (fz > w L0), sagging (0 < fz < w L0), hanging
@@ -124,7 +127,7 @@ def test_the_certifications_closure_is_the_cable_models(robot, third, same_sign,
     fz - w L0 have one sign, the only place it is used)."""
     from flint import arb
 
-    from cdpr_workspace.certify.poses import closure_functions
+    from cdpr_workspace.certify.formulas import closure_functions
     from cdpr_workspace.model.cable import closure_scalar
 
     _, values, gradients, hessians = closure_functions(third, same_sign, fast)[:4]

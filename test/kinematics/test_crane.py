@@ -18,11 +18,9 @@ from cdpr_workspace.model.pose import rpy_to_matrix
 from cdpr_workspace.model.robot import load_robot, robot_from_dict, share_file
 from cdpr_workspace.reach.path import Follower, PathRequest, check_path
 from cdpr_workspace.atlas.levels import AtlasRequest, atlas
-from cdpr_workspace.errors import InputError
 from cdpr_workspace.kinematics.fk import solve_fk
 from cdpr_workspace.model.pose import PoseError
 from cdpr_workspace.reach.pose_check import check_pose
-from cdpr_workspace.report.pipeline import run_section
 from cdpr_workspace.section.border import SectionError, SectionRequest, cross_section
 
 CRANES = {3: ("marionet_crane_3.yaml", (0.0, 0.0, 0.0)), 4: ("marionet_crane_4.yaml", (0.0, 0.0, -0.5))}
@@ -224,13 +222,8 @@ def test_a_crane_atlas_level_covers_the_section_from_its_start():
     assert ours.hausdorff_distance(level.polygon) < 0.5
 
 
-def test_a_start_solution_and_certificates_are_refused_for_a_crane_with_the_reason():
+def test_a_start_solution_is_refused_for_a_crane_with_the_reason():
     robot = load_robot(share_file("config", "marionet_crane_3.yaml"))
     with pytest.raises(SectionError, match="start_solution: a start solution is not taken for a robot of 3 cables"):
         cross_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0),
                                             start_solution=np.ones((3, 3))))
-    calls = []
-    with pytest.raises(InputError, match="certify: not available yet for a robot of 3 cables"):
-        run_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0)), certify=True,
-                    progress=lambda *a: calls.append(a))
-    assert calls == []

@@ -15,6 +15,7 @@ from cdpr_workspace import solve_ik  # noqa: E402
 from cdpr_workspace.model.conditions import Limits  # noqa: E402
 from cdpr_workspace.model.pose import rpy_to_matrix  # noqa: E402
 from cdpr_workspace.model.robot import load_robot, share_file  # noqa: E402
+from cdpr_workspace.report.pipeline import run_section  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 from cdpr_workspace_msgs.msg import IKSolution  # noqa: E402
 from cdpr_workspace_msgs.srv import CheckPath, CheckPose, ComputeCrossSection, SolveFK, SolveIK  # noqa: E402
@@ -86,8 +87,6 @@ def test_cross_section_service_matches_the_core(running, cogiro):
 def test_the_node_certifies_the_border_poses_of_an_eight_cable_section(running, cogiro):
     """certify on 8 cables (the tension distribution fixed by n - 6 rows,
     docs/method.md, section 11): the core's certificates, pose for pose."""
-    from cdpr_workspace.report.pipeline import run_section
-
     request = ComputeCrossSection.Request(alpha=0.2, conditions=["tension"], certify=True)
     response = running.call(ComputeCrossSection, "compute_cross_section", request, timeout=120.0)
     assert response.success, response.message
@@ -165,7 +164,8 @@ def test_a_crane_node_path_reports_the_orientation_of_each_waypoint(crane_node, 
 def test_a_crane_node_section_carries_each_poses_orientation(crane_node, crane):
     """The node's default orientation is the robot file's (its yaw -0.5 rad):
     the same section as offline, each pose's orientation where it has a
-    solution of its own and NaN elsewhere; certify is refused with the reason."""
+    solution of its own and NaN elsewhere; certify gives the core's certificates,
+    and the cells are refused with the reason."""
     response = crane_node.call(ComputeCrossSection, "compute_cross_section",
                                ComputeCrossSection.Request(alpha=0.1, conditions=["tension", "ground"]),
                                timeout=120.0)
@@ -181,9 +181,18 @@ def test_a_crane_node_section_carries_each_poses_orientation(crane_node, crane):
     assert own.sum() > 50 and np.isnan(got[~own]).all()
     np.testing.assert_array_equal(got[own], core.orientation[own])
     assert response.area == pytest.approx(core.polygons.area, rel=1e-12)
-    refused = crane_node.call(ComputeCrossSection, "compute_cross_section",
-                              ComputeCrossSection.Request(alpha=0.1, certify=True))
-    assert not refused.success and refused.message.startswith("certify: not available yet for a robot of 4")
+    certified = crane_node.call(ComputeCrossSection, "compute_cross_section",
+                                ComputeCrossSection.Request(alpha=0.2, conditions=["tension", "ground"], certify=True),
+                                timeout=120.0)
+    assert certified.success, certified.message
+    core = run_section(crane, SectionRequest(altitude=2.0, alpha=0.2, start=(3.0, 8.0), conditions=("tension", "ground"),
+                                             rotation=rpy_to_matrix((0.0, 0.0, YAW))), certify=True).certificates
+    assert certified.poses_certifiable == core.summary.in_poses > 50
+    assert certified.poses_certified == core.summary.in_poses_certified == core.summary.in_poses
+    assert list(certified.border.certified) == [c is not None and c.certified for c in core.poses]
+    cells = crane_node.call(ComputeCrossSection, "compute_cross_section",
+                            ComputeCrossSection.Request(alpha=0.2, certify=True, certify_cells=True))
+    assert not cells.success and cells.message.startswith("certify_depth: the certified cells are not available yet")
 
 
 def test_a_crane_node_streams_setpoints_and_solves_its_fk(crane_node, crane):
