@@ -558,11 +558,16 @@ def _run_section(args) -> int:
         bar.total = total
         bar.update(done - bar.n)
 
-    # --certify certifies the cells too where they can be; where not (8 cables,
+    # --certify certifies the cells too where they can be; where not (a crane,
     # interference, stability), the border poses alone, saying so, unless
-    # --certify-depth asked for the cells (then the refusal says why).
+    # --certify-depth asked for the cells (then the refusal says why).  A
+    # redundant robot's cells take --certify-depth: at the default 5 cm grid and
+    # depth, CoGiRo-size-8's 157 m^2 would take hours.
     cells = bool(args.certify)
     reason = cells_unavailable(robot, request) if cells and args.certify_depth is None else ""
+    if not reason and cells and args.certify_depth is None and robot.n_cables > 6:
+        reason = (f"the cells of a robot of {robot.n_cables} cables are certified when --certify-depth asks for "
+                  "them (many more cells than six cables': docs/method.md, section 11)")
     if reason:
         cells = False
         print(f"cdpr-workspace: {reason}: the border poses are certified, the cells are not", file=sys.stderr)
@@ -611,7 +616,8 @@ def _print_cells(cells) -> None:
     s = cells.summary.as_dict()
     print(f"cdpr-workspace: certified in {s['certified_area']:.4f} m^2, out {s['certified_out_area']:.4f} m^2, "
           f"undecided {s['undecided_area']:.4f} m^2 (depth {s['depth']}, {s['cells_tested']} cells tested, "
-          f"{s['steps_certified']} of {s['steps']} steps of one branch), {s['seconds']:.1f} s" + _cut(s),
+          + (f"{s['steps_certified']} of {s['steps']} steps of one branch" if not s["branch_test"]
+             else f"one branch {s['branch_test'].split(':')[0]}") + f"), {s['seconds']:.1f} s" + _cut(s),
           file=sys.stderr)
 
 

@@ -124,18 +124,28 @@ def test_section_writes_json_csv_and_plot(tmp_path, capsys):
 
 
 def test_certify_where_cells_cannot_be_certifies_the_border_poses(tmp_path, capsys):
-    """--certify on an 8-cable robot, or with the interference condition:
-    the border poses are certified and the cells are not, as stderr says;
-    --certify-depth asking for those cells is refused with the reason."""
+    """--certify on an 8-cable robot or a crane, or with the interference
+    condition: the border poses are certified and the cells are not, as stderr
+    says; --certify-depth asking for those cells is refused with the reason,
+    except on 8 cables, whose cells it certifies (not tested for one branch)."""
     cogiro = str(share_file("config", "cogiro_8.yaml"))
-    for extra in (["--robot", cogiro, "--conditions", "tension"], ["--conditions", "tension,interference"]):
+    crane = str(share_file("config", "marionet_crane_4.yaml"))
+    for extra in (["--robot", cogiro, "--conditions", "tension"], ["--robot", crane],
+                  ["--conditions", "tension,interference"]):
         code, _, err = run(capsys, "section", "--alpha", "0.25", *extra, "--certify", "--json",
                            str(tmp_path / "c.json"))
         assert code == 0 and "the border poses are certified, the cells are not" in err, err
         data = json.loads((tmp_path / "c.json").read_text())
         assert data["certificates"]["in_poses_certified"] > 0 and "cells" not in data
+        if extra[1] == cogiro:
+            continue
         code, _, err = run(capsys, "section", "--alpha", "0.25", *extra, "--certify", "--certify-depth", "0")
         assert code == 2 and "certify_depth:" in err and "--certify without --certify-depth" in err, err
+    code, _, err = run(capsys, "section", "--alpha", "0.5", "--robot", cogiro, "--conditions", "tension", "--region",
+                       "6", "9", "4", "7", "--certify", "--certify-depth", "1", "--json", str(tmp_path / "c.json"))
+    assert code == 0 and "one branch not tested for more than six cables" in err, err
+    summary = json.loads((tmp_path / "c.json").read_text())["cell_certification"]
+    assert summary["certified_area"] > 5.0 and summary["steps"] is None and summary["branch_test"]
 
 
 def test_section_certify_adds_certificates(tmp_path, capsys):

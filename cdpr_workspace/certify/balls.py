@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..model.robot import N_CABLES, Robot
+from ..model.robot import Robot
 
 
 def up(value) -> float:
@@ -52,7 +52,7 @@ class Geometry:
         one, zero = arb(1), arb(0)
         delta = (lambda a, b: one if a == b else zero)
         self.rho, self.u, self.du, self.ddu = [], [], [], []
-        for i in range(N_CABLES):
+        for i in range(robot.n_cables):
             d = (px + arb(float(lever[i, 0])) - arb(float(robot.winches[i, 0])),
                  py + arb(float(lever[i, 1])) - arb(float(robot.winches[i, 1])))
             rho = (d[0] * d[0] + d[1] * d[1]).sqrt()
@@ -66,7 +66,7 @@ class Geometry:
     def fx_column(self, lever_maps, vectors):
         """Rows 0..5 (force, moment) of each cable's fx column for the horizontal
         vectors ``vectors[i]`` (u, or one of its derivatives)."""
-        return [[lever_maps[i][k][0] * vectors[i][0] + lever_maps[i][k][1] * vectors[i][1] for i in range(N_CABLES)]
+        return [[lever_maps[i][k][0] * vectors[i][0] + lever_maps[i][k][1] * vectors[i][1] for i in range(len(vectors))]
                 for k in range(6)]
 
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from ..model.conditions import MARGIN_CODES
-from ..model.robot import N_CABLES, Robot
+from ..model.robot import Robot
 from .balls import Geometry, down, ends, interval, up
 from .krawczyk import CellCertificate
 
@@ -21,17 +21,17 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
                   z_b: np.ndarray) -> tuple[float, float]:
     """(lower, upper) bounds of the built-in condition ``code``'s margin
     (conditions.margin_of: positive where violated) over every solution in
-    ``box`` = (lower, upper) (6, 3) fx, fz [N], L0 [m], for cables whose platform
-    ends sit ``z_b`` (6,) [m] from their winches; ``limits`` as
+    ``box`` = (lower, upper) (n, 3) fx, fz [N], L0 [m], for cables whose platform
+    ends sit ``z_b`` (n,) [m] from their winches; ``limits`` as
     conditions.limits_vector.  (-inf, -inf) for a condition that is off."""
     from flint import arb
 
     w = arb(robot.cable_weight)
     ea = arb(robot.stiffness)
     lo, hi = box
-    fx = [interval(lo[i, 0], hi[i, 0]) for i in range(N_CABLES)]
-    fz = [interval(lo[i, 1], hi[i, 1]) for i in range(N_CABLES)]
-    l0 = [interval(lo[i, 2], hi[i, 2]) for i in range(N_CABLES)]
+    fx = [interval(lo[i, 0], hi[i, 0]) for i in range(robot.n_cables)]
+    fz = [interval(lo[i, 1], hi[i, 1]) for i in range(robot.n_cables)]
+    l0 = [interval(lo[i, 2], hi[i, 2]) for i in range(robot.n_cables)]
 
     def tensions(i):  # tensions at the winch and at the platform
         return ((fx[i] ** 2 + (fz[i] - w * l0[i]) ** 2).sqrt(), (fx[i] ** 2 + fz[i] ** 2).sqrt())
@@ -56,10 +56,10 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
 
     if code == 1:  # largest tension over the limit, as a fraction of it
         limit = arb(float(limits[0]))
-        return max_of([hull([t / limit - 1 for t in tensions(i)]) for i in range(N_CABLES)])
+        return max_of([hull([t / limit - 1 for t in tensions(i)]) for i in range(robot.n_cables)])
     if code == 2:  # depth of the lowest cable point below the ground [m]
         lowest = []
-        for i in range(N_CABLES):
+        for i in range(robot.n_cables):
             values = []
             if lo[i, 1] < 0.0 or hi[i, 1] > down(w * l0[i]):  # some solution does not sag: an end is lowest
                 values.append(arb(min(0.0, float(z_b[i]))))
@@ -78,7 +78,7 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
         if not limits[2] > 0.0:
             return (-math.inf, -math.inf)
         least = []
-        for i in range(N_CABLES):
+        for i in range(robot.n_cables):
             values = list(tensions(i))
             if sags(i) is not None:
                 values.append(fx[i])
@@ -88,7 +88,7 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
         return (down(1 - arb(low[1]) / arb(minimum)), up(1 - arb(low[0]) / arb(minimum)))
     if code == 4:  # largest excursion of a rest length out of its bounds [m]
         pairs = []
-        for i in range(N_CABLES):
+        for i in range(robot.n_cables):
             if not math.isnan(limits[3]):
                 pairs.append((down(arb(float(limits[3])) - l0[i]), up(arb(float(limits[3])) - l0[i])))
             if not math.isnan(limits[4]):
@@ -113,7 +113,7 @@ def escape_bounds(robot: Robot, centre, half_width: float, rotation: np.ndarray,
     ratio, fraction = arb(robot.escape_rest_ratio if with_ratio else 1.0), arb(robot.escape_fx_fraction)
     fraction = fraction * arb(robot.platform_weight)
     bounds = [(-math.inf, -math.inf)]
-    for i in range(N_CABLES):
+    for i in range(robot.n_cables):
         chord = (geometry.rho[i] ** 2 + arb(float(z_b[i])) ** 2).sqrt()
         if with_ratio:
             bounds.append(ends(interval(lo[i, 2], hi[i, 2]) / (ratio * chord) - 1))
@@ -125,18 +125,27 @@ def escape_bounds(robot: Robot, centre, half_width: float, rotation: np.ndarray,
 def classify(robot: Robot, codes, custom: bool, limits: np.ndarray, cert: CellCertificate, z_b,
               rotation: np.ndarray) -> tuple[str, str]:
     """in / out / undecided, and why, for a certified cell; the escape bound is
-    always on."""
+    always on.  A redundant robot's cell (n > 6) is never out: its box holds
+    the member of the tension distribution on the cell's slice, and another
+    member may meet the margin the slice's violates (undecided, with why)."""
     names = {code: name for name, code in MARGIN_CODES.items()}
     undecided = []
+
+    def out(name: str) -> tuple[str, str]:
+        if robot.n_cables > 6:
+            return UNDECIDED, (f"{name} violated by the cell's member of the tension distribution, which does not "
+                               "make the poses out (another member may meet it)")
+        return OUT, name
+
     low, high = escape_bounds(robot, cert.centre, cert.half_width, rotation, cert.box, z_b)
     if low > 0.0:
-        return OUT, "no_solution"  # every solution of the cell has escaped
+        return out("no_solution")  # every solution of the cell has escaped
     if not high < 0.0:
         undecided.append("the escape bound")
     for code in codes:
         low, high = margin_bounds(robot, code, limits, cert.box, z_b)
         if low > 0.0:
-            return OUT, names[code]
+            return out(names[code])
         if not high < 0.0:
             undecided.append(names[code])
     if custom:

@@ -3,7 +3,13 @@ cells about its in poses, its interior poses and its out border poses, each
 tested by the Krawczyk test of krawczyk.py and classified by the bounds of
 bounds.py, bisected while undecided; then which certified in cells are one
 branch (steps certified across shared sides) and joined to the section's own
-solutions (anchors)."""
+solutions (anchors).
+
+For a redundant robot (n > 6) each cell certifies the member of the family on
+its own slice (krawczyk.py), and two cells' slices differ: a solution in the
+other's uniqueness box need not be the other's, so neither the steps nor the
+anchors say "one branch" there.  They are not tested (``branch_test`` says
+why; their counts and areas are None)."""
 
 from __future__ import annotations
 
@@ -184,7 +190,7 @@ def _anchors(robot: Robot, section, rotation, index: _LeafIndex, pose_certificat
     of y_k's Kantorovich certificate (scaled, infinity norm r0) lies inside the
     leaf's uniqueness box at p_k."""
     scales = Scales.of(robot)
-    col = np.tile([scales.force, scales.force, scales.length], N_CABLES)
+    col = np.tile([scales.force, scales.force, scales.length], robot.n_cables)
     found = set()
     for k in range(len(section.x)):
         if not (section.inside[k] and section.own_solution[k]):
@@ -430,12 +436,12 @@ class CellSummary(Summary):
     certified_area: float
     undecided_area: float
     certified_out_area: float
-    largest_component_area: float
-    anchored_area: float
-    components: int
-    anchors: int
-    steps: int
-    steps_certified: int
+    largest_component_area: float | None
+    anchored_area: float | None
+    components: int | None
+    anchors: int | None
+    steps: int | None
+    steps_certified: int | None
     cells: int
     cells_in: int
     cells_out: int
@@ -449,6 +455,9 @@ class CellSummary(Summary):
     #: Per bisection depth: {depth, half_width [m], tested, in, out, undecided}
     #: (the leaves of that depth by status).
     levels: tuple = ()
+    #: Why the one-branch test (steps, components, anchors) was not run, ""
+    #: when it was: a robot of more than six cables (module docstring).
+    branch_test: str = ""
 
 
 @dataclass(frozen=True)
@@ -557,29 +566,39 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
                  deadline)
     leaves, done, per_depth, why = _run(task, cells[::-1], workers, progress, cancel, budget)
 
-    index = _LeafIndex(leaves, section.start, section.alpha, depth)
-    component, steps, certified_steps = _components(leaves, index.adjacent_pairs())
-    anchors = _anchors(robot, section, rotation, index, pose_certificates)
-    anchored = {component[n] for n in anchors}
-
     def area(selected):
         return float(sum((2 * leaves[n].half_width) ** 2 for n in selected))
 
-    sizes: dict[int, float] = {}
-    for n, root in component.items():
-        sizes[root] = sizes.get(root, 0.0) + (2 * leaves[n].half_width) ** 2
+    cells_in: list | dict = [n for n, leaf in enumerate(leaves) if leaf.status == IN]
+    branch: dict = {"largest_component_area": None, "anchored_area": None, "components": None, "anchors": None,
+                    "steps": None, "steps_certified": None, "branch_test": BRANCH_UNTESTED}
+    if robot.n_cables == N_CABLES:
+        index = _LeafIndex(leaves, section.start, section.alpha, depth)
+        component, steps, certified_steps = _components(leaves, index.adjacent_pairs())
+        anchors = _anchors(robot, section, rotation, index, pose_certificates)
+        anchored = {component[n] for n in anchors}
+        cells_in = component  # the in leaves, in the order their areas were always summed
+        sizes: dict[int, float] = {}
+        for n, root in component.items():
+            sizes[root] = sizes.get(root, 0.0) + (2 * leaves[n].half_width) ** 2
+        branch = {"largest_component_area": max(sizes.values(), default=0.0),
+                  "anchored_area": area(n for n, root in component.items() if root in anchored),
+                  "components": len(sizes), "anchors": len(anchors), "steps": steps,
+                  "steps_certified": certified_steps, "branch_test": ""}
     summary = CellSummary(
-        certified_area=area(component),
+        certified_area=area(cells_in),
         undecided_area=area(n for n, leaf in enumerate(leaves) if leaf.status == UNDECIDED),
         certified_out_area=area(n for n, leaf in enumerate(leaves) if leaf.status == OUT),
-        largest_component_area=max(sizes.values(), default=0.0),
-        anchored_area=area(n for n, root in component.items() if root in anchored),
-        components=len(sizes), anchors=len(anchors), steps=steps, steps_certified=certified_steps,
-        cells=len(leaves), cells_in=len(component), cells_out=sum(leaf.status == OUT for leaf in leaves),
+        cells=len(leaves), cells_in=len(cells_in), cells_out=sum(leaf.status == OUT for leaf in leaves),
         cells_undecided=sum(leaf.status == UNDECIDED for leaf in leaves), cells_tested=done, depth=int(depth),
         interior_poses=interior, truncated=bool(why), truncated_reason=why, seconds=time.perf_counter() - t0,
-        levels=_levels(leaves, per_depth, section.alpha))
+        levels=_levels(leaves, per_depth, section.alpha), **branch)
     return SectionCells(leaves, summary)
+
+
+#: Why a redundant robot's cells have no one-branch test (module docstring).
+BRANCH_UNTESTED = ("not tested for more than six cables: each cell certifies the member of the tension "
+                   "distribution on its own slice, and two cells' slices differ (docs/method.md, section 11)")
 
 
 #: Cells are bisected by default down to this side [m] (the default depth; at

@@ -5,9 +5,9 @@ A cell is the square of half-width h about a pose p0 = (x0, y0) at the section's
 altitude and orientation; xi = p - p0 ranges over Xi = [-h, h]^2.  From the IK
 solution u0 at p0 (scaled unknowns u = (fx / F, fz / F, L0 / L) per cable, the
 scaled equations G of certify.py) and the branch's tangent S = -J0^-1 G_p (a
-float 18 x 2 matrix, any value is valid), the solution at p is sought as
+float 3n x 2 matrix, any value is valid), the solution at p is sought as
 
-    u(p) = u0 + S xi + v,   v in V = [-r, r]  (18 radii).
+    u(p) = u0 + S xi + v,   v in V = [-r, r]  (3n radii).
 
 With Phi(v, xi) = G(u0 + S xi + v, p0 + xi) and a float approximate inverse A of
 J0 = G_u(u0, p0), the Krawczyk operator is
@@ -28,6 +28,15 @@ form).  The two enclosures keep the signs that make the test tight:
   (closure Hessians times S_a, the wrench rows' derivative in p_a) and Q_V the
   closure Hessians times V, all over the cell's box.
 
+A redundant robot (n > 6 cables) has 2n + 6 equations in 3n unknowns: n - 6
+rows N^T (u - u0 - S xi) = 0 (N an orthonormal basis of the null space of the
+scaled Jacobian at the centre, poses.family_basis; S then has N^T S = 0) fix
+a member of the family at every pose of the cell.  They are linear in v, zero
+in Phi(0, Xi), and leave every second derivative unchanged, so the test is the
+six-cable one on a square system: a certified cell has, at every pose, a true
+solution of the 2n + 6 equations (unique on its slice), which is what "in"
+needs.
+
 The radii start at twice the bound of |A Phi(0, Xi)| and are inflated by 1.5 up
 to :data:`ITERATIONS` times (a trial whose |K| / r passes :data:`HOPELESS` ends
 the test).  The closure's Hessians and third derivatives over a box are the
@@ -45,9 +54,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics.ik import Scales
-from ..model.robot import N_CABLES, Robot
+from ..model.robot import Robot
 from .balls import Geometry, down, lever_map, meet, up
 from .formulas import closure_functions, closure_meets
+from .poses import family_basis
 
 #: Krawczyk iterations (radius inflations) per cell: on MARIONET-CRANE every
 #: success came at the first or second (150 random poses, 3 half-widths).
@@ -68,7 +78,7 @@ UNIQUE = 2.0
 class CellCertificate:
     """The Krawczyk test of one cell.  ``certified``: every pose p of the cell has
     exactly one solution u = u0 + S (p - p0) + v with |v| <= ``radius``
-    (componentwise, scaled unknowns); ``box`` = (lower, upper) (6, 3) physical
+    (componentwise, scaled unknowns); ``box`` = (lower, upper) (n, 3) physical
     bounds (fx, fz [N], L0 [m]) of every such solution over the cell;
     ``contraction`` = max |K| / r (< 1 when certified)."""
 
@@ -80,9 +90,9 @@ class CellCertificate:
     radius: np.ndarray
     box: tuple[np.ndarray, np.ndarray] | None
     contraction: float
-    #: |v| bounds (18,) of the solution (the Krawczyk image, inside ``radius``).
+    #: |v| bounds (3n,) of the solution (the Krawczyk image, inside ``radius``).
     enclosure: np.ndarray | None = None
-    #: Radii (18,) within which the solution is unique (``radius`` or wider).
+    #: Radii (3n,) within which the solution is unique (``radius`` or wider).
     unique_radius: np.ndarray | None = None
     #: Krawczyk iterations (trial radii) used.
     iterations: int = 0
@@ -139,14 +149,16 @@ class _CellTest:
         self.row = (self.f_s, self.f_s, self.f_s, m_s, m_s, m_s)
         self.w, self.ea = arb(robot.cable_weight), arb(robot.stiffness)
         self.robot = robot
+        self.n = n = robot.n_cables
+        self.m = 3 * n  # unknowns, and rows: 2n closures, 6 equilibrium, n - 6 fixing the family (n > 6)
         self.position = np.asarray(position, dtype=float)
         lever = (np.asarray(rotation, dtype=float) @ robot.attachments.T).T
-        self.maps = [lever_map(lever[i]) for i in range(N_CABLES)]
+        self.maps = [lever_map(lever[i]) for i in range(n)]
         self.z_b = [arb(float(self.position[2])) + arb(float(lever[i, 2])) - arb(float(robot.winches[i, 2]))
-                    for i in range(N_CABLES)]
+                    for i in range(n)]
         # fz columns of the wrench: (0, 0, -1, -ry, rx, 0), constant
         self.fz_col = [[arb(v) for v in (0.0, 0.0, -1.0, -float(lever[i, 1]), float(lever[i, 0]), 0.0)]
-                       for i in range(N_CABLES)]
+                       for i in range(n)]
         self.y0 = np.asarray(y0, dtype=float)
         self.u0 = (self.y0 / np.array([scales.force, scales.force, scales.length])).ravel()
         self.hw = float(half_width)
@@ -158,21 +170,23 @@ class _CellTest:
 
     def failed(self, contraction=math.inf, tangent=None, iterations=0) -> CellCertificate:
         scale = math.nan if tangent is None else self.slack_scale
-        tangent = np.zeros((18, 2)) if tangent is None else tangent
+        tangent = np.zeros((self.m, 2)) if tangent is None else tangent
         return CellCertificate((float(self.position[0]), float(self.position[1])), self.hw, False, self.u0, tangent,
-                               np.full(18, np.nan), None, contraction, iterations=iterations, slack_scale=scale)
+                               np.full(self.m, np.nan), None, contraction, iterations=iterations, slack_scale=scale)
 
     def centre_system(self):
         """G(u0, p0), J0 = G_u(u0, p0) and G_p(u0, p0), scaled, as arb_mat: the
         closure rows' G_p is -d rho / dp = -u, the wrench rows' (d fx column /
-        dp) fx."""
+        dp) fx.  A redundant robot's n - 6 last rows fix the family's member:
+        N^T (u - u0 - S xi) = 0 (N: poses.family_basis of the first 2n + 6
+        rows), zero at u0 and constant in u, so their G and G_p rows are 0."""
         from flint import arb, arb_mat
 
-        at, y0, l_s, f_s, col, row = self.at, self.y0, self.l_s, self.f_s, self.col, self.row
-        g0 = arb_mat(18, 1)
-        j0 = arb_mat(18, 18)
+        at, y0, l_s, f_s, col, row, n, m = self.at, self.y0, self.l_s, self.f_s, self.col, self.row, self.n, self.m
+        g0 = arb_mat(m, 1)
+        j0 = arb_mat(m, m)
         m0 = at.fx_column(self.maps, at.u)
-        for i in range(N_CABLES):
+        for i in range(n):
             b = [arb(float(v)) for v in y0[i]]
             x, z = self.values(*b, self.w, self.ea)
             g0[2 * i, 0] = (x - at.rho[i]) / l_s
@@ -183,18 +197,23 @@ class _CellTest:
                     j0[2 * i + r, 3 * i + j] = grad[r][j] * col[j] / l_s
         for k in range(6):
             total = arb(-self.robot.platform_weight) if k == 2 else arb(0)
-            for i in range(N_CABLES):
+            for i in range(n):
                 total += m0[k][i] * arb(float(y0[i, 0])) + self.fz_col[i][k] * arb(float(y0[i, 1]))
-                j0[12 + k, 3 * i] = m0[k][i] * f_s / row[k]
-                j0[12 + k, 3 * i + 1] = self.fz_col[i][k] * f_s / row[k]
-            g0[12 + k, 0] = total / row[k]
-        g_p = arb_mat(18, 2)
+                j0[2 * n + k, 3 * i] = m0[k][i] * f_s / row[k]
+                j0[2 * n + k, 3 * i + 1] = self.fz_col[i][k] * f_s / row[k]
+            g0[2 * n + k, 0] = total / row[k]
+        if n > 6:
+            basis = family_basis(np.array([[float(j0[r, c].mid()) for c in range(m)] for r in range(2 * n + 6)]))
+            for r in range(n - 6):
+                for c in range(m):
+                    j0[2 * n + 6 + r, c] = arb(float(basis[c, r]))
+        g_p = arb_mat(m, 2)
         for a in range(2):
-            m_a = at.fx_column(self.maps, [[at.du[i][0][a], at.du[i][1][a]] for i in range(N_CABLES)])
-            for i in range(N_CABLES):
+            m_a = at.fx_column(self.maps, [[at.du[i][0][a], at.du[i][1][a]] for i in range(n)])
+            for i in range(n):
                 g_p[2 * i, a] = -at.u[i][a] / l_s
             for k in range(6):
-                g_p[12 + k, a] = sum((m_a[k][i] * arb(float(y0[i, 0])) for i in range(N_CABLES)), arb(0)) / row[k]
+                g_p[2 * n + k, a] = sum((m_a[k][i] * arb(float(y0[i, 0])) for i in range(n)), arb(0)) / row[k]
         return g0, j0, g_p
 
     def box_of(self, radius):
@@ -203,7 +222,7 @@ class _CellTest:
 
         s, xi = self.s, self.xi
         return [arb(float(self.u0[m])) + s[m][0] * xi[0] + s[m][1] * xi[1] + arb(0, float(radius[m]))
-                for m in range(18)]
+                for m in range(self.m)]
 
     def hessians_over(self, radius, wider=None):
         """Scaled closure Hessians per cable over the box of ``radius``, with
@@ -216,7 +235,7 @@ class _CellTest:
         box = self.box_of(radius)
         outer_box = box if wider is None else self.box_of(wider)
         out = []
-        for i in range(N_CABLES):
+        for i in range(self.n):
             phys = [box[3 * i + j] * col[j] for j in range(3)]
             outer = [outer_box[3 * i + j] * col[j] for j in range(3)]
             if outer[0].lower() <= 0 or outer[2].lower() <= 0:
@@ -250,12 +269,13 @@ class _CellTest:
         from flint import arb, arb_mat
 
         cell, s, maps, l_s, f_s, a, hw = self.cell, self.s, self.maps, self.l_s, self.f_s, self.a, self.hw
-        box0 = self.box_of(np.zeros(18))
+        n = self.n
+        box0 = self.box_of(np.zeros(self.m))
         second = {}
         for p_a, p_b in ((0, 0), (0, 1), (1, 1)):
-            v = arb_mat(18, 1)
-            m_ab = cell.fx_column(maps, [[cell.ddu[i][0][p_a][p_b], cell.ddu[i][1][p_a][p_b]] for i in range(N_CABLES)])
-            for i in range(N_CABLES):
+            v = arb_mat(self.m, 1)  # (a redundant robot's rows fixing the member are linear: 0)
+            m_ab = cell.fx_column(maps, [[cell.ddu[i][0][p_a][p_b], cell.ddu[i][1][p_a][p_b]] for i in range(n)])
+            for i in range(n):
                 for r in range(2):
                     total = arb(0)
                     for j in range(3):
@@ -266,15 +286,15 @@ class _CellTest:
                     v[2 * i + r, 0] = total
             for k in range(6):
                 total = arb(0)
-                for i in range(N_CABLES):
+                for i in range(n):
                     total += (m_ab[k][i] * box0[3 * i]
                               + self.m_cell[p_a][k][i] * s[3 * i][p_b] + self.m_cell[p_b][k][i] * s[3 * i][p_a]) * f_s
-                v[12 + k, 0] = total / self.row[k]
+                v[2 * n + k, 0] = total / self.row[k]
             second[(p_a, p_b)] = a * v
         square = arb(0).union(arb(hw) ** 2)
         cross = arb(0, 1) * arb(hw) ** 2
         a_d, residual = a * d, a * g0
-        for m in range(18):
+        for m in range(self.m):
             # xi_x^2 and xi_y^2 vary independently: each term is enclosed on its own
             # (their sum times [0, h^2] would miss values when the two differ in sign).
             residual[m, 0] += (a_d[m, 0] * self.xi[0] + a_d[m, 1] * self.xi[1] + second[(0, 0)][m, 0] * square / 2
@@ -290,17 +310,17 @@ class _CellTest:
         h = self.hessians_over(envelope, wider)
         if h is None:
             return None, None
-        s = self.s
-        along = [arb_mat(18, 18), arb_mat(18, 18)]
-        for i in range(N_CABLES):
+        s, n = self.s, self.n
+        along = [arb_mat(self.m, self.m), arb_mat(self.m, self.m)]
+        for i in range(n):
             for r in range(2):
                 for j in range(3):
                     for c in range(2):
                         along[c][2 * i + r, 3 * i + j] = sum((h[i][r][j][k] * s[3 * i + k][c] for k in range(3)), arb(0))
         for c in range(2):
             for k in range(6):
-                for i in range(N_CABLES):
-                    along[c][12 + k, 3 * i] = self.m_cell[c][k][i] * self.f_s / self.row[k]
+                for i in range(n):
+                    along[c][2 * n + k, 3 * i] = self.m_cell[c][k][i] * self.f_s / self.row[k]
         return self.c0 - (self.a * along[0]) * self.xi[0] - (self.a * along[1]) * self.xi[1], h
 
     def contraction_over(self, base, h, radius):
@@ -308,9 +328,9 @@ class _CellTest:
         envelope whose Hessians ``h`` are)."""
         from flint import arb, arb_mat
 
-        q_v = arb_mat(18, 18)
+        q_v = arb_mat(self.m, self.m)
         spread = [arb(0, float(r)) for r in radius]
-        for i in range(N_CABLES):
+        for i in range(self.n):
             for r in range(2):
                 for j in range(3):
                     q_v[2 * i + r, 3 * i + j] = sum((h[i][r][j][k] * spread[3 * i + k] for k in range(3)), arb(0))
@@ -324,32 +344,36 @@ class _CellTest:
         if any(r.lower() <= 0 for r in self.cell.rho):
             return self.failed()
         g0, j0, g_p = self.centre_system()
-        j0_f = np.array([[float(j0[r, c].mid()) for c in range(18)] for r in range(18)])
+        m = self.m
+        j0_f = np.array([[float(j0[r, c].mid()) for c in range(m)] for r in range(m)])
         try:
             a_f = np.linalg.inv(j0_f)
         except np.linalg.LinAlgError:
             return self.failed()
-        self.tangent = -a_f @ np.array([[float(g_p[r, c].mid()) for c in range(2)] for r in range(18)])
+        self.tangent = -a_f @ np.array([[float(g_p[r, c].mid()) for c in range(2)] for r in range(m)])
         if not (np.all(np.isfinite(a_f)) and np.all(np.isfinite(self.tangent))):
             return self.failed()
         rate = np.abs(self.tangent[0::3]).sum(axis=1) * float(self.f_s.mid())  # |grad fx| [N/m] per cable
         self.slack_scale = float(np.min(self.y0[:, 0] / np.maximum(rate, 1e-300)))
         self.a = arb_mat(a_f.tolist())
-        self.s = [[arb(float(self.tangent[m, c])) for c in range(2)] for m in range(18)]
+        self.s = [[arb(float(self.tangent[k, c])) for c in range(2)] for k in range(m)]
         d = j0 * arb_mat(self.tangent.tolist()) + g_p
+        for r in range(2 * self.n + 6, m):  # N^T (u - u0 - S xi) = N^T v: no term in xi
+            for c in range(2):
+                d[r, c] = 0
         self.at_centres = [self.hessians(*[arb(float(v)) for v in self.y0[i]], self.w, self.ea)
-                           for i in range(N_CABLES)]
-        h0 = self.hessians_over(np.zeros(18))
+                           for i in range(self.n)]
+        h0 = self.hessians_over(np.zeros(m))
         if h0 is None:
             return self.failed(tangent=self.tangent)
         cell, maps = self.cell, self.maps
-        self.m_cell = [cell.fx_column(maps, [[cell.du[i][0][c], cell.du[i][1][c]] for i in range(N_CABLES)])
+        self.m_cell = [cell.fx_column(maps, [[cell.du[i][0][c], cell.du[i][1][c]] for i in range(self.n)])
                        for c in range(2)]
         self.residual_k = self.residual(h0, d, g0)
-        self.size = np.array([up(abs(self.residual_k[m, 0])) for m in range(18)])
+        self.size = np.array([up(abs(self.residual_k[k, 0])) for k in range(m)])
         if not np.all(np.isfinite(self.size)):
             return self.failed(tangent=self.tangent)
-        identity = arb_mat(18, 18, [1 if r == c else 0 for r in range(18) for c in range(18)])
+        identity = arb_mat(m, m, [1 if r == c else 0 for r in range(m) for c in range(m)])
         self.c0 = identity - self.a * j0
         return None
 
@@ -363,12 +387,12 @@ class _CellTest:
         wide_base, wide_h = self.contraction_parts(wide, wide)
         if wide_h is not None:
             whole, _ = self.contraction_over(wide_base, wide_h, wide)
-            magnitude = np.array([[up(abs(whole[r, c])) for c in range(18)] for r in range(18)])
+            magnitude = np.array([[up(abs(whole[r, c])) for c in range(self.m)] for r in range(self.m)])
             if np.all(magnitude @ wide < wide):
                 unique = wide
         box = self.box_of(radius)
-        lower = np.array([down(b * self.col[m % 3]) for m, b in enumerate(box)]).reshape(6, 3)
-        upper = np.array([up(b * self.col[m % 3]) for m, b in enumerate(box)]).reshape(6, 3)
+        lower = np.array([down(b * self.col[m % 3]) for m, b in enumerate(box)]).reshape(self.n, 3)
+        upper = np.array([up(b * self.col[m % 3]) for m, b in enumerate(box)]).reshape(self.n, 3)
         return CellCertificate((float(self.position[0]), float(self.position[1])), self.hw, True, self.u0,
                                self.tangent, radius, (lower, upper), contraction, size, unique, iterations,
                                self.slack_scale)
@@ -391,7 +415,7 @@ class _CellTest:
                 break
             contract, spread = self.contraction_over(base, h, radius)
             k_op = contract * arb_mat([[v] for v in spread]) - self.residual_k
-            size = np.array([up(abs(k_op[m, 0])) for m in range(18)])
+            size = np.array([up(abs(k_op[m, 0])) for m in range(self.m)])
             if not np.all(np.isfinite(size)):
                 break
             contraction = float(np.max(size / radius))
@@ -406,5 +430,7 @@ class _CellTest:
 def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: float) -> CellCertificate:
     """The parametric Krawczyk test (module docstring) of the square cell of
     ``half_width`` [m] about ``position`` (x, y, z) [m], with the platform's
-    ``rotation`` (3 x 3), from the IK solution ``y0`` (6, 3) at its centre."""
+    ``rotation`` (3 x 3), from the IK solution ``y0`` (n, 3) at its centre (6 to
+    12 cables; for n > 6 the member of the family is fixed by n - 6 rows, as
+    _CellTest.centre_system says)."""
     return _CellTest(robot, position, rotation, y0, half_width).run()

@@ -49,9 +49,9 @@ class SectionRun:
 def cells_unavailable(robot: Robot, request: SectionRequest) -> str:
     """Why the certified cells cannot be computed for this robot and request
     ("" when they can)."""
-    if robot.n_cables != 6:
+    if robot.n_cables < 6:
         return (f"the certified cells are not available yet for {robot.n_cables} cables ({robot.name}): the "
-                "cells' Krawczyk test covers six-cable robots")
+                "cells' Krawczyk test covers robots of 6 to 12 cables")
     for name in ("interference", "stability"):
         if any(getattr(c, "name", c) == name for c in request.conditions):
             return f"the certified cells have no enclosure of the {name} condition's margin yet"

@@ -3,7 +3,7 @@
 Each claim is checked against an independent solve: from a reported solution
 moved off the family, a numpy Newton on the same slice (scipy's null space of
 the scaled Jacobian) finds the true solution, and it lies within the
-certificate's r0.  The cells of n != 6 are refused with the reason."""
+certificate's r0.  A crane's cells are refused with the reason."""
 
 from __future__ import annotations
 
@@ -83,9 +83,7 @@ def test_the_certified_radius_holds_the_true_solution_of_the_slice(cogiro, certi
     assert checked == 5
 
 
-def test_the_cells_of_other_counts_are_refused_with_the_reason(cogiro):
-    with pytest.raises(InputError, match="certify_depth: the certified cells are not available yet for 8 cables"):
-        run_section(cogiro, REQUEST, certify=True, cells=True)
+def test_the_cells_of_a_crane_are_refused_with_the_reason():
     crane = load_robot(share_file("config", "marionet_crane_4.yaml"))
     with pytest.raises(InputError, match="certify_depth: the certified cells are not available yet for 4 cables"):
         run_section(crane, SectionRequest(altitude=2.0, alpha=0.2, start=(3.0, 8.0)), certify=True, cells=True)

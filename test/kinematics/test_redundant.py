@@ -288,17 +288,3 @@ def test_the_reported_rest_lengths_move_continuously_along_a_path(cogiro):
             jumps.append(np.abs(sol.rest_length - previous[:, 2]).max())
         previous = sol.unknowns
     assert max(jumps) < 0.01
-
-
-def test_certified_cells_are_refused_for_eight_cables_before_any_work(cogiro):
-    """The cells' Krawczyk test is a six-cable one (the poses' certificates are
-    not: test_certify_redundant.py): cells on an 8-cable robot are an input
-    error naming certify_depth and the count, raised before the section runs."""
-    from cdpr_workspace.errors import InputError
-    from cdpr_workspace.report.pipeline import run_section
-
-    calls = []
-    request = SectionRequest(altitude=Z, alpha=0.1, start=(7.5, 5.5))
-    with pytest.raises(InputError, match="certify_depth: the certified cells are not available yet for 8 cables"):
-        run_section(cogiro, request, certify=True, cells=True, progress=lambda *a: calls.append(a))
-    assert calls == []  # refused before the section started

@@ -95,6 +95,12 @@ def test_the_node_certifies_the_border_poses_of_an_eight_cable_section(running, 
     assert response.poses_certifiable == core.summary.in_poses > 50
     assert response.poses_certified == core.summary.in_poses_certified > 0.9 * core.summary.in_poses
     assert list(response.border.certified) == [c is not None and c.certified for c in core.poses]
+    cells = running.call(ComputeCrossSection, "compute_cross_section",
+                         ComputeCrossSection.Request(alpha=1.0, conditions=["tension"], certify=True,
+                                                     certify_cells=True, certify_depth=0), timeout=120.0)
+    assert cells.success, cells.message
+    assert cells.cells_tested > 100 and cells.certified_out_area == 0.0 and cells.steps == cells.steps_certified == 0
+    assert "one branch is not tested for more than six cables" in cells.message
 
 
 def test_stream_setpoints_name_eight_cables(running, cogiro):
@@ -185,8 +191,9 @@ def test_a_crane_node_section_carries_each_poses_orientation(crane_node, crane):
                                 ComputeCrossSection.Request(alpha=0.2, conditions=["tension", "ground"], certify=True),
                                 timeout=120.0)
     assert certified.success, certified.message
-    core = run_section(crane, SectionRequest(altitude=2.0, alpha=0.2, start=(3.0, 8.0), conditions=("tension", "ground"),
-                                             rotation=rpy_to_matrix((0.0, 0.0, YAW))), certify=True).certificates
+    request = SectionRequest(altitude=2.0, alpha=0.2, start=(3.0, 8.0), conditions=("tension", "ground"),
+                             rotation=rpy_to_matrix((0.0, 0.0, YAW)))
+    core = run_section(crane, request, certify=True).certificates
     assert certified.poses_certifiable == core.summary.in_poses > 50
     assert certified.poses_certified == core.summary.in_poses_certified == core.summary.in_poses
     assert list(certified.border.certified) == [c is not None and c.certified for c in core.poses]

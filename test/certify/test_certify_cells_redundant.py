@@ -1,0 +1,130 @@
+"""Certified cells of a redundant robot (n > 6 cables, certify/krawczyk.py): the
+parametric Krawczyk test on the square system of the 2n + 6 equations and n - 6
+rows fixing the member of the tension distribution over the cell.  Checked
+against independent evidence: the slice's solution at sampled poses (MINPACK on
+the numpy residual, the slice from scipy's null_space), and, in the weightless
+limit, the rigid workspace's linear program (scipy's linprog) at poses drawn in
+certified in cells.  No cell of a redundant robot is certified out, and its
+one-branch test says it is not run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+from scipy.linalg import null_space
+from scipy.optimize import linprog, root
+
+from cdpr_workspace import solve_ik
+from cdpr_workspace.certify.bounds import IN, OUT, classify
+from cdpr_workspace.certify.cells import BRANCH_UNTESTED, certify_section_cells
+from cdpr_workspace.certify.krawczyk import certify_cell
+from cdpr_workspace.kinematics import ik
+from cdpr_workspace.model.conditions import MARGIN_CODES, Limits, limits_vector
+from cdpr_workspace.model.robot import robot_from_dict, share_file
+from cdpr_workspace.section.border import SectionRequest, cross_section
+
+Z = 2.5
+T_MAX = 2000.0  # N: about twice the platform's weight, so that the tension limit binds inside the frame
+
+
+def _cogiro(**cable):
+    data = yaml.safe_load(share_file("config", "cogiro_8.yaml").read_text())
+    data["cable"].update(cable)
+    return robot_from_dict(data, source="cogiro_8.yaml")
+
+
+@pytest.fixture(scope="module")
+def cogiro():
+    return _cogiro()
+
+
+def _scaled(robot, position, u, col):
+    """(G(u), J(u)) of the 2n + 6 equations in scaled unknowns, numpy."""
+    s = ik.Scales.of(robot)
+    y = (u * col).reshape(1, robot.n_cables, 3)
+    geometry = ik.pose_geometry(robot, [position], np.eye(3))
+    closure, eq = ik.residual(robot, geometry, y)
+    rows = np.r_[np.full(2 * robot.n_cables, s.length), np.full(3, s.force), np.full(3, s.moment)]
+    return np.r_[closure[0].ravel(), eq[0]] / rows, ik.jacobian(robot, geometry, y)[0] * col[None, :] / rows[:, None]
+
+
+@pytest.mark.parametrize("centre, half_width", [((7.5, 5.5), 0.02), ((3.0, 2.5), 0.01)])
+def test_a_certified_cell_encloses_its_slices_solution_at_sampled_poses(cogiro, centre, half_width):
+    p0 = np.array([*centre, Z])
+    (solution,) = solve_ik(cogiro, p0)
+    c = certify_cell(cogiro, p0, np.eye(3), solution.unknowns, half_width)
+    assert c.certified and np.all(c.enclosure < c.radius)
+    s = ik.Scales.of(cogiro)
+    col = np.tile([s.force, s.force, s.length], cogiro.n_cables)
+    basis = null_space(_scaled(cogiro, p0, c.u0, col)[1])  # the slice's directions, computed apart
+    assert basis.shape == (24, 2) and np.abs(basis.T @ c.tangent).max() < 1e-10  # the tangent runs in the slice
+    rng = np.random.default_rng(5)
+    offsets = np.r_[rng.uniform(-half_width, half_width, (12, 2)), half_width * np.array([[1, 1], [-1, 1], [1, -1]])]
+    worst = 0.0
+    for xi in offsets:
+        p = p0 + np.r_[xi, 0.0]
+        guess = c.u0 + c.tangent @ xi
+
+        def slice_equations(u):
+            return np.r_[_scaled(cogiro, p, u, col)[0], basis.T @ (u - guess)]
+
+        found = root(slice_equations, guess, method="hybr", options={"xtol": 1e-14})
+        assert np.abs(slice_equations(found.x)).max() < 1e-11
+        worst = max(worst, float(np.max(np.abs(found.x - guess) / c.enclosure)))
+        y = (found.x * col).reshape(-1, 3)
+        assert np.all(y >= c.box[0]) and np.all(y <= c.box[1])
+    assert 1e-3 < worst <= 1.0  # inside the enclosure, which is not vacuous
+
+
+def _rigid_feasible(robot, position, limit):
+    """Some tensions in [0, limit] of straight cables hold the platform there."""
+    b = np.asarray(position) + robot.attachments
+    u = robot.winches - b
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    wrench = np.vstack([u.T, np.cross(robot.attachments, u).T])
+    weight = np.array([0.0, 0.0, robot.platform_weight, 0.0, 0.0, 0.0])
+    lp = linprog(np.zeros(robot.n_cables), A_eq=wrench, b_eq=weight, bounds=[(0.0, limit)] * robot.n_cables,
+                 method="highs")
+    return lp.status == 0
+
+
+def test_in_cells_of_the_weightless_limit_lie_in_the_linear_programs_workspace():
+    """Cables 10^4 times lighter, tensions up to T_MAX: a 1.25 m grid of cells
+    (half-width 2 cm) over the frame; every pose drawn in a certified in cell is
+    wrench-feasible for straight cables (tensions within T_MAX up to the
+    catenary's 1e-3), and some cells are not in (the limit binds)."""
+    robot = _cogiro(linear_density=0.079e-4, max_tension=T_MAX)
+    limits = limits_vector(robot, Limits())
+    z_b = Z + robot.attachments[:, 2] - robot.winches[:, 2]
+    rng = np.random.default_rng(13)
+    statuses = []
+    for x in np.arange(0.75, 15.0, 1.25):
+        for y in np.arange(0.75, 11.0, 1.25):
+            solutions = solve_ik(robot, (x, y, Z))
+            if not solutions:
+                statuses.append("no solution")
+                continue
+            c = certify_cell(robot, (x, y, Z), np.eye(3), solutions[0].unknowns, 0.02)
+            status = classify(robot, (MARGIN_CODES["tension"],), False, limits, c, z_b, np.eye(3))[0] \
+                if c.certified else "failed"
+            statuses.append(status)
+            assert status != OUT
+            if status == IN:
+                for xi in rng.uniform(-0.02, 0.02, (3, 2)):
+                    assert _rigid_feasible(robot, (x + xi[0], y + xi[1], Z), T_MAX * (1 + 1e-3)), (x, y, xi)
+    assert statuses.count(IN) >= 30 and len(statuses) - statuses.count(IN) >= 10, statuses
+
+
+def test_an_8_cable_sections_cells_are_in_or_undecided_and_untested_for_one_branch(cogiro):
+    """A coarse section of a 3 m square about the frame's middle (50 cm, cells
+    down to 12.5 cm): cells certified in (12.25 m^2 measured), none out (a
+    member violating a limit does not make a pose out), and the one-branch
+    counts absent with the reason."""
+    section = cross_section(cogiro, SectionRequest(altitude=Z, alpha=0.5, start=(7.5, 5.5), conditions=("tension",),
+                                                   region=(6.0, 9.0, 4.0, 7.0)))
+    cells = certify_section_cells(cogiro, section, depth=1)
+    s = cells.summary
+    assert s.certified_area > 5.0 and s.cells_out == 0 and s.certified_out_area == 0.0
+    assert s.steps is None and s.steps_certified is None and s.anchors is None and s.branch_test == BRANCH_UNTESTED
+    assert {leaf.status for leaf in cells.leaves} <= {IN, "undecided"}
