@@ -26,20 +26,20 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
     conditions.limits_vector.  (-inf, -inf) for a condition that is off."""
     from flint import arb
 
-    w = arb(robot.cable_weight)
-    ea = arb(robot.stiffness)
+    w = [arb(float(v)) for v in robot.cable_weights]  # per cable
+    ea = [arb(float(v)) for v in robot.stiffnesses]
     lo, hi = box
     fx = [interval(lo[i, 0], hi[i, 0]) for i in range(robot.n_cables)]
     fz = [interval(lo[i, 1], hi[i, 1]) for i in range(robot.n_cables)]
     l0 = [interval(lo[i, 2], hi[i, 2]) for i in range(robot.n_cables)]
 
     def tensions(i):  # tensions at the winch and at the platform
-        return ((fx[i] ** 2 + (fz[i] - w * l0[i]) ** 2).sqrt(), (fx[i] ** 2 + fz[i] ** 2).sqrt())
+        return ((fx[i] ** 2 + (fz[i] - w[i] * l0[i]) ** 2).sqrt(), (fx[i] ** 2 + fz[i] ** 2).sqrt())
 
     def sags(i):
         """Whether some solution of the box has its zero of V(s) on the cable
         (0 <= fz <= w L0), and the box restricted to that range of fz."""
-        top = min(hi[i, 1], up(w * l0[i]))
+        top = min(hi[i, 1], up(w[i] * l0[i]))
         if top < max(lo[i, 1], 0.0):
             return None
         return interval(max(lo[i, 1], 0.0), top)
@@ -61,14 +61,14 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
         lowest = []
         for i in range(robot.n_cables):
             values = []
-            if lo[i, 1] < 0.0 or hi[i, 1] > down(w * l0[i]):  # some solution does not sag: an end is lowest
+            if lo[i, 1] < 0.0 or hi[i, 1] > down(w[i] * l0[i]):  # some solution does not sag: an end is lowest
                 values.append(arb(min(0.0, float(z_b[i]))))
             fz_sag = sags(i)
             if fz_sag is not None:
-                va = fz_sag - w * l0[i]
+                va = fz_sag - w[i] * l0[i]
                 ta = (fx[i] ** 2 + va ** 2).sqrt()
-                s = l0[i] - fz_sag / w
-                values.append((fz_sag * s + w * (s * s / 2 - l0[i] * s)) / ea - va * va / (w * (fx[i] + ta)))
+                s = l0[i] - fz_sag / w[i]
+                values.append((fz_sag * s + w[i] * (s * s / 2 - l0[i] * s)) / ea[i] - va * va / (w[i] * (fx[i] + ta)))
             low = hull(values)
             lowest.append((low[0] + float(robot.winches[i, 2]), low[1] + float(robot.winches[i, 2])))
         low = min_of(lowest)

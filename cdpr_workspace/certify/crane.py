@@ -85,7 +85,8 @@ def crane_system(robot: Robot, position, y0: np.ndarray):
     cables, rpy = y0[:n], y0[n]
     scales = Scales.of(robot)
     l_s, m_s, f_s = arb(scales.length), arb(scales.moment), arb(scales.force)
-    w, ea = arb(robot.cable_weight), arb(robot.stiffness)
+    w = [arb(float(v)) for v in robot.cable_weights]
+    ea = [arb(float(v)) for v in robot.stiffnesses]
     force_scales = unknown_scales(robot, y0)[0:3 * n:3]
     cols = [[arb(float(v)), arb(float(v)), l_s] for v in force_scales]
     rows = [f_s] * 3 + [m_s] * 3
@@ -97,10 +98,10 @@ def crane_system(robot: Robot, position, y0: np.ndarray):
     forces = [(arb(float(fx)), arb(float(fz))) for fx, fz, _ in cables]
     for i, (value, first, _) in enumerate(geo):
         fx, fz = forces[i]
-        x, z = values(fx, fz, arb(float(cables[i, 2])), w, ea)
+        x, z = values(fx, fz, arb(float(cables[i, 2])), w[i], ea[i])
         g[2 * i, 0] = (x - value[X_B]) / l_s
         g[2 * i + 1, 0] = (z - value[Z_B]) / l_s
-        grad = gradients(fx, fz, arb(float(cables[i, 2])), w, ea)
+        grad = gradients(fx, fz, arb(float(cables[i, 2])), w[i], ea[i])
         for r, chord in enumerate((X_B, Z_B)):
             for j in range(3):
                 jac[2 * i + r, 3 * i + j] = grad[r][j] * cols[i][j] / l_s
@@ -120,7 +121,7 @@ def crane_system(robot: Robot, position, y0: np.ndarray):
     def lipschitz(radius: float) -> float:
         blocks = []
         for i in range(n):
-            block = hessian_blocks(arb, hessians, cables[i:i + 1], cols[i], l_s, w, ea, radius)
+            block = hessian_blocks(arb, hessians, cables[i:i + 1], cols[i], l_s, w[i:i + 1], ea[i:i + 1], radius)
             if block is None:
                 return np.inf
             blocks += block

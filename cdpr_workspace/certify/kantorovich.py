@@ -85,7 +85,7 @@ def kantorovich(jac, g, lipschitz) -> Certificate:
 def hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius: float):
     """Per cable, the scaled second derivatives of its two closure rows (2 x 3 x 3
     balls) enclosed over the ball of ``radius`` (scaled unknowns, infinity norm)
-    about y0; None when the ball reaches fx <= 0 or L0 <= 0 or a derivative has
+    about y0 (``w``, ``ea``: the cables' weights and stiffnesses, balls); None when the ball reaches fx <= 0 or L0 <= 0 or a derivative has
     no finite enclosure there."""
     blocks = []
     for i in range(len(y0)):
@@ -96,7 +96,7 @@ def hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius: float):
                 return None
             balls.append(arb(float(y0[i, j]), half))
         try:
-            hess = hessians(*balls, w, ea)
+            hess = hessians(*balls, w[i], ea[i])
         except (ZeroDivisionError, ValueError):
             return None
         blocks.append([[[hess[r][j][k] * col[j] * col[k] / l_s for k in range(3)] for j in range(3)]

@@ -147,7 +147,8 @@ class _CellTest:
         self.f_s, self.l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
         self.col = (self.f_s, self.f_s, self.l_s)
         self.row = (self.f_s, self.f_s, self.f_s, m_s, m_s, m_s)
-        self.w, self.ea = arb(robot.cable_weight), arb(robot.stiffness)
+        self.w = [arb(float(v)) for v in robot.cable_weights]  # per cable
+        self.ea = [arb(float(v)) for v in robot.stiffnesses]
         self.robot = robot
         self.n = n = robot.n_cables
         self.m = 3 * n  # unknowns, and rows: 2n closures, 6 equilibrium, n - 6 fixing the family (n > 6)
@@ -188,10 +189,10 @@ class _CellTest:
         m0 = at.fx_column(self.maps, at.u)
         for i in range(n):
             b = [arb(float(v)) for v in y0[i]]
-            x, z = self.values(*b, self.w, self.ea)
+            x, z = self.values(*b, self.w[i], self.ea[i])
             g0[2 * i, 0] = (x - at.rho[i]) / l_s
             g0[2 * i + 1, 0] = (z - self.z_b[i]) / l_s
-            grad = self.gradients(*b, self.w, self.ea)
+            grad = self.gradients(*b, self.w[i], self.ea[i])
             for r in range(2):
                 for j in range(3):
                     j0[2 * i + r, 3 * i + j] = grad[r][j] * col[j] / l_s
@@ -231,11 +232,12 @@ class _CellTest:
         or an enclosure is not finite."""
         from flint import arb
 
-        col, s, w, ea = self.col, self.s, self.w, self.ea
+        col, s = self.col, self.s
         box = self.box_of(radius)
         outer_box = box if wider is None else self.box_of(wider)
         out = []
         for i in range(self.n):
+            w, ea = self.w[i], self.ea[i]
             phys = [box[3 * i + j] * col[j] for j in range(3)]
             outer = [outer_box[3 * i + j] * col[j] for j in range(3)]
             if outer[0].lower() <= 0 or outer[2].lower() <= 0:
@@ -361,7 +363,7 @@ class _CellTest:
         for r in range(2 * self.n + 6, m):  # N^T (u - u0 - S xi) = N^T v: no term in xi
             for c in range(2):
                 d[r, c] = 0
-        self.at_centres = [self.hessians(*[arb(float(v)) for v in self.y0[i]], self.w, self.ea)
+        self.at_centres = [self.hessians(*[arb(float(v)) for v in self.y0[i]], self.w[i], self.ea[i])
                            for i in range(self.n)]
         h0 = self.hessians_over(np.zeros(m))
         if h0 is None:

@@ -55,7 +55,7 @@ def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
         return certify_crane(robot, position, y0)
     y0, col, jac, g = _system(robot, position, rotation, y0)
     arb, _, _, hessians = closure_functions()
-    w, ea, l_s = arb(robot.cable_weight), arb(robot.stiffness), col[2]
+    w, ea, l_s = _cable_balls(robot) + (col[2],)
     return kantorovich(jac, g, lambda radius: _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius))
 
 
@@ -69,7 +69,7 @@ def _system(robot: Robot, position, rotation, y0: np.ndarray):
     m_fx, m_fz = (m[0] for m in wrench_columns(geometry))
     scales = Scales.of(robot)
     f_s, l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
-    w, ea = arb(robot.cable_weight), arb(robot.stiffness)
+    w, ea = _cable_balls(robot)
     col = [f_s, f_s, l_s]  # unknown scales
     y0 = np.asarray(y0, dtype=float)
 
@@ -79,10 +79,10 @@ def _system(robot: Robot, position, rotation, y0: np.ndarray):
     jac = arb_mat(3 * n, 3 * n)
     for i in range(n):
         fx, fz, l0 = (arb(float(v)) for v in y0[i])
-        x, z = values(fx, fz, l0, w, ea)
+        x, z = values(fx, fz, l0, w[i], ea[i])
         g[2 * i, 0] = (x - arb(float(geometry.x_b[0, i]))) / l_s
         g[2 * i + 1, 0] = (z - arb(float(geometry.z_b[0, i]))) / l_s
-        grad = gradients(fx, fz, l0, w, ea)
+        grad = gradients(fx, fz, l0, w[i], ea[i])
         for r in range(2):
             for j in range(3):
                 jac[2 * i + r, 3 * i + j] = grad[r][j] * col[j] / l_s
@@ -101,6 +101,13 @@ def _system(robot: Robot, position, rotation, y0: np.ndarray):
             for c in range(3 * n):
                 jac[2 * n + 6 + r, c] = arb(float(basis[c, r]))
     return y0, col, jac, g
+
+
+def _cable_balls(robot: Robot) -> tuple[list, list]:
+    """Each cable's weight per length [N/m] and stiffness EA [N], as balls."""
+    from flint import arb
+
+    return [arb(float(v)) for v in robot.cable_weights], [arb(float(v)) for v in robot.stiffnesses]
 
 
 def family_basis(jacobian: np.ndarray) -> np.ndarray:

@@ -81,10 +81,6 @@ def run_section(robot: Robot, request: SectionRequest, *, certify: bool = False,
     if cells and reason:
         raise InputError(f"certify_depth: {reason}; certify the border poses alone (certify without "
                          "certify_cells, --certify without --certify-depth)")
-    if (certify or cells) and not robot.uniform_cables:
-        raise InputError(f"certify: not available yet for a robot whose cables differ ({robot.name}'s robot file "
-                         "gives per-cable properties in cables): the certificates' enclosures take one cable "
-                         "weight and stiffness; ask for the section without certify")
     started = time.monotonic()
     deadline = None if request.time_budget is None else started + request.time_budget
     section = cross_section(robot, request, progress=progress, cancel=cancel)

@@ -2,7 +2,7 @@
 solved with each cable's own weight and stiffness (against an independent
 quadrature of each cable's profile and explicit 3-D force and moment sums),
 the uniform robot bit for bit when the list repeats the cable block, and
-refused by the certificates with the reason."""
+certified with each cable's own properties."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ import pytest
 from scipy.integrate import quad
 
 from cdpr_workspace import solve_ik
-from cdpr_workspace.errors import InputError
 from cdpr_workspace.model.robot import ConfigError, robot_from_dict
 from cdpr_workspace.report.pipeline import run_section
 from cdpr_workspace.section.border import SectionRequest, cross_section
@@ -112,7 +111,24 @@ def test_a_bad_cables_list_is_refused_naming_the_entry(cables, needle):
     assert needle in str(error.value)
 
 
-def test_the_certificates_refuse_cables_that_differ():
-    robot = _robot([{}, {}, HEAVY, {}, {}, {}])
-    with pytest.raises(InputError, match="certify: not available yet for a robot whose cables differ"):
-        run_section(robot, SectionRequest(altitude=2.0, alpha=0.2, start=(3.0, 8.0)), certify=True)
+def test_the_certificates_take_each_cables_own_weight_and_stiffness():
+    """A heavy cable's solution and a 5 mm cell about it are certified on its
+    robot (the residual, with each cable's own w_i and E_i A_i, is at rounding
+    level); the same solution read as the uniform robot's is far from a
+    solution and refused; a section's border poses are certified."""
+    from cdpr_workspace.certify.krawczyk import certify_cell
+    from cdpr_workspace.certify.poses import certify
+
+    robot, uniform = _robot([{}, {}, HEAVY, {}, {}, {}]), _robot(None)
+    position = np.array([3.0, 8.0, 2.0])
+    (solution,) = solve_ik(robot, position)
+    c = certify(robot, position, np.eye(3), solution.unknowns)
+    assert c.certified and c.r0 < 1e-9
+    wrong = certify(uniform, position, np.eye(3), solution.unknowns)
+    assert not wrong.certified and wrong.eta > 1e-4
+    assert certify_cell(robot, position, np.eye(3), solution.unknowns, 0.005).certified
+    run = run_section(robot, SectionRequest(altitude=2.0, alpha=0.25, start=(3.0, 8.0), conditions=("tension",)),
+                      certify=True)
+    summary = run.certificates.summary
+    # (the uniform robot certifies 49 of 84 there: most of this border is near slack)
+    assert summary.in_poses_certified >= 0.5 * summary.in_poses
