@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import yaml
 from scipy.linalg import null_space
 from scipy.optimize import linprog, root
 
@@ -21,22 +20,17 @@ from cdpr_workspace.certify.cells import BRANCH_UNTESTED, certify_section_cells
 from cdpr_workspace.certify.krawczyk import certify_cell
 from cdpr_workspace.kinematics import ik
 from cdpr_workspace.model.conditions import MARGIN_CODES, Limits, limits_vector
-from cdpr_workspace.model.robot import robot_from_dict, share_file
 from cdpr_workspace.section.border import SectionRequest, cross_section
+
+from test.support.robots import cogiro_with
 
 Z = 2.5
 T_MAX = 2000.0  # N: about twice the platform's weight, so that the tension limit binds inside the frame
 
 
-def _cogiro(**cable):
-    data = yaml.safe_load(share_file("config", "cogiro_8.yaml").read_text())
-    data["cable"].update(cable)
-    return robot_from_dict(data, source="cogiro_8.yaml")
-
-
 @pytest.fixture(scope="module")
 def cogiro():
-    return _cogiro()
+    return cogiro_with()
 
 
 def _scaled(robot, position, u, col):
@@ -94,7 +88,7 @@ def test_in_cells_of_the_weightless_limit_lie_in_the_linear_programs_workspace()
     (half-width 2 cm) over the frame; every pose drawn in a certified in cell is
     wrench-feasible for straight cables (tensions within T_MAX up to the
     catenary's 1e-3), and some cells are not in (the limit binds)."""
-    robot = _cogiro(linear_density=0.079e-4, max_tension=T_MAX)
+    robot = cogiro_with(linear_density=0.079e-4, max_tension=T_MAX)
     limits = limits_vector(robot, Limits())
     z_b = Z + robot.attachments[:, 2] - robot.winches[:, 2]
     rng = np.random.default_rng(13)

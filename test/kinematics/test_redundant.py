@@ -21,16 +21,10 @@ from cdpr_workspace.model.config_file import ConfigError
 from cdpr_workspace.model.robot import load_robot, robot_from_dict, share_file
 from cdpr_workspace.section.border import SectionRequest, cross_section
 
+from test.support.robots import cogiro_with
+
 Z = 2.5
 T_MIN, T_MAX = 100.0, 2000.0  # N, the limits of the weightless comparison
-
-
-def _cogiro(**cable):
-    import yaml
-
-    data = yaml.safe_load(share_file("config", "cogiro_8.yaml").read_text())
-    data["cable"].update(cable)
-    return robot_from_dict(data, source="cogiro_8.yaml")
 
 
 @pytest.fixture(scope="module")
@@ -249,7 +243,7 @@ def test_a_section_calls_no_pose_out_where_check_pose_holds_a_witness(frame_8):
 def weightless_section():
     """CoGiRo-size-8 with cables 10^4 times lighter, its section at 10 cm with
     tensions between T_MIN and T_MAX."""
-    robot = _cogiro(linear_density=0.079e-4)
+    robot = cogiro_with(linear_density=0.079e-4)
     limits = Limits(min_tension=T_MIN, max_tension=T_MAX)
     section = cross_section(robot, SectionRequest(altitude=Z, alpha=0.1, start=(7.5, 5.5),
                                                   conditions=("tension", "min_tension"), limits=limits))

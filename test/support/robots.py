@@ -18,3 +18,15 @@ def robot_dict(**changes):
     }
     data.update(changes)
     return data
+
+
+def cogiro_with(**cable):
+    """The built-in CoGiRo-size-8 robot with its cable block's keys changed
+    (e.g. linear_density for the weightless limit)."""
+    import yaml
+
+    from cdpr_workspace.model.robot import robot_from_dict, share_file
+
+    data = yaml.safe_load(share_file("config", "cogiro_8.yaml").read_text())
+    data["cable"].update(cable)
+    return robot_from_dict(data, source="cogiro_8.yaml")
