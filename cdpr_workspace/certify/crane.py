@@ -28,7 +28,7 @@ import numpy as np
 from ..kinematics.ik import Scales
 from ..model.robot import Robot
 from .formulas import closure_functions, geometry_functions
-from .kantorovich import Certificate, hessian_blocks, kantorovich
+from .kantorovich import Certificate, force_scales, hessian_blocks, kantorovich
 
 #: Positions in formulas.geometry_functions' 14 values.
 X_B, Z_B, M_FX, M_FZ = 0, 1, 2, 8
@@ -59,16 +59,12 @@ def certify_crane(robot: Robot, position, y0: np.ndarray) -> Certificate:
 
 def unknown_scales(robot: Robot, y0: np.ndarray) -> np.ndarray:
     """The scales of the crane certificate's 2n + 6 unknowns, in their order:
-    per cable (s_i, s_i, L), s_i = min(F, fx_i), then 1 rad per free angle.  A
-    cable's own fx (below the platform weight F) scales its forces: at F, the
-    slack cables of a crane's border (fx of 1 to 2 N) made the Lipschitz bound
-    of the closure Hessians, which grows as 1 / fx^2, 1.6e6 (measured), and h
-    above 1/2 at 38 of 286 in border poses of MARIONET-CRANE on 4 winches."""
+    per cable (s_i, s_i, L) (kantorovich.force_scales: s_i = min(F, fx_i)), then
+    1 rad per free angle."""
     n = robot.n_cables
-    scales = Scales.of(robot)
     y0 = np.asarray(y0, dtype=float)
-    force = np.minimum(scales.force, y0[:n, 0])
-    return np.r_[np.c_[force, force, np.full(n, scales.length)].ravel(), np.ones(len(robot.free_angles))]
+    force = force_scales(robot, y0[:n])
+    return np.r_[np.c_[force, force, np.full(n, Scales.of(robot).length)].ravel(), np.ones(len(robot.free_angles))]
 
 
 def crane_system(robot: Robot, position, y0: np.ndarray):

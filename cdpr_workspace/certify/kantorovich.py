@@ -17,6 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kinematics.ik import Scales
+from ..model.robot import Robot
+
 #: Trial radii of the uniqueness ball, in scaled unknowns (largest first).
 RADII = tuple(10.0 ** -k for k in range(2, 9))
 
@@ -102,3 +105,12 @@ def hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius: float):
         blocks.append([[[hess[r][j][k] * col[j] * col[k] / l_s for k in range(3)] for j in range(3)]
                        for r in range(2)])
     return blocks
+
+
+def force_scales(robot: Robot, cables: np.ndarray) -> np.ndarray:
+    """(n,) scale [N] of each cable's two force unknowns: s_i = min(F, fx_i), F
+    the platform weight.  Near a slack cable (fx of a few newtons under
+    F = 981 N) the closure's second derivatives grow as 1 / fx^2; scaled by
+    F alone that cable made the Lipschitz bound of the whole system 1e6 to 1e7
+    and h above 1/2 (docs/method.md, section 7)."""
+    return np.minimum(Scales.of(robot).force, np.asarray(cables, dtype=float)[:, 0])

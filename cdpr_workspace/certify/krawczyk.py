@@ -4,8 +4,9 @@ poses, in ball arithmetic (docs/method.md, section 7).
 A cell is the square of half-width h about a pose p0 = (x0, y0) at the section's
 altitude and orientation; xi = p - p0 ranges over Xi = [-h, h]^2.  From the IK
 solution u0 at p0 (scaled unknowns u = (fx / F, fz / F, L0 / L) per cable, the
-scaled equations G of certify.py) and the branch's tangent S = -J0^-1 G_p (a
-float 3n x 2 matrix, any value is valid), the solution at p is sought as
+scaled equations G of certify.poses; the test is componentwise, so the choice
+of scales changes it only by rounding) and the branch's tangent S = -J0^-1 G_p
+(a float 3n x 2 matrix, any value is valid), the solution at p is sought as
 
     u(p) = u0 + S xi + v,   v in V = [-r, r]  (3n radii).
 

@@ -2,9 +2,10 @@
 with outward-rounded interval (ball) arithmetic (docs/method.md, section 7).
 
 For a computed solution y0 of the IK at a pose, in scaled unknowns
-u = (fx / F, fz / F, L0 / L) per cable and scaled equations (closures / L,
-forces / F, moments / M; F, L, M the robot's scales of ik.Scales), with
-J = dG/du and the infinity norm:
+u = (fx / s_i, fz / s_i, L0 / L) per cable, s_i = min(F, fx_i)
+(kantorovich.force_scales), and scaled equations (closures / L, forces / F,
+moments / M; F, L, M the robot's scales of ik.Scales), with J = dG/du and the
+infinity norm:
 
 - beta  >= ||J(u0)^-1||, eta >= ||J(u0)^-1 G(u0)||, both from a ball-arithmetic
   inverse of J(u0) (python-flint's arb_mat, every rounding outward);
@@ -42,7 +43,7 @@ from ..model.pose import rpy_to_matrix
 from ..model.robot import Robot
 from .crane import certify_crane
 from .formulas import closure_functions
-from .kantorovich import Certificate, hessian_blocks, kantorovich
+from .kantorovich import Certificate, force_scales, hessian_blocks, kantorovich
 
 def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
     """Kantorovich's certificate of the IK solution ``y0`` (n, 3) at the pose
@@ -53,15 +54,16 @@ def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
     certificate takes (``rotation`` is not read): certify.crane."""
     if robot.n_cables < 6:
         return certify_crane(robot, position, y0)
-    y0, col, jac, g = _system(robot, position, rotation, y0)
+    y0, cols, jac, g = _system(robot, position, rotation, y0)
     arb, _, _, hessians = closure_functions()
-    w, ea, l_s = _cable_balls(robot) + (col[2],)
-    return kantorovich(jac, g, lambda radius: _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius))
+    w, ea = _cable_balls(robot)
+    return kantorovich(jac, g, lambda radius: _lipschitz(arb, hessians, y0, cols, w, ea, radius))
 
 
 def _system(robot: Robot, position, rotation, y0: np.ndarray):
-    """(y0, unknown scales, J(u0) as arb_mat, G(u0) as arb_mat), scaled: the
-    2n + 6 equations, then for n > 6 the n - 6 rows of family_basis."""
+    """(y0, unknown scales per cable (s_i, s_i, L: kantorovich.force_scales),
+    J(u0) as arb_mat, G(u0) as arb_mat), scaled: the 2n + 6 equations, then for
+    n > 6 the n - 6 rows of family_basis."""
     from flint import arb_mat
 
     arb, values, gradients, hessians = closure_functions()
@@ -70,8 +72,8 @@ def _system(robot: Robot, position, rotation, y0: np.ndarray):
     scales = Scales.of(robot)
     f_s, l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
     w, ea = _cable_balls(robot)
-    col = [f_s, f_s, l_s]  # unknown scales
     y0 = np.asarray(y0, dtype=float)
+    cols = [[arb(float(v)), arb(float(v)), l_s] for v in force_scales(robot, y0)]  # unknown scales per cable
 
     # G(u0) and J(u0), scaled, in ball arithmetic.
     n = robot.n_cables
@@ -85,22 +87,22 @@ def _system(robot: Robot, position, rotation, y0: np.ndarray):
         grad = gradients(fx, fz, l0, w[i], ea[i])
         for r in range(2):
             for j in range(3):
-                jac[2 * i + r, 3 * i + j] = grad[r][j] * col[j] / l_s
+                jac[2 * i + r, 3 * i + j] = grad[r][j] * cols[i][j] / l_s
     for k in range(6):
         row_scale = f_s if k < 3 else m_s
         total = arb(-robot.platform_weight) if k == 2 else arb(0)
         for i in range(n):
             a, b = arb(float(m_fx[k, i])), arb(float(m_fz[k, i]))
             total += a * arb(float(y0[i, 0])) + b * arb(float(y0[i, 1]))
-            jac[2 * n + k, 3 * i] = a * f_s / row_scale
-            jac[2 * n + k, 3 * i + 1] = b * f_s / row_scale
+            jac[2 * n + k, 3 * i] = a * cols[i][0] / row_scale
+            jac[2 * n + k, 3 * i + 1] = b * cols[i][0] / row_scale
         g[2 * n + k, 0] = total / row_scale
     if n > 6:  # rows N^T (u - u0) = 0: zero at u0, linear (no term in the Lipschitz bound)
         basis = family_basis(np.array([[float(jac[r, c].mid()) for c in range(3 * n)] for r in range(2 * n + 6)]))
         for r in range(n - 6):
             for c in range(3 * n):
                 jac[2 * n + 6 + r, c] = arb(float(basis[c, r]))
-    return y0, col, jac, g
+    return y0, cols, jac, g
 
 
 def _cable_balls(robot: Robot) -> tuple[list, list]:
@@ -121,13 +123,17 @@ def family_basis(jacobian: np.ndarray) -> np.ndarray:
     return vt[rows:].T.copy()
 
 
-def _lipschitz(arb, hessians, y0, col, l_s, w, ea, radius: float) -> float:
+def _lipschitz(arb, hessians, y0, cols, w, ea, radius: float) -> float:
     """Upper bound of the Lipschitz constant of the scaled J over the ball of
-    ``radius`` about y0: the largest closure row's sum of second derivatives
-    (the wrench rows are linear); inf where :func:`hessian_blocks` gives none."""
-    blocks = hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius)
-    if blocks is None:
-        return np.inf
+    ``radius`` about y0 (``cols``: each cable's unknown scales): the largest
+    closure row's sum of second derivatives (the wrench rows are linear); inf
+    where :func:`hessian_blocks` gives none."""
+    blocks = []
+    for i, col in enumerate(cols):
+        block = hessian_blocks(arb, hessians, y0[i:i + 1], col, col[2], w[i:i + 1], ea[i:i + 1], radius)
+        if block is None:
+            return np.inf
+        blocks += block
     worst = 0.0
     for block in blocks:
         for row in block:

@@ -27,8 +27,9 @@ float64[] yaw
 # (docs/method.md, section 7); empty otherwise.  Certified when h <= 1/2: then a
 # unique solution of the 2n + 6 equations lies within certificate_r0 of the
 # computed one and no other within certificate_r1 (radii in scaled unknowns
-# fx/F, fz/F, L0/L: dimensionless).  False and NaN at out poses and where the
-# test did not run.
+# fx/s_i, fz/s_i, L0/L, s_i the smaller of the platform weight F and the cable's
+# fx, a crane's free angles in rad: dimensionless).  False and NaN at out poses
+# and where the test did not run.
 bool[] certified
 float64[] certificate_h
 float64[] certificate_r0
