@@ -88,8 +88,9 @@ def kantorovich(jac, g, lipschitz) -> Certificate:
 def hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius: float):
     """Per cable, the scaled second derivatives of its two closure rows (2 x 3 x 3
     balls) enclosed over the ball of ``radius`` (scaled unknowns, infinity norm)
-    about y0 (``w``, ``ea``: the cables' weights and stiffnesses, balls); None when the ball reaches fx <= 0 or L0 <= 0 or a derivative has
-    no finite enclosure there."""
+    about y0 (``col``: the unknowns' scales; ``w``, ``ea``: the cables' weights
+    and stiffnesses, balls); None when the ball reaches fx <= 0 or L0 <= 0 or
+    a derivative has no finite enclosure there."""
     blocks = []
     for i in range(len(y0)):
         balls = []
