@@ -616,8 +616,7 @@ def _print_cells(cells) -> None:
     s = cells.summary.as_dict()
     print(f"cdpr-workspace: certified in {s['certified_area']:.4f} m^2, out {s['certified_out_area']:.4f} m^2, "
           f"undecided {s['undecided_area']:.4f} m^2 (depth {s['depth']}, {s['cells_tested']} cells tested, "
-          + (f"{s['steps_certified']} of {s['steps']} steps of one branch" if not s["branch_test"]
-             else f"one branch {s['branch_test'].split(':')[0]}") + f"), {s['seconds']:.1f} s" + _cut(s),
+          f"{s['steps_certified']} of {s['steps']} steps of one branch), {s['seconds']:.1f} s" + _cut(s),
           file=sys.stderr)
 
 

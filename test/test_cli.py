@@ -127,7 +127,7 @@ def test_certify_where_cells_cannot_be_certifies_the_border_poses(tmp_path, caps
     """--certify on an 8-cable robot or a crane, or with the interference
     condition: the border poses are certified and the cells are not, as stderr
     says; --certify-depth asking for those cells is refused with the reason,
-    except on 8 cables, whose cells it certifies (not tested for one branch)."""
+    except on 8 cables, whose cells it certifies."""
     cogiro = str(share_file("config", "cogiro_8.yaml"))
     crane = str(share_file("config", "marionet_crane_4.yaml"))
     for extra in (["--robot", cogiro, "--conditions", "tension"], ["--robot", crane],
@@ -143,9 +143,9 @@ def test_certify_where_cells_cannot_be_certifies_the_border_poses(tmp_path, caps
         assert code == 2 and "certify_depth:" in err and "--certify without --certify-depth" in err, err
     code, _, err = run(capsys, "section", "--alpha", "0.5", "--robot", cogiro, "--conditions", "tension", "--region",
                        "6", "9", "4", "7", "--certify", "--certify-depth", "1", "--json", str(tmp_path / "c.json"))
-    assert code == 0 and "one branch not tested for more than six cables" in err, err
+    assert code == 0 and "steps of one branch" in err, err
     summary = json.loads((tmp_path / "c.json").read_text())["cell_certification"]
-    assert summary["certified_area"] > 5.0 and summary["steps"] is None and summary["branch_test"]
+    assert summary["certified_area"] > 5.0 and summary["steps_certified"] > 0.5 * summary["steps"]
 
 
 def test_section_certify_adds_certificates(tmp_path, capsys):

@@ -6,10 +6,10 @@ branch (steps certified across shared sides) and joined to the section's own
 solutions (anchors).
 
 For a redundant robot (n > 6) each cell certifies the member of the family on
-its own slice (krawczyk.py), and two cells' slices differ: a solution in the
-other's uniqueness box need not be the other's, so neither the steps nor the
-anchors say "one branch" there.  They are not tested (``branch_test`` says
-why; their counts and areas are None)."""
+its own slice (krawczyk.py), and two cells' slices differ: a step or an anchor
+is one branch when the other solution also lies on one of the cell's slices
+of a certified offset (:func:`on_slices`), whose members form one connected
+patch."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..kinematics.ik import Scales, newton, pose_geometry
 from ..model.conditions import MARGIN_CODES, Limits, limits_vector
 from ..model.pose import rpy_to_matrix
-from ..model.robot import N_CABLES, Robot
+from ..model.robot import Robot
 from .bounds import IN, OUT, UNDECIDED, classify
 from .krawczyk import CellCertificate, certify_cell
 from .poses import Summary, certify, stop_reason
@@ -171,17 +171,47 @@ def continuous(a: CellCertificate, b: CellCertificate, ends) -> bool:
     shared side (end points ``ends``): at every pose of the side, one cell's
     solution enclosure lies inside the box where the other's solution is unique,
     so the two are the same solution.  The offset of the two predictors is affine
-    along the side, so its end points decide."""
+    along the side, so its end points decide.  A redundant robot's (n > 6):
+    the other cell's slices must hold it too, its offset N^T (u - prediction)
+    within their ``offset_radius``; then it is the other cell's member on one
+    of them, joined to the cell's own through that cell's patch (a box of
+    offsets: connected)."""
     def inside(c, d):
         for q in ends:
             xi_c = np.array([q[0] - c.centre[0], q[1] - c.centre[1]])
             xi_d = np.array([q[0] - d.centre[0], q[1] - d.centre[1]])
-            offset = np.abs(c.u0 + c.tangent @ xi_c - d.u0 - d.tangent @ xi_d)
-            if not np.all(offset + c.enclosure < d.unique_radius * (1 - 1e-12)):
+            offset = c.u0 + c.tangent @ xi_c - d.u0 - d.tangent @ xi_d
+            if not np.all(np.abs(offset) + c.enclosure < d.unique_radius * (1 - 1e-12)):
+                return False
+            if not on_slices_shared(c, d, offset):
                 return False
         return True
 
     return a.certified and b.certified and (inside(a, b) or inside(b, a))
+
+
+def on_slices(d: CellCertificate, offset: np.ndarray, spread) -> bool:
+    """Whether every point within ``spread`` (componentwise) of ``offset`` (from
+    d's prediction, scaled unknowns) lies on one of d's slices of a certified
+    offset (always for six cables, which have none)."""
+    if d.slice_basis is None:
+        return True
+    reach = np.abs(d.slice_basis.T @ offset) + np.abs(d.slice_basis).T @ (np.zeros_like(offset) + spread)
+    return bool(np.all(reach < d.offset_radius * (1 - 1e-12)))
+
+
+def on_slices_shared(c: CellCertificate, d: CellCertificate, offset: np.ndarray) -> bool:
+    """on_slices for c's solution u, which lies on c's slice: N_c^T (u - p_c) = 0
+    (p_c its predictor), so u - p_c = P (u - p_c) with P = I - N_c N_c^T, and
+    its offset on d's slices is N_d^T ``offset`` + (P N_d)^T (u - p_c), the
+    second within |P N_d|^T times c's enclosure (plus 1e-12 for P's rounding):
+    small where the two cells' bases nearly agree."""
+    if d.slice_basis is None:
+        return True
+    n_c, n_d = c.slice_basis, d.slice_basis
+    away = np.abs(n_d - n_c @ (n_c.T @ n_d)) + 1e-12
+    reach = np.abs(n_d.T @ offset) + away.T @ c.enclosure
+    return bool(np.all(reach < d.offset_radius * (1 - 1e-12)))
 
 
 def _anchors(robot: Robot, section, rotation, index: _LeafIndex, pose_certificates) -> list[int]:
@@ -208,7 +238,8 @@ def _anchors(robot: Robot, section, rotation, index: _LeafIndex, pose_certificat
         for n in candidates:
             cert = index.leaves[n].certificate
             centre = cert.u0 + cert.tangent @ (p - np.array(cert.centre))
-            if np.all(np.abs(u_k - centre) + c.r0 < cert.unique_radius * (1 - 1e-12)):
+            if (np.all(np.abs(u_k - centre) + c.r0 < cert.unique_radius * (1 - 1e-12))
+                    and on_slices(cert, u_k - centre, c.r0)):
                 found.add(n)
     return sorted(found)
 
@@ -240,11 +271,35 @@ def _test(task: _Task, item) -> tuple[str, str, CellCertificate | None, np.ndarr
         y = solved.y[0] if solved.converged[0] else None
     if y is None:
         return UNDECIDED, "no IK solution at the centre", None, None
-    cert = certify_cell(task.robot, (cx, cy, task.z), task.rotation, y, hw)
+    cert = certify_cell(task.robot, (cx, cy, task.z), task.rotation, y, hw,
+                        tangent=_member_tangent(task, cx, cy, y))
     if not cert.certified:
         return UNDECIDED, FAILED_REASON, cert, y
     status, why = classify(task.robot, task.codes, task.custom, task.limits, cert, task.z_b, task.rotation)
     return status, why, cert, y
+
+
+#: Step [m] of the central differences of a redundant robot's reported member.
+MEMBER_STEP = 1e-4
+
+
+def _member_tangent(task: _Task, cx: float, cy: float, y: np.ndarray) -> np.ndarray | None:
+    """A redundant robot's d u* / dp at the cell's centre (scaled unknowns, 3n x
+    2): central differences of the reported member (Newton from ``y``), so that
+    two cells' predictors agree to second order where they meet (their offsets
+    on each other's slices stay small); None for six cables or where Newton
+    fails."""
+    if task.robot.n_cables <= 6:
+        return None
+    s = Scales.of(task.robot)
+    col = np.tile([s.force, s.force, s.length], task.robot.n_cables)
+    points = [[cx + MEMBER_STEP, cy, task.z], [cx - MEMBER_STEP, cy, task.z], [cx, cy + MEMBER_STEP, task.z],
+              [cx, cy - MEMBER_STEP, task.z]]
+    solved = newton(task.robot, pose_geometry(task.robot, points, task.rotation), np.repeat(y[None], 4, axis=0))
+    if not np.all(solved.converged):
+        return None
+    u = solved.y.reshape(4, -1) / col
+    return np.c_[(u[0] - u[1]) / (2 * MEMBER_STEP), (u[2] - u[3]) / (2 * MEMBER_STEP)]
 
 
 def _tests(task: _Task, items) -> list:
@@ -436,12 +491,12 @@ class CellSummary(Summary):
     certified_area: float
     undecided_area: float
     certified_out_area: float
-    largest_component_area: float | None
-    anchored_area: float | None
-    components: int | None
-    anchors: int | None
-    steps: int | None
-    steps_certified: int | None
+    largest_component_area: float
+    anchored_area: float
+    components: int
+    anchors: int
+    steps: int
+    steps_certified: int
     cells: int
     cells_in: int
     cells_out: int
@@ -455,9 +510,6 @@ class CellSummary(Summary):
     #: Per bisection depth: {depth, half_width [m], tested, in, out, undecided}
     #: (the leaves of that depth by status).
     levels: tuple = ()
-    #: Why the one-branch test (steps, components, anchors) was not run, ""
-    #: when it was: a robot of more than six cables (module docstring).
-    branch_test: str = ""
 
 
 @dataclass(frozen=True)
@@ -569,36 +621,25 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
     def area(selected):
         return float(sum((2 * leaves[n].half_width) ** 2 for n in selected))
 
-    cells_in: list | dict = [n for n, leaf in enumerate(leaves) if leaf.status == IN]
-    branch: dict = {"largest_component_area": None, "anchored_area": None, "components": None, "anchors": None,
-                    "steps": None, "steps_certified": None, "branch_test": BRANCH_UNTESTED}
-    if robot.n_cables == N_CABLES:
-        index = _LeafIndex(leaves, section.start, section.alpha, depth)
-        component, steps, certified_steps = _components(leaves, index.adjacent_pairs())
-        anchors = _anchors(robot, section, rotation, index, pose_certificates)
-        anchored = {component[n] for n in anchors}
-        cells_in = component  # the in leaves, in the order their areas were always summed
-        sizes: dict[int, float] = {}
-        for n, root in component.items():
-            sizes[root] = sizes.get(root, 0.0) + (2 * leaves[n].half_width) ** 2
-        branch = {"largest_component_area": max(sizes.values(), default=0.0),
-                  "anchored_area": area(n for n, root in component.items() if root in anchored),
-                  "components": len(sizes), "anchors": len(anchors), "steps": steps,
-                  "steps_certified": certified_steps, "branch_test": ""}
+    index = _LeafIndex(leaves, section.start, section.alpha, depth)
+    component, steps, certified_steps = _components(leaves, index.adjacent_pairs())
+    anchors = _anchors(robot, section, rotation, index, pose_certificates)
+    anchored = {component[n] for n in anchors}
+    sizes: dict[int, float] = {}
+    for n, root in component.items():
+        sizes[root] = sizes.get(root, 0.0) + (2 * leaves[n].half_width) ** 2
     summary = CellSummary(
-        certified_area=area(cells_in),
+        certified_area=area(component),
         undecided_area=area(n for n, leaf in enumerate(leaves) if leaf.status == UNDECIDED),
         certified_out_area=area(n for n, leaf in enumerate(leaves) if leaf.status == OUT),
-        cells=len(leaves), cells_in=len(cells_in), cells_out=sum(leaf.status == OUT for leaf in leaves),
+        largest_component_area=max(sizes.values(), default=0.0),
+        anchored_area=area(n for n, root in component.items() if root in anchored),
+        components=len(sizes), anchors=len(anchors), steps=steps, steps_certified=certified_steps,
+        cells=len(leaves), cells_in=len(component), cells_out=sum(leaf.status == OUT for leaf in leaves),
         cells_undecided=sum(leaf.status == UNDECIDED for leaf in leaves), cells_tested=done, depth=int(depth),
         interior_poses=interior, truncated=bool(why), truncated_reason=why, seconds=time.perf_counter() - t0,
-        levels=_levels(leaves, per_depth, section.alpha), **branch)
+        levels=_levels(leaves, per_depth, section.alpha))
     return SectionCells(leaves, summary)
-
-
-#: Why a redundant robot's cells have no one-branch test (module docstring).
-BRANCH_UNTESTED = ("not tested for more than six cables: each cell certifies the member of the tension "
-                   "distribution on its own slice, and two cells' slices differ (docs/method.md, section 11)")
 
 
 #: Cells are bisected by default down to this side [m] (the default depth; at

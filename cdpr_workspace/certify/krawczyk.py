@@ -30,13 +30,19 @@ form).  The two enclosures keep the signs that make the test tight:
   closure Hessians times V, all over the cell's box.
 
 A redundant robot (n > 6 cables) has 2n + 6 equations in 3n unknowns: n - 6
-rows N^T (u - u0 - S xi) = 0 (N an orthonormal basis of the null space of the
-scaled Jacobian at the centre, poses.family_basis; S then has N^T S = 0) fix
-a member of the family at every pose of the cell.  They are linear in v, zero
-in Phi(0, Xi), and leave every second derivative unchanged, so the test is the
-six-cable one on a square system: a certified cell has, at every pose, a true
-solution of the 2n + 6 equations (unique on its slice), which is what "in"
-needs.
+rows N^T (u - u0 - S xi) = 0 fix a member of the family at every pose of the
+cell.  N is an orthonormal basis of the null space of a scaled Jacobian
+(poses.family_basis of the cell's own, unless one is passed), and S is any
+tangent (by default the one with N^T S = 0; cells.py passes the reported
+member's, d u* / dp).  The rows are linear in v,
+zero in Phi(0, Xi), and leave every second derivative unchanged, so the test
+is the six-cable one on a square system: a certified cell has, at every pose,
+a true solution of the 2n + 6 equations (unique on its slice), which is what
+"in" needs.  With N^T (u - u0 - S xi) = t, t in [-tau, tau]^(n - 6), the
+residual gains A_N t; the largest tau for which the image still lies inside a
+box PATCH times the radii (``offset_radius``) shows one solution for every
+(p, t): the members on those slices form one connected patch, which
+cells.continuous uses to join neighbouring cells.
 
 The radii start at twice the bound of |A Phi(0, Xi)| and are inflated by 1.5 up
 to :data:`ITERATIONS` times (a trial whose |K| / r passes :data:`HOPELESS` ends
@@ -73,6 +79,10 @@ INFLATION = 1.5
 #: A certified cell's solution is then shown unique over a box this many times
 #: wider, when the test allows (for the continuity of neighbouring cells).
 UNIQUE = 2.0
+#: A redundant robot's patch of slices is shown over a box this many times the
+#: radii (measured on CoGiRo-size-8, 50 cm grid, 12.5 cm cells: 274 of 364
+#: steps one branch at 4, 258 at 2, 245 at 8, where the Hessians widen).
+PATCH = 4.0
 
 
 @dataclass(frozen=True)
@@ -102,6 +112,13 @@ class CellCertificate:
     #: vanish at its present rate; the half-widths that certify are 2 to 8 %
     #: of it (docs/method.md, section 7).  nan where the tangent is unknown.
     slack_scale: float = math.nan
+    #: A redundant robot's (n > 6): N (3n, n - 6), the basis of the rows that
+    #: fix the member, N^T (u - u0 - S xi) = t; None for six cables.
+    slice_basis: np.ndarray | None = None
+    #: ... and the largest |t| (every component) for which every pose of the
+    #: cell has exactly one solution with v in ``unique_radius`` on the slice
+    #: of offset t: the members there form one connected patch (0: not shown).
+    offset_radius: float = 0.0
 
 
 def _hessian_enclosure(hessians, box, at_centre, third, moves, w, ea):
@@ -139,7 +156,9 @@ class _CellTest:
     step: the system at the centre, the tangent, the enclosures of A Phi(0, Xi)
     and of I - A Phi_v, then the radii's inflations."""
 
-    def __init__(self, robot: Robot, position, rotation, y0: np.ndarray, half_width: float):
+    def __init__(self, robot: Robot, position, rotation, y0: np.ndarray, half_width: float, basis=None,
+                 tangent=None):
+        self.fixed_basis, self.fixed_tangent = basis, tangent
         from flint import arb
 
         _, self.values, self.gradients, self.hessians, self.thirds = closure_functions(third=True, fast=True)
@@ -204,8 +223,10 @@ class _CellTest:
                 j0[2 * n + k, 3 * i] = m0[k][i] * f_s / row[k]
                 j0[2 * n + k, 3 * i + 1] = self.fz_col[i][k] * f_s / row[k]
             g0[2 * n + k, 0] = total / row[k]
+        self.basis = None
         if n > 6:
-            basis = family_basis(np.array([[float(j0[r, c].mid()) for c in range(m)] for r in range(2 * n + 6)]))
+            basis = self.basis = self.fixed_basis if self.fixed_basis is not None else family_basis(
+                np.array([[float(j0[r, c].mid()) for c in range(m)] for r in range(2 * n + 6)]))
             for r in range(n - 6):
                 for c in range(m):
                     j0[2 * n + 6 + r, c] = arb(float(basis[c, r]))
@@ -354,6 +375,8 @@ class _CellTest:
         except np.linalg.LinAlgError:
             return self.failed()
         self.tangent = -a_f @ np.array([[float(g_p[r, c].mid()) for c in range(2)] for r in range(m)])
+        if self.fixed_tangent is not None and self.n > 6:
+            self.tangent = np.asarray(self.fixed_tangent, dtype=float)
         if not (np.all(np.isfinite(a_f)) and np.all(np.isfinite(self.tangent))):
             return self.failed()
         rate = np.abs(self.tangent[0::3]).sum(axis=1) * float(self.f_s.mid())  # |grad fx| [N/m] per cable
@@ -386,6 +409,7 @@ class _CellTest:
         there is regular (|C| r < r, a weighted norm below 1), and the physical
         box of the solutions."""
         unique = radius
+        offset = 0.0
         wide = UNIQUE * radius
         wide_base, wide_h = self.contraction_parts(wide, wide)
         if wide_h is not None:
@@ -393,12 +417,42 @@ class _CellTest:
             magnitude = np.array([[up(abs(whole[r, c])) for c in range(self.m)] for r in range(self.m)])
             if np.all(magnitude @ wide < wide):
                 unique = wide
+                if self.basis is not None:
+                    offset = self.patch(radius)
         box = self.box_of(radius)
         lower = np.array([down(b * self.col[m % 3]) for m, b in enumerate(box)]).reshape(self.n, 3)
         upper = np.array([up(b * self.col[m % 3]) for m, b in enumerate(box)]).reshape(self.n, 3)
         return CellCertificate((float(self.position[0]), float(self.position[1])), self.hw, True, self.u0,
                                self.tangent, radius, (lower, upper), contraction, size, unique, iterations,
-                               self.slack_scale)
+                               self.slack_scale, self.basis, offset)
+
+    def patch(self, radius) -> float:
+        """The largest certified slice offset (offset_radius) over the box
+        PATCH times ``radius`` (0: none)."""
+        wide = PATCH * radius
+        base, h = self.contraction_parts(wide, wide)
+        if h is None:
+            return 0.0
+        whole, _ = self.contraction_over(base, h, wide)
+        magnitude = np.array([[up(abs(whole[r, c])) for c in range(self.m)] for r in range(self.m)])
+        return self.offset_radius(magnitude @ wide, wide)
+
+    def offset_radius(self, spread, wide) -> float:
+        """A redundant robot's largest slice offset tau (certificate's
+        ``offset_radius``): with the rows N^T v = t, t in [-tau, tau]^(n - 6),
+        A Phi(0, Xi) gains A_N t, so the Krawczyk image over the wide box is
+        within size + |A_N| tau + |C| wide (``spread``, upper bounds), and lying
+        inside ``wide`` it proves a unique solution for every (p, t).  Half the
+        largest tau that passes, for the floating-point sums; 0 for six cables
+        or where none passes."""
+        if self.basis is None:
+            return 0.0
+        slack = wide - self.size - spread
+        if not np.all(slack > 0.0):
+            return 0.0
+        columns = range(2 * self.n + 6, self.m)
+        weight = np.array([sum(up(abs(self.a[r, c])) for c in columns) for r in range(self.m)])
+        return float(0.5 * np.min(slack / np.maximum(weight, 1e-300)))
 
     def run(self) -> CellCertificate:
         """Radii from twice the residual's bound, inflated by INFLATION up to
@@ -430,10 +484,12 @@ class _CellTest:
         return self.failed(contraction, self.tangent, ITERATIONS)
 
 
-def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: float) -> CellCertificate:
+def certify_cell(robot: Robot, position, rotation, y0: np.ndarray, half_width: float,
+                 basis: np.ndarray | None = None, tangent: np.ndarray | None = None) -> CellCertificate:
     """The parametric Krawczyk test (module docstring) of the square cell of
     ``half_width`` [m] about ``position`` (x, y, z) [m], with the platform's
     ``rotation`` (3 x 3), from the IK solution ``y0`` (n, 3) at its centre (6 to
     12 cables; for n > 6 the member of the family is fixed by n - 6 rows, as
-    _CellTest.centre_system says)."""
-    return _CellTest(robot, position, rotation, y0, half_width).run()
+    _CellTest.centre_system says, of ``basis`` (3n, n - 6; None: the cell's
+    own), along ``tangent`` (3n, 2, scaled; None: the one within the slice))."""
+    return _CellTest(robot, position, rotation, y0, half_width, basis, tangent).run()

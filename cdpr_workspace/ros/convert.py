@@ -242,9 +242,8 @@ def fill_section_response(response, section: CrossSection, certificates=None, ce
         response.undecided_area = float(s.undecided_area)
         response.certified_out_area = float(s.certified_out_area)
         response.cells_tested = int(s.cells_tested)
-        # (0 and 0 where the one-branch test is not run: more than six cables, the message says why)
-        response.steps = int(s.steps or 0)
-        response.steps_certified = int(s.steps_certified or 0)
+        response.steps = int(s.steps)
+        response.steps_certified = int(s.steps_certified)
     stats = section.stats
     response.poses_solved = int(stats["poses_solved"])
     response.newton_iterations = int(stats["newton_iterations"])

@@ -285,8 +285,6 @@ class WorkspaceNode(Node):
         convert.fill_section_response(response, section, certificates, cells)
         if run.cells_skipped:
             response.message += f"; {run.cells_skipped}"
-        if cells is not None and cells.summary.branch_test:
-            response.message += f"; the cells' one branch is {cells.summary.branch_test}"
         if request.with_json:
             response.json = documents.dumps(run.document(), compact=True)
         response.robot = robot.name

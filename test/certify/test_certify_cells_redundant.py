@@ -4,8 +4,8 @@ rows fixing the member of the tension distribution over the cell.  Checked
 against independent evidence: the slice's solution at sampled poses (MINPACK on
 the numpy residual, the slice from scipy's null_space), and, in the weightless
 limit, the rigid workspace's linear program (scipy's linprog) at poses drawn in
-certified in cells.  No cell of a redundant robot is certified out, and its
-one-branch test says it is not run."""
+certified in cells.  No cell of a redundant robot is certified out, and the
+steps it calls one branch are followed through the family apart."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from scipy.optimize import linprog, root
 
 from cdpr_workspace import solve_ik
 from cdpr_workspace.certify.bounds import IN, OUT, classify
-from cdpr_workspace.certify.cells import BRANCH_UNTESTED, certify_section_cells
+from cdpr_workspace.certify.cells import certify_section_cells
 from cdpr_workspace.certify.krawczyk import certify_cell
 from cdpr_workspace.kinematics import ik
 from cdpr_workspace.model.conditions import MARGIN_CODES, Limits, limits_vector
@@ -110,15 +110,56 @@ def test_in_cells_of_the_weightless_limit_lie_in_the_linear_programs_workspace()
     assert statuses.count(IN) >= 30 and len(statuses) - statuses.count(IN) >= 10, statuses
 
 
-def test_an_8_cable_sections_cells_are_in_or_undecided_and_untested_for_one_branch(cogiro):
+def test_an_8_cable_sections_cells_are_in_or_undecided_and_joined_through_the_family(cogiro):
     """A coarse section of a 3 m square about the frame's middle (50 cm, cells
-    down to 12.5 cm): cells certified in (12.25 m^2 measured), none out (a
-    member violating a limit does not make a pose out), and the one-branch
-    counts absent with the reason."""
+    of 12.5 cm): cells certified in (12.25 m^2 measured), none out (a member
+    violating a limit does not make a pose out), most steps one branch (274 of
+    364 measured) and anchors.  Each certified step is then checked apart at
+    its side's middle: the left cell's member there (MINPACK on its slice)
+    solves the right cell's slice of that offset, and following that offset
+    down to 0 in ten MINPACK solves stays inside the right cell's box and ends
+    at its own member: the two are joined through the family."""
+    from cdpr_workspace.certify.cells import continuous
+
     section = cross_section(cogiro, SectionRequest(altitude=Z, alpha=0.5, start=(7.5, 5.5), conditions=("tension",),
                                                    region=(6.0, 9.0, 4.0, 7.0)))
     cells = certify_section_cells(cogiro, section, depth=1)
     s = cells.summary
     assert s.certified_area > 5.0 and s.cells_out == 0 and s.certified_out_area == 0.0
-    assert s.steps is None and s.steps_certified is None and s.anchors is None and s.branch_test == BRANCH_UNTESTED
     assert {leaf.status for leaf in cells.leaves} <= {IN, "undecided"}
+    assert s.steps_certified > 0.5 * s.steps and s.anchors > 10 and s.anchored_area > 5.0
+    sc = ik.Scales.of(cogiro)
+    col = np.tile([sc.force, sc.force, sc.length], cogiro.n_cables)
+    leaves = [leaf for leaf in cells.leaves if leaf.status == IN]
+    checked = 0
+    for a in leaves:
+        for b in leaves:
+            c, d = a.certificate, b.certificate
+            if checked >= 4 or not (abs(a.x + a.half_width - (b.x - b.half_width)) < 1e-12 and a.y == b.y):
+                continue
+            ends = [(a.x + a.half_width, a.y - a.half_width), (a.x + a.half_width, a.y + a.half_width)]
+            if not continuous(c, d, ends):
+                continue
+            q = np.array([a.x + a.half_width, a.y])
+            assert c.slice_basis is not None and d.slice_basis is not None and d.offset_radius > 0.0
+
+            def solve(cert, offset, start):
+                pred = cert.u0 + cert.tangent @ (q - np.array(cert.centre))
+                basis = cert.slice_basis
+                found = root(lambda u: np.r_[_scaled(cogiro, [*q, Z], u, col)[0], basis.T @ (u - pred) - offset],
+                             start, method="hybr", options={"xtol": 1e-14})
+                assert np.abs(_scaled(cogiro, [*q, Z], found.x, col)[0]).max() < 1e-11
+                return found.x, pred
+
+            u_c, _ = solve(c, np.zeros(2), c.u0 + c.tangent @ (q - np.array(c.centre)))
+            pred_d = d.u0 + d.tangent @ (q - np.array(d.centre))
+            t = d.slice_basis.T @ (u_c - pred_d)
+            assert np.all(np.abs(t) < d.offset_radius)
+            u = u_c
+            for fraction in np.linspace(1.0, 0.0, 11):
+                u, _ = solve(d, fraction * t, u)
+                assert np.all(np.abs(u - pred_d) < d.unique_radius * 2.0)  # inside the patch's box
+            u_d, _ = solve(d, np.zeros(2), pred_d)
+            assert np.abs(u - u_d).max() < 1e-9
+            checked += 1
+    assert checked == 4

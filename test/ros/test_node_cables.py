@@ -99,8 +99,7 @@ def test_the_node_certifies_the_border_poses_of_an_eight_cable_section(running, 
                          ComputeCrossSection.Request(alpha=1.0, conditions=["tension"], certify=True,
                                                      certify_cells=True, certify_depth=0), timeout=120.0)
     assert cells.success, cells.message
-    assert cells.cells_tested > 100 and cells.certified_out_area == 0.0 and cells.steps == cells.steps_certified == 0
-    assert "one branch is not tested for more than six cables" in cells.message
+    assert cells.cells_tested > 100 and cells.certified_out_area == 0.0
 
 
 def test_stream_setpoints_name_eight_cables(running, cogiro):
