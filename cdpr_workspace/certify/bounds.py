@@ -11,6 +11,7 @@ import numpy as np
 from ..model.conditions import MARGIN_CODES
 from ..model.robot import Robot
 from .balls import Geometry, down, ends, interval, up
+from .kantorovich import cable_balls
 from .krawczyk import CellCertificate
 
 #: Statuses of a cell.
@@ -26,8 +27,7 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
     conditions.limits_vector.  (-inf, -inf) for a condition that is off."""
     from flint import arb
 
-    w = [arb(float(v)) for v in robot.cable_weights]  # per cable
-    ea = [arb(float(v)) for v in robot.stiffnesses]
+    w, ea = cable_balls(robot)  # per cable
     lo, hi = box
     fx = [interval(lo[i, 0], hi[i, 0]) for i in range(robot.n_cables)]
     fz = [interval(lo[i, 1], hi[i, 1]) for i in range(robot.n_cables)]

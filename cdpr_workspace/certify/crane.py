@@ -28,7 +28,7 @@ import numpy as np
 from ..kinematics.ik import Scales
 from ..model.robot import Robot
 from .formulas import closure_functions, geometry_functions
-from .kantorovich import Certificate, force_scales, hessian_blocks, kantorovich
+from .kantorovich import Certificate, cable_balls, force_scales, hessian_blocks, kantorovich
 
 #: Positions in formulas.geometry_functions' 14 values.
 X_B, Z_B, M_FX, M_FZ = 0, 1, 2, 8
@@ -81,8 +81,7 @@ def crane_system(robot: Robot, position, y0: np.ndarray):
     cables, rpy = y0[:n], y0[n]
     scales = Scales.of(robot)
     l_s, m_s, f_s = arb(scales.length), arb(scales.moment), arb(scales.force)
-    w = [arb(float(v)) for v in robot.cable_weights]
-    ea = [arb(float(v)) for v in robot.stiffnesses]
+    w, ea = cable_balls(robot)
     force_scales = unknown_scales(robot, y0)[0:3 * n:3]
     cols = [[arb(float(v)), arb(float(v)), l_s] for v in force_scales]
     rows = [f_s] * 3 + [m_s] * 3

@@ -108,6 +108,14 @@ def hessian_blocks(arb, hessians, y0, col, l_s, w, ea, radius: float):
     return blocks
 
 
+def cable_balls(robot: Robot) -> tuple[list, list]:
+    """Each cable's weight per length [N/m] and stiffness EA [N], as python-flint
+    balls (every certificate's closure takes cable i's own)."""
+    from flint import arb
+
+    return [arb(float(v)) for v in robot.cable_weights], [arb(float(v)) for v in robot.stiffnesses]
+
+
 def force_scales(robot: Robot, cables: np.ndarray) -> np.ndarray:
     """(n,) scale [N] of each cable's two force unknowns: s_i = min(F, fx_i), F
     the platform weight.  Near a slack cable (fx of a few newtons under

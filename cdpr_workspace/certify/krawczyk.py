@@ -64,6 +64,7 @@ from ..kinematics.ik import Scales
 from ..model.robot import Robot
 from .balls import Geometry, down, lever_map, meet, up
 from .formulas import closure_functions, closure_meets
+from .kantorovich import cable_balls
 from .poses import family_basis
 
 #: Krawczyk iterations (radius inflations) per cell: on MARIONET-CRANE every
@@ -167,8 +168,7 @@ class _CellTest:
         self.f_s, self.l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
         self.col = (self.f_s, self.f_s, self.l_s)
         self.row = (self.f_s, self.f_s, self.f_s, m_s, m_s, m_s)
-        self.w = [arb(float(v)) for v in robot.cable_weights]  # per cable
-        self.ea = [arb(float(v)) for v in robot.stiffnesses]
+        self.w, self.ea = cable_balls(robot)  # per cable
         self.robot = robot
         self.n = n = robot.n_cables
         self.m = 3 * n  # unknowns, and rows: 2n closures, 6 equilibrium, n - 6 fixing the family (n > 6)

@@ -43,7 +43,7 @@ from ..model.pose import rpy_to_matrix
 from ..model.robot import Robot
 from .crane import certify_crane
 from .formulas import closure_functions
-from .kantorovich import Certificate, force_scales, hessian_blocks, kantorovich
+from .kantorovich import Certificate, cable_balls, force_scales, hessian_blocks, kantorovich
 
 def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
     """Kantorovich's certificate of the IK solution ``y0`` (n, 3) at the pose
@@ -56,7 +56,7 @@ def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
         return certify_crane(robot, position, y0)
     y0, cols, jac, g = _system(robot, position, rotation, y0)
     arb, _, _, hessians = closure_functions()
-    w, ea = _cable_balls(robot)
+    w, ea = cable_balls(robot)
     return kantorovich(jac, g, lambda radius: _lipschitz(arb, hessians, y0, cols, w, ea, radius))
 
 
@@ -71,7 +71,7 @@ def _system(robot: Robot, position, rotation, y0: np.ndarray):
     m_fx, m_fz = (m[0] for m in wrench_columns(geometry))
     scales = Scales.of(robot)
     f_s, l_s, m_s = arb(scales.force), arb(scales.length), arb(scales.moment)
-    w, ea = _cable_balls(robot)
+    w, ea = cable_balls(robot)
     y0 = np.asarray(y0, dtype=float)
     cols = [[arb(float(v)), arb(float(v)), l_s] for v in force_scales(robot, y0)]  # unknown scales per cable
 
@@ -103,13 +103,6 @@ def _system(robot: Robot, position, rotation, y0: np.ndarray):
             for c in range(3 * n):
                 jac[2 * n + 6 + r, c] = arb(float(basis[c, r]))
     return y0, cols, jac, g
-
-
-def _cable_balls(robot: Robot) -> tuple[list, list]:
-    """Each cable's weight per length [N/m] and stiffness EA [N], as balls."""
-    from flint import arb
-
-    return [arb(float(v)) for v in robot.cable_weights], [arb(float(v)) for v in robot.stiffnesses]
 
 
 def family_basis(jacobian: np.ndarray) -> np.ndarray:
