@@ -124,14 +124,14 @@ def test_section_writes_json_csv_and_plot(tmp_path, capsys):
 
 
 def test_certify_where_cells_cannot_be_certifies_the_border_poses(tmp_path, capsys):
-    """--certify on an 8-cable robot or a crane, or with the interference
+    """--certify on an 8-cable robot or a crane, or with the stability
     condition: the border poses are certified and the cells are not, as stderr
     says; --certify-depth asking for those cells is refused with the reason,
     except on 8 cables, whose cells it certifies."""
     cogiro = str(share_file("config", "cogiro_8.yaml"))
     crane = str(share_file("config", "marionet_crane_4.yaml"))
     for extra in (["--robot", cogiro, "--conditions", "tension"], ["--robot", crane],
-                  ["--conditions", "tension,interference"]):
+                  ["--conditions", "tension,stability"]):
         code, _, err = run(capsys, "section", "--alpha", "0.25", *extra, "--certify", "--json",
                            str(tmp_path / "c.json"))
         assert code == 0 and "the border poses are certified, the cells are not" in err, err
@@ -146,6 +146,24 @@ def test_certify_where_cells_cannot_be_certifies_the_border_poses(tmp_path, caps
     assert code == 0 and "steps of one branch" in err, err
     summary = json.loads((tmp_path / "c.json").read_text())["cell_certification"]
     assert summary["certified_area"] > 5.0 and summary["steps_certified"] > 0.5 * summary["steps"]
+
+
+def test_interference_cells_certify_what_tension_alone_does_where_it_never_binds(tmp_path, capsys):
+    """MARIONET-CRANE as built: its nearest pair stays 0.2 m apart and its flat
+    platform has no body, so with interference the cells certified in are
+    those of tension alone, cell for cell (the bound over a cell is not
+    vacuous); in a 2 m square of case 3."""
+    areas = {}
+    for conditions in ("tension", "tension,interference"):
+        code, _, err = run(capsys, "section", "--alpha", "0.1", "--conditions", conditions, "--region", "1", "3",
+                           "6", "8", "--start", "2", "7", "--certify", "--certify-depth", "1", "--workers", "1",
+                           "--json", str(tmp_path / "c.json"))
+        assert code == 0, err
+        data = json.loads((tmp_path / "c.json").read_text())
+        cells = data["cells"]
+        areas[conditions] = [(x, y, h) for x, y, h, status in zip(cells["x"], cells["y"], cells["half_width"],
+                                                                   cells["status"]) if status == "in"]
+    assert len(areas["tension"]) > 20 and areas["tension,interference"] == areas["tension"]
 
 
 def test_section_certify_adds_certificates(tmp_path, capsys):

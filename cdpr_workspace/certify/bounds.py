@@ -8,9 +8,10 @@ import math
 
 import numpy as np
 
-from ..model.conditions import MARGIN_CODES
+from ..model.conditions import INTERFERENCE_CODE, MARGIN_CODES
 from ..model.robot import Robot
 from .balls import Geometry, down, ends, interval, up
+from .clearance import interference_bounds
 from .kantorovich import cable_balls
 from .krawczyk import CellCertificate
 
@@ -127,7 +128,9 @@ def classify(robot: Robot, codes, custom: bool, limits: np.ndarray, cert: CellCe
     """in / out / undecided, and why, for a certified cell; the escape bound is
     always on.  A redundant robot's cell (n > 6) is never out: its box holds
     the member of the tension distribution on the cell's slice, and another
-    member may meet the margin the slice's violates (undecided, with why)."""
+    member may meet the margin the slice's violates (undecided, with why).
+    The interference margin (certify.clearance), the costliest, is bounded
+    last, and not at all for such a cell once it is undecided."""
     names = {code: name for name, code in MARGIN_CODES.items()}
     undecided = []
 
@@ -142,8 +145,13 @@ def classify(robot: Robot, codes, custom: bool, limits: np.ndarray, cert: CellCe
         return out("no_solution")  # every solution of the cell has escaped
     if not high < 0.0:
         undecided.append("the escape bound")
-    for code in codes:
-        low, high = margin_bounds(robot, code, limits, cert.box, z_b)
+    for code in sorted(codes, key=lambda c: c == INTERFERENCE_CODE):  # interference, the costliest, last
+        if code == INTERFERENCE_CODE:
+            if undecided and robot.n_cables > 6:
+                break  # never out, and undecided already: its bound cannot change the status
+            low, high = interference_bounds(robot, cert, rotation, z_b)
+        else:
+            low, high = margin_bounds(robot, code, limits, cert.box, z_b)
         if low > 0.0:
             return out(names[code])
         if not high < 0.0:

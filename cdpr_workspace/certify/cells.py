@@ -605,9 +605,9 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
     check_budget(budget)
     t0 = time.perf_counter()
     limits = Limits() if limits is None else limits
-    # Interference and stability have codes but no enclosure over a cell: they
-    # leave a cell undecided, as custom conditions do.
-    enclosed = [n for n in section.conditions if n in MARGIN_CODES and n not in ("interference", "stability")]
+    # Stability has a code but no enclosure over a cell: it leaves a cell
+    # undecided, as custom conditions do.
+    enclosed = [n for n in section.conditions if n in MARGIN_CODES and n != "stability"]
     codes = [MARGIN_CODES[n] for n in enclosed]
     custom = any(n not in enclosed and n not in ("singular", "no_solution") for n in section.conditions)
     rotation = rpy_to_matrix(section.rpy)

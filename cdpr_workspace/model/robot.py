@@ -139,6 +139,10 @@ class Body:
         d = self.vertices[:, None, :] - self.vertices[None, :, :]
         return float(np.sqrt((d * d).sum(axis=2)).max())
 
+    def faces_at(self, point: np.ndarray) -> list[int]:
+        """The faces through ``point`` (platform frame [m], within ON_SURFACE)."""
+        return _faces_at(self.planes, point)
+
 
 #: How the interference margin names the platform's body (no obstacle may
 #: take the name).

@@ -52,9 +52,8 @@ def cells_unavailable(robot: Robot, request: SectionRequest) -> str:
     if robot.n_cables < 6:
         return (f"the certified cells are not available yet for {robot.n_cables} cables ({robot.name}): the "
                 "cells' Krawczyk test covers robots of 6 to 12 cables")
-    for name in ("interference", "stability"):
-        if any(getattr(c, "name", c) == name for c in request.conditions):
-            return f"the certified cells have no enclosure of the {name} condition's margin yet"
+    if any(getattr(c, "name", c) == "stability" for c in request.conditions):
+        return "the certified cells have no enclosure of the stability condition's margin yet"
     return ""
 
 

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 from scipy import ndimage
-from scipy.optimize import root
 
 from cdpr_workspace.model import cable
 from cdpr_workspace.kinematics import ik, ik_kernel
@@ -19,6 +18,7 @@ from cdpr_workspace.certify.krawczyk import CellCertificate, certify_cell
 from cdpr_workspace.model.conditions import Limits, limits_vector, margin_of
 from cdpr_workspace.model.robot import robot_from_dict
 
+from test.support.members import independent_solve, unknown_scales
 from test.support.robots import robot_dict
 
 Z = 2.0
@@ -31,18 +31,8 @@ def _solution(robot, position):
 
 def _independent_solve(robot, position, y0):
     """The IK at ``position`` by MINPACK on ik.residual from y0 (not the
-    project's Newton)."""
-    geometry = ik.pose_geometry(robot, [position])
-    scales = ik.Scales.of(robot)
-    col = np.tile([scales.force, scales.force, scales.length], 6)
-
-    def g(u):
-        r_c, eq = ik.residual(robot, geometry, (u * col).reshape(1, 6, 3))
-        return np.r_[r_c.ravel() / scales.length, eq[0, :3] / scales.force, eq[0, 3:] / scales.moment]
-
-    found = root(g, y0.ravel() / col, method="hybr", options={"xtol": 1e-14})
-    assert np.max(np.abs(g(found.x))) < 1e-11  # (MINPACK may report its xtol as unreachable)
-    return found.x
+    project's Newton): scaled unknowns."""
+    return independent_solve(robot, position, y0.ravel() / unknown_scales(robot))
 
 
 @pytest.mark.parametrize("centre,half_width", [((2.0, 7.0), 0.01), ((1.5, 9.0), 0.005)])

@@ -22,6 +22,7 @@ from cdpr_workspace.kinematics import ik
 from cdpr_workspace.model.conditions import MARGIN_CODES, Limits, limits_vector
 from cdpr_workspace.section.border import SectionRequest, cross_section
 
+from test.support.members import scaled_system as _scaled
 from test.support.robots import cogiro_with
 
 Z = 2.5
@@ -31,16 +32,6 @@ T_MAX = 2000.0  # N: about twice the platform's weight, so that the tension limi
 @pytest.fixture(scope="module")
 def cogiro():
     return cogiro_with()
-
-
-def _scaled(robot, position, u, col):
-    """(G(u), J(u)) of the 2n + 6 equations in scaled unknowns, numpy."""
-    s = ik.Scales.of(robot)
-    y = (u * col).reshape(1, robot.n_cables, 3)
-    geometry = ik.pose_geometry(robot, [position], np.eye(3))
-    closure, eq = ik.residual(robot, geometry, y)
-    rows = np.r_[np.full(2 * robot.n_cables, s.length), np.full(3, s.force), np.full(3, s.moment)]
-    return np.r_[closure[0].ravel(), eq[0]] / rows, ik.jacobian(robot, geometry, y)[0] * col[None, :] / rows[:, None]
 
 
 @pytest.mark.parametrize("centre, half_width", [((7.5, 5.5), 0.02), ((3.0, 2.5), 0.01)])

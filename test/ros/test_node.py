@@ -357,6 +357,8 @@ CALLED = {
     "section-certify": ["section", "--alpha", "0.2", "--conditions", "ground", "--certify", "--certify-depth", "0"],
     "section-cells": ["section", "--alpha", "0.2", "--conditions", "tension,ground", "--certify",
                       "--certify-depth", "1"],
+    "section-cells-interference": ["section", "--alpha", "0.2", "--conditions", "tension,ground,interference",
+                                   "--certify", "--certify-depth", "1"],
 }
 
 
