@@ -55,8 +55,8 @@ from .krawczyk import CellCertificate
 #: (one cable, a cheaper search) 1 / 2**OBSTACLE_LEVEL (2.4 mm).
 MAX_LEVEL = 9
 OBSTACLE_LEVEL = 12
-#: Most piece pairs (pieces, for an obstacle) one pair (cable and obstacle)
-#: may test over a cell before its bound stays what it has reached.
+#: Most splits of piece pairs (pieces, for an obstacle) one pair (cable and
+#: obstacle) may make over a cell before its bound stays what it has reached.
 PIECE_BUDGET = 400
 #: A point is enclosed from both ends (intersected) for sigma in this range,
 #: from its nearer end elsewhere (each enclosure is tight near its own end).
@@ -67,9 +67,11 @@ SLACK = 1e-9
 
 
 class CellCables:
-    """The enclosures of the cables' points over a certified cell: ``piece(i,
-    level, k)`` is the (lower, upper) box [m] of cable i's points for sigma in
-    [k / 2**level, (k + 1) / 2**level] at every pose of the cell."""
+    """The enclosures of the cables' points over a certified cell:
+    ``at_sigma(i, sigma)`` the (lower, upper) box [m] of cable i's point at the
+    fraction sigma of its rest length, and ``piece(i, level, k)`` the
+    :class:`Piece` of its points for sigma in [k / 2**level, (k + 1) /
+    2**level], at every pose of the cell."""
 
     def __init__(self, robot: Robot, cert: CellCertificate, rotation: np.ndarray, z_b):
         from flint import arb

@@ -34,7 +34,7 @@ from .kantorovich import Certificate, cable_balls, force_scales, hessian_blocks,
 X_B, Z_B, M_FX, M_FZ = 0, 1, 2, 8
 
 
-def _geometry(robot: Robot, position, rpy, radius: float) -> list:
+def geometry_balls(robot: Robot, position, rpy, radius: float) -> list:
     """Per cable, (values, firsts, seconds) of the geometry with the free
     angles as balls of ``radius`` [rad] about ``rpy``."""
     from flint import arb
@@ -89,7 +89,7 @@ def crane_system(robot: Robot, position, y0: np.ndarray):
 
     g = arb_mat(size, 1)
     jac = arb_mat(size, size)
-    geo = _geometry(robot, position, rpy, 0.0)
+    geo = geometry_balls(robot, position, rpy, 0.0)
     forces = [(arb(float(fx)), arb(float(fz))) for fx, fz, _ in cables]
     for i, (value, first, _) in enumerate(geo):
         fx, fz = forces[i]
@@ -120,7 +120,7 @@ def crane_system(robot: Robot, position, y0: np.ndarray):
             if block is None:
                 return np.inf
             blocks += block
-        ball = _geometry(robot, position, rpy, radius)
+        ball = geometry_balls(robot, position, rpy, radius)
         bounds = []
         for block, (_, _, second) in zip(blocks, ball):
             for r, chord in enumerate((X_B, Z_B)):

@@ -36,16 +36,31 @@ class Certificate:
     beta: float
     eta: float
     gamma: float
+    #: (lower, upper) bounds of the stability margin over the solutions within
+    #: r0 (certify.stiffness), when a section with stability asked for them.
+    stability: tuple[float, float] | None = None
 
     @property
     def certified(self) -> bool:
         return bool(self.h <= 0.5)
 
+    @property
+    def stable(self) -> bool | None:
+        """True: every enclosed solution is a stable equilibrium; False: none
+        is; None: undecided or not asked."""
+        if self.stability is None:
+            return None
+        return True if self.stability[1] < 0.0 else (False if self.stability[0] > 0.0 else None)
+
     def as_dict(self) -> dict:
         def number(v):
             return float(v) if np.isfinite(v) else None
 
-        return {"h": number(self.h), "r0": number(self.r0), "r1": number(self.r1), "certified": self.certified}
+        out = {"h": number(self.h), "r0": number(self.r0), "r1": number(self.r1), "certified": self.certified}
+        if self.stability is not None:
+            out["stability_margin"] = [number(v) for v in self.stability]
+            out["stable"] = self.stable
+        return out
 
 
 def _norm(matrix) -> float:

@@ -44,6 +44,7 @@ from ..model.robot import Robot
 from .crane import certify_crane
 from .formulas import closure_functions
 from .kantorovich import Certificate, cable_balls, force_scales, hessian_blocks, kantorovich
+from .stiffness import stability_bounds
 
 def certify(robot: Robot, position, rotation, y0: np.ndarray) -> Certificate:
     """Kantorovich's certificate of the IK solution ``y0`` (n, 3) at the pose
@@ -161,7 +162,8 @@ class CertificateSummary(Summary):
     """How many of a section's ``in_poses`` (in border poses with their own
     solution) and polygon ``vertices`` are certified, the largest r0 of a
     certified pose (None without one), ``truncated`` and its reason
-    ("canceled", "time budget") and the ``seconds`` taken."""
+    ("canceled", "time budget"), the ``seconds`` taken and, with stability,
+    how many certified in poses are certified stable."""
 
     in_poses: int
     in_poses_certified: int
@@ -171,6 +173,9 @@ class CertificateSummary(Summary):
     truncated: bool
     truncated_reason: str
     seconds: float
+    #: With the stability condition: how many certified in poses are
+    #: certified stable equilibria (certify.stiffness); else None.
+    in_poses_certified_stable: int | None = None
 
 
 @dataclass(frozen=True)
@@ -187,7 +192,8 @@ def certify_section(robot: Robot, section, progress=None, cancel=None, vertices:
                     deadline: float | None = None) -> SectionCertificates:
     """Certificates of a cross-section's in border poses (their own solutions)
     and (``vertices``) of its polygon vertices; ``progress(done, total)`` is
-    called as it goes.
+    called as it goes.  With the stability condition each certified one
+    carries its margin's bounds (certify.stiffness).
     A true ``cancel()`` or the ``deadline`` (time.monotonic()) passed stops: the
     poses left get no certificate, and the summary says ``truncated`` and why."""
     import time
@@ -202,11 +208,19 @@ def certify_section(robot: Robot, section, progress=None, cancel=None, vertices:
     total = len(todo) + len(vertices)
     poses: list = [None] * len(section.x)
     solutions = _full_solutions(section.solutions, section.orientation)
+    stability = "stability" in section.conditions
+
+    def certified(position, y):
+        c = certify(robot, position, rotation, y)
+        if stability and c.certified:
+            c = dataclasses.replace(c, stability=stability_bounds(robot, position, rotation, y, c))
+        return c
+
     for n, k in enumerate(todo):
         why = stop_reason(cancel, deadline)
         if why:
             break
-        poses[k] = certify(robot, (section.x[k], section.y[k], z), rotation, solutions[k])
+        poses[k] = certified((section.x[k], section.y[k], z), solutions[k])
         if progress is not None:
             progress(n + 1, total)
     vertex_certificates = []
@@ -216,15 +230,16 @@ def certify_section(robot: Robot, section, progress=None, cancel=None, vertices:
         why = why or stop_reason(cancel, deadline)
         if why:
             break
-        vertex_certificates.append(certify(robot, (xy[0], xy[1], z), rotation, y))
+        vertex_certificates.append(certified((xy[0], xy[1], z), y))
         if progress is not None:
             progress(len(todo) + n + 1, total)
-    certified = [c for c in poses if c is not None and c.certified]
+    certified_poses = [c for c in poses if c is not None and c.certified]
     summary = CertificateSummary(
-        in_poses=sum(c is not None for c in poses), in_poses_certified=len(certified),
+        in_poses=sum(c is not None for c in poses), in_poses_certified=len(certified_poses),
         vertices=len(vertex_certificates), vertices_certified=sum(c.certified for c in vertex_certificates),
-        largest_r0_certified=max((c.r0 for c in certified), default=None),
-        truncated=bool(why), truncated_reason=why, seconds=time.perf_counter() - t0)
+        largest_r0_certified=max((c.r0 for c in certified_poses), default=None),
+        truncated=bool(why), truncated_reason=why, seconds=time.perf_counter() - t0,
+        in_poses_certified_stable=sum(c.stable is True for c in certified_poses) if stability else None)
     return SectionCertificates(poses, vertex_certificates, summary)
 
 

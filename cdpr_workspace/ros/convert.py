@@ -226,6 +226,12 @@ def border_msg(section: CrossSection, certificates=None) -> Border:
                 values[k] = c.h, c.r0, c.r1
         msg.certified = certified
         msg.certificate_h, msg.certificate_r0, msg.certificate_r1 = (_doubles(values[:, k]) for k in range(3))
+        if certificates.summary.in_poses_certified_stable is not None:
+            bounds = np.full((n, 2), np.nan)
+            for k, c in enumerate(certificates.poses):
+                if c is not None and c.stability is not None:
+                    bounds[k] = c.stability
+            msg.stability_margin_low, msg.stability_margin_high = (_doubles(bounds[:, k]) for k in range(2))
     return msg
 
 

@@ -34,3 +34,11 @@ bool[] certified
 float64[] certificate_h
 float64[] certificate_r0
 float64[] certificate_r1
+# With the stability condition among the request's and certify: bounds of
+# the stability margin (docs/method.md, section 13; minus the smallest
+# eigenvalue of the scaled stiffness over m g / l, positive when unstable;
+# dimensionless) over the solutions each certificate encloses, so a pose is
+# certified stable when stability_margin_high < 0.  NaN where the pose is not
+# certified; empty otherwise.
+float64[] stability_margin_low
+float64[] stability_margin_high

@@ -285,6 +285,7 @@ def test_cross_section_certify_matches_the_core(running, robot):
     border = response.border
     assert response.success and response.poses_certifiable == sum(border.inside)
     assert len(border.certified) == len(border.certificate_h) == len(border.certificate_r1) == len(border.x)
+    assert not border.stability_margin_low and not border.stability_margin_high  # stability not asked
     assert response.poses_certified > 0.8 * response.poses_certifiable
     core = cross_section(robot, SectionRequest(altitude=2.0, alpha=0.1, start=(3.0, 8.0),
                                                conditions=("tension", "ground")))
@@ -300,6 +301,39 @@ def test_cross_section_certify_matches_the_core(running, robot):
             assert c.r0 == pytest.approx(border.certificate_r0[k], rel=1e-9)
             checked += 1
     assert checked == 5
+
+
+def test_cross_section_certify_with_stability_bounds_the_margins_as_the_core(running, robot):
+    """With the stability condition the border carries each certified pose's
+    margin bounds, equal to the core's at five poses, NaN at the others; on
+    MARIONET-CRANE, which hangs stably over case 3, most are certified stable."""
+    from cdpr_workspace.certify.poses import certify
+    from cdpr_workspace.certify.stiffness import stability_bounds
+    from cdpr_workspace.model.pose import rpy_to_matrix
+
+    conditions = ("tension", "ground", "stability")
+    req = section_request(alpha=0.2, conditions=conditions)
+    req.certify = True
+    response = running.call(ComputeCrossSection, "compute_cross_section", req)
+    border = response.border
+    low, high = border.stability_margin_low, border.stability_margin_high
+    assert response.success and len(low) == len(high) == len(border.x)
+    core = cross_section(robot, SectionRequest(altitude=2.0, alpha=0.2, start=(3.0, 8.0), conditions=conditions))
+    checked = 0
+    for k in range(len(border.x)):
+        if not border.certified[k]:
+            assert math.isnan(low[k]) and math.isnan(high[k])
+            continue
+        assert low[k] <= high[k]
+        if checked < 5 and core.own_solution[k]:
+            position = (core.x[k], core.y[k], 2.0)
+            rotation = rpy_to_matrix(core.rpy)
+            c = certify(robot, position, rotation, core.solutions[k])
+            expected = stability_bounds(robot, position, rotation, core.solutions[k], c)
+            assert (low[k], high[k]) == pytest.approx(expected, rel=1e-9)
+            checked += 1
+    assert checked == 5
+    assert sum(h < 0.0 for h in high if not math.isnan(h)) > 0.8 * response.poses_certified > 0
 
 
 def test_cross_section_certified_cells_match_the_core(running, robot):
