@@ -133,6 +133,8 @@ def smallest_eigenvalue_bounds(a) -> tuple[float, float]:
     from flint import arb, arb_mat
 
     n = a.nrows()
+    if not all(a[r, c].is_finite() for r in range(n) for c in range(n)):
+        return -math.inf, math.inf  # e.g. a closure matrix whose determinant's enclosure holds 0
     mid = np.array([[float(a[r, c].mid()) for c in range(n)] for r in range(n)])
     values, vectors = np.linalg.eigh(0.5 * (mid + mid.T))
     v = arb_mat([[float(x)] for x in vectors[:, 0]])
@@ -169,4 +171,5 @@ def stability_bounds(robot: Robot, position, rotation, y0: np.ndarray, certifica
     symmetric = (scaled + scaled.transpose()) * arb(0.5)
     low, high = smallest_eigenvalue_bounds(symmetric)
     unit = arb(robot.platform_weight) / arb(size)
-    return down(-arb(high) / unit), (up(-arb(low) / unit) if math.isfinite(low) else math.inf)
+    return (down(-arb(high) / unit) if math.isfinite(high) else -math.inf,
+            up(-arb(low) / unit) if math.isfinite(low) else math.inf)

@@ -50,7 +50,8 @@ def test_the_bounds_hold_the_finite_difference_margin_and_decide_its_sign(which,
 def test_the_eigenvalue_bounds_hold_every_sampled_member_of_a_ball_matrix():
     """20 symmetric ball matrices (entries 1e-3 to 1e5, radii 1e-9 to 1e-5 of
     them): the smallest eigenvalue of 30 members drawn in each (numpy's
-    eigvalsh) lies within the bounds."""
+    eigvalsh) lies within the bounds; a matrix with an entry of no finite
+    enclosure bounds nothing."""
     from flint import arb, arb_mat
 
     rng = np.random.default_rng(11)
@@ -67,6 +68,9 @@ def test_the_eigenvalue_bounds_hold_every_sampled_member_of_a_ball_matrix():
             e = rng.uniform(-1, 1, (6, 6)) * rad
             member = mid + 0.5 * (e + e.T)
             assert low <= np.linalg.eigvalsh(member)[0] <= high
+    entries = [[arb(1.0 if r == c else 0.0) for c in range(6)] for r in range(6)]
+    entries[2][2] = arb(1.0) / arb(0, 1e-3)  # a division by a ball holding 0: no finite enclosure
+    assert smallest_eigenvalue_bounds(arb_mat(entries)) == (-np.inf, np.inf)
 
 
 def test_a_sections_certificates_say_which_in_poses_are_stable():
