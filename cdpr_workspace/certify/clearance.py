@@ -203,7 +203,8 @@ class CellCables:
         w, ea = self.w[i], self.ea[i]
         length = arb(fraction) * l0
         tension = (fx * fx + fz * fz).sqrt() + w * l0
-        return up(length * (1 + tension / ea) * w * length / (4 * fx))
+        bound = up(length * (1 + tension / ea) * w * length / (4 * fx))
+        return bound if math.isfinite(bound) else math.inf  # no finite enclosure: a piece bounds nothing
 
     def middle(self, i, level: int, k: int) -> tuple[np.ndarray, np.ndarray]:
         """The box of cable i's point at the middle of piece k of 2**level."""
