@@ -271,7 +271,8 @@ def _add_record(sub) -> None:
 
 def add_limit_arguments(parser: argparse.ArgumentParser) -> None:
     """The limits of the optional conditions (SI units)."""
-    parser.add_argument("--max-tension", type=float, help="tension limit [N] (default: the robot's)")
+    parser.add_argument("--max-tension", type=float,
+                        help="tension limit of every cable [N] (default: each cable's own, the robot file's)")
     parser.add_argument("--min-tension", type=float, help="minimal tension [N] for min_tension")
     parser.add_argument("--min-rest-length", type=float, help="lower rest-length bound [m] for rest_length")
     parser.add_argument("--max-rest-length", type=float, help="upper rest-length bound [m] for rest_length")

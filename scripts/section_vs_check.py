@@ -47,7 +47,7 @@ def verified(robot, position, y) -> bool:
     ends = np.r_[tension_at_platform(fx, fz), tension_at_winch(fx, fz, l0, w)]
     low = lowest_point(fx, fz, l0, w, ea) + robot.winches[:, 2]
     return bool(np.abs(closure).max() < 1e-8 and np.abs(equilibrium).max() < 1e-6 * robot.platform_weight
-                and ends.max() <= t_max and fx.min() >= floor and low.min() >= robot.ground_altitude)
+                and np.all(ends <= np.r_[t_max, t_max]) and fx.min() >= floor and low.min() >= robot.ground_altitude)
 
 
 def main() -> None:

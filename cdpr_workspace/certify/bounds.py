@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..model.conditions import INTERFERENCE_CODE, MARGIN_CODES
+from ..model.conditions import INTERFERENCE_CODE, MARGIN_CODES, cable_limits
 from ..model.robot import Robot
 from .balls import Geometry, down, ends, interval, up
 from .clearance import interference_bounds
@@ -55,9 +55,9 @@ def margin_bounds(robot: Robot, code: int, limits: np.ndarray, box: tuple[np.nda
     def min_of(pairs):
         return (min(p[0] for p in pairs), min(p[1] for p in pairs))
 
-    if code == 1:  # largest tension over the limit, as a fraction of it
-        limit = arb(float(limits[0]))
-        return max_of([hull([t / limit - 1 for t in tensions(i)]) for i in range(robot.n_cables)])
+    if code == 1:  # largest tension over its cable's limit, as a fraction of that limit
+        limit = [arb(float(t)) for t in cable_limits(limits, robot.n_cables)]
+        return max_of([hull([t / limit[i] - 1 for t in tensions(i)]) for i in range(robot.n_cables)])
     if code == 2:  # depth of the lowest cable point below the ground [m]
         lowest = []
         for i in range(robot.n_cables):

@@ -39,7 +39,6 @@ class RobotData(NamedTuple):
     degenerate_distance: float  # a platform point this close below its winch: no pose [m]
     escape_rest_ratio: float  # the escape bound (docs/method.md, section 4)
     escape_fx_fraction: float
-    max_tension: float  # the tension distribution's (n > 6 cables; ik.distribution_limits) [N]
     fx_floor: float  # [N]
     kappa: float  # the soft minimum's sharpness at the start (ik.distribution_sharpness)
     free: np.ndarray  # int64: a crane's free angles (Robot.free_angles; crane_kernel), empty from six cables on
@@ -67,17 +66,21 @@ def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> RobotDat
     return RobotData(np.ascontiguousarray(robot.winches), np.ascontiguousarray(robot.attachments),
                      robot.platform_weight, robot.cable_weights, robot.stiffnesses, TOLERANCE, int(max_iterations),
                      int(stall_after), MAX_LOG_STEP, scales.force, scales.moment, scales.length, DEGENERATE_DISTANCE,
-                     robot.escape_rest_ratio, robot.escape_fx_fraction, *distribution_limits(robot),
+                     robot.escape_rest_ratio, robot.escape_fx_fraction, distribution_limits(robot)[1],
                      distribution_sharpness(robot), np.array(robot.free_angles, dtype=np.int64))
 
 
-def with_limits(model: RobotData, robot: Robot, max_tension: float | None, min_tension: float | None) -> RobotData:
+def with_limits(model: RobotData, robot: Robot, max_tension: float | np.ndarray | None,
+                min_tension: float | None) -> RobotData:
     """``model`` whose tension distribution (n > 6 cables) keeps the cables
-    between a request's limits [N]: its ``max_tension`` (None: the robot's) and
-    ``min_tension`` (None: the escape bound's fx floor), so that "in" is decided
-    over the family with the request's tension limits (docs/method.md, section
-    11).  Six-cable kernels do not read these slots."""
-    t_max, floor = distribution_limits(robot)
-    return model._replace(max_tension=float(t_max if max_tension is None else max_tension),
-                          fx_floor=float(floor if min_tension is None else min_tension),
+    between a request's limits [N]: ``min_tension`` (None: the escape bound's fx
+    floor) and the sharpness for its ``max_tension`` (None: each cable's own; a
+    number: every cable's; an (n,) array: each cable's), so that "in" is
+    decided over the family with the request's tension limits (docs/method.md,
+    section 11).  The cables' largest tensions themselves reach the kernels in
+    the request's limits vector (conditions.limits_vector, last): an array in
+    this tuple, passed to every kernel, made a six-cable section at 0.5 cm on
+    two threads 7 to 18 % slower.  Six-cable kernels do not read these slots."""
+    _, floor = distribution_limits(robot)
+    return model._replace(fx_floor=float(floor if min_tension is None else min_tension),
                           kappa=distribution_sharpness(robot, max_tension, min_tension))

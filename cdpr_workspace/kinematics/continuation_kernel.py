@@ -224,7 +224,7 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
     lever = np.empty((nc, 3))
-    ws = workspace(nc, model.max_tension, model.fx_floor, model.kappa)
+    ws = workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
     converged, condition, _, residual = solve_at(model, position, rotation, y, geo, lever, ws, counters)
     if not converged:
         return False, condition, np.int64(0)
@@ -260,7 +260,7 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
     n = route.positions.shape[0]
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = workspace(nc, model.max_tension, model.fx_floor, model.kappa)
+    ws = workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
     lever = np.empty((nc, 3))
     position, rotation = np.empty(3), np.empty((3, 3))
     scratch = Scratch(geo, lever, ws, counters, position, rotation)

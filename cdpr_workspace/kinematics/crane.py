@@ -105,7 +105,7 @@ def newton(robot: Robot, position, y: np.ndarray, max_iterations: int, backtrack
     n = robot.n_cables
     model = kernel_model(robot)
     geo = (np.empty(n), np.empty(n), np.empty((6, n)), np.empty((6, n)))
-    ws = workspace(n, model.max_tension, model.fx_floor, model.kappa)
+    ws = workspace(n, np.ones(n), model.fx_floor, model.kappa)  # (a crane has no tension distribution)
     px, py, pz = (float(v) for v in position)
     converged, iterations, residual, condition, sign = newton_crane(model, px, py, pz, y, geo, ws,
                                                                     int(max_iterations), -1, int(backtracks))

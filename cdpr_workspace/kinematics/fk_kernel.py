@@ -260,5 +260,5 @@ def fk_newton(model, l0, position, rotation, forces, tol, max_it):
     # residual is above the tolerance).
     x_b, z_b, m_fx, m_fz = geo
     condition, sign = condition_of(cl, m_fx, m_fz, f_s, m_s, l_s,
-                                   workspace(n, model.max_tension, model.fx_floor, model.kappa))
+                                   workspace(n, np.ones(n), model.fx_floor, model.kappa))
     return True, it, r, condition, sign

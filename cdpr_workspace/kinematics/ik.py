@@ -294,17 +294,18 @@ def rigid_statics(robot: Robot, geometry: Geometry) -> tuple[np.ndarray, np.ndar
     return tensions, feasible
 
 
-def distribution_limits(robot: Robot) -> tuple[float, float]:
-    """(largest tension, floor of fx) [N] between which the tension distribution
-    of a redundant robot centres its cables (docs/method.md, section 11): the
-    cables' max_tension and the escape bound's fx."""
-    return robot.max_tension, robot.escape_fx_fraction * robot.platform_weight
+def distribution_limits(robot: Robot) -> tuple[np.ndarray, float]:
+    """(each cable's largest tension (n,), floor of fx) [N] between which the
+    tension distribution of a redundant robot centres its cables
+    (docs/method.md, section 11): the cables' max_tension and the escape
+    bound's fx."""
+    return robot.max_tensions, robot.escape_fx_fraction * robot.platform_weight
 
 
 def _rigid_distribution(robot: Robot, per_tension: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rigid massless statics of a redundant robot: the tensions that maximise the
-    smallest normalised margin s (tau_i - floor >= s t_max, t_max - tau_i >= s
-    t_max) among those that hold the platform, a linear program per pose
+    smallest normalised margin s (tau_i - floor >= s t_max_i, t_max_i - tau_i >=
+    s t_max_i) among those that hold the platform, a linear program per pose
     (scipy's HiGHS), the rigid limit of the distribution.  Feasible when s > 0."""
     t_max, floor = distribution_limits(robot)
     tensions = np.full((len(rhs), robot.n_cables), np.nan)
@@ -317,26 +318,30 @@ def _rigid_distribution(robot: Robot, per_tension: np.ndarray, rhs: np.ndarray) 
     return tensions, feasible
 
 
-def _max_min_tensions(per_tension: np.ndarray, rhs: np.ndarray, t_max: float, floor: float):
+def _max_min_tensions(per_tension: np.ndarray, rhs: np.ndarray, t_max: np.ndarray, floor: float):
     """(tensions [N], s) of the linear program max s subject to per_tension tau =
-    rhs, tau_i - floor >= s t_max, t_max - tau_i >= s t_max (scipy's HiGHS);
-    None where it has no solution."""
+    rhs, tau_i - floor >= s t_max_i, t_max_i - tau_i >= s t_max_i, t_max (n,)
+    each cable's limit (scipy's HiGHS); None where it has no solution."""
     from scipy.optimize import linprog
 
     n_c = per_tension.shape[1]
     if not np.all(np.isfinite(per_tension)):
         return None
-    # Unknowns (tau / t_max, s); maximise s.
+    # Unknowns (tau / T, s), T the largest limit; maximise s.  Each cable's
+    # rows are its margins over T: (tau_i - floor) / T >= s t_max_i / T and
+    # (t_max_i - tau_i) / T >= s t_max_i / T.
+    scale = float(np.max(t_max))
+    share = np.asarray(t_max, dtype=float) / scale
     cost = np.zeros(n_c + 1)
     cost[-1] = -1.0
     eye = np.eye(n_c)
-    upper = np.vstack([np.hstack([-eye, np.ones((n_c, 1))]), np.hstack([eye, np.ones((n_c, 1))])])
-    bound = np.concatenate([np.full(n_c, -floor / t_max), np.ones(n_c)])
-    lp = linprog(cost, A_ub=upper, b_ub=bound, A_eq=np.hstack([per_tension, np.zeros((6, 1))]), b_eq=rhs / t_max,
+    upper = np.vstack([np.hstack([-eye, share[:, None]]), np.hstack([eye, share[:, None]])])
+    bound = np.concatenate([np.full(n_c, -floor / scale), share])
+    lp = linprog(cost, A_ub=upper, b_ub=bound, A_eq=np.hstack([per_tension, np.zeros((6, 1))]), b_eq=rhs / scale,
                  bounds=[(None, None)] * n_c + [(None, 1.0)], method="highs")
     if lp.status != 0:
         return None
-    return lp.x[:n_c] * t_max, float(lp.x[-1])
+    return lp.x[:n_c] * scale, float(lp.x[-1])
 
 
 #: The soft minimum's sharpness at the start of a redundant robot's tension
@@ -345,27 +350,30 @@ def _max_min_tensions(per_tension: np.ndarray, rhs: np.ndarray, t_max: float, fl
 #: 1/kappa is 1 % of the margins the robot works with, within
 #: [ik_kernel.KAPPA_START, ik_kernel.KAPPA_MAX / KAPPA_GROWTH] (200 to 3200).
 KAPPA_SCALE = 100.0
-_SHARPNESS: dict[tuple[int, float, float], tuple[Robot, float]] = {}
+_SHARPNESS: dict[tuple[int, tuple[float, ...], float], tuple[Robot, float]] = {}
 
 
-def distribution_sharpness(robot: Robot, max_tension: float | None = None, min_tension: float | None = None) -> float:
+def distribution_sharpness(robot: Robot, max_tension: float | np.ndarray | None = None,
+                           min_tension: float | None = None) -> float:
     """The soft minimum's starting kappa of ``robot``'s tension distribution
-    with these limits [N] (None: the robot's, ik.distribution_limits):
+    with these limits [N] (None: the robot's, ik.distribution_limits; a
+    ``max_tension`` number is every cable's, an (n,) array each cable's own):
     KAPPA_SCALE / s*, s* the largest smallest normalised margin of rigid
     massless cables at the robot's reference pose (its ``cross_section``
     start and altitude, level), clipped to [200, 3200]; 200 where that pose has
     no positive s* and for robots of 6 cables or fewer (whose kernels do not
     read it).  Computed once per robot and limits."""
     t_max, floor = distribution_limits(robot)
-    t_max = float(t_max if max_tension is None else max_tension)
+    if max_tension is not None:
+        t_max = np.broadcast_to(np.asarray(max_tension, dtype=float), (robot.n_cables,))
     floor = float(floor if min_tension is None else min_tension)
-    key = (id(robot), t_max, floor)
+    key = (id(robot), tuple(t_max.tolist()), floor)
     known = _SHARPNESS.get(key)
     if known is not None and known[0] is robot:
         return known[1]
     low, high = _kernel.KAPPA_START, _kernel.KAPPA_MAX / _kernel.KAPPA_GROWTH
     kappa = low
-    if robot.n_cables > 6 and t_max > 0.0:
+    if robot.n_cables > 6 and t_max.min() > 0.0:
         x, y = robot.start_xy
         geometry = pose_geometry(robot, np.array([[x, y, robot.section_altitude]]))
         rhs = np.zeros(6)
@@ -563,10 +571,10 @@ def escape_margin(robot: Robot, geometry: Geometry, y: np.ndarray) -> np.ndarray
 
 def solution_flags(robot: Robot, quantities: dict, condition: float, escaped: bool = False) -> list[str]:
     """Workspace conditions a solution violates, from its cable_quantities (one pose),
-    condition number and escape bound: tension_above_limit, below_ground,
-    near_singular, escaped."""
+    condition number and escape bound: tension_above_limit (some cable above its
+    own max_tension), below_ground, near_singular, escaped."""
     flags = []
-    if np.maximum(quantities["tension_at_winch"], quantities["tension_at_platform"]).max() > robot.max_tension:
+    if np.any(np.maximum(quantities["tension_at_winch"], quantities["tension_at_platform"]) > robot.max_tensions):
         flags.append("tension_above_limit")
     if quantities["lowest_point_z"].min() < robot.ground_altitude:
         flags.append("below_ground")

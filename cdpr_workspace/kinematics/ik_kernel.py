@@ -362,8 +362,9 @@ PROJECT_STEPS = 3
 #: what the restoration of the residual within the step moves it (Phi is
 #: stationary to that precision).
 PHI_TOLERANCE = 1e-9
-#: Slots of the distribution's parameters (``ws[20][6]``).
-P_MAX_TENSION, P_FX_FLOOR, P_KAPPA = 0, 1, 2
+#: Slots of the distribution's parameters (``ws[20][6]``): the floor of fx,
+#: the starting kappa, then the n cables' largest tensions.
+P_FX_FLOOR, P_KAPPA, P_MAX_TENSION = 0, 1, 2
 
 
 @kernel(refcounts=False)
@@ -410,8 +411,8 @@ def cable_margins(fx, fz, l0, w, t_max, f_lo, g, row):
     smallest tension (fx where the cable's lowest point lies between its ends,
     else the smaller end tension) above the floor, the tensions at the platform
     and at the winch below t_max, each divided by t_max (in the rigid limit all
-    three are the LP's tau bounds); their gradients in (fx, fz, L0) into rows
-    row..row+2 of ``g`` (3n, 3)."""
+    three are the LP's tau bounds), t_max the cable's own limit; their gradients
+    in (fx, fz, L0) into rows row..row+2 of ``g`` (3n, 3)."""
     va = fz - w * l0
     tb = math.hypot(fx, fz)
     ta = math.hypot(fx, va)
@@ -431,11 +432,11 @@ def cable_margins(fx, fz, l0, w, t_max, f_lo, g, row):
 
 @kernel(refcounts=False)
 def margins_into(fx, fz, l0, w, t_max, f_lo, g, m):
-    """The n cables' 3n margins into ``m`` and their gradients into ``g`` (3n, 3);
-    returns their minimum."""
+    """The n cables' 3n margins into ``m`` and their gradients into ``g`` (3n, 3),
+    ``t_max`` (n,) each cable's limit [N]; returns their minimum."""
     low = math.inf
     for i in range(fx.shape[0]):
-        a, b, c = cable_margins(fx[i], fz[i], l0[i], w[i], t_max, f_lo, g, 3 * i)
+        a, b, c = cable_margins(fx[i], fz[i], l0[i], w[i], t_max[i], f_lo, g, 3 * i)
         m[3 * i], m[3 * i + 1], m[3 * i + 2] = a, b, c
         low = min(low, a, b, c)
     return low
@@ -471,7 +472,7 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
     s_fx, s_fz, s_l = s_v
     rows, z, piv, g, m, schur, params, _ = rd
     n = fx.shape[0]
-    t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
+    t_max, f_lo = params[P_MAX_TENSION:], params[P_FX_FLOOR]
     null_vectors(cl, n_fx, n_fz, n_l)
     if not closure_corrections(cl, x_b, z_b, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
         return math.nan
@@ -669,7 +670,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     kept, d_v, u_v, u_cl, u_eq = spare[0:3], spare[3:6], spare[6:9], spare[9:16], spare[16, :6]
     have_kept = False  # kept: the last iterate that solved the equations
     n = y.shape[0]
-    t_max, f_lo = params[P_MAX_TENSION], params[P_FX_FLOOR]
+    t_max, f_lo = params[P_MAX_TENSION:], params[P_FX_FLOOR]
     kappa = params[P_KAPPA]
     band = math.log(3.0 * n)
     for i in range(n):
@@ -805,13 +806,16 @@ def workspace(n, max_tension, fx_floor, kappa):
     """Scratch arrays of :func:`newton_pose` for ``n`` cables, allocated once per
     batch; item 20 holds the tension distribution's (n > 6): its rows per cable
     and vector of the KKT system's Schur solve, pivots, margins, the 6 x 6
-    Schur complement, parameters (the largest tension [N], the floor of fx
-    [N] and the soft minimum's starting kappa) and rows for the last solution of the equations, an ascent's step,
+    Schur complement, parameters (the floor of fx [N], the soft minimum's
+    starting kappa and each cable's largest tension [N], ``max_tension`` (n,))
+    and rows for the last solution of the equations, an ascent's step,
     the projection's trial, its closures and wrench residual (:func:`_newton_distribution`);
     item 21 a crane's; item 22 (STIFFNESS) the stability margin's 6 x 6 matrix
     (conditions.violated_bits, at a solved pose)."""
-    params = np.empty(3)
-    params[P_MAX_TENSION], params[P_FX_FLOOR], params[P_KAPPA] = max_tension, fx_floor, kappa
+    params = np.empty(P_MAX_TENSION + n)
+    params[P_FX_FLOOR], params[P_KAPPA] = fx_floor, kappa
+    for i in range(n):
+        params[P_MAX_TENSION + i] = max_tension[i]
     size = n + 6
     distribution = (np.empty((n, 9)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
                     np.empty(3 * n), np.empty((6, 6)), params, np.empty((17, max(n, 6))))
@@ -882,7 +886,7 @@ def newton_batch(
 ):
     """:func:`newton_pose` on each active pose of the batch; ``y`` (poses, n, 3)
     is updated in place; outputs (poses,) as newton_pose returns them;
-    ``max_tension``, ``fx_floor`` [N] and ``kappa`` those of a redundant
+    ``max_tension`` (n,), ``fx_floor`` [N] and ``kappa`` those of a redundant
     robot's distribution."""
     ws = workspace(y.shape[1], max_tension, fx_floor, kappa)
     for p in range(y.shape[0]):
@@ -923,7 +927,7 @@ def condition_batch(m_fx, m_fz, y, w, ea, f_s, m_s, l_s, condition, sign):
     """Condition number and det sign of the scaled reduced Jacobian at each y
     (poses, n, 3)."""
     n = y.shape[1]
-    ws = workspace(n, 1.0, 0.0, KAPPA_START)
+    ws = workspace(n, np.ones(n), 0.0, KAPPA_START)
     cl = ws[12]
     for p in range(y.shape[0]):
         for i in range(n):

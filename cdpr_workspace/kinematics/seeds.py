@@ -10,6 +10,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from ..model import conditions as cond
 from ..model.pose import PoseError
 from ..model.robot import Robot
 from . import continuation_kernel
@@ -98,10 +99,11 @@ def compiled_newton(robot: Robot, position, rotation, y, codes=_NO_CODES, limits
     (5, 6), iterations)."""
     terms, counters = np.empty((5, robot.n_cables)), np.zeros(2, dtype=np.int64)
     model = kernel_model(robot, NEWTON_ITERATIONS, -1)
-    if limits is None:
-        limits = np.zeros(5)
+    if limits is None:  # (the robot's: its cables' largest tensions for a redundant robot's distribution)
+        limits = cond.limits_vector(robot, cond.Limits())
     else:  # a redundant robot's distribution within the request's tension limits
-        model = with_limits(model, robot, float(limits[0]), None if math.isnan(limits[2]) else float(limits[2]))
+        model = with_limits(model, robot, cond.cable_limits(limits, robot.n_cables),
+                            None if math.isnan(limits[2]) else float(limits[2]))
     reached, condition, bits = continuation_kernel.check_from_seed(
         model, codes, limits, np.ascontiguousarray(position, dtype=float),
         np.ascontiguousarray(rotation, dtype=float), y, terms, counters)

@@ -42,7 +42,7 @@ class Limits:
     """Limits of the optional conditions, SI units; None means the robot's value
     (tension) or no limit."""
 
-    max_tension: float | None = None  # N, default: the robot's cable limit
+    max_tension: float | None = None  # N, every cable's; default: each cable's own
     min_tension: float | None = None  # N
     min_rest_length: float | None = None  # m
     max_rest_length: float | None = None  # m
@@ -171,14 +171,18 @@ def margin_of(code, y, lowest_z, w, limits):
     """Margin of built-in condition ``code`` at one pose: ``y`` (n, 3) unknowns
     (a crane's orientation row below them is not read),
     ``lowest_z`` (n,) world altitude of each cable's lowest point [m], ``w`` [N/m],
-    ``limits`` (7,) = (max tension [N], ground altitude [m], min tension [N] or nan,
-    min rest length [m] or nan, max rest length [m] or nan, the platform's
-    weight [N] and size [m]) (:func:`limits_vector`, whose tables follow)."""
-    if code == 1:  # largest tension over the limit, as a fraction of the limit
+    ``limits`` (7,) = (the largest cable's max tension [N], ground altitude [m],
+    min tension [N] or nan, min rest length [m] or nan, max rest length [m] or
+    nan, the platform's weight [N] and size [m]) (:func:`limits_vector`, whose
+    tables follow, then the n cables' max tensions [N], last).  Each cable's
+    tension is divided by its own limit: with one limit for all, the largest
+    quotient is the largest tension's, bit for bit (division is monotone)."""
+    if code == 1:  # largest tension over its cable's limit, as a fraction of that limit
         worst = 0.0
-        for i in range(lowest_z.shape[0]):
-            worst = max(worst, max_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w[i]))
-        return worst / limits[0] - 1.0
+        n = lowest_z.shape[0]
+        for i in range(n):
+            worst = max(worst, max_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w[i]) / limits[limits.shape[0] - n + i])
+        return worst - 1.0
     if code == 2:  # depth of the lowest cable point below the ground [m]
         lowest = math.inf
         for i in range(lowest_z.shape[0]):
@@ -257,23 +261,40 @@ def lowest_bit(mask: np.ndarray) -> np.ndarray:
     return np.where(mask > 0, bit, -1).astype(np.int16)
 
 
+def tension_limits(robot: Robot, limits: Limits) -> np.ndarray:
+    """(n,) each cable's max tension [N] under these limits: a request's
+    ``max_tension`` is every cable's; without one, each cable's own
+    (Robot.max_tensions)."""
+    if limits.max_tension is None:
+        return robot.max_tensions
+    return np.full(robot.n_cables, float(limits.max_tension))
+
+
 def limits_vector(robot: Robot, limits: Limits) -> np.ndarray:
     """The limits the kernels take: the (7,) of :func:`margin_of`, the robot's
     values filled in, then the interference condition's tables
     (interference.pair_table: m, then i, j, clearance [m] of each checked
-    pair; the obstacle rows).  The tables ride in this array rather than in
+    pair; the obstacle rows), then the n cables' max tensions [N]
+    (:func:`tension_limits`; the kernels read them from the end,
+    :func:`cable_limits`).  The tables ride in this array rather than in
     RobotData: two more arrays in that tuple, passed to every kernel, slowed a
     six-cable section by 13 %."""
     nan = math.nan
+    per_cable = tension_limits(robot, limits)
     return np.concatenate([[
-        robot.max_tension if limits.max_tension is None else limits.max_tension,
+        float(per_cable.max()),
         robot.ground_altitude if limits.ground_altitude is None else limits.ground_altitude,
         nan if limits.min_tension is None else limits.min_tension,
         nan if limits.min_rest_length is None else limits.min_rest_length,
         nan if limits.max_rest_length is None else limits.max_rest_length,
         robot.platform_weight,
         robot.platform_size,
-    ], pair_table(robot)])
+    ], pair_table(robot), per_cable])
+
+
+def cable_limits(limits: np.ndarray, n: int) -> np.ndarray:
+    """The n cables' max tensions [N] at the end of a :func:`limits_vector`."""
+    return limits[len(limits) - n:]
 
 
 def _margin(name: str):

@@ -41,7 +41,7 @@ KEYS = {
          "cross_section", "escape_bound", "cables", "clearance", "obstacles"),
     "cable": ("young_modulus", "diameter", "linear_density", "max_tension"),
     #: One entry per cable (optional), each key overriding the cable block's.
-    "cables": ("young_modulus", "diameter", "linear_density"),
+    "cables": ("young_modulus", "diameter", "linear_density", "max_tension"),
     "platform": ("mass", "body"),
     #: The platform's body (platform frame): a box or the hull of points.
     "body": ("box", "points"),
@@ -177,9 +177,10 @@ class Robot:
     escape_rest_ratio: float = ESCAPE_REST_RATIO
     escape_fx_fraction: float = ESCAPE_FX_FRACTION
     source: str = ""
-    #: Per-cable (n, 3) young_modulus [Pa], diameter [m], linear_density
-    #: [kg/m] when the file's ``cables`` gives them (a cable the list does not
-    #: change keeps the cable block's); None: every cable is the cable block's.
+    #: Per-cable (n, 4) young_modulus [Pa], diameter [m], linear_density
+    #: [kg/m] and max_tension [N] when the file's ``cables`` gives them (a
+    #: cable the list does not change keeps the cable block's); None: every
+    #: cable is the cable block's.
     per_cable: np.ndarray | None = None
     #: Whether the file gave a cross_section (else altitude 0 and start (0, 0)
     #: are placeholders, which a section must not use silently).
@@ -272,6 +273,13 @@ class Robot:
         if self.per_cable is None:
             return np.full(self.n_cables, self.stiffness)
         return self.per_cable[:, 0] * (math.pi * self.per_cable[:, 1] ** 2 / 4.0)
+
+    @property
+    def max_tensions(self) -> np.ndarray:
+        """(n,) largest allowed tension of each cable [N] (max_tension when
+        uniform): the tension condition's limits and the tension
+        distribution's (docs/method.md, sections 1 and 11)."""
+        return self._per_cable(3, self.max_tension)
 
     @property
     def diameters(self) -> np.ndarray:
@@ -706,8 +714,9 @@ def _clearance(data: dict, unit: float, unit_name: str) -> float:
 
 
 def _per_cable(data: dict, cable: dict, n: int, unit: float, unit_name: str, source: str) -> np.ndarray | None:
-    """(n, 3) young_modulus, diameter [m], linear_density of the file's
-    ``cables`` list (each key optional, the cable block's otherwise), or None."""
+    """(n, 4) young_modulus, diameter [m], linear_density, max_tension of the
+    file's ``cables`` list (each key optional, the cable block's otherwise), or
+    None when every entry is the cable block's."""
     entries = data.get("cables")
     if entries is None:
         return None
@@ -720,18 +729,17 @@ def _per_cable(data: dict, cable: dict, n: int, unit: float, unit_name: str, sou
         if not isinstance(entry, dict):
             _fail(f"cables[{i}]", entry, f"a mapping with some of {', '.join(KEYS['cables'])} ({{}}: the cable "
                   "block's)")
-        if "max_tension" in entry:
-            _fail(f"cables[{i}].max_tension", entry["max_tension"], "no per-cable tension limit: the tension "
-                  "condition has one limit, cable.max_tension (or a request's max_tension)")
         check_keys(entry, KEYS["cables"], f"cables[{i}]", source)
         merged = {**{k: cable[k] for k in KEYS["cables"] if k in cable}, **entry}
         rows.append([_number(merged, "young_modulus", f"cables[{i}].young_modulus (Pa)", positive=True),
                      _number(merged, "diameter", f"cables[{i}].diameter ({unit_name})", positive=True) * unit,
-                     _number(merged, "linear_density", f"cables[{i}].linear_density (kg/m)", positive=True)])
+                     _number(merged, "linear_density", f"cables[{i}].linear_density (kg/m)", positive=True),
+                     _number(merged, "max_tension", f"cables[{i}].max_tension (N)", positive=True)])
     rows = np.array(rows)
     block = [rows[:, 0] == _number(cable, "young_modulus", "cable.young_modulus (Pa)"),
              rows[:, 1] == _number(cable, "diameter", f"cable.diameter ({unit_name})") * unit,
-             rows[:, 2] == _number(cable, "linear_density", "cable.linear_density (kg/m)")]
+             rows[:, 2] == _number(cable, "linear_density", "cable.linear_density (kg/m)"),
+             rows[:, 3] == _number(cable, "max_tension", "cable.max_tension (N)")]
     return None if np.all(block) else rows
 
 
@@ -746,7 +754,7 @@ def _check_physical(robot: Robot) -> None:
         if not lo <= values[field] <= hi:
             _fail(field, values[field], f"a value between {lo:g} and {hi:g} for a cable robot")
     for i, row in enumerate(robot.per_cable if robot.per_cable is not None else ()):
-        for k, name in enumerate(("young_modulus (Pa)", "diameter (m)", "linear_density (kg/m)")):
+        for k, name in enumerate(("young_modulus (Pa)", "diameter (m)", "linear_density (kg/m)", "max_tension (N)")):
             lo, hi = RANGES[f"cable.{name}"]
             if not lo <= row[k] <= hi:
                 _fail(f"cables[{i}].{name}", float(row[k]), f"a value between {lo:g} and {hi:g} for a cable robot")

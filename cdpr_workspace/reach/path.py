@@ -10,7 +10,8 @@ as reachable.  The same conditions, limits and labels as the cross-section
 
 Margins are in physical units, positive inside the workspace:
 
-- ``tension`` [N]: the tension limit minus the largest tension along any cable;
+- ``tension`` [N]: the smallest, over the cables, of a cable's tension limit
+  minus its largest tension;
 - ``min_tension`` [N]: the smallest tension minus ``limits.min_tension`` (when set);
 - ``ground_clearance`` [m] (6,): altitude of each cable's lowest point above the ground;
 - ``rest_length`` [m] (6,): distance of each rest length to its nearest bound (when set);
@@ -295,7 +296,8 @@ def _margins(limits: Limits, lim: np.ndarray, y: np.ndarray, terms: np.ndarray,
     """Physical margins from the kernel's cable terms (n, 5, 6) (nan rows stay nan);
     ``lim``: cond.limits_vector of the limits."""
     out = {
-        "tension": lim[0] - np.maximum(terms[:, 0], terms[:, 1]).max(axis=1),
+        # (with one limit for all: that limit minus the largest tension, bit for bit)
+        "tension": (cond.cable_limits(lim, y.shape[-2]) - np.maximum(terms[:, 0], terms[:, 1])).min(axis=1),
         "ground_clearance": terms[:, 3] - lim[1],
         "condition_number": np.asarray(condition, dtype=float),
     }

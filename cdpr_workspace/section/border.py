@@ -485,7 +485,7 @@ class _Propagation:
         y = np.empty((n, solution_rows(self.robot), 3))
         fine, sign, condition = np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n)
         label = np.full(n, -1, dtype=np.int64)
-        K.solve_points(self.model, self.labels, np.ascontiguousarray(xy, dtype=float),
+        K.solve_points(self.model, self.labels, self.limits, np.ascontiguousarray(xy, dtype=float),
                        np.ascontiguousarray(seed_ids, dtype=np.int64), self.store.arrays, y, fine, sign, condition,
                        label, self.counters)
         return fine, y, sign, condition, label

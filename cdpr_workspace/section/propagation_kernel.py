@@ -376,13 +376,15 @@ def condition_mask(model, codes, limits, px, py, y, geo, ws):
 
 
 @kernel
-def solve_points(model, labels, xy, seed_ids, store, out_y, fine, sign, condition, label, counters):
+def solve_points(model, labels, limits, xy, seed_ids, store, out_y, fine, sign, condition, label, counters):
     """:func:`solve_pose` at each (x, y) of ``xy`` (n, 2) from stored solutions
-    ``seed_ids``; ``store`` = (y, xy, sign, condition) of the kept solutions."""
+    ``seed_ids``; ``store`` = (y, xy, sign, condition) of the kept solutions;
+    ``limits`` the request's (conditions.limits_vector: a redundant robot's
+    distribution takes the cables' largest tensions from its end)."""
     store_y, store_xy, store_sign, store_condition = store
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = workspace(nc, model.max_tension, model.fx_floor, model.kappa)
+    ws = workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
     trial = np.empty((solution_rows(model), 3))
     for n in range(xy.shape[0]):
         s = seed_ids[n]
@@ -408,7 +410,7 @@ def _solve_claimed(model, labels, codes, limits, xy, seeds, first_in, far, store
     store_y, store_xy, store_sign, store_condition = store
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = workspace(nc, model.max_tension, model.fx_floor, model.kappa)
+    ws = workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
     guess, trial = np.empty((solution_rows(model), 3)), np.empty((solution_rows(model), 3))
     while True:
         m = claim(next_pose)

@@ -1,7 +1,7 @@
 # Margins of one IK solution to the workspace conditions, SI units, positive
 # inside the workspace.  NaN where a margin does not apply.
 
-# Tension limit minus the largest tension along any cable [N].
+# The smallest, over the cables, of a cable's tension limit minus its largest tension [N].
 float64 tension
 # Smallest tension along any cable minus the min_tension limit [N]; NaN when no limit.
 float64 min_tension

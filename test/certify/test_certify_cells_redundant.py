@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.linalg import null_space
-from scipy.optimize import linprog, root
+from scipy.optimize import root
 
 from cdpr_workspace import solve_ik
 from cdpr_workspace.certify.bounds import IN, OUT, classify
@@ -23,6 +23,7 @@ from cdpr_workspace.model.conditions import MARGIN_CODES, Limits, limits_vector
 from cdpr_workspace.section.border import SectionRequest, cross_section
 
 from test.support.members import scaled_system as _scaled
+from test.support.wrench_lp import rigid_feasible
 from test.support.robots import cogiro_with
 
 Z = 2.5
@@ -62,18 +63,6 @@ def test_a_certified_cell_encloses_its_slices_solution_at_sampled_poses(cogiro, 
     assert 1e-3 < worst <= 1.0  # inside the enclosure, which is not vacuous
 
 
-def _rigid_feasible(robot, position, limit):
-    """Some tensions in [0, limit] of straight cables hold the platform there."""
-    b = np.asarray(position) + robot.attachments
-    u = robot.winches - b
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    wrench = np.vstack([u.T, np.cross(robot.attachments, u).T])
-    weight = np.array([0.0, 0.0, robot.platform_weight, 0.0, 0.0, 0.0])
-    lp = linprog(np.zeros(robot.n_cables), A_eq=wrench, b_eq=weight, bounds=[(0.0, limit)] * robot.n_cables,
-                 method="highs")
-    return lp.status == 0
-
-
 def test_in_cells_of_the_weightless_limit_lie_in_the_linear_programs_workspace():
     """Cables 10^4 times lighter, tensions up to T_MAX: a 1.25 m grid of cells
     (half-width 2 cm) over the frame; every pose drawn in a certified in cell is
@@ -97,7 +86,8 @@ def test_in_cells_of_the_weightless_limit_lie_in_the_linear_programs_workspace()
             assert status != OUT
             if status == IN:
                 for xi in rng.uniform(-0.02, 0.02, (3, 2)):
-                    assert _rigid_feasible(robot, (x + xi[0], y + xi[1], Z), T_MAX * (1 + 1e-3)), (x, y, xi)
+                    bounds = [(0.0, T_MAX * (1 + 1e-3))] * robot.n_cables
+                    assert rigid_feasible(robot, (x + xi[0], y + xi[1], Z), bounds), (x, y, xi)
     assert statuses.count(IN) >= 30 and len(statuses) - statuses.count(IN) >= 10, statuses
 
 

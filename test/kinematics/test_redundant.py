@@ -1,6 +1,6 @@
 """Redundant robots (n > 6 cables): the tension distribution of docs/method.md,
 section 11, against independent evidence: the 2n + 6 equations' residuals, the
-rigid limit's linear program (scipy's linprog, written here), a family that
+rigid limit's linear program (scipy's linprog, test/support/wrench_lp.py), a family that
 cannot do better, and a solution that moves continuously along a path."""
 
 from __future__ import annotations
@@ -9,9 +9,8 @@ import math
 
 import numpy as np
 import pytest
-import shapely
 from scipy.linalg import null_space
-from scipy.optimize import least_squares, linprog
+from scipy.optimize import least_squares
 
 from cdpr_workspace import solve_ik
 from cdpr_workspace.kinematics import ik
@@ -22,6 +21,7 @@ from cdpr_workspace.model.robot import load_robot, robot_from_dict, share_file
 from cdpr_workspace.section.border import SectionRequest, cross_section
 
 from test.support.robots import cogiro_with
+from test.support.wrench_lp import far_grid_points, rigid_feasible
 
 Z = 2.5
 T_MIN, T_MAX = 100.0, 2000.0  # N, the limits of the weightless comparison
@@ -98,19 +98,6 @@ def test_no_solution_of_the_family_near_the_reported_one_has_a_larger_soft_minim
             assert _soft_min(cogiro, (u * scale).reshape(8, 3)) <= phi0 + 1e-9
 
 
-def _rigid_feasible(robot, x, y):
-    """Some tensions in [T_MIN, T_MAX] of straight cables hold the platform at
-    (x, y, Z), identity orientation: a linear program (feasibility)."""
-    b = np.array([x, y, Z]) + robot.attachments
-    u = robot.winches - b
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    wrench = np.vstack([u.T, np.cross(robot.attachments, u).T])
-    weight = np.array([0.0, 0.0, robot.platform_weight, 0.0, 0.0, 0.0])
-    lp = linprog(np.zeros(robot.n_cables), A_eq=wrench, b_eq=weight, bounds=[(T_MIN, T_MAX)] * robot.n_cables,
-                 method="highs")
-    return lp.status == 0
-
-
 def _slack_member(robot, geometry, y, cable, fx):
     """A solution of the 2n + 6 equations in the family of ``y`` with cable
     ``cable``'s fx lowered to ``fx`` [N] (and cable 1's kept, fixing the second
@@ -182,7 +169,7 @@ def _meets_the_tension_limits(robot, position, y):
     fx, fz, l0 = y[:, 0], y[:, 1], y[:, 2]
     ends = np.r_[np.hypot(fx, fz), np.hypot(fx, fz - robot.cable_weights * l0)]
     return bool(np.abs(closure).max() < 1e-8 and np.abs(equilibrium).max() < 1e-6 * robot.platform_weight
-                and ends.max() <= t_max and fx.min() >= floor)
+                and np.all(ends <= np.r_[t_max, t_max]) and fx.min() >= floor)
 
 
 @pytest.fixture(scope="module")
@@ -255,19 +242,12 @@ def test_the_weightless_8_cable_section_is_the_linear_program_workspace(weightle
     closed chains, holes subtracted) and the LP's wrench-feasible poses agree
     on at least 99.5 % of a 0.25 m grid."""
     robot, section = weightless_section
-    chains = [c for c in section.polygons.chains if c.closed and len(c.vertices) >= 3]
-    assert chains and section.polygons.area > 1.0
-    shapes = [(shapely.Polygon(c.vertices), 1 if c.signed_area > 0 else -1) for c in chains]
-    outline = shapely.MultiLineString([np.vstack([c.vertices, c.vertices[:1]]) for c in chains])
+    assert section.polygons.area > 1.0
     agree = total = 0
-    for x in np.arange(0.25, 15.0, 0.25):
-        for y in np.arange(0.25, 11.0, 0.25):
-            point = shapely.Point(x, y)
-            if outline.distance(point) <= 2 * section.alpha:
-                continue
-            inside = sum(s for p, s in shapes if p.contains(point)) > 0
-            total += 1
-            agree += inside == _rigid_feasible(robot, x, y)
+    grid = np.arange(0.25, 15.0, 0.25), np.arange(0.25, 11.0, 0.25)
+    for x, y, inside in far_grid_points(section, *grid, 2 * section.alpha):
+        total += 1
+        agree += inside == rigid_feasible(robot, (x, y, Z), [(T_MIN, T_MAX)] * robot.n_cables)
     assert total > 500
     assert agree / total >= 0.995, f"{agree} of {total} grid points agree"
 

@@ -98,8 +98,6 @@ def test_a_cables_list_that_repeats_the_block_is_the_uniform_robot_bit_for_bit()
     ([{}] * 5, "cables: got '5 entries', expected a list of 6 mappings"),
     ({"linear_density": 0.1}, "cables: got {'linear_density': 0.1}, expected a list of 6 mappings"),
     ([{}, {}, 3.0, {}, {}, {}], "cables[2]: got 3.0, expected a mapping"),
-    ([{}, {"max_tension": 5000.0}, {}, {}, {}, {}], "cables[1].max_tension: got 5000.0, expected no per-cable "
-                                                     "tension limit"),
     ([{}, {}, {}, {"mass": 1.0}, {}, {}], "cables[3]: an unknown key"),
     ([{}, {}, {}, {}, {"diameter": 0.0}, {}], "cables[4].diameter (m): got 0.0, expected a positive number"),
     ([{}, {}, {}, {}, {}, {"linear_density": 5e3}], "cables[5].linear_density (kg/m): got 5000.0, expected a value "
