@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..kinematics.ik import Scales, newton, pose_geometry
-from ..model.conditions import MARGIN_CODES, Limits, limits_vector
+from ..model.conditions import MARGIN_CODES, REGION, Limits, limits_vector
 from ..model.pose import rpy_to_matrix
 from ..model.robot import Robot
 from .bounds import IN, OUT, UNDECIDED, classify
@@ -520,12 +520,32 @@ class SectionCells:
     summary: CellSummary
 
 
+def _leaf_area(leaf: Leaf, region) -> float:
+    """The area of a leaf's square within the section's bounding ``region``
+    (x_min, x_max, y_min, y_max) [m^2]: a cell about a pose on the region's
+    edge reaches alpha / 2 beyond it, where the request asked nothing (the
+    square is certified all the same).  The whole square when it lies inside
+    or no region is known."""
+    h = leaf.half_width
+    whole = (2 * h) ** 2
+    if region is None:
+        return whole
+    x_min, x_max, y_min, y_max = region
+    if x_min <= leaf.x - h and leaf.x + h <= x_max and y_min <= leaf.y - h and leaf.y + h <= y_max:
+        return whole
+    width = max(0.0, min(leaf.x + h, x_max) - max(leaf.x - h, x_min))
+    height = max(0.0, min(leaf.y + h, y_max) - max(leaf.y - h, y_min))
+    return width * height
+
+
 def _grid_cells(robot: Robot, section, rotation, cancel, deadline) -> tuple[list, int]:
     """The grid cells to test, as (depth, x, y, half-width, solution or None,
-    seed): every border pose's, then the interior poses' inside the closed
-    chains (their IK solved by waves from the border's own solutions; a pose
-    where Newton failed is seeded from a solved 4-neighbour, or left out).
-    Returns them and the number of interior poses."""
+    seed): every border pose's but the bounding region's padding (poses of
+    condition ``region``, outside the region the request asked about, never
+    solved), then the interior poses' inside the closed chains (their IK
+    solved by waves from the border's own solutions; a pose where Newton
+    failed is seeded from a solved 4-neighbour, or left out).  Returns them
+    and the number of interior poses."""
     alpha, (x0, y0) = section.alpha, section.start
     keys = [(round((x - x0) / alpha), round((y - y0) / alpha)) for x, y in zip(section.x, section.y)]
     known = {key: section.solutions[k] for k, key in enumerate(keys) if section.inside[k] and section.own_solution[k]}
@@ -534,6 +554,8 @@ def _grid_cells(robot: Robot, section, rotation, cancel, deadline) -> tuple[list
     known = _solve_interior(robot, section, rotation, interior, known, lambda: bool(stop_reason(cancel, deadline)))
     cells = []
     for k, key in enumerate(keys):
+        if section.condition[k] == REGION.name:
+            continue
         own = section.solutions[k] if section.own_solution[k] else None
         cells.append((0, x0 + key[0] * alpha, y0 + key[1] * alpha, alpha / 2, own, section.solutions[k]))
     for key in interior:
@@ -619,7 +641,7 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
     leaves, done, per_depth, why = _run(task, cells[::-1], workers, progress, cancel, budget)
 
     def area(selected):
-        return float(sum((2 * leaves[n].half_width) ** 2 for n in selected))
+        return float(sum(_leaf_area(leaves[n], section.region) for n in selected))
 
     index = _LeafIndex(leaves, section.start, section.alpha, depth)
     component, steps, certified_steps = _components(leaves, index.adjacent_pairs())
@@ -627,7 +649,7 @@ def certify_section_cells(robot: Robot, section, limits=None, depth: int = DEFAU
     anchored = {component[n] for n in anchors}
     sizes: dict[int, float] = {}
     for n, root in component.items():
-        sizes[root] = sizes.get(root, 0.0) + (2 * leaves[n].half_width) ** 2
+        sizes[root] = sizes.get(root, 0.0) + _leaf_area(leaves[n], section.region)
     summary = CellSummary(
         certified_area=area(component),
         undecided_area=area(n for n, leaf in enumerate(leaves) if leaf.status == UNDECIDED),

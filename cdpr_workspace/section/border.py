@@ -137,6 +137,10 @@ class CrossSection:
     #: pitch, yaw) [rad]: that of the solution the pose keeps, its free angles
     #: solved (docs/method.md, section 11); None for every other robot.
     orientation: np.ndarray | None = None
+    #: The bounding region (x_min, x_max, y_min, y_max) [m] the poses were
+    #: solved in (the request's, else default_region's); the border poses of
+    #: condition ``region`` lie one alpha outside it.  None: not recorded.
+    region: tuple[float, float, float, float] | None = None
 
     @property
     def truncated(self) -> bool:
@@ -414,6 +418,7 @@ class _Propagation:
         self._cancel = cancel
         self._last_report = -math.inf
         region = check_request(robot, request)
+        self.region = tuple(float(v) for v in region)
         self.rotation = np.asarray(request.rotation, dtype=float)
         try:
             self.conditions: tuple[Condition, ...] = cond.resolve(request.conditions)
@@ -733,6 +738,7 @@ class _Propagation:
             max_rest_length=max_l,
             escape_bound=(self.robot.escape_rest_ratio, self.robot.escape_fx_fraction),
             orientation=orientation,
+            region=self.region,
         )
 
 

@@ -368,3 +368,35 @@ def test_the_figure_shades_the_cells(weightless, tmp_path):
     assert f"cells certified in: {s['certified_area']:.3f} m²" in captured
     assert f"cells undecided: {s['undecided_area']:.3f} m²" in captured
     assert (f"cells certified out: {s['certified_out_area']:.3f} m²" in captured) == (s["certified_out_area"] > 0)
+
+
+def test_a_region_clipped_sections_cells_stay_within_its_region(robot):
+    """The bounding region's padding (border poses of condition ``region``, one
+    alpha outside it, never solved) gets no cell, and the areas count only what
+    lies inside the region: certified in, out and undecided add up to at most
+    its 4 m^2 (before, 4.45 m^2 of cells in a 4 m^2 region), and the certified
+    in area is the in leaves' squares clipped to the region, computed here."""
+    region = (1.0, 3.0, 6.0, 8.0)
+    section = cross_section(robot, SectionRequest(altitude=Z, alpha=0.1, start=(3.0, 8.0),
+                                                  conditions=("tension", "ground"), region=region))
+    assert section.region == region and "region" in set(section.condition)
+    cells = certify_section_cells(robot, section, depth=2, workers=2)
+    s = cells.summary
+    # Every leaf lies in a cell about a pose of the region (the padding's
+    # sub-cells would have their centres 5/8 alpha or more beyond it).
+    centres = np.array([[leaf.x, leaf.y] for leaf in cells.leaves])
+    assert np.all((centres[:, 0] > 1.0 - 0.05) & (centres[:, 0] < 3.0 + 0.05))
+    assert np.all((centres[:, 1] > 6.0 - 0.05) & (centres[:, 1] < 8.0 + 0.05))
+    assert s.certified_area + s.certified_out_area + s.undecided_area <= 4.0 + 1e-9
+    assert s.certified_area > 1.0
+
+    def clipped(leaf):
+        lo = np.maximum([leaf.x - leaf.half_width, leaf.y - leaf.half_width], [1.0, 6.0])
+        hi = np.minimum([leaf.x + leaf.half_width, leaf.y + leaf.half_width], [3.0, 8.0])
+        return float(np.prod(np.clip(hi - lo, 0.0, None)))
+
+    in_leaves = [leaf for leaf in cells.leaves if leaf.status == IN]
+    assert sum(clipped(leaf) for leaf in in_leaves) >= s.certified_area - 1e-9
+    # Some in leaves reach beyond the region (the poses on its edge): their
+    # squares count only in part.
+    assert any(clipped(leaf) < (2 * leaf.half_width) ** 2 - 1e-12 for leaf in in_leaves)
