@@ -90,6 +90,20 @@ class SeedTable:
 
 
 _NO_CODES = np.zeros(0, dtype=np.int64)
+#: Each robot's limits vector without a request's limits (20 us to build; a
+#: seed's continuation needs it for a redundant robot's distribution).
+_ROBOT_LIMITS: dict[int, tuple[Robot, np.ndarray]] = {}
+
+
+def _robot_limits(robot: Robot) -> np.ndarray:
+    known = _ROBOT_LIMITS.get(id(robot))
+    if known is not None and known[0] is robot:
+        return known[1]
+    limits = cond.limits_vector(robot, cond.Limits())
+    if len(_ROBOT_LIMITS) > 64:
+        _ROBOT_LIMITS.clear()
+    _ROBOT_LIMITS[id(robot)] = (robot, limits)
+    return limits
 
 
 def compiled_newton(robot: Robot, position, rotation, y, codes=_NO_CODES, limits=None):
@@ -100,7 +114,7 @@ def compiled_newton(robot: Robot, position, rotation, y, codes=_NO_CODES, limits
     terms, counters = np.empty((5, robot.n_cables)), np.zeros(2, dtype=np.int64)
     model = kernel_model(robot, NEWTON_ITERATIONS, -1)
     if limits is None:  # (the robot's: its cables' largest tensions for a redundant robot's distribution)
-        limits = cond.limits_vector(robot, cond.Limits())
+        limits = _robot_limits(robot)
     else:  # a redundant robot's distribution within the request's tension limits
         model = with_limits(model, robot, cond.cable_limits(limits, robot.n_cables),
                             None if math.isnan(limits[2]) else float(limits[2]))
