@@ -216,6 +216,15 @@ def cable_terms(model, y, z_b, residual, out):
 
 
 @kernel
+def request_workspace(model, limits):
+    """ik_kernel.workspace for a request: a redundant robot's tension
+    distribution takes the cables' max tensions from the last n entries of the
+    request's limits vector (conditions.cable_limit)."""
+    nc = model.winches.shape[0]
+    return workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
+
+
+@kernel
 def check_from_seed(model, codes, limits, position, rotation, y, terms, counters):
     """check_pose's compiled path: Newton from the seed ``y`` (6, 3, updated in
     place) at the pose (position, rotation).  Returns (reached, condition number,
@@ -224,7 +233,7 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
     lever = np.empty((nc, 3))
-    ws = workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
+    ws = request_workspace(model, limits)
     converged, condition, _, residual = solve_at(model, position, rotation, y, geo, lever, ws, counters)
     if not converged:
         return False, condition, np.int64(0)
@@ -260,7 +269,7 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
     n = route.positions.shape[0]
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
+    ws = request_workspace(model, limits)
     lever = np.empty((nc, 3))
     position, rotation = np.empty(3), np.empty((3, 3))
     scratch = Scratch(geo, lever, ws, counters, position, rotation)

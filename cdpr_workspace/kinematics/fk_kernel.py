@@ -259,6 +259,6 @@ def fk_newton(model, l0, position, rotation, forces, tol, max_it):
     # last accepted evaluation (the pose columns are only differenced while the
     # residual is above the tolerance).
     x_b, z_b, m_fx, m_fz = geo
-    condition, sign = condition_of(cl, m_fx, m_fz, f_s, m_s, l_s,
+    condition, sign = condition_of(cl, m_fx, m_fz, f_s, m_s, l_s,  # (condition_of reads no tension limit)
                                    workspace(n, np.ones(n), model.fx_floor, model.kappa))
     return True, it, r, condition, sign

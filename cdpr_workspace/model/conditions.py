@@ -167,6 +167,14 @@ WEIGHT_AT, SIZE_AT = 5, 6
 
 
 @kernel(refcounts=False)
+def cable_limit(limits, n, i):
+    """Cable i's max tension [N] in a :func:`limits_vector` of n cables (its last
+    n entries; :func:`cable_limits` in Python, continuation_kernel.request_workspace
+    for the kernels' tension distribution)."""
+    return limits[limits.shape[0] - n + i]
+
+
+@kernel(refcounts=False)
 def margin_of(code, y, lowest_z, w, limits):
     """Margin of built-in condition ``code`` at one pose: ``y`` (n, 3) unknowns
     (a crane's orientation row below them is not read),
@@ -181,7 +189,7 @@ def margin_of(code, y, lowest_z, w, limits):
         worst = 0.0
         n = lowest_z.shape[0]
         for i in range(n):
-            worst = max(worst, max_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w[i]) / limits[limits.shape[0] - n + i])
+            worst = max(worst, max_tension_scalar(y[i, 0], y[i, 1], y[i, 2], w[i]) / cable_limit(limits, n, i))
         return worst - 1.0
     if code == 2:  # depth of the lowest cable point below the ground [m]
         lowest = math.inf
@@ -293,7 +301,8 @@ def limits_vector(robot: Robot, limits: Limits) -> np.ndarray:
 
 
 def cable_limits(limits: np.ndarray, n: int) -> np.ndarray:
-    """The n cables' max tensions [N] at the end of a :func:`limits_vector`."""
+    """The n cables' max tensions [N] at the end of a :func:`limits_vector`
+    (:func:`cable_limit` in the kernels)."""
     return limits[len(limits) - n:]
 
 

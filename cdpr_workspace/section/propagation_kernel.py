@@ -55,7 +55,8 @@ import numpy as np
 from ..compiled.jit import claim, kernel, prange
 from ..kinematics.continuation import RobotData
 from ..kinematics.crane_kernel import crane_geometry, newton_crane, solution_rows
-from ..kinematics.ik_kernel import STIFFNESS, escape_margin, newton_pose, pose_geometry_scalar, workspace
+from ..kinematics.continuation_kernel import request_workspace
+from ..kinematics.ik_kernel import STIFFNESS, escape_margin, newton_pose, pose_geometry_scalar
 from ..model.conditions import violated_bits
 
 #: The robot and the section's plane as the propagation's kernels take them:
@@ -384,7 +385,7 @@ def solve_points(model, labels, limits, xy, seed_ids, store, out_y, fine, sign, 
     store_y, store_xy, store_sign, store_condition = store
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
+    ws = request_workspace(model, limits)
     trial = np.empty((solution_rows(model), 3))
     for n in range(xy.shape[0]):
         s = seed_ids[n]
@@ -410,7 +411,7 @@ def _solve_claimed(model, labels, codes, limits, xy, seeds, first_in, far, store
     store_y, store_xy, store_sign, store_condition = store
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
+    ws = request_workspace(model, limits)
     guess, trial = np.empty((solution_rows(model), 3)), np.empty((solution_rows(model), 3))
     while True:
         m = claim(next_pose)
