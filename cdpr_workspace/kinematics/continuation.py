@@ -44,21 +44,11 @@ class RobotData(NamedTuple):
     free: np.ndarray  # int64: a crane's free angles (Robot.free_angles; crane_kernel), empty from six cables on
 
 
-_MODELS: dict[tuple[int, int, int], tuple[Robot, RobotData]] = {}
-
-
 def kernel_model(robot: Robot, max_iterations: int = MAX_ITERATIONS, stall_after: int = STALL_AFTER) -> RobotData:
     """The robot's :class:`RobotData`, made once per robot and Newton budget
     (check_pose's is solve_ik's: 25 iterations, no stall detection, -1)."""
-    key = (id(robot), max_iterations, stall_after)
-    known = _MODELS.get(key)
-    if known is not None and known[0] is robot:
-        return known[1]
-    model = _make_model(robot, max_iterations, stall_after)
-    if len(_MODELS) > 64:
-        _MODELS.clear()
-    _MODELS[key] = (robot, model)
-    return model
+    return robot.derived(("kernel_model", max_iterations, stall_after),
+                         lambda: _make_model(robot, max_iterations, stall_after))
 
 
 def _make_model(robot: Robot, max_iterations: int, stall_after: int) -> RobotData:

@@ -350,7 +350,6 @@ def _max_min_tensions(per_tension: np.ndarray, rhs: np.ndarray, t_max: np.ndarra
 #: 1/kappa is 1 % of the margins the robot works with, within
 #: [ik_kernel.KAPPA_START, ik_kernel.KAPPA_MAX / KAPPA_GROWTH] (200 to 3200).
 KAPPA_SCALE = 100.0
-_SHARPNESS: dict[tuple[int, tuple[float, ...], float], tuple[Robot, float]] = {}
 
 
 def distribution_sharpness(robot: Robot, max_tension: float | np.ndarray | None = None,
@@ -367,10 +366,11 @@ def distribution_sharpness(robot: Robot, max_tension: float | np.ndarray | None 
     if max_tension is not None:
         t_max = np.broadcast_to(np.asarray(max_tension, dtype=float), (robot.n_cables,))
     floor = float(floor if min_tension is None else min_tension)
-    key = (id(robot), tuple(t_max.tolist()), floor)
-    known = _SHARPNESS.get(key)
-    if known is not None and known[0] is robot:
-        return known[1]
+    return robot.derived(("distribution_sharpness", tuple(t_max.tolist()), floor),
+                         lambda: _sharpness(robot, t_max, floor))
+
+
+def _sharpness(robot: Robot, t_max: np.ndarray, floor: float) -> float:
     low, high = _kernel.KAPPA_START, _kernel.KAPPA_MAX / _kernel.KAPPA_GROWTH
     kappa = low
     if robot.n_cables > 6 and t_max.min() > 0.0:
@@ -381,9 +381,6 @@ def distribution_sharpness(robot: Robot, max_tension: float | np.ndarray | None 
         found = _max_min_tensions(straight_wrench(geometry)[0], rhs, t_max, floor)
         if found is not None and found[1] > 0.0:
             kappa = float(np.clip(KAPPA_SCALE / found[1], low, high))
-    if len(_SHARPNESS) > 64:
-        _SHARPNESS.clear()
-    _SHARPNESS[key] = (robot, kappa)
     return kappa
 
 

@@ -90,20 +90,11 @@ class SeedTable:
 
 
 _NO_CODES = np.zeros(0, dtype=np.int64)
-#: Each robot's limits vector without a request's limits (20 us to build; a
-#: seed's continuation needs it for a redundant robot's distribution).
-_ROBOT_LIMITS: dict[int, tuple[Robot, np.ndarray]] = {}
-
-
 def _robot_limits(robot: Robot) -> np.ndarray:
-    known = _ROBOT_LIMITS.get(id(robot))
-    if known is not None and known[0] is robot:
-        return known[1]
-    limits = cond.limits_vector(robot, cond.Limits())
-    if len(_ROBOT_LIMITS) > 64:
-        _ROBOT_LIMITS.clear()
-    _ROBOT_LIMITS[id(robot)] = (robot, limits)
-    return limits
+    """The robot's limits vector without a request's limits, built once per
+    robot (20 us; a seed's continuation needs it for a redundant robot's
+    distribution)."""
+    return robot.derived("limits_vector", lambda: cond.limits_vector(robot, cond.Limits()))
 
 
 def compiled_newton(robot: Robot, position, rotation, y, codes=_NO_CODES, limits=None):

@@ -152,6 +152,11 @@ PLATFORM_BODY = "platform body"
 MAX_BODY_FACES = 48
 
 
+#: Keys of Robot.derived kept per robot.
+DERIVED_KEYS = 64
+_MISSING = object()
+
+
 @dataclass(frozen=True)
 class Robot:
     """A robot of n cables (MIN_CABLES to MAX_CABLES) with sagging cables, SI units.
@@ -286,6 +291,24 @@ class Robot:
         """(n,) diameter of each cable [m]."""
         return self._per_cable(1, self.diameter)
 
+    def derived(self, key, make):
+        """``make()``, computed once per robot and ``key`` and kept with the
+        robot, which is immutable: what other modules derive from it (its kernel
+        data, its limits vector, its distribution's sharpness per tension
+        limits) lives as long as it does, and a robot made anew (an edited file)
+        gets its own.  More than DERIVED_KEYS keys (a node asked for many
+        distinct limits) start the store afresh."""
+        store = self.__dict__.get("_derived")
+        if store is None:
+            store = {}
+            object.__setattr__(self, "_derived", store)
+        known = store.get(key, _MISSING)
+        if known is _MISSING:
+            if len(store) >= DERIVED_KEYS:
+                store.clear()
+            known = store[key] = make()
+        return known
+
     @property
     def interference_pairs(self) -> tuple[np.ndarray, np.ndarray]:
         """The pairs of cables the interference condition checks, (m, 2) int64
@@ -295,21 +318,21 @@ class Robot:
         vertical plane through that point, nowhere else unless the two planes
         coincide (docs/method.md, section 12).  (Two winches at one point are
         refused by the loader.)"""
-        cached = self.__dict__.get("_pairs")
-        if cached is None:
-            radii = self.diameters / 2.0
-            pairs, clearances = [], []
-            for i in range(self.n_cables):
-                for j in range(i + 1, self.n_cables):
-                    if np.allclose(self.attachments[i], self.attachments[j], rtol=0.0, atol=1e-9):
-                        continue
-                    pairs.append((i, j))
-                    clearances.append(radii[i] + radii[j] + self.clearance)
-            cached = (np.array(pairs, dtype=np.int64).reshape(-1, 2), np.array(clearances, dtype=float))
-            for array in cached:
-                array.setflags(write=False)
-            object.__setattr__(self, "_pairs", cached)
-        return cached
+        return self.derived("interference_pairs", self._interference_pairs)
+
+    def _interference_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        radii = self.diameters / 2.0
+        pairs, clearances = [], []
+        for i in range(self.n_cables):
+            for j in range(i + 1, self.n_cables):
+                if np.allclose(self.attachments[i], self.attachments[j], rtol=0.0, atol=1e-9):
+                    continue
+                pairs.append((i, j))
+                clearances.append(radii[i] + radii[j] + self.clearance)
+        made = (np.array(pairs, dtype=np.int64).reshape(-1, 2), np.array(clearances, dtype=float))
+        for array in made:
+            array.setflags(write=False)
+        return made
 
     @property
     def obstacle_rows(self) -> np.ndarray:
@@ -317,15 +340,15 @@ class Robot:
         obstacle, then each cable i, (i, kind, its six numbers [m], cable i's
         radius plus ``clearance`` [m]); kind 1 for a box, 2 for a cylinder
         (interference.BOX, CYLINDER)."""
-        cached = self.__dict__.get("_obstacle_rows")
-        if cached is None:
-            radii = self.diameters / 2.0
-            rows = [(i, 1.0 if o.shape == "box" else 2.0, *o.numbers, radii[i] + self.clearance)
-                    for o in self.obstacles for i in range(self.n_cables)]
-            cached = np.array(rows, dtype=float).reshape(-1, 9)
-            cached.setflags(write=False)
-            object.__setattr__(self, "_obstacle_rows", cached)
-        return cached
+        return self.derived("obstacle_rows", self._obstacle_rows)
+
+    def _obstacle_rows(self) -> np.ndarray:
+        radii = self.diameters / 2.0
+        rows = [(i, 1.0 if o.shape == "box" else 2.0, *o.numbers, radii[i] + self.clearance)
+                for o in self.obstacles for i in range(self.n_cables)]
+        made = np.array(rows, dtype=float).reshape(-1, 9)
+        made.setflags(write=False)
+        return made
 
     @property
     def body_table(self) -> np.ndarray:
@@ -335,22 +358,22 @@ class Robot:
         matrix [b_a, b_b, b_a x b_b] (columns), the F planes (n, h), then per
         cable the bit mask of the faces through its attachment point and its
         radius plus ``clearance`` [m]."""
-        cached = self.__dict__.get("_body_table")
-        if cached is None:
-            if self.body is None:
-                cached = np.zeros(1)
-            else:
-                a, b = _lever_pair(self.attachments)
-                basis = np.c_[self.attachments[a], self.attachments[b],
-                              np.cross(self.attachments[a], self.attachments[b])]
-                planes = self.body.planes
-                masks = [sum(1 << f for f in _faces_at(planes, p)) for p in self.attachments]
-                radii = self.diameters / 2.0 + self.clearance
-                cached = np.r_[float(len(planes)), self.body.size, float(a), float(b), np.linalg.inv(basis).ravel(),
-                               planes.ravel(), np.c_[np.array(masks, dtype=float), radii].ravel()]
-            cached.setflags(write=False)
-            object.__setattr__(self, "_body_table", cached)
-        return cached
+        return self.derived("body_table", self._body_table)
+
+    def _body_table(self) -> np.ndarray:
+        if self.body is None:
+            made = np.zeros(1)
+        else:
+            a, b = _lever_pair(self.attachments)
+            basis = np.c_[self.attachments[a], self.attachments[b],
+                          np.cross(self.attachments[a], self.attachments[b])]
+            planes = self.body.planes
+            masks = [sum(1 << f for f in _faces_at(planes, p)) for p in self.attachments]
+            radii = self.diameters / 2.0 + self.clearance
+            made = np.r_[float(len(planes)), self.body.size, float(a), float(b), np.linalg.inv(basis).ravel(),
+                         planes.ravel(), np.c_[np.array(masks, dtype=float), radii].ravel()]
+        made.setflags(write=False)
+        return made
 
     @property
     def platform_weight(self) -> float:
