@@ -90,6 +90,8 @@ class SeedTable:
 
 
 _NO_CODES = np.zeros(0, dtype=np.int64)
+
+
 def _robot_limits(robot: Robot) -> np.ndarray:
     """The robot's limits vector without a request's limits, built once per
     robot (20 us; a seed's continuation needs it for a redundant robot's
