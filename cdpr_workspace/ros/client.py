@@ -157,10 +157,30 @@ def _plain_strings(request) -> None:
             raise CallError(f"--conditions: {short(text)} holds a control character, expected plain names")
 
 
-def _wait(node, future, timeout: float, what: str) -> None:
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    if not future.done():
-        raise CallError(f"{what} did not answer within {timeout} s")
+#: How long a server must be missing from the graph, while a call waits for its
+#: answer, before the call says the node went away [s].
+GONE_AFTER = 1.5
+
+
+def _wait(node, future, timeout: float, what: str, server: str | None = None) -> None:
+    """Spin until ``future`` is done.  ``server``: the service whose server must
+    answer; when it leaves the graph (the node stopped or crashed before the
+    request reached it) the call ends after GONE_AFTER s instead of the timeout."""
+    end = time.monotonic() + timeout
+    missing_since = None
+    while not future.done():
+        now = time.monotonic()
+        if now >= end:
+            raise CallError(f"{what} did not answer within {timeout:g} s")
+        rclpy.spin_until_future_complete(node, future, timeout_sec=min(0.25, end - now))
+        if future.done() or server is None:
+            continue
+        if node.count_services(server) > 0:
+            missing_since = None
+        elif missing_since is None:
+            missing_since = time.monotonic()
+        elif time.monotonic() - missing_since >= GONE_AFTER:
+            raise CallError(f"{what}: the node went away before answering (it was stopped or crashed)")
 
 
 def _section_by_action(node, name: str, goal, timeout: float, progress):
@@ -173,17 +193,17 @@ def _section_by_action(node, name: str, goal, timeout: float, progress):
         time.sleep(0.2)  # the response paths may match after wait_for_server (see call)
         _one_server(node, name + "/_action/send_goal", name)
         sent = client.send_goal_async(goal, feedback_callback=lambda msg: progress(msg.feedback))
-        _wait(node, sent, max(timeout, DISCOVERY), f"action {name!r}")
+        _wait(node, sent, max(timeout, DISCOVERY), f"action {name!r}", name + "/_action/send_goal")
         handle = sent.result()
         if not handle.accepted:
             raise CallError(f"action {name!r} refused the goal")
         result = handle.get_result_async()
         try:
-            _wait(node, result, timeout, f"action {name!r}")
+            _wait(node, result, timeout, f"action {name!r}", name + "/_action/get_result")
         except KeyboardInterrupt:
             print("cdpr-workspace: canceling the cross-section ...", file=sys.stderr)
             handle.cancel_goal_async()
-            _wait(node, result, 10.0, f"action {name!r}")
+            _wait(node, result, 10.0, f"action {name!r}", name + "/_action/get_result")
         return result.result().result
     finally:
         client.destroy()
@@ -220,7 +240,7 @@ def call(kind: str, request, *, node_name: str = "/cdpr_workspace", timeout: flo
         time.sleep(0.2)
         _one_server(node, name)
         future = client.call_async(request)
-        _wait(node, future, timeout, f"service {name!r}")
+        _wait(node, future, timeout, f"service {name!r}", name)
         _one_server(node, name, settle=0.5)  # a second server found meanwhile: its answer may be the one taken
         return future.result()
     finally:

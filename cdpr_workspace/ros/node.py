@@ -254,6 +254,8 @@ class WorkspaceNode(Node):
             section_request = convert.section_request_from_msg(
                 request, robot, alpha=settings.default_alpha, conditions=settings.default_conditions,
                 max_poses=settings.max_poses, time_budget=settings.time_budget, threads=settings.section_threads)
+            self.get_logger().info(f"cross-section of {robot.name} at z = {section_request.altitude:g} m, "
+                                   f"alpha = {section_request.alpha:g} m: computing")
             # The one pipeline of the command line too; the certifications on this thread (one core).
             run = run_section(
                 robot, section_request, certify=bool(getattr(request, "certify", False)),

@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -25,6 +26,9 @@ from geometry_msgs.msg import Pose  # noqa: E402
 from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import MultiThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
@@ -318,36 +322,64 @@ def test_call_section_leaves_unset_options_to_the_node_and_shows_progress():
         running.stop()
 
 
+class _Lines:
+    """A process's stderr, read line by line on a thread (the node's log)."""
+
+    def __init__(self, stream):
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=lambda: self.lines.extend(stream), daemon=True)
+        self._thread.start()
+
+    def wait_for(self, needle: str, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if any(needle in line for line in self.lines):
+                return True
+            time.sleep(0.05)
+        return False
+
+    def text(self) -> str:
+        self._thread.join(timeout=5.0)
+        return "".join(self.lines)
+
+
+def _long_section_under_way(cli, tmp_path, name: str):
+    """A node and a client whose 0.1 mm section (7 s offline, longer in the node)
+    the node has started computing: it logs so before the first wave."""
+    node = subprocess.Popen([*cli, "serve", "--record", str(tmp_path), "--ros-args", "-r", f"__node:={name}"],
+                            stderr=subprocess.PIPE, text=True)
+    log = _Lines(node.stderr)
+    # The client starts once the node is up, so its 10 s of discovery are not
+    # spent on the node's start-up (a loaded machine took longer than that).
+    if not log.wait_for("]: serving ", 90.0):
+        node.kill()
+        pytest.fail(f"the node did not start: {log.text()}")
+    client = subprocess.Popen([*cli, "call", "section", "--node", f"/{name}", "--alpha", "0.0001",
+                               "--max-poses", "6000000", "--quiet", "--polygon-tolerance", "0"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return node, log, client
+
+
 def test_shutdown_cancels_running_work_and_answers_its_client(tmp_path):
     """SIGTERM while a long cross-section computes: the section stops at its next
     wave, the waiting client is told, the bag closes and the process exits
     cleanly within a second or two (it used to wait for the section's end)."""
     cli = [sys.executable, "-m", "cdpr_workspace.cli"]
-    node = subprocess.Popen([*cli, "serve", "--record", str(tmp_path), "--ros-args", "-r", "__node:=stopping"],
-                            stderr=subprocess.PIPE, text=True)
-    client = None
+    node = client = None
     try:
-        end = time.monotonic() + 60.0
-        while time.monotonic() < end and not _node_log_has(node, tmp_path):
-            time.sleep(0.1)
-        # The client starts once the node is up, so its 10 s of discovery are not
-        # spent on the node's start-up (a loaded machine took longer than that).
-        client = subprocess.Popen([*cli, "call", "section", "--node", "/stopping", "--alpha", "0.0001",
-                                   "--max-poses", "6000000", "--quiet", "--polygon-tolerance", "0"],
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        # The client found the node and the 0.1 mm section runs: 7 s offline,
-        # longer in the node.  (A 0.2 mm one, 3.3 s offline since the node
-        # freezes its start-up objects, could end before the signal.)
-        time.sleep(4.0)
+        node, log, client = _long_section_under_way(cli, tmp_path, "stopping")
+        assert log.wait_for("alpha = 0.0001 m: computing", 60.0), log.text()
+        time.sleep(1.0)
         t0 = time.monotonic()
         node.send_signal(signal.SIGTERM)
-        _, err = node.communicate(timeout=30)
+        node.wait(timeout=30)
         took = time.monotonic() - t0
         out, client_err = client.communicate(timeout=30)
     finally:
         for p in (node, client):
             if p is not None and p.poll() is None:
                 p.kill()
+    err = log.text()
     assert node.returncode == 0, err
     assert "never retrieved" not in err and "Traceback" not in err
     assert took < 3.0, took  # requirement 1 s; margin for a loaded machine
@@ -356,8 +388,27 @@ def test_shutdown_cancels_running_work_and_answers_its_client(tmp_path):
     assert (bag / "metadata.yaml").exists()
 
 
-def _node_log_has(node, bags) -> bool:
-    return any(bags.glob("*_????_??_??-??_??_??/metadata.yaml"))
+def test_a_client_whose_node_dies_says_so_instead_of_waiting_for_its_timeout(tmp_path):
+    """A node killed (no answer possible) while a section computes: the waiting
+    client sees its server leave the graph and ends then, not after its 120 s
+    timeout.  A killed process says no goodbye: the graph drops it when its DDS
+    lease ends (21.6 s measured here with Fast DDS; a stopped node: at once)."""
+    cli = [sys.executable, "-m", "cdpr_workspace.cli"]
+    node = client = None
+    try:
+        node, log, client = _long_section_under_way(cli, tmp_path, "dying")
+        assert log.wait_for("alpha = 0.0001 m: computing", 60.0), log.text()
+        node.kill()
+        t0 = time.monotonic()
+        out, client_err = client.communicate(timeout=100)
+        took = time.monotonic() - t0
+    finally:
+        for p in (node, client):
+            if p is not None and p.poll() is None:
+                p.kill()
+    assert client.returncode == 2 and "the node went away before answering" in client_err, client_err
+    assert took < 60.0, took  # the lease, GONE_AFTER (1.5 s) and a loaded machine; the timeout is 120 s
+    assert "Traceback" not in client_err
 
 
 @pytest.mark.parametrize("body,needle", [
@@ -397,7 +448,6 @@ def test_sections_past_the_queue_are_refused_and_fast_services_stay_fast():
     from cdpr_workspace_msgs.srv import CheckPose, ComputeCrossSection as Srv
 
     running = Running(name="busy_workspace")
-    calls = []
     try:
         client = ActionClient(running.client_node, ComputeCrossSection, "/busy_workspace/compute_cross_section",
                               **action_services(CLIENT_QOS))
@@ -450,3 +500,46 @@ def test_a_robot_file_changed_on_disk_and_a_second_node_of_the_same_name_are_rep
         if second is not None:
             second.stop()
         first.stop()
+
+
+def test_a_server_that_stops_without_answering_ends_the_call_within_seconds():
+    """The race a stopping node can lose: its server leaves (cleanly) with the
+    request unanswered.  The client notices the server gone (client.GONE_AFTER)
+    instead of waiting for its timeout.  The server here is the test's own, whose
+    callback blocks until the server is destroyed."""
+    from cdpr_workspace.ros.client import GONE_AFTER
+
+    import rclpy
+
+    context = Context()
+    rclpy.init(context=context)
+    server_node = Node("vanishing", context=context)
+    entered, release = threading.Event(), threading.Event()
+
+    def never_answers(request, response):
+        entered.set()
+        release.wait(60.0)
+        return response
+
+    server_node.create_service(SolveIK, "/vanishing/solve_ik", never_answers, qos_profile=CLIENT_QOS)
+    executor = MultiThreadedExecutor(num_threads=2, context=context)
+    executor.add_node(server_node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    client = subprocess.Popen([sys.executable, "-m", "cdpr_workspace.cli", "call", "ik", "--node", "/vanishing",
+                               "--position", "3", "8", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
+    try:
+        assert entered.wait(60.0), "the client's request never arrived"
+        server_node.destroy_node()  # the server leaves the graph, the request unanswered
+        t0 = time.monotonic()
+        _, err = client.communicate(timeout=60)
+        took = time.monotonic() - t0
+    finally:
+        release.set()
+        if client.poll() is None:
+            client.kill()
+        executor.shutdown(timeout_sec=5.0)
+        rclpy.try_shutdown(context=context)
+    assert client.returncode == 2 and "the node went away before answering" in err, err
+    assert GONE_AFTER <= took < 15.0, took  # the --timeout is 120 s
