@@ -84,7 +84,7 @@ def warm_up(robot: Robot, seeds=None, conditions=("tension", "ground"), threads:
 
     solutions = []
     step("solve_ik", lambda: solutions.extend(solve_ik(robot, start, level)))
-    crane = bool(robot.free_angles)  # (its IK takes no seed and has no multi-start search)
+    crane = bool(robot.free_angles)  # (its IK takes no seed; its multi-start search runs the IK's kernel)
     if not crane:
         step("solve_ik all", lambda: solve_ik(robot, start, rpy_to_matrix((0.0, 0.0, 0.1)), all_solutions=True))
     step("check_pose", lambda: check_pose(robot, start, level, checks, table=seeds))

@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>cdpr_workspace_msgs</name>
-  <version>0.6.0</version>
+  <version>0.6.1</version>
   <description>Messages, services and actions of cdpr_workspace: inverse kinematics and workspace
     cross-sections of cable-driven parallel robots with sagging cables (SI units).</description>
   <maintainer email="maintainers@cdpr-workspace.org">cdpr_workspace maintainers</maintainer>

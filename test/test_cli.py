@@ -38,6 +38,20 @@ def test_ik_all_and_rpy(capsys):
     assert all(s["residual"] < 1e-9 for s in data["solutions"])
 
 
+def test_ik_all_on_a_crane_lists_its_equilibria_with_their_orientations(capsys):
+    """--all on a 4-cable crane: every equilibrium found, each with the yaw
+    imposed by --rpy and its own roll and pitch."""
+    crane = str(share_file("config", "marionet_crane_4.yaml"))
+    code, out, err = run(capsys, "ik", "--robot", crane, "--position", "3", "8", "2", "--rpy", "0", "0", "-0.5",
+                         "--all")
+    assert code == 0, err
+    solutions = json.loads(out)["solutions"]
+    assert len(solutions) >= 2 and len({tuple(s["rpy"]) for s in solutions}) == len(solutions)
+    for s in solutions:
+        assert s["free_angles"] == ["roll", "pitch"] and s["rpy"][2] == pytest.approx(-0.5, abs=1e-9)
+        assert len(s["rest_length"]) == 4 and s["residual"] < 1e-9
+
+
 def test_an_empty_ik_answer_says_so_on_stderr(capsys):
     """docs/cli.md's turned-platform example has no solution: the JSON's empty
     list is not the only word of it."""

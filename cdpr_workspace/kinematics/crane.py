@@ -29,6 +29,12 @@ ANGLE_NAMES = ("roll", "pitch", "yaw")
 XTOL = 1e-13
 #: Newton iterations (with ik.FAR_BACKTRACKS halvings) from the rigid start.
 NEWTON_ITERATIONS = 40
+#: The multi-start search (search_crane_solutions): seeds, Newton iterations
+#: per seed (ik.search_solutions' 60), and how far [rad] the "near" seeds move
+#: the free angles.
+SEARCH_SEEDS = 600
+SEARCH_ITERATIONS = 60
+ANGLE_NEAR = 0.5
 
 
 def _rotation(rpy0: np.ndarray, free: tuple, angles: np.ndarray) -> np.ndarray:
@@ -58,40 +64,146 @@ def _rigid_start(robot: Robot, position: np.ndarray, rpy0: np.ndarray, free: tup
     return found.x[:len(free)], found.x[len(free):] * robot.platform_weight
 
 
-def solve_crane_ik(robot: Robot, position, rpy=(0.0, 0.0, 0.0)) -> list[ik.IKSolution]:
+def solve_crane_ik(robot: Robot, position, rpy=(0.0, 0.0, 0.0), all_solutions: bool = False,
+                   search_seeds: int = SEARCH_SEEDS) -> list[ik.IKSolution]:
     """IK of a robot of 3 to 5 cables at G = ``position`` [m], the imposed angles
     of ``rpy`` (roll, pitch, yaw) [rad] kept and the free ones
     (Robot.free_angles) solved from their values there (the solution's ``rpy``
     says where they went).  An empty list when no solution was reached; the
-    solution's flags are those of solve_ik."""
+    solution's flags are those of solve_ik.  ``all_solutions``: every distinct
+    equilibrium the multi-start search (:func:`search_crane_solutions`, with
+    ``search_seeds`` seeds) finds as well, shortest cables first."""
     n = robot.n_cables
     free = robot.free_angles
     position = np.asarray(position, dtype=float)
     rpy0 = np.asarray(rpy, dtype=float)
+    found = []  # (y (n + 1, 3), newton's (iterations, residual, condition, sign))
     start = _rigid_start(robot, position, rpy0, free)
-    if start is None:
-        return []
-    angles, tensions = start
+    if start is not None:
+        y = _straight(robot, position, rpy0, free, *start)
+        solved = newton(robot, position, y, max_iterations=NEWTON_ITERATIONS, backtracks=ik.FAR_BACKTRACKS)
+        if solved is not None:
+            found.append((y, solved))
+    if all_solutions:
+        known = found[0][0] if found else None
+        for y, solved in search_crane_solutions(robot, position, rpy0, known, n_seeds=search_seeds):
+            if all(not _same_equilibrium(robot, y, other) for other, _ in found):
+                found.append((y, solved))
+        found.sort(key=lambda item: float(item[0][:n, 2].sum()))
+    return [_solution(robot, position, y, *solved[:3]) for y, solved in found]
+
+
+def _straight(robot: Robot, position, rpy0, free, angles, tensions) -> np.ndarray:
+    """A kernel solution (n + 1, 3) of straight inextensible cables with
+    ``tensions`` at the orientation rpy0 with the free angles set to ``angles``."""
+    n = robot.n_cables
     geometry = ik.pose_geometry(robot, position[None], _rotation(rpy0, free, angles))
     y = np.empty((n + 1, 3))
-    y[:n] = ik.straight_guess(geometry, tensions[None])[0]
+    y[:n] = ik.straight_guess(geometry, np.asarray(tensions, dtype=float)[None])[0]
     y[n] = rpy0
     y[n, list(free)] = angles
-    found = newton(robot, position, y, max_iterations=NEWTON_ITERATIONS, backtracks=ik.FAR_BACKTRACKS)
-    if found is None:
-        return []
-    iterations, residual, condition, _ = found
+    return y
+
+
+def _solution(robot: Robot, position, y: np.ndarray, iterations: int, residual: float,
+              condition: float) -> ik.IKSolution:
+    """The IKSolution of the kernel solution ``y`` (n + 1, 3) Newton converged
+    to at G = ``position``, with its iterations, residual and condition number."""
+    n = robot.n_cables
     rotation = rpy_to_matrix(y[n])
     geometry = ik.pose_geometry(robot, position[None], rotation)
     cables = y[None, :n]
     quantities = {key: value[0] for key, value in ik.cable_quantities(robot, geometry, cables).items()}
     escaped = bool(ik.escape_margin(robot, geometry, cables)[0] > 0.0)
     flags = ik.solution_flags(robot, quantities, condition, escaped)
-    solution = ik.IKSolution(fx=y[:n, 0].copy(), fz=y[:n, 1].copy(), rest_length=y[:n, 2].copy(),
-                             residual=residual, condition_number=condition, iterations=iterations,
-                             flags=tuple(flags), free_angles=tuple(ANGLE_NAMES[a] for a in free),
-                             rpy=tuple(float(v) for v in matrix_to_rpy(rotation)), **quantities)
-    return [solution]
+    return ik.IKSolution(fx=y[:n, 0].copy(), fz=y[:n, 1].copy(), rest_length=y[:n, 2].copy(),
+                         residual=residual, condition_number=condition, iterations=iterations,
+                         flags=tuple(flags), free_angles=tuple(ANGLE_NAMES[a] for a in robot.free_angles),
+                         rpy=_reported_rpy(robot, rotation, y[n]), **quantities)
+
+
+def _reported_rpy(robot: Robot, rotation: np.ndarray, angles: np.ndarray) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) [rad] of ``rotation`` that keep the imposed angles as
+    the kernel held them (``angles``, its orientation row).  The usual form
+    (pitch in [-pi/2, pi/2], pose.matrix_to_rpy) does, except for a platform
+    turned over (the solved pitch beyond pi/2): there it gives the same rotation
+    as (roll + pi, pi - pitch, yaw + pi), which would show a 4-cable crane's
+    imposed yaw moved by pi; the other form, each angle in [-pi, pi), is taken."""
+    roll, pitch, yaw = (float(v) for v in matrix_to_rpy(rotation))
+    imposed = [a for a in range(3) if a not in robot.free_angles]
+    if imposed and np.max(np.abs(_wrap(np.array([roll, pitch, yaw])[imposed] - angles[imposed]))) > 1e-9:
+        roll, pitch, yaw = (float(v) for v in _wrap(np.array([roll + np.pi, np.pi - pitch, yaw + np.pi])))
+    return roll, pitch, yaw
+
+
+def _wrap(angles: np.ndarray) -> np.ndarray:
+    """Angles [rad] brought into [-pi, pi)."""
+    return (angles + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def search_crane_solutions(robot: Robot, position, rpy0, known: np.ndarray | None = None, *,
+                           n_seeds: int = SEARCH_SEEDS, seed: int = 0) -> list:
+    """Every distinct equilibrium a multi-start Newton reaches at G = ``position``
+    [m], the imposed angles of ``rpy0`` [rad] kept: [(y (n + 1, 3), newton's
+    (iterations, residual, condition, sign))], in the order found.
+
+    As ik.search_solutions does for six cables, the seeds perturb cables (rest
+    lengths of random subsets stretched up to 100 times: the slack branches;
+    forces by factors in [0.05, 3]); here their free angles are drawn too.  A
+    quarter of the seeds keep ``known``'s angles (or rpy0's), a quarter move
+    them by up to ANGLE_NEAR, and half draw them over every orientation (roll
+    and yaw in [-pi, pi], pitch in [-pi/2, pi/2]: a crane's platform also
+    balances turned over).  Each seed's cables start straight at its own
+    orientation, with the least-squares rigid tensions there (at least a tenth
+    of the platform's weight each), before the perturbation.  Reproducible
+    (``seed``)."""
+    n, free = robot.n_cables, list(robot.free_angles)
+    position = np.asarray(position, dtype=float)
+    rpy0 = np.asarray(rpy0, dtype=float)
+    rng = np.random.default_rng(seed)
+    centre = (known[n] if known is not None else rpy0)[free]
+    kind = np.arange(n_seeds) * 4 // n_seeds  # 0: the centre's angles, 1: near them, 2 and 3: anywhere
+    near = centre + rng.uniform(-ANGLE_NEAR, ANGLE_NEAR, (n_seeds, len(free)))
+    wide = rng.uniform(-1.0, 1.0, (n_seeds, len(free))) * np.where(np.array(free) == 1, 0.5 * np.pi, np.pi)
+    angles = np.where((kind == 0)[:, None], centre, np.where((kind == 1)[:, None], near, wide))
+    chosen = rng.random((n_seeds, n)) < rng.uniform(0.15, 0.85, (n_seeds, 1))
+    stretch = np.where(chosen, np.exp(rng.uniform(np.log(1.001), np.log(100.0), (n_seeds, n))), 1.0)
+    force = np.exp(rng.uniform(np.log(0.05), np.log(3.0), (n_seeds, n, 2)))
+    floor = 0.1 * robot.platform_weight
+    found = []
+    for j in range(n_seeds):
+        if j == 0 and known is not None:
+            y = known.copy()
+        else:
+            y = _straight(robot, position, rpy0, free, angles[j], _rigid_tensions(robot, position, rpy0, free,
+                                                                                   angles[j], floor))
+            if j > 0:
+                y[:n, 2] *= stretch[j]
+                y[:n, :2] *= force[j]
+        solved = newton(robot, position, y, max_iterations=SEARCH_ITERATIONS, backtracks=ik.FAR_BACKTRACKS)
+        if solved is not None and all(not _same_equilibrium(robot, y, other) for other, _ in found):
+            found.append((y, solved))
+    return found
+
+
+def _rigid_tensions(robot: Robot, position, rpy0, free, angles, floor: float) -> np.ndarray:
+    """Least-squares tensions of straight rigid massless cables balancing the
+    platform's weight at the orientation (a crane's W is 6 x n), at least ``floor``."""
+    geometry = ik.pose_geometry(robot, position[None], _rotation(rpy0, free, angles))
+    wrench = ik.straight_wrench(geometry)[0]
+    weight = np.array([0.0, 0.0, robot.platform_weight, 0.0, 0.0, 0.0])
+    tensions = np.linalg.lstsq(wrench, weight, rcond=None)[0]
+    return np.where(np.isfinite(tensions), np.maximum(tensions, floor), floor)
+
+
+def _same_equilibrium(robot: Robot, a: np.ndarray, b: np.ndarray, rtol: float = 1e-6) -> bool:
+    """Two kernel solutions (n + 1, 3) are one: cables as ik._same_solution
+    compares them, orientations the same rotation to 1e-6 rad."""
+    n = robot.n_cables
+    if not ik._same_solution(a[:n], b[:n], rtol):
+        return False
+    turn = rpy_to_matrix(a[n]).T @ rpy_to_matrix(b[n])
+    return bool(np.arccos(np.clip(0.5 * (np.trace(turn) - 1.0), -1.0, 1.0)) <= 1e-6)
 
 
 def newton(robot: Robot, position, y: np.ndarray, max_iterations: int, backtracks: int):
@@ -144,9 +256,9 @@ def solve_ik(robot: Robot, position, orientation=None, **options) -> list[ik.IKS
     say where they went).  What the package exports as ``solve_ik``."""
     if robot.n_cables >= 6:
         return ik.solve_ik(robot, position, orientation, **options)
-    if options.get("all_solutions"):
-        raise InputError(f"all_solutions: {robot.name} has {robot.n_cables} cables, and the multi-start search "
-                         "for every solution is not available for a crane (3 to 5 cables) yet; ask for the "
-                         "first solution (the equilibrium continued from the orientation given)")
+    if options.get("initial_guess") is not None:
+        raise InputError(f"initial_guess: {robot.name} has {robot.n_cables} cables, whose IK starts from the rigid "
+                         "statics at the orientation given (a guess of the cables alone would not set the free angles)")
     rpy = matrix_to_rpy(as_rotation(orientation))
-    return solve_crane_ik(robot, as_position(position), rpy)
+    return solve_crane_ik(robot, as_position(position), rpy, all_solutions=bool(options.get("all_solutions")),
+                          search_seeds=int(options.get("search_seeds", SEARCH_SEEDS)))

@@ -41,6 +41,38 @@ def test_the_crane_ik_solves_its_2n_plus_6_equations_with_the_imposed_angles_kep
     assert np.all(sol.fx > 0) and sol.as_dict()["rpy"] == list(sol.rpy)
 
 
+@pytest.mark.parametrize("n", [3, 4])
+def test_every_equilibrium_the_search_finds_solves_the_equations_with_the_imposed_angles_kept(n):
+    """all_solutions on a crane: the first solution and the other equilibria the
+    multi-start search reaches (turned-over platforms among them), each solving
+    the 2n + 6 equations (ik.residual, numpy, at the reported rpy), distinct,
+    shortest cables first, and reproducible."""
+    name, rpy = CRANES[n]
+    robot = load_robot(share_file("config", name))
+    position = (3.0, 8.0, 2.0)
+    (first,) = solve_ik(robot, position, rpy)
+    every = solve_ik(robot, position, rpy, all_solutions=True)
+    assert len(every) >= 2
+    assert any(np.allclose(s.rest_length, first.rest_length, rtol=1e-9) and np.allclose(s.rpy, first.rpy, atol=1e-9)
+               for s in every)
+    sums = [float(s.rest_length.sum()) for s in every]
+    assert sums == sorted(sums)
+    rotations = [Rotation.from_euler("ZYX", s.rpy[::-1]) for s in every]
+    for k, sol in enumerate(every):
+        if n == 4:
+            assert sol.rpy[2] == pytest.approx(rpy[2], abs=1e-9)  # the imposed yaw, also on a turned platform
+        geometry = ik.pose_geometry(robot, [position], rpy_to_matrix(sol.rpy))
+        closure, equilibrium = ik.residual(robot, geometry, sol.unknowns[None])
+        assert np.abs(closure).max() < 1e-8 and np.abs(equilibrium).max() < 1e-6 * robot.platform_weight
+        for j in range(k):
+            apart = (rotations[k] * rotations[j].inv()).magnitude()
+            assert apart > 1e-6 or not np.allclose(sol.rest_length, every[j].rest_length, rtol=1e-6)
+    # a turned-over platform: its z axis points down
+    assert any(r.apply([0.0, 0.0, 1.0])[2] < 0.0 for r in rotations)
+    again = solve_ik(robot, position, rpy, all_solutions=True)
+    assert [s.rest_length.tolist() for s in again] == [s.rest_length.tolist() for s in every]
+
+
 def _weightless(name):
     data = yaml.safe_load(share_file("config", name).read_text())
     data["cable"].update(linear_density=0.079e-4, young_modulus=1e13)

@@ -142,7 +142,14 @@ def test_a_crane_node_answers_the_ik_with_the_free_angles_solved(crane_node, cra
     assert check.reachable and list(check.solution.rpy) == list(sol.rpy)
     every = crane_node.call(SolveIK, "solve_ik", SolveIK.Request(pose=pose(3.0, 8.0, 2.0, _yaw(YAW)),
                                                                   all_solutions=True))
-    assert not every.success and every.message.startswith("all_solutions: ") and "crane" in every.message
+    # every equilibrium the core's multi-start search finds, in its order
+    assert every.success, every.message
+    core_every = solve_ik(crane, [3.0, 8.0, 2.0], (0.0, 0.0, YAW), all_solutions=True)
+    assert len(every.solutions) == len(core_every) >= 2
+    for sol, core in zip(every.solutions, core_every):
+        np.testing.assert_allclose(sol.rest_length, core.rest_length, rtol=1e-12)
+        np.testing.assert_allclose(sol.rpy, core.rpy, atol=1e-12)
+        assert sol.rpy[2] == pytest.approx(YAW, abs=1e-9)
 
 
 def test_a_crane_node_path_reports_the_orientation_of_each_waypoint(crane_node, crane):
