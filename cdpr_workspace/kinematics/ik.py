@@ -496,6 +496,65 @@ def search_solutions(
     return result.take(idx), spent
 
 
+#: Newton iterations that take a member of a redundant pose's family to a
+#: stationary point of its distribution (_families); at CoGiRo-size-8's
+#: (7, 5, 3) m the search's members took 8 to 807.
+MAXIMISER_ITERATIONS = 1000
+#: Relative difference of every rest length (but the escaped cables') under
+#: which two stationary members within the tension limits are of one family
+#: (_families).
+FAMILY_RTOL = 0.1
+
+
+def _families(robot: Robot, geometry: Geometry, members: np.ndarray) -> NewtonResult:
+    """What all_solutions lists for a redundant pose (docs/method.md, section
+    11, "every solution of a redundant pose"): one member per family reached
+    from ``members`` (k, n, 3), shortest cables first.
+
+    Each member goes on to a stationary point of the distribution (up to
+    MAXIMISER_ITERATIONS); one that does not get there (a cable at the fx
+    floor, its rest length kilometres long, where the ascent crawls) is left
+    out.  A family is told by which cables are beyond the escape bound and by
+    its other rest lengths, which agree to FAMILY_RTOL; members that break
+    the tension limits [fx floor, max tension] are one family with the same
+    cables escaped (the ascent stops as soon as no member is decided to meet
+    them, anywhere on the family).  The member with the largest smallest
+    tension margin stands for its family.  Why: the search's members lie wherever its
+    60 iterations left them (at CoGiRo-size-8's (7, 5, 3) m its 50 were
+    distinct to 1e-6); where a nearly slack cable has the smallest margin,
+    Phi is flat to 1e-9 along the others' internal forces, and the stationary
+    points spread over centimetres (75 at frame-8-fully-constrained's
+    (10.85, 4.93, 5.03) m)."""
+    geo = geometry.take(np.zeros(len(members), dtype=int))
+    polished = newton(robot, geo, members, max_iterations=MAXIMISER_ITERATIONS, backtracks=FAR_BACKTRACKS)
+    stationary = polished.converged & (polished.iterations < MAXIMISER_ITERATIONS)
+    t_max, floor = distribution_limits(robot)
+    q = cable_quantities(robot, geo, polished.y)
+    highest = np.maximum(q["tension_at_winch"], q["tension_at_platform"])
+    margin = np.minimum(((t_max - highest) / t_max).min(axis=1), ((polished.y[..., FX] - floor) / t_max).min(axis=1))
+    rest = polished.y[..., L0]
+    x_b, z_b = np.ascontiguousarray(geo.x_b), np.ascontiguousarray(geo.z_b)
+    families: dict[tuple, list[list[int]]] = {}
+    for j in sorted(np.flatnonzero(stationary), key=lambda j: float(rest[j].sum())):
+        escaped = tuple(bool(_kernel.escape_margin(polished.y[j, i:i + 1], x_b[j, i:i + 1], z_b[j, i:i + 1],
+                                                   robot.platform_weight, robot.escape_rest_ratio,
+                                                   robot.escape_fx_fraction) > 0.0) for i in range(robot.n_cables))
+        groups = families.setdefault(escaped, [])
+        kept = ~np.array(escaped)
+        for group in groups:
+            both_out = margin[j] < 0.0 and all(margin[k] < 0.0 for k in group)
+            if both_out or np.all(np.abs(rest[j] - rest[group[0]])[kept] <= FAMILY_RTOL * rest[group[0]][kept]):
+                group.append(j)
+                break
+        else:
+            groups.append([j])
+    chosen = [max(group, key=lambda j: margin[j]) for groups in families.values() for group in groups]
+    if not chosen:  # none stationary: the best of those that solve the equations
+        chosen = [max(np.flatnonzero(polished.converged), key=lambda j: margin[j])] if polished.converged.any() else []
+    chosen.sort(key=lambda j: float(rest[j].sum()))
+    return polished.take(np.array(chosen, dtype=int))
+
+
 def _same_solution(a: np.ndarray, b: np.ndarray, rtol: float = 1e-6) -> bool:
     scale = np.maximum(np.abs(a), np.abs(b)) + np.array([1.0, 1.0, 1e-3])
     return bool(np.all(np.abs(a - b) <= rtol * scale))
@@ -647,6 +706,9 @@ def solve_ik(
     found, _ = search_solutions(robot, geometry, known, n_seeds=search_seeds)
     if not all_solutions:
         return _solutions_of(robot, geometry, found)[:1]
+    if robot.redundant:
+        found = _families(robot, geometry, np.concatenate([result.y[result.converged], found.y]))
+        result = found.take(np.zeros(0, dtype=int))
     merged = list(_solutions_of(robot, geometry, result))
     for sol in _solutions_of(robot, geometry, found):
         if all(not _same_solution(sol.unknowns, other.unknowns) for other in merged):

@@ -262,3 +262,39 @@ def test_the_reported_rest_lengths_move_continuously_along_a_path(cogiro):
             jumps.append(np.abs(sol.rest_length - previous[:, 2]).max())
         previous = sol.unknowns
     assert max(jumps) < 0.01
+
+
+def _smallest_margin(robot, sol) -> float:
+    """The tension distribution's smallest margin of a solution (docs/method.md,
+    section 11): every cable within [fx floor, max tension], over max tension."""
+    t_max, floor = ik.distribution_limits(robot)
+    highest = np.maximum(sol.tension_at_winch, sol.tension_at_platform)
+    return float(min(((t_max - highest) / t_max).min(), ((sol.fx - floor) / t_max).min()))
+
+
+@pytest.mark.parametrize("name,position,escaped", [
+    ("cogiro_8.yaml", (7.0, 5.0, 3.0), 0),
+    ("frame_8_fully_constrained.yaml", (7.5, 5.5, 3.0), 0),
+    # a nearly slack cable with the smallest margin: the distribution is flat along the others' forces
+    ("frame_8_fully_constrained.yaml", (10.85, 4.93, 5.03), 0),
+    ("frame_8_fully_constrained.yaml", (9.41, 4.32, 3.02), 1),  # and a family with a slack cable kilometres long
+])
+def test_all_solutions_lists_one_member_per_family(name, position, escaped):
+    """all_solutions on a redundant pose: the search's members are points of
+    continuous families (several, distinct to 1e-6: the raw search), the answer
+    one member per family. Each solves the 2n + 6 equations (numpy), the first
+    meets the tension limits at least as well as the single answer, and the
+    others are the escaped branches, flagged."""
+    robot = load_robot(share_file("config", name))
+    geometry = ik.pose_geometry(robot, [position], np.eye(3))
+    raw, _ = ik.search_solutions(robot, geometry, solve_ik(robot, position)[0].unknowns)
+    assert len(raw.y) > 1 + escaped
+    (first,) = solve_ik(robot, position)
+    every = solve_ik(robot, position, all_solutions=True)
+    assert len(every) == 1 + escaped
+    for sol in every:
+        closure, equilibrium = ik.residual(robot, geometry, sol.unknowns[None])
+        assert np.abs(closure).max() < 1e-8 and np.abs(equilibrium).max() < 1e-6 * robot.platform_weight
+    assert every[0].flags == () and _smallest_margin(robot, every[0]) >= _smallest_margin(robot, first) - 1e-9
+    np.testing.assert_allclose(every[0].rest_length, first.rest_length, rtol=0.1)
+    assert all("escaped" in sol.flags for sol in every[1:])
