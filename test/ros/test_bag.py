@@ -20,7 +20,6 @@ from mcap_ros2.reader import read_ros2_messages  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
 from rosbags.rosbag2 import Reader  # noqa: E402
-from sensor_msgs.msg import PointCloud2  # noqa: E402
 
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
 from cdpr_workspace.ros import convert  # noqa: E402
@@ -184,6 +183,22 @@ def test_signal_leaves_a_readable_bag_with_every_cloud(tmp_path, robot, sig):
         assert count >= 4 and sum(1 for _ in reader.iter_messages()) == count  # two clouds, their markers
 
 
+def _recorded(bag: Path, count: int, timeout: float = 60.0) -> bool:
+    """Whether the bag being recorded holds ``count`` messages within ``timeout``
+    s (a chunk is closed at least every second)."""
+    from test.support.bags import mcap_count
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            if mcap_count(bag)[0] >= count:
+                return True
+        except Exception:  # no file yet, or a chunk being written
+            pass
+        time.sleep(0.2)
+    return False
+
+
 def test_standalone_recorder(tmp_path, robot):
     running = Running({"default_alpha": 0.1})
     recorder = None
@@ -195,10 +210,13 @@ def test_standalone_recorder(tmp_path, robot):
             [sys.executable, "-m", "cdpr_workspace.cli", "record", "-o", str(tmp_path / "rec"), CLOUD],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         _wait_for_line(recorder, f"recording {CLOUD}")
-        time.sleep(1.0)
+        # Each cloud in the bag (readable while recorded) before the next step: the
+        # latched first one before the second is published (a later match would
+        # get the second only), the second before the signal.
+        assert _recorded(tmp_path / "rec", 1), "the latched cloud was not recorded"
         assert running.call(ComputeCrossSection, "compute_cross_section",
                             ComputeCrossSection.Request(alpha=0.05, conditions=["ground"])).success
-        time.sleep(1.0)
+        assert _recorded(tmp_path / "rec", 2), "the second cloud was not recorded"
         recorder.send_signal(signal.SIGINT)
         output, _ = recorder.communicate(timeout=30)
         assert recorder.returncode == 0, output
