@@ -47,6 +47,11 @@ def test_solve_ik_and_check_pose_carry_eight_cables(running, cogiro):
     core = solve_ik(cogiro, [5.0, 4.0, 2.5])[0]
     assert len(sol.rest_length) == 8
     np.testing.assert_allclose(sol.rest_length, core.rest_length, rtol=1e-12)
+    # every family of the distribution: the core's list (one here)
+    every = running.call(SolveIK, "solve_ik", SolveIK.Request(pose=pose(5.0, 4.0, 2.5), all_solutions=True))
+    core_every = solve_ik(cogiro, [5.0, 4.0, 2.5], all_solutions=True)
+    assert every.success and len(every.solutions) == len(core_every) == 1
+    np.testing.assert_allclose(every.solutions[0].rest_length, core_every[0].rest_length, rtol=1e-12)
     seeded = running.call(CheckPose, "check_pose", CheckPose.Request(pose=pose(5.05, 4.0, 2.5), use_seed=True,
                                                                       seed=sol))
     assert seeded.reachable and len(seeded.solution.fx) == 8
