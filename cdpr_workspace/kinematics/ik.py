@@ -508,8 +508,8 @@ FAMILY_RTOL = 0.1
 
 def _families(robot: Robot, geometry: Geometry, members: np.ndarray) -> NewtonResult:
     """What all_solutions lists for a redundant pose (docs/method.md, section
-    11, "every solution of a redundant pose"): one member per family reached
-    from ``members`` (k, n, 3), shortest cables first.
+    11, "n > 6: every solution"): one member per family reached from
+    ``members`` (k, n, 3), shortest cables first.
 
     Each member goes on to a stationary point of the distribution (up to
     MAXIMISER_ITERATIONS); one that does not get there (a cable at the fx
@@ -519,12 +519,13 @@ def _families(robot: Robot, geometry: Geometry, members: np.ndarray) -> NewtonRe
     the tension limits [fx floor, max tension] are one family with the same
     cables escaped (the ascent stops as soon as no member is decided to meet
     them, anywhere on the family).  The member with the largest smallest
-    tension margin stands for its family.  Why: the search's members lie wherever its
-    60 iterations left them (at CoGiRo-size-8's (7, 5, 3) m its 50 were
-    distinct to 1e-6); where a nearly slack cable has the smallest margin,
-    Phi is flat to 1e-9 along the others' internal forces, and the stationary
-    points spread over centimetres (75 at frame-8-fully-constrained's
-    (10.85, 4.93, 5.03) m)."""
+    tension margin stands for its family.
+
+    Why: the search's members lie wherever its 60 iterations left them (at
+    CoGiRo-size-8's (7, 5, 3) m its 50 were distinct to 1e-6); where a nearly
+    slack cable has the smallest margin, Phi is flat to 1e-9 along the other
+    cables' internal forces, and the stationary points spread over
+    centimetres (75 at frame-8-fully-constrained's (10.85, 4.93, 5.03) m)."""
     geo = geometry.take(np.zeros(len(members), dtype=int))
     polished = newton(robot, geo, members, max_iterations=MAXIMISER_ITERATIONS, backtracks=FAR_BACKTRACKS)
     stationary = polished.converged & (polished.iterations < MAXIMISER_ITERATIONS)
