@@ -80,7 +80,8 @@ def solve_crane_ik(robot: Robot, position, rpy=(0.0, 0.0, 0.0), all_solutions: b
     found = []  # (y (n + 1, 3), newton's (iterations, residual, condition, sign))
     start = _rigid_start(robot, position, rpy0, free)
     if start is not None:
-        y = _straight(robot, position, rpy0, free, *start)
+        angles, tensions = start
+        y = _straight(robot, _geometry(robot, position, rpy0, free, angles), rpy0, free, angles, tensions)
         solved = newton(robot, position, y, max_iterations=NEWTON_ITERATIONS, backtracks=ik.FAR_BACKTRACKS)
         if solved is not None:
             found.append((y, solved))
@@ -93,11 +94,15 @@ def solve_crane_ik(robot: Robot, position, rpy=(0.0, 0.0, 0.0), all_solutions: b
     return [_solution(robot, position, y, *solved[:3]) for y, solved in found]
 
 
-def _straight(robot: Robot, position, rpy0, free, angles, tensions) -> np.ndarray:
+def _geometry(robot: Robot, position, rpy0, free, angles) -> ik.Geometry:
+    """The pose's geometry at the orientation rpy0 with the free angles set to ``angles``."""
+    return ik.pose_geometry(robot, position[None], _rotation(rpy0, free, angles))
+
+
+def _straight(robot: Robot, geometry: ik.Geometry, rpy0, free, angles, tensions) -> np.ndarray:
     """A kernel solution (n + 1, 3) of straight inextensible cables with
-    ``tensions`` at the orientation rpy0 with the free angles set to ``angles``."""
+    ``tensions`` in ``geometry`` (:func:`_geometry` of rpy0 and ``angles``)."""
     n = robot.n_cables
-    geometry = ik.pose_geometry(robot, position[None], _rotation(rpy0, free, angles))
     y = np.empty((n + 1, 3))
     y[:n] = ik.straight_guess(geometry, np.asarray(tensions, dtype=float)[None])[0]
     y[n] = rpy0
@@ -175,8 +180,8 @@ def search_crane_solutions(robot: Robot, position, rpy0, known: np.ndarray | Non
         if j == 0 and known is not None:
             y = known.copy()
         else:
-            y = _straight(robot, position, rpy0, free, angles[j], _rigid_tensions(robot, position, rpy0, free,
-                                                                                   angles[j], floor))
+            geometry = _geometry(robot, position, rpy0, free, angles[j])
+            y = _straight(robot, geometry, rpy0, free, angles[j], _rigid_tensions(robot, geometry, floor))
             if j > 0:
                 y[:n, 2] *= stretch[j]
                 y[:n, :2] *= force[j]
@@ -186,10 +191,9 @@ def search_crane_solutions(robot: Robot, position, rpy0, known: np.ndarray | Non
     return found
 
 
-def _rigid_tensions(robot: Robot, position, rpy0, free, angles, floor: float) -> np.ndarray:
+def _rigid_tensions(robot: Robot, geometry: ik.Geometry, floor: float) -> np.ndarray:
     """Least-squares tensions of straight rigid massless cables balancing the
-    platform's weight at the orientation (a crane's W is 6 x n), at least ``floor``."""
-    geometry = ik.pose_geometry(robot, position[None], _rotation(rpy0, free, angles))
+    platform's weight in ``geometry`` (a crane's W is 6 x n), at least ``floor``."""
     wrench = ik.straight_wrench(geometry)[0]
     weight = np.array([0.0, 0.0, robot.platform_weight, 0.0, 0.0, 0.0])
     tensions = np.linalg.lstsq(wrench, weight, rcond=None)[0]

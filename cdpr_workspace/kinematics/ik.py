@@ -707,9 +707,9 @@ def solve_ik(
     found, _ = search_solutions(robot, geometry, known, n_seeds=search_seeds)
     if not all_solutions:
         return _solutions_of(robot, geometry, found)[:1]
-    if robot.redundant:
-        found = _families(robot, geometry, np.concatenate([result.y[result.converged], found.y]))
-        result = found.take(np.zeros(0, dtype=int))
+    if robot.redundant:  # one member per family, distinct and sorted already
+        return _solutions_of(robot, geometry, _families(robot, geometry,
+                                                        np.concatenate([result.y[result.converged], found.y])))
     merged = list(_solutions_of(robot, geometry, result))
     for sol in _solutions_of(robot, geometry, found):
         if all(not _same_solution(sol.unknowns, other.unknowns) for other in merged):
