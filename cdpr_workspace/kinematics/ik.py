@@ -679,9 +679,10 @@ def solve_ik(
     Without ``initial_guess`` ((6, 3) fx, fz, rest length) the first solution comes
     from rigid statics and continuation.  ``all_solutions`` adds a multi-start search
     and returns every distinct solution found, shortest cables first; the search
-    also runs, with ``search_seeds`` seeds, when the straight-cable start fails
-    (a slack cable).  An empty list means no solution was reached; a degenerate pose (a platform point straight
-    below its winch) raises :class:`PoseError`.
+    also runs, with ``search_seeds`` seeds (0: none), when the straight-cable
+    start fails (a slack cable).  An empty list means no solution was reached;
+    a degenerate pose (a platform point straight below its winch) raises
+    :class:`PoseError`.
     """
     position = as_position(position)
     rotation = as_rotation(orientation)
@@ -698,7 +699,7 @@ def solve_ik(
             result, _ = first_solution(robot, geometry)
     else:
         result, _ = first_solution(robot, geometry)
-    if not all_solutions and result.converged[0]:
+    if not all_solutions and (result.converged[0] or not search_seeds):
         return _solutions_of(robot, geometry, result)
     # No solution from the straight-cable start (typically a rigid tension is
     # negative: that cable is slack and hangs on a long branch) or all solutions

@@ -11,7 +11,9 @@ poses of L, keeps those that are alpha parts of the border, and puts their
 unexamined alpha sets into L, until L is empty.  L is processed in *waves*: every
 pose whose status a wave needs is solved in one batched Newton call, each seeded
 with the IK solution of an adjacent pose.  Only poses next to the border are ever
-solved.
+solved.  With the tension condition, a redundant robot's failed border poses
+are then solved alone and the propagation goes on from those reached
+(docs/method.md, section 11: where the followed family ends).
 
 The grid is stored as flat arrays over a bounding region (default: the horizontal
 bounding box of the winches, outside which a suspended robot cannot balance),
@@ -32,7 +34,7 @@ from ..errors import InputError
 from ..kinematics.continuation import MAX_ITERATIONS, STALL_AFTER, kernel_model, with_limits
 from ..kinematics.crane import kernel_solution, rotations_of, solution_rows, solve_ik
 from ..kinematics.crane import newton as crane_newton
-from ..kinematics.ik import SINGULAR_CONDITION, condition_number, pose_geometry
+from ..kinematics.ik import SINGULAR_CONDITION, condition_number, escape_margin, newton, pose_geometry
 from ..model import conditions as cond
 from ..model.cable import tension_at_winch
 from ..model.conditions import Condition, Limits, Solutions
@@ -62,6 +64,16 @@ FOLD_GROWTH = 3.0
 PROGRESS_INTERVAL = 0.25
 #: ``truncated_reason`` of a propagation stopped by its ``cancel`` callable.
 CANCELED = "canceled"
+#: With the tension condition, a redundant robot's (n > 6) border poses where
+#: Newton failed from every neighbour are solved alone, as solve_ik starts,
+#: and the propagation goes on from those reached, at most this many times
+#: (docs/method.md, section 11: the family a section follows can end where
+#: another holds the platform).
+ALONE_ROUNDS = 8
+#: ... and no more once this many of them were not reached: where the poses
+#: that fail are a region's, not a band where a family ends, solving them
+#: alone costs milliseconds each for next to nothing.
+ALONE_MISSES = 100
 
 #: Progress report: {"phase": "start" | "march" | "propagation" | "polygons" | "done",
 #: "poses_solved", "border_poses", "newton_iterations", "seconds"}.
@@ -254,6 +266,11 @@ def _grown(array: np.ndarray, length: int) -> np.ndarray:
     bigger = np.zeros((max(length, 2 * len(array)),) + array.shape[1:], dtype=array.dtype)
     bigger[: len(array)] = array
     return bigger
+
+
+def _alpha_offsets(ny: int) -> np.ndarray:
+    """Cell-id offsets of a pose's alpha set (its 8 neighbours), the kernels' order."""
+    return np.array([ny, -ny, 1, -1, ny + 1, ny - 1, -ny + 1, -ny - 1], dtype=np.int64)
 
 
 class _Field:
@@ -450,6 +467,8 @@ class _Propagation:
             jit.materialize()  # numba's pool; on one thread the kernels may come from the AOT module
         self._solved_in_python = 0
         self._iterations_in_python = 0
+        #: Failed border poses solved alone (solve_alone), and those reached.
+        self.alone = self.reached_alone = self.escaping = 0
         self.border_poses = 0
         self.truncated_reason = ""
         self.t0 = time.perf_counter()
@@ -571,12 +590,7 @@ class _Propagation:
             raise SectionError(f"start: no IK solution reached at {where}")
         y = kernel_solution(self.robot, solutions[0].unknowns, solutions[0].rpy)[None]
         self._iterations_in_python += solutions[0].iterations
-        if self.robot.free_angles:  # the crane's own Newton, converged: its branch
-            _, _, c, s = crane_newton(self.robot, position, y[0], max_iterations=0, backtracks=0)
-            condition, sign = np.array([c]), np.array([s])
-        else:
-            condition, sign = condition_number(self.robot, pose_geometry(self.robot, position[None], self.rotation),
-                                               y)
+        condition, sign = self._branch(position, y)
         if not condition[0] < SINGULAR_CONDITION:
             raise SectionError(f"start: the pose {where} is singular")
         if "escaped" in solutions[0].flags:
@@ -591,6 +605,143 @@ class _Propagation:
             names = [n for k, n in enumerate(self.names) if mask[0] >> k & 1]
             raise SectionError(f"start: the pose {where} is out of the workspace ({', '.join(names)})")
         return c0
+
+    def _branch(self, position: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(condition, sign) (1,) of a solution ``y`` (1, rows, 3) at ``position``."""
+        if self.robot.free_angles:  # the crane's own Newton, converged: its branch
+            _, _, c, s = crane_newton(self.robot, position, y[0], max_iterations=0, backtracks=0)
+            return np.array([c]), np.array([s])
+        return condition_number(self.robot, pose_geometry(self.robot, position[None], self.rotation), y)
+
+    def solve_alone(self, border: np.ndarray, tried: set) -> np.ndarray:
+        """The failed border poses of ``border`` (Newton failed from every
+        neighbour: ``no_solution``, ``singular``) not in ``tried``, solved from
+        nothing as solve_ik starts (:meth:`_solve_one_alone`), but for those
+        where Newton from an in neighbour's solution reaches an escaped one (the
+        family followed goes on, beyond the escape bound).  A pose reached gets
+        that solution as its own, its conditions and status, and the failed
+        poses next to it are solved again from it (:meth:`_flood`).  Returns the slots that got a solution, to
+        propagate from.  Budgets, cancel and ALONE_MISSES stop it between poses."""
+        g = self.grid
+        failed = np.isin(g._primary[border], (self.i_singular, self.i_no_solution))
+        candidates = np.unique(border[failed & ~g._own[border] & ~g._padding[border] & (g._status[border] == OUT)])
+        candidates = np.array([c for c in candidates.tolist() if c not in tried], dtype=np.int64)
+        tried.update(candidates.tolist())
+        candidates = candidates[~self._escaping(candidates)]
+        changed = []
+        for slot in candidates.tolist():
+            if g._own[slot]:
+                continue  # reached from a pose solved before it
+            if not self.work_left(1, "while solving failed border poses alone"):
+                break
+            if self.alone - self.reached_alone >= ALONE_MISSES:
+                break
+            reached = self._solve_one_alone(slot)
+            if reached is not None:
+                changed += self._flood(reached)
+        return np.array(sorted(changed), dtype=np.int64)
+
+    def _solve_one_alone(self, slot: int) -> np.ndarray | None:
+        """solve_ik at failed ``slot`` without its multi-start search (the
+        straight-cable start and the continuation); its first solution that has
+        not escaped kept as the slot's own (the slot, as an array), None when
+        none is reached or it is singular."""
+        g = self.grid
+        xy = g.xy(g._slot_cell[[slot]])
+        position = self._positions(xy)[0]
+        try:
+            solutions = solve_ik(self.robot, position, self.rotation, search_seeds=0)
+        except PoseError:
+            solutions = []
+        self.count_solved(1, sum(s.iterations for s in solutions[:1]))
+        self.alone += 1
+        solutions = [s for s in solutions if "escaped" not in s.flags]
+        if not solutions:
+            return None
+        y = kernel_solution(self.robot, solutions[0].unknowns, solutions[0].rpy)[None]
+        condition, sign = self._branch(position, y)
+        if not condition[0] < SINGULAR_CONDITION:
+            return None
+        slots = np.array([slot], dtype=np.int64)
+        self._keep(slots, y, sign, condition)
+        self.reached_alone += 1
+        return slots
+
+    def _keep(self, slots: np.ndarray, y: np.ndarray, sign: np.ndarray, condition: np.ndarray) -> None:
+        """Solutions ``y`` become the own solutions of failed ``slots``: their
+        conditions' mask, status and primary condition; the waves examine them
+        again."""
+        g = self.grid
+        xy = g.xy(g._slot_cell[slots])
+        ids = self.store.add(y, xy, sign, condition)
+        g._mask[slots], _ = self._condition_mask(xy, y)
+        g._kept[slots], g._own[slots], g._examined[slots] = ids, True, False
+        K.decide_pending(g.cells, slots, len(slots))
+
+    def _flood(self, slots: np.ndarray) -> list:
+        """From ``slots``, just given solutions of their own, Newton (as the
+        propagation's, from one seed) to their failed neighbours, and on from
+        those it reaches; returns every slot that got a solution."""
+        g = self.grid
+        changed = slots.tolist()
+        frontier = slots
+        while frontier.size:
+            nb = g.slots_of(g._slot_cell[frontier][:, None] + _alpha_offsets(g.ny))
+            targets: dict[int, int] = {}
+            for k, row in enumerate(nb.tolist()):
+                for m in row:
+                    if m >= 0 and m not in targets and not g._own[m] and not g._padding[m] \
+                            and g._status[m] == OUT and g._primary[m] in (self.i_singular, self.i_no_solution):
+                        targets[m] = int(g._kept[frontier[k]])
+            if not targets or not self.work_left(len(targets), "while solving failed border poses alone"):
+                break
+            order = sorted(targets)
+            seeds = np.array([targets[m] for m in order], dtype=np.int64)
+            order = np.array(order, dtype=np.int64)
+            fine, y, sign, condition, _ = self.solve_from(g.xy(g._slot_cell[order]), seeds)
+            frontier = order[fine]
+            if frontier.size:
+                self._keep(frontier, y[fine], sign[fine], condition[fine])
+                changed += frontier.tolist()
+        return changed
+
+    def _escaping(self, slots: np.ndarray) -> np.ndarray:
+        """Whether Newton from the own solution of each slot's first in
+        neighbour converges to an escaped solution (bool per slot)."""
+        g = self.grid
+        out = np.zeros(len(slots), dtype=bool)
+        if not len(slots):
+            return out
+        nb = g.slots_of(g._slot_cell[slots][:, None] + _alpha_offsets(g.ny))
+        seeds = np.full(len(slots), -1)
+        for k in range(len(slots)):
+            for m in nb[k]:
+                if m >= 0 and g._own[m] and g._status[m] == IN:
+                    seeds[k] = g._kept[m]
+                    break
+        has = seeds >= 0
+        if not has.any():
+            return out
+        xy = g.xy(g._slot_cell[slots[has]])
+        geometry = pose_geometry(self.robot, self._positions(xy), self.rotation)
+        result = newton(self.robot, geometry, self.store.y[seeds[has]])
+        self.count_solved(int(has.sum()), int(result.iterations.sum()))
+        escaped = result.converged & (escape_margin(self.robot, geometry, result.y) > 0)
+        out[np.flatnonzero(has)[escaped]] = True
+        self.escaping += int(escaped.sum())
+        return out
+
+    def border_now(self, border: np.ndarray) -> np.ndarray:
+        """The slots of ``border`` (the kernels' list, with repeats once poses
+        were solved alone) that are alpha parts of the border with the statuses
+        as they are now, each once, in the order first listed; the padding
+        cells listed stay."""
+        g = self.grid
+        _, first = np.unique(border, return_index=True)
+        border = border[np.sort(first)]
+        cells = g._slot_cell[border]
+        inside = np.c_[g._status[border] == IN, g.status[cells[:, None] + _alpha_offsets(g.ny)] == IN]
+        return border[(inside.any(axis=1) & ~inside.all(axis=1)) | g._padding[border]]
 
     def _kernel_arrays(self, extra: int) -> None:
         g = self.grid
@@ -654,6 +805,16 @@ class _Propagation:
             border = np.empty(0, dtype=np.int64)
         else:
             border = self.propagate(work)
+            if self.robot.n_cables > 6 and "tension" in self.names:
+                tried: set = set()
+                for _ in range(ALONE_ROUNDS):
+                    reached = self.solve_alone(border, tried)
+                    if not reached.size:
+                        break
+                    border = self.propagate(reached)
+                if tried:
+                    border = self.border_now(border)
+                    self.border_poses = int(border.size)
         result = self._result(border)
         # A border cut by a budget still gets its chains; its vertices are then
         # not moved onto the crossing (the budget is spent: work_left).
@@ -717,6 +878,9 @@ class _Propagation:
             "waves": int(self.counters[K.WAVES]),
             "continuation_retries": int(self.counters[K.RETRIES]),
             "cells_stored": int(self.counters[K.N_SLOTS]),
+            "poses_solved_alone": self.alone,
+            "poses_reached_alone": self.reached_alone,
+            "poses_escaping": self.escaping,
         }
         return CrossSection(
             robot=self.robot.name,

@@ -226,6 +226,33 @@ def test_a_section_calls_no_pose_out_where_check_pose_holds_a_witness(frame_8):
     assert witnesses == []
 
 
+def test_a_section_goes_on_where_the_family_it_follows_ends(frame_8):
+    """frame-8-fully-constrained at z = 3 m, 2 cm, tension + ground, about
+    (13.74, 5.56) m: the family the section follows from (13, 5.56) m ends
+    between 13.72 and 13.74 m (Newton fails from it, in sub-steps too), while
+    another family holds the platform there.  The tree before called that pose
+    and the band beyond it no_solution (252 such false outs over the whole 2 cm
+    section, scripts/section_vs_check.py).  Now the failed border poses are
+    solved alone: (13.74, 5.56) m is in with a solution of its own, which
+    solves the 2n + 6 equations within the tension limits (numpy), and no
+    border pose still labelled no_solution or singular has a solution that
+    check_pose finds."""
+    from cdpr_workspace.reach.pose_check import check_pose
+
+    conditions = ("tension", "ground")
+    section = cross_section(frame_8, SectionRequest(altitude=3.0, alpha=0.02, start=(13.0, 5.56),
+                                                    conditions=conditions, region=(12.4, 14.6, 4.4, 6.6)))
+    assert section.stats["poses_reached_alone"] > 0
+    assert len(set(zip(section.x.tolist(), section.y.tolist()))) == section.x.size  # each border pose once
+    k = int(np.flatnonzero(np.isclose(section.x, 13.74) & np.isclose(section.y, 5.56))[0])
+    assert section.inside[k] and section.own_solution[k]
+    assert _meets_the_tension_limits(frame_8, (13.74, 5.56, 3.0), section.solutions[k])
+    failed = np.flatnonzero(np.isin(section.condition, ("no_solution", "singular")))
+    for k in failed:
+        check = check_pose(frame_8, (float(section.x[k]), float(section.y[k]), 3.0), conditions=conditions)
+        assert check.solution is None or "escaped" in check.solution.flags, (section.x[k], section.y[k])
+
+
 @pytest.fixture(scope="module")
 def weightless_section():
     """CoGiRo-size-8 with cables 10^4 times lighter, its section at 10 cm with
