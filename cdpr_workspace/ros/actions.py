@@ -41,7 +41,8 @@ class SectionAction:
         try:
             await self.node.long_work.submit(lambda: self.node.compute_section(
                 goal_handle.request, result, progress=progress,
-                cancel=lambda: goal_handle.is_cancel_requested or self.orphans.orphaned(goal_handle)))
+                cancel=lambda: goal_handle.is_cancel_requested or self.orphans.orphaned(goal_handle)),
+                reserved=True)
         except Busy as error:
             self.node.refuse(result, error)
         except Exception as error:

@@ -84,7 +84,7 @@ class AtlasAction:
 
         self.orphans.started(goal_handle)
         try:
-            await self.node.long_work.submit(work)
+            await self.node.long_work.submit(work, reserved=True)
         except (InputError, Busy) as error:
             self.node.refuse(result, error)
         except Exception as error:

@@ -39,15 +39,30 @@ class LongWork:
         with self._lock:
             return self._in
 
-    def submit(self, work, executor=None) -> Future:
-        """Run ``work()`` on the pool; an rclpy Future (awaitable in a callback of
-        ``executor``, default the node's) of its result.  Raises Busy when
-        ``workers + queue`` requests are in already."""
+    def reserve(self) -> bool:
+        """Count a goal just accepted as in, before its execute callback
+        submits it (``submit(..., reserved=True)``); False when ``workers +
+        queue`` requests are in already.  Without it, goals sent in a burst
+        were all accepted against a count their execute callbacks had not
+        raised yet, and the last ones were aborted as busy instead of
+        rejected."""
         with self._lock:
             if self._in >= self.workers + self.queue:
-                raise Busy(f"busy: {self._in} cross-sections running or waiting (at most {self.workers} "
-                           f"running and {self.queue} waiting); try again later")
+                return False
             self._in += 1
+            return True
+
+    def submit(self, work, executor=None, reserved: bool = False) -> Future:
+        """Run ``work()`` on the pool; an rclpy Future (awaitable in a callback of
+        ``executor``, default the node's) of its result.  Raises Busy when
+        ``workers + queue`` requests are in already, unless the request holds a
+        place (``reserved``: :meth:`reserve`)."""
+        with self._lock:
+            if not reserved:
+                if self._in >= self.workers + self.queue:
+                    raise Busy(f"busy: {self._in} cross-sections running or waiting (at most {self.workers} "
+                               f"running and {self.queue} waiting); try again later")
+                self._in += 1
         executor = executor or self.node.executor
         result = Future(executor=executor)
 
@@ -75,12 +90,13 @@ class LongWork:
 
 
 def accept_unless_busy(node, what: str):
-    """An action's goal callback: reject a goal past the long-work queue at once."""
+    """An action's goal callback: reject a goal past the long-work queue at once;
+    an accepted goal holds its place (LongWork.reserve), which its execute
+    callback takes with ``submit(..., reserved=True)``."""
     from rclpy.action import GoalResponse
 
     def accept(goal) -> GoalResponse:
-        work = node.long_work
-        if work.in_flight >= work.workers + work.queue:
+        if not node.long_work.reserve():
             node.get_logger().warning(f"{what} goal rejected: busy (the long-work queue is full)")
             node.count("refused")
             return GoalResponse.REJECT

@@ -54,3 +54,29 @@ def test_the_pool_past_its_queue_refuses_at_once():
     finally:
         release.set()
         pool.shutdown()
+
+
+def test_accepted_goals_hold_their_place_before_they_are_submitted():
+    """A burst of goals is accepted or rejected on the places reserved at
+    acceptance, not on the requests their execute callbacks submitted so far:
+    the node accepted a seventh goal of a burst when the sixth's callback had
+    not run yet, and then aborted one as busy.  A reserved request is submitted
+    without being counted twice, and gives its place back when it ends."""
+    release = threading.Event()
+    pool = LongWork(types.SimpleNamespace(executor=None), workers=1, queue=1)
+    try:
+        assert pool.reserve() and pool.reserve()
+        assert not pool.reserve()  # full before either was submitted
+        assert pool.in_flight == 2
+        with pytest.raises(Busy):
+            pool.submit(release.wait, executor=_Executor())
+        executor = _Executor()
+        first = pool.submit(lambda: 1, executor=executor, reserved=True)
+        assert executor.woken.wait(30.0) and first.result() == 1
+        assert pool.in_flight == 1
+        pool.submit(release.wait, executor=_Executor(), reserved=True)
+        assert pool.in_flight == 1
+        assert pool.reserve() and not pool.reserve()
+    finally:
+        release.set()
+        pool.shutdown()
