@@ -11,9 +11,10 @@ poses of L, keeps those that are alpha parts of the border, and puts their
 unexamined alpha sets into L, until L is empty.  L is processed in *waves*: every
 pose whose status a wave needs is solved in one batched Newton call, each seeded
 with the IK solution of an adjacent pose.  Only poses next to the border are ever
-solved.  With the tension condition, a redundant robot's failed border poses
-are then solved alone and the propagation goes on from those reached
-(docs/method.md, section 11: where the followed family ends).
+solved.  With the tension condition, a redundant robot's out border poses are
+then polished or, where Newton failed, solved alone, and the propagation goes
+on from those that changed (docs/method.md, section 11: where the followed
+family ends).
 
 The grid is stored as flat arrays over a bounding region (default: the horizontal
 bounding box of the winches, outside which a suspended robot cannot balance),
@@ -64,16 +65,22 @@ FOLD_GROWTH = 3.0
 PROGRESS_INTERVAL = 0.25
 #: ``truncated_reason`` of a propagation stopped by its ``cancel`` callable.
 CANCELED = "canceled"
-#: With the tension condition, a redundant robot's (n > 6) border poses where
-#: Newton failed from every neighbour are solved alone, as solve_ik starts,
-#: and the propagation goes on from those reached, at most this many times
-#: (docs/method.md, section 11: the family a section follows can end where
-#: another holds the platform).
+#: With the tension condition, a redundant robot's (n > 6) out border poses
+#: are looked at again (docs/method.md, section 11): those with a solution of
+#: their own are polished, those where Newton failed from every neighbour are
+#: solved alone, as solve_ik starts (the family a section follows can end
+#: where another holds the platform), and the propagation goes on from every
+#: pose that changed, at most this many times.
 ALONE_ROUNDS = 8
 #: ... and no more once this many of them were not reached: where the poses
 #: that fail are a region's, not a band where a family ends, solving them
 #: alone costs milliseconds each for next to nothing.
 ALONE_MISSES = 100
+#: Newton iterations of a polished pose (a section's: MAX_ITERATIONS, with a
+#: stall test): on frame-8-fully-constrained's 1 cm section (tension +
+#: ground) 200 made 190 poses in in 15.1 s, ik.MAXIMISER_ITERATIONS (1000)
+#: 191 in 22.5 s.
+POLISH_ITERATIONS = 200
 
 #: Progress report: {"phase": "start" | "march" | "propagation" | "polygons" | "done",
 #: "poses_solved", "border_poses", "newton_iterations", "seconds"}.
@@ -444,6 +451,7 @@ class _Propagation:
         self.names = tuple(c.name for c in self.conditions) + (cond.REGION.name,)
         self.i_singular = self.names.index("singular")
         self.i_no_solution = self.names.index("no_solution")
+        self.i_tension = self.names.index("tension") if "tension" in self.names else -1
         self.optional = [(k, c) for k, c in enumerate(self.conditions) if not c.solver]
         self.grid = _SparseGrid(request, region, len(self.conditions))
         self.store = _Solutions(self.grid.counters, solution_rows(robot))
@@ -468,7 +476,7 @@ class _Propagation:
         self._solved_in_python = 0
         self._iterations_in_python = 0
         #: Failed border poses solved alone (solve_alone), and those reached.
-        self.alone = self.reached_alone = self.escaping = 0
+        self.alone = self.reached_alone = self.escaping = self.polished = 0
         self.border_poses = 0
         self.truncated_reason = ""
         self.t0 = time.perf_counter()
@@ -500,16 +508,18 @@ class _Propagation:
             mask |= np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool).astype(np.int64) << k
         return mask, sols
 
-    def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray):
+    def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray, model: K.SectionData | None = None):
         """Solve poses ``xy`` (n, 2) from stored solutions ``seed_ids`` as the
         propagation does (propagation_kernel.solve_pose, without the prediction:
-        these poses lie on no line of solved poses); returns (fine, y, sign,
-        condition, failed_label) over the poses."""
+        these poses lie on no line of solved poses), with ``model`` (None: the
+        section's); returns (fine, y, sign, condition, failed_label) over the
+        poses."""
         n = len(xy)
         y = np.empty((n, solution_rows(self.robot), 3))
         fine, sign, condition = np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n)
         label = np.full(n, -1, dtype=np.int64)
-        K.solve_points(self.model, self.labels, self.limits, np.ascontiguousarray(xy, dtype=float),
+        K.solve_points(self.model if model is None else model, self.labels, self.limits,
+                       np.ascontiguousarray(xy, dtype=float),
                        np.ascontiguousarray(seed_ids, dtype=np.int64), self.store.arrays, y, fine, sign, condition,
                        label, self.counters)
         return fine, y, sign, condition, label
@@ -612,6 +622,31 @@ class _Propagation:
             _, _, c, s = crane_newton(self.robot, position, y[0], max_iterations=0, backtracks=0)
             return np.array([c]), np.array([s])
         return condition_number(self.robot, pose_geometry(self.robot, position[None], self.rotation), y)
+
+    def polish(self, border: np.ndarray, tried: set) -> np.ndarray:
+        """The border poses of ``border`` out by the tension condition with a
+        solution of their own, not in ``tried``: Newton at the pose again from
+        that solution, with POLISH_ITERATIONS iterations and no stall test (a
+        section's budget can stop the distribution's ascent short of
+        its maximiser, or its sharpening on a member that misses a margin:
+        docs/method.md, section 11).  A pose whose polished solution meets
+        every condition keeps it (its status in); returns those slots."""
+        g = self.grid
+        over = (g._mask[border] >> self.i_tension) & 1 == 1
+        candidates = np.unique(border[over & (g._status[border] == OUT) & g._own[border] & ~g._padding[border]])
+        candidates = np.array([c for c in candidates.tolist() if c not in tried], dtype=np.int64)
+        tried.update(candidates.tolist())
+        if not candidates.size or not self.work_left(candidates.size, "while polishing out border poses"):
+            return np.empty(0, dtype=np.int64)
+        xy = g.xy(g._slot_cell[candidates])
+        model = self.model._replace(max_iterations=POLISH_ITERATIONS, stall_after=-1)
+        fine, y, sign, condition, _ = self.solve_from(xy, g._kept[candidates], model)
+        fine = np.flatnonzero(fine)
+        mask, _ = self._condition_mask(xy[fine], y[fine])
+        take = fine[mask == 0]
+        self._keep(candidates[take], y[take], sign[take], condition[take])
+        self.polished += int(take.size)
+        return candidates[take]
 
     def solve_alone(self, border: np.ndarray, tried: set) -> np.ndarray:
         """The failed border poses of ``border`` (Newton failed from every
@@ -805,14 +840,15 @@ class _Propagation:
             border = np.empty(0, dtype=np.int64)
         else:
             border = self.propagate(work)
-            if self.robot.n_cables > 6 and "tension" in self.names:
+            if self.robot.n_cables > 6 and self.i_tension >= 0:
                 tried: set = set()
+                polished: set = set()
                 for _ in range(ALONE_ROUNDS):
-                    reached = self.solve_alone(border, tried)
+                    reached = np.union1d(self.polish(border, polished), self.solve_alone(border, tried))
                     if not reached.size:
                         break
                     border = self.propagate(reached)
-                if tried:
+                if tried or self.polished:
                     border = self.border_now(border)
                     self.border_poses = int(border.size)
         result = self._result(border)
@@ -881,6 +917,7 @@ class _Propagation:
             "poses_solved_alone": self.alone,
             "poses_reached_alone": self.reached_alone,
             "poses_escaping": self.escaping,
+            "poses_polished_in": self.polished,
         }
         return CrossSection(
             robot=self.robot.name,

@@ -236,7 +236,8 @@ def test_a_section_goes_on_where_the_family_it_follows_ends(frame_8):
     solved alone: (13.74, 5.56) m is in with a solution of its own, which
     solves the 2n + 6 equations within the tension limits (numpy), and no
     border pose still labelled no_solution or singular has a solution that
-    check_pose finds."""
+    check_pose finds.  The border poses out by tension are polished: without
+    that, 20 of them here were reachable for check_pose; now none is."""
     from cdpr_workspace.reach.pose_check import check_pose
 
     conditions = ("tension", "ground")
@@ -247,10 +248,16 @@ def test_a_section_goes_on_where_the_family_it_follows_ends(frame_8):
     k = int(np.flatnonzero(np.isclose(section.x, 13.74) & np.isclose(section.y, 5.56))[0])
     assert section.inside[k] and section.own_solution[k]
     assert _meets_the_tension_limits(frame_8, (13.74, 5.56, 3.0), section.solutions[k])
-    failed = np.flatnonzero(np.isin(section.condition, ("no_solution", "singular")))
-    for k in failed:
+    assert section.stats["poses_polished_in"] > 0
+    failed = np.isin(section.condition, ("no_solution", "singular"))
+    over = section.condition == "tension"
+    assert over.sum() > 50
+    for k in np.flatnonzero(failed | over):
         check = check_pose(frame_8, (float(section.x[k]), float(section.y[k]), 3.0), conditions=conditions)
-        assert check.solution is None or "escaped" in check.solution.flags, (section.x[k], section.y[k])
+        if failed[k]:
+            assert check.solution is None or "escaped" in check.solution.flags, (section.x[k], section.y[k])
+        else:
+            assert not check.reachable, (section.x[k], section.y[k])
 
 
 @pytest.fixture(scope="module")
