@@ -844,6 +844,8 @@ class _Propagation:
                 tried: set = set()
                 polished: set = set()
                 for _ in range(ALONE_ROUNDS):
+                    if not self.work_left(0, ""):  # (a budget or a cancel stopped the propagation)
+                        break
                     reached = np.union1d(self.polish(border, polished), self.solve_alone(border, tried))
                     if not reached.size:
                         break

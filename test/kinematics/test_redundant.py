@@ -260,6 +260,25 @@ def test_a_section_goes_on_where_the_family_it_follows_ends(frame_8):
             assert not check.reachable, (section.x[k], section.y[k])
 
 
+@pytest.mark.parametrize("max_poses", [500, 1500])
+def test_a_pose_budget_bounds_the_poses_solved_alone_too(frame_8, max_poses):
+    """The same section cut by a pose budget: during the propagation (500),
+    no pose is solved alone; during the poses solved alone (1500: the section
+    solves 2113 poses without a budget, 86 of them alone), they stop at the
+    budget.
+    Either way the section says it was cut, and solves no more poses than
+    the budget."""
+    section = cross_section(frame_8, SectionRequest(altitude=3.0, alpha=0.02, start=(13.0, 5.56),
+                                                    conditions=("tension", "ground"), region=(12.4, 14.6, 4.4, 6.6),
+                                                    max_poses=max_poses, polygon_tolerance=None))
+    assert section.truncated and "pose budget" in section.stats["truncated_reason"]
+    assert section.stats["poses_solved"] <= max_poses
+    if max_poses == 500:
+        assert section.stats["poses_solved_alone"] == 0
+    else:
+        assert section.stats["poses_solved_alone"] > 0
+
+
 @pytest.fixture(scope="module")
 def weightless_section():
     """CoGiRo-size-8 with cables 10^4 times lighter, its section at 10 cm with
