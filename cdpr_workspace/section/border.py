@@ -475,7 +475,9 @@ class _Propagation:
             jit.materialize()  # numba's pool; on one thread the kernels may come from the AOT module
         self._solved_in_python = 0
         self._iterations_in_python = 0
-        #: Failed border poses solved alone (solve_alone), and those reached.
+        #: Out border poses looked at again (run): failed ones solved alone and
+        #: those reached (solve_alone), those left as escaping (_escaping),
+        #: those polished in (polish).
         self.alone = self.reached_alone = self.escaping = self.polished = 0
         self.border_poses = 0
         self.truncated_reason = ""
@@ -674,6 +676,7 @@ class _Propagation:
             reached = self._solve_one_alone(slot)
             if reached is not None:
                 changed += self._flood(reached)
+            self.report("propagation")
         return np.array(sorted(changed), dtype=np.int64)
 
     def _solve_one_alone(self, slot: int) -> np.ndarray | None:
