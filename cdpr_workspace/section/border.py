@@ -625,6 +625,20 @@ class _Propagation:
             return np.array([c]), np.array([s])
         return condition_number(self.robot, pose_geometry(self.robot, position[None], self.rotation), y)
 
+    def _failed(self, slots: np.ndarray) -> np.ndarray:
+        """Whether each slot is a failed pose: out, ``no_solution`` or
+        ``singular``, with no solution of its own, not padding (bool per slot)."""
+        g = self.grid
+        return (np.isin(g._primary[slots], (self.i_singular, self.i_no_solution)) & ~g._own[slots]
+                & ~g._padding[slots] & (g._status[slots] == OUT))
+
+    @staticmethod
+    def _untried(slots: np.ndarray, tried: set) -> np.ndarray:
+        """The distinct ``slots`` (sorted) not in ``tried``, which then holds them."""
+        fresh = np.array([c for c in np.unique(slots).tolist() if c not in tried], dtype=np.int64)
+        tried.update(fresh.tolist())
+        return fresh
+
     def polish(self, border: np.ndarray, tried: set) -> np.ndarray:
         """The border poses of ``border`` out by the tension condition with a
         solution of their own, not in ``tried``: Newton at the pose again from
@@ -635,9 +649,8 @@ class _Propagation:
         every condition keeps it (its status in); returns those slots."""
         g = self.grid
         over = (g._mask[border] >> self.i_tension) & 1 == 1
-        candidates = np.unique(border[over & (g._status[border] == OUT) & g._own[border] & ~g._padding[border]])
-        candidates = np.array([c for c in candidates.tolist() if c not in tried], dtype=np.int64)
-        tried.update(candidates.tolist())
+        candidates = self._untried(border[over & (g._status[border] == OUT) & g._own[border] & ~g._padding[border]],
+                                   tried)
         if not candidates.size or not self.work_left(candidates.size, "while polishing out border poses"):
             return np.empty(0, dtype=np.int64)
         xy = g.xy(g._slot_cell[candidates])
@@ -657,13 +670,11 @@ class _Propagation:
         where Newton from an in neighbour's solution reaches an escaped one (the
         family followed goes on, beyond the escape bound).  A pose reached gets
         that solution as its own, its conditions and status, and the failed
-        poses next to it are solved again from it (:meth:`_flood`).  Returns the slots that got a solution, to
-        propagate from.  Budgets, cancel and ALONE_MISSES stop it between poses."""
+        poses next to it are solved again from it (:meth:`_flood`).  Returns
+        the slots that got a solution, to propagate from.  Budgets, cancel and
+        ALONE_MISSES stop it between poses."""
         g = self.grid
-        failed = np.isin(g._primary[border], (self.i_singular, self.i_no_solution))
-        candidates = np.unique(border[failed & ~g._own[border] & ~g._padding[border] & (g._status[border] == OUT)])
-        candidates = np.array([c for c in candidates.tolist() if c not in tried], dtype=np.int64)
-        tried.update(candidates.tolist())
+        candidates = self._untried(border[self._failed(border)], tried)
         candidates = candidates[~self._escaping(candidates)]
         changed = []
         for slot in candidates.tolist():
@@ -725,12 +736,10 @@ class _Propagation:
         frontier = slots
         while frontier.size:
             nb = g.slots_of(g._slot_cell[frontier][:, None] + _alpha_offsets(g.ny))
+            failed = (nb >= 0) & self._failed(np.maximum(nb, 0))
             targets: dict[int, int] = {}
-            for k, row in enumerate(nb.tolist()):
-                for m in row:
-                    if m >= 0 and m not in targets and not g._own[m] and not g._padding[m] \
-                            and g._status[m] == OUT and g._primary[m] in (self.i_singular, self.i_no_solution):
-                        targets[m] = int(g._kept[frontier[k]])
+            for k, m in zip(*np.nonzero(failed)):  # row by row: a target's seed is its first frontier pose's
+                targets.setdefault(int(nb[k, m]), int(g._kept[frontier[k]]))
             if not targets or not self.work_left(len(targets), "while solving failed border poses alone"):
                 break
             order = sorted(targets)
