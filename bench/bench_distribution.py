@@ -39,7 +39,7 @@ from bench_cables import six_of_cogiro  # noqa: E402
 
 from cdpr_workspace.kinematics import ik  # noqa: E402
 from cdpr_workspace.kinematics.ik_kernel import DISTRIBUTION_ITERATIONS  # noqa: E402
-from cdpr_workspace.kinematics.ik_kernel import soft_min as soft_min_kernel  # noqa: E402
+from cdpr_workspace.kinematics.ik_kernel import MARGIN_ROWS, soft_min as soft_min_kernel  # noqa: E402
 from cdpr_workspace.kinematics.continuation import MAX_ITERATIONS, STALL_AFTER  # noqa: E402
 from cdpr_workspace.model.robot import load_robot, share_file  # noqa: E402
 from cdpr_workspace.section.border import SectionRequest, cross_section  # noqa: E402
@@ -54,10 +54,13 @@ def soft_min(robot, y):
     """Phi of section 11's 3n tension margins (fractions of the largest
     tension) at the robot's starting sharpness: the kernel's own soft_min."""
     t_max, floor = ik.distribution_limits(robot)
-    m = np.empty(3 * robot.n_cables)
+    n = robot.n_cables
+    kappa = ik.distribution_sharpness(robot)
+    params = np.r_[floor, kappa, t_max, np.full(n, np.nan)]  # (ik_kernel.P_*: no ground margin)
+    m = np.empty(MARGIN_ROWS * n)
     phi, _ = soft_min_kernel(np.ascontiguousarray(y[:, 0]), np.ascontiguousarray(y[:, 1]),
-                             np.ascontiguousarray(y[:, 2]), robot.cable_weights, t_max, floor,
-                             ik.distribution_sharpness(robot), np.empty((m.size, 3)), m)
+                             np.ascontiguousarray(y[:, 2]), robot.cable_weights, robot.stiffnesses, np.zeros(n),
+                             params, False, kappa, np.empty((m.size, 3)), m)
     return phi
 
 

@@ -41,12 +41,12 @@ import numpy as np
 
 from ..compiled.jit import claim, kernel, prange
 from ..model.cable import lowest_point_scalar, min_tension_scalar
-from ..model.conditions import (INTERFERENCE_CODE, SIZE_AT, STABILITY_CODE, WEIGHT_AT, lowest_set_bit, margin_of,
-                                violated_bits)
+from ..model.conditions import (GROUND_AT, GROUND_CODE, INTERFERENCE_CODE, SIZE_AT, STABILITY_CODE, WEIGHT_AT,
+                                lowest_set_bit, margin_of, violated_bits)
 from ..model.interference import worst_pair
 from ..model.stability import margin_scalar
 from .crane_kernel import crane_geometry, impose_angles, newton_crane
-from .ik_kernel import STIFFNESS, escape_margin, newton_pose, pose_geometry_scalar, workspace
+from .ik_kernel import STIFFNESS, escape_margin, ground_into, newton_pose, pose_geometry_scalar, workspace
 
 #: Labels of the end of a branch (condition bits >= 0 are optional conditions).
 SINGULAR, NO_SOLUTION = -1, -2
@@ -93,6 +93,10 @@ class Rules(NamedTuple):
     singular_condition: float  # condition number from which a solution is singular
     codes: np.ndarray  # int64 margin codes of the optional conditions, by bit
     limits: np.ndarray  # conditions.limits_vector
+    #: A redundant robot's distribution runs the ground's pass (the ground
+    #: among ``codes``: :func:`wants_ground`); a section's polygons do not
+    #: (polygons.locate_events).
+    ground: bool
 
 
 class Waypoints(NamedTuple):
@@ -216,12 +220,26 @@ def cable_terms(model, y, z_b, residual, out):
 
 
 @kernel
-def request_workspace(model, limits):
+def request_workspace(model, limits, ground):
     """ik_kernel.workspace for a request: a redundant robot's tension
     distribution takes the cables' max tensions from the last n entries of the
-    request's limits vector (conditions.cable_limit)."""
+    request's limits vector (conditions.cable_limit) and, with ``ground``,
+    keeps every cable's lowest point above the ground too where the tension
+    optimum does not (the ground's pass, docs/method.md, section 11)."""
     nc = model.winches.shape[0]
-    return workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
+    ws = workspace(nc, limits[limits.shape[0] - nc:], model.fx_floor, model.kappa)
+    if ground:
+        ground_into(ws, model.winches, limits[GROUND_AT])
+    return ws
+
+
+@kernel
+def wants_ground(codes):
+    """Whether the built-in conditions ``codes`` hold the ground's."""
+    for k in range(codes.shape[0]):
+        if codes[k] == GROUND_CODE:
+            return True
+    return False
 
 
 @kernel
@@ -233,7 +251,7 @@ def check_from_seed(model, codes, limits, position, rotation, y, terms, counters
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
     lever = np.empty((nc, 3))
-    ws = request_workspace(model, limits)
+    ws = request_workspace(model, limits, wants_ground(codes))
     converged, condition, _, residual = solve_at(model, position, rotation, y, geo, lever, ws, counters)
     if not converged:
         return False, condition, np.int64(0)
@@ -264,12 +282,12 @@ def follow(model, rules, route, y0, out, event, event_y, counters, first_event_o
     from ``y0`` does not converge at waypoint 0 (``y0`` keeps where it went), -2
     when it converges to a singular solution.
     """
-    singular_condition, codes, limits = rules
+    singular_condition, codes, limits, ground = rules
     h_min = route.h_min
     n = route.positions.shape[0]
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = request_workspace(model, limits)
+    ws = request_workspace(model, limits, ground)
     lever = np.empty((nc, 3))
     position, rotation = np.empty(3), np.empty((3, 3))
     scratch = Scratch(geo, lever, ws, counters, position, rotation)
@@ -384,7 +402,7 @@ def _end_label(folded, t_prev, c_prev, t, condition, h):
 def _locate(model, rules, route, k, lo, hi, y_lo_in, sign, hi_mask, event, event_y, scratch):
     """Bisect the crossing of an optional condition on segment k between lo
     (inside, solution ``y_lo_in``) and hi (violated, mask ``hi_mask``)."""
-    singular_condition, codes, limits = rules
+    singular_condition, codes, limits, ground = rules
     geo, lever, ws, counters, position, rotation = scratch
     y_lo = y_lo_in.copy()
     trial = np.empty(y_lo.shape)
@@ -501,7 +519,7 @@ def _fold_crossing(model, rules, route, k, t_prev, y_prev, t, y_cur, t_fold, sig
     solution refined by Newton (or the last accepted one if Newton fails)."""
     if not (t_fold > t > t_prev):
         return
-    singular_condition, codes, limits = rules
+    singular_condition, codes, limits, ground = rules
     geo, lever, ws, counters, position, rotation = scratch
     h_min = route.h_min[k]
     s_cur, s_prev = math.sqrt(t_fold - t), math.sqrt(t_fold - t_prev)
@@ -580,7 +598,7 @@ def rotvec_between(a, b, out):
 
 
 @kernel
-def edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
+def edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, ground, kind, t_event,
                 label, y_event, counters, threads):
     """The first event on each grid edge of a polygonal border (docs/method.md,
     section 6): the branch of ``y_in[e]`` at position a[e] followed by
@@ -588,16 +606,17 @@ def edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, l
     needed down to ``h_min`` (in t).  Per edge: ``kind`` (NO_EVENT, BRANCH_END,
     CROSSING), ``t_event`` (the inside end of the event on the edge), ``label``
     (SINGULAR, NO_SOLUTION or the bit of ``codes``) and ``y_event`` (the inside
-    solution there).  NO_EVENT: the branch reaches b[e] inside.  The edges are
+    solution there).  NO_EVENT: the branch reaches b[e] inside.  ``ground``:
+    as :class:`Rules`' (a section's polygons pass False).  The edges are
     independent: each of ``threads`` threads takes the next edge when it is
     free (one thread: no parallel region, as without a thread-safe layer)."""
     next_edge = np.zeros(1, dtype=np.int64)
     if threads <= 1:
-        _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind,
+        _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, ground, kind,
                      t_event, label, y_event, counters, next_edge)
         return counters
     local = np.zeros((threads, counters.size), dtype=np.int64)
-    _edge_events_parallel(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind,
+    _edge_events_parallel(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, ground, kind,
                           t_event, label, y_event, local, next_edge)
     for t in range(threads):
         for k in range(counters.size):
@@ -606,19 +625,19 @@ def edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, l
 
 
 @kernel(parallel=True)
-def _edge_events_parallel(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind,
+def _edge_events_parallel(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, ground, kind,
                           t_event, label, y_event, local, next_edge):
     """:func:`_edge_events` on local.shape[0] threads, each counting into its
     row of ``local``.  Its arrays come from the caller: allocated here, numba
     would make parallel regions of them (and may read the shared counter
     before the loop's claims)."""
     for t in prange(local.shape[0]):
-        _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind,
+        _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, ground, kind,
                      t_event, label, y_event, local[t], next_edge)
 
 
 @kernel
-def _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, kind, t_event,
+def _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, limits, ground, kind, t_event,
                  label, y_event, counters, next_edge):
     """:func:`edge_events` on the edges this thread claims from the shared
     ``next_edge`` (:func:`jit.claim`) until none is left."""
@@ -628,7 +647,7 @@ def _edge_events(model, singular_condition, a, b, rotation, y_in, h_min, codes, 
     rotations[1] = rotation
     h = np.empty(1)
     route = Route(positions, rotations, np.zeros((1, 3)), np.ones(1, dtype=np.int64), h)
-    rules = Rules(singular_condition, codes, limits)
+    rules = Rules(singular_condition, codes, limits, ground)
     rows, nc = y_in.shape[1], model.winches.shape[0]
     out = Waypoints(np.empty((2, rows, 3)), np.zeros(2, dtype=np.bool_), np.empty(2), np.zeros(2, dtype=np.int64),
                     np.empty((2, 5, nc)))

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from ..compiled.jit import kernel
-from ..model.cable import closure_scalar
+from ..model.cable import closure_scalar, lowest_point_scalar
 
 
 @kernel(refcounts=False)
@@ -312,8 +312,9 @@ def lu_solve(a, piv, b):
 # The tension distribution of a redundant robot, n > 6 cables (docs/method.md,
 # section 11).  The solutions of a pose form an (n - 6)-dimensional family; the
 # one reported maximises the soft minimum Phi of the cables' normalised tension
-# margins over it, and decides "in": Phi <= M <= Phi + log(3n) / kappa, with M
-# their true minimum.
+# margins over it (and, in the ground's pass, of their ground margins too), and
+# decides "in": Phi <= M <= Phi + log(J) / kappa, with M their true minimum and
+# J their number (3n, or 4n in the ground's pass).
 
 #: Sharpness of the soft minimum at the start (the smallest: each robot's is
 #: ik.distribution_sharpness, from 200 to KAPPA_MAX / KAPPA_GROWTH), its growth
@@ -332,6 +333,15 @@ FAMILY_TOLERANCE = 1e-7
 #: Iterations of the optimisation allowed beyond the equations' budget, for each
 #: sharpening of the soft minimum.
 DISTRIBUTION_ITERATIONS = 12
+#: The ground's pass's budget (its equations' part; DISTRIBUTION_ITERATIONS
+#: more), or the caller's when that is larger (a section's border poses
+#: lifted: border._Propagation.lift).  The pass starts from the tension optimum, on the equations, and
+#: stops at its first member within every margin: after 6 iterations (median)
+#: at the poses CoGiRo-size-8's 2 cm section lifts, 15 for 90 % of them.
+#: Where no member is in, it creeps on to the budget (90 iterations at 200:
+#: docs/method.md, section 11).  (At KAPPA_MAX rather than the robot's own
+#: sharpness, Newton failed at frame-8-fully-constrained's poses.)
+GROUND_ITERATIONS = 24
 #: Once the equations hold, a step that raises Phi may leave a residual up to
 #: this many times the tolerance, which the next steps remove (a step along the
 #: family is exact to first order only).
@@ -363,8 +373,12 @@ PROJECT_STEPS = 3
 #: stationary to that precision).
 PHI_TOLERANCE = 1e-9
 #: Slots of the distribution's parameters (``ws[20][6]``): the floor of fx,
-#: the starting kappa, then the n cables' largest tensions.
+#: the starting kappa, then the n cables' largest tensions [N], then their
+#: winches' heights above the ground [m] when the request has the ground
+#: condition (nan otherwise: no ground margin, :func:`ground_margin`).
 P_FX_FLOOR, P_KAPPA, P_MAX_TENSION = 0, 1, 2
+#: Rows per cable of the margins: three tension margins, then the ground's.
+MARGIN_ROWS = 4
 
 
 @kernel(refcounts=False)
@@ -431,23 +445,66 @@ def cable_margins(fx, fz, l0, w, t_max, f_lo, g, row):
 
 
 @kernel(refcounts=False)
-def margins_into(fx, fz, l0, w, t_max, f_lo, g, m):
-    """The n cables' 3n margins into ``m`` and their gradients into ``g`` (3n, 3),
-    ``t_max`` (n,) each cable's limit [N]; returns their minimum."""
+def ground_margin(fx, fz, l0, w, ea, z_b, height, g, row):
+    """The normalised ground margin of one cable, positive inside: the altitude
+    of its lowest point above the ground divided by that of its lower end,
+    1 - sag / e with e = height + min(0, z_b) the lower end's height above the
+    ground and sag the depth of the lowest point below that end (0 unless
+    0 <= fz <= w L0); ``height`` its winch's height above the ground [m].  Its
+    gradient in (fx, fz, L0) into row ``row`` of ``g``: that of z(s*) at fixed
+    s* (dz/ds = 0 there), so the margin is continuously differentiable where
+    the lowest point leaves the end.  inf with a zero gradient (no margin)
+    where ``height`` is nan (no ground condition) or e <= 0 (an end on or
+    below the ground: no solution of the family lifts it)."""
+    g[row, 0], g[row, 1], g[row, 2] = 0.0, 0.0, 0.0
+    end = min(0.0, z_b)
+    e = height + end
+    if not e > 0.0:
+        return math.inf
+    wl = w * l0
+    if not 0.0 <= fz <= wl:
+        return 1.0
+    s = l0 - fz / w
+    ta = math.hypot(fx, fz - wl)
+    stretch = 1.0 / ea + 1.0 / ta
+    g[row, 0] = w * s * s / (ta * (ta + fx)) / e
+    g[row, 1] = s * stretch / e
+    g[row, 2] = -w * s * stretch / e
+    return 1.0 - (end - lowest_point_scalar(fx, fz, l0, w, ea, z_b)) / e
+
+
+@kernel(refcounts=False)
+def margins_into(fx, fz, l0, w, ea, z_b, params, ground, g, m):
+    """The n cables' margins (MARGIN_ROWS per cable: three of tension, then the
+    ground's, with ``ground`` only) into ``m`` and their gradients into ``g``
+    (4n, 3), under the distribution's ``params`` (each cable's limit [N], the
+    floor of fx [N] and the winches' heights above the ground); returns their
+    minimum."""
+    n = fx.shape[0]
+    f_lo = params[P_FX_FLOOR]
     low = math.inf
-    for i in range(fx.shape[0]):
-        a, b, c = cable_margins(fx[i], fz[i], l0[i], w[i], t_max[i], f_lo, g, 3 * i)
-        m[3 * i], m[3 * i + 1], m[3 * i + 2] = a, b, c
-        low = min(low, a, b, c)
+    for i in range(n):
+        row = MARGIN_ROWS * i
+        a, b, c = cable_margins(fx[i], fz[i], l0[i], w[i], params[P_MAX_TENSION + i], f_lo, g, row)
+        d = ground_margin(fx[i], fz[i], l0[i], w[i], ea[i], z_b[i],
+                          params[P_MAX_TENSION + n + i] if ground else math.nan, g, row + 3)
+        m[row], m[row + 1], m[row + 2], m[row + 3] = a, b, c, d
+        low = min(low, a, b, c, d)
     return low
 
 
 @kernel(refcounts=False)
-def soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m):
+def has_ground(params, n):
+    """Whether the distribution's parameters hold the ground (:func:`ground_into`)."""
+    return not math.isnan(params[P_MAX_TENSION + n])
+
+
+@kernel(refcounts=False)
+def soft_min(fx, fz, l0, w, ea, z_b, params, ground, kappa, g, m):
     """(Phi, M) of the n cables' margins: the soft minimum
-    -(1/kappa) log sum exp(-kappa m_j) and the true minimum; ``m`` (3n,) and
-    ``g`` (3n, 3) receive the margins and their gradients."""
-    low = margins_into(fx, fz, l0, w, t_max, f_lo, g, m)
+    -(1/kappa) log sum exp(-kappa m_j) and the true minimum; ``m`` (4n,) and
+    ``g`` (4n, 3) receive the margins and their gradients (:func:`margins_into`)."""
+    low = margins_into(fx, fz, l0, w, ea, z_b, params, ground, g, m)
     total = 0.0
     for j in range(m.shape[0]):
         e = kappa * (m[j] - low)
@@ -457,7 +514,8 @@ def soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m):
 
 
 @kernel(refcounts=False)
-def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, kappa, optimise, rd, n_v, s_v):
+def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, ea, f_s, m_s, l_s, kappa, ground, optimise, rd, n_v,
+                       s_v):
     """One Newton step of max Phi subject to the 2n + 6 equations, in the reduced
     coordinates: s_i = p_i + t_i n_i (n_i scaled to unit size), with t the
     solution of the n + 6 KKT system [H A^T; A 0] [t; mu] = [-grad Phi; b] of
@@ -472,7 +530,6 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
     s_fx, s_fz, s_l = s_v
     rows, z, piv, g, m, schur, params, _ = rd
     n = fx.shape[0]
-    t_max, f_lo = params[P_MAX_TENSION:], params[P_FX_FLOOR]
     null_vectors(cl, n_fx, n_fz, n_l)
     if not closure_corrections(cl, x_b, z_b, n_fx, n_fz, n_l, s_fx, s_fz, s_l):
         return math.nan
@@ -483,16 +540,16 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
         n_fx[i] /= norm
         n_fz[i] /= norm
         n_l[i] /= norm
-    margins_into(fx, fz, l0, w, t_max, f_lo, g, m)
+    margins_into(fx, fz, l0, w, ea, z_b, params, ground, g, m)
     # Linearised margins c_j + a_j t_i after the closure corrections; the soft
-    # minimum's weights at t = 0.
+    # minimum's weights at t = 0 (a margin that is not there, inf, weighs 0).
     low = math.inf
-    for j in range(3 * n):
-        i = j // 3
+    for j in range(MARGIN_ROWS * n):
+        i = j // MARGIN_ROWS
         m[j] += g[j, 0] * s_fx[i] + g[j, 1] * s_fz[i] + g[j, 2] * s_l[i]
         low = min(low, m[j])
     total = 0.0
-    for j in range(3 * n):
+    for j in range(MARGIN_ROWS * n):
         e = kappa * (m[j] - low)
         m[j] = math.exp(-e) if e < NEGLIGIBLE else 0.0
         total += m[j]
@@ -501,12 +558,12 @@ def _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, y_now, w, f_s, m_s, l_s, ka
     gv = 0.0
     for i in range(n):
         grad, curv, own = 0.0, 0.0, 0.0
-        for j in range(3 * i, 3 * i + 3):
+        for j in range(MARGIN_ROWS * i, MARGIN_ROWS * i + MARGIN_ROWS):
             slope = (g[j, 0] * n_fx[i] + g[j, 1] * n_fz[i] + g[j, 2] * n_l[i])
             weight = m[j] / total
             grad += weight * slope
             curv += weight * slope * slope
-            own += slope * slope / 3.0
+            own += slope * slope / 3.0  # (a ground margin that is not there adds 0)
         h = -kappa * (curv + REGULARISATION * own)
         if not h < 0.0:
             return math.nan
@@ -628,7 +685,7 @@ def condition_of(cl, m_fx, m_fz, f_s, m_s, l_s, ws):
 
 @kernel(refcounts=False)
 def _project(t_fx, t_fz, t_l, t_cl, t_eq, r_t, u_v, u_cl, u_eq, x_b, z_b, m_fx, m_fz, weight, w, ea, target, max_log,
-             f_s, m_s, l_s, kappa, rd, n_v, s_v):
+             f_s, m_s, l_s, kappa, ground, rd, n_v, s_v):
     """An ascent's trial (t_*, its closures and wrench residual, updated in
     place) brought back towards the equations until its residual is at most
     ``target``: up to PROJECT_STEPS restoration steps along the curve (fx in its
@@ -639,8 +696,8 @@ def _project(t_fx, t_fz, t_l, t_cl, t_eq, r_t, u_v, u_cl, u_eq, x_b, z_b, m_fx, 
     for _ in range(PROJECT_STEPS):
         if r_t <= target:
             break
-        if not math.isfinite(_distribution_step(t_cl, t_eq, x_b, z_b, m_fx, m_fz, (t_fx, t_fz, t_l), w, f_s, m_s, l_s,
-                                                kappa, False, rd, n_v, s_v)):
+        if not math.isfinite(_distribution_step(t_cl, t_eq, x_b, z_b, m_fx, m_fz, (t_fx, t_fz, t_l), w, ea, f_s, m_s,
+                                                l_s, kappa, ground, False, rd, n_v, s_v)):
             break
         if not curved_trial(t_fx, t_fz, t_l, s_fx, s_fz, s_l, 1.0, max_log, w, ea, x_b, z_b, u_fx, u_fz, u_l):
             break
@@ -655,13 +712,53 @@ def _project(t_fx, t_fz, t_l, t_cl, t_eq, r_t, u_v, u_cl, u_eq, x_b, z_b, m_fx, 
 @kernel(refcounts=False)
 def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s,
                          ws):
-    """:func:`newton_pose` of a redundant robot: Newton on the equations and on
-    max Phi (:func:`_distribution_step`): restoration steps onto the equations
+    """:func:`newton_pose` of a redundant robot: :func:`_distribution_pass` on
+    the tension margins; then, with the ground condition (:func:`ground_into`),
+    where that optimum meets every tension margin but leaves a cable's lowest
+    point on or below the ground, a second pass from it with the ground
+    margins too.  Its member is reported when it meets every margin (the pose
+    is in, some solution of the family lifts the cable); otherwise the tension
+    optimum is, and the ground condition calls the pose out as before."""
+    rd = ws[20]
+    g, m, params, spare = rd[3], rd[4], rd[6], rd[7]
+    n = y.shape[0]
+    converged, it, r, condition, sign = _distribution_pass(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
+                                                           stall_after, max_log, f_s, m_s, l_s, ws, False)
+    if not (converged and has_ground(params, n)):
+        return converged, it, r, condition, sign
+    fx, fz, l0 = ws[0], ws[1], ws[2]
+    for i in range(n):
+        fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
+    if not margins_into(fx, fz, l0, w, ea, z_b, params, False, g, m) > 0.0:
+        return converged, it, r, condition, sign  # (a tension margin fails: the ground changes nothing)
+    if margins_into(fx, fz, l0, w, ea, z_b, params, True, g, m) > 0.0:
+        return converged, it, r, condition, sign  # (every cable above the ground already)
+    optimum = spare[17:20]
+    for i in range(n):
+        optimum[0, i], optimum[1, i], optimum[2, i] = y[i, 0], y[i, 1], y[i, 2]
+    lifted, more, r_g, condition_g, sign_g = _distribution_pass(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol,
+                                                                max(GROUND_ITERATIONS, max_it), stall_after, max_log,
+                                                                f_s, m_s, l_s, ws, True)
+    for i in range(n):
+        fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
+    if lifted and r_g <= tol and margins_into(fx, fz, l0, w, ea, z_b, params, True, g, m) > 0.0:
+        return lifted, it + more, r_g, condition_g, sign_g
+    for i in range(n):
+        y[i, 0], y[i, 1], y[i, 2] = optimum[0, i], optimum[1, i], optimum[2, i]
+    return converged, it + more, r, condition, sign
+
+
+@kernel(refcounts=False)
+def _distribution_pass(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stall_after, max_log, f_s, m_s, l_s, ws,
+                       ground):
+    """Newton on the equations and on max Phi of the tension margins (with
+    ``ground``, of the ground margins too), :func:`_distribution_step`:
+    restoration steps onto the equations
     while the residual is above the tolerance, accepted when they lower it;
     once the equations hold, ascent steps of Phi, accepted when they raise it
     and keep the residual within RESTORE times the tolerance (both halved up to
     BACKTRACKS_DISTRIBUTION times).  At a stationary point the pose is decided
-    when M > 0 (the solution meets the margins) or Phi + log(3n) / kappa <= 0
+    when M > 0 (the solution meets the margins) or Phi + log(J) / kappa <= 0
     (no solution of the family does); otherwise kappa grows and Newton goes on."""
     fx, fz, l0, t_fx, t_fz, t_l, s_fx, s_fz, s_l, n_fx, n_fz, n_l, cl, t_cl, eq, t_eq, k, rhs, col, piv, rd, _, _ = ws
     g, m, params, spare = rd[3], rd[4], rd[6], rd[7]
@@ -670,13 +767,12 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     kept, d_v, u_v, u_cl, u_eq = spare[0:3], spare[3:6], spare[6:9], spare[9:16], spare[16, :6]
     have_kept = False  # kept: the last iterate that solved the equations
     n = y.shape[0]
-    t_max, f_lo = params[P_MAX_TENSION:], params[P_FX_FLOOR]
     kappa = params[P_KAPPA]
-    band = math.log(3.0 * n)
+    band = math.log(MARGIN_ROWS * n if ground else 3 * n)
     for i in range(n):
         fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
     r = evaluate(fx, fz, l0, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, cl, eq)
-    phi, _ = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
+    phi, _ = soft_min(fx, fz, l0, w, ea, z_b, params, ground, kappa, g, m)
     previous = math.inf
     it = 0
     budget = max_it + DISTRIBUTION_ITERATIONS
@@ -687,8 +783,8 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
             break
         if r > tol and it >= max_it:
             break
-        family = _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, (fx, fz, l0), w, f_s, m_s, l_s, kappa, r <= tol,
-                                    rd, (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))
+        family = _distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, (fx, fz, l0), w, ea, f_s, m_s, l_s, kappa,
+                                    ground, r <= tol, rd, (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))
         if not math.isfinite(family):
             break
         if r <= tol:
@@ -696,15 +792,15 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
             for i in range(n):
                 kept[0, i], kept[1, i], kept[2, i] = fx[i], fz[i], l0[i]
         if r <= tol and family <= FAMILY_TOLERANCE:
-            phi, low = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
-            if low > 0.0 or phi + band / kappa <= 0.0 or kappa >= KAPPA_MAX:
+            phi, low = soft_min(fx, fz, l0, w, ea, z_b, params, ground, kappa, g, m)
+            if low > 0.0 or phi + band / kappa <= 0.0 or kappa >= KAPPA_MAX or ground:
                 converged = True
                 break
             kappa *= KAPPA_GROWTH
             budget += DISTRIBUTION_ITERATIONS
-            phi, _ = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
+            phi, _ = soft_min(fx, fz, l0, w, ea, z_b, params, ground, kappa, g, m)
             continue
-        r_t, phi_t = math.nan, math.nan
+        r_t, phi_t, low_t = math.nan, math.nan, -math.inf
         accepted = False
         # A restoration steps in (log fx, fz, log L0), as for six cables; an
         # ascent straight (the equilibrium is linear in the forces).  Where the
@@ -740,9 +836,9 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
                     else:  # (Phi is compared in the ascent only; a restoration leaves it to the next one)
                         if r_t > RESTORE * tol:  # a long ascent: judged once projected back (_project)
                             r_t = _project(t_fx, t_fz, t_l, t_cl, t_eq, r_t, u_v, u_cl, u_eq, x_b, z_b, m_fx, m_fz,
-                                           weight, w, ea, RESTORE * tol, max_log, f_s, m_s, l_s, kappa, rd,
-                                           (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))
-                        phi_t, _ = soft_min(t_fx, t_fz, t_l, w, t_max, f_lo, kappa, g, m)
+                                           weight, w, ea, RESTORE * tol, max_log, f_s, m_s, l_s, kappa, ground,
+                                           rd, (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))
+                        phi_t, low_t = soft_min(t_fx, t_fz, t_l, w, ea, z_b, params, ground, kappa, g, m)
                         accepted = r_t <= RESTORE * tol and phi_t >= phi
                         flat = not accepted and lam == 1.0 and abs(phi_t - phi) <= PHI_TOLERANCE
                     if accepted or flat or (r <= tol and family <= CURVED_MIN):
@@ -752,7 +848,7 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
                 break
         if not accepted:
             if r <= tol:  # no ascent left at this precision: stationary
-                phi, low = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
+                phi, low = soft_min(fx, fz, l0, w, ea, z_b, params, ground, kappa, g, m)
                 converged = True
                 break
             if stall_after >= 0:
@@ -760,9 +856,12 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
         take_trial(fx, fz, l0, t_fx, t_fz, t_l, cl, t_cl, eq, t_eq)
         previous = r if r > tol else math.inf  # stalls are those of the restoration steps
         if r > tol and r_t <= tol:  # the equations hold: the ascent compares with this Phi
-            phi_t, _ = soft_min(fx, fz, l0, w, t_max, f_lo, kappa, g, m)
+            phi_t, _ = soft_min(fx, fz, l0, w, ea, z_b, params, ground, kappa, g, m)
         r, phi = r_t, phi_t
         it += 1
+        if ground and low_t > 0.0 and r <= tol:  # the ground pass asks for a member within every margin
+            converged = True
+            break
     if not converged and r <= tol:
         converged = True  # the equations hold; the distribution is not the optimum
     elif not converged and have_kept:
@@ -780,8 +879,8 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     for _ in range(POLISH_STEPS if converged else 0):
         if r <= POLISH * tol:
             break
-        if not math.isfinite(_distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, (fx, fz, l0), w, f_s, m_s, l_s, kappa,
-                                                False, rd, (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))):
+        if not math.isfinite(_distribution_step(cl, eq, x_b, z_b, m_fx, m_fz, (fx, fz, l0), w, ea, f_s, m_s, l_s,
+                                                kappa, ground, False, rd, (n_fx, n_fz, n_l), (s_fx, s_fz, s_l))):
             break
         log_trial(fx, fz, l0, s_fx, s_fz, s_l, 1.0, max_log, t_fx, t_fz, t_l)
         r_t = evaluate(t_fx, t_fz, t_l, x_b, z_b, m_fx, m_fz, weight, w, ea, f_s, m_s, l_s, t_cl, t_eq)
@@ -807,18 +906,22 @@ def workspace(n, max_tension, fx_floor, kappa):
     batch; item 20 holds the tension distribution's (n > 6): its rows per cable
     and vector of the KKT system's Schur solve, pivots, margins, the 6 x 6
     Schur complement, parameters (the floor of fx [N], the soft minimum's
-    starting kappa and each cable's largest tension [N], ``max_tension`` (n,))
+    starting kappa, each cable's largest tension [N], ``max_tension`` (n,), and
+    no ground margin: :func:`ground_into` adds it)
     and rows for the last solution of the equations, an ascent's step,
-    the projection's trial, its closures and wrench residual (:func:`_newton_distribution`);
+    the projection's trial, its closures and wrench residual, and the tension
+    optimum while the ground's pass runs (:func:`_newton_distribution`);
     item 21 a crane's; item 22 (STIFFNESS) the stability margin's 6 x 6 matrix
     (conditions.violated_bits, at a solved pose)."""
-    params = np.empty(P_MAX_TENSION + n)
+    params = np.empty(P_MAX_TENSION + 2 * n)
     params[P_FX_FLOOR], params[P_KAPPA] = fx_floor, kappa
     for i in range(n):
         params[P_MAX_TENSION + i] = max_tension[i]
+        params[P_MAX_TENSION + n + i] = math.nan
     size = n + 6
-    distribution = (np.empty((n, 9)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((3 * n, 3)),
-                    np.empty(3 * n), np.empty((6, 6)), params, np.empty((17, max(n, 6))))
+    rows = MARGIN_ROWS * n
+    distribution = (np.empty((n, 9)), np.empty(size), np.empty(size, dtype=np.int64), np.empty((rows, 3)),
+                    np.empty(rows), np.empty((6, 6)), params, np.empty((20, max(n, 6))))
     # A crane's (crane_kernel.newton_crane): the rotation, a trial and the
     # current orientation, the geometry's angle derivatives (dx_b, dz_b (3, n),
     # of the cables' wrench (3, 6)), the closure-compatible directions q
@@ -831,6 +934,17 @@ def workspace(n, max_tension, fx_floor, kappa):
             np.empty((7, n)), np.empty((7, n)), np.empty(6), np.empty(6),
             np.empty((6, n)), np.empty(6), np.empty(6), np.empty(6, dtype=np.int64), distribution, crane,
             np.empty((6, 6)))
+
+
+@kernel(refcounts=False)
+def ground_into(ws, winches, ground_altitude):
+    """A :func:`workspace` whose tension distribution (n > 6) also keeps each
+    cable's lowest point above ``ground_altitude`` [m] (the ground condition):
+    its winches' heights above it into the parameters."""
+    params = ws[20][6]
+    n = winches.shape[0]
+    for i in range(n):
+        params[P_MAX_TENSION + n + i] = winches[i, 2] - ground_altitude
 
 
 @kernel(refcounts=False)

@@ -161,6 +161,10 @@ MARGIN_CODES = {"tension": 1, "ground": 2, "min_tension": 3, "rest_length": 4, "
 #: margin_of, which has no geometry, answers nan).
 INTERFERENCE_CODE = 5
 STABILITY_CODE = 6
+#: The ground's code, which a redundant robot's tension distribution also
+#: reads (continuation_kernel.request_workspace), and where the ground
+#: altitude [m] sits in limits_vector.
+GROUND_CODE, GROUND_AT = 2, 1
 #: Where the platform's weight m g [N] and size l [m] sit in limits_vector
 #: (the stability margin's scale), after the five limits.
 WEIGHT_AT, SIZE_AT = 5, 6

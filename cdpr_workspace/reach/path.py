@@ -240,6 +240,12 @@ def _positions(positions) -> np.ndarray:
     return np.ascontiguousarray(array)
 
 
+def _rules(codes: np.ndarray, limits_vector: np.ndarray) -> K.Rules:
+    """The continuation's rules of a path check: with the ground among the
+    conditions, a redundant robot's distribution runs the ground's pass."""
+    return K.Rules(SINGULAR_CONDITION, codes, limits_vector, bool(np.any(codes == cond.GROUND_CODE)))
+
+
 def _builtin(conditions) -> tuple[tuple[Condition, ...], np.ndarray]:
     key = tuple(conditions) if all(isinstance(c, str) for c in conditions) else None
     if key is not None and key in _BUILTIN_CACHE:
@@ -405,7 +411,7 @@ def _run(robot: Robot, model: tuple, positions, rotations, optional, codes, limi
     last = -1
     if seed is not None:
         given = seed.copy()
-        last = K.follow(model, K.Rules(SINGULAR_CONDITION, codes, limits_vector),
+        last = K.follow(model, _rules(codes, limits_vector),
                         K.Route(positions, rotations, turns, substeps, h_min), seed,
                         K.Waypoints(y, reached, condition, mask, terms), event, event_y, counters, False)
         if seed_is_given and (
@@ -491,7 +497,7 @@ def _distance(model, positions, rotations, turns, substeps, h_min, codes, limits
     rows, n_c = y.shape[1], model.winches.shape[0]
     scratch = K.Waypoints(np.empty((n, rows, 3)), np.zeros(n, dtype=np.bool_), np.empty(n),
                           np.zeros(n, dtype=np.int64), np.empty((n, 5, n_c)))
-    rules = K.Rules(SINGULAR_CONDITION, codes, limits_vector)
+    rules = _rules(codes, limits_vector)
     event_y, counters = np.empty((rows, 3)), np.zeros(2, dtype=np.int64)
     start = 0
     while int(event[0]) != K.NO_EVENT:

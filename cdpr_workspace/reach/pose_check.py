@@ -132,6 +132,13 @@ def check_pose(
         found = _check_from_seed(robot, position, rotation, chosen, limits, seed)
     if found is None:
         found = _check_solved(robot, position, rotation, chosen, limits, seed)
+        if robot.n_cables > 6 and not found.reachable and found.solution is not None and found.condition != "singular":
+            # solve_ik's member is the distribution under the robot's own limits and without the
+            # ground (docs/method.md, section 11): the compiled distribution, from it, takes the
+            # request's limits and the ground; its answer counts when it finds a member in.
+            again = _check_from_seed(robot, position, rotation, chosen, limits, found.solution.unknowns)
+            if again is not None and again.reachable:
+                found = again
     return _with_clearance(robot, position, rotation, chosen, found)
 
 

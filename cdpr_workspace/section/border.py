@@ -452,6 +452,7 @@ class _Propagation:
         self.i_singular = self.names.index("singular")
         self.i_no_solution = self.names.index("no_solution")
         self.i_tension = self.names.index("tension") if "tension" in self.names else -1
+        self.i_ground = self.names.index("ground") if "ground" in self.names else -1
         self.optional = [(k, c) for k, c in enumerate(self.conditions) if not c.solver]
         self.grid = _SparseGrid(request, region, len(self.conditions))
         self.store = _Solutions(self.grid.counters, solution_rows(robot))
@@ -477,8 +478,9 @@ class _Propagation:
         self._iterations_in_python = 0
         #: Out border poses looked at again (run): failed ones solved alone and
         #: those reached (solve_alone), those left as escaping (_escaping),
-        #: those polished in (polish).
-        self.alone = self.reached_alone = self.escaping = self.polished = 0
+        #: those polished in (polish), those lifted in (lift).
+        self.alone = self.reached_alone = self.escaping = self.polished = self.lifted = 0
+        self._lifted_slots: set = set()
         self.border_poses = 0
         self.truncated_reason = ""
         self.t0 = time.perf_counter()
@@ -510,20 +512,22 @@ class _Propagation:
             mask |= np.asarray(c.violated(self.robot, self.request.limits, sols), dtype=bool).astype(np.int64) << k
         return mask, sols
 
-    def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray, model: K.SectionData | None = None):
+    def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray, model: K.SectionData | None = None,
+                   ground: bool = False):
         """Solve poses ``xy`` (n, 2) from stored solutions ``seed_ids`` as the
         propagation does (propagation_kernel.solve_pose, without the prediction:
         these poses lie on no line of solved poses), with ``model`` (None: the
-        section's); returns (fine, y, sign, condition, failed_label) over the
-        poses."""
+        section's) and, with ``ground``, a redundant robot's distribution
+        running the ground's pass (:meth:`lift`); returns (fine, y, sign,
+        condition, failed_label) over the poses."""
         n = len(xy)
         y = np.empty((n, solution_rows(self.robot), 3))
         fine, sign, condition = np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n)
         label = np.full(n, -1, dtype=np.int64)
-        K.solve_points(self.model if model is None else model, self.labels, self.limits,
+        K.solve_points(self.model if model is None else model, self.labels, self.limits, bool(ground),
                        np.ascontiguousarray(xy, dtype=float),
                        np.ascontiguousarray(seed_ids, dtype=np.int64), self.store.arrays, y, fine, sign, condition,
-                       label, self.counters)
+                       label, self.counters, self.threads)
         return fine, y, sign, condition, label
 
     # -- budgets, cancel, progress -----------------------------------------------
@@ -727,30 +731,87 @@ class _Propagation:
         g._kept[slots], g._own[slots], g._examined[slots] = ids, True, False
         K.decide_pending(g.cells, slots, len(slots))
 
-    def _flood(self, slots: np.ndarray) -> list:
+    def _flood(self, slots: np.ndarray, targets_of=None, tried: set | None = None) -> list:
         """From ``slots``, just given solutions of their own, Newton (as the
-        propagation's, from one seed) to their failed neighbours, and on from
-        those it reaches; returns every slot that got a solution."""
+        propagation's, from one seed) to their neighbours that ``targets_of``
+        picks (None: the failed ones, :meth:`_failed`), and on from those it
+        reaches.  With ``tried`` (the ground's, :meth:`lift`) a neighbour is
+        solved once, with the ground's pass, and reached when its solution
+        meets every condition.  Returns every slot that got a solution."""
         g = self.grid
+        lifting = tried is not None
         changed = slots.tolist()
         frontier = slots
         while frontier.size:
             nb = g.slots_of(g._slot_cell[frontier][:, None] + _alpha_offsets(g.ny))
-            failed = (nb >= 0) & self._failed(np.maximum(nb, 0))
+            picked = (nb >= 0) & (targets_of or self._failed)(np.maximum(nb, 0))
             targets: dict[int, int] = {}
-            for k, m in zip(*np.nonzero(failed)):  # row by row: a target's seed is its first frontier pose's
-                targets.setdefault(int(nb[k, m]), int(g._kept[frontier[k]]))
-            if not targets or not self.work_left(len(targets), "while solving failed border poses alone"):
+            for k, m in zip(*np.nonzero(picked)):  # row by row: a target's seed is its first frontier pose's
+                target = int(nb[k, m])
+                if not lifting:
+                    targets.setdefault(target, int(g._kept[frontier[k]]))
+                elif target not in tried:  # (the ground's pass starts from the pose's own tension optimum)
+                    targets[target] = int(g._kept[target])
+            where = "while lifting cables off the ground" if lifting else "while solving failed border poses alone"
+            if not targets or not self.work_left(len(targets), where):
                 break
             order = sorted(targets)
             seeds = np.array([targets[m] for m in order], dtype=np.int64)
             order = np.array(order, dtype=np.int64)
-            fine, y, sign, condition, _ = self.solve_from(g.xy(g._slot_cell[order]), seeds)
+            xy = g.xy(g._slot_cell[order])
+            fine, y, sign, condition, _ = self.solve_from(xy, seeds, ground=lifting)
+            if lifting:
+                tried.update(order.tolist())
+                fine = np.flatnonzero(fine)
+                mask, _ = self._condition_mask(xy[fine], y[fine])
+                fine = fine[mask == 0]
+                self.lifted += int(fine.size)
+                self._lifted_slots.update(order[fine].tolist())
             frontier = order[fine]
             if frontier.size:
                 self._keep(frontier, y[fine], sign[fine], condition[fine])
                 changed += frontier.tolist()
         return changed
+
+    def lifted_cells(self) -> np.ndarray:
+        """The cells whose solution the ground's pass lifted (:meth:`lift`)."""
+        return self.grid._slot_cell[np.array(sorted(self._lifted_slots), dtype=np.int64)]
+
+    def _grounded(self, slots: np.ndarray) -> np.ndarray:
+        """Whether each slot is out by the ground condition with a solution of
+        its own, not padding (bool per slot)."""
+        g = self.grid
+        return (((g._mask[slots] >> self.i_ground) & 1 == 1) & (g._status[slots] == OUT) & g._own[slots]
+                & ~g._padding[slots])
+
+    def lift(self, border: np.ndarray, tried: set) -> np.ndarray:
+        """The border poses of ``border`` out by the ground condition with a
+        solution of their own, not in ``tried``: Newton at the pose from that
+        solution with the ground's pass (a redundant robot's distribution with
+        the cables' ground margins too, where its tension optimum leaves a
+        cable on the ground: docs/method.md, section 11).  A pose whose member
+        meets every condition keeps it (its status in), and its neighbours out
+        by the ground are lifted from it in turn (:meth:`_flood`).  The waves
+        do not run that pass, which fails, at a cost, at every pose beyond a
+        border the ground draws.  Returns the slots that got a solution."""
+        g = self.grid
+        candidates = self._untried(border[self._grounded(border)], tried)
+        if not candidates.size or not self.work_left(candidates.size, "while lifting cables off the ground"):
+            return np.empty(0, dtype=np.int64)
+        xy = g.xy(g._slot_cell[candidates])
+        model = self.model._replace(max_iterations=POLISH_ITERATIONS, stall_after=-1)
+        fine, y, sign, condition, _ = self.solve_from(xy, g._kept[candidates], model, ground=True)
+        fine = np.flatnonzero(fine)
+        mask, _ = self._condition_mask(xy[fine], y[fine])
+        take = fine[mask == 0]
+        self.lifted += int(take.size)
+        self._lifted_slots.update(candidates[take].tolist())
+        if not take.size:
+            return np.empty(0, dtype=np.int64)
+        self._keep(candidates[take], y[take], sign[take], condition[take])
+        changed = self._flood(candidates[take], self._grounded, tried)
+        self.report("propagation")
+        return np.array(sorted(changed), dtype=np.int64)
 
     def _escaping(self, slots: np.ndarray) -> np.ndarray:
         """Whether Newton from the own solution of each slot's first in
@@ -852,17 +913,22 @@ class _Propagation:
             border = np.empty(0, dtype=np.int64)
         else:
             border = self.propagate(work)
-            if self.robot.n_cables > 6 and self.i_tension >= 0:
+            if self.robot.n_cables > 6 and (self.i_tension >= 0 or self.i_ground >= 0):
                 tried: set = set()
                 polished: set = set()
+                lifted: set = set()
                 for _ in range(ALONE_ROUNDS):
                     if not self.work_left(0, ""):  # (a budget or a cancel stopped the propagation)
                         break
-                    reached = np.union1d(self.polish(border, polished), self.solve_alone(border, tried))
+                    reached = np.empty(0, dtype=np.int64)
+                    if self.i_tension >= 0:
+                        reached = np.union1d(self.polish(border, polished), self.solve_alone(border, tried))
+                    if self.i_ground >= 0:
+                        reached = np.union1d(reached, self.lift(border, lifted))
                     if not reached.size:
                         break
                     border = self.propagate(reached)
-                if tried or self.polished:
+                if tried or self.polished or self.lifted:
                     border = self.border_now(border)
                     self.border_poses = int(border.size)
         result = self._result(border)
@@ -932,6 +998,7 @@ class _Propagation:
             "poses_reached_alone": self.reached_alone,
             "poses_escaping": self.escaping,
             "poses_polished_in": self.polished,
+            "poses_lifted_in": self.lifted,
         }
         return CrossSection(
             robot=self.robot.name,

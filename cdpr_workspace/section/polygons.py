@@ -247,8 +247,11 @@ def edge_cells(grid, edge_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return base, other
 
 
-def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
-    """Move the vertex of each (in cell, out cell) edge onto the crossing.
+def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float, ground: bool = False):
+    """Move the vertex of each (in cell, out cell) edge onto the crossing;
+    with ``ground``, every trial solved with the ground's pass
+    (border._Propagation.lift), by bisection (the margin of the returned
+    vertex is then nan).
 
     Returns (xy (n, 2), label index (n,), y (n, 6, 3), margin (n,)).
     """
@@ -258,8 +261,14 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
     b = g.xy(out_cells)
     t_in, t_out = np.zeros(n), np.ones(n)
     seed_ids = g.solution[in_cells].copy()
+    # With the ground's pass the trials start from the out end's own solution,
+    # a tension optimum, where the pass starts (the in end's lifted member is
+    # another member of the family, from which Newton first climbs back).
+    starts = np.where(g.own[out_cells], g.solution[out_cells], seed_ids) if ground else seed_ids
     label = g.primary[out_cells].astype(int)
-    margin_fns = {k: c.margin for k, c in prop.optional if c.margin is not None}
+    # The ground's pass reports another member where it lifts a cable: the
+    # margins jump there, and regula falsi on them would creep.  Bisection.
+    margin_fns = {} if ground else {k: c.margin for k, c in prop.optional if c.margin is not None}
     m_in = _margins(prop, margin_fns, label, a, store.y[seed_ids])
     m_out = np.full(n, np.nan)
     own_out = g.own[out_cells]
@@ -286,7 +295,7 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float):
         guard = 0.01 * (hi - lo)
         t_new = np.where(falsi, np.clip(t_f, lo + guard, hi - guard), 0.5 * (lo + hi))
         xy = a[idx] + t_new[:, None] * (b[idx] - a[idx])
-        fine, y, sign, condition, failed = prop.solve_from(xy, seed_ids[idx])
+        fine, y, sign, condition, failed = prop.solve_from(xy, starts[idx], ground=ground)
         mask = np.zeros(idx.size, dtype=np.int64)
         f = np.flatnonzero(fine)
         sols = None  # cable quantities of the fine poses, reused by the margins
@@ -339,7 +348,11 @@ def locate_events(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: 
     Edges on which the branch reaches the out end inside (the propagation's
     Newton failed there, continuation does not), the region's padding and
     edges whose out end violates a custom condition keep :func:`locate`'s
-    bisection.  Same returns as :func:`locate`."""
+    bisection.  So do the edges of a lifted in end (a redundant robot's member
+    that keeps a cable off the ground where its tension optimum does not:
+    border._Propagation.lift), with the ground's pass, which the following
+    does not run (it would at every step beyond such a border, at a cost).
+    Same returns as :func:`locate`."""
     g, store = prop.grid, prop.store
     n = len(in_cells)
     a = g.xy(in_cells)
@@ -350,6 +363,8 @@ def locate_events(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: 
     # The region's padding is not solved; a custom condition (Python) is not
     # seen by the compiled following: those edges keep the bisection.
     region = (primary == len(prop.conditions)) | np.isin(primary, [k for k, _ in prop.custom])
+    lifted = np.isin(in_cells, prop.lifted_cells()) & ~region
+    region |= lifted
     kind = np.full(n, PK.NO_EVENT, dtype=np.int64)
     t_event = np.zeros(n)
     code = np.zeros(n, dtype=np.int64)
@@ -374,15 +389,19 @@ def locate_events(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: 
         k_, t_, c_, y_ = (np.zeros(idx.size, dtype=np.int64), np.zeros(idx.size), np.zeros(idx.size, dtype=np.int64),
                           np.ascontiguousarray(y_in[idx]))
         PK.edge_events(model, SINGULAR_CONDITION, pa, pb, prop.rotation, np.ascontiguousarray(y_in[idx]),
-                       np.minimum(1.0, tolerance / length[idx]), prop.codes, prop.limits, k_, t_, c_, y_, counters,
+                       np.minimum(1.0, tolerance / length[idx]), prop.codes, prop.limits, False, k_, t_, c_, y_,
+                       counters,
                        min(prop.threads, idx.size))
         kind[idx], t_event[idx], code[idx], y_event[idx] = k_, t_, c_, y_
         prop.count_solved(int(counters[PK.N_TRIED] - before), int(counters[PK.N_ITERATIONS] - iterations))
     label = np.where(code == PK.SINGULAR, prop.i_singular, np.where(code == PK.NO_SOLUTION, prop.i_no_solution, code))
     xy = a + t_event[:, None] * (b - a)
-    rest = np.flatnonzero((kind == PK.NO_EVENT) | region)
+    rest = np.flatnonzero(((kind == PK.NO_EVENT) | region) & ~lifted)
     if rest.size:
         xy[rest], label[rest], y_event[rest], _ = locate(prop, in_cells[rest], out_cells[rest], tolerance)
+    rest = np.flatnonzero(lifted)
+    if rest.size:
+        xy[rest], label[rest], y_event[rest], _ = locate(prop, in_cells[rest], out_cells[rest], tolerance, True)
     margin_fns = {k: c.margin for k, c in prop.optional if c.margin is not None}
     return xy, label, y_event, _margins(prop, margin_fns, label, xy, y_event)
 

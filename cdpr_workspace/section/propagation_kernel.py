@@ -377,21 +377,57 @@ def condition_mask(model, codes, limits, px, py, y, geo, ws):
 
 
 @kernel
-def solve_points(model, labels, limits, xy, seed_ids, store, out_y, fine, sign, condition, label, counters):
+def solve_points(model, labels, limits, ground, xy, seed_ids, store, out_y, fine, sign, condition, label, counters,
+                 threads):
     """:func:`solve_pose` at each (x, y) of ``xy`` (n, 2) from stored solutions
     ``seed_ids``; ``store`` = (y, xy, sign, condition) of the kept solutions;
     ``limits`` the request's (conditions.limits_vector: a redundant robot's
-    distribution takes the cables' largest tensions from its end)."""
+    distribution takes the cables' largest tensions from its end); with
+    ``ground``, a redundant robot's distribution runs the ground's pass
+    (continuation_kernel.request_workspace), which the waves leave to the
+    section's border poses (border._Propagation.lift).  On ``threads``
+    threads from PARALLEL_MIN poses, each taking the next pose when it is
+    free; a pose's result depends on its seed alone."""
+    local = np.zeros((threads if xy.shape[0] >= PARALLEL_MIN else 1, N_COUNTERS), dtype=np.int64)
+    if local.shape[0] > 1:
+        _points_parallel(model, labels, limits, ground, xy, seed_ids, store, out_y, fine, sign, condition, label,
+                         local, np.zeros(1, dtype=np.int64))
+    else:
+        _points_claimed(model, labels, limits, ground, xy, seed_ids, store, out_y, fine, sign, condition, label,
+                        local[0], np.zeros(1, dtype=np.int64))
+    for k in (SOLVED, ITERATIONS, RETRIES):
+        for t in range(local.shape[0]):
+            counters[k] += local[t, k]
+
+
+@kernel
+def _points_claimed(model, labels, limits, ground, xy, seed_ids, store, out_y, fine, sign, condition, label, counters,
+                    next_pose):
+    """:func:`solve_points` at the poses this thread claims from the shared
+    ``next_pose`` (:func:`jit.claim`) until none is left."""
     store_y, store_xy, store_sign, store_condition = store
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = request_workspace(model, limits)
+    ws = request_workspace(model, limits, ground)
     trial = np.empty((solution_rows(model), 3))
-    for n in range(xy.shape[0]):
+    while True:
+        n = claim(next_pose)
+        if n >= xy.shape[0]:
+            break
         s = seed_ids[n]
         fine[n], sign[n], condition[n], label[n] = solve_pose(
             model, labels, xy[n, 0], xy[n, 1], store_y[s], False, store_y[s], store_xy[s], store_sign[s],
             store_condition[s], out_y[n], geo, ws, trial, counters)
+
+
+@kernel(parallel=True)
+def _points_parallel(model, labels, limits, ground, xy, seed_ids, store, out_y, fine, sign, condition, label, local,
+                     next_pose):
+    """:func:`_points_claimed` on local.shape[0] threads, each counting into its
+    row of ``local`` (arrays from the caller, as for :func:`_solve_parallel`)."""
+    for t in prange(local.shape[0]):
+        _points_claimed(model, labels, limits, ground, xy, seed_ids, store, out_y, fine, sign, condition, label,
+                        local[t], next_pose)
 
 
 # -- solving the unknown cells of a batch -------------------------------------------
@@ -411,7 +447,7 @@ def _solve_claimed(model, labels, codes, limits, xy, seeds, first_in, far, store
     store_y, store_xy, store_sign, store_condition = store
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = request_workspace(model, limits)
+    ws = request_workspace(model, limits, False)
     guess, trial = np.empty((solution_rows(model), 3)), np.empty((solution_rows(model), 3))
     while True:
         m = claim(next_pose)
