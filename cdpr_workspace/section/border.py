@@ -789,7 +789,9 @@ class _Propagation:
         solution of their own, not in ``tried``: Newton at the pose from that
         solution with the ground's pass (a redundant robot's distribution with
         the cables' ground margins too, where its tension optimum leaves a
-        cable on the ground: docs/method.md, section 11).  A pose whose member
+        cable on the ground: docs/method.md, section 11), POLISH_ITERATIONS
+        iterations and no stall test; the flood's poses get the pass's own
+        budget (ik_kernel.GROUND_ITERATIONS).  A pose whose member
         meets every condition keeps it (its status in), and its neighbours out
         by the ground are lifted from it in turn (:meth:`_flood`).  The waves
         do not run that pass, which fails, at a cost, at every pose beyond a

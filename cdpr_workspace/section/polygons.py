@@ -390,8 +390,7 @@ def locate_events(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: 
                           np.ascontiguousarray(y_in[idx]))
         PK.edge_events(model, SINGULAR_CONDITION, pa, pb, prop.rotation, np.ascontiguousarray(y_in[idx]),
                        np.minimum(1.0, tolerance / length[idx]), prop.codes, prop.limits, False, k_, t_, c_, y_,
-                       counters,
-                       min(prop.threads, idx.size))
+                       counters, min(prop.threads, idx.size))
         kind[idx], t_event[idx], code[idx], y_event[idx] = k_, t_, c_, y_
         prop.count_solved(int(counters[PK.N_TRIED] - before), int(counters[PK.N_ITERATIONS] - iterations))
     label = np.where(code == PK.SINGULAR, prop.i_singular, np.where(code == PK.NO_SOLUTION, prop.i_no_solution, code))
