@@ -478,8 +478,8 @@ class _Propagation:
         self._iterations_in_python = 0
         #: Out border poses looked at again (run): failed ones solved alone and
         #: those reached (solve_alone), those left as escaping (_escaping),
-        #: those polished in (polish), those lifted in (lift).
-        self.alone = self.reached_alone = self.escaping = self.polished = self.lifted = 0
+        #: those polished in (polish); the slots lifted in (lift).
+        self.alone = self.reached_alone = self.escaping = self.polished = 0
         self._lifted_slots: set = set()
         self.border_poses = 0
         self.truncated_reason = ""
@@ -657,15 +657,27 @@ class _Propagation:
                                    tried)
         if not candidates.size or not self.work_left(candidates.size, "while polishing out border poses"):
             return np.empty(0, dtype=np.int64)
-        xy = g.xy(g._slot_cell[candidates])
-        model = self.model._replace(max_iterations=POLISH_ITERATIONS, stall_after=-1)
-        fine, y, sign, condition, _ = self.solve_from(xy, g._kept[candidates], model)
+        kept = self._keep_if_in(candidates, self._polish_model())
+        self.polished += int(kept.size)
+        return kept
+
+    def _polish_model(self) -> K.SectionData:
+        """The section's model with POLISH_ITERATIONS and no stall test."""
+        return self.model._replace(max_iterations=POLISH_ITERATIONS, stall_after=-1)
+
+    def _keep_if_in(self, slots: np.ndarray, model: K.SectionData | None = None, ground: bool = False) -> np.ndarray:
+        """Newton at ``slots`` again, each from its own solution, with ``model``
+        (:meth:`solve_from`) and ``ground``; the slots whose new solution meets
+        every condition keep it (:meth:`_keep`); returns those slots."""
+        g = self.grid
+        xy = g.xy(g._slot_cell[slots])
+        fine, y, sign, condition, _ = self.solve_from(xy, g._kept[slots], model, ground=ground)
         fine = np.flatnonzero(fine)
         mask, _ = self._condition_mask(xy[fine], y[fine])
         take = fine[mask == 0]
-        self._keep(candidates[take], y[take], sign[take], condition[take])
-        self.polished += int(take.size)
-        return candidates[take]
+        if take.size:
+            self._keep(slots[take], y[take], sign[take], condition[take])
+        return slots[take]
 
     def solve_alone(self, border: np.ndarray, tried: set) -> np.ndarray:
         """The failed border poses of ``border`` (Newton failed from every
@@ -736,8 +748,9 @@ class _Propagation:
         propagation's, from one seed) to their neighbours that ``targets_of``
         picks (None: the failed ones, :meth:`_failed`), and on from those it
         reaches.  With ``tried`` (the ground's, :meth:`lift`) a neighbour is
-        solved once, with the ground's pass, and reached when its solution
-        meets every condition.  Returns every slot that got a solution."""
+        solved once, from its own solution with the ground's pass, and reached
+        when that meets every condition (:meth:`_lift_slots`).  Returns every
+        slot that got a solution."""
         g = self.grid
         lifting = tried is not None
         changed = slots.tolist()
@@ -747,31 +760,31 @@ class _Propagation:
             picked = (nb >= 0) & (targets_of or self._failed)(np.maximum(nb, 0))
             targets: dict[int, int] = {}
             for k, m in zip(*np.nonzero(picked)):  # row by row: a target's seed is its first frontier pose's
-                target = int(nb[k, m])
-                if not lifting:
-                    targets.setdefault(target, int(g._kept[frontier[k]]))
-                elif target not in tried:  # (the ground's pass starts from the pose's own tension optimum)
-                    targets[target] = int(g._kept[target])
+                if not lifting or int(nb[k, m]) not in tried:
+                    targets.setdefault(int(nb[k, m]), int(g._kept[frontier[k]]))
             where = "while lifting cables off the ground" if lifting else "while solving failed border poses alone"
             if not targets or not self.work_left(len(targets), where):
                 break
-            order = sorted(targets)
-            seeds = np.array([targets[m] for m in order], dtype=np.int64)
-            order = np.array(order, dtype=np.int64)
-            xy = g.xy(g._slot_cell[order])
-            fine, y, sign, condition, _ = self.solve_from(xy, seeds, ground=lifting)
+            order = np.array(sorted(targets), dtype=np.int64)
             if lifting:
                 tried.update(order.tolist())
-                fine = np.flatnonzero(fine)
-                mask, _ = self._condition_mask(xy[fine], y[fine])
-                fine = fine[mask == 0]
-                self.lifted += int(fine.size)
-                self._lifted_slots.update(order[fine].tolist())
-            frontier = order[fine]
-            if frontier.size:
-                self._keep(frontier, y[fine], sign[fine], condition[fine])
-                changed += frontier.tolist()
+                frontier = self._lift_slots(order)
+            else:
+                seeds = np.array([targets[m] for m in order.tolist()], dtype=np.int64)
+                fine, y, sign, condition, _ = self.solve_from(g.xy(g._slot_cell[order]), seeds)
+                frontier = order[fine]
+                if frontier.size:
+                    self._keep(frontier, y[fine], sign[fine], condition[fine])
+            changed += frontier.tolist()
         return changed
+
+    def _lift_slots(self, slots: np.ndarray, model: K.SectionData | None = None) -> np.ndarray:
+        """:meth:`_keep_if_in` with the ground's pass; the slots lifted in are
+        counted (``poses_lifted_in``) and their polygon edges bisected with the
+        pass (:meth:`lifted_cells`)."""
+        kept = self._keep_if_in(slots, model, ground=True)
+        self._lifted_slots.update(kept.tolist())
+        return kept
 
     def lifted_cells(self) -> np.ndarray:
         """The cells whose solution the ground's pass lifted (:meth:`lift`)."""
@@ -796,22 +809,13 @@ class _Propagation:
         by the ground are lifted from it in turn (:meth:`_flood`).  The waves
         do not run that pass, which fails, at a cost, at every pose beyond a
         border the ground draws.  Returns the slots that got a solution."""
-        g = self.grid
         candidates = self._untried(border[self._grounded(border)], tried)
         if not candidates.size or not self.work_left(candidates.size, "while lifting cables off the ground"):
             return np.empty(0, dtype=np.int64)
-        xy = g.xy(g._slot_cell[candidates])
-        model = self.model._replace(max_iterations=POLISH_ITERATIONS, stall_after=-1)
-        fine, y, sign, condition, _ = self.solve_from(xy, g._kept[candidates], model, ground=True)
-        fine = np.flatnonzero(fine)
-        mask, _ = self._condition_mask(xy[fine], y[fine])
-        take = fine[mask == 0]
-        self.lifted += int(take.size)
-        self._lifted_slots.update(candidates[take].tolist())
-        if not take.size:
+        kept = self._lift_slots(candidates, self._polish_model())
+        if not kept.size:
             return np.empty(0, dtype=np.int64)
-        self._keep(candidates[take], y[take], sign[take], condition[take])
-        changed = self._flood(candidates[take], self._grounded, tried)
+        changed = self._flood(kept, self._grounded, tried)
         self.report("propagation")
         return np.array(sorted(changed), dtype=np.int64)
 
@@ -930,7 +934,7 @@ class _Propagation:
                     if not reached.size:
                         break
                     border = self.propagate(reached)
-                if tried or self.polished or self.lifted:
+                if tried or self.polished or self._lifted_slots:
                     border = self.border_now(border)
                     self.border_poses = int(border.size)
         result = self._result(border)
@@ -1000,7 +1004,7 @@ class _Propagation:
             "poses_reached_alone": self.reached_alone,
             "poses_escaping": self.escaping,
             "poses_polished_in": self.polished,
-            "poses_lifted_in": self.lifted,
+            "poses_lifted_in": len(self._lifted_slots),
         }
         return CrossSection(
             robot=self.robot.name,
