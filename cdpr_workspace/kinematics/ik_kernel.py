@@ -342,6 +342,16 @@ DISTRIBUTION_ITERATIONS = 12
 #: docs/method.md, section 11).  (At KAPPA_MAX rather than the robot's own
 #: sharpness, Newton failed at frame-8-fully-constrained's poses.)
 GROUND_ITERATIONS = 24
+#: The ground's pass gives up where its smallest margin M rose at every ascent
+#: over its last GROUND_WINDOW iterations (or more: from one checkpoint to the
+#: next), by steps that did not grow, and at that rate would still be
+#: negative GROUND_HORIZON iterations on (or at the end of its budget): no
+#: member within every margin is in reach.  Most poses where no member is in
+#: are decided so in 8 to 16 iterations instead of creeping to stationarity or
+#: to the budget (up to 200 at a section's border poses).  A pass whose M
+#: oscillates, or rises faster and faster, goes on: some get in after 30
+#: iterations of it (docs/method.md, section 11, the measurements).
+GROUND_WINDOW, GROUND_HORIZON = 8, 48
 #: Once the equations hold, a step that raises Phi may leave a residual up to
 #: this many times the tolerance, which the next steps remove (a step along the
 #: family is exact to first order only).
@@ -375,7 +385,9 @@ PHI_TOLERANCE = 1e-9
 #: Slots of the distribution's parameters (``ws[20][6]``): the floor of fx,
 #: the starting kappa, then the n cables' largest tensions [N], then their
 #: winches' heights above the ground [m] when the request has the ground
-#: condition (nan otherwise: no ground margin, :func:`ground_margin`).
+#: condition (nan otherwise: no ground margin, :func:`ground_margin`), and last
+#: 1.0 where the ground's pass runs alone from the seed (:func:`seed_only_into`),
+#: 0.0 where it starts from the tension optimum.
 P_FX_FLOOR, P_KAPPA, P_MAX_TENSION = 0, 1, 2
 #: Rows per cable of the margins: three tension margins, then the ground's.
 MARGIN_ROWS = 4
@@ -718,15 +730,23 @@ def _newton_distribution(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, st
     point on or below the ground, a second pass from it with the ground
     margins too.  Its member is reported when it meets every margin (the pose
     is in, some solution of the family lifts the cable); otherwise the tension
-    optimum is, and the ground condition calls the pose out as before."""
+    optimum is, and the ground condition calls the pose out as before.  With
+    :func:`seed_only_into`, the ground's pass alone runs, from the seed, and
+    its member is reported either way (converged where it solves the
+    equations: its margins say in or out)."""
     rd = ws[20]
     g, m, params, spare = rd[3], rd[4], rd[6], rd[7]
     n = y.shape[0]
+    fx, fz, l0 = ws[0], ws[1], ws[2]
+    if has_ground(params, n) and params[params.shape[0] - 1] > 0.0:  # (seed_only_into)
+        lifted, it, r, condition, sign = _distribution_pass(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol,
+                                                            max(GROUND_ITERATIONS, max_it), stall_after, max_log,
+                                                            f_s, m_s, l_s, ws, True)
+        return lifted and r <= tol, it, r, condition, sign
     converged, it, r, condition, sign = _distribution_pass(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it,
                                                            stall_after, max_log, f_s, m_s, l_s, ws, False)
     if not (converged and has_ground(params, n)):
         return converged, it, r, condition, sign
-    fx, fz, l0 = ws[0], ws[1], ws[2]
     for i in range(n):
         fx[i], fz[i], l0[i] = y[i, 0], y[i, 1], y[i, 2]
     if not margins_into(fx, fz, l0, w, ea, z_b, params, False, g, m) > 0.0:
@@ -778,6 +798,10 @@ def _distribution_pass(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stal
     budget = max_it + DISTRIBUTION_ITERATIONS
     converged = False
     flat = False  # a full ascent step, not accepted, changed Phi by less than PHI_TOLERANCE
+    # The ground's pass's last checkpoint of M (GROUND_WINDOW), the M of its
+    # last ascent, whether M rose at every ascent since the checkpoint, and
+    # the first rise since it (nan before one).
+    mark_it, mark_low, last_low, rising, first_rise = -1, -math.inf, -math.inf, True, math.nan
     while math.isfinite(r) and it < budget:
         if r > tol and stall_after >= 0 and it >= stall_after and r > 0.5 * previous:
             break
@@ -862,6 +886,20 @@ def _distribution_pass(x_b, z_b, m_fx, m_fz, weight, y, w, ea, tol, max_it, stal
         if ground and low_t > 0.0 and r <= tol:  # the ground pass asks for a member within every margin
             converged = True
             break
+        if ground and math.isfinite(low_t):  # (an ascent was taken: M at its trial)
+            rise = low_t - last_low
+            rising = rising and rise >= 0.0
+            if math.isnan(first_rise):
+                first_rise = rise
+            last_low = low_t
+            if mark_it < 0:
+                mark_it, mark_low, rising, first_rise = it, low_t, True, math.nan
+            elif it - mark_it >= GROUND_WINDOW:
+                rate = (low_t - mark_low) / (it - mark_it)
+                if (rising and rise <= first_rise and low_t <= 0.0
+                        and low_t + rate * min(GROUND_HORIZON, budget - it) < 0.0):
+                    break  # (no member within every margin in reach at this rate: out)
+                mark_it, mark_low, rising, first_rise = it, low_t, True, math.nan
     if not converged and r <= tol:
         converged = True  # the equations hold; the distribution is not the optimum
     elif not converged and have_kept:
@@ -913,8 +951,8 @@ def workspace(n, max_tension, fx_floor, kappa):
     optimum while the ground's pass runs (:func:`_newton_distribution`);
     item 21 a crane's; item 22 (STIFFNESS) the stability margin's 6 x 6 matrix
     (conditions.violated_bits, at a solved pose)."""
-    params = np.empty(P_MAX_TENSION + 2 * n)
-    params[P_FX_FLOOR], params[P_KAPPA] = fx_floor, kappa
+    params = np.empty(P_MAX_TENSION + 2 * n + 1)
+    params[P_FX_FLOOR], params[P_KAPPA], params[P_MAX_TENSION + 2 * n] = fx_floor, kappa, 0.0
     for i in range(n):
         params[P_MAX_TENSION + i] = max_tension[i]
         params[P_MAX_TENSION + n + i] = math.nan
@@ -945,6 +983,16 @@ def ground_into(ws, winches, ground_altitude):
     n = winches.shape[0]
     for i in range(n):
         params[P_MAX_TENSION + n + i] = winches[i, 2] - ground_altitude
+
+
+@kernel(refcounts=False)
+def seed_only_into(ws):
+    """A :func:`ground_into` workspace whose Newton takes its seed for a member
+    of the family near one that meets every margin (a lifted neighbour's:
+    polygons.locate, border._Propagation.lift) and runs the ground's pass alone
+    from it (:func:`_newton_distribution`)."""
+    params = ws[20][6]
+    params[params.shape[0] - 1] = 1.0
 
 
 @kernel(refcounts=False)

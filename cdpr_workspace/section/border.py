@@ -513,18 +513,18 @@ class _Propagation:
         return mask, sols
 
     def solve_from(self, xy: np.ndarray, seed_ids: np.ndarray, model: K.SectionData | None = None,
-                   ground: bool = False):
+                   ground: int = K.NO_GROUND_PASS):
         """Solve poses ``xy`` (n, 2) from stored solutions ``seed_ids`` as the
         propagation does (propagation_kernel.solve_pose, without the prediction:
         these poses lie on no line of solved poses), with ``model`` (None: the
-        section's) and, with ``ground``, a redundant robot's distribution
-        running the ground's pass (:meth:`lift`); returns (fine, y, sign,
-        condition, failed_label) over the poses."""
+        section's) and a redundant robot's distribution running the ground's
+        pass as ``ground`` says (propagation_kernel.solve_points, :meth:`lift`);
+        returns (fine, y, sign, condition, failed_label) over the poses."""
         n = len(xy)
         y = np.empty((n, solution_rows(self.robot), 3))
         fine, sign, condition = np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n)
         label = np.full(n, -1, dtype=np.int64)
-        K.solve_points(self.model if model is None else model, self.labels, self.limits, bool(ground),
+        K.solve_points(self.model if model is None else model, self.labels, self.limits, int(ground),
                        np.ascontiguousarray(xy, dtype=float),
                        np.ascontiguousarray(seed_ids, dtype=np.int64), self.store.arrays, y, fine, sign, condition,
                        label, self.counters, self.threads)
@@ -665,13 +665,16 @@ class _Propagation:
         """The section's model with POLISH_ITERATIONS and no stall test."""
         return self.model._replace(max_iterations=POLISH_ITERATIONS, stall_after=-1)
 
-    def _keep_if_in(self, slots: np.ndarray, model: K.SectionData | None = None, ground: bool = False) -> np.ndarray:
-        """Newton at ``slots`` again, each from its own solution, with ``model``
-        (:meth:`solve_from`) and ``ground``; the slots whose new solution meets
-        every condition keep it (:meth:`_keep`); returns those slots."""
+    def _keep_if_in(self, slots: np.ndarray, model: K.SectionData | None = None,
+                    ground: int = K.NO_GROUND_PASS, seeds: np.ndarray | None = None) -> np.ndarray:
+        """Newton at ``slots`` again, each from its own solution (or from the
+        stored solutions ``seeds``), with ``model`` and ``ground``
+        (:meth:`solve_from`); the slots whose new solution meets every
+        condition keep it (:meth:`_keep`); returns those slots."""
         g = self.grid
         xy = g.xy(g._slot_cell[slots])
-        fine, y, sign, condition, _ = self.solve_from(xy, g._kept[slots], model, ground=ground)
+        fine, y, sign, condition, _ = self.solve_from(xy, g._kept[slots] if seeds is None else seeds, model,
+                                                      ground=ground)
         fine = np.flatnonzero(fine)
         mask, _ = self._condition_mask(xy[fine], y[fine])
         take = fine[mask == 0]
@@ -748,9 +751,9 @@ class _Propagation:
         propagation's, from one seed) to their neighbours that ``targets_of``
         picks (None: the failed ones, :meth:`_failed`), and on from those it
         reaches.  With ``tried`` (the ground's, :meth:`lift`) a neighbour is
-        solved once, from its own solution with the ground's pass, and reached
-        when that meets every condition (:meth:`_lift_slots`).  Returns every
-        slot that got a solution."""
+        solved once, with the ground's pass from the member of the pose that
+        reached it, and reached when that meets every condition
+        (:meth:`_lift_slots`).  Returns every slot that got a solution."""
         g = self.grid
         lifting = tried is not None
         changed = slots.tolist()
@@ -766,11 +769,11 @@ class _Propagation:
             if not targets or not self.work_left(len(targets), where):
                 break
             order = np.array(sorted(targets), dtype=np.int64)
+            seeds = np.array([targets[m] for m in order.tolist()], dtype=np.int64)
             if lifting:
                 tried.update(order.tolist())
-                frontier = self._lift_slots(order)
+                frontier = self._lift_slots(order, seeds=seeds)
             else:
-                seeds = np.array([targets[m] for m in order.tolist()], dtype=np.int64)
                 fine, y, sign, condition, _ = self.solve_from(g.xy(g._slot_cell[order]), seeds)
                 frontier = order[fine]
                 if frontier.size:
@@ -778,11 +781,17 @@ class _Propagation:
             changed += frontier.tolist()
         return changed
 
-    def _lift_slots(self, slots: np.ndarray, model: K.SectionData | None = None) -> np.ndarray:
-        """:meth:`_keep_if_in` with the ground's pass; the slots lifted in are
-        counted (``poses_lifted_in``) and their polygon edges bisected with the
-        pass (:meth:`lifted_cells`)."""
-        kept = self._keep_if_in(slots, model, ground=True)
+    def _lift_slots(self, slots: np.ndarray, model: K.SectionData | None = None,
+                    seeds: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`_keep_if_in` with the ground's pass: from each slot's own
+        solution, its tension optimum, or with ``seeds`` (lifted neighbours'
+        members) from those alone (propagation_kernel.GROUND_ONLY: a member
+        within every margin nearby, from which the pass either stays within
+        them or gives up near the largest smallest margin); the slots lifted in
+        are counted (``poses_lifted_in``) and their polygon edges bisected with
+        the pass (:meth:`lifted_cells`)."""
+        ground = K.GROUND_PASS if seeds is None else K.GROUND_ONLY
+        kept = self._keep_if_in(slots, model, ground=ground, seeds=seeds)
         self._lifted_slots.update(kept.tolist())
         return kept
 

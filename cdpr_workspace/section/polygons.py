@@ -249,9 +249,14 @@ def edge_cells(grid, edge_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float, ground: bool = False):
     """Move the vertex of each (in cell, out cell) edge onto the crossing;
-    with ``ground``, every trial solved with the ground's pass
-    (border._Propagation.lift), by bisection (the margin of the returned
-    vertex is then nan).
+    with ``ground`` (the in end lifted: border._Propagation.lift), by
+    bisection (the margin of the returned vertex is then nan), each trial
+    solved with the ground's pass alone from the in end's member
+    (propagation_kernel.GROUND_ONLY).  That member meets every margin within
+    the bracket, so the pass either stays within them (in, after a few
+    restoration steps) or gives up near the largest smallest margin (out),
+    where from the trial's tension optimum it would climb there first; the
+    vertex is labelled at the end (:func:`_label_from_optimum`).
 
     Returns (xy (n, 2), label index (n,), y (n, 6, 3), margin (n,)).
     """
@@ -261,10 +266,7 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float, 
     b = g.xy(out_cells)
     t_in, t_out = np.zeros(n), np.ones(n)
     seed_ids = g.solution[in_cells].copy()
-    # With the ground's pass the trials start from the out end's own solution,
-    # a tension optimum, where the pass starts (the in end's lifted member is
-    # another member of the family, from which Newton first climbs back).
-    starts = np.where(g.own[out_cells], g.solution[out_cells], seed_ids) if ground else seed_ids
+    optimum_ids = np.where(g.own[out_cells], g.solution[out_cells], seed_ids)  # (the out ends' tension optima)
     label = g.primary[out_cells].astype(int)
     # The ground's pass reports another member where it lifts a cable: the
     # margins jump there, and regula falsi on them would creep.  Bisection.
@@ -295,7 +297,8 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float, 
         guard = 0.01 * (hi - lo)
         t_new = np.where(falsi, np.clip(t_f, lo + guard, hi - guard), 0.5 * (lo + hi))
         xy = a[idx] + t_new[:, None] * (b[idx] - a[idx])
-        fine, y, sign, condition, failed = prop.solve_from(xy, starts[idx], ground=ground)
+        fine, y, sign, condition, failed = prop.solve_from(xy, seed_ids[idx],
+                                                           ground=K.GROUND_ONLY if ground else K.NO_GROUND_PASS)
         mask = np.zeros(idx.size, dtype=np.int64)
         f = np.flatnonzero(fine)
         sols = None  # cable quantities of the fine poses, reused by the margins
@@ -330,9 +333,29 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float, 
             stay = go_out[moved[go_out] == 2]  # in end kept twice: halve its margin
             m_in[stay] *= 0.5
             moved[go_out] = 2
+    moved_out = np.flatnonzero(t_out < 1.0) if ground else []
+    if len(moved_out):
+        label[moved_out] = _label_from_optimum(prop, a[moved_out] + t_out[moved_out, None] * (b - a)[moved_out],
+                                               optimum_ids[moved_out], label[moved_out])
     xy = a + t_in[:, None] * (b - a)
     final_margin = _margins(prop, margin_fns, label, xy, store.y[seed_ids])
     return xy, label, store.y[seed_ids], final_margin
+
+
+def _label_from_optimum(prop, xy: np.ndarray, optimum_ids: np.ndarray, label: np.ndarray) -> np.ndarray:
+    """The labels of a lifted edge's vertices whose out end is a bisection
+    trial (``xy``): that of the trial's tension optimum, Newton from the out
+    cell's solution ``optimum_ids`` without the ground's pass, as the section
+    labels its out poses (the pass's member, which left the trial out, is
+    another member of the family); ``label`` (the pass's) kept where that
+    optimum meets every condition."""
+    fine, y, _, _, failed = prop.solve_from(xy, optimum_ids)
+    out = np.where(fine, -1, failed)
+    f = np.flatnonzero(fine)
+    if f.size:
+        mask = prop._condition_mask(xy[f], y[f])[0]
+        out[f] = np.where(mask == 0, label[f], _lowest(mask))
+    return out
 
 
 #: Edges followed per compiled call (between two budget checks), and the poses

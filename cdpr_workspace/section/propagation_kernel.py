@@ -56,7 +56,7 @@ from ..compiled.jit import claim, kernel, prange
 from ..kinematics.continuation import RobotData
 from ..kinematics.crane_kernel import crane_geometry, newton_crane, solution_rows
 from ..kinematics.continuation_kernel import request_workspace
-from ..kinematics.ik_kernel import STIFFNESS, escape_margin, newton_pose, pose_geometry_scalar
+from ..kinematics.ik_kernel import STIFFNESS, escape_margin, newton_pose, pose_geometry_scalar, seed_only_into
 from ..model.conditions import violated_bits
 
 #: The robot and the section's plane as the propagation's kernels take them:
@@ -376,6 +376,12 @@ def condition_mask(model, codes, limits, px, py, y, geo, ws):
                          ws[STIFFNESS])
 
 
+#: solve_points' ``ground``: no ground's pass; the ground's pass from the
+#: tension optimum; the ground's pass alone, from the seed
+#: (ik_kernel.seed_only_into).
+NO_GROUND_PASS, GROUND_PASS, GROUND_ONLY = 0, 1, 2
+
+
 @kernel
 def solve_points(model, labels, limits, ground, xy, seed_ids, store, out_y, fine, sign, condition, label, counters,
                  threads):
@@ -383,9 +389,11 @@ def solve_points(model, labels, limits, ground, xy, seed_ids, store, out_y, fine
     ``seed_ids``; ``store`` = (y, xy, sign, condition) of the kept solutions;
     ``limits`` the request's (conditions.limits_vector: a redundant robot's
     distribution takes the cables' largest tensions from its end); with
-    ``ground``, a redundant robot's distribution runs the ground's pass
-    (continuation_kernel.request_workspace), which the waves leave to the
-    section's border poses (border._Propagation.lift).  On ``threads``
+    ``ground`` GROUND_PASS, a redundant robot's distribution runs the ground's
+    pass (continuation_kernel.request_workspace), which the waves leave to the
+    section's border poses (border._Propagation.lift); with GROUND_ONLY, that
+    pass alone from the seed (a lifted neighbour's member: polygons.locate,
+    the lift's flood); with NO_GROUND_PASS, not.  On ``threads``
     threads from PARALLEL_MIN poses, each taking the next pose when it is
     free; a pose's result depends on its seed alone."""
     local = np.zeros((threads if xy.shape[0] >= PARALLEL_MIN else 1, N_COUNTERS), dtype=np.int64)
@@ -408,7 +416,9 @@ def _points_claimed(model, labels, limits, ground, xy, seed_ids, store, out_y, f
     store_y, store_xy, store_sign, store_condition = store
     nc = model.winches.shape[0]
     geo = (np.empty(nc), np.empty(nc), np.empty((6, nc)), np.empty((6, nc)))
-    ws = request_workspace(model, limits, ground)
+    ws = request_workspace(model, limits, ground != NO_GROUND_PASS)
+    if ground == GROUND_ONLY:
+        seed_only_into(ws)
     trial = np.empty((solution_rows(model), 3))
     while True:
         n = claim(next_pose)

@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 
 from cdpr_workspace.kinematics import ik
-from cdpr_workspace.kinematics.ik_kernel import ground_margin
+from cdpr_workspace.kinematics.ik_kernel import GROUND_WINDOW, ground_margin
+from cdpr_workspace.kinematics.seeds import compiled_newton
+from cdpr_workspace.model import conditions as cond
 from cdpr_workspace.model.cable import closure, lowest_point
 from cdpr_workspace.model.robot import load_robot, share_file
 from cdpr_workspace.reach.pose_check import check_pose
@@ -115,6 +117,26 @@ def test_a_cable_the_tension_optimum_leaves_on_the_ground_is_lifted(cogiro, x, y
     assert _verified(cogiro, position, lifted.solution.unknowns)
 
 
+@pytest.mark.parametrize("x, y", [(7.5, 10.85), (7.5, 0.15)])
+def test_the_ground_pass_gives_up_early_where_no_member_lifts_the_cable(cogiro, x, y):
+    """CoGiRo-size-8 at the middle of its long sides, mirror images of each
+    other: the tension optimum has a cable metres below the ground, and SLSQP
+    from it (scripts/ground_vs_search.py) ends below the ground too.  The
+    ground's pass, whose smallest margin creeps up there, gives up within two
+    of its windows (ik_kernel.GROUND_WINDOW: 16 iterations; 33 before the rule)
+    and calls the pose out by the ground, at both poses alike."""
+    position = (x, y, Z)
+    optimum = check_pose(cogiro, position, conditions=("tension",))
+    assert optimum.reachable
+    assert best_member(cogiro, position, optimum.solution.unknowns)[0] < -1.0  # (metres below the ground)
+    codes = np.array([cond.MARGIN_CODES[n] for n in ("tension", "ground")], dtype=np.int64)
+    reached, _, bits, _, iterations = compiled_newton(cogiro, position, np.eye(3), optimum.solution.unknowns.copy(),
+                                                      codes, cond.limits_vector(cogiro, cond.Limits()))
+    assert reached and bits == 2  # (the second code, ground, alone violated)
+    assert iterations <= 2 * GROUND_WINDOW
+    assert check_pose(cogiro, position, conditions=("tension", "ground")).condition == "ground"
+
+
 @pytest.fixture(scope="module")
 def sections():
     """The 10 cm sections (tension + ground) of both 8-cable robots, by file name."""
@@ -156,4 +178,23 @@ def test_every_in_border_pose_of_a_section_has_a_verified_witness(sections, name
         assert section.stats["poses_lifted_in"] >= 40
     bad = [(section.x[k], section.y[k]) for k in inside
            if not _verified(robot, (section.x[k], section.y[k], z), section.solutions[k])]
+    assert bad == []
+
+
+@pytest.mark.parametrize("name", ["cogiro_8", "frame_8_fully_constrained"])
+def test_every_ground_vertex_of_a_sections_polygons_has_a_verified_witness(sections, name):
+    """The polygon vertices of the 10 cm sections labelled `ground`: those of
+    lifted in ends are bisected with the ground's pass alone from the in end's
+    member (polygons.locate); each vertex's solution solves the 2n + 6
+    equations there and keeps every tension within its limits and every cable
+    above the ground (numpy).  CoGiRo-size-8's border is all `ground`."""
+    robot, section = sections[name]
+    z = robot.section_altitude
+    polygons = section.polygons
+    vertices = np.concatenate([c.vertices for c in polygons.chains])
+    labels = np.concatenate([c.labels for c in polygons.chains])
+    ground = np.flatnonzero(labels == "ground")
+    assert ground.size >= (400 if name == "cogiro_8" else 20)
+    bad = [tuple(vertices[k]) for k in ground
+           if not _verified(robot, (vertices[k, 0], vertices[k, 1], z), polygons.vertex_solutions[k])]
     assert bad == []
