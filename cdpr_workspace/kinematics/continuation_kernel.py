@@ -402,7 +402,7 @@ def _end_label(folded, t_prev, c_prev, t, condition, h):
 def _locate(model, rules, route, k, lo, hi, y_lo_in, sign, hi_mask, event, event_y, scratch):
     """Bisect the crossing of an optional condition on segment k between lo
     (inside, solution ``y_lo_in``) and hi (violated, mask ``hi_mask``)."""
-    singular_condition, codes, limits, ground = rules
+    singular_condition, codes, limits, _ = rules
     geo, lever, ws, counters, position, rotation = scratch
     y_lo = y_lo_in.copy()
     trial = np.empty(y_lo.shape)
@@ -519,7 +519,7 @@ def _fold_crossing(model, rules, route, k, t_prev, y_prev, t, y_cur, t_fold, sig
     solution refined by Newton (or the last accepted one if Newton fails)."""
     if not (t_fold > t > t_prev):
         return
-    singular_condition, codes, limits, ground = rules
+    singular_condition, codes, limits, _ = rules
     geo, lever, ws, counters, position, rotation = scratch
     h_min = route.h_min[k]
     s_cur, s_prev = math.sqrt(t_fold - t), math.sqrt(t_fold - t_prev)

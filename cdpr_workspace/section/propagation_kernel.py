@@ -376,6 +376,15 @@ def condition_mask(model, codes, limits, px, py, y, geo, ws):
                          ws[STIFFNESS])
 
 
+@kernel(refcounts=False)
+def _add_counters(local, counters):
+    """The threads' counts (one row of ``local`` per thread) of poses solved,
+    Newton iterations and retries, added to ``counters``."""
+    for k in (SOLVED, ITERATIONS, RETRIES):
+        for t in range(local.shape[0]):
+            counters[k] += local[t, k]
+
+
 #: solve_points' ``ground``: no ground's pass; the ground's pass from the
 #: tension optimum; the ground's pass alone, from the seed
 #: (ik_kernel.seed_only_into).
@@ -403,9 +412,7 @@ def solve_points(model, labels, limits, ground, xy, seed_ids, store, out_y, fine
     else:
         _points_claimed(model, labels, limits, ground, xy, seed_ids, store, out_y, fine, sign, condition, label,
                         local[0], np.zeros(1, dtype=np.int64))
-    for k in (SOLVED, ITERATIONS, RETRIES):
-        for t in range(local.shape[0]):
-            counters[k] += local[t, k]
+    _add_counters(local, counters)
 
 
 @kernel
@@ -587,9 +594,7 @@ def _solve_round(model, labels, codes, limits, frame, cells, table, store, count
     else:
         _solve_claimed(model, labels, codes, limits, xy, seeds, first_in, far, store, out_y, fine, sign, condition,
                        label, mask, local[0], np.zeros(1, dtype=np.int64))
-    for k in (SOLVED, ITERATIONS, RETRIES):
-        for t in range(local.shape[0]):
-            counters[k] += local[t, k]
+    _add_counters(local, counters)
     n_pending = counters[N_PENDING]
     for n in range(n_solve):
         slot = slots[n]
