@@ -333,8 +333,8 @@ def locate(prop, in_cells: np.ndarray, out_cells: np.ndarray, tolerance: float, 
             stay = go_out[moved[go_out] == 2]  # in end kept twice: halve its margin
             m_in[stay] *= 0.5
             moved[go_out] = 2
-    moved_out = np.flatnonzero(t_out < 1.0) if ground else []
-    if len(moved_out):
+    moved_out = np.flatnonzero((t_out < 1.0) & ground)  # (the lifted edges' out ends that are trials)
+    if moved_out.size:
         label[moved_out] = _label_from_optimum(prop, a[moved_out] + t_out[moved_out, None] * (b - a)[moved_out],
                                                optimum_ids[moved_out], label[moved_out])
     xy = a + t_in[:, None] * (b - a)
